@@ -1,0 +1,21 @@
+"""stemsolver: the numerical core of the stem and vine growth model of
+Bressan, Palladino and Shen, "Growth Models for Tree Stems and Vines".
+
+Three lines from a notebook::
+
+    from stemsolver import *
+    run = simulate(Scene(StraightStem(0.1, (0.0, 1.0)), (Disc((0.1, 1.5), 0.5),)),
+                   Model(beta=2, kappa=1, clinging=Clinging(7, 0.05)), SolverOptions(ds=0.01, T=6))
+"""
+from .errors import ConfigError
+from .initial import CurveStem, StraightStem
+from .model import Clinging, Model, Scene, SolverOptions, active_effects
+from .obstacles import Box, Capsule, Disc, HalfPlane, Union
+from .records import RunSummary, StepRecord
+from .solver import Run, Simulation, simulate
+
+__all__ = [
+    "Box", "Capsule", "Clinging", "ConfigError", "CurveStem", "Disc", "HalfPlane", "Model", "Run",
+    "RunSummary", "Scene", "Simulation", "SolverOptions", "StepRecord", "StraightStem", "Union",
+    "active_effects", "simulate",
+]

@@ -1,0 +1,219 @@
+"""The push-out operator (mino)-(const3), (pig): rotate the stem out of the obstacles.
+
+At time t_k the grown part [0, t_k] may penetrate an obstacle.  We seek the
+rotation field omega of least elastic energy (E3)/(E33),
+
+    1/2 sum_l ell_l e^{beta (t - sigma_l)} omega_l . W omega_l,
+    W = c1 k k^T + c2 (I - k k^T)      (W = c2 in the plane),
+
+subject to the linearised constraints at the candidate nodes j (those with
+Phi(P_j) < contact_margin * ds):
+
+    Phi(P_j) + sum_{l < j} ell_l omega_l . ((P_j - M_l) x n_j) >= 0,
+
+where M_l is the midpoint of segment l (the pivot of its rotation) and n_j the
+outer normal: n_j . (omega x (P_j - M_l)) is the first-order displacement (disp),
+(gomdef) of P_j along n_j.  In whitened variables u_l = (ell_l e^{beta(t-s_l)} W)^{1/2}
+omega_l the energy is |u|^2 / 2 and the rows carry e^{-beta (t - s)/2}, never
+e^{+beta (t - s)} (stiff weights stay representable).
+
+The problem is a least-distance program.  Its dual is a non-negative QP in the
+multipliers mu_j >= 0, one per candidate node: they are the point masses of
+the measure mu_k on the contact set chi (Lemma 4), and the minimiser is (410):
+
+    omega_l = e^{-beta (t - s_l)} W^{-1} sum_{j > l} mu_j (P_j - M_l) x n_j.
+
+A note on the sign: with mu >= 0 this is -e^{-beta(t-s)} int n x (P(s') - P(s)) d mu(s'),
+the sign of (RC), (nc4) and (410).  The planar equation (2d) prints the obstacle
+term with a minus in front of the same positive integrand, which would pull the
+stem into the obstacle; the sign used here is the one that pushes out, derived
+from the constraint above, and the tests check that it does.
+
+We solve the least-distance program through scipy's NNLS (Lawson-Hanson's LDP
+reduction) on the m x m Gram matrix G = B B^T of the whitened rows, apply the
+exact rotation (pig)/(k+) with the scheme's rotation map, and repeat
+linearise-solve-rotate until the penetration depth E (Ego) of the grown part is
+below pushout_tol * ds^2; by (pen1) each round roughly squares E.
+
+Breakdown (B): when the rows of the penetrating nodes collapse (Remark 5: the
+tip meets the boundary perpendicularly with a straight free part) the LDP is
+infeasible or needs a rotation far beyond the O(dt) of (59).  The push-out then
+stops with a diagnosis instead of rotating the stem by a huge angle.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import nnls
+
+from .contact import DistanceField
+from .geometry import cross, rotation_norm
+from .model import Model, SolverOptions
+from .schemes import Scheme
+from .stem import Stem
+
+
+@dataclass
+class Breakdown:
+    """Why no small push-out exists, and where."""
+
+    message: str
+    node: int
+    s: float
+    point: np.ndarray
+    row_norm: float
+    depth: float
+
+
+@dataclass
+class PushOut:
+    """Result of one push-out: omega_k, mu_k and the diagnostics of the step."""
+
+    omega: np.ndarray          # rotation density per segment (n,) or (n, 3)
+    mu: np.ndarray             # point masses of mu_k at the nodes 0..n
+    phi: np.ndarray            # Phi at the nodes 1..n after the push-out (inf if far)
+    iterations: int
+    E_before: float
+    E_after: float
+    energy: float
+    breakdown: Breakdown | None = None
+
+
+def penetration(phi: np.ndarray) -> float:
+    """The penetration depth E (Ego): max depth of the nodes inside an obstacle."""
+    return float(max(0.0, -phi.min())) if phi.size else 0.0
+
+
+def metric_inverse(stem: Stem, model: Model, x: np.ndarray, power: float) -> np.ndarray:
+    """Apply W^{-power} per segment (W of (E33): c1 on twist, c2 on bend)."""
+    if stem.dim == 2:
+        return x * model.c2 ** -power
+    k = stem.k
+    along = np.sum(k * x, axis=-1, keepdims=True) * k
+    return along * model.c1 ** -power + (x - along) * model.c2 ** -power
+
+
+def constraint_rows(stem: Stem, model: Model, nodes: np.ndarray, cand: np.ndarray,
+                    normal: np.ndarray) -> np.ndarray:
+    """Whitened rows B (m, n) or (m, n, 3): B u is the displacement of P_j along n_j."""
+    mid = stem.midpoints(nodes)
+    lever = nodes[cand][:, None, :] - mid[None, :, :]
+    rows = cross(lever, normal[:, None, :])
+    rows = rows * (np.arange(stem.n)[None, :] < cand[:, None]).reshape(rows.shape[:2] + (1,) * (rows.ndim - 2))
+    scale = np.sqrt(stem.lengths) * np.exp(-0.5 * model.beta * stem.age)
+    if stem.dim == 2:
+        return rows * scale * model.c2 ** -0.5
+    return metric_inverse(stem, model, rows * scale[:, None], 0.5)
+
+
+def least_distance(gram: np.ndarray, h: np.ndarray) -> np.ndarray | None:
+    """Multipliers mu >= 0 of  min |u|^2/2  s.t.  B u >= h, given G = B B^T.
+
+    Lawson-Hanson: with G = R^T R, the program in z = R-coordinates is an LDP
+    whose solution comes from NNLS on [R; h^T] w ~ e_{m+1}; then
+    mu = w / (1 - h . w).  Returns None if the constraints are infeasible.
+    """
+    lam, vec = np.linalg.eigh(gram)
+    r = np.sqrt(np.clip(lam, 0.0, None))[:, None] * vec.T
+    e = np.vstack((r, h[None, :]))
+    f = np.zeros(len(e))
+    f[-1] = 1.0
+    w, _ = nnls(e, f)
+    denom = 1.0 - h @ w
+    if denom <= 1e-12:
+        return None
+    return w / denom
+
+
+def omega_from_mu(stem: Stem, model: Model, nodes: np.ndarray, mu: np.ndarray,
+                  normal: np.ndarray) -> np.ndarray:
+    """Formula (410) in O(n): omega_l = e^{-beta(t - s_l)} W^{-1} sum_{j>l} mu_j (P_j - M_l) x n_j.
+
+    ``mu`` and ``normal`` are given at the nodes 1..n; suffix sums of mu_j P_j x n_j
+    and of mu_j n_j give the sum for every l at once.
+    """
+    weighted_n = mu[:, None] * normal
+    s1 = np.cumsum(cross(nodes[1:], weighted_n)[::-1], axis=0)[::-1]
+    s2 = np.cumsum(weighted_n[::-1], axis=0)[::-1]
+    x = s1 - cross(stem.midpoints(nodes), s2)
+    x = x * (np.exp(-model.beta * stem.age) if stem.dim == 2 else np.exp(-model.beta * stem.age)[:, None])
+    return metric_inverse(stem, model, x, 1.0)
+
+
+def energy(stem: Stem, model: Model, omega: np.ndarray) -> float:
+    """Deformation energy (E3)/(E33) of omega, computed without e^{+beta(t-s)}."""
+    w = metric_inverse(stem, model, omega, -0.5) if stem.dim == 3 else omega * model.c2 ** 0.5
+    w2 = w ** 2 if stem.dim == 2 else np.sum(w ** 2, axis=-1)
+    return float(0.5 * np.sum(stem.lengths * np.exp(model.beta * stem.age) * w2))
+
+
+def cumulative_rotation(stem: Stem, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """int_0^s omega at each segment midpoint, and over the whole grown part (pig)."""
+    lengths = stem.lengths if stem.dim == 2 else stem.lengths[:, None]
+    c = np.cumsum(omega * lengths, axis=0)
+    return c - omega * lengths / 2, c[-1]
+
+
+def push_out(stem: Stem, field: DistanceField, model: Model, options: SolverOptions,
+             scheme: Scheme, dt: float, always: bool = False) -> PushOut:
+    """Apply the push-out operator to ``stem`` in place and return omega_k, mu_k, E."""
+    ds = options.ds
+    tol = options.pushout_tol * ds ** 2
+    margin = options.contact_margin * ds
+    mu_total = np.zeros(stem.n + 1)
+    omega_total = np.zeros_like(stem.k[:, 0]) if stem.dim == 2 else np.zeros_like(stem.k)
+    E_before = None
+    breakdown = None
+    iterations = 0
+    while True:
+        nodes = stem.nodes()
+        phi, normal, _ = field.query(nodes[1:], margin)
+        E = penetration(phi)
+        if E_before is None:
+            E_before = E
+        if E <= tol and not (always and iterations == 0):
+            break
+        if iterations == options.pushout_max_iter:
+            j = int(np.argmin(phi))
+            breakdown = Breakdown(
+                f"push-out did not reach E <= {tol:.3g} in {iterations} rounds (E = {E:.3g})",
+                j + 1, float(stem.start[j] + stem.h[j]), nodes[j + 1], float("nan"), E)
+            break
+        cand = np.flatnonzero(phi < margin)
+        if cand.size == 0:
+            break
+        iterations += 1
+        rows = constraint_rows(stem, model, nodes, cand + 1, normal[cand])
+        flat = rows.reshape(len(cand), -1)
+        gram = flat @ flat.T
+        mu = least_distance(gram, -phi[cand])
+        deepest = int(np.argmin(phi[cand]))
+        if mu is None:
+            breakdown = _diagnose(stem, nodes, cand, phi, gram, deepest,
+                                  "the constraint rows vanish: no rotation moves the penetrating node out (B)")
+            break
+        mu_nodes = np.zeros(stem.n)
+        mu_nodes[cand] = mu
+        omega = omega_from_mu(stem, model, nodes, mu_nodes, normal)
+        turn, turn_ext = cumulative_rotation(stem, omega_total + omega)
+        if rotation_norm(turn).max() > options.breakdown_rate * dt:
+            breakdown = _diagnose(
+                stem, nodes, cand, phi, gram, deepest,
+                f"the push-out needs a rotation of {rotation_norm(turn).max():.3g} rad, "
+                f"beyond breakdown_rate * dt = {options.breakdown_rate * dt:.3g}: no small push-out (B)")
+            break
+        step, step_ext = cumulative_rotation(stem, omega)
+        stem.k = scheme.apply(stem.k, step)
+        stem.k_ext = scheme.apply(stem.k_ext[None], step_ext[None])[0]
+        omega_total = omega_total + omega
+        mu_total[1:] += mu_nodes
+    return PushOut(omega_total, mu_total, phi, iterations, E_before, E, energy(stem, model, omega_total), breakdown)
+
+
+def _diagnose(stem, nodes, cand, phi, gram, deepest, message) -> Breakdown:
+    j = int(cand[deepest])
+    row_norm = float(np.sqrt(max(gram[deepest, deepest], 0.0)))
+    return Breakdown(f"{message}; deepest node s = {stem.start[j] + stem.h[j]:.4g} at depth {-phi[j]:.3g}, "
+                     f"row norm {row_norm:.3g}", j + 1, float(stem.start[j] + stem.h[j]),
+                     nodes[j + 1].copy(), row_norm, float(-phi[j]))

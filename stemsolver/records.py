@@ -1,0 +1,79 @@
+"""Plain-data records of a run: one per step, and a summary.
+
+Nothing here knows about Hydra, Rerun or pandas; the pipeline turns these into
+recordings and tables.  ``StepRecord.scalars()`` is the row of the per-step
+metrics table.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+STATUSES = ("completed", "breakdown", "failed", "interrupted")
+
+
+@dataclass
+class StepRecord:
+    """The state after step ``step`` (step 0 is the initial stem).
+
+    P: nodes of the grown part (n + 1, d); chi: indices of the nodes in the
+    contact set chi(t) (touching an obstacle after the push-out); mu: point
+    masses of mu_k at those nodes; omega: omega_k per segment; E_before,
+    E_after: penetration depth (Ego) before and after the push-out; energy:
+    the deformation energy (E3) of omega_k; k_drift: max | |k| - 1 |.
+    """
+
+    step: int
+    t: float
+    P: np.ndarray
+    chi: np.ndarray
+    mu: np.ndarray
+    omega: np.ndarray
+    E_before: float
+    E_after: float
+    omega_L2: float
+    omega_Linf: float
+    mu_mass: float
+    energy: float
+    pushout_iterations: int
+    k_drift: float
+    length: float
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def tip(self) -> np.ndarray:
+        return self.P[-1]
+
+    def scalars(self) -> dict[str, float]:
+        """The row of the per-step metrics table."""
+        row = {
+            "step": self.step, "t": self.t, "nodes": len(self.P),
+            "E_before": self.E_before, "E_after": self.E_after,
+            "omega_L2": self.omega_L2, "omega_Linf": self.omega_Linf,
+            "mu_mass": self.mu_mass, "energy": self.energy,
+            "pushout_iterations": self.pushout_iterations, "contacts": len(self.chi),
+            "k_drift": self.k_drift, "length": self.length,
+        }
+        row.update({f"tip_{c}": float(v) for c, v in zip("xyz", self.tip)})
+        row.update({f"seconds_{k}": v for k, v in self.seconds.items()})
+        return row
+
+
+@dataclass
+class RunSummary:
+    """How a run ended, with its counters and timings.
+
+    status: ``completed``, ``breakdown`` (no small push-out exists: t, location
+    and diagnostic in ``breakdown``), ``failed`` (``message`` says why) or
+    ``interrupted`` (set by the caller when it stops a run).
+    """
+
+    status: str
+    message: str
+    steps: int
+    t_end: float
+    effects: tuple[str, ...]
+    seconds: dict[str, float]
+    counters: dict[str, int]
+    breakdown: dict | None = None
