@@ -1,0 +1,14 @@
+# @package _global_
+# The paper's Simulation 2: a vine and two discs.  gamma = 7 curls around the
+# small disc; sweep the paper's three cases with  -m model.gamma=3,4,7
+defaults:
+  - override /scene: two_discs
+  - override /model: vine
+experiment: two_obstacles
+model:
+  beta: 2.0
+  kappa: 1.0
+  gamma: 7.0
+  delta0: 0.05
+solver:
+  T: 8.0

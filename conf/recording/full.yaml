@@ -1,0 +1,5 @@
+defaults:
+  - recording_schema
+  - _self_
+level: full
+every: 1

@@ -1,0 +1,5 @@
+defaults:
+  - recording_schema
+  - _self_
+level: "off"
+every: 1
