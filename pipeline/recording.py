@@ -1,0 +1,306 @@
+"""Stream a run into a Rerun recording (``recording.rrd``).
+
+Layout of the recording (entity paths), for a planar (2D) or spatial (3D) scene:
+
+``/world/obstacles/<i>``
+    The obstacles Omega, logged once as static: discs (balls) as ellipses
+    (ellipsoids), boxes as boxes, capsules as an outline (a capsule), a
+    half-plane (half-space) as a stretch of its boundary line (a large quad).
+``/world/stem``
+    The grown part P(t, [0, t]) as a line strip.
+``/world/contact``
+    The contact set chi(t) (nodes touching Omega after the push-out (pig)) as
+    points on the curve, of area proportional to their mass of mu_k.
+``/mu``
+    The measure mu_k of (410) along arc length: a bar chart over the nodes at
+    their arc lengths s_j, the point mass at the contact nodes and 0 elsewhere.
+``/series/<plot>/<name>``
+    One scalar time series per column of ``StepRecord.scalars()`` (E before
+    and after the push-out (Ego), ||omega||_L2 and _Linf (59), mu mass (mubo),
+    energy (E33), push-out iterations, |k| drift, length, tip, seconds per
+    phase), styled once with static ``SeriesLines``.
+
+All positions are logged in model coordinates.  Rerun's 2D views draw y
+downwards (image convention), so a planar scene gets a static mirror
+``Transform3D`` at ``/world`` and is seen with y up, as in the paper.
+
+Timelines: ``step`` (sequence) and ``t`` (model time, one unit of t logged as
+one second).  Streams of effects that did not run are absent: without
+``contact`` there is no contact set, no mu and no push-out series.  The run's
+config (flattened to dotted keys) and version are recording properties, the
+summary is added as a property by :meth:`RunRecording.close`; the default
+blueprint opens on the stem view beside the plots.
+
+Levels: ``full`` logs the series every step and the curve, contact set and mu
+every ``every``-th step (and always at the last step); ``series`` logs the
+series every step and the curve only at the last step.
+"""
+from __future__ import annotations
+
+import uuid
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from stemsolver import Box, Capsule, ConfigError, Disc, HalfPlane, RunSummary, Scene, StepRecord, Union
+
+APPLICATION_ID = "stemgrowth"
+LEVELS = ("full", "series")
+
+STEM_COLOR = (46, 160, 67)
+OBSTACLE_COLOR = (140, 110, 80)
+CONTACT_COLOR = (220, 50, 47)
+STEM_RADIUS = 0.015
+#: Line colours of the series of one plot, in the order of ``PLOTS``.
+SERIES_COLORS = ((38, 139, 210), (203, 75, 22), (133, 153, 0))
+
+#: Which plot each column of ``StepRecord.scalars()`` goes to (other columns get a plot of their own).
+PLOTS = {
+    "E_before": "penetration", "E_after": "penetration",
+    "seconds_regular": "seconds", "seconds_pushout": "seconds",
+    "omega_L2": "omega", "omega_Linf": "omega",
+    "nodes": "nodes",
+    "mu_mass": "mu_mass", "energy": "energy",
+    "pushout_iterations": "counts", "contacts": "counts",
+    "k_drift": "k_drift", "length": "length",
+    "tip_x": "tip", "tip_y": "tip", "tip_z": "tip",
+}
+#: Columns that only exist when the push-out ran.
+CONTACT_SERIES = frozenset({"E_before", "E_after", "omega_L2", "omega_Linf", "mu_mass", "energy",
+                            "pushout_iterations", "contacts", "seconds_pushout"})
+#: Columns that are the timelines, not series.
+INDEX = ("step", "t")
+
+
+def series_path(name: str) -> str:
+    """Entity path of the time series of the metrics column ``name``."""
+    return f"/series/{PLOTS.get(name, name)}/{name}"
+
+
+def series_color(name: str) -> tuple[int, int, int]:
+    """The colour of a series: distinct among the series sharing its plot."""
+    siblings = [other for other, plot in PLOTS.items() if plot == PLOTS.get(name, name)]
+    return SERIES_COLORS[siblings.index(name) % len(SERIES_COLORS) if name in siblings else 0]
+
+
+def flatten(config: dict, prefix: str = "") -> dict:
+    """A nested config as ``{dotted.key: value}`` with scalar or numeric-array values (None dropped)."""
+    flat = {}
+    for key, value in config.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(flatten(value, f"{name}."))
+        elif isinstance(value, (list, tuple)) and any(isinstance(v, (dict, list, tuple)) for v in value):
+            flat.update(flatten(dict(enumerate(value)), f"{name}."))
+        elif isinstance(value, (list, tuple)):
+            flat[name] = np.asarray(value, dtype=float) if value else str(list(value))
+        elif value is not None:
+            flat[name] = value
+    return flat
+
+
+def _quaternion_from_z(u: np.ndarray) -> list[float]:
+    """The unit quaternion (x, y, z, w) turning e3 into the unit vector u."""
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(z, u)
+    c = float(z @ u)
+    if np.linalg.norm(axis) < 1e-12:
+        return [1.0, 0.0, 0.0, 0.0] if c < 0 else [0.0, 0.0, 0.0, 1.0]
+    q = np.append(axis, 1.0 + c)
+    return (q / np.linalg.norm(q)).tolist()
+
+
+def _capsule_outline(a: np.ndarray, b: np.ndarray, r: float, samples: int = 32) -> np.ndarray:
+    """Closed outline of the planar capsule around [a, b]: two half circles joined by sides."""
+    u = (b - a) / np.linalg.norm(b - a)
+    angle = np.arctan2(u[1], u[0])
+    cap = np.linspace(-np.pi / 2, np.pi / 2, samples)
+    front = b + r * np.stack((np.cos(angle + cap), np.sin(angle + cap)), axis=1)
+    back = a + r * np.stack((np.cos(angle + np.pi + cap), np.sin(angle + np.pi + cap)), axis=1)
+    return np.vstack((front, back, front[:1]))
+
+
+def _half_plane_extent(scene: Scene) -> float:
+    """Half-length of the drawn piece of an unbounded boundary: a margin around the bounded shapes."""
+    corners = [np.abs(np.stack(o.bounds())) for o in scene.obstacles if np.all(np.isfinite(o.bounds()))]
+    reach = max([float(np.max(c)) for c in corners] + [scene.stem.arc_length()])
+    return reach + 1.0
+
+
+def obstacle_archetype(obstacle, extent: float):
+    """The Rerun archetype drawing one (non-union) obstacle of dimension 2 or 3."""
+    dim, color = obstacle.dim, OBSTACLE_COLOR
+    if isinstance(obstacle, Disc):
+        half = [[obstacle.radius] * dim]
+        if dim == 2:
+            return rr.Ellipses2D(centers=[obstacle.center], half_sizes=half, colors=color)
+        return rr.Ellipsoids3D(centers=[obstacle.center], half_sizes=half, colors=color, fill_mode="solid")
+    if isinstance(obstacle, Box):
+        if dim == 2:
+            return rr.Boxes2D(centers=[obstacle.center], half_sizes=[obstacle.half_size], colors=color)
+        return rr.Boxes3D(centers=[obstacle.center], half_sizes=[obstacle.half_size], colors=color, fill_mode="solid")
+    if isinstance(obstacle, Capsule):
+        a, b = np.asarray(obstacle.a, dtype=float), np.asarray(obstacle.b, dtype=float)
+        if dim == 2:
+            return rr.LineStrips2D([_capsule_outline(a, b, obstacle.radius)], colors=color)
+        length = float(np.linalg.norm(b - a))
+        return rr.Capsules3D(lengths=[length], radii=[obstacle.radius], translations=[a],
+                             quaternions=[_quaternion_from_z((b - a) / length)], colors=color, fill_mode="solid")
+    if isinstance(obstacle, HalfPlane):
+        p = np.asarray(obstacle.point, dtype=float)
+        n = np.asarray(obstacle.normal, dtype=float) / np.linalg.norm(obstacle.normal)
+        if dim == 2:
+            tangent = np.array([-n[1], n[0]])
+            return rr.LineStrips2D([[p - extent * tangent, p + extent * tangent]], colors=color)
+        e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(n, e1)
+        quad = p + extent * np.array([e1 + e2, e1 - e2, -e1 - e2, -e1 + e2])
+        return rr.Mesh3D(vertex_positions=quad, triangle_indices=[[0, 1, 2], [0, 2, 3]], albedo_factor=color)
+    raise TypeError(f"no drawing for obstacle {type(obstacle).__name__}")
+
+
+def _obstacle_entities(obstacle, path: str, extent: float):
+    """(entity path, archetype) pairs of an obstacle; a union is drawn part by part."""
+    if isinstance(obstacle, Union):
+        for j, part in enumerate(obstacle.parts):
+            yield from _obstacle_entities(part, f"{path}/{j}", extent)
+    else:
+        yield path, obstacle_archetype(obstacle, extent)
+
+
+def arc_lengths(P: np.ndarray) -> np.ndarray:
+    """Arc length s_i of every node of the polygon P."""
+    return np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))))
+
+
+def contact_radii(mu: np.ndarray) -> np.ndarray:
+    """Point radii for the contact set: area proportional to the mass of mu_k (plus a visible floor)."""
+    return 0.02 + 0.1 * np.sqrt(np.maximum(mu, 0.0))
+
+
+def plots(effects: tuple[str, ...], dim: int) -> list[str]:
+    """The plots (``/series/<plot>``) a run with these effects fills, in display order."""
+    names = [name for name in PLOTS if "contact" in effects or name not in CONTACT_SERIES]
+    if dim == 2:
+        names.remove("tip_z")
+    return list(dict.fromkeys(PLOTS[name] for name in names))
+
+
+def blueprint(effects: tuple[str, ...], dim: int) -> rrb.Blueprint:
+    """The stem view (with mu below it when contact ran) beside a grid of the time series."""
+    view = rrb.Spatial2DView if dim == 2 else rrb.Spatial3DView
+    left = [view(origin="/world", name="stem")]
+    if "contact" in effects:
+        left.append(rrb.BarChartView(origin="/mu", name="mu along arc length"))
+    series = [rrb.TimeSeriesView(origin=f"/series/{plot}", name=plot) for plot in plots(effects, dim)]
+    return rrb.Blueprint(
+        rrb.Horizontal(rrb.Vertical(*left, row_shares=[3, 1][:len(left)]), rrb.Grid(*series, grid_columns=2),
+                       column_shares=[1, 1]),
+        rrb.TimePanel(timeline="step", play_state="following", state="collapsed"), collapse_panels=True)
+
+
+class RunRecording:
+    """A run's Rerun recording, written to ``path`` as the solver streams its steps.
+
+    Parameters
+    ----------
+    path
+        The ``.rrd`` file to write.
+    scene
+        The scene: its dimension and obstacles (logged once, static).
+    effects
+        The effects that ran (``RunSummary.effects``); contact streams only with ``contact``.
+    config
+        The run's config (nested dict), stored as recording properties.
+    version
+        The package version, stored as a recording property.
+    level
+        ``full`` or ``series`` (see the module docstring).
+    every
+        With ``full``, log the curve, contact set and mu every ``every``-th step.
+    """
+
+    def __init__(self, path: Path, *, scene: Scene, effects: tuple[str, ...], config: dict,
+                 version: str, level: str = "full", every: int = 1):
+        if level not in LEVELS:
+            raise ConfigError("recording.level", f"unknown level {level!r}", f"choose one of {', '.join(LEVELS)} or off")
+        if every < 1:
+            raise ConfigError("recording.every", f"{every} < 1", "log the curve at least every step (every >= 1)")
+        self.path, self.level, self.every = Path(path), level, int(every)
+        self.effects, self.dim = tuple(effects), scene.dim
+        self.contact = "contact" in self.effects
+        self.stream = rr.RecordingStream(application_id=APPLICATION_ID, recording_id=str(uuid.uuid4()))
+        self.stream.save(self.path, default_blueprint=blueprint(self.effects, self.dim))
+        self.stream.send_recording_name(str(config.get("experiment", self.path.stem)))
+        if config:
+            self.stream.send_property("config", rr.AnyValues(**flatten(config)))
+        self.stream.send_property("version", rr.AnyValues(version=version))
+        if self.dim == 2:
+            self.stream.log("/world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+        extent = _half_plane_extent(scene)
+        for i, obstacle in enumerate(scene.obstacles):
+            for entity, archetype in _obstacle_entities(obstacle, f"/world/obstacles/{i}", extent):
+                self.stream.log(entity, archetype, static=True)
+        self._styled: set[str] = set()
+        self._last: StepRecord | None = None
+        self._last_drawn = -1
+        self._closed = False
+
+    def _set_time(self, record: StepRecord) -> None:
+        self.stream.set_time("step", sequence=record.step)
+        self.stream.set_time("t", duration=record.t)
+
+    def _log_series(self, record: StepRecord) -> None:
+        for name, value in record.scalars().items():
+            if name in INDEX or (not self.contact and name in CONTACT_SERIES):
+                continue
+            path = series_path(name)
+            if name not in self._styled:
+                self.stream.log(path, rr.SeriesLines(names=name, colors=series_color(name)), static=True)
+                self._styled.add(name)
+            self.stream.log(path, rr.Scalars(value))
+
+    def _log_shape(self, record: StepRecord) -> None:
+        strips = rr.LineStrips2D if self.dim == 2 else rr.LineStrips3D
+        points = rr.Points2D if self.dim == 2 else rr.Points3D
+        self.stream.log("/world/stem", strips([record.P], radii=STEM_RADIUS, colors=STEM_COLOR))
+        if self.contact:
+            self.stream.log("/world/contact", points(record.P[record.chi], radii=contact_radii(record.mu),
+                                                     colors=CONTACT_COLOR))
+            s = arc_lengths(record.P)
+            masses = np.zeros(len(s))
+            masses[record.chi] = record.mu
+            self.stream.log("/mu", rr.BarChart(masses, abscissa=s, widths=np.full(len(s), s[-1] / (len(s) - 1)),
+                                               color=CONTACT_COLOR))
+        self._last_drawn = record.step
+
+    def log_step(self, record: StepRecord) -> None:
+        """Log one step: its series always, its curve when the level and ``every`` ask for it."""
+        if self._closed:
+            raise RuntimeError(f"{self.path} is closed")
+        self._set_time(record)
+        self._log_series(record)
+        if self.level == "full" and record.step % self.every == 0:
+            self._log_shape(record)
+        self._last = record
+
+    def close(self, summary: RunSummary) -> None:
+        """Log the last step's curve if it was skipped, the summary, then flush and finish the file.
+
+        Idempotent: later calls do nothing.  After it the file has its footer
+        (``rerun rrd verify`` passes) and can be read back.
+        """
+        if self._closed:
+            return
+        if self._last is not None and self._last_drawn != self._last.step:
+            self._set_time(self._last)
+            self._log_shape(self._last)
+        self.stream.send_property("summary", rr.AnyValues(
+            status=summary.status, message=summary.message, steps=summary.steps, t_end=summary.t_end,
+            effects=", ".join(summary.effects)))
+        self.stream.flush()
+        self.stream.disconnect()
+        self._closed = True
