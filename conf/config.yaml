@@ -9,9 +9,17 @@ defaults:
   - _self_
 
 experiment: default
-output_dir: ${hydra:runtime.output_dir}
+output_dir: ${hydra:runtime.output_dir}   # the compose API has no run dir: tests set it
 progress: null          # null: a bar on a terminal only; true/false to force
 
 hydra:
   job:
     name: pipeline
+  run:
+    dir: outputs/${experiment}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/${experiment}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  callbacks:
+    aggregate:         # runs.parquet / runs.csv in the sweep dir at the end of a -m sweep
+      _target_: pipeline.callbacks.AggregateSweep

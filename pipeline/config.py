@@ -10,10 +10,13 @@ solver objects, with one-line errors that name the field.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
+
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
 @dataclass
@@ -113,3 +116,9 @@ def register() -> None:
     cs.store(group="model", name="model_schema", node=ModelConf)
     cs.store(group="solver", name="solver_schema", node=SolverConf)
     cs.store(group="recording", name="recording_schema", node=RecordingConf)
+
+
+def experiment_names(conf_dir: Path = CONF_DIR) -> list[str]:
+    """The names ``+experiment=NAME`` accepts: ``conf/experiment/**/*.yaml``, subfolders as ``sub/name``."""
+    root = conf_dir / "experiment"
+    return sorted(p.relative_to(root).with_suffix("").as_posix() for p in root.rglob("*.yaml"))

@@ -1,0 +1,71 @@
+"""One experiment in-process (compose API + run_experiment): determinism and faults mid-run."""
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+
+import pipeline.app
+from pipeline.app import run_experiment
+from pipeline.compare import ignored
+from pipeline.tables import read_json, read_table
+from stemsolver import Simulation
+
+COARSE = ["+experiment=two_obstacles", "solver.ds=0.02", "solver.T=3", "recording=off"]
+
+
+def untimed(table: pd.DataFrame) -> pd.DataFrame:
+    return table[[c for c in table.columns if not ignored(c)]]
+
+
+def same_row(a: dict, b: dict) -> bool:
+    """Equal summary rows, NaN equal to NaN (as JSON text)."""
+    return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
+def test_the_same_config_twice_gives_identical_tables(compose_experiment, tmp_path):
+    rows = [run_experiment(compose_experiment(COARSE, tmp_path / run), COARSE) for run in "ab"]
+    a, b = (read_table(tmp_path / run / "metrics.parquet") for run in "ab")
+    assert a["contacts"].max() > 0, "the comparison must cover steps with contact"
+    pd.testing.assert_frame_equal(untimed(a), untimed(b), check_exact=True)
+    assert same_row(*({k: v for k, v in row.items() if not ignored(k)} for row in rows))
+
+
+def test_the_default_config_runs_a_free_stem(compose_experiment, tmp_path):
+    row = run_experiment(compose_experiment(["solver.ds=0.05", "recording=off"], tmp_path), [])
+    assert row["status"] == "completed" and row["effects"] == "gravity" and row["experiment"] == "default"
+    assert same_row(read_json(tmp_path / "summary.json"), row)
+
+
+@pytest.fixture
+def crash_after(monkeypatch):
+    """Make the solver raise after ``n`` steps."""
+    def arm(n: int) -> None:
+        steps = Simulation.steps
+
+        def failing(self):
+            for record in steps(self):
+                if record.step == n:
+                    raise FloatingPointError("injected fault")
+                yield record
+
+        monkeypatch.setattr(pipeline.app.Simulation, "steps", failing)
+
+    return arm
+
+
+def test_a_crash_mid_run_writes_the_partial_tables_and_a_failed_summary(compose_experiment, crash_after,
+                                                                        verify_recording, tmp_path):
+    crash_after(7)
+    overrides = ["+experiment=two_obstacles", "solver.ds=0.05"]
+    row = run_experiment(compose_experiment(overrides, tmp_path), overrides)
+    assert row["status"] == "failed"
+    assert row["message"].startswith("FloatingPointError: injected fault after step 6")
+    assert row["steps"] == 6
+    metrics = read_table(tmp_path / "metrics.csv")
+    assert list(metrics["step"]) == list(range(7))
+    assert row["final_tip_y"] == metrics["tip_y"].iloc[-1]
+    assert row["effects"] == "clinging,contact,gravity" and row["seconds_pushout"] > 0
+    assert same_row(read_json(tmp_path / "summary.json"), row)
+    verify_recording(tmp_path / "recording.rrd")

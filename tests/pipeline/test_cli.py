@@ -1,0 +1,165 @@
+"""``python -m pipeline`` end to end, as a user runs it: files written, bad input, Ctrl-C, sweeps.
+
+Each start of the command costs about a second, so the runs of a test module
+are started together and awaited together.
+"""
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline import aggregate
+from pipeline.tables import read_json, read_table
+
+COARSE = ("solver.ds=0.02",)
+EXPERIMENTS = ("free_stem", "simulation1_left", "simulation1_right", "two_obstacles")
+
+
+def wait(proc: subprocess.Popen, timeout: float = 300) -> tuple[int, str, str]:
+    out, err = proc.communicate(timeout=timeout)
+    return proc.returncode, out, err
+
+
+@pytest.fixture(scope="module")
+def runs(start_cli, tmp_path_factory):
+    """Each base experiment run once through ``python -m pipeline`` into its own run dir."""
+    root = tmp_path_factory.mktemp("runs")
+    procs = {name: start_cli("pipeline", f"+experiment={name}", *COARSE, f"hydra.run.dir={root / name}", cwd=root)
+             for name in EXPERIMENTS}
+    return {name: (root / name, *wait(proc)) for name, proc in procs.items()}
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_a_run_writes_its_files(runs, name):
+    run, code, out, err = runs[name]
+    assert code == 0, err
+    for file in ("recording.rrd", "metrics.parquet", "metrics.csv", "summary.json", ".hydra/config.yaml",
+                 ".hydra/overrides.yaml", "pipeline.log"):
+        assert (run / file).is_file(), file
+    assert not list(run.glob(".*.tmp")), "a temporary table was left behind"
+    metrics, summary = read_table(run / "metrics.parquet"), read_json(run / "summary.json")
+    pd.testing.assert_frame_equal(read_table(run / "metrics.csv"), metrics, check_exact=True)
+    assert summary["experiment"] == name and summary["status"] == "completed"
+    assert summary["overrides"] == f"+experiment={name} solver.ds=0.02" and summary["solver.ds"] == 0.02
+    assert list(metrics["step"]) == list(range(summary["steps"] + 1))
+    assert metrics["t"].iloc[-1] == pytest.approx(summary["solver.T"]) == summary["t_end"]
+    last = metrics.iloc[-1]
+    assert (summary["final_tip_x"], summary["final_tip_y"], summary["final_length"]) == \
+        (last["tip_x"], last["tip_y"], last["length"])
+    # the summary names the effects that ran and times each phase
+    effects = set(summary["effects"].split(","))
+    assert ("contact" in effects) == (name != "free_stem") and "gravity" in effects
+    assert ("clinging" in effects) == (name == "two_obstacles")
+    assert summary["seconds_total"] >= summary["seconds_regular"] + summary["seconds_pushout"] > 0
+    if name == "free_stem":
+        assert summary["distance_evaluations"] == 0 and summary["qp_solves"] == 0
+        assert summary["max_mu_mass"] == 0 and "winding_0" not in summary
+
+
+def test_the_summary_extremes_are_those_of_the_metrics_table(runs):
+    from pipeline.summary import EXTREMES
+
+    run = runs["two_obstacles"][0]
+    metrics, summary = read_table(run / "metrics.parquet"), read_json(run / "summary.json")
+    for column, (source, how) in EXTREMES.items():
+        assert summary[column] == getattr(metrics[source], how)(), column
+    assert summary["max_E_after"] < summary["max_E_before"]
+
+
+def test_a_recording_is_readable(runs, verify_recording):
+    verify_recording(runs["two_obstacles"][0] / "recording.rrd")
+
+
+BAD_INPUT = {  # case: (overrides, the field the message must name, a domain check of pipeline.build?)
+    "negative radius": (("+experiment=two_obstacles", "scene.obstacles.0.radius=-0.5"), "scene.obstacles[0].radius", True),
+    "ds = 0": (("solver.ds=0",), "solver.ds", True),
+    "ds < 0": (("solver.ds=-0.01",), "solver.ds", True),
+    "stem inside an obstacle": (("+experiment=two_obstacles", "scene.obstacles.0.center=[0.0,0.35]",
+                                 "scene.obstacles.0.radius=0.3"), "scene.obstacles[0]", True),
+    "obstacle contains the root": (("+experiment=two_obstacles", "scene.obstacles.0.center=[0.0,0.2]"),
+                                   "scene.obstacles[0]", True),
+    "NaN value": (("model.beta=nan",), "model.beta", True),
+    "unknown experiment": (("+experiment=no_such_study",), "experiment", False),
+    "unknown key": (("model.stiffness=1",), "model.stiffness", False),
+    "wrong type": (("solver.ds=fine",), "solver.ds", False),
+}
+
+
+@pytest.fixture(scope="module")
+def bad_runs(start_cli, tmp_path_factory):
+    root = tmp_path_factory.mktemp("bad")
+    procs = {case: start_cli("pipeline", *args, f"hydra.run.dir={root / str(i)}", cwd=root)
+             for i, (case, (args, _, _)) in enumerate(BAD_INPUT.items())}
+    return {case: (root / str(i), *wait(proc)) for i, (case, proc) in enumerate(procs.items())}
+
+
+@pytest.mark.parametrize("case", BAD_INPUT)
+def test_bad_input_exits_with_one_line_naming_the_field(bad_runs, case):
+    run, code, out, err = bad_runs[case]
+    _, field, domain = BAD_INPUT[case]
+    assert code != 0
+    assert "Traceback" not in err
+    first = err.strip().splitlines()[0]
+    assert field in first, err
+    if domain:  # our own check: exactly one line, and a summary that reads as failed, no tables
+        assert len(err.strip().splitlines()) == 1, err
+        assert read_json(run / "summary.json")["status"] == "failed"
+        assert not (run / "metrics.parquet").exists() and not (run / "recording.rrd").exists()
+    else:  # Hydra's own message, at composition: no run at all
+        assert not (run / "summary.json").exists()
+    if case == "unknown experiment":
+        assert all(name in first for name in EXPERIMENTS)
+
+
+def test_ctrl_c_leaves_partial_tables_a_readable_recording_and_an_interrupted_summary(start_cli, verify_recording,
+                                                                                      tmp_path):
+    run = tmp_path / "run"
+    proc = start_cli("pipeline", "+experiment=two_obstacles", "solver.ds=0.005", f"hydra.run.dir={run}", cwd=tmp_path)
+    for line in proc.stdout:  # Hydra logs to stdout; the run announces itself before step 0
+        if "steps, effects" in line:
+            break
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    code, _, err = wait(proc)
+    assert code == 130
+    summary = read_json(run / "summary.json")
+    assert summary["status"] == "interrupted" and "KeyboardInterrupt" in summary["message"]
+    assert err.strip().splitlines() == [f"interrupted: {summary['message']}"]
+    metrics = read_table(run / "metrics.parquet")
+    assert 0 < summary["steps"] < 1580 and len(metrics) == summary["steps"] + 1
+    verify_recording(run / "recording.rrd")
+
+
+def test_a_sweep_in_parallel_keeps_a_failed_job_as_a_row(start_cli, tmp_path):
+    sweep = tmp_path / "sweep"
+    code, out, err = wait(start_cli("pipeline", "-m", "hydra/launcher=joblib", "+experiment=free_stem",
+                                    "solver.T=3,0.1", "solver.ds=0.05", "recording=off",
+                                    f"hydra.sweep.dir={sweep}", cwd=tmp_path))
+    assert code == 0, err
+    table = read_table(sweep / "runs.parquet")  # written by the callback at the end of the sweep
+    assert list(table["run"]) == ["0", "1"]
+    assert list(table["solver.T"]) == [3.0, 0.1]
+    assert list(table["status"]) == ["completed", "failed"]
+    assert "solver.T" in table["message"].iloc[1]
+    assert table["steps"].iloc[0] == read_table(sweep / "0" / "metrics.parquet")["step"].iloc[-1]
+    assert aggregate.main([str(sweep)]) == 0  # the command gives the same table
+    pd.testing.assert_frame_equal(read_table(sweep / "runs.parquet"), table)
+
+
+@pytest.mark.slow
+def test_a_sweep_with_submitit_local(start_cli, tmp_path):
+    sweep = tmp_path / "sweep"
+    code, out, err = wait(start_cli("pipeline", "-m", "hydra/launcher=submitit_local", "+experiment=free_stem",
+                                    "model.kappa=0.5,1", "solver.ds=0.05", "recording=off",
+                                    f"hydra.sweep.dir={sweep}", cwd=tmp_path))
+    assert code == 0, err
+    table = read_table(sweep / "runs.csv")
+    assert list(table["status"]) == ["completed", "completed"]
+    assert list(table["model.kappa"]) == [0.5, 1.0]
+    # a stronger response to gravity lifts the tilted stem more
+    assert np.diff(table["final_tip_y"].to_numpy())[0] > 0

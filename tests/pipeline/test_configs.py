@@ -1,0 +1,34 @@
+"""Every experiment config composes against the schema and builds into solver objects."""
+from __future__ import annotations
+
+import pytest
+
+from pipeline.build import build
+from pipeline.config import CONF_DIR, experiment_names
+from stemsolver import Simulation
+
+BASE = ("free_stem", "simulation1_left", "simulation1_right", "two_obstacles")
+
+
+def test_the_four_base_experiments_are_found():
+    assert set(BASE) <= set(experiment_names())
+
+
+def test_experiments_in_subfolders_are_named_by_their_path(tmp_path):
+    (tmp_path / "experiment" / "hard").mkdir(parents=True)
+    for name in ("experiment/a.yaml", "experiment/hard/b.yaml"):
+        (tmp_path / name).write_text("# @package _global_\n")
+    assert experiment_names(tmp_path) == ["a", "hard/b"]
+
+
+@pytest.mark.parametrize("name", [None, *experiment_names()])
+def test_experiment_composes_and_builds(name, compose_experiment, tmp_path):
+    overrides = [] if name is None else [f"+experiment={name}"]
+    cfg = compose_experiment(overrides, tmp_path)
+    if name is not None:
+        text = (CONF_DIR / "experiment" / f"{name}.yaml").read_text()
+        assert text.startswith("# @package _global_"), "an experiment must be global to override the groups"
+    scene, model, options = build(cfg)
+    sim = Simulation(scene, model, options)
+    assert sim.n_steps > 0
+    assert ("contact" in sim.effects) == bool(scene.obstacles)
