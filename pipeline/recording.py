@@ -18,7 +18,8 @@ Layout of the recording (entity paths), for a planar (2D) or spatial (3D) scene:
     One scalar time series per column of ``StepRecord.scalars()`` (E before
     and after the push-out (Ego), ||omega||_L2 and _Linf (59), mu mass (mubo),
     energy (E33), push-out iterations, |k| drift, length, tip, seconds per
-    phase), styled once with static ``SeriesLines``.
+    phase), styled once with static ``SeriesLines``; buffered and sent as
+    columns every ``SERIES_BATCH`` steps and at :meth:`RunRecording.close`.
 
 All positions are logged in model coordinates.  Rerun's 2D views draw y
 downwards (image convention), so a planar scene gets a static mirror
@@ -72,6 +73,8 @@ CONTACT_SERIES = frozenset({"E_before", "E_after", "omega_L2", "omega_Linf", "mu
                             "pushout_iterations", "contacts", "seconds_pushout"})
 #: Columns that are the timelines, not series.
 INDEX = ("step", "t")
+#: Steps of series buffered before they are sent as columns (a run killed without ``close`` loses at most these).
+SERIES_BATCH = 100
 
 
 def series_path(name: str) -> str:
@@ -245,6 +248,7 @@ class RunRecording:
             for entity, archetype in _obstacle_entities(obstacle, f"/world/obstacles/{i}", extent):
                 self.stream.log(entity, archetype, static=True)
         self._styled: set[str] = set()
+        self._rows: list[dict[str, float]] = []
         self._last: StepRecord | None = None
         self._last_drawn = -1
         self._closed = False
@@ -253,15 +257,21 @@ class RunRecording:
         self.stream.set_time("step", sequence=record.step)
         self.stream.set_time("t", duration=record.t)
 
-    def _log_series(self, record: StepRecord) -> None:
-        for name, value in record.scalars().items():
-            if name in INDEX or (not self.contact and name in CONTACT_SERIES):
-                continue
+    def _send_series(self) -> None:
+        """Send the buffered rows of the series as columns, one ``send_columns`` per series."""
+        names = dict.fromkeys(name for row in self._rows for name in row
+                              if name not in INDEX and (self.contact or name not in CONTACT_SERIES))
+        for name in names:
+            rows = [row for row in self._rows if name in row]
             path = series_path(name)
             if name not in self._styled:
                 self.stream.log(path, rr.SeriesLines(names=name, colors=series_color(name)), static=True)
                 self._styled.add(name)
-            self.stream.log(path, rr.Scalars(value))
+            self.stream.send_columns(
+                path, indexes=[rr.TimeColumn("step", sequence=[row["step"] for row in rows]),
+                               rr.TimeColumn("t", duration=[row["t"] for row in rows])],
+                columns=rr.Scalars.columns(scalars=[row[name] for row in rows]))
+        self._rows.clear()
 
     def _log_shape(self, record: StepRecord) -> None:
         strips = rr.LineStrips2D if self.dim == 2 else rr.LineStrips3D
@@ -270,8 +280,8 @@ class RunRecording:
         if self.contact:
             self.stream.log("/world/contact", points(record.P[record.chi], radii=contact_radii(record.mu),
                                                      colors=CONTACT_COLOR))
-            s = arc_lengths(record.P)
-            masses = np.zeros(len(s))
+            s = arc_lengths(record.P).astype(np.float32)
+            masses = np.zeros(len(s), dtype=np.float32)
             masses[record.chi] = record.mu
             self.stream.log("/mu", rr.BarChart(masses, abscissa=s, widths=np.full(len(s), s[-1] / (len(s) - 1)),
                                                color=CONTACT_COLOR))
@@ -281,9 +291,11 @@ class RunRecording:
         """Log one step: its series always, its curve when the level and ``every`` ask for it."""
         if self._closed:
             raise RuntimeError(f"{self.path} is closed")
-        self._set_time(record)
-        self._log_series(record)
+        self._rows.append(record.scalars())
+        if len(self._rows) >= SERIES_BATCH:
+            self._send_series()
         if self.level == "full" and record.step % self.every == 0:
+            self._set_time(record)
             self._log_shape(record)
         self._last = record
 
@@ -295,6 +307,7 @@ class RunRecording:
         """
         if self._closed:
             return
+        self._send_series()
         if self._last is not None and self._last_drawn != self._last.step:
             self._set_time(self._last)
             self._log_shape(self._last)

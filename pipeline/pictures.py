@@ -1,0 +1,191 @@
+"""Pictures of the paper's simulations, taken in the real Rerun viewer from their recordings.
+
+Usage::
+
+    python -m pipeline.pictures [--out docs/images] [--recordings DIR] [NAME ...]
+
+For each picture (Simulation 1 left and right, Simulation 2 with gamma = 7, 4
+and 3) the experiment's config is composed from ``conf/`` with Hydra's compose
+API, the solver is run directly at ds = 0.01 (T = 4 for Simulation 1, T = 8 for
+Simulation 2) into a :class:`~pipeline.recording.RunRecording`, and the viewer
+renders the recording headless with a software Vulkan driver::
+
+    rerun --headless --renderer vulkan --screenshot-to NAME.png --window-size 1280x800 NAME.rrd
+
+The driver is Debian's ``mesa-vulkan-drivers`` (lavapipe); without it the
+command stops with a hint saying how to install it.
+"""
+from __future__ import annotations
+
+import argparse
+import glob
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from importlib.metadata import version
+from pathlib import Path
+
+import numpy as np
+from hydra import compose, initialize_config_dir
+from matplotlib.image import imread
+from omegaconf import OmegaConf
+
+from stemsolver import Simulation
+
+from .build import build
+from .config import register
+from .recording import STEM_COLOR, RunRecording
+
+ROOT = Path(__file__).resolve().parent.parent
+CONF_DIR = ROOT / "conf"
+IMAGES = ROOT / "docs" / "images"
+WINDOW = "1280x800"
+SCREENSHOT_TIMEOUT = 120.0
+#: A picture shows the final state: level ``series`` keeps the recording small enough for the
+#: headless viewer to load it before it takes the screenshot.
+PICTURE_LEVEL = "series"
+VULKAN_ICDS = "/usr/share/vulkan/icd.d/lvp_icd*.json"
+ATTEMPTS = 3
+#: A picture shows the stem when at least this many pixels have its colour (a 1280x800 window is
+#: saved as 2560x1600 pixels; a frame without the stem has none).
+MIN_STEM_PIXELS = 500
+COLOR_TOLERANCE = 60
+DRIVER_HINT = ("no software Vulkan driver (lavapipe) found; install it with "
+               "`apt-get update && apt-get install -y mesa-vulkan-drivers`")
+
+
+@dataclass(frozen=True)
+class Picture:
+    """One picture: an experiment config and the overrides that make the paper's case."""
+
+    name: str
+    experiment: str
+    overrides: tuple[str, ...]
+
+
+PICTURES = (
+    Picture("simulation1_left", "simulation1_left", ("solver.ds=0.01", "solver.T=4")),
+    Picture("simulation1_right", "simulation1_right", ("solver.ds=0.01", "solver.T=4")),
+    Picture("simulation2_gamma7", "two_obstacles", ("solver.ds=0.01", "solver.T=8", "model.gamma=7")),
+    Picture("simulation2_gamma4", "two_obstacles", ("solver.ds=0.01", "solver.T=8", "model.gamma=4")),
+    Picture("simulation2_gamma3", "two_obstacles", ("solver.ds=0.01", "solver.T=8", "model.gamma=3")),
+)
+
+
+class PictureError(Exception):
+    """The viewer could not take a picture: the message is one line saying why."""
+
+
+def vulkan_driver() -> str | None:
+    """The installed lavapipe ICD file, or None when the software Vulkan driver is missing."""
+    found = sorted(glob.glob(VULKAN_ICDS))
+    return found[0] if found else None
+
+
+def rerun_command() -> str:
+    """The ``rerun`` CLI of this environment (next to the interpreter), else the one on PATH."""
+    beside = Path(sys.executable).parent / "rerun"
+    found = str(beside) if beside.exists() else shutil.which("rerun")
+    if found is None:
+        raise PictureError("the `rerun` command is not installed (it comes with rerun-sdk)")
+    return found
+
+
+def stem_pixels(png: Path) -> int:
+    """How many pixels of the picture have the stem's colour (within ``COLOR_TOLERANCE``, L1 in 0-255)."""
+    rgb = np.rint(imread(png)[..., :3] * 255)
+    return int(np.count_nonzero(np.abs(rgb - np.array(STEM_COLOR)).sum(axis=-1) < COLOR_TOLERANCE))
+
+
+def render(recording: Path, png: Path, *, window: str = WINDOW, timeout: float = SCREENSHOT_TIMEOUT) -> Path:
+    """One run of the headless viewer: load ``recording`` and save the window as ``png``.
+
+    The viewer runs in its own process group, stopped as a whole on timeout.
+    """
+    if vulkan_driver() is None:
+        raise PictureError(DRIVER_HINT)
+    png.unlink(missing_ok=True)
+    command = [rerun_command(), "--headless", "--renderer", "vulkan", "--screenshot-to", str(png),
+               "--window-size", window, str(recording)]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               start_new_session=True, env={**os.environ, "CI": "1"})
+    try:
+        output, _ = process.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.communicate()
+        raise PictureError(f"the viewer took more than {timeout:.0f} s on {recording}") from None
+    if process.returncode != 0 or not png.is_file():
+        last = next((line for line in reversed(output.splitlines()) if line.strip()), "no output")
+        raise PictureError(f"the viewer failed on {recording} (exit {process.returncode}): {last}")
+    return png
+
+
+def screenshot(recording: Path, png: Path, *, attempts: int = ATTEMPTS, **options) -> Path:
+    """Render ``recording`` until the picture shows the stem.
+
+    The viewer takes its screenshot after a fixed start-up, not when the data
+    has arrived: on a busy machine a frame can come out before the stem is
+    drawn, so a picture without the stem's colour is taken again.
+    """
+    for _ in range(attempts):
+        if stem_pixels(render(recording, png, **options)) >= MIN_STEM_PIXELS:
+            return png
+    raise PictureError(f"the viewer did not draw the stem of {recording} in {attempts} attempts "
+                       "(it shoots before the data has loaded: retry on a less busy machine)")
+
+
+def record(picture: Picture, path: Path) -> str:
+    """Run the picture's experiment straight through the solver into a recording; returns its status."""
+    overrides = [f"+experiment={picture.experiment}", f"output_dir={path.parent}", *picture.overrides]
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=overrides)
+    scene, model, options = build(cfg)
+    sim = Simulation(scene, model, options)
+    config = OmegaConf.to_container(cfg, resolve=True)
+    config["experiment"] = picture.name
+    recording = RunRecording(path, scene=scene, effects=tuple(sorted(sim.effects)), config=config,
+                             version=version("stemgrowth"), level=PICTURE_LEVEL)
+    for step in sim.steps():
+        recording.log_step(step)
+    recording.close(sim.summary)
+    return sim.summary.status
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m pipeline.pictures", description=__doc__.splitlines()[0])
+    parser.add_argument("names", nargs="*", metavar="NAME", help=f"pictures to make (default: all of {', '.join(p.name for p in PICTURES)})")
+    parser.add_argument("--out", type=Path, default=IMAGES, help="where the PNGs go (default: docs/images)")
+    parser.add_argument("--recordings", type=Path, default=None,
+                        help="keep the recordings in this directory (default: a temporary one)")
+    args = parser.parse_args(argv)
+    unknown = sorted(set(args.names) - {p.name for p in PICTURES})
+    if unknown:
+        parser.error(f"unknown pictures {unknown}; choose from {', '.join(p.name for p in PICTURES)}")
+    if vulkan_driver() is None:
+        print(f"pictures: {DRIVER_HINT}", file=sys.stderr)
+        return 2
+    register()
+    chosen = [p for p in PICTURES if not args.names or p.name in args.names]
+    args.out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as scratch:
+        folder = args.recordings or Path(scratch)
+        folder.mkdir(parents=True, exist_ok=True)
+        for picture in chosen:
+            rrd = folder / f"{picture.name}.rrd"
+            status = record(picture, rrd)
+            try:
+                png = screenshot(rrd, args.out / f"{picture.name}.png")
+            except PictureError as error:
+                print(f"pictures: {error}", file=sys.stderr)
+                return 1
+            print(f"{picture.name}: run {status}, picture {png}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
