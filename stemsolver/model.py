@@ -20,6 +20,7 @@ from .initial import CurveStem, StraightStem
 from .obstacles import Obstacle
 
 EFFECTS = ("gravity", "clinging", "elongation", "contact")
+BOUNDARY_TOL = 1e-12  # an initial stem this deep in an obstacle touches it: rounding of a boundary point
 
 
 @dataclass(frozen=True)
@@ -102,7 +103,7 @@ class Scene:
             if obstacle.sdist(origin)[0][0] <= 0:
                 raise ConfigError(where, "its closure contains the root P(t,0) = 0", "move it away from the origin")
             phi = obstacle.sdist(samples)[0]
-            if phi.min() < 0:
+            if phi.min() < -BOUNDARY_TOL:
                 j = int(np.argmin(phi))
                 raise ConfigError(
                     where, f"the initial stem enters it (depth {-phi[j]:.3g} at {np.round(samples[j], 4).tolist()})",
@@ -122,8 +123,9 @@ class SolverOptions:
     grown part is <= pushout_tol * ds**2; pushout_max_iter: cap on
     linearise-solve-rotate rounds; contact_margin: nodes with Phi below
     contact_margin * ds are candidate constraints; breakdown_rate: a push-out
-    that needs a rotation larger than breakdown_rate * dt (rad) anywhere means no
-    small push-out exists, breakdown (B);
+    round that needs a rotation larger than breakdown_rate * E (rad, E the
+    penetration depth (Ego) it removes) anywhere means no small push-out exists,
+    breakdown (B): the constant of (omes), (ol2) has blown up;
     always_compute: effects evaluated even where the scene and model make them
     vanish (tests use it to compare against the skipped computation).
     """

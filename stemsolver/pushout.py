@@ -180,7 +180,8 @@ def push_out(stem: Stem, field: DistanceField, model: Model, options: SolverOpti
                 f"push-out did not reach E <= {tol:.3g} in {iterations} rounds (E = {E:.3g})",
                 j + 1, float(stem.start[j] + stem.h[j]), nodes[j + 1], float("nan"), E)
             break
-        cand = np.flatnonzero(phi < margin)
+        # forced (``always``): the first round takes every node with a distance as a candidate
+        cand = np.flatnonzero(np.isfinite(phi) if always and iterations == 0 else phi < margin)
         if cand.size == 0:
             break
         iterations += 1

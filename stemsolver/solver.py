@@ -103,7 +103,7 @@ class Simulation:
             out = None
             if contact:
                 clock = time.perf_counter()
-                out = push_out(self.stem, self.field, self.model, self.options, self.scheme, t_new - t_prev,
+                out = push_out(self.stem, self.field, self.model, self.options, self.scheme,
                                always="contact" in self.options.always_compute)
                 seconds["pushout"] = time.perf_counter() - clock
                 self.qp_solves += out.iterations

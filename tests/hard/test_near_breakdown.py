@@ -1,0 +1,74 @@
+"""Near breakdown: the disc of ``hard/breakdown`` moved off the stem's axis by an offset eps.
+
+A vertical stem of length L whose tip is at depth E in a disc of radius r centred
+eps off its axis needs, to first order, the push-out (410)
+omega(s) = lambda e^{-beta (L - s)} (L - s), a turn int omega = lambda I1 at the tip
+and a lateral move lambda I2 = E (r - E) / eps, with I_k = int_0^L u^k e^{-beta u} du:
+the rotation per unit depth is (r - E) I1 / (I2 eps), about 0.78 / eps here.  The
+solver declares (B) when that exceeds ``breakdown_rate`` (1000), so the threshold is
+eps* = 7.8e-4 whatever ds and however deep the grid happens to step into the disc.
+"""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from conftest import check_run, hard_case, turns
+from scipy.integrate import quad
+
+from stemsolver import simulate
+from stemsolver.pushout import TRUST_TURN
+
+pytestmark = pytest.mark.filterwarnings("error")
+BETA, RADIUS = 0.5, 0.5
+
+
+def rotation_per_depth(L: float, E: float, eps: float) -> float:
+    """(r - E) I1 / (I2 eps): the first-order push-out's turn per unit depth, by quadrature."""
+    i1 = quad(lambda u: u * np.exp(-BETA * u), 0, L)[0]
+    i2 = quad(lambda u: u * u * np.exp(-BETA * u), 0, L)[0]
+    return (RADIUS - E) * i1 / (i2 * eps)
+
+
+def near(eps: float, ds: float, height: float = 1.5, T: float = 1.3):
+    scene, model, options = hard_case("near_breakdown_1e-2", f"scene.obstacles.0.center=[{eps},{height}]",
+                                      f"solver.ds={ds}", f"solver.T={T}")
+    run = simulate(scene, model, options)
+    check_run(run, scene, options)
+    return run
+
+
+@pytest.mark.parametrize("ds", [0.01, 0.005])
+def test_catalogue_offsets(ds):
+    bounded = simulate(*hard_case("near_breakdown_1e-2", f"solver.ds={ds}"))
+    assert bounded.summary.status == "completed"
+    assert max(turns(rec).max(initial=0.0) for rec in bounded.records) <= TRUST_TURN
+    assert bounded.records[-1].tip[0] < -0.3, "the stem slid off the disc on the side of the offset's opposite"
+    for name in ("near_breakdown_1e-4", "near_breakdown_1e-6"):
+        run = simulate(*hard_case(name, f"solver.ds={ds}"))
+        assert run.summary.status == "breakdown" and run.summary.t_end == pytest.approx(1 + ds)
+        assert all(np.all(rec.omega == 0) for rec in run.records)
+
+
+@pytest.mark.parametrize("height", [1.5, 1.5037], ids=["contact-at-a-node", "contact-between-nodes"])
+@pytest.mark.parametrize("ds", [0.02, 0.01, 0.005, 0.0025])
+def test_threshold_is_the_same_at_every_ds(ds, height):
+    """Just below eps* = 7.8e-4: breakdown at the contact; just above: a bounded push-out."""
+    below, above = near(7.0e-4, ds, height), near(8.5e-4, ds, height)
+    assert below.summary.status == "breakdown" and below.summary.t_end < height - 0.5 + 2 * ds
+    assert above.summary.status == "completed"
+    assert max(turns(rec).max(initial=0.0) for rec in above.records) <= TRUST_TURN
+
+
+@pytest.mark.parametrize("height", [1.5, 1.5037])
+@pytest.mark.parametrize("ds", [0.01, 0.0025])
+def test_rotation_per_depth_is_the_first_order_push_out(ds, height):
+    """The ratio in the diagnosis is the closed form above, at the contact's own L and E."""
+    eps = 1e-4
+    run = near(eps, ds, height)
+    where = run.summary.breakdown
+    measured = float(re.search(r"([0-9.e+-]+) rad per unit depth", where["diagnostic"]).group(1))
+    expected = rotation_per_depth(where["s"], where["depth"], eps)
+    assert measured == pytest.approx(expected, rel=5e-3)
+    assert where["depth"] <= ds

@@ -1,0 +1,106 @@
+"""A run computes only the effects its scene and model call for (issue 2, item 2).
+
+Shown with the run's counters (``summary.counters``: ``distance_evaluations_i``,
+``psi_evaluations``, ``qp_solves``) and, for gravity, a spy on the growth field:
+each skipped effect costs nothing, and the run that skips it grows the same
+curve as the run forced (``SolverOptions.always_compute``) to compute it at zero
+strength.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem, simulate
+from stemsolver.forces import GrowthField
+
+from paper_scenes import SIM2_DISCS, simulation1
+
+DS = 0.02
+TILTED = StraightStem(0.3, (1.0, 1.0))
+FAR = Disc((6.0, 2.0), 0.5)  # the stem of TILTED never comes within 3 of it before T = 2
+
+
+def options(T: float = 2.0, force: tuple[str, ...] = ()) -> SolverOptions:
+    return SolverOptions(ds=DS, T=T, always_compute=frozenset(force))
+
+
+def final_curve(run) -> np.ndarray:
+    assert run.summary.status == "completed"
+    return run.records[-1].P
+
+
+def test_no_obstacles_no_distance_and_no_qp():
+    vine = Model(beta=2.0, kappa=1.0, clinging=Clinging(7.0, 0.05))
+    counters = simulate(Scene(TILTED), vine, options()).summary.counters
+    assert counters["distance_evaluations"] == 0
+    assert counters["qp_solves"] == 0
+    assert counters["psi_evaluations"] == 0
+
+
+def test_skipped_contact_equals_contact_at_zero_strength():
+    """No obstacle in reach: the forced run queries every node and solves a QP every step, to no effect."""
+    tree = Model(beta=0.5, kappa=1.0)
+    free = simulate(Scene(TILTED), tree, options())
+    far = simulate(Scene(TILTED, (FAR,)), tree, options())
+    forced = simulate(Scene(TILTED, (FAR,)), tree, options(force=("contact",)))
+    assert far.summary.counters["distance_evaluations_0"] == 0
+    assert far.summary.counters["qp_solves"] == 0
+    assert forced.summary.counters["distance_evaluations_0"] > 0
+    assert forced.summary.counters["qp_solves"] == forced.summary.steps
+    np.testing.assert_array_equal(final_curve(far), final_curve(free))
+    np.testing.assert_array_equal(final_curve(forced), final_curve(free))
+
+
+def test_a_tree_stem_never_evaluates_psi_and_equals_clinging_at_zero_strength():
+    """Simulation 1 at the disc (1.2, 1.5): the stem touches it, so the forced run evaluates psi near it."""
+    scene, tree = simulation1(1.2)
+    skipped = simulate(scene, tree, options(T=3.0))
+    zero = Model(beta=tree.beta, kappa=tree.kappa, clinging=Clinging(0.0, 0.05))
+    forced = simulate(scene, zero, options(T=3.0, force=("clinging",)))
+    assert skipped.summary.counters["qp_solves"] > 0, "the stem does meet the obstacle"
+    assert skipped.summary.counters["psi_evaluations"] == 0
+    assert forced.summary.counters["psi_evaluations"] > 0
+    np.testing.assert_array_equal(final_curve(forced), final_curve(skipped))
+
+
+def test_a_far_obstacle_costs_no_distance_evaluations():
+    """Simulation 2 (gamma = 4: the vine meets both discs by t = 6) with a third disc far from
+    every node: it is never evaluated (the broad phase bounds it beyond delta0 and beyond a
+    step's reach), the two near discs are."""
+    vine = Model(beta=2.0, kappa=1.0, clinging=Clinging(4.0, 0.05))
+    stem = StraightStem(0.1, (0.0, 1.0))
+    near = simulate(Scene(stem, SIM2_DISCS), vine, options(T=6.0))
+    with_far = simulate(Scene(stem, SIM2_DISCS + (FAR,)), vine, options(T=6.0))
+    counters = with_far.summary.counters
+    assert counters["distance_evaluations_2"] == 0
+    assert counters["distance_evaluations_0"] > 0 and counters["distance_evaluations_1"] > 0
+    assert counters["psi_evaluations"] == near.summary.counters["psi_evaluations"] > 0
+    np.testing.assert_array_equal(final_curve(with_far), final_curve(near))
+
+
+def test_gravity_at_kappa_zero_is_skipped_and_equals_gravity_at_zero_strength(monkeypatch):
+    calls = []
+    weighted = GrowthField.weighted
+
+    def spy(self, stem, nodes):
+        calls.append(stem.t)
+        return weighted(self, stem, nodes)
+
+    monkeypatch.setattr(GrowthField, "weighted", spy)
+    weightless = Model(beta=0.5, kappa=0.0)
+    skipped = simulate(Scene(TILTED), weightless, options())
+    assert "gravity" not in skipped.summary.effects and not calls
+    forced = simulate(Scene(TILTED), weightless, options(force=("gravity",)))
+    assert "gravity" in forced.summary.effects and len(calls) == forced.summary.steps
+    np.testing.assert_array_equal(final_curve(forced), final_curve(skipped))
+    np.testing.assert_allclose(final_curve(skipped)[-1], [np.sqrt(2.0), np.sqrt(2.0)], rtol=1e-12)
+
+
+@pytest.mark.parametrize("gamma", [0.0, 7.0])
+def test_clinging_only_near_obstacles(gamma):
+    """psi is evaluated only at points within delta0 of an obstacle: a vine that grows away
+    from the only disc evaluates it nowhere, at any strength."""
+    vine = Model(beta=2.0, kappa=1.0, clinging=Clinging(gamma, 0.05))
+    run = simulate(Scene(TILTED, (Disc((-1.0, 0.5), 0.3),)), vine, options(force=("clinging",)))
+    assert run.summary.counters["psi_evaluations"] == 0
