@@ -42,6 +42,7 @@ stops with a diagnosis instead of rotating the stem by a huge angle.
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -166,6 +167,7 @@ def push_out(stem: Stem, field: DistanceField, model: Model, options: SolverOpti
     E_before = None
     breakdown = None
     iterations = 0
+    start = copy.copy(stem)  # P(t_k-, .): the W of (E33) in the energy is taken at its tangents
     while True:
         nodes = stem.nodes()
         phi, normal, _ = field.query(nodes[1:], margin)
@@ -209,7 +211,7 @@ def push_out(stem: Stem, field: DistanceField, model: Model, options: SolverOpti
         stem.k_ext = scheme.apply(stem.k_ext[None], step_ext[None])[0]
         omega_total = omega_total + omega
         mu_total[1:] += mu_nodes
-    return PushOut(omega_total, mu_total, phi, iterations, E_before, E, energy(stem, model, omega_total), breakdown)
+    return PushOut(omega_total, mu_total, phi, iterations, E_before, E, energy(start, model, omega_total), breakdown)
 
 
 def _diagnose(stem, nodes, cand, phi, gram, deepest, message) -> Breakdown:
