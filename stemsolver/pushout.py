@@ -37,11 +37,27 @@ below pushout_tol * ds^2; by (pen1) each round roughly squares E.
 
 Breakdown (B): when the rows of the penetrating nodes collapse (Remark 5: the
 tip meets the boundary perpendicularly with a straight free part) the LDP is
-infeasible or needs a rotation far beyond the O(dt) of (59).  The push-out then
-stops with a diagnosis instead of rotating the stem by a huge angle.
+infeasible, or its rotation is out of proportion to the depth it removes.
+Lemma 3 bounds the push-out by the penetration, ||omega|| <= 2 C0 E (omes),
+(ol2), with C0 finite away from (B); the discrete test is the same ratio: a
+round whose largest cumulative rotation |int_0^s omega| exceeds
+breakdown_rate * E is a breakdown.  The ratio depends on the configuration
+only (for one contact it is the inverse of the integral in (kap) times a lever),
+not on ds or on how deep the grid happened to step into the obstacle, so the
+threshold between a bounded push-out and a breakdown is the same at every ds.
+The push-out then stops with a diagnosis instead of rotating the stem by a
+huge angle.
+
+Linearisation range: the rows are the first-order displacement (gomdef), exact
+up to O(|int omega|^2) (gom'), (gpg).  A round that asks for a rotation larger
+than ``TRUST_TURN`` (a coarse step near (B): its E is O(dt) while its rows are
+small) is scaled down to it, and further, by bisection, to where the stem
+reaches the boundary, then re-linearised from the rotated stem: a trust region,
+so the push-out never turns the stem by more than the obstacle asks.
 """
 from __future__ import annotations
 
+import copy
 import copy
 from dataclasses import dataclass
 
@@ -53,6 +69,8 @@ from .geometry import cross, rotation_norm
 from .model import Model, SolverOptions
 from .schemes import Scheme
 from .stem import Stem
+
+TRUST_TURN = 0.25  # rad: the largest rotation one linearised round applies
 
 
 @dataclass
@@ -157,7 +175,7 @@ def cumulative_rotation(stem: Stem, omega: np.ndarray) -> tuple[np.ndarray, np.n
 
 
 def push_out(stem: Stem, field: DistanceField, model: Model, options: SolverOptions,
-             scheme: Scheme, dt: float, always: bool = False) -> PushOut:
+             scheme: Scheme, always: bool = False) -> PushOut:
     """Apply the push-out operator to ``stem`` in place and return omega_k, mu_k, E."""
     ds = options.ds
     tol = options.pushout_tol * ds ** 2
@@ -199,19 +217,48 @@ def push_out(stem: Stem, field: DistanceField, model: Model, options: SolverOpti
         mu_nodes = np.zeros(stem.n)
         mu_nodes[cand] = mu
         omega = omega_from_mu(stem, model, nodes, mu_nodes, normal)
-        turn, turn_ext = cumulative_rotation(stem, omega_total + omega)
-        if rotation_norm(turn).max() > options.breakdown_rate * dt:
+        step, step_ext = cumulative_rotation(stem, omega)
+        turn = float(max(rotation_norm(step).max(), rotation_norm(step_ext[None])[0]))
+        if turn > options.breakdown_rate * E:
             breakdown = _diagnose(
                 stem, nodes, cand, phi, gram, deepest,
-                f"the push-out needs a rotation of {rotation_norm(turn).max():.3g} rad, "
-                f"beyond breakdown_rate * dt = {options.breakdown_rate * dt:.3g}: no small push-out (B)")
+                f"the push-out needs a rotation of {turn:.3g} rad to remove a depth E = {E:.3g}, "
+                f"{turn / E:.3g} rad per unit depth, beyond breakdown_rate = {options.breakdown_rate:.3g}: "
+                f"no small push-out (B)")
             break
-        step, step_ext = cumulative_rotation(stem, omega)
+        if turn > TRUST_TURN:
+            shrink = TRUST_TURN / turn
+            shrink *= _trust_fraction(stem, field, scheme, step * shrink, margin, tol)
+            omega, mu_nodes, step, step_ext = omega * shrink, mu_nodes * shrink, step * shrink, step_ext * shrink
         stem.k = scheme.apply(stem.k, step)
         stem.k_ext = scheme.apply(stem.k_ext[None], step_ext[None])[0]
         omega_total = omega_total + omega
         mu_total[1:] += mu_nodes
     return PushOut(omega_total, mu_total, phi, iterations, E_before, E, energy(start, model, omega_total), breakdown)
+
+
+def _trust_fraction(stem: Stem, field: DistanceField, scheme: Scheme, step: np.ndarray, margin: float,
+                    tol: float, halvings: int = 30) -> float:
+    """The fraction f in (0, 1] of a damped round's rotation ``step`` to apply.
+
+    A round scaled down to ``TRUST_TURN`` has left the range where its rows predict
+    the depth: the whole rotation may carry the stem far out of the obstacle.  If it
+    does, bisection finds (to 2^-halvings) the least f whose stem is outside up to
+    ``tol``, so the round stops where the stem reaches the boundary; else f = 1.
+    """
+    trial = copy.copy(stem)  # Stem updates reassign its arrays, never write into them
+
+    def depth(f: float) -> float:
+        trial.k = scheme.apply(stem.k, f * step)
+        return penetration(field.query(trial.nodes()[1:], margin)[0])
+
+    if depth(1.0) > tol:
+        return 1.0
+    inside, outside = 0.0, 1.0
+    for _ in range(halvings):
+        f = 0.5 * (inside + outside)
+        inside, outside = (f, outside) if depth(f) > tol else (inside, f)
+    return outside
 
 
 def _diagnose(stem, nodes, cand, phi, gram, deepest, message) -> Breakdown:
