@@ -35,6 +35,10 @@ obstacles of the scene.  Obstacle i contributes the flat keys
     its last coordinate; the tip if it never does); NaN if it never reaches
     the centre's height.
 
+The band width ``near`` defaults to NEAR = 0.2: behind its tip a vine wound
+around a disc is released by the push-out and lies up to about 0.15 off the
+boundary (Simulation 2, gamma = 4), still plainly wound around it.
+
 A half-plane or a union has no centre: its ``winding_i`` and ``pass_turn_i``
 are NaN, its ``pass_side_i`` is ``"none"`` and its ``curls_i`` is False; the distance-based
 keys are computed as for any shape.
@@ -56,7 +60,7 @@ import numpy as np
 
 from .obstacles import Box, Capsule, Disc, Obstacle
 
-NEAR = 0.1
+NEAR = 0.2
 AXIS_3D = (0.0, -1.0, 0.0)
 
 
