@@ -31,8 +31,8 @@ def check_experiments(argv: list[str]) -> None:
     """
     names = experiment_names()
     for arg in argv:
-        key, _, value = arg.partition("=")
-        if key.lstrip("+~") != "experiment" or "(" in value:
+        key, given, value = arg.partition("=")
+        if key.lstrip("+~") != "experiment" or not given or "(" in value:
             continue
         unknown = [v for v in value.split(",") if v not in names]
         if unknown:
