@@ -28,6 +28,6 @@ def test_an_injected_drift_fails_the_comparison(suite):
     drifted = suite.copy()
     row = drifted.index[drifted["experiment"] == "two_obstacles"][0]
     drifted.loc[row, "final_tip_x"] += 1e-4
-    result = compare.compare(read_table(REFERENCE), drifted, ["overrides"])
+    result = compare.compare(suite, drifted, ["overrides"])
     assert result.failed
     assert [col for _, col in result.drift.index] == ["final_tip_x"]
