@@ -6,6 +6,7 @@ defaults:
   - model: tree
   - solver: default
   - recording: full
+  - override hydra/launcher: joblib   # -m sweeps run in parallel; hydra/launcher=basic for one job at a time
   - _self_
 
 experiment: default

@@ -65,7 +65,7 @@ import numpy as np
 from scipy.optimize import nnls
 
 from .contact import DistanceField
-from .geometry import cross, rotation_norm
+from .geometry import cross, rotation_norm, spin
 from .model import Model, SolverOptions
 from .schemes import Scheme
 from .stem import Stem
@@ -126,6 +126,34 @@ def constraint_rows(stem: Stem, model: Model, nodes: np.ndarray, cand: np.ndarra
     return metric_inverse(stem, model, rows * scale[:, None], 0.5)
 
 
+def constraint_gram(stem: Stem, model: Model, nodes: np.ndarray, cand: np.ndarray,
+                    normal: np.ndarray) -> np.ndarray:
+    """G = B B^T of the whitened rows of :func:`constraint_rows` in O(n + m^2), B never formed.
+
+    The row of node j on segment l < j is C_l ((P_j - M_l) x n_j), C_l =
+    (ell_l e^{-beta (t - s_l)})^{1/2} W_l^{-1/2}.  The lever term is linear in
+    z_j = (P_j x n_j, n_j): (P_j - M_l) x n_j = A_l z_j with A_l = [1, -[M_l]_x], so
+    G_ij = z_i . Q_{min(i, j)} z_j with the prefix sums Q_j = sum_{l < j} (C_l A_l)^T (C_l A_l).
+    ``cand`` are sorted node indices (1..n); coordinates are centred on the candidate
+    nodes, the lever arms P_j - M_l being translation invariant.
+    """
+    origin = nodes[cand].mean(axis=0)
+    p, mid = nodes[cand] - origin, stem.midpoints(nodes) - origin
+    scale = np.sqrt(stem.lengths) * np.exp(-0.5 * model.beta * stem.age)
+    if stem.dim == 2:
+        z = np.column_stack((cross(p, normal), normal))
+        lever = np.column_stack((np.ones(stem.n), mid[:, 1], -mid[:, 0]))
+        f = (lever * (scale * model.c2 ** -0.5)[:, None])[:, None, :]
+    else:
+        z = np.concatenate((cross(p, normal), normal), axis=1)
+        basis = np.broadcast_to(np.eye(3)[:, None, :], (3, stem.n, 3))
+        columns = np.concatenate((basis, cross(basis, mid[None])), axis=0) * scale[None, :, None]
+        f = np.moveaxis(metric_inverse(stem, model, columns, 0.5), 0, -1)
+    q = np.concatenate((np.zeros((1,) + (f.shape[-1],) * 2), np.cumsum(np.einsum("lrq,lrp->lqp", f, f), axis=0)))
+    upper = np.triu(np.einsum("iqp,ip->iq", q[cand], z) @ z.T)
+    return upper + np.triu(upper, 1).T
+
+
 def least_distance(gram: np.ndarray, h: np.ndarray) -> np.ndarray | None:
     """Multipliers mu >= 0 of  min |u|^2/2  s.t.  B u >= h, given G = B B^T.
 
@@ -158,6 +186,49 @@ def omega_from_mu(stem: Stem, model: Model, nodes: np.ndarray, mu: np.ndarray,
     x = s1 - cross(stem.midpoints(nodes), s2)
     x = x * (np.exp(-model.beta * stem.age) if stem.dim == 2 else np.exp(-model.beta * stem.age)[:, None])
     return metric_inverse(stem, model, x, 1.0)
+
+
+def normal_displacement(stem: Stem, nodes: np.ndarray, omega: np.ndarray, idx: np.ndarray,
+                        normal: np.ndarray) -> np.ndarray:
+    """First-order displacement (disp), (gomdef) of the nodes idx (1..n) along their normals:
+    sum_{l < j} ell_l omega_l . ((P_j - M_l) x n_j) = S1_j . (P_j x n_j) - n_j . S2_j, with the
+    prefix sums S1 of ell omega and S2 of ell omega x M; O(n) for all the nodes at once.
+    """
+    origin = nodes[idx].mean(axis=0)
+    turn = omega * (stem.lengths if stem.dim == 2 else stem.lengths[:, None])
+    s1 = np.concatenate((np.zeros((1,) + turn.shape[1:]), np.cumsum(turn, axis=0)))[idx]
+    s2 = np.concatenate((np.zeros((1, stem.dim)), np.cumsum(spin(turn, stem.midpoints(nodes) - origin), axis=0)))[idx]
+    a = cross(nodes[idx] - origin, normal)
+    return (s1 * a if stem.dim == 2 else np.sum(s1 * a, axis=1)) - np.sum(normal * s2, axis=1)
+
+
+def working_set(stem: Stem, model: Model, nodes: np.ndarray, cand: np.ndarray, phi: np.ndarray,
+                normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The least-distance program on the candidates, solved on a working set of them.
+
+    Starting from the penetrating nodes, solve the LDP on the working set, add every
+    candidate whose linearised constraint Phi + (disp) >= 0 the solution violates, and
+    repeat.  The result satisfies all candidate constraints with mu = 0 off the working
+    set, so it is the LDP's solution on all candidates (KKT), at the cost of the few
+    rows that matter: O(n) per round instead of O(m^3) for m candidates.
+    Returns the working set (indices into ``phi``), its Gram matrix and mu (None if infeasible).
+    """
+    work = cand[phi[cand] < 0]
+    if work.size == 0:
+        work = cand[[int(np.argmin(phi[cand]))]]
+    while True:
+        gram = constraint_gram(stem, model, nodes, work + 1, normal[work])
+        mu = least_distance(gram, -phi[work])
+        if mu is None:
+            return work, gram, None
+        mu_nodes = np.zeros(stem.n)
+        mu_nodes[work] = mu
+        omega = omega_from_mu(stem, model, nodes, mu_nodes, normal)
+        rest = np.setdiff1d(cand, work)
+        violated = rest[phi[rest] + normal_displacement(stem, nodes, omega, rest + 1, normal[rest]) < 0]
+        if violated.size == 0:
+            return work, gram, mu
+        work = np.union1d(work, violated)
 
 
 def energy(stem: Stem, model: Model, omega: np.ndarray) -> float:
@@ -205,10 +276,7 @@ def push_out(stem: Stem, field: DistanceField, model: Model, options: SolverOpti
         if cand.size == 0:
             break
         iterations += 1
-        rows = constraint_rows(stem, model, nodes, cand + 1, normal[cand])
-        flat = rows.reshape(len(cand), -1)
-        gram = flat @ flat.T
-        mu = least_distance(gram, -phi[cand])
+        cand, gram, mu = working_set(stem, model, nodes, cand, phi, normal)
         deepest = int(np.argmin(phi[cand]))
         if mu is None:
             breakdown = _diagnose(stem, nodes, cand, phi, gram, deepest,
