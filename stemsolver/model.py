@@ -18,6 +18,7 @@ import numpy as np
 from .errors import ConfigError, require_finite, require_positive
 from .initial import CurveStem, StraightStem
 from .obstacles import Obstacle
+from .schemes import SCHEME_CLASSES
 
 EFFECTS = ("gravity", "clinging", "elongation", "contact")
 BOUNDARY_TOL = 1e-12  # an initial stem this deep in an obstacle touches it: rounding of a boundary point
@@ -110,7 +111,7 @@ class Scene:
                     "move the obstacle or change the initial stem")
 
 
-SCHEMES = ("rotation", "euler")
+SCHEMES = tuple(SCHEME_CLASSES)
 
 
 @dataclass(frozen=True)

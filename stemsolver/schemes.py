@@ -1,15 +1,32 @@
 """Time-stepping schemes for the regular operator (41) and the rotation (pig).
 
-Each scheme says how the cumulative integral int_0^s Psi d sigma is taken on
-the segments and how a rotation field is applied to the tangents:
+A scheme advances the stem from t_{k-1} to t_k without the obstacles: it
+integrates k_t(s) = (int_0^{s ^ t} Psi d sigma) x k(s) (41), (E6) over one step
+and grows the tip (Pex); the push-out (pig) then follows in the solver.  It also
+says how a rotation field acts on the tangents, which the push-out reuses.
 
-- ``rotation`` (default): Lie splitting with exact rotations, k <- R[dt I(s)] k,
-  I by the midpoint rule at each segment's middle.  |k| = 1 and every segment
-  length are kept exactly.
 - ``euler``: the paper's own scheme (Section 7): forward Euler, k <- k + dt I x k,
-  with trapezoid sums.  |k| drifts by O(dt^2) per step; kept as the baseline.
+  I by trapezoid sums.  |k| drifts by O(dt^2) per step; order 1 in dt.
+- ``rotation``: Lie splitting with exact rotations (exponential Euler),
+  k <- R[dt I(t_{k-1}, s)] k, I by the midpoint rule at each segment's middle
+  (second order in ds).  |k| = 1 and every segment length are kept exactly;
+  order 1 in dt.
+- ``midpoint``: the exponential midpoint rule, a second-order Lie-group
+  (Runge-Kutta-Munthe-Kaas) step: a ``rotation`` half step and growth to
+  t_{k-1/2} give the half-step state, whose I rotates the tangents of t_{k-1} by
+  the full step.  Exact rotations, order 2 in dt, two evaluations of Psi.
+- ``strang``: Strang splitting R(dt/2) o P o R(dt/2) around the push-out P, R the
+  ``midpoint`` flow.  The push-out at t_k acts on the grown part [0, t_k] and
+  must be the last operator before a state is reported, so the records are the
+  states right after P: the half step R(dt/2) that closes step k and the one that
+  opens step k+1 are applied back to back, as two ``midpoint`` half steps with
+  growth to t_{k-1/2} and t_k in between.  The push-out is a projection (it has no
+  time step of its own and P o P = P), so around it Strang is Lie splitting with
+  a finer regular flow: its order against the push-out is that of Lie.
 """
 from __future__ import annotations
+
+import copy
 
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
@@ -18,9 +35,18 @@ from .geometry import rotate, spin
 
 
 class Scheme:
-    """A way of integrating Psi along the stem and of applying rotations."""
+    """A regular step (41) with growth (Pex), and a rotation map (pig).
+
+    Attributes
+    ----------
+    name : str
+        The value of ``SolverOptions.scheme`` that selects it.
+    order : int
+        Design order in dt of the regular step.
+    """
 
     name = "scheme"
+    order = 1
 
     def cumulative(self, weighted: np.ndarray, stem) -> tuple[np.ndarray, np.ndarray]:
         """(I at each segment, I over the whole grown part) from Psi_l h_l."""
@@ -29,6 +55,22 @@ class Scheme:
     def apply(self, k: np.ndarray, w: np.ndarray) -> np.ndarray:
         """Apply the rotation vectors w to the tangents k."""
         raise NotImplementedError
+
+    def rates(self, stem, growth) -> tuple[np.ndarray, np.ndarray]:
+        """I(t, s) = int_0^{s ^ t} Psi d sigma on the segments and at the tip, (41)."""
+        return self.cumulative(growth.weighted(stem, stem.nodes()), stem)
+
+    def rotate(self, stem, rates: tuple[np.ndarray, np.ndarray], dt: float) -> None:
+        """k <- R[dt I] k on the segments and the extension k_ext (41)."""
+        inner, total = rates
+        stem.k = self.apply(stem.k, dt * inner[:stem.n])
+        stem.k_ext = self.apply(stem.k_ext[None], dt * total[None])[0]
+
+    def advance(self, stem, growth, t: float) -> None:
+        """One regular step from stem.t to t with Psi frozen at stem.t, then growth to t."""
+        if growth.active:
+            self.rotate(stem, self.rates(stem, growth), t - stem.t)
+        stem.grow(t)
 
 
 class LieRotation(Scheme):
@@ -55,7 +97,29 @@ class ForwardEuler(Scheme):
         return k + spin(w, k)
 
 
-SCHEME_CLASSES = {cls.name: cls for cls in (LieRotation, ForwardEuler)}
+class ExponentialMidpoint(LieRotation):
+    name = "midpoint"
+    order = 2
+
+    def advance(self, stem, growth, t):
+        """k(t) = R[dt I(t_{k-1/2}, s; half-step state)] k(t_{k-1}), then growth to t."""
+        if growth.active:
+            half = copy.copy(stem)  # Stem updates reassign its arrays, never write into them
+            super().advance(half, growth, (stem.t + t) / 2)
+            self.rotate(stem, self.rates(half, growth), t - stem.t)
+        stem.grow(t)
+
+
+class Strang(ExponentialMidpoint):
+    name = "strang"
+
+    def advance(self, stem, growth, t):
+        """The closing half step R(dt/2) of the previous step and the opening one of this."""
+        super().advance(stem, growth, (stem.t + t) / 2)
+        super().advance(stem, growth, t)
+
+
+SCHEME_CLASSES = {cls.name: cls for cls in (LieRotation, ForwardEuler, ExponentialMidpoint, Strang)}
 
 
 def make_scheme(name: str) -> Scheme:

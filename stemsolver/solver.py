@@ -3,9 +3,10 @@
 One step from t_{k-1} to t_k = t_{k-1} + dt:
 
 1. regular operator (41): k(s) <- R[dt int_0^{s ^ t_{k-1}} Psi d sigma] k(s), with
-   Psi of (PSD)/(PSD2) (module :mod:`stemsolver.forces`), as exact rotations
-   or the scheme's update (module :mod:`stemsolver.schemes`);
-2. growth: the tip advances to t_k, new cells continue the tip direction (Pex);
+   Psi of (PSD)/(PSD2) (module :mod:`stemsolver.forces`), by the scheme's step
+   (module :mod:`stemsolver.schemes`: Lie, forward Euler, exponential midpoint
+   or Strang half steps), which also
+2. grows the tip to t_k, new cells continuing the tip direction (Pex);
 3. push-out operator (pig), (pig2): module :mod:`stemsolver.pushout`.
 
 ``Simulation.steps()`` yields a :class:`~stemsolver.records.StepRecord` per step
@@ -79,14 +80,6 @@ class Simulation:
             k_drift=float(np.abs(np.linalg.norm(stem.k, axis=1) - 1).max()),
             length=float(np.sum(np.linalg.norm(np.diff(nodes, axis=0), axis=1))), seconds=seconds)
 
-    def _regular_step(self, dt: float) -> None:
-        stem = self.stem
-        if self.growth.active:
-            weighted = self.growth.weighted(stem, stem.nodes())
-            inner, total = self.scheme.cumulative(weighted, stem)
-            stem.k = self.scheme.apply(stem.k, dt * inner)
-            stem.k_ext = self.scheme.apply(stem.k_ext[None], dt * total[None])[0]
-
     def steps(self) -> Iterator[StepRecord]:
         """Advance to T, yielding one record per step; sets ``summary`` at the end."""
         status, message, breakdown = "completed", "", None
@@ -94,11 +87,9 @@ class Simulation:
         yield self._record(0, None, {})
         step = 0
         for step in range(1, self.n_steps + 1):
-            t_prev = self.stem.t
             t_new = min(self.t0 + step * self.dt, self.options.T)
             clock = time.perf_counter()
-            self._regular_step(t_new - t_prev)
-            self.stem.grow(t_new)
+            self.scheme.advance(self.stem, self.growth, t_new)
             seconds = {"regular": time.perf_counter() - clock}
             out = None
             if contact:
