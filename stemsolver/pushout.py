@@ -58,7 +58,6 @@ so the push-out never turns the stem by more than the obstacle asks.
 from __future__ import annotations
 
 import copy
-import copy
 from dataclasses import dataclass
 
 import numpy as np
