@@ -1,0 +1,87 @@
+"""Acceptance: the outcomes of the paper's Section 7, measured by :mod:`stemsolver.outcomes`.
+
+Simulation 1 (final time 4): with the disc at (1.2, 1.5) the tip touches the disc,
+slides right along it, and the stem passes it on the right, curving
+counter-clockwise around it (a left turn, pass_turn > 0); with the disc at
+(1.25, 1.5) the tip only grazes the disc for a few steps near t = 1.55, is
+deflected left, and the stem passes on the left, curving clockwise (a right
+turn).  The paper's "bends to the left" / "to the right" is the direction of the
+turn, not the side passed.  The switch between the two lies in (1.20, 1.25).
+
+Simulation 2 (final time 9): gamma = 7 curls around the small disc; gamma = 4
+fails the small disc and curls around the large one; gamma = 3 clings to neither.
+"""
+from __future__ import annotations
+
+import pytest
+
+from stemsolver import Disc
+from stemsolver.outcomes import outcome_measures
+
+from paper_scenes import SIM2_DISCS, run_simulation1, run_simulation2
+
+LEFT_CENTRE, RIGHT_CENTRE = 1.2, 1.25
+SWITCH_WIDTH = 5e-4
+
+
+def simulation1_outcome(cx: float, ds: float) -> dict:
+    run = run_simulation1(cx, ds)
+    assert run.summary.status == "completed", run.summary.message
+    return outcome_measures(run.records[-1].P, (Disc((cx, 1.5), 0.5),))
+
+
+def check_simulation1(ds: float) -> None:
+    first, second = simulation1_outcome(LEFT_CENTRE, ds), simulation1_outcome(RIGHT_CENTRE, ds)
+    assert (first["pass_side_0"], second["pass_side_0"]) == ("right", "left")
+    assert first["pass_turn_0"] > 0 > second["pass_turn_0"], "turns left, then right, as the paper says"
+
+
+def switching_centre(ds: float) -> float:
+    """Bisection on the disc's x-centre for the change of pass side, to SWITCH_WIDTH."""
+    lo, hi = LEFT_CENTRE, RIGHT_CENTRE
+    while hi - lo > SWITCH_WIDTH:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if simulation1_outcome(mid, ds)["pass_side_0"] == "right" else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def check_simulation2(ds: float) -> None:
+    outcomes = {}
+    for gamma in (7.0, 4.0, 3.0):
+        run = run_simulation2(gamma, ds)
+        assert run.summary.status == "completed", run.summary.message
+        outcomes[gamma] = outcome_measures(run.records[-1].P, SIM2_DISCS)
+    assert outcomes[7.0]["curls_0"] and not outcomes[7.0]["clings_1"]
+    assert not outcomes[4.0]["clings_0"] and outcomes[4.0]["curls_1"]
+    assert not outcomes[3.0]["clings_0"] and not outcomes[3.0]["clings_1"]
+
+
+def test_simulation1_opposite_outcomes_coarse():
+    check_simulation1(0.02)
+
+
+def test_simulation1_switch_lies_between_the_paper_centres_coarse():
+    check_simulation1(0.02)
+    assert LEFT_CENTRE < switching_centre(0.02) < RIGHT_CENTRE
+
+
+def test_simulation2_outcomes_coarse():
+    check_simulation2(0.02)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ds", [0.01, 0.005])
+def test_simulation1_opposite_outcomes(ds):
+    check_simulation1(ds)
+
+
+@pytest.mark.slow
+def test_simulation1_switch_lies_between_the_paper_centres():
+    check_simulation1(0.01)
+    assert LEFT_CENTRE < switching_centre(0.01) < RIGHT_CENTRE
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ds", [0.01, 0.005])
+def test_simulation2_outcomes(ds):
+    check_simulation2(ds)
