@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from stemsolver import Capsule, CurveStem, Disc, Model, SolverOptions
+from stemsolver import Capsule, CurveStem, Disc, Model, Scene, SolverOptions, StraightStem, simulate
 from stemsolver.contact import DistanceField
 from stemsolver.pushout import penetration, push_out
 from stemsolver.schemes import make_scheme
@@ -185,3 +185,14 @@ def test_push_out_removes_the_penetration_and_each_round_squares_it():
     ratios = np.array(after_one_round) / np.array(depths) ** 2
     assert after_one_round[0] < 0.1 * depths[0]
     assert ratios.max() <= 4 * ratios.min(), ratios
+
+
+@pytest.mark.parametrize("direction", [(0.0, 0.0, 1.0), (0.3, 0.4, 0.866), (-0.5, 0.7, 0.5)])
+def test_a_straight_stem_meeting_a_ball_head_on_is_a_breakdown(direction):
+    """(B) in space: the tip meets the boundary perpendicularly with a straight free part."""
+    k = np.asarray(direction) / np.linalg.norm(direction)
+    ball = Disc(tuple(1.5 * k), 0.4)
+    run = simulate(Scene(StraightStem(0.5, tuple(k)), (ball,)), Model(beta=1.0, kappa=0.0), SolverOptions(ds=DS, T=2.0))
+    assert run.summary.status == "breakdown"
+    assert run.summary.breakdown["s"] == pytest.approx(1.5 - ball.radius, abs=2 * DS)
+    assert all(np.isfinite(r.P).all() for r in run.records)
