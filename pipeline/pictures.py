@@ -158,7 +158,8 @@ def record(picture: Picture, path: Path) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pipeline.pictures", description=__doc__.splitlines()[0])
-    parser.add_argument("names", nargs="*", metavar="NAME", help=f"pictures to make (default: all of {', '.join(p.name for p in PICTURES)})")
+    parser.add_argument("names", nargs="*", metavar="NAME",
+                        help=f"pictures to make (default: all of {', '.join(p.name for p in PICTURES)})")
     parser.add_argument("--out", type=Path, default=IMAGES, help="where the PNGs go (default: docs/images)")
     parser.add_argument("--recordings", type=Path, default=None,
                         help="keep the recordings in this directory (default: a temporary one)")

@@ -229,7 +229,8 @@ class RunRecording:
     def __init__(self, path: Path, *, scene: Scene, effects: tuple[str, ...], config: dict,
                  version: str, level: str = "full", every: int = 1):
         if level not in LEVELS:
-            raise ConfigError("recording.level", f"unknown level {level!r}", f"choose one of {', '.join(LEVELS)} or off")
+            raise ConfigError("recording.level", f"unknown level {level!r}",
+                              f"choose one of {', '.join(LEVELS)} or off")
         if every < 1:
             raise ConfigError("recording.every", f"{every} < 1", "log the curve at least every step (every >= 1)")
         self.path, self.level, self.every = Path(path), level, int(every)
@@ -247,6 +248,7 @@ class RunRecording:
         for i, obstacle in enumerate(scene.obstacles):
             for entity, archetype in _obstacle_entities(obstacle, f"/world/obstacles/{i}", extent):
                 self.stream.log(entity, archetype, static=True)
+        self._style_shapes()
         self._styled: set[str] = set()
         self._rows: list[dict[str, float]] = []
         self._last: StepRecord | None = None
@@ -273,18 +275,24 @@ class RunRecording:
                 columns=rr.Scalars.columns(scalars=[row[name] for row in rows]))
         self._rows.clear()
 
-    def _log_shape(self, record: StepRecord) -> None:
-        strips = rr.LineStrips2D if self.dim == 2 else rr.LineStrips3D
-        points = rr.Points2D if self.dim == 2 else rr.Points3D
-        self.stream.log("/world/stem", strips([record.P], radii=STEM_RADIUS, colors=STEM_COLOR))
+    def _style_shapes(self) -> None:
+        """Colours and stem width, logged once as static: each step then sends only its geometry."""
+        strips, points = (rr.LineStrips2D, rr.Points2D) if self.dim == 2 else (rr.LineStrips3D, rr.Points3D)
+        self.stream.log("/world/stem", strips.from_fields(radii=STEM_RADIUS, colors=STEM_COLOR), static=True)
         if self.contact:
-            self.stream.log("/world/contact", points(record.P[record.chi], radii=contact_radii(record.mu),
-                                                     colors=CONTACT_COLOR))
-            s = arc_lengths(record.P).astype(np.float32)
-            masses = np.zeros(len(s), dtype=np.float32)
+            self.stream.log("/world/contact", points.from_fields(colors=CONTACT_COLOR), static=True)
+
+    def _log_shape(self, record: StepRecord) -> None:
+        strips, points = (rr.LineStrips2D, rr.Points2D) if self.dim == 2 else (rr.LineStrips3D, rr.Points3D)
+        P = record.P.astype(np.float32)
+        self.stream.log("/world/stem", strips.from_fields(strips=[P]))
+        if self.contact:
+            self.stream.log("/world/contact", points.from_fields(
+                positions=P[record.chi], radii=contact_radii(record.mu).astype(np.float32)))
+            masses = np.zeros(len(P), dtype=np.float32)
             masses[record.chi] = record.mu
-            self.stream.log("/mu", rr.BarChart(masses, abscissa=s, widths=np.full(len(s), s[-1] / (len(s) - 1)),
-                                               color=CONTACT_COLOR))
+            self.stream.log("/mu", rr.BarChart.from_fields(values=masses, abscissa=arc_lengths(P),
+                                                                color=CONTACT_COLOR))
         self._last_drawn = record.step
 
     def log_step(self, record: StepRecord) -> None:

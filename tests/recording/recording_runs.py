@@ -1,0 +1,28 @@
+"""Small scenes and runs for the recording tests, and writing a run into a recording."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem
+
+#: The paper's Simulation 2 (gamma = 7) at a coarse grid: about 60 steps, most of them in contact.
+TWO_DISCS = Scene(StraightStem(0.1, (0.0, 1.0)), (Disc((0.1, 1.5), 0.5), Disc((0.6, 4.0), 1.0)))
+VINE = Model(beta=2.0, kappa=1.0, clinging=Clinging(7.0, 0.05))
+COARSE = SolverOptions(ds=0.05, T=3.0)
+FREE = Scene(StraightStem(0.1, (0.0, 1.0)))
+
+CONFIG = {"experiment": "two_obstacles", "model": {"beta": 2.0, "gamma": 7.0, "clinging": True},
+          "scene": {"obstacles": [{"shape": "disc", "center": [0.1, 1.5], "radius": 0.5}]},
+          "solver": {"ds": 0.05, "dt": None}}
+
+
+def write_recording(path: Path, scene: Scene, run, *, config=None, **options) -> Path:
+    """Stream a finished run's records into a recording at ``path``, as the app does."""
+    from pipeline.recording import RunRecording
+
+    recording = RunRecording(path, scene=scene, effects=run.summary.effects, config=config or {},
+                             version="0.1.0", **options)
+    for record in run.records:
+        recording.log_step(record)
+    recording.close(run.summary)
+    return path

@@ -1,0 +1,38 @@
+"""The headless Rerun viewer renders a recording, and the picture shows the stem."""
+from __future__ import annotations
+
+import pytest
+
+from pipeline import pictures
+from pipeline.recording import RunRecording
+from recording_runs import TWO_DISCS
+
+needs_vulkan = pytest.mark.skipif(
+    pictures.vulkan_driver() is None,
+    reason="no software Vulkan driver: apt-get install -y mesa-vulkan-drivers")
+
+
+@needs_vulkan
+def test_picture_shows_the_stem_and_a_blank_frame_does_not(contact_rrd, contact_run, tmp_path):
+    blank = RunRecording(tmp_path / "blank.rrd", scene=TWO_DISCS, effects=contact_run.summary.effects,
+                         config={}, version="0.1.0")
+    blank.close(contact_run.summary)  # the obstacles and no step: the same views without a stem
+    frame = pictures.render(tmp_path / "blank.rrd", tmp_path / "blank.png")
+    assert pictures.stem_pixels(frame) == 0
+    picture = pictures.screenshot(contact_rrd, tmp_path / "stem.png")
+    assert pictures.stem_pixels(picture) >= pictures.MIN_STEM_PIXELS
+
+
+def test_missing_driver_gives_the_install_hint(monkeypatch, capsys, tmp_path):
+    monkeypatch.setattr(pictures, "VULKAN_ICDS", str(tmp_path / "none" / "*.json"))
+    assert pictures.main(["--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "apt-get install -y mesa-vulkan-drivers" in err
+    with pytest.raises(pictures.PictureError, match="mesa-vulkan-drivers"):
+        pictures.screenshot(tmp_path / "any.rrd", tmp_path / "any.png")
+
+
+def test_unknown_picture_is_refused(capsys):
+    with pytest.raises(SystemExit) as stop:
+        pictures.main(["simulation9"])
+    assert stop.value.code == 2 and "simulation1_left" in capsys.readouterr().err

@@ -1,0 +1,206 @@
+"""The recording holds what the solver produced: series, curves, contact set, obstacles, properties."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pipeline.recording import (CONTACT_SERIES, RunRecording, _capsule_outline, _quaternion_from_z,
+                                contact_radii, obstacle_archetype)
+from pipeline.replay import dataset, final_curve, metrics_table, properties
+from stemsolver import (Box, Capsule, Clinging, ConfigError, Disc, HalfPlane, Model, Scene, SolverOptions,
+                        StraightStem, Union, simulate)
+
+from recording_runs import FREE, TWO_DISCS, write_recording
+
+T_RESOLUTION = 1e-9  # the t timeline is a duration in integer nanoseconds
+
+
+def solver_table(run) -> pd.DataFrame:
+    return pd.DataFrame([r.scalars() for r in run.records])
+
+
+def assert_table_holds(table: pd.DataFrame, run) -> None:
+    """The recorded series equal the solver's ``StepRecord.scalars()``, value for value."""
+    expected = solver_table(run)
+    assert table["step"].tolist() == expected["step"].tolist()
+    assert np.abs(table["t"] - expected["t"]).max() <= T_RESOLUTION
+    for name in table.columns.drop(["step", "t"]):
+        np.testing.assert_array_equal(table[name].to_numpy(dtype=float), expected[name].to_numpy(dtype=float),
+                                      err_msg=name)
+
+
+def stem_steps(path) -> list[int]:
+    """The steps at which the recording drew the stem."""
+    with dataset(path) as data:
+        raw = data.filter_contents(["/world/stem"]).reader(index="step").to_pandas()
+    return sorted(raw["step"].tolist())
+
+
+def entity_paths(path) -> set[str]:
+    with dataset(path) as data:
+        return set(data.schema().entity_paths())
+
+
+def test_round_trip_of_the_metrics(contact_rrd, contact_run):
+    table = metrics_table(contact_rrd)
+    assert_table_holds(table, contact_run)
+    assert set(solver_table(contact_run).columns) == set(table.columns)  # every column of the table
+
+
+def test_round_trip_of_the_final_curve(contact_rrd, contact_run):
+    # line strips are stored as 32-bit floats
+    np.testing.assert_array_equal(final_curve(contact_rrd), contact_run.records[-1].P.astype(np.float32))
+
+
+def test_contact_set_is_on_the_curve_and_sized_by_mu(contact_rrd, contact_run):
+    with dataset(contact_rrd) as data:
+        raw = data.filter_contents(["/world/contact"]).reader(index="step").to_pandas().set_index("step")
+    for record in contact_run.records:
+        positions = raw.loc[record.step, "/world/contact:Points2D:positions"]
+        np.testing.assert_array_equal(np.stack(positions) if len(positions) else np.zeros((0, 2)),
+                                      record.P[record.chi].astype(np.float32))
+        radii = raw.loc[record.step, "/world/contact:Points2D:radii"]
+        np.testing.assert_allclose(radii, contact_radii(record.mu), rtol=1e-6)
+
+
+def test_contact_radii_grow_with_mu():
+    mu = np.array([0.0, 1e-4, 0.01, 0.5, 3.0])
+    assert np.all(np.diff(contact_radii(mu)) > 0)
+
+
+@pytest.mark.parametrize("level, every", [("full", 1), ("full", 7), ("series", 1)])
+def test_level_decides_when_the_curve_is_drawn(tmp_path, contact_run, level, every):
+    path = write_recording(tmp_path / "r.rrd", TWO_DISCS, contact_run, level=level, every=every)
+    last = contact_run.records[-1].step
+    drawn = sorted(set(range(0, last + 1, every)) | {last}) if level == "full" else [last]
+    assert stem_steps(path) == drawn
+    assert_table_holds(metrics_table(path), contact_run)  # the series at every step, whatever the level
+
+
+def test_free_stem_has_no_contact_or_mu_streams(free_rrd, free_run):
+    assert free_run.summary.effects == ("gravity",)
+    paths = entity_paths(free_rrd)
+    assert "/world/stem" in paths
+    assert not {"/world/contact", "/mu"} & paths
+    table = metrics_table(free_rrd)
+    assert not CONTACT_SERIES & set(table.columns)
+    assert_table_holds(table, free_run)
+
+
+def test_config_version_and_summary_are_properties(contact_rrd, contact_run):
+    props = properties(contact_rrd)
+    assert props["version"] == {"version": "0.1.0"}
+    config = props["config"]  # nested keys flattened (Rerun writes the dots as underscores)
+    assert config["experiment"] == "two_obstacles"
+    assert config["model_gamma"] == 7.0 and config["model_clinging"] is True
+    assert config["scene_obstacles_0_center"] == [0.1, 1.5]
+    assert "solver_dt" not in config  # None is not a value
+    assert props["summary"]["status"] == contact_run.summary.status
+    assert props["summary"]["steps"] == contact_run.summary.steps
+
+
+def test_runs_in_one_process_do_not_mix(tmp_path, contact_run, free_run):
+    recordings = [RunRecording(tmp_path / f"{name}.rrd", scene=scene, effects=run.summary.effects, config={},
+                               version="0.1.0") for name, scene, run in
+                  (("contact", TWO_DISCS, contact_run), ("free", FREE, free_run))]
+    for a, b in zip(contact_run.records, free_run.records):  # interleaved, step by step
+        recordings[0].log_step(a)
+        recordings[1].log_step(b)
+    for record in contact_run.records[len(free_run.records):]:
+        recordings[0].log_step(record)
+    recordings[0].close(contact_run.summary)
+    recordings[1].close(free_run.summary)
+    assert_table_holds(metrics_table(tmp_path / "contact.rrd"), contact_run)
+    assert_table_holds(metrics_table(tmp_path / "free.rrd"), free_run)
+
+
+def test_close_is_idempotent_and_ends_logging(tmp_path, free_run):
+    recording = RunRecording(tmp_path / "r.rrd", scene=FREE, effects=free_run.summary.effects, config={},
+                             version="0.1.0")
+    recording.log_step(free_run.records[0])
+    recording.close(free_run.summary)
+    size = (tmp_path / "r.rrd").stat().st_size
+    recording.close(free_run.summary)
+    assert (tmp_path / "r.rrd").stat().st_size == size
+    with pytest.raises(RuntimeError, match="closed"):
+        recording.log_step(free_run.records[1])
+    assert stem_steps(tmp_path / "r.rrd") == [0]
+
+
+@pytest.mark.parametrize("options, field", [({"level": "everything"}, "recording.level"),
+                                            ({"every": 0}, "recording.every")])
+def test_bad_options_name_the_field(tmp_path, options, field):
+    with pytest.raises(ConfigError, match=field):
+        RunRecording(tmp_path / "r.rrd", scene=FREE, effects=(), config={}, version="0.1.0", **options)
+
+
+SPATIAL = Scene(StraightStem(0.1, (0.0, 0.0, 1.0)), (
+    Disc((0.0, 0.6, 1.5), 0.5),
+    Capsule((-1.0, -0.6, 2.0), (1.0, -0.6, 2.2), 0.2),
+    Union((Box((0.8, 0.8, 1.0), (0.2, 0.2, 0.2)), Disc((-0.8, 0.8, 1.0), 0.2))),
+    HalfPlane((0.0, 0.0, -0.1), (0.0, 0.0, 1.0)),
+))
+
+
+def test_spatial_scene(tmp_path):
+    run = simulate(SPATIAL, Model(beta=2.0, kappa=1.0, clinging=Clinging(4.0, 0.05)), SolverOptions(ds=0.05, T=1.5))
+    path = write_recording(tmp_path / "r.rrd", SPATIAL, run, every=5)
+    np.testing.assert_array_equal(final_curve(path), run.records[-1].P.astype(np.float32))
+    assert_table_holds(metrics_table(path), run)
+    with dataset(path) as data:
+        schema = data.schema()
+        kinds = {entity: {a.rsplit(".", 1)[-1] for a in schema.archetypes()
+                          if schema.columns_for(entity_path=entity, archetype=a)}
+                 for entity in schema.entity_paths() if entity.startswith("/world/obstacles")}
+    assert {"Ellipsoids3D"} <= kinds["/world/obstacles/0"]
+    assert {"Capsules3D"} <= kinds["/world/obstacles/1"]
+    assert {"Boxes3D"} <= kinds["/world/obstacles/2/0"] and {"Ellipsoids3D"} <= kinds["/world/obstacles/2/1"]
+    assert {"Mesh3D"} <= kinds["/world/obstacles/3"]
+
+
+unit_vectors = st.lists(st.floats(-1, 1), min_size=3, max_size=3).map(np.array).filter(
+    lambda v: np.linalg.norm(v) > 1e-3).map(lambda v: v / np.linalg.norm(v))
+
+
+def rotate(q, v):
+    """Rotate v by the unit quaternion q = (x, y, z, w)."""
+    u, w = np.asarray(q[:3]), q[3]
+    return v + 2 * w * np.cross(u, v) + 2 * np.cross(u, np.cross(u, v))
+
+
+@settings(max_examples=50, deadline=None)
+@given(unit_vectors)
+def test_capsule_axis_quaternion_turns_e3_onto_the_axis(u):
+    q = _quaternion_from_z(u)
+    assert np.isclose(np.linalg.norm(q), 1.0)
+    np.testing.assert_allclose(rotate(q, np.array([0.0, 0.0, 1.0])), u, atol=1e-12)
+
+
+@pytest.mark.parametrize("u", [(0.0, 0.0, 1.0), (0.0, 0.0, -1.0)])
+def test_capsule_axis_quaternion_along_the_pole(u):
+    np.testing.assert_allclose(rotate(_quaternion_from_z(np.array(u)), np.array([0.0, 0.0, 1.0])), u, atol=1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(-2, 2), min_size=4, max_size=4), st.floats(0.05, 1.0))
+def test_planar_capsule_outline_is_its_boundary(ends, radius):
+    a, b = np.array(ends[:2]), np.array(ends[2:])
+    if np.linalg.norm(b - a) < 1e-3:
+        return
+    outline = _capsule_outline(a, b, radius)
+    phi, _ = Capsule(tuple(a), tuple(b), radius).sdist(outline)
+    np.testing.assert_allclose(phi, 0.0, atol=1e-12)
+    np.testing.assert_array_equal(outline[0], outline[-1])  # closed
+
+
+def test_half_space_quad_lies_in_its_boundary_plane():
+    ground = HalfPlane((0.3, -0.2, 0.5), (1.0, 2.0, 2.0))
+    mesh = obstacle_archetype(ground, extent=3.0)
+    vertices = mesh.vertex_positions.as_arrow_array().to_numpy(zero_copy_only=False)
+    vertices = np.stack(vertices) if vertices.dtype == object else vertices.reshape(-1, 3)
+    n = np.array(ground.normal) / 3.0
+    np.testing.assert_allclose((vertices - ground.point) @ n, 0.0, atol=1e-6)
+    assert np.linalg.norm(vertices - ground.point, axis=1).min() >= 3.0 - 1e-6

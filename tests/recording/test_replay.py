@@ -1,0 +1,59 @@
+"""``python -m pipeline.replay``: the metrics table of a recording, one-line errors for bad files."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from pipeline.replay import RecordingError, main, metrics_table
+
+
+def replay(path) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "pipeline.replay", str(path)], text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def truncated(source, target):
+    data = source.read_bytes()
+    target.write_bytes(data[: len(data) // 2])
+    return target
+
+
+def test_command_prints_the_table_and_fails_on_a_truncated_file(contact_rrd, contact_run, tmp_path):
+    good, bad = replay(contact_rrd), replay(truncated(contact_rrd, tmp_path / "cut.rrd"))
+    out, err = good.communicate(timeout=120)
+    assert good.returncode == 0, err
+    lines = out.splitlines()
+    assert lines[0].split()[:3] == ["step", "t", "E_before"]
+    assert len(lines) == 1 + len(contact_run.records)
+    assert [int(line.split()[0]) for line in lines[1:]] == [r.step for r in contact_run.records]
+    out, err = bad.communicate(timeout=120)
+    assert bad.returncode == 2 and out == ""
+    assert err.count("\n") == 1 and "no RRD footer" in err
+
+
+@pytest.mark.parametrize("content, problem", [
+    (None, "no such file"),
+    (b"", "no RRD footer"),
+    (b"this is not a recording\n" * 100, "no RRD footer"),
+])
+def test_unreadable_files_give_one_line(tmp_path, capsys, content, problem):
+    path = tmp_path / "recording.rrd"
+    if content is not None:
+        path.write_bytes(content)
+    assert main([str(path)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.count("\n") == 1 and problem in captured.err and str(path) in captured.err
+    with pytest.raises(RecordingError):
+        metrics_table(path)
+
+
+def test_table_types(contact_rrd):
+    table = metrics_table(contact_rrd)
+    assert table["step"].is_monotonic_increasing
+    assert {name: str(table[name].dtype) for name in ("step", "nodes", "contacts", "pushout_iterations")} == \
+        dict.fromkeys(("step", "nodes", "contacts", "pushout_iterations"), "int64")
+    assert pd.api.types.is_float_dtype(table["t"]) and table["seconds_regular"].isna().tolist()[:2] == [True, False]
