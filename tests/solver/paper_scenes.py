@@ -16,7 +16,6 @@ from stemsolver import Clinging, CurveStem, Disc, Model, Scene, SolverOptions, S
 
 SIM1_T = 4.0  # the stem has passed the disc's top (y = 2) well before t = 4
 SIM2_T = 9.0  # the final time of the Section 7 outcomes (see test_section7.py)
-SIM1_CENTRES = {"paper_left": 1.2, "paper_right": 1.25}
 SIM2_DISCS = (Disc((0.1, 1.5), 0.5), Disc((0.6, 4.0), 1.0))
 
 

@@ -56,32 +56,19 @@ def check_simulation2(ds: float) -> None:
     assert not outcomes[3.0]["clings_0"] and not outcomes[3.0]["clings_1"]
 
 
-def test_simulation1_opposite_outcomes_coarse():
-    check_simulation1(0.02)
+SLOW = pytest.mark.slow
 
 
-def test_simulation1_switch_lies_between_the_paper_centres_coarse():
-    check_simulation1(0.02)
-    assert LEFT_CENTRE < switching_centre(0.02) < RIGHT_CENTRE
-
-
-def test_simulation2_outcomes_coarse():
-    check_simulation2(0.02)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("ds", [0.01, 0.005])
+@pytest.mark.parametrize("ds", [0.02, 0.01, pytest.param(0.005, marks=SLOW)])
 def test_simulation1_opposite_outcomes(ds):
     check_simulation1(ds)
 
 
-@pytest.mark.slow
-def test_simulation1_switch_lies_between_the_paper_centres():
-    check_simulation1(0.01)
-    assert LEFT_CENTRE < switching_centre(0.01) < RIGHT_CENTRE
+@pytest.mark.parametrize("ds", [0.02, 0.01])
+def test_simulation1_switch_lies_between_the_paper_centres(ds):
+    assert LEFT_CENTRE < switching_centre(ds) < RIGHT_CENTRE
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("ds", [0.01, 0.005])
+@pytest.mark.parametrize("ds", [0.02, pytest.param(0.01, marks=SLOW), pytest.param(0.005, marks=SLOW)])
 def test_simulation2_outcomes(ds):
     check_simulation2(ds)
