@@ -32,10 +32,17 @@ def test_the_same_config_twice_gives_identical_tables(compose_experiment, tmp_pa
     assert same_row(*({k: v for k, v in row.items() if not ignored(k)} for row in rows))
 
 
-def test_the_default_config_runs_a_free_stem(compose_experiment, tmp_path):
+def test_the_default_config_runs_a_free_stem(compose_experiment, tmp_path, capsys):
     row = run_experiment(compose_experiment(["solver.ds=0.05", "recording=off"], tmp_path), [])
     assert row["status"] == "completed" and row["effects"] == "gravity" and row["experiment"] == "default"
     assert same_row(read_json(tmp_path / "summary.json"), row)
+    assert capsys.readouterr().err == "", "no progress bar off a terminal"
+
+
+def test_a_progress_bar_counts_every_step_when_asked(compose_experiment, tmp_path, capsys):
+    row = run_experiment(compose_experiment(["solver.ds=0.05", "recording=off"], tmp_path), [], progress=True)
+    bar = capsys.readouterr().err
+    assert f"{row['steps'] + 1}/{row['steps'] + 1}" in bar
 
 
 @pytest.fixture
