@@ -70,3 +70,15 @@ def test_twist_stiffness_moves_the_push_out_from_twisting_to_bending(experiment)
     assert shares[2] <= 1e-3
     error = np.linalg.norm(grow(1.0, ds=0.01).records[-1].P[-1] - tips[1])
     assert np.linalg.norm(tips[0] - tips[2]) >= 10 * error
+
+
+@pytest.mark.parametrize("name", ["vine_branch_3d", "stem_ball_3d"])
+def test_the_3d_experiments_run_through_the_app(name, compose_experiment, tmp_path):
+    """``python -m pipeline +experiment=NAME``'s code path: a 3D recording and summary with the tip in space."""
+    from pipeline.app import run_experiment
+
+    overrides = [f"+experiment={name}", "solver.ds=0.04", "recording.level=series"]
+    row = run_experiment(compose_experiment(overrides, tmp_path), overrides, progress=False)
+    assert row["status"] == "completed"
+    assert (tmp_path / "recording.rrd").stat().st_size > 0
+    assert abs(row["final_tip_y"]) > row["solver.ds"]  # off the vertical plane (x, z) it started in
