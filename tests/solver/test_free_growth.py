@@ -15,8 +15,8 @@ OPTIONS = SolverOptions(ds=0.02, T=3.0)
 
 
 @pytest.mark.parametrize("up", [(0.0, 1.0), (0.0, 0.0, 1.0)], ids=["2d", "3d"])
-@pytest.mark.parametrize("model", [Model(beta=0.5, kappa=1.0), Model(beta=2.0, kappa=1.0, clinging=Clinging(7.0, 0.05))],
-                         ids=["tree", "vine"])
+@pytest.mark.parametrize("model", [Model(beta=0.5, kappa=1.0),
+                                   Model(beta=2.0, kappa=1.0, clinging=Clinging(7.0, 0.05))], ids=["tree", "vine"])
 def test_a_vertical_stem_stays_vertical(up, model):
     run = simulate(Scene(StraightStem(0.3, up)), model, OPTIONS)
     assert run.summary.status == "completed"

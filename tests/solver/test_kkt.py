@@ -2,7 +2,8 @@
 
 A spy on the solver's push-out keeps a copy of the stem as the push-out receives
 it (after the regular step and the growth, P(t_k-)); the tests then rebuild the
-linearised problem from it with ``pushout.constraint_rows``, solve the dual with
+linearised problem from it (scheme ``rotation``, so that the configurations and their
+active sets are fixed) with ``pushout.constraint_rows``, solve the dual with
 ``least_distance`` and check, in the physical variables omega:
 
 - dual feasibility mu >= 0;
@@ -102,7 +103,8 @@ def mid_run():
     """Simulation 2 (gamma = 4, ds = 0.02) at t >= 3.76: the vine presses on the large disc
     in the middle and at the tip, two active constraints among some 25 candidates."""
     scene, model = simulation2(4.0)
-    return Linearised(*captured(scene, model, SolverOptions(ds=0.02, T=4.0), t_min=3.76, min_candidates=10))
+    options = SolverOptions(ds=0.02, T=4.0, scheme="rotation")
+    return Linearised(*captured(scene, model, options, t_min=3.76, min_candidates=10))
 
 
 def test_dual_and_primal_feasibility(mid_run):
@@ -140,7 +142,8 @@ def test_push_out_matches_slsqp_on_a_small_case():
     to about 1e-5) subject to the linearised constraints built densely by ``lever_terms``.
     """
     scene, model = simulation2(4.0)
-    small = Linearised(*captured(scene, model, SolverOptions(ds=0.04, T=4.2), t_min=3.8, min_candidates=5))
+    options = SolverOptions(ds=0.04, T=4.2, scheme="rotation")
+    small = Linearised(*captured(scene, model, options, t_min=3.8, min_candidates=5))
     root = np.sqrt(small.weights())
     rows = small.lever_terms() * small.stem.lengths / root
     result = minimize(lambda u: 0.5 * u @ u, np.zeros(small.stem.n), jac=lambda u: u,

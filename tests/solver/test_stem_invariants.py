@@ -19,13 +19,17 @@ from paper_scenes import simulation1, simulation2
 ROUNDING = 1e-12
 
 
+def rotation(T: float) -> SolverOptions:
+    return SolverOptions(ds=0.02, T=T, scheme="rotation")
+
+
 def scenes():
     """Runs with every operator at work: gravity and contact (Simulation 1), clinging too (Simulation 2)."""
     return {
-        "simulation1": (*simulation1(1.2), SolverOptions(ds=0.02, T=3.0)),
-        "simulation2": (*simulation2(7.0), SolverOptions(ds=0.02, T=3.0)),
-        "simulation2_elongation": (*simulation2(7.0, alpha=4.0), SolverOptions(ds=0.02, T=3.0)),
-        "tilted_3d": (Scene(StraightStem(0.3, (1.0, 0.5, 1.0))), Model(beta=0.5, kappa=1.0), SolverOptions(ds=0.02, T=2.0)),
+        "simulation1": (*simulation1(1.2), rotation(3.0)),
+        "simulation2": (*simulation2(7.0), rotation(3.0)),
+        "simulation2_elongation": (*simulation2(7.0, alpha=4.0), rotation(3.0)),
+        "tilted_3d": (Scene(StraightStem(0.3, (1.0, 0.5, 1.0))), Model(beta=0.5, kappa=1.0), rotation(2.0)),
     }
 
 
