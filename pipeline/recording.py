@@ -57,17 +57,20 @@ STEM_RADIUS = 0.015
 #: Line colours of the series of one plot, in the order of ``PLOTS``.
 SERIES_COLORS = ((38, 139, 210), (203, 75, 22), (133, 153, 0))
 
-#: Which plot each column of ``StepRecord.scalars()`` goes to (other columns get a plot of their own).
+#: Which plot each column of ``StepRecord.scalars()`` goes to, in the table's order (other columns get a
+#: plot of their own).
 PLOTS = {
-    "E_before": "penetration", "E_after": "penetration",
-    "seconds_regular": "seconds", "seconds_pushout": "seconds",
-    "omega_L2": "omega", "omega_Linf": "omega",
     "nodes": "nodes",
+    "E_before": "penetration", "E_after": "penetration",
+    "omega_L2": "omega", "omega_Linf": "omega",
     "mu_mass": "mu_mass", "energy": "energy",
     "pushout_iterations": "counts", "contacts": "counts",
     "k_drift": "k_drift", "length": "length",
     "tip_x": "tip", "tip_y": "tip", "tip_z": "tip",
+    "seconds_regular": "seconds", "seconds_pushout": "seconds",
 }
+#: The plots in the blueprint's grid, row by row (two columns; the viewer's notices cover the top right).
+PLOT_ORDER = ("penetration", "seconds", "omega", "nodes", "mu_mass", "energy", "counts", "k_drift", "length", "tip")
 #: Columns that only exist when the push-out ran.
 CONTACT_SERIES = frozenset({"E_before", "E_after", "omega_L2", "omega_Linf", "mu_mass", "energy",
                             "pushout_iterations", "contacts", "seconds_pushout"})
@@ -189,7 +192,8 @@ def plots(effects: tuple[str, ...], dim: int) -> list[str]:
     names = [name for name in PLOTS if "contact" in effects or name not in CONTACT_SERIES]
     if dim == 2:
         names.remove("tip_z")
-    return list(dict.fromkeys(PLOTS[name] for name in names))
+    filled = {PLOTS[name] for name in names}
+    return [plot for plot in PLOT_ORDER if plot in filled]
 
 
 def blueprint(effects: tuple[str, ...], dim: int) -> rrb.Blueprint:
@@ -291,7 +295,8 @@ class RunRecording:
                 positions=P[record.chi], radii=contact_radii(record.mu).astype(np.float32)))
             masses = np.zeros(len(P), dtype=np.float32)
             masses[record.chi] = record.mu
-            self.stream.log("/mu", rr.BarChart.from_fields(values=masses, abscissa=arc_lengths(P),
+            s = arc_lengths(P)
+            self.stream.log("/mu", rr.BarChart.from_fields(values=masses, abscissa=s, widths=[s[-1] / (len(s) - 1)],
                                                                 color=CONTACT_COLOR))
         self._last_drawn = record.step
 

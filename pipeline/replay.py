@@ -13,6 +13,7 @@ an RRD at all stops with one line on stderr and exit status 2.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from contextlib import contextmanager
 from pathlib import Path
@@ -115,8 +116,10 @@ def main(argv: list[str] | None = None) -> int:
     except RecordingError as error:
         print(f"replay: {error}", file=sys.stderr)
         return 2
-    with pd.option_context("display.width", 200, "display.max_columns", None):
+    try:
         print(table.to_string(index=False))
+    except BrokenPipeError:  # the reader stopped early (| head): not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
 
 

@@ -47,7 +47,7 @@ def entity_paths(path) -> set[str]:
 def test_round_trip_of_the_metrics(contact_rrd, contact_run):
     table = metrics_table(contact_rrd)
     assert_table_holds(table, contact_run)
-    assert set(solver_table(contact_run).columns) == set(table.columns)  # every column of the table
+    assert list(table.columns) == list(solver_table(contact_run).columns)  # every column, in order
 
 
 def test_round_trip_of_the_final_curve(contact_rrd, contact_run):

@@ -26,7 +26,7 @@ def test_command_prints_the_table_and_fails_on_a_truncated_file(contact_rrd, con
     out, err = good.communicate(timeout=120)
     assert good.returncode == 0, err
     lines = out.splitlines()
-    assert lines[0].split()[:3] == ["step", "t", "E_before"]
+    assert lines[0].split() == list(contact_run.records[-1].scalars())  # the metrics table's columns, in order
     assert len(lines) == 1 + len(contact_run.records)
     assert [int(line.split()[0]) for line in lines[1:]] == [r.step for r in contact_run.records]
     out, err = bad.communicate(timeout=120)
