@@ -9,12 +9,11 @@ import pytest
 
 from stemsolver import simulate
 
-FAST = [("stem_ball_3d", ()), ("vine_branch_3d", ())]
-SLOW = [("stem_ball_3d", ()), ("vine_branch_3d", ())]
+EXPERIMENTS = ("stem_ball_3d", "vine_branch_3d")
 
 
-def scaled_maxima(experiment, name, overrides, ds):
-    scene, model, options = experiment(name, f"solver.ds={ds}", *overrides)
+def scaled_maxima(experiment, name, ds):
+    scene, model, options = experiment(name, f"solver.ds={ds}")
     run = simulate(scene, model, options)
     assert run.summary.status == "completed"
     steps = run.records[1:]
@@ -24,19 +23,19 @@ def scaled_maxima(experiment, name, overrides, ds):
             max(r.omega_Linf for r in steps) / ds, max(r.mu_mass for r in steps) / ds)
 
 
-def check_bounded(experiment, name, overrides, resolutions):
-    table = np.array([scaled_maxima(experiment, name, overrides, ds) for ds in resolutions])
+def check_bounded(experiment, name, resolutions):
+    table = np.array([scaled_maxima(experiment, name, ds) for ds in resolutions])
     assert np.all(table[:, 0] <= 1.0)  # E_after <= pushout_tol * ds^2 at every step
     for column in table[:, 1:].T:  # omega_Linf / ds and mu mass / ds: bounded, not growing
         assert column.max() <= 1.5 * column.min(), table
 
 
-@pytest.mark.parametrize("name, overrides", FAST)
-def test_estimates_hold_at_three_resolutions(experiment, name, overrides):
-    check_bounded(experiment, name, overrides, (0.04, 0.02, 0.01))
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_estimates_hold_at_three_resolutions(experiment, name):
+    check_bounded(experiment, name, (0.08, 0.04, 0.02))
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, overrides", SLOW)
-def test_estimates_hold_down_to_ds_0_005(experiment, name, overrides):
-    check_bounded(experiment, name, overrides, (0.02, 0.01, 0.005))
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_estimates_hold_down_to_ds_0_005(experiment, name):
+    check_bounded(experiment, name, (0.02, 0.01, 0.005))

@@ -82,3 +82,17 @@ def test_the_3d_experiments_run_through_the_app(name, compose_experiment, tmp_pa
     assert row["status"] == "completed"
     assert (tmp_path / "recording.rrd").stat().st_size > 0
     assert abs(row["final_tip_y"]) > row["solver.ds"]  # off the vertical plane (x, z) it started in
+
+
+def test_twist_stiffness_sets_the_pitch_of_the_helix(experiment):
+    """Around the branch, a stiffer twist (c1/c2 from 0.1 to 100) keeps the turns and stretches the coil
+    along the axis: the push-out can no longer roll the vine about its tangent, it bends it along the branch."""
+    coils = []
+    for c1 in (0.1, 100.0):
+        scene, model, options = experiment("vine_branch_3d", "solver.ds=0.02", f"model.c1={c1}")
+        run = simulate(scene, model, options)
+        assert run.summary.status == "completed"
+        coils.append(axis_winding(run.records[-1].P, scene.obstacles[0], model.clinging.delta0))
+    (turns_soft, advance_soft), (turns_stiff, advance_stiff) = coils
+    assert min(abs(turns_soft), abs(turns_stiff)) >= 1.0
+    assert advance_stiff / abs(turns_stiff) >= 2 * advance_soft / abs(turns_soft)
