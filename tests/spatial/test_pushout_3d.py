@@ -25,7 +25,7 @@ DS = 0.02
 
 
 def helix(u):
-    """A rising helix of radius 0.3 with one turn per 2 pi height, from the root."""
+    """A helix of radius 0.3 about the vertical through (0, 0.3), rising 0.6 per radian, from the root."""
     return np.stack((0.3 * np.sin(u), 0.3 * (1 - np.cos(u)), 0.6 * u), axis=1)
 
 
@@ -111,6 +111,7 @@ def test_omega_is_nec3_of_mu_and_satisfies_the_kkt_conditions(c1, c2):
     twist, bend = twist_bend(stem, lever)
     omega_twist, omega_bend = twist_bend(stem, out.omega)
     scale = np.abs(out.omega).max()
+    assert np.abs(omega_twist).max() >= 1e-3 * scale  # the twist part is not trivially zero
     np.testing.assert_allclose(omega_twist, decay * twist / c1, atol=1e-10 * scale)
     np.testing.assert_allclose(omega_bend, decay * bend / c2, atol=1e-10 * scale)
     # primal feasibility and complementary slackness of the linearised constraints
