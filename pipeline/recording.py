@@ -28,9 +28,10 @@ downwards (image convention), so a planar scene gets a static mirror
 Timelines: ``step`` (sequence) and ``t`` (model time, one unit of t logged as
 one second).  Streams of effects that did not run are absent: without
 ``contact`` there is no contact set, no mu and no push-out series.  The run's
-config (flattened to dotted keys) and version are recording properties, the
-summary is added as a property by :meth:`RunRecording.close`; the default
-blueprint opens on the stem view beside the plots.
+config (flattened to dotted keys by :func:`pipeline.summary.flatten`, which
+Rerun stores with underscores: ``model_gamma``) and version are recording
+properties, the summary is added as a property by :meth:`RunRecording.close`;
+the default blueprint opens on the stem view beside the plots.
 
 Levels: ``full`` logs the series every step and the curve, contact set and mu
 every ``every``-th step (and always at the last step); ``series`` logs the
@@ -46,6 +47,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from stemsolver import Box, Capsule, ConfigError, Disc, HalfPlane, RunSummary, Scene, StepRecord, Union
+
+from .summary import flatten
 
 APPLICATION_ID = "stemgrowth"
 LEVELS = ("full", "series")
@@ -91,31 +94,13 @@ def series_color(name: str) -> tuple[int, int, int]:
     return SERIES_COLORS[siblings.index(name) % len(SERIES_COLORS) if name in siblings else 0]
 
 
-def flatten(config: dict, prefix: str = "") -> dict:
-    """A nested config as ``{dotted.key: value}`` with scalar or numeric-array values (None dropped)."""
-    flat = {}
-    for key, value in config.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            flat.update(flatten(value, f"{name}."))
-        elif isinstance(value, (list, tuple)) and any(isinstance(v, (dict, list, tuple)) for v in value):
-            flat.update(flatten(dict(enumerate(value)), f"{name}."))
-        elif isinstance(value, (list, tuple)):
-            flat[name] = np.asarray(value, dtype=float) if value else str(list(value))
-        elif value is not None:
-            flat[name] = value
-    return flat
-
-
 def _quaternion_from_z(u: np.ndarray) -> list[float]:
-    """The unit quaternion (x, y, z, w) turning e3 into the unit vector u."""
-    z = np.array([0.0, 0.0, 1.0])
-    axis = np.cross(z, u)
-    c = float(z @ u)
-    if np.linalg.norm(axis) < 1e-12:
-        return [1.0, 0.0, 0.0, 0.0] if c < 0 else [0.0, 0.0, 0.0, 1.0]
-    q = np.append(axis, 1.0 + c)
-    return (q / np.linalg.norm(q)).tolist()
+    """The unit quaternion (x, y, z, w) turning e3 into the unit vector u (about the axis e3 x u)."""
+    axis = np.array([-u[1], u[0], 0.0])
+    sin = float(np.linalg.norm(axis))
+    angle = np.arctan2(sin, u[2])  # accurate near both poles, unlike arccos
+    direction = axis / sin if sin > 0 else np.array([1.0, 0.0, 0.0])
+    return [*(np.sin(angle / 2) * direction).tolist(), float(np.cos(angle / 2))]
 
 
 def _capsule_outline(a: np.ndarray, b: np.ndarray, r: float, samples: int = 32) -> np.ndarray:
@@ -240,6 +225,7 @@ class RunRecording:
         self.path, self.level, self.every = Path(path), level, int(every)
         self.effects, self.dim = tuple(effects), scene.dim
         self.contact = "contact" in self.effects
+        self._strips, self._points = (rr.LineStrips2D, rr.Points2D) if self.dim == 2 else (rr.LineStrips3D, rr.Points3D)
         self.stream = rr.RecordingStream(application_id=APPLICATION_ID, recording_id=str(uuid.uuid4()))
         self.stream.save(self.path, default_blueprint=blueprint(self.effects, self.dim))
         self.stream.send_recording_name(str(config.get("experiment", self.path.stem)))
@@ -281,23 +267,22 @@ class RunRecording:
 
     def _style_shapes(self) -> None:
         """Colours and stem width, logged once as static: each step then sends only its geometry."""
-        strips, points = (rr.LineStrips2D, rr.Points2D) if self.dim == 2 else (rr.LineStrips3D, rr.Points3D)
-        self.stream.log("/world/stem", strips.from_fields(radii=STEM_RADIUS, colors=STEM_COLOR), static=True)
+        self.stream.log("/world/stem", self._strips.from_fields(radii=STEM_RADIUS, colors=STEM_COLOR), static=True)
         if self.contact:
-            self.stream.log("/world/contact", points.from_fields(colors=CONTACT_COLOR), static=True)
+            self.stream.log("/world/contact", self._points.from_fields(colors=CONTACT_COLOR), static=True)
 
     def _log_shape(self, record: StepRecord) -> None:
-        strips, points = (rr.LineStrips2D, rr.Points2D) if self.dim == 2 else (rr.LineStrips3D, rr.Points3D)
+        """The curve, the contact set on it and mu_k along arc length (bars one grid step wide)."""
         P = record.P.astype(np.float32)
-        self.stream.log("/world/stem", strips.from_fields(strips=[P]))
+        self.stream.log("/world/stem", self._strips.from_fields(strips=[P]))
         if self.contact:
-            self.stream.log("/world/contact", points.from_fields(
+            self.stream.log("/world/contact", self._points.from_fields(
                 positions=P[record.chi], radii=contact_radii(record.mu).astype(np.float32)))
-            masses = np.zeros(len(P), dtype=np.float32)
-            masses[record.chi] = record.mu
             s = arc_lengths(P)
+            masses = np.zeros(len(s), dtype=np.float32)
+            masses[record.chi] = record.mu
             self.stream.log("/mu", rr.BarChart.from_fields(values=masses, abscissa=s, widths=[s[-1] / (len(s) - 1)],
-                                                                color=CONTACT_COLOR))
+                                                           color=CONTACT_COLOR))
         self._last_drawn = record.step
 
     def log_step(self, record: StepRecord) -> None:

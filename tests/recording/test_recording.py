@@ -1,6 +1,8 @@
 """The recording holds what the solver produced: series, curves, contact set, obstacles, properties."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -96,7 +98,7 @@ def test_config_version_and_summary_are_properties(contact_rrd, contact_run):
     config = props["config"]  # nested keys flattened (Rerun writes the dots as underscores)
     assert config["experiment"] == "two_obstacles"
     assert config["model_gamma"] == 7.0 and config["model_clinging"] is True
-    assert config["scene_obstacles_0_center"] == [0.1, 1.5]
+    assert json.loads(config["scene_obstacles_0_center"]) == [0.1, 1.5]
     assert "solver_dt" not in config  # None is not a value
     assert props["summary"]["status"] == contact_run.summary.status
     assert props["summary"]["steps"] == contact_run.summary.steps
