@@ -24,18 +24,11 @@ class DistanceField:
         self.broad_phase = broad_phase
         self.evaluations = np.zeros(len(self.obstacles), dtype=np.int64)
 
-    def query(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Phi, its gradient n and the obstacle index at each point of x.
-
-        Where every obstacle is provably farther than ``margin`` the point gets
-        Phi = +inf, n = 0 and index -1.
-        """
+    def _evaluate(self, x: np.ndarray, margin: float):
+        """(i, idx, Phi_i, n_i) per obstacle i at the points idx the broad phase cannot rule out."""
         m, dim = x.shape
-        phi = np.full(m, np.inf)
-        normal = np.zeros_like(x)
-        which = np.full(m, -1)
         if m == 0:
-            return phi, normal, which
+            return
         if self.broad_phase:
             nb = -(-m // BLOCK)
             padded = np.concatenate((x, np.repeat(x[-1:], nb * BLOCK - m, axis=0))).reshape(nb, BLOCK, dim)
@@ -50,11 +43,36 @@ class DistanceField:
             else:
                 idx = np.arange(m)
             self.evaluations[i] += idx.size
-            p, n = obstacle.sdist(x[idx])
+            yield (i, idx, *obstacle.sdist(x[idx]))
+
+    def query(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Phi, its gradient n and the obstacle index at each point of x.
+
+        Where every obstacle is provably farther than ``margin`` the point gets
+        Phi = +inf, n = 0 and index -1.
+        """
+        phi = np.full(len(x), np.inf)
+        normal = np.zeros_like(x)
+        which = np.full(len(x), -1)
+        for i, idx, p, n in self._evaluate(x, margin):
             closer = p < phi[idx]
             sel = idx[closer]
             phi[sel], normal[sel], which[sel] = p[closer], n[closer], i
         return phi, normal, which
+
+    def near(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every pair (point, obstacle) with Phi_i(x_j) < margin: point index j, Phi_i, n_i.
+
+        A point near two obstacles (two discs that overlap, a gap between two
+        shapes) gives two pairs, one constraint for each boundary; the pairs are
+        sorted by point index.
+        """
+        found = [(idx[p < margin], p[p < margin], n[p < margin]) for _, idx, p, n in self._evaluate(x, margin)]
+        if not found:
+            return np.zeros(0, dtype=int), np.zeros(0), np.zeros((0, x.shape[1]))
+        at, phi, normal = (np.concatenate(parts) for parts in zip(*found))
+        order = np.argsort(at, kind="stable")
+        return at[order], phi[order], normal[order]
 
     def sdist(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Phi, n and the obstacle index at every point (no broad phase, not counted)."""

@@ -7,7 +7,8 @@ rotation field omega of least elastic energy (E3)/(E33),
     W = c1 k k^T + c2 (I - k k^T)      (W = c2 in the plane),
 
 subject to the linearised constraints at the candidate nodes j (those with
-Phi(P_j) < contact_margin * ds):
+Phi(P_j) < contact_margin * ds), one for each obstacle that near (a node in the
+concave corner of two overlapping shapes must leave both at once):
 
     Phi(P_j) + sum_{l < j} ell_l omega_l . ((P_j - M_l) x n_j) >= 0,
 
@@ -201,8 +202,19 @@ def normal_displacement(stem: Stem, nodes: np.ndarray, omega: np.ndarray, idx: n
     return (s1 * a if stem.dim == 2 else np.sum(s1 * a, axis=1)) - np.sum(normal * s2, axis=1)
 
 
+def node_reaction(n: int, at: np.ndarray, mu: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Point masses of mu_k at the nodes 1..n and their mean normals, from multipliers mu_c of
+    constraints at the nodes ``at`` (0-based): mass_j nbar_j = sum_{c at j} mu_c n_c, the
+    reaction int n dmu of (omek) that :func:`omega_from_mu` needs."""
+    mass = np.zeros(n)
+    np.add.at(mass, at, mu)
+    force = np.zeros((n, normal.shape[1]))
+    np.add.at(force, at, mu[:, None] * normal)
+    return mass, force / np.where(mass > 0, mass, 1.0)[:, None]
+
+
 def working_set(stem: Stem, model: Model, nodes: np.ndarray, cand: np.ndarray, phi: np.ndarray,
-                normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+                normal: np.ndarray, at: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """The least-distance program on the candidates, solved on a working set of them.
 
     Starting from the penetrating nodes, solve the LDP on the working set, add every
@@ -210,21 +222,25 @@ def working_set(stem: Stem, model: Model, nodes: np.ndarray, cand: np.ndarray, p
     repeat.  The result satisfies all candidate constraints with mu = 0 off the working
     set, so it is the LDP's solution on all candidates (KKT), at the cost of the few
     rows that matter: O(n) per round instead of O(m^3) for m candidates.
+    ``cand`` index the constraints ``phi``, ``normal``; ``at`` gives each one's node
+    (0-based, sorted), the identity when every node has one constraint; a node near
+    two obstacles has one for each.
     Returns the working set (indices into ``phi``), its Gram matrix and mu (None if infeasible).
     """
+    at = np.arange(len(phi)) if at is None else at
     work = cand[phi[cand] < 0]
     if work.size == 0:
         work = cand[[int(np.argmin(phi[cand]))]]
     while True:
-        gram = constraint_gram(stem, model, nodes, work + 1, normal[work])
+        gram = constraint_gram(stem, model, nodes, at[work] + 1, normal[work])
         mu = least_distance(gram, -phi[work])
         if mu is None:
             return work, gram, None
-        mu_nodes = np.zeros(stem.n)
-        mu_nodes[work] = mu
-        omega = omega_from_mu(stem, model, nodes, mu_nodes, normal)
+        omega = omega_from_mu(stem, model, nodes, *node_reaction(stem.n, at[work], mu, normal[work]))
         rest = np.setdiff1d(cand, work)
-        violated = rest[phi[rest] + normal_displacement(stem, nodes, omega, rest + 1, normal[rest]) < 0]
+        if rest.size == 0:
+            return work, gram, mu
+        violated = rest[phi[rest] + normal_displacement(stem, nodes, omega, at[rest] + 1, normal[rest]) < 0]
         if violated.size == 0:
             return work, gram, mu
         work = np.union1d(work, violated)
@@ -258,7 +274,14 @@ def push_out(stem: Stem, field: DistanceField, model: Model, options: SolverOpti
     start = copy.copy(stem)  # P(t_k-, .): the W of (E33) in the energy is taken at its tangents
     while True:
         nodes = stem.nodes()
-        phi, normal, _ = field.query(nodes[1:], margin)
+        if always and iterations == 0:  # forced: every node with a distance, its nearest obstacle
+            phi, normal, _ = field.query(nodes[1:], margin)
+            at = np.flatnonzero(np.isfinite(phi))
+            phi_c, normal_c = phi[at], normal[at]
+        else:  # a constraint per (node, obstacle) within the margin: concave corners need both
+            at, phi_c, normal_c = field.near(nodes[1:], margin)
+            phi = np.full(stem.n, np.inf)
+            np.minimum.at(phi, at, phi_c)
         E = penetration(phi)
         if E_before is None:
             E_before = E
@@ -270,25 +293,23 @@ def push_out(stem: Stem, field: DistanceField, model: Model, options: SolverOpti
                 f"push-out did not reach E <= {tol:.3g} in {iterations} rounds (E = {E:.3g})",
                 j + 1, float(stem.start[j] + stem.h[j]), nodes[j + 1], float("nan"), E)
             break
-        # forced (``always``): the first round takes every node with a distance as a candidate
-        cand = np.flatnonzero(np.isfinite(phi) if always and iterations == 0 else phi < margin)
-        if cand.size == 0:
+        if at.size == 0:
             break
         iterations += 1
-        cand, gram, mu = working_set(stem, model, nodes, cand, phi, normal)
-        deepest = int(np.argmin(phi[cand]))
+        work, gram, mu = working_set(stem, model, nodes, np.arange(at.size), phi_c, normal_c, at)
+        at, phi_c, normal_c = at[work], phi_c[work], normal_c[work]
+        deepest = int(np.argmin(phi_c))
         if mu is None:
-            breakdown = _diagnose(stem, nodes, cand, phi, gram, deepest,
+            breakdown = _diagnose(stem, nodes, at, phi_c, gram, deepest,
                                   "the constraint rows vanish: no rotation moves the penetrating node out (B)")
             break
-        mu_nodes = np.zeros(stem.n)
-        mu_nodes[cand] = mu
-        omega = omega_from_mu(stem, model, nodes, mu_nodes, normal)
+        mu_nodes, reaction = node_reaction(stem.n, at, mu, normal_c)
+        omega = omega_from_mu(stem, model, nodes, mu_nodes, reaction)
         step, step_ext = cumulative_rotation(stem, omega)
         turn = float(max(rotation_norm(step).max(), rotation_norm(step_ext[None])[0]))
         if turn > options.breakdown_rate * E:
             breakdown = _diagnose(
-                stem, nodes, cand, phi, gram, deepest,
+                stem, nodes, at, phi_c, gram, deepest,
                 f"the push-out needs a rotation of {turn:.3g} rad to remove a depth E = {E:.3g}, "
                 f"{turn / E:.3g} rad per unit depth, beyond breakdown_rate = {options.breakdown_rate:.3g}: "
                 f"no small push-out (B)")
@@ -328,9 +349,10 @@ def _trust_fraction(stem: Stem, field: DistanceField, scheme: Scheme, step: np.n
     return outside
 
 
-def _diagnose(stem, nodes, cand, phi, gram, deepest, message) -> Breakdown:
-    j = int(cand[deepest])
+def _diagnose(stem, nodes, at, phi, gram, deepest, message) -> Breakdown:
+    """The breakdown at the deepest constraint ``deepest`` of the working set (nodes ``at``, depths -phi)."""
+    j = int(at[deepest])
     row_norm = float(np.sqrt(max(gram[deepest, deepest], 0.0)))
-    return Breakdown(f"{message}; deepest node s = {stem.start[j] + stem.h[j]:.4g} at depth {-phi[j]:.3g}, "
+    return Breakdown(f"{message}; deepest node s = {stem.start[j] + stem.h[j]:.4g} at depth {-phi[deepest]:.3g}, "
                      f"row norm {row_norm:.3g}", j + 1, float(stem.start[j] + stem.h[j]),
-                     nodes[j + 1].copy(), row_norm, float(-phi[j]))
+                     nodes[j + 1].copy(), row_norm, float(-phi[deepest]))

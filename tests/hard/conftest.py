@@ -72,7 +72,10 @@ class DualSpy:
     For  min |u|^2 / 2  s.t.  B u >= h  with G = B B^T and u = B^T mu (410), the
     multipliers must satisfy mu >= 0, G mu >= h (primal feasibility) and
     mu_j (G mu - h)_j = 0 (complementary slackness: mu lives on the linearised
-    contact set (chik)), all relative to the scale of the problem.
+    contact set (chik)), relative to the depth and to the largest mu.  Duals at the
+    edge of infeasibility, |u| / |h| > 1e6 (where ``least_distance`` gives up, its
+    1 - h.w <= 1e-12), are near (B): their residual grows with cond(G) and the
+    push-out rejects them as a breakdown; they are counted, not checked.
     """
 
     def __init__(self, monkeypatch):
@@ -80,7 +83,7 @@ class DualSpy:
 
         self.solve = pushout.least_distance
         self.residuals: list[float] = []
-        self.infeasible = 0
+        self.infeasible = self.near_breakdown = 0
         monkeypatch.setattr(pushout, "least_distance", self)
 
     def __call__(self, gram, h):
@@ -90,7 +93,9 @@ class DualSpy:
             return mu
         assert np.all(mu >= 0)
         depth = np.abs(h).max()
-        if depth > 0 and mu.max() > 0:
+        if depth > 0 and np.sqrt(mu @ gram @ mu) > 1e6 * depth:
+            self.near_breakdown += 1
+        elif depth > 0 and mu.max() > 0:
             slack = gram @ mu - h
             infeasibility = max(-slack.min(), 0.0) / depth
             complementarity = np.abs(mu * slack).max() / (mu.max() * depth)

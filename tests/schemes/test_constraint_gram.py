@@ -12,7 +12,7 @@ from stemsolver import simulate
 from stemsolver.geometry import cross
 from stemsolver.model import Model
 from stemsolver.pushout import (constraint_gram, constraint_rows, least_distance, normal_displacement,
-                                omega_from_mu, working_set)
+                                node_reaction, omega_from_mu, working_set)
 from stemsolver.stem import Stem
 
 
@@ -53,14 +53,13 @@ def test_working_set_solves_the_program_on_all_candidates():
     scene, model, base = load_scene("simulation2")
     checked = []
 
-    def both(stem, model, nodes, cand, phi, normal):
-        work, gram, mu = working_set(stem, model, nodes, cand, phi, normal)
-        full = least_distance(constraint_gram(stem, model, nodes, cand + 1, normal[cand]), -phi[cand])
+    def both(stem, model, nodes, cand, phi, normal, at):
+        work, gram, mu = working_set(stem, model, nodes, cand, phi, normal, at)
+        full = least_distance(constraint_gram(stem, model, nodes, at[cand] + 1, normal[cand]), -phi[cand])
         assert (mu is None) == (full is None)
         if mu is not None:
-            a, b = np.zeros(stem.n), np.zeros(stem.n)
-            a[work], b[cand] = mu, full
-            wa, wb = (omega_from_mu(stem, model, nodes, x, normal) for x in (a, b))
+            wa, wb = (omega_from_mu(stem, model, nodes, *node_reaction(stem.n, at[c], x, normal[c]))
+                      for c, x in ((work, mu), (cand, full)))
             assert np.abs(wa - wb).max() <= 1e-8 * np.abs(wb).max()
             checked.append((len(work), len(cand)))
         return work, gram, mu
