@@ -30,18 +30,16 @@ from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
-from hydra import compose, initialize_config_dir
 from matplotlib.image import imread
 from omegaconf import OmegaConf
 
 from stemsolver import Simulation
 
 from .build import build
-from .config import register
 from .recording import STEM_COLOR, RunRecording
+from .reference import compose_config
 
 ROOT = Path(__file__).resolve().parent.parent
-CONF_DIR = ROOT / "conf"
 IMAGES = ROOT / "docs" / "images"
 WINDOW = "1280x800"
 SCREENSHOT_TIMEOUT = 120.0
@@ -141,9 +139,7 @@ def screenshot(recording: Path, png: Path, *, attempts: int = ATTEMPTS, **option
 
 def record(picture: Picture, path: Path) -> str:
     """Run the picture's experiment straight through the solver into a recording; returns its status."""
-    overrides = [f"+experiment={picture.experiment}", f"output_dir={path.parent}", *picture.overrides]
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=overrides)
+    cfg = compose_config([f"+experiment={picture.experiment}", *picture.overrides], path.parent)
     scene, model, options = build(cfg)
     sim = Simulation(scene, model, options)
     config = OmegaConf.to_container(cfg, resolve=True)
@@ -170,7 +166,6 @@ def main(argv: list[str] | None = None) -> int:
     if vulkan_driver() is None:
         print(f"pictures: {DRIVER_HINT}", file=sys.stderr)
         return 2
-    register()
     chosen = [p for p in PICTURES if not args.names or p.name in args.names]
     args.out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as scratch:
