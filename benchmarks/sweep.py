@@ -54,15 +54,16 @@ def machine() -> str:
 
 
 def append_row(row: str) -> None:
-    """Add ``row`` at the end of the ``## Sweep`` section, creating the file or the section if needed."""
+    """Add ``row`` after the last row of the ``## Sweep`` table, creating the file or the section if needed."""
     text = RESULTS.read_text() if RESULTS.exists() else "# Benchmarks\n"
     if SECTION not in text:
         text = text.rstrip("\n") + f"\n\n{SECTION}\n\n{INTRO}{HEADER}"
     start = text.index(SECTION)
-    end = text.find("\n## ", start + len(SECTION))
-    end = len(text) if end < 0 else end + 1
-    section = text[start:end].rstrip("\n") + "\n" + row + "\n"
-    RESULTS.write_text(text[:start] + section + ("\n" + text[end:] if end < len(text) else ""))
+    end = text.find("\n## ", start)
+    end = len(text) if end < 0 else end
+    last = text.rindex("\n|", start, end) + 1
+    cut = text.find("\n", last) + 1 or len(text)
+    RESULTS.write_text(text[:cut] + row + "\n" + text[cut:])
 
 
 def main() -> None:

@@ -6,7 +6,6 @@ defaults:
   - model: tree
   - solver: default
   - recording: full
-  - override hydra/launcher: joblib   # -m sweeps run in parallel; hydra/launcher=basic for one job at a time
   - _self_
 
 experiment: default
@@ -21,6 +20,8 @@ hydra:
   sweep:
     dir: multirun/${experiment}/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
+  # -m runs the jobs one after the other; hydra/launcher=joblib runs them in parallel
+  # (worth it for jobs much longer than its ~3 s start-up: benchmarks/RESULTS.md)
   callbacks:
     aggregate:         # runs.parquet / runs.csv in the sweep dir at the end of a -m sweep
       _target_: pipeline.callbacks.AggregateSweep
