@@ -21,7 +21,7 @@ into the obstacles; none without obstacles).  Times are medians of ``--repeats``
 runs in this process, pinned to one core with single-threaded BLAS: wall time and
 process CPU time (the same on an idle core; the CPU time does not count the waits
 of a loaded machine, so the picture uses it).  ``target.csv``: the coarsest ds at
-which the default scheme reaches the curve error of the paper's scheme at
+which each scheme (dt = ds) reaches the curve error of the paper's scheme at
 ds = 0.005, and the ratio of their times.
 
 The runs are plain solver calls in one process (the configs are composed with
@@ -47,6 +47,7 @@ import numpy as np
 import pandas as pd
 
 from stemsolver import Simulation, SolverOptions, StepRecord
+from stemsolver.schemes import SCHEME_CLASSES
 
 from .build import build
 from .config import CONF_DIR, register
@@ -158,20 +159,21 @@ def ladder_rows(name, scene, model, base, ref, variants, ladder, repeats, log) -
     return frame
 
 
-def paper_target(frame: pd.DataFrame, scene, model, base, ref, repeats: int) -> dict:
-    """The coarsest ds at which the default scheme (dt = ds) reaches the error of the paper's
-    scheme at ds = PAPER_DS, and the ratio of their times."""
+def paper_target(frame: pd.DataFrame, scene, model, base, ref, repeats: int) -> list[dict]:
+    """For each scheme (dt = ds): the coarsest ds at which it reaches the curve error of the
+    paper's scheme at ds = PAPER_DS, and the ratio of their times."""
     paper = frame[(frame.scheme == "euler") & (frame.ds == PAPER_DS)].iloc[0]
-    default = SolverOptions().scheme
-    for ds in TARGET_DS:
-        out = run(scene, model, dataclasses.replace(base, scheme=default, ds=ds, dt=ds), repeats)
-        err = errors(out, ref, bool(scene.obstacles))["curve"]
-        if err <= paper.err_curve:
-            break
-    return {"reached": bool(err <= paper.err_curve), "scene": frame.scene.iloc[0], "paper_scheme": "euler", "paper_ds": PAPER_DS,
-            "paper_err_curve": paper.err_curve, "paper_wall_s": paper.wall_s, "paper_cpu_s": paper.cpu_s,
-            "scheme": default, "ds": ds, "err_curve": err, "wall_s": out.seconds, "cpu_s": out.cpu_seconds,
-            "time_ratio": out.cpu_seconds / paper.cpu_s}
+    rows = []
+    for scheme in (s for s in SCHEME_CLASSES if s != "euler"):
+        for ds in TARGET_DS:
+            out = run(scene, model, dataclasses.replace(base, scheme=scheme, ds=ds, dt=ds), repeats)
+            err = errors(out, ref, bool(scene.obstacles))["curve"]
+            if err <= paper.err_curve:
+                break
+        rows.append({"scene": frame.scene.iloc[0], "paper_err_curve": paper.err_curve, "paper_cpu_s": paper.cpu_s,
+                     "scheme": scheme, "reached": bool(err <= paper.err_curve), "ds": ds, "err_curve": err,
+                     "wall_s": out.seconds, "cpu_s": out.cpu_seconds, "time_ratio": out.cpu_seconds / paper.cpu_s})
+    return rows
 
 
 def study(scenes=tuple(SCENES), ladder=LADDER, variants=VARIANTS, repeats: int = 3,
@@ -189,7 +191,7 @@ def study(scenes=tuple(SCENES), ladder=LADDER, variants=VARIANTS, repeats: int =
         frame = ladder_rows(name, scene, model, base, ref, variants, ladder, repeats, log)
         rows.append(frame)
         if PAPER_DS in ladder and ("euler", 1) in variants:
-            targets.append(paper_target(frame, scene, model, base, ref, repeats))
+            targets.extend(paper_target(frame, scene, model, base, ref, repeats))
         estimate = self_estimate(ref, check, contact)
         judged = frame[[f"err_{k}" for k in METRICS]].min()
         refs.append({"scene": name, "scheme": REFERENCE_SCHEME, "ds": REFERENCE_DS, "dt": REFERENCE_DS / REFERENCE_M,
@@ -227,7 +229,7 @@ def report(frame: pd.DataFrame, refs: pd.DataFrame, targets: pd.DataFrame) -> st
     """The Markdown page: the table, the references' self-estimates and the paper target."""
     return ("## Accuracy against cost\n\n" + markdown(frame, TABLE_COLUMNS)
             + "\n## Reference solutions (finest run) and their self-estimates\n\n" + markdown(refs)
-            + "\n## Default scheme against the paper's scheme at ds = 0.005\n\n" + markdown(targets))
+            + "\n## Each scheme (dt = ds) against the paper's scheme at ds = 0.005\n\n" + markdown(targets))
 
 
 def plot(frame: pd.DataFrame, refs: pd.DataFrame, path: Path) -> None:
