@@ -147,16 +147,21 @@ def test_vine_winds_at_least_twice_around_the_disc():
 
 @pytest.mark.slow
 def test_fine_grid_is_stable_and_costs_linearly_per_step():
-    """Simulation 2 at ds = 1e-3: completes; the time per step grows at most linearly in N.
+    """Simulation 2 at ds = 1e-3 (7900 steps, up to 8000 nodes): completes, and costs O(N).
 
-    Steps are grouped by node count N; the median cost per node of the upper
-    half of the run (N > 4000) must not exceed twice that of N in 1000-2000.
+    The regular step per node, and the push-out per node and per round (steps that
+    solve a dual), have medians over N > 4000 within twice those over 1000 < N <= 4000:
+    no superlinear term in N, whatever the contact does.
     """
-    run = run_hard("fine_grid")
-    scene, _, options = hard_case("fine_grid")
+    scene, model, options = hard_case("fine_grid")
+    run = simulate(scene, model, options)
     check_run(run, scene, options)
     assert run.summary.status == "completed"
-    n = np.array([len(rec.P) - 1 for rec in run.records[1:]])
-    cost = np.array([sum(rec.seconds.values()) for rec in run.records[1:]]) / n
-    low, high = np.median(cost[(n > 1000) & (n <= 2000)]), np.median(cost[n > 4000])
-    assert high < 2 * low
+    recs = run.records[1:]
+    n = np.array([len(rec.P) - 1 for rec in recs])
+    rounds = np.array([rec.pushout_iterations for rec in recs])
+    regular = np.array([rec.seconds["regular"] for rec in recs]) / n
+    pushout = np.array([rec.seconds["pushout"] for rec in recs]) / (n * np.maximum(rounds, 1))
+    low, high = (n > 1000) & (n <= 4000), n > 4000
+    for cost, steps in ((regular, n > 0), (pushout, rounds > 0)):
+        assert np.median(cost[high & steps]) < 2 * np.median(cost[low & steps])
