@@ -184,7 +184,9 @@ def plots(effects: tuple[str, ...], dim: int) -> list[str]:
 def blueprint(effects: tuple[str, ...], dim: int) -> rrb.Blueprint:
     """The stem view (with mu below it when contact ran) beside a grid of the time series."""
     view = rrb.Spatial2DView if dim == 2 else rrb.Spatial3DView
-    left = [view(origin="/world", name="stem")]
+    # The origin is the root, so that the static transform of /world (the y flip of a
+    # planar scene) applies: a view ignores the transform of its own origin.
+    left = [view(origin="/", contents="/world/**", name="stem")]
     if "contact" in effects:
         left.append(rrb.BarChartView(origin="/mu", name="mu along arc length"))
     series = [rrb.TimeSeriesView(origin=f"/series/{plot}", name=plot) for plot in plots(effects, dim)]
