@@ -79,12 +79,12 @@ class DualSpy:
     """
 
     def __init__(self, monkeypatch):
-        from stemsolver import pushout
+        from stemsolver import dual
 
-        self.solve = pushout.least_distance
+        self.solve = dual.least_distance
         self.residuals: list[float] = []
         self.infeasible = self.near_breakdown = 0
-        monkeypatch.setattr(pushout, "least_distance", self)
+        monkeypatch.setattr(dual, "least_distance", self)
 
     def __call__(self, gram, h):
         mu = self.solve(gram, h)

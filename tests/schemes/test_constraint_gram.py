@@ -11,8 +11,8 @@ from pipeline.study import load_scene
 from stemsolver import simulate
 from stemsolver.geometry import cross
 from stemsolver.model import Model
-from stemsolver.pushout import (constraint_gram, constraint_rows, least_distance, normal_displacement,
-                                node_reaction, omega_from_mu, working_set)
+from stemsolver.dual import (constraint_gram, constraint_rows, least_distance, normal_displacement,
+                             node_reaction, omega_from_mu, working_set)
 from stemsolver.stem import Stem
 
 

@@ -3,7 +3,7 @@
 A spy on the solver's push-out keeps a copy of the stem as the push-out receives
 it (after the regular step and the growth, P(t_k-)); the tests then rebuild the
 linearised problem from it (scheme ``rotation``, so that the configurations and their
-active sets are fixed) with ``pushout.constraint_rows``, solve the dual with
+active sets are fixed) with ``dual.constraint_rows``, solve the dual with
 ``least_distance`` and check, in the physical variables omega:
 
 - dual feasibility mu >= 0;
@@ -27,7 +27,7 @@ from scipy.optimize import minimize
 import stemsolver.solver
 from stemsolver import Simulation, SolverOptions
 from stemsolver.geometry import spin
-from stemsolver.pushout import constraint_rows, least_distance, omega_from_mu
+from stemsolver.dual import constraint_rows, least_distance, omega_from_mu
 
 from paper_scenes import simulation2
 
