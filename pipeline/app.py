@@ -92,7 +92,7 @@ class Growth:
         where = f" after step {final.step} (t = {final.t:.6g})" if final is not None else " before step 0"
         return RunSummary(status, reason + where, 0 if final is None else final.step,
                           float("nan") if final is None else final.t, tuple(sorted(sim.effects)),
-                          dict(sim.seconds), {})
+                          sim.phase_seconds(), sim.counters())
 
 
 def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: bool | None = None) -> dict:

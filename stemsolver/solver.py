@@ -111,11 +111,28 @@ class Simulation:
                 breakdown = {"t": t_new, "s": b.s, "node": b.node, "point": b.point.tolist(),
                              "row_norm": b.row_norm, "depth": b.depth, "diagnostic": b.message}
                 break
+        self.summary = RunSummary(status, message, step, self.stem.t, tuple(sorted(self.effects)),
+                                  self.phase_seconds(), self.counters(), breakdown)
+
+    def counters(self) -> dict[str, int]:
+        """The work done so far: QP solves, grad psi evaluations, distance evaluations per obstacle."""
         counters = {"qp_solves": self.qp_solves, "psi_evaluations": self.growth.psi_evaluations}
         counters.update({f"distance_evaluations_{i}": int(c) for i, c in enumerate(self.field.evaluations)})
         counters["distance_evaluations"] = int(self.field.evaluations.sum())
-        self.summary = RunSummary(status, message, step, self.stem.t, tuple(sorted(self.effects)),
-                                  dict(self.seconds), counters, breakdown)
+        return counters
+
+    def phase_seconds(self) -> dict[str, float]:
+        """Wall time so far of each phase (``regular``, ``pushout``) and of each effect that ran.
+
+        ``gravity`` and ``clinging`` (with its distance queries) are parts of the regular
+        phase; ``contact`` is the push-out; elongation has no phase of its own (it enters
+        the segment lengths (PP) that every phase uses).
+        """
+        seconds = dict(self.seconds)
+        seconds.update({effect: sec for effect, sec in self.growth.seconds.items() if effect in self.effects})
+        if "contact" in self.effects:
+            seconds["contact"] = self.seconds["pushout"]
+        return seconds
 
 
 @dataclass
