@@ -52,7 +52,8 @@ gives more than pi), provided the root tangent itself turned by less than pi.
 In 3D the plane of the paper's (x, y) is the vertical plane (x, z), and signed
 angles are taken about the horizontal ``axis`` (default -e_y, so that a planar
 run embedded in (x, z) gives the same numbers as in 2D), after projecting the
-vectors onto the plane orthogonal to it.
+vectors onto the plane orthogonal to it; the winding about a capsule (a branch)
+is taken about the capsule's own axis b - a.
 """
 from __future__ import annotations
 
@@ -71,6 +72,14 @@ def center(obstacle: Obstacle) -> np.ndarray | None:
     if isinstance(obstacle, Capsule):
         return 0.5 * (np.asarray(obstacle.a, dtype=float) + np.asarray(obstacle.b, dtype=float))
     return None
+
+
+def winding_axis(obstacle: Obstacle, axis=AXIS_3D) -> np.ndarray:
+    """The axis of the winding about obstacle i in 3D: a capsule's own axis b - a
+    (a vine twines around a branch), else ``axis``."""
+    if isinstance(obstacle, Capsule):
+        return np.asarray(obstacle.b, dtype=float) - np.asarray(obstacle.a, dtype=float)
+    return np.asarray(axis, dtype=float)
 
 
 def signed_angles(u: np.ndarray, v: np.ndarray, axis=AXIS_3D) -> np.ndarray:
@@ -151,7 +160,7 @@ def outcome_measures(P: np.ndarray, obstacles: tuple, near: float = NEAR,
             winding, side, turn = float("nan"), "none", float("nan")
         else:
             r = P - c
-            winding = float(signed_angles(r[:-1][band], r[1:][band], axis).sum())
+            winding = float(signed_angles(r[:-1][band], r[1:][band], winding_axis(obstacle, axis)).sum())
             side = pass_side(P, c)
             turn = pass_turn(P, c, float(obstacle.bounds()[1][-1]), axis)
         out[f"winding_{i}"] = winding

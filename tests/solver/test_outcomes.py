@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stemsolver import Disc, HalfPlane
+from stemsolver import Capsule, Disc, HalfPlane
 from stemsolver.outcomes import NEAR, outcome_measures
 
 DISC = Disc((0.0, 1.5), 0.5)
@@ -94,3 +94,20 @@ def test_a_half_plane_has_no_centre_measures():
     assert out["pass_side_0"] == "none" and not out["curls_0"]
     assert out["tip_distance_0"] == pytest.approx(0.05) and out["clings_0"]
     assert out["contact_arc_0"] == pytest.approx(np.hypot(0.05, 1.0))
+
+
+@pytest.mark.parametrize("turns", [1.0, 2.5])
+def test_a_helix_around_an_inclined_branch_winds_about_the_branch_axis(turns):
+    """In 3D the winding about a capsule is taken about its own axis b - a: a helix of
+    `turns` turns around an inclined branch winds by 2 pi turns (its sign: right-handed
+    about b - a is positive)."""
+    a, b = np.array([0.5, 0.0, 1.0]), np.array([0.5 + np.cos(1.0), 0.0, 1.0 + np.sin(1.0)])
+    axis = (b - a) / np.linalg.norm(b - a)
+    e1 = np.array([0.0, 1.0, 0.0])
+    e2 = np.cross(axis, e1)
+    theta = np.linspace(0.0, 2 * np.pi * turns, 801)
+    along = np.linspace(0.2, 0.8, theta.size)[:, None] * (b - a)
+    helix = a + along + 0.35 * (np.cos(theta)[:, None] * e1 + np.sin(theta)[:, None] * e2)
+    P = np.concatenate((np.zeros((1, 3)), helix))
+    out = outcome_measures(P, (Capsule(tuple(a), tuple(b), 0.3),))
+    assert out["winding_0"] == pytest.approx(2 * np.pi * turns, rel=1e-3)
