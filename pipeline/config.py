@@ -80,7 +80,7 @@ class SolverConf:
     ds: float = 0.01
     dt: Optional[float] = None
     T: float = 4.0
-    scheme: str = "rotation"
+    scheme: str = "midpoint"
     pushout_tol: float = 1e-3
     pushout_max_iter: int = 25
     contact_margin: float = 1.0
@@ -94,7 +94,7 @@ class RecordingConf:
     the curve is logged every ``every``-th step."""
 
     level: str = "full"
-    every: int = 1
+    every: int = 5
 
 
 @dataclass

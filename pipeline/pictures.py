@@ -6,7 +6,7 @@ Usage::
 
 For each picture (Simulation 1 left and right, Simulation 2 with gamma = 7, 4
 and 3) the experiment's config is composed from ``conf/`` with Hydra's compose
-API, the solver is run directly at ds = 0.01 (T = 4 for Simulation 1, T = 8 for
+API, the solver is run directly at ds = 0.01 (T = 4 for Simulation 1, T = 9 for
 Simulation 2) into a :class:`~pipeline.recording.RunRecording`, and the viewer
 renders the recording headless with a software Vulkan driver::
 
@@ -68,9 +68,9 @@ class Picture:
 PICTURES = (
     Picture("simulation1_left", "simulation1_left", ("solver.ds=0.01", "solver.T=4")),
     Picture("simulation1_right", "simulation1_right", ("solver.ds=0.01", "solver.T=4")),
-    Picture("simulation2_gamma7", "two_obstacles", ("solver.ds=0.01", "solver.T=8", "model.gamma=7")),
-    Picture("simulation2_gamma4", "two_obstacles", ("solver.ds=0.01", "solver.T=8", "model.gamma=4")),
-    Picture("simulation2_gamma3", "two_obstacles", ("solver.ds=0.01", "solver.T=8", "model.gamma=3")),
+    Picture("simulation2_gamma7", "two_obstacles", ("solver.ds=0.01", "solver.T=9", "model.gamma=7")),
+    Picture("simulation2_gamma4", "two_obstacles", ("solver.ds=0.01", "solver.T=9", "model.gamma=4")),
+    Picture("simulation2_gamma3", "two_obstacles", ("solver.ds=0.01", "solver.T=9", "model.gamma=3")),
 )
 
 

@@ -134,7 +134,7 @@ class SolverOptions:
     ds: float = 0.01
     T: float = 4.0
     dt: float | None = None
-    scheme: str = "rotation"
+    scheme: str = "midpoint"
     pushout_tol: float = 1e-3
     pushout_max_iter: int = 25
     contact_margin: float = 1.0

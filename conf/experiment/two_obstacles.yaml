@@ -11,4 +11,4 @@ model:
   gamma: 7.0
   delta0: 0.05
 solver:
-  T: 8.0
+  T: 9.0       # the outcomes of Section 7 are plain by t = 9 (README, Simulation 2)

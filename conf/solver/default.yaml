@@ -4,4 +4,4 @@ defaults:
 ds: 0.01
 dt: null        # null: dt = ds, as in the paper
 T: 4.0
-scheme: rotation
+scheme: midpoint   # exponential midpoint: second order, exact rotations (benchmarks/accuracy)
