@@ -181,19 +181,41 @@ def plots(effects: tuple[str, ...], dim: int) -> list[str]:
     return [plot for plot in PLOT_ORDER if plot in filled]
 
 
-def blueprint(effects: tuple[str, ...], dim: int) -> rrb.Blueprint:
-    """The stem view (with mu below it when contact ran) beside a grid of the time series."""
+def blueprint(effects: tuple[str, ...], dim: int, bounds: tuple[np.ndarray, np.ndarray] | None = None,
+              ranges: dict[str, tuple[float, float]] | None = None) -> rrb.Blueprint:
+    """The stem view (with mu below it when contact ran) beside a grid of the time series.
+
+    With ``bounds`` (the model-space box of the stem over the run) a planar stem
+    view opens framed on it, and with ``ranges`` each plot opens on its data's range:
+    :meth:`RunRecording.close` sends that blueprint once the run is known, so the
+    viewer (and a screenshot) does not wait for its own fitting.
+    """
     view = rrb.Spatial2DView if dim == 2 else rrb.Spatial3DView
+    framing = {}
+    if bounds is not None and dim == 2:
+        lo, hi = bounds
+        pad = 0.05 * float(np.max(hi - lo))
+        # the view's y axis points down: the y flip of /world maps y to -y
+        framing["visual_bounds"] = rrb.VisualBounds2D(x_range=(lo[0] - pad, hi[0] + pad), y_range=(-hi[1] - pad, -lo[1] + pad))
     # The origin is the root, so that the static transform of /world (the y flip of a
     # planar scene) applies: a view ignores the transform of its own origin.
-    left = [view(origin="/", contents="/world/**", name="stem")]
+    left = [view(origin="/", contents="/world/**", name="stem", **framing)]
     if "contact" in effects:
         left.append(rrb.BarChartView(origin="/mu", name="mu along arc length"))
-    series = [rrb.TimeSeriesView(origin=f"/series/{plot}", name=plot) for plot in plots(effects, dim)]
+    ranges = ranges or {}
+    series = [rrb.TimeSeriesView(origin=f"/series/{plot}", name=plot,
+                                 **({"axis_y": rrb.ScalarAxis(range=padded(*ranges[plot]))} if plot in ranges else {}))
+              for plot in plots(effects, dim)]
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(*left, row_shares=[3, 1][:len(left)]), rrb.Grid(*series, grid_columns=2),
                        column_shares=[1, 1]),
         rrb.TimePanel(timeline="step", play_state="following", state="collapsed"), collapse_panels=True)
+
+
+def padded(lo: float, hi: float) -> tuple[float, float]:
+    """The range [lo, hi] with 5% room on both sides (a unit range around a constant)."""
+    pad = 0.05 * (hi - lo) if hi > lo else max(abs(lo), 1.0)
+    return lo - pad, hi + pad
 
 
 class RunRecording:
@@ -246,6 +268,8 @@ class RunRecording:
         self._last: StepRecord | None = None
         self._last_drawn = -1
         self._closed = False
+        self._lo = self._hi = None
+        self._ranges: dict[str, tuple[float, float]] = {}
 
     def _set_time(self, record: StepRecord) -> None:
         self.stream.set_time("step", sequence=record.step)
@@ -257,6 +281,12 @@ class RunRecording:
                               if name not in INDEX and (self.contact or name not in CONTACT_SERIES))
         for name in names:
             rows = [row for row in self._rows if name in row]
+            values = np.array([row[name] for row in rows], dtype=float)
+            finite = values[np.isfinite(values)]
+            if finite.size:
+                plot = PLOTS.get(name, name)
+                lo, hi = self._ranges.get(plot, (np.inf, -np.inf))
+                self._ranges[plot] = (min(lo, float(finite.min())), max(hi, float(finite.max())))
             path = series_path(name)
             if name not in self._styled:
                 self.stream.log(path, rr.SeriesLines(names=name, colors=series_color(name)), static=True)
@@ -264,7 +294,7 @@ class RunRecording:
             self.stream.send_columns(
                 path, indexes=[rr.TimeColumn("step", sequence=[row["step"] for row in rows]),
                                rr.TimeColumn("t", duration=[row["t"] for row in rows])],
-                columns=rr.Scalars.columns(scalars=[row[name] for row in rows]))
+                columns=rr.Scalars.columns(scalars=values))
         self._rows.clear()
 
     def _style_shapes(self) -> None:
@@ -275,6 +305,9 @@ class RunRecording:
 
     def _log_shape(self, record: StepRecord) -> None:
         """The curve, the contact set on it and mu_k along arc length (bars one grid step wide)."""
+        lo, hi = record.P.min(axis=0), record.P.max(axis=0)
+        self._lo = lo if self._lo is None else np.minimum(self._lo, lo)
+        self._hi = hi if self._hi is None else np.maximum(self._hi, hi)
         P = record.P.astype(np.float32)
         self.stream.log("/world/stem", self._strips.from_fields(strips=[P]))
         if self.contact:
@@ -311,6 +344,8 @@ class RunRecording:
         if self._last is not None and self._last_drawn != self._last.step:
             self._set_time(self._last)
             self._log_shape(self._last)
+        if self._lo is not None:
+            self.stream.send_blueprint(blueprint(self.effects, self.dim, (self._lo, self._hi), self._ranges))
         self.stream.send_property("summary", rr.AnyValues(
             status=summary.status, message=summary.message, steps=summary.steps, t_end=summary.t_end,
             effects=", ".join(summary.effects)))
