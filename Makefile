@@ -4,6 +4,9 @@
 PY ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
+# One BLAS thread per process: the arrays are small and the test workers share 2 cores.
+export OMP_NUM_THREADS := 1
+export OPENBLAS_NUM_THREADS := 1
 
 $(BIN)/.installed: pyproject.toml requirements.lock
 	$(PY) -m venv $(VENV)
@@ -12,17 +15,33 @@ $(BIN)/.installed: pyproject.toml requirements.lock
 	$(BIN)/pip install -q --no-deps -e .
 	touch $@
 
-.PHONY: install run test test-slow test-all
+.PHONY: install viewer-driver run test test-slow test-all reference pictures study
 install: $(BIN)/.installed
+
+# The software Vulkan driver lets the Rerun viewer run headless (pictures and their test).
+viewer-driver:
+	@dpkg -s mesa-vulkan-drivers >/dev/null 2>&1 || \
+	  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+	    (apt-get update -qq && apt-get install -y -qq mesa-vulkan-drivers >/dev/null) || \
+	    echo "note: mesa-vulkan-drivers not installed: the viewer picture test will be skipped"; }
 
 run: install
 	$(BIN)/python -m pipeline +experiment=two_obstacles
 
-test: install
-	$(BIN)/python -m pytest -q
+test: install viewer-driver
+	CI=1 $(BIN)/python -m pytest -q -n 2
 
-test-slow: install
-	$(BIN)/python -m pytest -q -m slow
+test-slow: install viewer-driver
+	CI=1 $(BIN)/python -m pytest -q -n 2 -m slow
 
-test-all: install
-	$(BIN)/python -m pytest -q -m "slow or not slow"
+test-all: install viewer-driver
+	CI=1 $(BIN)/python -m pytest -q -n 2 -m "slow or not slow"
+
+reference: install
+	$(BIN)/python -m pipeline.reference
+
+pictures: install viewer-driver
+	$(BIN)/python -m pipeline.pictures
+
+study: install
+	$(BIN)/python -m pipeline.study accuracy

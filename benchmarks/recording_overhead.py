@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import tempfile
 import time
@@ -32,7 +31,8 @@ from pipeline.recording import RunRecording
 from pipeline.reference import compose_config
 from stemsolver import Simulation
 
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
+from results import append_row, machine
+
 OVERRIDES = ["+experiment=two_obstacles", "solver.ds=0.01", "solver.T=8"]
 #: (label, level, every); level None is the run without recording.
 CASES = (("none", None, 1), ("full/1", "full", 1), ("full/10", "full", 10), ("series", "series", 1))
@@ -79,22 +79,8 @@ def run_once(level: str | None, every: int, folder: Path) -> tuple[float, float,
     return wall, cpu, own, path.stat().st_size / 1e6 if recording is not None else 0.0
 
 
-def machine() -> str:
-    model = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                  if line.startswith("model name")), platform.processor())
-    return f"{os.cpu_count()} cores, {model}, Python {platform.python_version()}"
 
 
-def append_row(row: str) -> None:
-    """Add ``row`` at the end of the ``## Recording overhead`` section (created if missing)."""
-    text = RESULTS.read_text() if RESULTS.exists() else "# Benchmarks\n"
-    if SECTION not in text:
-        text = text.rstrip("\n") + f"\n\n{SECTION}\n\n{INTRO}{HEADER}"
-    start = text.index(SECTION)
-    end = text.find("\n## ", start + len(SECTION))
-    end = len(text) if end < 0 else end + 1
-    section = text[start:end].rstrip("\n") + "\n" + row + "\n"
-    RESULTS.write_text(text[:start] + section + ("\n" + text[end:] if end < len(text) else ""))
 
 
 def main() -> None:
@@ -119,7 +105,7 @@ def main() -> None:
     cpus = ", ".join(f"x{cpu[label] / cpu['none']:.2f}" for label in levels)
     shares = ", ".join(f"{own[label] / base:.0%}" for label in levels)
     sizes = ", ".join(f"{size[label]:.2f}" for label in levels)
-    append_row(f"| {datetime.now(timezone.utc):%Y-%m-%d} | {command} | {machine()} | {base:.2f} | {cells} | "
+    append_row(SECTION, INTRO + HEADER, f"| {datetime.now(timezone.utc):%Y-%m-%d} | {command} | {machine()} | {base:.2f} | {cells} | "
                f"{cpus} | {shares} | {sizes} | {load:.1f} |")
 
 

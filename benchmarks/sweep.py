@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -24,7 +23,8 @@ from pathlib import Path
 
 import pandas as pd
 
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
+from results import append_row, machine
+
 JOBS = ("+experiment=two_obstacles", "model.gamma=3,4,7", "recording=off")
 LAUNCHERS = ("basic", "joblib")
 SECTION = "## Sweep"
@@ -47,23 +47,8 @@ def sweep(launcher: str, overrides: list[str]) -> tuple[float, float]:
     return wall, float(runs["seconds_total"].sum())
 
 
-def machine() -> str:
-    model = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                  if line.startswith("model name")), platform.processor())
-    return f"{os.cpu_count()} cores, {model}, Python {platform.python_version()}"
 
 
-def append_row(row: str) -> None:
-    """Add ``row`` after the last row of the ``## Sweep`` table, creating the file or the section if needed."""
-    text = RESULTS.read_text() if RESULTS.exists() else "# Benchmarks\n"
-    if SECTION not in text:
-        text = text.rstrip("\n") + f"\n\n{SECTION}\n\n{INTRO}{HEADER}"
-    start = text.index(SECTION)
-    end = text.find("\n## ", start)
-    end = len(text) if end < 0 else end
-    last = text.rindex("\n|", start, end) + 1
-    cut = text.find("\n", last) + 1 or len(text)
-    RESULTS.write_text(text[:cut] + row + "\n" + text[cut:])
 
 
 def main() -> None:
@@ -81,7 +66,7 @@ def main() -> None:
     command = f"`python -m pipeline -m hydra/launcher=... {' '.join([*JOBS, *args.overrides])}`"
     row = (f"| {datetime.now(timezone.utc):%Y-%m-%d} | {command} | {machine()} | {serial:.2f} | {parallel:.2f} | "
            f"{serial / parallel:.2f} | {jobs:.2f} | {load:.1f} |")
-    append_row(row)
+    append_row(SECTION, INTRO + HEADER, row)
     print(row)
 
 

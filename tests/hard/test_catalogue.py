@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import check_run, hard_case, run_hard, turns
+from conftest import check_run, hard_case, turns
 
 from stemsolver import simulate
 from stemsolver.contact import DistanceField

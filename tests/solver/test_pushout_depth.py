@@ -7,7 +7,6 @@ flat faces and corners.
 """
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from stemsolver import Box, Capsule, Disc, HalfPlane, Model, Scene, SolverOptions, StraightStem, Union, simulate
