@@ -5,7 +5,7 @@
 The paper's Simulation 2 (``+experiment=two_obstacles``, gamma = 7, ds = 0.01,
 T = 8) is run in this process as the app runs it (each step's metrics row, and
 the recording when there is one), without recording and with the levels
-``full`` every step, ``full`` every 10th step and ``series``; the cases take
+``full`` every step, ``full`` every 5th step (the default) and ``series``; the cases take
 turns, ``--repeat`` times, and the medians go into the ``## Recording overhead``
 section of ``benchmarks/RESULTS.md``.  Besides the wall time of the run the
 table gives the CPU time of the process (Rerun encodes and writes in threads of
@@ -35,17 +35,17 @@ from results import append_row, machine
 
 OVERRIDES = ["+experiment=two_obstacles", "solver.ds=0.01", "solver.T=8"]
 #: (label, level, every); level None is the run without recording.
-CASES = (("none", None, 1), ("full/1", "full", 1), ("full/10", "full", 10), ("series", "series", 1))
+CASES = (("none", None, 1), ("full/1", "full", 1), ("full/5", "full", 5), ("series", "series", 1))
 SECTION = "## Recording overhead"
-INTRO = ("The paper's Simulation 2 (`two_obstacles`, gamma = 7, ds = 0.01, T = 8, 790 steps) run as the app "
+INTRO = ("The paper's Simulation 2 (`two_obstacles`, gamma = 7, ds = 0.01, T = 8, 790 steps, scheme midpoint) run as the app "
          "runs it, without recording and with each recording level (`benchmarks/recording_overhead.py`), median "
          "of 3 interleaved repeats. *s*: wall time of the run in seconds, with its ratio to the run without "
          "recording; *CPU*: CPU time of the process (all threads, Rerun's encoder and writer included) as a "
          "ratio to the run without recording; *own*: time inside `RunRecording` calls as a share of the run "
          "without recording; *size*: the `.rrd` file; *load before*: the 1-minute load average when the "
          "benchmark started (the machine may be shared).\n\n")
-HEADER = ("| date | command | machine | none s | full every 1 s | full every 10 s | series s | CPU: full/1, full/10, "
-          "series | own: full/1, full/10, series | size MB: full/1, full/10, series | load before |\n"
+HEADER = ("| date | command | machine | none s | full every 1 s | full every 5 s | series s | CPU: full/1, full/5, "
+          "series | own: full/1, full/5, series | size MB: full/1, full/5, series | load before |\n"
           "|---|---|---|---|---|---|---|---|---|---|---|\n")
 
 

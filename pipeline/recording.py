@@ -12,8 +12,9 @@ Layout of the recording (entity paths), for a planar (2D) or spatial (3D) scene:
     The contact set chi(t) (nodes touching Omega after the push-out (pig)) as
     points on the curve, of area proportional to their mass of mu_k.
 ``/mu``
-    The measure mu_k of (410) along arc length: a bar chart over the nodes at
-    their arc lengths s_j, the point mass at the contact nodes and 0 elsewhere.
+    The measure mu_k of (410) along arc length: a bar chart of the point masses
+    at the contact nodes' arc lengths s_j (with empty bars at the root and the
+    tip, so the axis spans the stem).
 ``/series/<plot>/<name>``
     One scalar time series per column of ``StepRecord.scalars()`` (E before
     and after the push-out (Ego), ||omega||_L2 and _Linf (59), mu mass (mubo),
@@ -313,10 +314,12 @@ class RunRecording:
         if self.contact:
             self.stream.log("/world/contact", self._points.from_fields(
                 positions=P[record.chi], radii=contact_radii(record.mu).astype(np.float32)))
+            # Bars at the contact nodes only (mu_k vanishes elsewhere), between two empty bars at
+            # the root and the tip that keep the axis on the whole stem: a few values per step.
             s = arc_lengths(P)
-            masses = np.zeros(len(s), dtype=np.float32)
-            masses[record.chi] = record.mu
-            self.stream.log("/mu", rr.BarChart.from_fields(values=masses, abscissa=s, widths=[s[-1] / (len(s) - 1)],
+            at = np.concatenate(([0.0], s[record.chi], [s[-1]]))
+            masses = np.concatenate(([0.0], record.mu, [0.0]))
+            self.stream.log("/mu", rr.BarChart.from_fields(values=masses, abscissa=at, widths=[s[-1] / (len(s) - 1)],
                                                            color=CONTACT_COLOR))
         self._last_drawn = record.step
 
