@@ -186,8 +186,8 @@ def blueprint(effects: tuple[str, ...], dim: int, bounds: tuple[np.ndarray, np.n
               ranges: dict[str, tuple[float, float]] | None = None) -> rrb.Blueprint:
     """The stem view (with mu below it when contact ran) beside a grid of the time series.
 
-    With ``bounds`` (the model-space box of the stem over the run) a planar stem
-    view opens framed on it, and with ``ranges`` each plot opens on its data's range:
+    With ``bounds`` (the model-space box of the stem over the run) the stem view
+    opens framed on it (a planar view on that box, a spatial one looking at it), and with ``ranges`` each plot opens on its data's range:
     :meth:`RunRecording.close` sends that blueprint once the run is known, so the
     viewer (and a screenshot) does not wait for its own fitting.
     """
@@ -198,6 +198,12 @@ def blueprint(effects: tuple[str, ...], dim: int, bounds: tuple[np.ndarray, np.n
         pad = 0.05 * float(np.max(hi - lo))
         # the view's y axis points down: the y flip of /world maps y to -y
         framing["visual_bounds"] = rrb.VisualBounds2D(x_range=(lo[0] - pad, hi[0] + pad), y_range=(-hi[1] - pad, -lo[1] + pad))
+    elif bounds is not None:
+        lo, hi = bounds
+        centre, size = (lo + hi) / 2, max(float(np.max(hi - lo)), 1e-3)
+        # look at the stem from the front, a little from the side and above, z up
+        framing["eye_controls"] = rrb.EyeControls3D(position=centre + 1.8 * size * np.array([0.45, -0.8, 0.4]),
+                                                    look_target=centre, eye_up=(0.0, 0.0, 1.0))
     # The origin is the root, so that the static transform of /world (the y flip of a
     # planar scene) applies: a view ignores the transform of its own origin.
     left = [view(origin="/", contents="/world/**", name="stem", **framing)]
