@@ -4,7 +4,7 @@ The run directory is Hydra's (``outputs/...``, or ``multirun/.../N`` per job);
 see :mod:`pipeline.app` for what goes into it.  A run that fails or is
 interrupted prints one line and exits non-zero; in a sweep each job writes its
 own summary and the sweep goes on (the callback in :mod:`pipeline.callbacks`
-gathers them all at the end).
+gathers them all at the end, and exits 1 if a job did not finish).
 """
 from __future__ import annotations
 

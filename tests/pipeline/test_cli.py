@@ -140,7 +140,8 @@ def test_a_sweep_in_parallel_keeps_a_failed_job_as_a_row(start_cli, tmp_path):
     code, out, err = wait(start_cli("pipeline", "-m", "hydra/launcher=joblib", "+experiment=free_stem",
                                     "solver.T=3,0.1", "solver.ds=0.05", "recording=off",
                                     f"hydra.sweep.dir={sweep}", cwd=tmp_path))
-    assert code == 0, err
+    assert code == 1, err  # a job failed: the sweep says so, after writing every job's row
+    assert "1 of 2 runs did not finish (failed)" in err
     table = read_table(sweep / "runs.parquet")  # written by the callback at the end of the sweep
     assert list(table["run"]) == ["0", "1"]
     assert list(table["solver.T"]) == [3.0, 0.1]
