@@ -45,20 +45,19 @@ class DistanceField:
             self.evaluations[i] += idx.size
             yield (i, idx, *obstacle.sdist(x[idx]))
 
-    def query(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Phi, its gradient n and the obstacle index at each point of x.
+    def query(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+        """Phi of the nearest obstacle and its gradient n at each point of x.
 
         Where every obstacle is provably farther than ``margin`` the point gets
-        Phi = +inf, n = 0 and index -1.
+        Phi = +inf and n = 0.
         """
         phi = np.full(len(x), np.inf)
         normal = np.zeros_like(x)
-        which = np.full(len(x), -1)
-        for i, idx, p, n in self._evaluate(x, margin):
+        for _, idx, p, n in self._evaluate(x, margin):
             closer = p < phi[idx]
             sel = idx[closer]
-            phi[sel], normal[sel], which[sel] = p[closer], n[closer], i
-        return phi, normal, which
+            phi[sel], normal[sel] = p[closer], n[closer]
+        return phi, normal
 
     def near(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every pair (point, obstacle) with Phi_i(x_j) < margin: point index j, Phi_i, n_i.

@@ -50,7 +50,7 @@ class GrowthField:
         if self.clinging is not None:
             clock = time.perf_counter()
             mid = stem.midpoints(nodes)
-            d, n, _ = self.field.query(mid, self.clinging.delta0)
+            d, n = self.field.query(mid, self.clinging.delta0)
             near = np.flatnonzero(d < self.clinging.delta0)
             self.psi_evaluations += near.size
             grad = self.clinging.eta_prime(np.maximum(d[near], 0.0))[:, None] * n[near]

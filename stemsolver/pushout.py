@@ -91,7 +91,7 @@ def push_out(stem: Stem, field: DistanceField, model: Model, options: SolverOpti
     while True:
         nodes = stem.nodes()
         if always and iterations == 0:  # forced: every node with a distance, its nearest obstacle
-            phi, normal, _ = field.query(nodes[1:], margin)
+            phi, normal = field.query(nodes[1:], margin)
             at = np.flatnonzero(np.isfinite(phi))
             phi_c, normal_c = phi[at], normal[at]
         else:  # a constraint per (node, obstacle) within the margin: concave corners need both

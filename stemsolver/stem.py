@@ -74,6 +74,3 @@ class Stem:
         if new > 0:
             self.k = np.concatenate((self.k, np.tile(self.k_ext, (new, 1))))
         self.h, self.t = h, t
-
-    def length(self) -> float:
-        return float(np.sum(self.lengths))
