@@ -22,7 +22,6 @@ import numpy as np
 
 from pipeline.study import load_scene, pin_one_core, run
 from stemsolver import Simulation
-from stemsolver.pushout import push_out
 from stemsolver.stem import Stem
 
 SIZES = (250, 500, 1000, 2000, 4000, 8000)
@@ -48,7 +47,7 @@ def time_step(sim: Simulation, state: Stem, dt: float, repeats: int) -> tuple[fl
         clock = time.perf_counter()
         sim.scheme.advance(stem, sim.growth, stem.t + dt)
         middle = time.perf_counter()
-        out = push_out(stem, sim.field, sim.model, sim.options, sim.scheme)
+        out = sim.push_out(stem)
         regular.append(middle - clock)
         pushout.append(time.perf_counter() - middle)
     return float(np.median(regular)), float(np.median(pushout)), out.iterations

@@ -82,7 +82,7 @@ class SolverConf:
     T: float = 4.0
     scheme: str = "midpoint"
     pushout_tol: float = 1e-3
-    pushout_max_iter: int = 25
+    pushout_max_iter: int = 100
     contact_margin: float = 1.0
     breakdown_rate: float = 1000.0
 

@@ -59,19 +59,20 @@ class DistanceField:
             phi[sel], normal[sel] = p[closer], n[closer]
         return phi, normal
 
-    def near(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Every pair (point, obstacle) with Phi_i(x_j) < margin: point index j, Phi_i, n_i.
+    def near(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every pair (point, obstacle) with Phi_i(x_j) < margin: point index j, obstacle i, Phi_i, n_i.
 
         A point near two obstacles (two discs that overlap, a gap between two
         shapes) gives two pairs, one constraint for each boundary; the pairs are
         sorted by point index.
         """
-        found = [(idx[p < margin], p[p < margin], n[p < margin]) for _, idx, p, n in self._evaluate(x, margin)]
+        found = [(idx[p < margin], np.full(np.count_nonzero(p < margin), i), p[p < margin], n[p < margin])
+                 for i, idx, p, n in self._evaluate(x, margin)]
         if not found:
-            return np.zeros(0, dtype=int), np.zeros(0), np.zeros((0, x.shape[1]))
-        at, phi, normal = (np.concatenate(parts) for parts in zip(*found))
+            return np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0), np.zeros((0, x.shape[1]))
+        at, which, phi, normal = (np.concatenate(parts) for parts in zip(*found))
         order = np.argsort(at, kind="stable")
-        return at[order], phi[order], normal[order]
+        return at[order], which[order], phi[order], normal[order]
 
     def sdist(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Phi, n and the obstacle index at every point (no broad phase, not counted)."""

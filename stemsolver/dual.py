@@ -1,98 +1,189 @@
-"""The linearised push-out problem (mino)-(const3) and its dual.
+"""The push-out problem (mino)-(const3) linearised at an iterate, and its dual.
 
-At time t_k the grown part [0, t_k] may penetrate an obstacle.  We seek the
-rotation field omega of least elastic energy (E3)/(E33),
+The push-out seeks the rotation field omega of least elastic energy (E3)/(E33)/(E35),
 
-    1/2 sum_l ell_l e^{beta (t - sigma_l)} omega_l . W omega_l,
-    W = c1 k k^T + c2 (I - k k^T)      (W = c2 in the plane),
+    J(omega) = 1/2 sum_l ell_l e^{beta (t - sigma_l)} omega_l . W_l omega_l,
+    W_l = c1 k_l k_l^T + c2 (I - k_l k_l^T)      (W = c2 in the plane),
 
-subject to the linearised constraints at the candidate nodes j (those with
-Phi(P_j) < contact_margin * ds), one for each obstacle that near (a node in the
-concave corner of two overlapping shapes must leave both at once):
+with W at the tangents k_l of P(t_k-), such that the stem turned by omega with
+the exact rotation (pig), (k+),
 
-    Phi(P_j) + sum_{l < j} ell_l omega_l . ((P_j - M_l) x n_j) >= 0,
+    k_l(omega) = R[Omega_l] k_l,   Omega_l = int_0^{sigma_l} omega  (sigma_l the
+    middle of segment l: Omega_l = sum_{m<l} ell_m omega_m + ell_l omega_l / 2),
 
-where M_l is the midpoint of segment l (the pivot of its rotation) and n_j the
-outer normal: n_j . (omega x (P_j - M_l)) is the first-order displacement (disp),
-(gomdef) of P_j along n_j.  In whitened variables u_l = (ell_l e^{beta(t-s_l)} W)^{1/2}
-omega_l the energy is |u|^2 / 2 and the rows carry e^{-beta (t - s)/2}, never
-e^{+beta (t - s)} (stiff weights stay representable).
+has every node outside every obstacle: Phi_c(omega) = Phi_i(P_j(omega)) >= 0 for
+each constraint c = (node j, obstacle i) within the contact margin (a node in
+the concave corner of two overlapping shapes has one for each).
 
-The problem is a least-distance program.  Its dual is a non-negative QP in the
-multipliers mu_j >= 0, one per candidate node: they are the point masses of
-the measure mu_k on the contact set chi (Lemma 4), and the minimiser is (410):
+Linearisation at an iterate omega^m (the SQP of :mod:`stemsolver.pushout`).  The
+derivative of the exponential map is d R[Omega] = [J(Omega) dOmega]_x R[Omega],
+J the left Jacobian of SO(3), J(phi) = I + a [phi]_x + b [phi]_x^2 with
+a = (1 - cos|phi|)/|phi|^2, b = (|phi| - sin|phi|)/|phi|^3 (J = 1 in the plane,
+where rotations commute).  So the exact gradient of Phi_c is
 
-    omega_l = e^{-beta (t - s_l)} W^{-1} sum_{j > l} mu_j (P_j - M_l) x n_j.
+    a_{c,l} = ell_l (C_j - D_l) n_c,
+    F_l = ell_l J(Omega_l)^T [k_l(omega^m)]_x,  C_j = sum_{l<j} F_l,  D_l = C_l + F_l / 2,
 
-A note on the sign: with mu >= 0 this is -e^{-beta(t-s)} int n x (P(s') - P(s)) d mu(s'),
+n_c the outer normal at P_j(omega^m).  At omega^m = 0, C_j = [P_j]_x and
+D_l = [M_l]_x (M_l the midpoint of segment l), and a_c . omega is the first-order
+displacement (disp), (gomdef) of P_j along n_c: ell_l omega_l . ((P_j - M_l) x n_c).
+In the plane [v]_x is the row v^perp, so C_j n = P_j x n and D_l n = M_l x n.
+
+The QP of one SQP round is for the *total* omega, with the energy of the whole
+omega: min J(omega) s.t. a_c . omega >= b_c := a_c . omega^m - Phi_c(omega^m).
+In whitened variables u_l = (ell_l e^{beta(t-s_l)} W_l)^{1/2} omega_l the energy
+is |u|^2 / 2 and the rows carry e^{-beta (t - s)/2}, never e^{+beta (t - s)}
+(stiff weights stay representable).  It is a least-distance program; its dual is
+a non-negative QP in multipliers mu_c >= 0, the point masses of the measure mu_k
+on the contact set chi (Lemma 4), and its minimiser is (410):
+
+    omega_l = e^{-beta (t - s_l)} W_l^{-1} sum_{c: j_c > l} mu_c (C_{j_c} - D_l) n_c.
+
+A note on the sign: at omega^m = 0 this is -e^{-beta(t-s)} int n x (P(s') - P(s)) d mu(s'),
 the sign of (RC), (nc4) and (410).  The planar equation (2d) prints the obstacle
 term with a minus in front of the same positive integrand, which would pull the
 stem into the obstacle; the sign used here is the one that pushes out, derived
 from the constraint above, and the tests check that it does.
 
-The least-distance program is solved through scipy's NNLS (Lawson-Hanson's LDP
-reduction) on the Gram matrix G = B B^T of the whitened rows, built from prefix
-sums without forming B, on a working set of the candidates grown from the
-penetrating nodes; the operator that iterates it is :mod:`stemsolver.pushout`.
+Every product with the rows is a prefix or suffix sum along the stem: the Gram
+matrix G = B B^T of the whitened rows in O(n + m^2), B never formed; the
+displacement a . omega of all constraints and omega from mu in O(n + m).  The
+least-distance program is solved by scipy's NNLS (Lawson-Hanson's LDP reduction)
+on a working set grown from the violated constraints.
 """
 from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import nnls
 
-from .geometry import cross, spin
 from .model import Model
 from .stem import Stem
 
 
-def metric_inverse(stem: Stem, model: Model, x: np.ndarray, power: float) -> np.ndarray:
-    """Apply W^{-power} per segment (W of (E33): c1 on twist, c2 on bend)."""
-    if stem.dim == 2:
-        return x * model.c2 ** -power
-    k = stem.k
-    along = np.sum(k * x, axis=-1, keepdims=True) * k
-    return along * model.c1 ** -power + (x - along) * model.c2 ** -power
+def columns(w: np.ndarray) -> np.ndarray:
+    """Rotation vectors as (n, r): r = 1 in the plane (w is (n,)), r = 3 in space."""
+    return w.reshape(len(w), -1)
 
 
-def constraint_rows(stem: Stem, model: Model, nodes: np.ndarray, cand: np.ndarray,
-                    normal: np.ndarray) -> np.ndarray:
-    """Whitened rows B (m, n) or (m, n, 3): B u is the displacement of P_j along n_j."""
-    mid = stem.midpoints(nodes)
-    lever = nodes[cand][:, None, :] - mid[None, :, :]
-    rows = cross(lever, normal[:, None, :])
-    rows = rows * (np.arange(stem.n)[None, :] < cand[:, None]).reshape(rows.shape[:2] + (1,) * (rows.ndim - 2))
-    scale = np.sqrt(stem.lengths) * np.exp(-0.5 * model.beta * stem.age)
-    if stem.dim == 2:
-        return rows * scale * model.c2 ** -0.5
-    return metric_inverse(stem, model, rows * scale[:, None], 0.5)
+def skew(v: np.ndarray) -> np.ndarray:
+    """[v]_x per row: (n, 3, 3) in space; in the plane the row v^perp = (-v_2, v_1) as (n, 1, 2)."""
+    if v.shape[-1] == 2:
+        return np.stack((-v[:, 1], v[:, 0]), axis=-1)[:, None, :]
+    z = np.zeros(len(v))
+    return np.stack((np.stack((z, -v[:, 2], v[:, 1]), -1),
+                     np.stack((v[:, 2], z, -v[:, 0]), -1),
+                     np.stack((-v[:, 1], v[:, 0], z), -1)), axis=1)
 
 
-def constraint_gram(stem: Stem, model: Model, nodes: np.ndarray, cand: np.ndarray,
-                    normal: np.ndarray) -> np.ndarray:
-    """G = B B^T of the whitened rows of :func:`constraint_rows` in O(n + m^2), B never formed.
+def left_jacobian_transpose(phi: np.ndarray) -> np.ndarray:
+    """J(phi)^T = I - a [phi]_x + b [phi]_x^2 per row of phi (n, 3); Taylor series for small |phi|."""
+    theta2 = np.sum(phi ** 2, axis=1)
+    theta = np.sqrt(theta2)
+    small = theta < 1e-4
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 0.5 - theta2 / 24, (1 - np.cos(safe)) / safe ** 2)
+    b = np.where(small, 1 / 6 - theta2 / 120, (safe - np.sin(safe)) / safe ** 3)
+    s = skew(phi)
+    return np.eye(3) - a[:, None, None] * s + b[:, None, None] * (s @ s)
 
-    The row of node j on segment l < j is C_l ((P_j - M_l) x n_j), C_l =
-    (ell_l e^{-beta (t - s_l)})^{1/2} W_l^{-1/2}.  The lever term is linear in
-    z_j = (P_j x n_j, n_j): (P_j - M_l) x n_j = A_l z_j with A_l = [1, -[M_l]_x], so
-    G_ij = z_i . Q_{min(i, j)} z_j with the prefix sums Q_j = sum_{l < j} (C_l A_l)^T (C_l A_l).
-    ``cand`` are sorted node indices (1..n); coordinates are centred on the candidate
-    nodes, the lever arms P_j - M_l being translation invariant.
+
+def cumulative_rotation(omega: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Omega = int_0^s omega at each segment's middle, and over the whole grown part (pig)."""
+    ell = lengths if omega.ndim == 1 else lengths[:, None]
+    c = np.cumsum(omega * ell, axis=0)
+    return c - omega * ell / 2, c[-1]
+
+
+class Energy:
+    """The deformation energy (E3)/(E33)/(E35) of the push-out at P(t_k-), and its metric.
+
+    ``scale`` = (ell e^{-beta (t - sigma)})^{1/2} whitens the rows; ``decay`` =
+    e^{-beta (t - sigma)}; W acts through :meth:`metric_inverse`.
     """
-    origin = nodes[cand].mean(axis=0)
-    p, mid = nodes[cand] - origin, stem.midpoints(nodes) - origin
-    scale = np.sqrt(stem.lengths) * np.exp(-0.5 * model.beta * stem.age)
-    if stem.dim == 2:
-        z = np.column_stack((cross(p, normal), normal))
-        lever = np.column_stack((np.ones(stem.n), mid[:, 1], -mid[:, 0]))
-        f = (lever * (scale * model.c2 ** -0.5)[:, None])[:, None, :]
-    else:
-        z = np.concatenate((cross(p, normal), normal), axis=1)
-        basis = np.broadcast_to(np.eye(3)[:, None, :], (3, stem.n, 3))
-        columns = np.concatenate((basis, cross(basis, mid[None])), axis=0) * scale[None, :, None]
-        f = np.moveaxis(metric_inverse(stem, model, columns, 0.5), 0, -1)
-    q = np.concatenate((np.zeros((1,) + (f.shape[-1],) * 2), np.cumsum(np.einsum("lrq,lrp->lqp", f, f), axis=0)))
-    upper = np.triu(np.einsum("iqp,ip->iq", q[cand], z) @ z.T)
-    return upper + np.triu(upper, 1).T
+
+    def __init__(self, stem: Stem, model: Model):
+        self.dim, self.k = stem.dim, stem.k
+        self.c1, self.c2, self.beta = model.c1, model.c2, model.beta
+        self.lengths, self.age = stem.lengths, stem.age
+        self.decay = np.exp(-model.beta * self.age)
+        self.scale = np.sqrt(self.lengths * self.decay)
+
+    def metric_inverse(self, x: np.ndarray, power: float) -> np.ndarray:
+        """W^{-power} x per segment, x of shape (n, r) or (n, r, q) (c1 on twist, c2 on bend)."""
+        if self.dim == 2:
+            return x * self.c2 ** -power
+        k = self.k if x.ndim == 2 else self.k[:, :, None]
+        along = np.sum(k * x, axis=1, keepdims=True) * k
+        return along * self.c1 ** -power + (x - along) * self.c2 ** -power
+
+    def __call__(self, omega: np.ndarray) -> float:
+        """J(omega) of (E3)/(E33), computed with e^{+beta (t - s)} only on omega."""
+        w = self.metric_inverse(columns(omega), -0.5)
+        return float(0.5 * np.sum(self.lengths * np.exp(self.beta * self.age) * np.sum(w ** 2, axis=1)))
+
+
+class Linearisation:
+    """The constraint rows a_c of the push-out, linearised at an iterate omega^m.
+
+    ``nodes`` and ``k`` are the iterate's stem P(omega^m), ``Omega`` its cumulative
+    rotation at the segment middles (used in space only).  The constraints are
+    given by node index (1..n) and outer normal, one row per constraint.
+    """
+
+    def __init__(self, energy: Energy, nodes: np.ndarray, k: np.ndarray, Omega: np.ndarray):
+        self.energy = energy
+        ell = energy.lengths[:, None, None]
+        if energy.dim == 2:
+            f = ell * skew(k)
+        else:
+            f = ell * (left_jacobian_transpose(Omega) @ skew(k))
+        self.c = np.concatenate((np.zeros((1,) + f.shape[1:]), np.cumsum(f, axis=0)))
+        self.d = self.c[:-1] + f / 2
+
+    def _centred(self, node: np.ndarray):
+        """C and D shifted by the mean C of the constraint nodes: C_j - D_l is unchanged,
+        and the prefix sums are taken on small numbers."""
+        shift = self.c[node].mean(axis=0) if node.size else 0.0
+        return self.c - shift, self.d - shift
+
+    def gram(self, node: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """G = B B^T of the whitened rows in O(n + m^2), B never formed.
+
+        (C_j - D_l) n_c = [I, -D_l] z_c with z_c = (C_j n_c, n_c), so with
+        K_l = scale_l W_l^{-1/2} [I, -D_l],  G_cd = z_c . Q_{min(j_c, j_d)} z_d,
+        Q_j = sum_{l<j} K_l^T K_l (prefix sums).
+        """
+        c, d = self._centred(node)
+        z = np.concatenate((np.einsum("mrd,md->mr", c[node], normal), normal), axis=1)
+        r = c.shape[1]
+        lever = np.concatenate((np.broadcast_to(np.eye(r), (len(d), r, r)), -d), axis=2)
+        k = self.energy.metric_inverse(lever * self.energy.scale[:, None, None], 0.5)
+        q = np.concatenate((np.zeros((1,) + (z.shape[1],) * 2), np.cumsum(np.einsum("lrp,lrq->lpq", k, k), axis=0)))
+        nearer = np.minimum.outer(node, node)
+        return np.einsum("cp,cdpq,dq->cd", z, q[nearer], z)
+
+    def displacement(self, omega: np.ndarray, node: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """a_c . omega for every constraint, in O(n + m): the prefix sums of ell omega and of
+        ell D^T omega, (disp), (gomdef) at omega^m = 0."""
+        c, d = self._centred(node)
+        turn = columns(omega) * self.energy.lengths[:, None]
+        s1 = np.concatenate((np.zeros((1, turn.shape[1])), np.cumsum(turn, axis=0)))[node]
+        s2 = np.concatenate((np.zeros((1, d.shape[2])), np.cumsum(np.einsum("lrd,lr->ld", d, turn), axis=0)))[node]
+        return np.einsum("mr,mrd,md->m", s1, c[node], normal) - np.sum(s2 * normal, axis=1)
+
+    def rotation(self, mu: np.ndarray, node: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """Formula (410): omega from the multipliers mu_c, by suffix sums of mu C n and mu n; O(n + m)."""
+        c, d = self._centred(node)
+        n_seg = len(d)
+        t1 = np.zeros((n_seg + 1, c.shape[1]))
+        t2 = np.zeros((n_seg + 1, normal.shape[1]))
+        np.add.at(t1, node, mu[:, None] * np.einsum("mrd,md->mr", c[node], normal))
+        np.add.at(t2, node, mu[:, None] * normal)
+        t1 = np.cumsum(t1[::-1], axis=0)[::-1][1:]  # sum over the constraints at nodes j > l
+        t2 = np.cumsum(t2[::-1], axis=0)[::-1][1:]
+        x = (t1 - np.einsum("lrd,ld->lr", d, t2)) * self.energy.decay[:, None]
+        omega = self.energy.metric_inverse(x, 1.0)
+        return omega[:, 0] if self.energy.dim == 2 else omega
 
 
 def least_distance(gram: np.ndarray, h: np.ndarray) -> np.ndarray | None:
@@ -114,88 +205,32 @@ def least_distance(gram: np.ndarray, h: np.ndarray) -> np.ndarray | None:
     return w / denom
 
 
-def omega_from_mu(stem: Stem, model: Model, nodes: np.ndarray, mu: np.ndarray,
-                  normal: np.ndarray) -> np.ndarray:
-    """Formula (410) in O(n): omega_l = e^{-beta(t - s_l)} W^{-1} sum_{j>l} mu_j (P_j - M_l) x n_j.
+def working_set(lin: Linearisation, node: np.ndarray, normal: np.ndarray, b: np.ndarray,
+                warm: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The QP  min J(omega)  s.t.  a_c . omega >= b_c  on all constraints, solved on a working set.
 
-    ``mu`` and ``normal`` are given at the nodes 1..n; suffix sums of mu_j P_j x n_j
-    and of mu_j n_j give the sum for every l at once.
+    Starting from the constraints that omega = 0 violates (b_c > 0) and the warm
+    start ``warm`` (indices of constraints active before), solve the LDP on the
+    working set, add every constraint its solution violates, and repeat.  The
+    result satisfies every constraint with mu = 0 off the working set, so it is
+    the QP's solution on all of them (KKT), at the cost of the few rows that matter.
+    Returns the working set, its Gram matrix and mu on all constraints (None if
+    the working set is infeasible: the rows vanish, (B)).
     """
-    weighted_n = mu[:, None] * normal
-    s1 = np.cumsum(cross(nodes[1:], weighted_n)[::-1], axis=0)[::-1]
-    s2 = np.cumsum(weighted_n[::-1], axis=0)[::-1]
-    x = s1 - cross(stem.midpoints(nodes), s2)
-    x = x * (np.exp(-model.beta * stem.age) if stem.dim == 2 else np.exp(-model.beta * stem.age)[:, None])
-    return metric_inverse(stem, model, x, 1.0)
-
-
-def normal_displacement(stem: Stem, nodes: np.ndarray, omega: np.ndarray, idx: np.ndarray,
-                        normal: np.ndarray) -> np.ndarray:
-    """First-order displacement (disp), (gomdef) of the nodes idx (1..n) along their normals:
-    sum_{l < j} ell_l omega_l . ((P_j - M_l) x n_j) = S1_j . (P_j x n_j) - n_j . S2_j, with the
-    prefix sums S1 of ell omega and S2 of ell omega x M; O(n) for all the nodes at once.
-    """
-    origin = nodes[idx].mean(axis=0)
-    turn = omega * (stem.lengths if stem.dim == 2 else stem.lengths[:, None])
-    s1 = np.concatenate((np.zeros((1,) + turn.shape[1:]), np.cumsum(turn, axis=0)))[idx]
-    s2 = np.concatenate((np.zeros((1, stem.dim)), np.cumsum(spin(turn, stem.midpoints(nodes) - origin), axis=0)))[idx]
-    a = cross(nodes[idx] - origin, normal)
-    return (s1 * a if stem.dim == 2 else np.sum(s1 * a, axis=1)) - np.sum(normal * s2, axis=1)
-
-
-def node_reaction(n: int, at: np.ndarray, mu: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Point masses of mu_k at the nodes 1..n and their mean normals, from multipliers mu_c of
-    constraints at the nodes ``at`` (0-based): mass_j nbar_j = sum_{c at j} mu_c n_c, the
-    reaction int n dmu of (omek) that :func:`omega_from_mu` needs."""
-    mass = np.zeros(n)
-    np.add.at(mass, at, mu)
-    force = np.zeros((n, normal.shape[1]))
-    np.add.at(force, at, mu[:, None] * normal)
-    return mass, force / np.where(mass > 0, mass, 1.0)[:, None]
-
-
-def working_set(stem: Stem, model: Model, nodes: np.ndarray, cand: np.ndarray, phi: np.ndarray,
-                normal: np.ndarray, at: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """The least-distance program on the candidates, solved on a working set of them.
-
-    Starting from the penetrating nodes, solve the LDP on the working set, add every
-    candidate whose linearised constraint Phi + (disp) >= 0 the solution violates, and
-    repeat.  The result satisfies all candidate constraints with mu = 0 off the working
-    set, so it is the LDP's solution on all candidates (KKT), at the cost of the few
-    rows that matter: O(n) per round instead of O(m^3) for m candidates.
-    ``cand`` index the constraints ``phi``, ``normal``; ``at`` gives each one's node
-    (0-based, sorted), the identity when every node has one constraint; a node near
-    two obstacles has one for each.
-    Returns the working set (indices into ``phi``), its Gram matrix and mu (None if infeasible).
-    """
-    at = np.arange(len(phi)) if at is None else at
-    work = cand[phi[cand] < 0]
-    if work.size == 0:
-        work = cand[[int(np.argmin(phi[cand]))]]
-    while True:
-        gram = constraint_gram(stem, model, nodes, at[work] + 1, normal[work])
-        mu = least_distance(gram, -phi[work])
-        if mu is None:
+    work = np.union1d(np.flatnonzero(b > 0), warm)
+    mu = np.zeros(len(b))
+    gram = np.zeros((0, 0))
+    while work.size:
+        gram = lin.gram(node[work], normal[work])
+        mu_work = least_distance(gram, b[work])
+        if mu_work is None:
             return work, gram, None
-        omega = omega_from_mu(stem, model, nodes, *node_reaction(stem.n, at[work], mu, normal[work]))
-        rest = np.setdiff1d(cand, work)
-        if rest.size == 0:
-            return work, gram, mu
-        violated = rest[phi[rest] + normal_displacement(stem, nodes, omega, at[rest] + 1, normal[rest]) < 0]
+        mu[:] = 0.0
+        mu[work] = mu_work
+        omega = lin.rotation(mu_work, node[work], normal[work])
+        violated = np.flatnonzero(lin.displacement(omega, node, normal) < b)
+        violated = np.setdiff1d(violated, work)
         if violated.size == 0:
-            return work, gram, mu
+            break
         work = np.union1d(work, violated)
-
-
-def energy(stem: Stem, model: Model, omega: np.ndarray) -> float:
-    """Deformation energy (E3)/(E33) of omega, computed without e^{+beta(t-s)}."""
-    w = metric_inverse(stem, model, omega, -0.5) if stem.dim == 3 else omega * model.c2 ** 0.5
-    w2 = w ** 2 if stem.dim == 2 else np.sum(w ** 2, axis=-1)
-    return float(0.5 * np.sum(stem.lengths * np.exp(model.beta * stem.age) * w2))
-
-
-def cumulative_rotation(stem: Stem, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """int_0^s omega at each segment midpoint, and over the whole grown part (pig)."""
-    lengths = stem.lengths if stem.dim == 2 else stem.lengths[:, None]
-    c = np.cumsum(omega * lengths, axis=0)
-    return c - omega * lengths / 2, c[-1]
+    return work, gram, mu

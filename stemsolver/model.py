@@ -136,7 +136,7 @@ class SolverOptions:
     dt: float | None = None
     scheme: str = "midpoint"
     pushout_tol: float = 1e-3
-    pushout_max_iter: int = 25
+    pushout_max_iter: int = 100
     contact_margin: float = 1.0
     breakdown_rate: float = 1000.0
     always_compute: frozenset[str] = field(default_factory=frozenset)

@@ -26,7 +26,7 @@ from .errors import ConfigError
 from .forces import GrowthField
 from .geometry import rotation_norm
 from .model import Model, Scene, SolverOptions, active_effects
-from .pushout import PushOut, push_out
+from .pushout import PushOut, PushOutStep
 from .records import RunSummary, StepRecord
 from .schemes import make_scheme
 from .stem import Stem
@@ -49,6 +49,7 @@ class Simulation:
         self.dt = options.step
         self.field = DistanceField(scene.obstacles, broad_phase="contact" not in options.always_compute)
         self.growth = GrowthField(model, self.effects, self.field, scene.dim)
+        self.push_out = PushOut(self.field, model, options, always="contact" in options.always_compute)
         k, h = scene.stem.discretize(options.ds)
         self.stem = Stem(k, h, options.ds, model.alpha)
         self.n_steps = int(np.ceil((options.T - self.t0) / self.dt - 1e-9))
@@ -56,7 +57,7 @@ class Simulation:
         self.qp_solves = 0
         self.summary: RunSummary | None = None
 
-    def _record(self, step: int, out: PushOut | None, seconds: dict[str, float]) -> StepRecord:
+    def _record(self, step: int, out: PushOutStep | None, seconds: dict[str, float]) -> StepRecord:
         stem = self.stem
         nodes = stem.nodes()
         if out is None:
@@ -66,7 +67,7 @@ class Simulation:
             E_before = E_after = energy = 0.0
             iterations = 0
         else:
-            touching = np.flatnonzero(out.phi <= self.options.ds ** 2) + 1
+            touching = np.flatnonzero(out.phi <= self.push_out.tol) + 1
             chi = np.union1d(touching, np.flatnonzero(out.mu > 0))
             mu, omega = out.mu[chi], out.omega
             E_before, E_after, energy, iterations = out.E_before, out.E_after, out.energy, out.iterations
@@ -94,8 +95,7 @@ class Simulation:
             out = None
             if contact:
                 clock = time.perf_counter()
-                out = push_out(self.stem, self.field, self.model, self.options, self.scheme,
-                               always="contact" in self.options.always_compute)
+                out = self.push_out(self.stem)
                 seconds["pushout"] = time.perf_counter() - clock
                 self.qp_solves += out.iterations
             for phase, sec in seconds.items():

@@ -9,6 +9,7 @@ alpha = inf.  Positions are cumulative sums: P_0 = 0, P_{i+1} = P_i + ell_i k_i.
 """
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -66,6 +67,12 @@ class Stem:
     def midpoints(self, nodes: np.ndarray) -> np.ndarray:
         """P at the segment midpoints, given the nodes."""
         return nodes[:-1] + 0.5 * self.lengths[:, None] * self.k
+
+    def with_tangents(self, k: np.ndarray) -> "Stem":
+        """The same stem with the tangents k (the arrays are shared, never written in place)."""
+        other = copy.copy(self)
+        other.k = k
+        return other
 
     def grow(self, t: float) -> None:
         """Advance the tip to time t: new cells continue the tip direction (Pex)."""

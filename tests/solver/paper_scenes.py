@@ -34,12 +34,12 @@ def simulation2(gamma: float, alpha: float = np.inf) -> tuple[Scene, Model]:
 
 
 @lru_cache(maxsize=None)
-def run_simulation1(cx: float, ds: float, T: float = SIM1_T):
+def run_simulation1(cx: float, ds: float, T: float = SIM1_T, scheme: str = SolverOptions.scheme):
     scene, model = simulation1(cx)
-    return simulate(scene, model, SolverOptions(ds=ds, T=T))
+    return simulate(scene, model, SolverOptions(ds=ds, T=T, scheme=scheme))
 
 
 @lru_cache(maxsize=None)
-def run_simulation2(gamma: float, ds: float, T: float = SIM2_T):
+def run_simulation2(gamma: float, ds: float, T: float = SIM2_T, scheme: str = SolverOptions.scheme):
     scene, model = simulation2(gamma)
-    return simulate(scene, model, SolverOptions(ds=ds, T=T))
+    return simulate(scene, model, SolverOptions(ds=ds, T=T, scheme=scheme))

@@ -1,159 +1,111 @@
-"""KKT conditions of the discrete push-out problem (mino)-(const3) on real mid-run configurations.
+"""The push-out computes the minimiser of the nonlinear discrete problem (mino)-(const3), (pig).
 
-A spy on the solver's push-out keeps a copy of the stem as the push-out receives
-it (after the regular step and the growth, P(t_k-)); the tests then rebuild the
-linearised problem from it (scheme ``rotation``, so that the configurations and their
-active sets are fixed) with ``dual.constraint_rows``, solve the dual with
-``least_distance`` and check, in the physical variables omega:
-
-- dual feasibility mu >= 0;
-- primal feasibility Phi_j + (disp)_j >= 0 at every candidate node, with the
-  first-order displacement (disp) of node j computed directly as
-  sum_{l < j} ell_l n_j . (omega_l x (P_j - M_l));
-- complementary slackness: mu_j > 0 only where that constraint is active;
-- stationarity: ``omega_from_mu`` (O(n) suffix sums) equals (410) evaluated
-  densely, and equals the unwhitened primal minimiser u = B^T mu;
-- and, on a small case, the same omega and active set as SLSQP applied to the
-  primal problem: min (E33) subject to the linearised constraints.
+- KKT of the nonlinear problem on every contact step of Simulations 1 and 2: every
+  node is outside up to the tolerance (feasibility), every node carrying mass of
+  mu_k is on the boundary to 0.02 ds^2 (complementarity, (suppm), (423)), mu >= 0,
+  and the support of mu lies in the recorded contact set chi.  Phi is evaluated here
+  with each obstacle's own signed distance, not the solver's query.
+- On stems captured just before a push-out, P(t_k-): the same omega and energy as
+  scipy's SLSQP applied to the exact-rotation problem, min (E3)/(E33) subject to
+  Phi_i(P_j(omega)) >= 0 at every node with P(omega) by (pig), written here
+  independently (scipy's Rotation in space), to 1e-6 relative.
+- (ol3) as it is stated: one linearised round leaves a depth C E_before^2, with C
+  bounded over three resolutions.
 """
 from __future__ import annotations
 
 import copy
+import dataclasses
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize
 
-import stemsolver.solver
 from stemsolver import Simulation, SolverOptions
-from stemsolver.geometry import spin
-from stemsolver.dual import constraint_rows, least_distance, omega_from_mu
+from stemsolver.pushout import PushOut
 
-from paper_scenes import simulation2
+from paper_scenes import run_simulation1, run_simulation2, simulation1, simulation2
+from pushout_oracle import slsqp_exact
 
-ROUND = 1e-9  # relative: the accuracy of NNLS and of the dual/primal maps in double precision
+SUPPORT = 0.02  # mass of mu_k only within SUPPORT * ds^2 of the boundary
 
 
-def captured(scene, model, options, t_min: float, min_candidates: int):
-    """(stem, field, model, options) at the first push-out after t_min that has a penetrating
-    node and at least ``min_candidates`` candidate constraints."""
+def node_distance(P: np.ndarray, obstacles) -> np.ndarray:
+    """Phi at the nodes 1..n, the nearest obstacle's own signed distance."""
+    return np.min([o.sdist(P[1:])[0] for o in obstacles], axis=0)
+
+
+CASES = [(name, ds, scheme) for name in ("simulation1", "simulation2") for ds in (0.02, 0.01)
+         for scheme in ("rotation", "midpoint")]
+
+
+@pytest.mark.parametrize("name, ds, scheme", CASES)
+def test_kkt_of_the_nonlinear_problem_on_every_contact_step(name, ds, scheme):
+    if name == "simulation1":
+        run, obstacles = run_simulation1(1.2, ds, scheme=scheme), simulation1(1.2)[0].obstacles
+    else:
+        run, obstacles = run_simulation2(7.0, ds, scheme=scheme), simulation2(7.0)[0].obstacles
+    assert run.summary.status == "completed", run.summary.message
+    tol = SolverOptions().pushout_tol * ds ** 2
+    contact_steps = 0
+    for rec in run.records[1:]:
+        phi = node_distance(rec.P, obstacles)
+        assert phi.min() >= -tol, f"step {rec.step}: a node {-phi.min():.3g} inside"
+        assert np.all(rec.mu >= 0)
+        carrying = rec.chi[rec.mu > 0]
+        if carrying.size == 0:
+            continue
+        contact_steps += 1
+        assert np.abs(phi[carrying - 1]).max() <= SUPPORT * ds ** 2, f"step {rec.step}: mu off the boundary"
+        on_boundary = set(np.flatnonzero(np.abs(phi) <= tol) + 1)
+        assert set(carrying) <= on_boundary, f"step {rec.step}: mu outside chi"
+        assert set(rec.chi) == on_boundary, f"step {rec.step}: chi is not the contact set"
+    assert contact_steps > 0.2 * len(run.records)
+
+
+def captured(scene, model, options, t_min: float):
+    """P(t_k-) of the first push-out after t_min with a penetrating node, and the push-out's result."""
     sim = Simulation(scene, model, options)
-    real = stemsolver.solver.push_out
     found = []
 
-    def spy(stem, field, *args, **kwargs):
-        if not found and stem.t >= t_min:
-            phi = field.sdist(stem.nodes()[1:])[0]
-            if phi.min() < 0 and np.count_nonzero(phi < options.contact_margin * options.ds) >= min_candidates:
-                found.append(copy.deepcopy(stem))
-        return real(stem, field, *args, **kwargs)
+    class Spy(PushOut):
+        def __call__(self, stem):
+            before = copy.deepcopy(stem)
+            out = super().__call__(stem)
+            if not found and stem.t >= t_min and out.E_before > 0:
+                found.append((before, copy.deepcopy(stem), out))
+            return out
 
-    stemsolver.solver.push_out = spy
-    try:
-        for _ in sim.steps():
-            if found:
-                break
-    finally:
-        stemsolver.solver.push_out = real
-    assert found, "no push-out with enough candidates"
-    return found[0], sim.field, model, options
+    sim.push_out.__class__ = Spy
+    for _ in sim.steps():
+        if found:
+            break
+    assert found, "no push-out after t_min"
+    return found[0] + (sim,)
 
 
-class Linearised:
-    """The linearised push-out problem at a captured stem, solved through its dual."""
-
-    def __init__(self, stem, field, model, options):
-        self.stem, self.model = stem, model
-        self.nodes = stem.nodes()
-        phi, normal, _ = field.sdist(self.nodes[1:])
-        self.cand = np.flatnonzero(phi < options.contact_margin * options.ds)  # segment index j-1 of node j
-        self.phi, self.normal = phi[self.cand], normal[self.cand]
-        rows = constraint_rows(stem, model, self.nodes, self.cand + 1, self.normal)
-        self.B = rows.reshape(len(self.cand), -1)
-        self.mu = least_distance(self.B @ self.B.T, -self.phi)
-        mu_nodes = np.zeros(stem.n)
-        mu_nodes[self.cand] = self.mu
-        normal_nodes = np.zeros((stem.n, stem.dim))
-        normal_nodes[self.cand] = self.normal
-        self.omega = omega_from_mu(stem, model, self.nodes, mu_nodes, normal_nodes)
-
-    def lever_terms(self) -> np.ndarray:
-        """(m, n): n_j . (e x (P_j - M_l)) per unit rotation e, zero for l >= j (dense)."""
-        mid = self.stem.midpoints(self.nodes)
-        lever = self.nodes[self.cand + 1][:, None, :] - mid[None, :, :]
-        turned = spin(np.ones(lever.shape[:2]), lever)  # e x (P_j - M_l) for the unit rotation in the plane
-        below = np.arange(self.stem.n)[None, :] < (self.cand + 1)[:, None]
-        return np.where(below, np.einsum("mld,md->ml", turned, self.normal), 0.0)
-
-    def displacement(self, omega: np.ndarray) -> np.ndarray:
-        """The first-order displacement (disp) of each candidate node along its normal."""
-        return self.lever_terms() @ (self.stem.lengths * omega)
-
-    def weights(self) -> np.ndarray:
-        """The energy (E33) is 1/2 sum_l weights_l omega_l^2 in the plane."""
-        return self.stem.lengths * np.exp(self.model.beta * self.stem.age) * self.model.c2
-
-    def dense_410(self) -> np.ndarray:
-        """(410): omega_l = e^{-beta (t - s_l)} W^{-1} sum_{j > l} mu_j (P_j - M_l) x n_j."""
-        return np.exp(-self.model.beta * self.stem.age) / self.model.c2 * (self.mu @ self.lever_terms())
-
-
-@pytest.fixture(scope="module")
-def mid_run():
-    """Simulation 2 (gamma = 4, ds = 0.02) at t >= 3.76: the vine presses on the large disc
-    in the middle and at the tip, two active constraints among some 25 candidates."""
+def test_push_out_is_the_exact_minimiser_in_the_plane():
+    """Simulation 2 (gamma = 4) at ds = 0.04, t >= 3.8: some 100 segments, pressing on the large disc."""
     scene, model = simulation2(4.0)
-    options = SolverOptions(ds=0.02, T=4.0, scheme="rotation")
-    return Linearised(*captured(scene, model, options, t_min=3.76, min_candidates=10))
+    before, after, out, _ = captured(scene, model, SolverOptions(ds=0.04, T=4.2, scheme="rotation"), t_min=3.8)
+    omega, energy = slsqp_exact(before, scene.obstacles, model)
+    np.testing.assert_allclose(out.omega, omega, rtol=0, atol=1e-6 * np.abs(omega).max())
+    assert out.energy == pytest.approx(energy, rel=1e-6)
+    assert np.count_nonzero(out.mu) >= 1
 
 
-def test_dual_and_primal_feasibility(mid_run):
-    assert np.all(mid_run.mu >= 0)
-    assert np.count_nonzero(mid_run.mu) >= 2
-    scale = np.abs(mid_run.phi).max()
-    assert np.all(mid_run.phi + mid_run.displacement(mid_run.omega) >= -ROUND * scale)
+def test_one_linearised_round_squares_the_depth_ol3():
+    """(ol3), (pen1): after one linearised round the depth is C E_before^2, C bounded in ds.
 
-
-def test_complementary_slackness(mid_run):
-    """mu_j > 0 only where the linearised constraint is active, and some candidates are not."""
-    scale = np.abs(mid_run.phi).max()
-    slack = mid_run.phi + mid_run.displacement(mid_run.omega)
-    assert np.abs(mid_run.mu * slack).max() <= ROUND * scale * mid_run.mu.max()
-    assert np.all(slack[mid_run.mu > ROUND * mid_run.mu.max()] <= ROUND * scale)
-    assert np.any(slack > 1e3 * ROUND * scale), "the configuration has inactive candidates too"
-
-
-def test_omega_is_410_of_mu(mid_run):
-    np.testing.assert_allclose(mid_run.omega, mid_run.dense_410(), rtol=0, atol=ROUND * np.abs(mid_run.omega).max())
-
-
-def test_omega_is_the_unwhitened_primal_minimiser(mid_run):
-    """u = B^T mu solves the whitened problem; omega_l = u_l / (ell_l e^{beta (t - s_l)} c2)^{1/2}."""
-    u = mid_run.B.T @ mid_run.mu
-    np.testing.assert_allclose(u / np.sqrt(mid_run.weights()), mid_run.omega, rtol=0,
-                               atol=ROUND * np.abs(mid_run.omega).max())
-
-
-def test_push_out_matches_slsqp_on_a_small_case():
-    """Simulation 2 (gamma = 4) at ds = 0.04, t >= 3.8: about 100 segments, 20 candidates, two active.
-
-    SLSQP minimises the energy (E33) over the whitened rotations u_l = weights_l^{1/2} omega_l
-    (the same problem; unscaled, the weights e^{beta (t - s)} of the old segments limit SLSQP
-    to about 1e-5) subject to the linearised constraints built densely by ``lever_terms``.
-    """
-    scene, model = simulation2(4.0)
-    options = SolverOptions(ds=0.04, T=4.2, scheme="rotation")
-    small = Linearised(*captured(scene, model, options, t_min=3.8, min_candidates=5))
-    root = np.sqrt(small.weights())
-    rows = small.lever_terms() * small.stem.lengths / root
-    result = minimize(lambda u: 0.5 * u @ u, np.zeros(small.stem.n), jac=lambda u: u,
-                      constraints={"type": "ineq", "fun": lambda u: small.phi + rows @ u, "jac": lambda u: rows},
-                      method="SLSQP", options={"ftol": 1e-15, "maxiter": 1000})
-    assert result.success, result.message
-    omega = result.x / root
-    np.testing.assert_allclose(omega, small.omega, rtol=0, atol=ROUND * np.abs(small.omega).max())
-    depth = np.abs(small.phi).max()
-    active_slsqp = small.phi + rows @ result.x <= ROUND * depth
-    active_dual = small.mu > ROUND * small.mu.max()
-    np.testing.assert_array_equal(active_slsqp, active_dual)
-    assert 2 <= np.count_nonzero(active_dual) < len(small.cand)
+    The stems are Simulation 2's (gamma = 7) at its first impact on the small disc."""
+    constants = []
+    for ds in (0.04, 0.02, 0.01):
+        scene, model = simulation2(7.0)
+        options = SolverOptions(ds=ds, T=2.0, scheme="rotation")
+        before, _, out, sim = captured(scene, model, options, t_min=0.0)
+        one = PushOut(sim.field, model, dataclasses.replace(options, pushout_max_iter=1))(copy.deepcopy(before))
+        assert one.E_before == pytest.approx(out.E_before)
+        assert one.E_before > 0.1 * ds
+        constants.append(one.E_after / one.E_before ** 2)
+    constants = np.array(constants)
+    assert np.all(constants < 10.0), constants
+    assert constants.max() <= 4 * max(constants.min(), 1e-3), constants

@@ -37,11 +37,20 @@ def check_simulation1(ds: float) -> None:
 
 
 def switching_centre(ds: float) -> float:
-    """Bisection on the disc's x-centre for the change of pass side, to SWITCH_WIDTH."""
+    """Bisection on the disc's x-centre for the change of pass side, to SWITCH_WIDTH.
+
+    The switch is where the tip meets the disc head-on with a straight free part, the
+    breakdown configuration (B): a centre close enough to it stops with ``breakdown``
+    (no small push-out, or the push-out's convergence stalls), which locates the switch."""
     lo, hi = LEFT_CENTRE, RIGHT_CENTRE
     while hi - lo > SWITCH_WIDTH:
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if simulation1_outcome(mid, ds)["pass_side_0"] == "right" else (lo, mid)
+        run = run_simulation1(mid, ds)
+        if run.summary.status == "breakdown":
+            return mid
+        assert run.summary.status == "completed", run.summary.message
+        side = outcome_measures(run.records[-1].P, (Disc((mid, 1.5), 0.5),))["pass_side_0"]
+        lo, hi = (mid, hi) if side == "right" else (lo, mid)
     return 0.5 * (lo + hi)
 
 

@@ -17,9 +17,10 @@ from scipy.optimize import minimize
 
 from stemsolver import Capsule, CurveStem, Disc, Model, Scene, SolverOptions, StraightStem, simulate
 from stemsolver.contact import DistanceField
-from stemsolver.pushout import penetration, push_out
-from stemsolver.schemes import make_scheme
+from stemsolver.pushout import PushOut, penetration
 from stemsolver.stem import Stem
+
+from pushout_oracle import slsqp_exact
 
 DS = 0.02
 
@@ -59,7 +60,7 @@ def one_round(stem, obstacles, model):
     """One linearise-solve-rotate round of the push-out on a copy of ``stem``."""
     options = SolverOptions(ds=DS, pushout_tol=1e9)
     moved = copy.deepcopy(stem)
-    out = push_out(moved, DistanceField(obstacles), model, options, make_scheme("rotation"), always=True)
+    out = PushOut(DistanceField(obstacles), model, options, always=True)(moved)
     assert out.iterations == 1
     return moved, out
 
@@ -180,7 +181,7 @@ def test_push_out_removes_the_penetration_and_each_round_squares_it():
         after_one_round.append(penetration(DistanceField(obstacles).sdist(moved.nodes()[1:])[0]))
         assert out.E_before == pytest.approx(depth, rel=1e-6)
         options = SolverOptions(ds=DS)
-        full = push_out(copy.deepcopy(stem), DistanceField(obstacles), model, options, make_scheme("rotation"))
+        full = PushOut(DistanceField(obstacles), model, options)(copy.deepcopy(stem))
         assert full.breakdown is None
         assert full.E_after <= options.pushout_tol * DS ** 2
     ratios = np.array(after_one_round) / np.array(depths) ** 2
@@ -197,3 +198,14 @@ def test_a_straight_stem_meeting_a_ball_head_on_is_a_breakdown(direction):
     assert run.summary.status == "breakdown"
     assert run.summary.breakdown["s"] == pytest.approx(1.5 - ball.radius, abs=2 * DS)
     assert all(np.isfinite(r.P).all() for r in run.records)
+
+
+def test_push_out_is_the_exact_minimiser_in_space():
+    """A curved 3D stem with finite alpha grazing an inclined branch and a ball, c1 != c2."""
+    stem, obstacles, model = contact_problem(0.3, 1.2, depth=0.02)
+    moved = copy.deepcopy(stem)
+    out = PushOut(DistanceField(obstacles), model, SolverOptions(ds=0.02))(moved)
+    assert out.breakdown is None and out.E_before > 0
+    omega, energy = slsqp_exact(stem, obstacles, model)
+    np.testing.assert_allclose(out.omega, omega, rtol=0, atol=1e-6 * np.abs(omega).max())
+    assert out.energy == pytest.approx(energy, rel=1e-6)

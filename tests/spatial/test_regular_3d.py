@@ -85,12 +85,15 @@ def test_tangents_stay_unit_vectors_in_space(scheme):
 
 
 def test_the_scheme_commutes_with_rotations_about_the_vertical():
-    """Gravity only sees e3: rotating the whole scene about e3 rotates every curve of the run."""
+    """Gravity only sees e3: rotating the whole scene about e3 rotates every curve of the run.
+
+    Up to the push-out's stopping tolerance pushout_tol ds^2: the KKT stop of the two runs
+    may fall in different rounds, each leaving the iterate within that of the minimiser."""
     model, options = Model(beta=2, kappa=1, clinging=Clinging(12, 0.05), c1=0.3, c2=1.5), SolverOptions(ds=0.04, T=3.5)
     turn = Rotation.from_rotvec([0.0, 0.0, 0.9])
     base, turned = simulate(branch_scene(Rotation.identity()), model, options), simulate(branch_scene(turn), model, options)
     assert base.summary.status == turned.summary.status == "completed"
     assert max(r.pushout_iterations for r in base.records) > 0
     for r0, r1 in zip(base.records, turned.records, strict=True):
-        np.testing.assert_allclose(r1.P, turn.apply(r0.P), atol=1e-9)
+        np.testing.assert_allclose(r1.P, turn.apply(r0.P), atol=options.pushout_tol * options.ds ** 2)
         np.testing.assert_array_equal(r1.chi, r0.chi)

@@ -1,0 +1,127 @@
+"""The push-out's linearisation (module ``stemsolver.dual``) against dense definitions.
+
+The oracle is the exact rotation (pig) itself, written here independently
+(scipy's Rotation in space): P_j(omega) = sum_{l<j} ell_l R[Omega_l] k_l with
+Omega_l the cumulative rotation at the middle of segment l.  Its Jacobian,
+by central differences at an iterate omega^m far from 0 (so that the left
+Jacobian of SO(3) matters), gives the dense constraint rows A; the energy
+(E33) gives the dense metric H.  The O(n) prefix-sum pieces must equal
+
+- the displacement a_c . delta = (A delta)_c,
+- the Gram matrix A H^{-1} A^T of the whitened rows,
+- omega from mu, (410): H^{-1} A^T mu,
+
+and the working-set QP must equal the QP on all constraints.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stemsolver.dual import Energy, Linearisation, cumulative_rotation, least_distance, working_set
+from stemsolver.model import Model
+from stemsolver.stem import Stem
+
+from pushout_oracle import exact_nodes
+
+MODEL = Model(beta=2.0, c1=0.3, c2=1.7)
+
+
+def problem(dim: int, n: int = 60, m: int = 12, seed: int = 1):
+    """A random stem P(t_k-), an iterate omega^m with |Omega| up to ~0.5 rad, m constraints."""
+    rng = np.random.default_rng(seed)
+    k = rng.normal(size=(n, dim)) + 2.0
+    k /= np.linalg.norm(k, axis=1, keepdims=True)
+    stem = Stem(k, np.full(n, 0.05), 0.05)
+    stem.t += 0.3
+    omega_m = 0.3 * rng.normal(size=n if dim == 2 else (n, 3))
+    node = np.sort(rng.choice(np.arange(2, n + 1), m, replace=False))
+    normal = rng.normal(size=(m, dim))
+    return stem, omega_m, node, normal / np.linalg.norm(normal, axis=1, keepdims=True), rng
+
+
+def linearisation(stem: Stem, omega_m: np.ndarray) -> Linearisation:
+    energy = Energy(stem, MODEL)
+    Omega = cumulative_rotation(omega_m, stem.lengths)[0]
+    nodes = exact_nodes(stem.k, stem.lengths, omega_m)
+    k = np.diff(nodes, axis=0) / stem.lengths[:, None]
+    return Linearisation(energy, nodes, k, Omega)
+
+
+def dense_rows(stem: Stem, omega_m: np.ndarray, node: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """A (m, n r): d (n_c . P_j(omega)) / d omega at omega^m, by central differences."""
+    flat = omega_m.reshape(-1)
+    step = 1e-6
+    rows = np.zeros((len(node), flat.size))
+    for i in range(flat.size):
+        e = np.zeros(flat.size)
+        e[i] = step
+        plus, minus = (exact_nodes(stem.k, stem.lengths, (flat + s).reshape(omega_m.shape)) for s in (e, -e))
+        rows[:, i] = np.sum((plus[node] - minus[node]) * normal, axis=1) / (2 * step)
+    return rows
+
+
+def dense_metric_inverse(stem: Stem) -> np.ndarray:
+    """H^{-1} of (E33): block-diagonal, H_l = ell_l e^{beta (t - s_l)} (c1 k k^T + c2 (I - k k^T))."""
+    weight = stem.lengths * np.exp(MODEL.beta * stem.age)
+    if stem.dim == 2:
+        return np.diag(1 / (weight * MODEL.c2))
+    kk = np.einsum("lp,lq->lpq", stem.k, stem.k)
+    blocks = (kk / MODEL.c1 + (np.eye(3) - kk) / MODEL.c2) / weight[:, None, None]
+    full = np.zeros((3 * stem.n, 3 * stem.n))
+    for l, block in enumerate(blocks):
+        full[3 * l:3 * l + 3, 3 * l:3 * l + 3] = block
+    return full
+
+
+@pytest.fixture(params=[2, 3], ids=["plane", "space"])
+def case(request):
+    stem, omega_m, node, normal, rng = problem(request.param)
+    return stem, omega_m, node, normal, rng, linearisation(stem, omega_m), dense_rows(stem, omega_m, node, normal)
+
+
+def test_displacement_is_the_derivative_of_the_exact_rotation(case):
+    stem, omega_m, node, normal, rng, lin, rows = case
+    delta = rng.normal(size=omega_m.shape)
+    np.testing.assert_allclose(lin.displacement(delta, node, normal), rows @ delta.reshape(-1),
+                               rtol=0, atol=1e-7 * np.abs(rows @ delta.reshape(-1)).max())
+
+
+def test_the_left_jacobian_matters_in_space():
+    """Taken at the identity (rows of omega^m = 0 moved to the iterate's positions), the rows would
+    be wrong by O(|Omega|): the test above sees the left Jacobian of SO(3)."""
+    stem, omega_m, node, normal, rng = problem(3)
+    lin = linearisation(stem, omega_m)
+    nodes = exact_nodes(stem.k, stem.lengths, omega_m)
+    naive = Linearisation(Energy(stem, MODEL), nodes, np.diff(nodes, axis=0) / stem.lengths[:, None],
+                          np.zeros_like(omega_m))
+    delta = rng.normal(size=omega_m.shape)
+    exact, wrong = lin.displacement(delta, node, normal), naive.displacement(delta, node, normal)
+    assert np.abs(exact - wrong).max() > 1e-2 * np.abs(exact).max()
+
+
+def test_gram_by_prefix_sums_is_the_dense_gram(case):
+    stem, omega_m, node, normal, rng, lin, rows = case
+    dense = rows @ dense_metric_inverse(stem) @ rows.T
+    np.testing.assert_allclose(lin.gram(node, normal), dense, rtol=0, atol=1e-7 * np.abs(dense).max())
+
+
+def test_rotation_from_mu_is_410(case):
+    stem, omega_m, node, normal, rng, lin, rows = case
+    mu = rng.uniform(0, 1, size=len(node))
+    dense = (dense_metric_inverse(stem) @ rows.T @ mu).reshape(omega_m.shape)
+    np.testing.assert_allclose(lin.rotation(mu, node, normal), dense, rtol=0, atol=1e-7 * np.abs(dense).max())
+
+
+def test_working_set_solves_the_qp_on_all_constraints(case):
+    """KKT on every constraint: the working set's omega is that of the full least-distance program."""
+    stem, omega_m, node, normal, rng, lin, rows = case
+    b = rng.normal(size=len(node)) * np.abs(rows).max() * 0.05
+    assert np.any(b <= 0) and np.any(b > 0)
+    work, _, mu = working_set(lin, node, normal, b, np.zeros(0, dtype=int))
+    full = least_distance(rows @ dense_metric_inverse(stem) @ rows.T, b)
+    omega_work = lin.rotation(mu[work], node[work], normal[work])
+    omega_full = (dense_metric_inverse(stem) @ rows.T @ full).reshape(omega_m.shape)
+    np.testing.assert_allclose(omega_work, omega_full, rtol=0, atol=1e-6 * np.abs(omega_full).max())
+    slack = rows @ omega_work.reshape(-1) - b
+    assert slack.min() >= -1e-7 * np.abs(b).max()  # the accuracy of the central differences
