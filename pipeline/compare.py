@@ -3,8 +3,8 @@
 Rows are matched by the key columns (``--key``, default ``overrides``: a run
 is named by what it changed); every column of the reference must be in the new
 table and every row of the reference must be there.  Numbers may move within
-the tolerance of their column, :data:`TOLERANCES` (the one place they are
-declared: the first pattern that matches a column wins); anything else must be
+the tolerance of their column, :data:`TOLERANCES` (declared with each metric in
+:mod:`pipeline.metrics`; the first pattern that matches a column wins); anything else must be
 equal.  Wall-time columns (:data:`IGNORED`) are not compared.
 
 Exit status: 0 when the tables agree, 1 on drift or a missing row or column
@@ -22,21 +22,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .metrics import TOLERANCES  # column pattern: (rtol, atol), declared with each metric
 from .tables import read_table
 
 IGNORED = ("seconds_*", "run", "version")  # wall times, where a run was written, the package version
-# column pattern: (rtol, atol).  The runs are deterministic (pinned versions, same
-# inputs): the tolerances allow only floating-point noise from a different CPU or
-# BLAS, amplified a little by the push-out's active-set choices.
-TOLERANCES: dict[str, tuple[float, float]] = {
-    "max_E_*": (1e-4, 1e-12),            # penetration depth, O(ds^2) and below the push-out tolerance
-    "*omega*": (1e-5, 1e-12),            # ||omega_k||, (57), (59)
-    "*mu_mass": (1e-5, 1e-12),           # mu_k([0, t_k]), (mubo)
-    "max_k_drift": (0.0, 1e-12),         # | |k| - 1 |: rounding only
-    "energy": (1e-5, 1e-14),             # (E3)
-    "E_*": (1e-4, 1e-12),
-    "*": (1e-7, 1e-10),                  # geometry, outcomes, parameters; integers are exact
-}
 
 
 def tolerance(column: str) -> tuple[float, float]:

@@ -19,8 +19,13 @@ Layout of the recording (entity paths), for a planar (2D) or spatial (3D) scene:
     One scalar time series per column of ``StepRecord.scalars()`` (E before
     and after the push-out (Ego), ||omega||_L2 and _Linf (59), mu mass (mubo),
     energy (E33), push-out iterations, |k| drift, length, tip, seconds per
-    phase), styled once with static ``SeriesLines``; buffered and sent as
-    columns every ``SERIES_BATCH`` steps and at :meth:`RunRecording.close`.
+    phase; declared in :mod:`pipeline.metrics`), styled once with static
+    ``SeriesLines``.
+
+Everything that changes per step is buffered and sent with Rerun's columnar
+``send_columns`` every ``BATCH`` steps and at :meth:`RunRecording.close`: one
+call per entity for a whole batch of steps, instead of one ``log`` per entity
+and step (a few microseconds per logged step instead of about a millisecond).
 
 All positions are logged in model coordinates.  Rerun's 2D views draw y
 downwards (image convention), so a planar scene gets a static mirror
@@ -32,7 +37,13 @@ one second).  Streams of effects that did not run are absent: without
 config (flattened to dotted keys by :func:`pipeline.summary.flatten`, which
 Rerun stores with underscores: ``model_gamma``) and version are recording
 properties, the summary is added as a property by :meth:`RunRecording.close`;
-the default blueprint opens on the stem view beside the plots.
+the default blueprint opens on the stem view beside the plots.  At close the
+SHA-256 digest of the metrics table (:func:`metrics_digest`) becomes the
+property ``digest``: :mod:`pipeline.replay` recomputes it from what it read and
+refuses a recording whose numbers do not match it.
+
+Sinks: the file always; with ``live`` also a viewer (:mod:`pipeline.viewer`),
+which receives the same stream while the run goes.
 
 Levels: ``full`` logs the series every step and the curve, contact set and mu
 every ``every``-th step (and always at the last step); ``series`` logs the
@@ -40,15 +51,19 @@ series every step and the curve only at the last step.
 """
 from __future__ import annotations
 
+import hashlib
 import uuid
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
 from stemsolver import Box, Capsule, ConfigError, Disc, HalfPlane, RunSummary, Scene, StepRecord, Union
 
+from .metrics import CONTACT_ONLY, INDEX, METRICS, PLOTS
 from .summary import flatten
 
 APPLICATION_ID = "stemgrowth"
@@ -61,38 +76,21 @@ STEM_RADIUS = 0.015
 #: Line colours of the series of one plot, in the order of ``PLOTS``.
 SERIES_COLORS = ((38, 139, 210), (203, 75, 22), (133, 153, 0))
 
-#: Which plot each column of ``StepRecord.scalars()`` goes to, in the table's order (other columns get a
-#: plot of their own).
-PLOTS = {
-    "nodes": "nodes",
-    "E_before": "penetration", "E_after": "penetration",
-    "omega_L2": "omega", "omega_Linf": "omega",
-    "mu_mass": "mu_mass", "energy": "energy",
-    "pushout_iterations": "counts", "contacts": "counts",
-    "k_drift": "k_drift", "length": "length",
-    "tip_x": "tip", "tip_y": "tip", "tip_z": "tip",
-    "seconds_regular": "seconds", "seconds_pushout": "seconds",
-}
-#: The plots in the blueprint's grid, row by row (two columns; the viewer's notices cover the top right).
+#: The plots in the blueprint's grid, row by row (two columns); a plot not named here comes last.
 PLOT_ORDER = ("penetration", "seconds", "omega", "nodes", "mu_mass", "energy", "counts", "k_drift", "length", "tip")
-#: Columns that only exist when the push-out ran.
-CONTACT_SERIES = frozenset({"E_before", "E_after", "omega_L2", "omega_Linf", "mu_mass", "energy",
-                            "pushout_iterations", "contacts", "seconds_pushout"})
-#: Columns that are the timelines, not series.
-INDEX = ("step", "t")
-#: Steps of series buffered before they are sent as columns (a run killed without ``close`` loses at most these).
-SERIES_BATCH = 100
+#: Steps buffered before they are sent as columns (a run killed without ``close`` loses at most these).
+BATCH = 100
 
 
 def series_path(name: str) -> str:
     """Entity path of the time series of the metrics column ``name``."""
-    return f"/series/{PLOTS.get(name, name)}/{name}"
+    return f"/series/{PLOTS[name]}/{name}"
 
 
 def series_color(name: str) -> tuple[int, int, int]:
     """The colour of a series: distinct among the series sharing its plot."""
-    siblings = [other for other, plot in PLOTS.items() if plot == PLOTS.get(name, name)]
-    return SERIES_COLORS[siblings.index(name) % len(SERIES_COLORS) if name in siblings else 0]
+    siblings = [other for other, plot in PLOTS.items() if plot == PLOTS[name]]
+    return SERIES_COLORS[siblings.index(name) % len(SERIES_COLORS)]
 
 
 def _quaternion_from_z(u: np.ndarray) -> list[float]:
@@ -175,11 +173,11 @@ def contact_radii(mu: np.ndarray) -> np.ndarray:
 
 def plots(effects: tuple[str, ...], dim: int) -> list[str]:
     """The plots (``/series/<plot>``) a run with these effects fills, in display order."""
-    names = [name for name in PLOTS if "contact" in effects or name not in CONTACT_SERIES]
+    names = [name for name in PLOTS if "contact" in effects or name not in CONTACT_ONLY]
     if dim == 2:
         names.remove("tip_z")
-    filled = {PLOTS[name] for name in names}
-    return [plot for plot in PLOT_ORDER if plot in filled]
+    filled = dict.fromkeys(PLOTS[name] for name in names)
+    return sorted(filled, key=lambda plot: PLOT_ORDER.index(plot) if plot in PLOT_ORDER else len(PLOT_ORDER))
 
 
 def blueprint(effects: tuple[str, ...], dim: int, bounds: tuple[np.ndarray, np.ndarray] | None = None,
@@ -225,6 +223,60 @@ def padded(lo: float, hi: float) -> tuple[float, float]:
     return lo - pad, hi + pad
 
 
+def nanoseconds(t) -> np.ndarray:
+    """Model times t as the integer nanoseconds of the ``t`` timeline (one unit of t is one second)."""
+    return np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
+
+
+def time_columns(steps, t_ns) -> list[rr.TimeColumn]:
+    """The ``step`` and ``t`` timelines of a batch of steps."""
+    return [rr.TimeColumn("step", sequence=np.asarray(steps, dtype=np.int64)),
+            rr.TimeColumn("t", duration=np.asarray(t_ns, dtype=np.int64).astype("timedelta64[ns]"))]
+
+
+def tensor_column(vectors: list[np.ndarray]) -> rr.components.TensorDataBatch:
+    """One 1-D float64 tensor per step, as a single Arrow batch.
+
+    Rerun's Python converter takes one tensor at a time (about 0.2 ms each:
+    "Tensors do not support batches"); this builds the same Arrow array, the
+    struct (shape, names, buffer) with the buffer a dense union whose ``F64``
+    member holds the values, for all steps at once.
+    """
+    kind = rr.components.TensorDataBatch._ARROW_DATATYPE
+    shape_field, names_field, buffer_field = kind
+    union = buffer_field.type
+    n = len(vectors)
+    lengths = np.array([len(v) for v in vectors], dtype=np.uint64)
+    offsets = np.concatenate(([0], np.cumsum(lengths))).astype(np.int32)
+    values = np.concatenate(vectors).astype(np.float64) if n else np.zeros(0)
+    members = [field.name for field in union]
+    f64 = members.index("F64")
+    children = [pa.nulls(0) if field.type == pa.null() else pa.array([], type=field.type) for field in union]
+    children[f64] = pa.ListArray.from_arrays(pa.array(offsets), pa.array(values), type=union.field(f64).type)
+    buffer = pa.Array.from_buffers(union, n, [None, pa.py_buffer(np.full(n, union.type_codes[f64], dtype=np.int8)),
+                                              pa.py_buffer(np.arange(n, dtype=np.int32))], children=children)
+    shape = pa.ListArray.from_arrays(pa.array(np.arange(n + 1, dtype=np.int32)), pa.array(lengths),
+                                     type=shape_field.type)
+    names = pa.nulls(n, type=names_field.type)
+    return rr.components.TensorDataBatch(pa.StructArray.from_arrays([shape, names, buffer], fields=list(kind)))
+
+
+def metrics_digest(table: pd.DataFrame) -> str:
+    """SHA-256 of a metrics table as the recording holds it: ``step``, ``t`` in integer
+    nanoseconds, then each series as float64 (NaN where a step has no value), column by column."""
+    digest = hashlib.sha256()
+    for name in table.columns:
+        if name == "step":
+            values = table[name].to_numpy(dtype=np.int64)
+        elif name == "t":
+            values = nanoseconds(table[name])
+        else:
+            values = table[name].to_numpy(dtype=np.float64)
+            values = np.where(np.isnan(values), np.nan, values)  # one bit pattern for every NaN
+        digest.update(name.encode() + b"\0" + values.astype(values.dtype.newbyteorder("<")).tobytes())
+    return digest.hexdigest()
+
+
 class RunRecording:
     """A run's Rerun recording, written to ``path`` as the solver streams its steps.
 
@@ -244,21 +296,25 @@ class RunRecording:
         ``full`` or ``series`` (see the module docstring).
     every
         With ``full``, log the curve, contact set and mu every ``every``-th step.
+    viewer
+        A live viewer (:class:`pipeline.viewer.LiveViewer`) that receives the stream as
+        well as the file, or None.
     """
 
     def __init__(self, path: Path, *, scene: Scene, effects: tuple[str, ...], config: dict,
-                 version: str, level: str = "full", every: int = 1):
+                 version: str, level: str = "full", every: int = 1, viewer=None):
         if level not in LEVELS:
             raise ConfigError("recording.level", f"unknown level {level!r}",
                               f"choose one of {', '.join(LEVELS)} or off")
         if every < 1:
             raise ConfigError("recording.every", f"{every} < 1", "log the curve at least every step (every >= 1)")
-        self.path, self.level, self.every = Path(path), level, int(every)
+        self.path, self.level, self.every, self.viewer = Path(path), level, int(every), viewer
         self.effects, self.dim = tuple(effects), scene.dim
         self.contact = "contact" in self.effects
         self._strips, self._points = (rr.LineStrips2D, rr.Points2D) if self.dim == 2 else (rr.LineStrips3D, rr.Points3D)
         self.stream = rr.RecordingStream(application_id=APPLICATION_ID, recording_id=str(uuid.uuid4()))
-        self.stream.save(self.path, default_blueprint=blueprint(self.effects, self.dim))
+        sinks = [rr.FileSink(str(self.path))] + ([rr.GrpcSink(viewer.url)] if viewer is not None else [])
+        self.stream.set_sinks(*sinks, default_blueprint=blueprint(self.effects, self.dim))
         self.stream.send_recording_name(str(config.get("experiment", self.path.stem)))
         if config:
             self.stream.send_property("config", rr.AnyValues(**flatten(config)))
@@ -269,95 +325,127 @@ class RunRecording:
         for i, obstacle in enumerate(scene.obstacles):
             for entity, archetype in _obstacle_entities(obstacle, f"/world/obstacles/{i}", extent):
                 self.stream.log(entity, archetype, static=True)
-        self._style_shapes()
-        self._styled: set[str] = set()
-        self._rows: list[dict[str, float]] = []
+        self._style()
+        self._rows: list[dict[str, float]] = []    # every step's metrics row (for the ranges and the digest)
+        self._sent = 0                             # rows already sent
+        self._shapes: list[StepRecord] = []        # steps whose curve waits to be sent
         self._last: StepRecord | None = None
         self._last_drawn = -1
         self._closed = False
         self._lo = self._hi = None
-        self._ranges: dict[str, tuple[float, float]] = {}
 
-    def _set_time(self, record: StepRecord) -> None:
-        self.stream.set_time("step", sequence=record.step)
-        self.stream.set_time("t", duration=record.t)
+    def _series_names(self) -> list[str]:
+        """The metrics columns recorded as series, in the table's order."""
+        return [metric.name for metric in METRICS if self.contact or not metric.contact_only]
 
-    def _send_series(self) -> None:
-        """Send the buffered rows of the series as columns, one ``send_columns`` per series."""
-        names = dict.fromkeys(name for row in self._rows for name in row
-                              if name not in INDEX and (self.contact or name not in CONTACT_SERIES))
-        for name in names:
-            rows = [row for row in self._rows if name in row]
-            values = np.array([row[name] for row in rows], dtype=float)
-            finite = values[np.isfinite(values)]
-            if finite.size:
-                plot = PLOTS.get(name, name)
-                lo, hi = self._ranges.get(plot, (np.inf, -np.inf))
-                self._ranges[plot] = (min(lo, float(finite.min())), max(hi, float(finite.max())))
-            path = series_path(name)
-            if name not in self._styled:
-                self.stream.log(path, rr.SeriesLines(names=name, colors=series_color(name)), static=True)
-                self._styled.add(name)
-            self.stream.send_columns(
-                path, indexes=[rr.TimeColumn("step", sequence=[row["step"] for row in rows]),
-                               rr.TimeColumn("t", duration=[row["t"] for row in rows])],
-                columns=rr.Scalars.columns(scalars=values))
-        self._rows.clear()
-
-    def _style_shapes(self) -> None:
-        """Colours and stem width, logged once as static: each step then sends only its geometry."""
+    def _style(self) -> None:
+        """Series styles, colours and stem width, logged once as static: the steps then send only values."""
+        for name in self._series_names():
+            self.stream.log(series_path(name), rr.SeriesLines(names=name, colors=series_color(name)), static=True)
         self.stream.log("/world/stem", self._strips.from_fields(radii=STEM_RADIUS, colors=STEM_COLOR), static=True)
         if self.contact:
             self.stream.log("/world/contact", self._points.from_fields(colors=CONTACT_COLOR), static=True)
+            self.stream.log("/mu", [rr.components.ColorBatch(CONTACT_COLOR).described(rr.BarChart.descriptor_color())],
+                            static=True)
 
-    def _log_shape(self, record: StepRecord) -> None:
-        """The curve, the contact set on it and mu_k along arc length (bars one grid step wide)."""
-        lo, hi = record.P.min(axis=0), record.P.max(axis=0)
-        self._lo = lo if self._lo is None else np.minimum(self._lo, lo)
-        self._hi = hi if self._hi is None else np.maximum(self._hi, hi)
-        P = record.P.astype(np.float32)
-        self.stream.log("/world/stem", self._strips.from_fields(strips=[P]))
+    def _send_series(self, rows: list[dict[str, float]]) -> None:
+        """One ``send_columns`` per series for a batch of rows (a series absent from a row is skipped there)."""
+        for name in self._series_names():
+            present = [row for row in rows if name in row]
+            if present:
+                self.stream.send_columns(series_path(name),
+                                         indexes=time_columns([r["step"] for r in present], nanoseconds([r["t"] for r in present])),
+                                         columns=rr.Scalars.columns(scalars=np.array([r[name] for r in present], dtype=float)))
+
+    def _send_shapes(self, records: list[StepRecord]) -> None:
+        """The curves, contact sets and mu_k of a batch of steps: one ``send_columns`` per entity.
+
+        mu_k is a bar chart along arc length with bars at the contact nodes only
+        (it vanishes elsewhere), between two empty bars at the root and the tip
+        that keep the axis on the whole stem; bars one grid step wide.
+        """
+        curves = [record.P.astype(np.float32) for record in records]
+        for P in curves:
+            lo, hi = P.min(axis=0), P.max(axis=0)
+            self._lo = lo if self._lo is None else np.minimum(self._lo, lo)
+            self._hi = hi if self._hi is None else np.maximum(self._hi, hi)
+        index = time_columns([r.step for r in records], nanoseconds([r.t for r in records]))
+        self.stream.send_columns("/world/stem", indexes=index, columns=self._strips.columns(strips=curves))
         if self.contact:
-            self.stream.log("/world/contact", self._points.from_fields(
-                positions=P[record.chi], radii=contact_radii(record.mu).astype(np.float32)))
-            # Bars at the contact nodes only (mu_k vanishes elsewhere), between two empty bars at
-            # the root and the tip that keep the axis on the whole stem: a few values per step.
-            s = arc_lengths(P)
-            at = np.concatenate(([0.0], s[record.chi], [s[-1]]))
-            masses = np.concatenate(([0.0], record.mu, [0.0]))
-            self.stream.log("/mu", rr.BarChart.from_fields(values=masses, abscissa=at, widths=[s[-1] / (len(s) - 1)],
-                                                           color=CONTACT_COLOR))
-        self._last_drawn = record.step
+            counts = [len(record.chi) for record in records]
+            self.stream.send_columns("/world/contact", indexes=index, columns=self._points.columns(
+                positions=np.concatenate([P[r.chi] for P, r in zip(curves, records)]).reshape(-1, self.dim),
+                radii=contact_radii(np.concatenate([r.mu for r in records])).astype(np.float32)).partition(counts))
+            s = [arc_lengths(P) for P in curves]
+            at = [np.concatenate(([0.0], si[r.chi], [si[-1]])) for si, r in zip(s, records)]
+            masses = [np.concatenate(([0.0], r.mu, [0.0])) for r in records]
+            widths = np.array([si[-1] / (len(si) - 1) for si in s], dtype=np.float32)
+            self.stream.send_columns("/mu", indexes=index, columns=[
+                rr.ComponentColumn(rr.BarChart.descriptor_values(), tensor_column(masses)),
+                rr.ComponentColumn(rr.BarChart.descriptor_abscissa(), tensor_column(at)),
+                rr.ComponentColumn(rr.BarChart.descriptor_widths(), rr.components.LengthBatch(widths))])
+        self._last_drawn = records[-1].step
+
+    def _flush(self) -> None:
+        """Send what the buffers hold."""
+        self._send_series(self._rows[self._sent:])
+        self._sent = len(self._rows)
+        if self._shapes:
+            self._send_shapes(self._shapes)
+            self._shapes = []
 
     def log_step(self, record: StepRecord) -> None:
-        """Log one step: its series always, its curve when the level and ``every`` ask for it."""
+        """Buffer one step: its series always, its curve when the level and ``every`` ask for it."""
         if self._closed:
             raise RuntimeError(f"{self.path} is closed")
         self._rows.append(record.scalars())
-        if len(self._rows) >= SERIES_BATCH:
-            self._send_series()
         if self.level == "full" and record.step % self.every == 0:
-            self._set_time(record)
-            self._log_shape(record)
+            self._shapes.append(record)
         self._last = record
+        if len(self._rows) - self._sent >= BATCH:
+            self._flush()
+
+    def metrics(self) -> pd.DataFrame:
+        """The metrics table the recording holds: ``step``, ``t`` and the recorded series."""
+        names = [name for name in self._series_names() if any(name in row for row in self._rows)]
+        return pd.DataFrame(self._rows, columns=[*INDEX, *names])
+
+    def _ranges(self, table: pd.DataFrame) -> dict[str, tuple[float, float]]:
+        """The range of each plot's finite values."""
+        ranges = {}
+        for name in table.columns.drop(list(INDEX)):
+            finite = table[name].to_numpy(dtype=float)
+            finite = finite[np.isfinite(finite)]
+            if finite.size:
+                lo, hi = ranges.get(PLOTS[name], (np.inf, -np.inf))
+                ranges[PLOTS[name]] = (min(lo, float(finite.min())), max(hi, float(finite.max())))
+        return ranges
 
     def close(self, summary: RunSummary) -> None:
-        """Log the last step's curve if it was skipped, the summary, then flush and finish the file.
+        """Send what is buffered, the last step's curve if it was skipped, the summary and the
+        digest of the metrics, then flush and finish the file.
 
         Idempotent: later calls do nothing.  After it the file has its footer
         (``rerun rrd verify`` passes) and can be read back.
         """
         if self._closed:
             return
-        self._send_series()
-        if self._last is not None and self._last_drawn != self._last.step:
-            self._set_time(self._last)
-            self._log_shape(self._last)
+        if self._last is not None and self._last_drawn != self._last.step and \
+                (not self._shapes or self._shapes[-1] is not self._last):
+            self._shapes.append(self._last)
+        self._flush()
+        table = self.metrics()
         if self._lo is not None:
-            self.stream.send_blueprint(blueprint(self.effects, self.dim, (self._lo, self._hi), self._ranges))
+            self.stream.send_blueprint(blueprint(self.effects, self.dim, (self._lo, self._hi), self._ranges(table)))
         self.stream.send_property("summary", rr.AnyValues(
             status=summary.status, message=summary.message, steps=summary.steps, t_end=summary.t_end,
             effects=", ".join(summary.effects)))
+        self.stream.send_property("digest", rr.AnyValues(metrics_sha256=metrics_digest(table)))
         self.stream.flush()
         self.stream.disconnect()
         self._closed = True
+
+    def linger(self) -> None:
+        """Keep a served viewer up until Ctrl-C (:meth:`pipeline.viewer.LiveViewer.linger`); else return."""
+        if self.viewer is not None:
+            self.viewer.linger()

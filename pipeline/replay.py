@@ -6,9 +6,15 @@ Usage::
 
 prints the per-step metrics table held by the recording (the series of
 :mod:`pipeline.recording`, one row per step).  The recording is read with
-Rerun's dataframe API through a local server bound to 127.0.0.1.  A file that
-is missing, empty, truncated (no RRD footer: the writer never finished) or not
-an RRD at all stops with one line on stderr and exit status 2.
+Rerun's dataframe API through a local server bound to 127.0.0.1.
+
+The numbers are never wrong: the table read back must have the SHA-256 digest
+that the writer stored at close (:func:`pipeline.recording.metrics_digest`,
+property ``digest``), so a damaged payload cannot pass as data.  A file that is
+missing, empty, truncated (no RRD footer: the writer never finished), not an
+RRD at all, damaged (unreadable, or its numbers do not match the digest) or
+written by another program (no digest) stops with one line on stderr and exit
+status 2.
 """
 from __future__ import annotations
 
@@ -24,11 +30,12 @@ import pandas as pd
 import rerun as rr
 import rerun_bindings
 
-from .recording import PLOTS
+from .metrics import INTEGER_COLUMNS, METRICS
+from .recording import metrics_digest
 
 SCALARS = ":Scalars:scalars"
 STEM = "/world/stem"
-INTEGER_COLUMNS = ("nodes", "contacts", "pushout_iterations")
+DIGEST = "property:digest:metrics_sha256"
 
 
 class RecordingError(Exception):
@@ -39,9 +46,18 @@ def check(path: Path) -> None:
     """Raise :class:`RecordingError` unless ``path`` is a finished RRD file (it has its footer)."""
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
-    if not rerun_bindings.check_for_rrd_footer(str(path)):
+    try:
+        complete = rerun_bindings.check_for_rrd_footer(str(path))
+    except Exception as error:  # a damaged footer fails its checksum
+        raise RecordingError(f"{path}: damaged recording: {_one_line(error)}") from None
+    if not complete:
         raise RecordingError(f"{path}: not a complete recording (no RRD footer: truncated, corrupt "
                              "or still being written)")
+
+
+def _one_line(error: Exception) -> str:
+    """The first line of an error's message."""
+    return next((line.strip() for line in str(error).splitlines() if line.strip()), type(error).__name__)
 
 
 @contextmanager
@@ -49,20 +65,48 @@ def dataset(path: Path) -> Iterator:
     """The recording as a one-segment catalog dataset, served on 127.0.0.1 while in use."""
     path = Path(path)
     check(path)
-    with rr.server.Server(host="127.0.0.1", datasets={"run": [str(path)]}) as server:
-        yield server.client().get_dataset("run")
+    try:
+        server = rr.server.Server(host="127.0.0.1", datasets={"run": [str(path)]})
+    except Exception as error:  # whatever Rerun raises on a file it cannot load
+        raise RecordingError(f"{path}: unreadable recording: {_one_line(error)}") from None
+    with server:
+        try:
+            data = server.client().get_dataset("run")
+        except Exception as error:
+            raise RecordingError(f"{path}: unreadable recording: {_one_line(error)}") from None
+        yield data
 
 
 def _read(data, contents: list[str]) -> pd.DataFrame:
     try:
         return data.filter_contents(contents).reader(index="step").to_pandas()
-    except ValueError as error:  # the server could not load any step from the file
-        raise RecordingError(f"unreadable recording: {error}") from None
+    except Exception as error:  # whatever Rerun raises on bytes it cannot decode
+        raise RecordingError(f"unreadable recording: {_one_line(error)}") from None
 
 
 def _column_order(name: str) -> tuple[int, str]:
-    names = list(PLOTS)
+    names = [metric.name for metric in METRICS]
     return (names.index(name), "") if name in names else (len(names), name)
+
+
+def _segment(data) -> pd.Series:
+    """The recording's row of the segment table (its properties)."""
+    try:
+        return data.segment_table().to_pandas().iloc[0]
+    except Exception as error:
+        raise RecordingError(f"unreadable recording: {_one_line(error)}") from None
+
+
+def _table(raw: pd.DataFrame) -> pd.DataFrame:
+    """The metrics table of the raw series columns (values as float, before the integer columns)."""
+    if not {"step", "t"} <= set(raw.columns):
+        raise RecordingError("not a stemgrowth recording: it has no `step` and `t` timelines")
+    series = {col: col[:-len(SCALARS)].rsplit("/", 1)[1] for col in raw.columns if col.endswith(SCALARS)}
+    table = pd.DataFrame({"step": raw["step"].to_numpy(dtype=np.int64),
+                          "t": raw["t"].to_numpy().astype("timedelta64[ns]").astype(np.int64) / 1e9})
+    for col, name in sorted(series.items(), key=lambda item: _column_order(item[1])):
+        table[name] = [np.nan if cell is None or len(cell) != 1 else float(cell[0]) for cell in raw[col]]
+    return table.sort_values("step", ignore_index=True)
 
 
 def metrics_table(path: Path) -> pd.DataFrame:
@@ -73,16 +117,18 @@ def metrics_table(path: Path) -> pd.DataFrame:
     (``seconds_*`` at step 0) holds NaN.
     """
     with dataset(path) as data:
-        raw = _read(data, ["/series/**"])
-    series = {col: col[:-len(SCALARS)].rsplit("/", 1)[1] for col in raw.columns if col.endswith(SCALARS)}
-    table = pd.DataFrame({"step": raw["step"].to_numpy(dtype=np.int64),
-                          "t": raw["t"].dt.total_seconds().to_numpy()})
-    for col, name in sorted(series.items(), key=lambda item: _column_order(item[1])):
-        table[name] = [np.nan if cell is None else float(cell[0]) for cell in raw[col]]
+        expected = _segment(data).get(DIGEST)
+        if expected is None:
+            raise RecordingError(f"{path}: not a stemgrowth recording (no metrics digest): written by another "
+                                 "program, or by a stemgrowth older than the digest")
+        table = _table(_read(data, ["/series/**"]))
+    if metrics_digest(table) != str(np.asarray(expected).ravel()[0]):
+        raise RecordingError(f"{path}: damaged recording: its metrics do not match the digest stored when it "
+                             "was written")
     for name in INTEGER_COLUMNS:
         if name in table and table[name].notna().all():
             table[name] = table[name].astype(np.int64)
-    return table.sort_values("step", ignore_index=True)
+    return table
 
 
 def final_curve(path: Path) -> np.ndarray:
@@ -97,7 +143,7 @@ def final_curve(path: Path) -> np.ndarray:
 def properties(path: Path) -> dict[str, dict]:
     """The recording's properties, ``{group: {key: value}}`` (``config``, ``version``, ``summary``)."""
     with dataset(path) as data:
-        row = data.segment_table().to_pandas().iloc[0]
+        row = _segment(data)
     groups: dict[str, dict] = {}
     for col, cell in row.items():
         if str(col).startswith("property:"):

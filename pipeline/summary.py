@@ -19,16 +19,7 @@ import pandas as pd
 from stemsolver import RunSummary, StepRecord
 from stemsolver.outcomes import outcome_measures
 
-EXTREMES = {  # summary column: (metrics column, reduction over the steps)
-    "max_E_before": ("E_before", "max"),
-    "max_E_after": ("E_after", "max"),
-    "max_omega_Linf": ("omega_Linf", "max"),
-    "max_omega_L2": ("omega_L2", "max"),
-    "total_mu_mass": ("mu_mass", "sum"),
-    "max_mu_mass": ("mu_mass", "max"),
-    "max_pushout_iterations": ("pushout_iterations", "max"),
-    "max_k_drift": ("k_drift", "max"),
-}
+from .metrics import EXTREMES  # summary column: (metrics column, reduction over the steps)
 
 
 def flatten(node, prefix: str = "") -> dict:

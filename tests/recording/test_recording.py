@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.recording import (CONTACT_SERIES, RunRecording, _capsule_outline, _quaternion_from_z,
+from pipeline.metrics import CONTACT_ONLY
+from pipeline.recording import (RunRecording, _capsule_outline, _quaternion_from_z,
                                 contact_radii, obstacle_archetype)
 from pipeline.replay import dataset, final_curve, metrics_table, properties
 from stemsolver import (Box, Capsule, Clinging, ConfigError, Disc, HalfPlane, Model, Scene, SolverOptions,
@@ -88,7 +89,7 @@ def test_free_stem_has_no_contact_or_mu_streams(free_rrd, free_run):
     assert "/world/stem" in paths
     assert not {"/world/contact", "/mu"} & paths
     table = metrics_table(free_rrd)
-    assert not CONTACT_SERIES & set(table.columns)
+    assert not CONTACT_ONLY & set(table.columns)
     assert_table_holds(table, free_run)
 
 
@@ -206,3 +207,26 @@ def test_half_space_quad_lies_in_its_boundary_plane():
     n = np.array(ground.normal) / 3.0
     np.testing.assert_allclose((vertices - ground.point) @ n, 0.0, atol=1e-6)
     assert np.linalg.norm(vertices - ground.point, axis=1).min() >= 3.0 - 1e-6
+
+
+def test_tensor_column_is_rerun_s_own_conversion_of_each_tensor():
+    import pyarrow as pa
+    import rerun as rr
+
+    from pipeline.recording import tensor_column
+
+    vectors = [np.array([0.0, 1.5, 0.0]), np.zeros(2), np.array([0.0, 2.0, 3e-9, 0.0])]
+    theirs = pa.concat_arrays([rr.components.TensorDataBatch(v).as_arrow_array() for v in vectors])
+    assert tensor_column(vectors).as_arrow_array().equals(theirs)
+
+
+def test_mu_bars_round_trip(contact_rrd, contact_run):
+    with dataset(contact_rrd) as data:
+        raw = data.filter_contents(["/mu"]).reader(index="step").to_arrow_table().to_pylist()
+    bars = {row["step"]: row for row in raw}
+    for record in contact_run.records:
+        s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(record.P.astype(np.float32), axis=0), axis=1))))
+        values = bars[record.step]["/mu:BarChart:values"][0]["buffer"]
+        abscissa = bars[record.step]["/mu:BarChart:abscissa"][0]["buffer"]
+        np.testing.assert_array_equal(values, np.concatenate(([0.0], record.mu, [0.0])))
+        np.testing.assert_allclose(abscissa, np.concatenate(([0.0], s[record.chi], [s[-1]])), rtol=1e-6)

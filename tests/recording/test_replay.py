@@ -1,6 +1,7 @@
 """``python -m pipeline.replay``: the metrics table of a recording, one-line errors for bad files."""
 from __future__ import annotations
 
+import struct
 import subprocess
 import sys
 
@@ -57,3 +58,61 @@ def test_table_types(contact_rrd):
     assert {name: str(table[name].dtype) for name in ("step", "nodes", "contacts", "pushout_iterations")} == \
         dict.fromkeys(("step", "nodes", "contacts", "pushout_iterations"), "int64")
     assert pd.api.types.is_float_dtype(table["t"]) and table["seconds_regular"].isna().tolist()[:2] == [True, False]
+
+
+def damaged(source, target, offset: int, junk: bytes = b"\xa5" * 8):
+    """A copy of ``source`` with the bytes at ``offset`` overwritten by ``junk``."""
+    data = bytearray(source.read_bytes())
+    data[offset:offset + len(junk)] = junk
+    target.write_bytes(bytes(data))
+    return target
+
+
+def read_back_or_refused(path, capsys):
+    """Replay ``path``: either exit 0 and the table, or exit 2 and one line; never anything else."""
+    code = main([str(path)])
+    captured = capsys.readouterr()
+    assert code in (0, 2), captured.err
+    if code == 2:
+        assert captured.out == "" and captured.err.count("\n") == 1 and captured.err.startswith("replay: ")
+        assert "Traceback" not in captured.err
+    return code, captured.out
+
+
+@pytest.mark.parametrize("fraction", [0.02, 0.1, 0.25, 0.4, 0.5, 0.6, 0.75, 0.9, 0.98])
+def test_damaged_recording_is_read_back_identically_or_refused(contact_rrd, tmp_path, capsys, fraction):
+    size = contact_rrd.stat().st_size
+    expected = read_back_or_refused(contact_rrd, capsys)
+    assert expected[0] == 0
+    code, out = read_back_or_refused(damaged(contact_rrd, tmp_path / "bad.rrd", int(fraction * size)), capsys)
+    if code == 0:  # the damage missed the numbers: they must be exactly those of the intact file
+        assert out == expected[1]
+
+
+def test_a_damaged_number_never_passes(contact_rrd, contact_run, tmp_path, capsys):
+    data = contact_rrd.read_bytes()
+    value = max(r.E_before for r in contact_run.records)
+    at = data.find(struct.pack("<d", value))  # the stored float64 of one value of a series
+    assert at > 0
+    bad = damaged(contact_rrd, tmp_path / "bad.rrd", at, struct.pack("<d", 5e-306))
+    assert main([str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "damaged" in err
+    with pytest.raises(RecordingError):
+        metrics_table(bad)
+
+
+def test_recording_of_another_program_is_refused(tmp_path, capsys):
+    import numpy as np
+    import rerun as rr
+
+    path = tmp_path / "other.rrd"
+    stream = rr.RecordingStream(application_id="another_program")
+    stream.save(path)
+    stream.send_columns("/series/plot/E_before", indexes=[rr.TimeColumn("step", sequence=np.arange(5))],
+                        columns=rr.Scalars.columns(scalars=np.linspace(0, 1, 5)))
+    stream.flush()
+    stream.disconnect()
+    assert main([str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a stemgrowth recording" in err
