@@ -15,7 +15,7 @@ $(BIN)/.installed: pyproject.toml requirements.lock
 	$(BIN)/pip install -q --no-deps -e .
 	touch $@
 
-.PHONY: install viewer-driver run test test-slow test-all reference pictures study
+.PHONY: install viewer-driver browser run test test-slow test-all reference pictures study
 install: $(BIN)/.installed
 
 # The software Vulkan driver lets the Rerun viewer run headless (pictures and their test).
@@ -25,16 +25,23 @@ viewer-driver:
 	    (apt-get update -qq && apt-get install -y -qq mesa-vulkan-drivers >/dev/null) || \
 	    echo "note: mesa-vulkan-drivers not installed: the viewer picture test will be skipped"; }
 
+# Debian's chromium, for the test that opens the served web viewer in a real headless browser.
+browser:
+	@dpkg -s chromium >/dev/null 2>&1 || \
+	  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+	    (apt-get update -qq && apt-get install -y -qq chromium >/dev/null) || \
+	    echo "note: chromium not installed: the browser test of the web viewer will be skipped"; }
+
 run: install
 	$(BIN)/python -m pipeline +experiment=two_obstacles
 
-test: install viewer-driver
+test: install viewer-driver browser
 	CI=1 $(BIN)/python -m pytest -q -n 2
 
-test-slow: install viewer-driver
+test-slow: install viewer-driver browser
 	CI=1 $(BIN)/python -m pytest -q -n 2 -m slow
 
-test-all: install viewer-driver
+test-all: install viewer-driver browser
 	CI=1 $(BIN)/python -m pytest -q -n 2 -m "slow or not slow"
 
 reference: install

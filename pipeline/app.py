@@ -50,13 +50,18 @@ def parameters(cfg: DictConfig) -> dict:
 
 def open_recording(out: Path, cfg: DictConfig, sim: Simulation):
     """The run's Rerun recording, or None when ``recording.level`` is ``off``."""
-    if cfg.recording.level == "off":
+    rec = cfg.recording
+    if rec.level == "off":
+        if rec.live is not None:
+            raise ConfigError("recording.live", "nothing to watch with recording.level=off", "record at level full or series")
         return None
     from .recording import RunRecording  # imports rerun (~1 s): only when recording
+    from .viewer import open_live
 
+    viewer = open_live(rec.live, url=rec.url, port=rec.port, web_port=rec.web_port)
     return RunRecording(out / "recording.rrd", scene=sim.scene, effects=tuple(sorted(sim.effects)),
                         config=OmegaConf.to_container(cfg, resolve=True), version=VERSION,
-                        level=cfg.recording.level, every=cfg.recording.every)
+                        level=rec.level, every=rec.every, viewer=viewer)
 
 
 class Growth:
@@ -135,4 +140,6 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
     write_json(row, out / "summary.json")
     log.info("%s: %s after %d steps; summary in %s", cfg.experiment, summary.status, summary.steps,
              out / "summary.json")
+    if recording is not None:
+        recording.linger()  # a served viewer: until Ctrl-C
     return row

@@ -91,10 +91,17 @@ class SolverConf:
 class RecordingConf:
     """What goes into ``recording.rrd``: level ``full`` (curve, contact set, mu,
     time series), ``series`` (time series and the final curve only) or ``off``;
-    the curve is logged every ``every``-th step."""
+    the curve is logged every ``every``-th step.  ``live``: also stream to a
+    viewer, ``spawn`` (native), ``serve`` (web viewer) or ``connect`` (to the one
+    at ``url``); ``port``/``web_port``: gRPC and HTTP ports of a started viewer
+    (0: a free one); see :mod:`pipeline.viewer`."""
 
     level: str = "full"
     every: int = 5
+    live: Optional[str] = None
+    url: Optional[str] = None
+    port: int = 9876
+    web_port: int = 9090
 
 
 @dataclass
