@@ -8,9 +8,9 @@ For each picture (Simulation 1 left and right, Simulation 2 with gamma = 7, 4
 and 3, the 3D vine on a branch) the experiment's config is composed from
 ``conf/`` with Hydra's compose API, the solver is run directly at ds = 0.01
 (T = 4 for Simulation 1, T = 9 for Simulation 2, the experiment's T in 3D) into a :class:`~pipeline.recording.RunRecording`, and the viewer
-renders the recording headless with a software Vulkan driver::
-
-    rerun --headless --renderer vulkan --screenshot-to NAME.png --window-size 1280x800 NAME.rrd
+renders the recording headless with a software Vulkan driver, listening on
+127.0.0.1 only, and saves the screenshot once the recording has loaded
+(:func:`render`).
 
 The driver is Debian's ``mesa-vulkan-drivers`` (lavapipe); without it the
 command stops with a hint saying how to install it.
@@ -20,11 +20,10 @@ from __future__ import annotations
 import argparse
 import glob
 import os
-import shutil
-import signal
-import subprocess
 import sys
 import tempfile
+import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
@@ -33,7 +32,9 @@ import numpy as np
 from matplotlib.image import imread
 from omegaconf import OmegaConf
 
-from stemsolver import Simulation
+from stemsolver import ConfigError, Simulation
+
+from . import viewer
 
 from .build import build
 from .recording import STEM_COLOR, RunRecording
@@ -86,12 +87,11 @@ def vulkan_driver() -> str | None:
 
 
 def rerun_command() -> str:
-    """The ``rerun`` CLI of this environment (next to the interpreter), else the one on PATH."""
-    beside = Path(sys.executable).parent / "rerun"
-    found = str(beside) if beside.exists() else shutil.which("rerun")
-    if found is None:
-        raise PictureError("the `rerun` command is not installed (it comes with rerun-sdk)")
-    return found
+    """The ``rerun`` CLI of this environment (:func:`pipeline.viewer.rerun_command`)."""
+    try:
+        return viewer.rerun_command()
+    except ConfigError as error:
+        raise PictureError(str(error)) from None
 
 
 def stem_pixels(png: Path) -> int:
@@ -101,35 +101,65 @@ def stem_pixels(png: Path) -> int:
 
 
 def render(recording: Path, png: Path, *, window: str = WINDOW, timeout: float = SCREENSHOT_TIMEOUT) -> Path:
-    """One run of the headless viewer: load ``recording`` and save the window as ``png``.
+    """One run of the headless viewer: open ``recording`` and save the window as ``png`` once it has loaded.
 
-    The viewer runs in its own process group, stopped as a whole on timeout.
+    The viewer listens on 127.0.0.1 at a free port and is driven through Rerun's
+    ``ViewerClient``: the screenshot is taken when the viewer reports nothing left
+    to load, not after a fixed wait.  ``RUST_LOG=error`` keeps its start-up
+    notices (graphics backend, software rasterizer) off the picture.
     """
+    from rerun.experimental import ViewerClient
+
     if vulkan_driver() is None:
         raise PictureError(DRIVER_HINT)
     png.unlink(missing_ok=True)
-    command = [rerun_command(), "--headless", "--renderer", "vulkan", "--screenshot-to", str(png),
-               "--window-size", window, str(recording)]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                               start_new_session=True, env={**os.environ, "CI": "1"})
+    port = viewer.free_port()
+    command = [rerun_command(), "--headless", "--renderer", "vulkan", "--bind", viewer.HOST, "--port", str(port),
+               "--window-size", window, "--hide-welcome-screen"]
     try:
-        output, _ = process.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        os.killpg(process.pid, signal.SIGKILL)
-        process.communicate()
-        raise PictureError(f"the viewer took more than {timeout:.0f} s on {recording}") from None
-    if process.returncode != 0 or not png.is_file():
-        last = next((line for line in reversed(output.splitlines()) if line.strip()), "no output")
-        raise PictureError(f"the viewer failed on {recording} (exit {process.returncode}): {last}")
+        with _environment(CI="1", RUST_LOG="error"):
+            process = viewer.start(command, (port,), what="headless viewer", timeout=timeout)
+    except ConfigError as error:
+        raise PictureError(f"the viewer failed on {recording}: {error}") from None
+    try:
+        client = ViewerClient(viewer.grpc_url(port))
+        client.open(str(Path(recording).resolve()))
+        deadline = time.monotonic() + timeout
+        while True:
+            state = client.get_state()
+            if not state.loading and state.recordings:
+                break
+            if time.monotonic() > deadline:
+                raise PictureError(f"the viewer took more than {timeout:.0f} s to load {recording}")
+            time.sleep(0.1)
+        client.save_screenshot(str(Path(png).resolve()))
+    finally:
+        viewer.stop(process)
+    if not png.is_file():
+        raise PictureError(f"the viewer saved no picture of {recording}")
     return png
+
+
+@contextmanager
+def _environment(**variables):
+    """Set environment variables for the processes started inside."""
+    saved = {name: os.environ.get(name) for name in variables}
+    os.environ.update(variables)
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def screenshot(recording: Path, png: Path, *, attempts: int = ATTEMPTS, **options) -> Path:
     """Render ``recording`` until the picture shows the stem.
 
-    The viewer takes its screenshot after a fixed start-up, not when the data
-    has arrived: on a busy machine a frame can come out before the stem is
-    drawn, so a picture without the stem's colour is taken again.
+    A picture without the stem's colour (a frame drawn before the first paint
+    on a busy machine) is taken again.
     """
     for _ in range(attempts):
         if stem_pixels(render(recording, png, **options)) >= MIN_STEM_PIXELS:

@@ -332,7 +332,10 @@ class RunRecording:
         self._last: StepRecord | None = None
         self._last_drawn = -1
         self._closed = False
-        self._lo = self._hi = None
+        # a planar view is framed on the stem and the bounded obstacles (Simulation 2: both discs)
+        boxes = [np.stack(o.bounds()) for o in scene.obstacles if self.dim == 2 and np.all(np.isfinite(o.bounds()))]
+        self._lo = np.min([b[0] for b in boxes], axis=0) if boxes else None
+        self._hi = np.max([b[1] for b in boxes], axis=0) if boxes else None
 
     def _series_names(self) -> list[str]:
         """The metrics columns recorded as series, in the table's order."""
@@ -435,7 +438,7 @@ class RunRecording:
             self._shapes.append(self._last)
         self._flush()
         table = self.metrics()
-        if self._lo is not None:
+        if self._last_drawn >= 0:
             self.stream.send_blueprint(blueprint(self.effects, self.dim, (self._lo, self._hi), self._ranges(table)))
         self.stream.send_property("summary", rr.AnyValues(
             status=summary.status, message=summary.message, steps=summary.steps, t_end=summary.t_end,

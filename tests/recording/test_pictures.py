@@ -36,3 +36,21 @@ def test_unknown_picture_is_refused(capsys):
     with pytest.raises(SystemExit) as stop:
         pictures.main(["simulation9"])
     assert stop.value.code == 2 and "simulation1_left" in capsys.readouterr().err
+
+
+@needs_vulkan
+def test_the_picture_viewer_listens_on_localhost_only(contact_rrd, tmp_path, monkeypatch):
+    import psutil
+
+    from pipeline import viewer
+
+    seen, stop = [], viewer.stop
+
+    def stop_after_looking(process):
+        seen.append({c.laddr.ip for c in psutil.Process(process.pid).net_connections(kind="inet")
+                     if c.status == psutil.CONN_LISTEN})
+        stop(process)
+
+    monkeypatch.setattr(viewer, "stop", stop_after_looking)
+    pictures.render(contact_rrd, tmp_path / "stem.png")
+    assert seen == [{"127.0.0.1"}]
