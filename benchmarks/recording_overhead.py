@@ -1,113 +1,92 @@
-"""Overhead of the Rerun recording at each level against a run without recording.
+"""Overhead of the Rerun recording at each level, measured as whole processes against ``recording=off``.
 
-    python benchmarks/recording_overhead.py [--repeat 3]
+    python benchmarks/recording_overhead.py [--repeat 3] [--before DIR]
 
-The paper's Simulation 2 (``+experiment=two_obstacles``, gamma = 7, ds = 0.01,
-T = 8) is run in this process as the app runs it (each step's metrics row, and
-the recording when there is one), without recording and with the levels
-``full`` every step, ``full`` every 5th step (the default) and ``series``; the cases take
-turns, ``--repeat`` times, and the medians go into the ``## Recording overhead``
-section of ``benchmarks/RESULTS.md``.  Besides the wall time of the run the
-table gives the CPU time of the process (Rerun encodes and writes in threads of
-its own) and the time spent inside the recording's calls (``RunRecording``,
-``log_step`` and ``close``): on a shared machine they are steadier than the
-difference of two wall times.
+Runs ``python -m pipeline +experiment=two_obstacles solver.ds=0.005 solver.T=12``
+(the paper's Simulation 2, gamma = 7, 2400 steps) with ``recording=off``, the
+default level (``full``, curve every 5th step), ``full`` every step and
+``series``, the cases taking turns ``--repeat`` times.  ``--before DIR`` also
+runs the same commands in another checkout (e.g. a ``git worktree`` of the base
+commit), interleaved with this one, so both columns come from one run on one
+machine load.  For each level the table gives the median wall time of the
+process, its overhead over ``recording=off`` as a share of the solve (the
+summary's ``seconds_regular + seconds_pushout``) and in microseconds per step,
+and the size of the recording; the rows go into the ``## Recording overhead,
+whole processes`` section of ``benchmarks/RESULTS.md``.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from datetime import datetime, timezone
-from importlib.metadata import version
 from pathlib import Path
-
-from omegaconf import OmegaConf
-
-from pipeline.build import build
-from pipeline.recording import RunRecording
-from pipeline.reference import compose_config
-from stemsolver import Simulation
 
 from results import append_row, machine
 
-OVERRIDES = ["+experiment=two_obstacles", "solver.ds=0.01", "solver.T=8"]
-#: (label, level, every); level None is the run without recording.
-CASES = (("none", None, 1), ("full/1", "full", 1), ("full/5", "full", 5), ("series", "series", 1))
-SECTION = "## Recording overhead"
-INTRO = ("The paper's Simulation 2 (`two_obstacles`, gamma = 7, ds = 0.01, T = 8, 790 steps, scheme midpoint) run as the app "
-         "runs it, without recording and with each recording level (`benchmarks/recording_overhead.py`), median "
-         "of 3 interleaved repeats. *s*: wall time of the run in seconds, with its ratio to the run without "
-         "recording; *CPU*: CPU time of the process (all threads, Rerun's encoder and writer included) as a "
-         "ratio to the run without recording; *own*: time inside `RunRecording` calls as a share of the run "
-         "without recording; *size*: the `.rrd` file; *load before*: the 1-minute load average when the "
-         "benchmark started (the machine may be shared).\n\n")
-HEADER = ("| date | command | machine | none s | full every 1 s | full every 5 s | series s | CPU: full/1, full/5, "
-          "series | own: full/1, full/5, series | size MB: full/1, full/5, series | load before |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|\n")
+ROOT = Path(__file__).resolve().parent.parent
+RUN = ["+experiment=two_obstacles", "solver.ds=0.005", "solver.T=12"]
+#: (label, overrides)
+CASES = (("off", ["recording=off"]), ("default", []), ("full/1", ["recording.every=1"]),
+         ("series", ["recording.level=series"]))
+SECTION = "## Recording overhead, whole processes"
+INTRO = ("`python -m pipeline +experiment=two_obstacles solver.ds=0.005 solver.T=12` (Simulation 2, gamma = 7, "
+         "2400 steps) as whole processes, each level against `recording=off`, median of the interleaved repeats "
+         "(`benchmarks/recording_overhead.py`). *s*: wall time of the process; *share*: (s - s_off) / solve, the "
+         "solve being the summary's `seconds_regular + seconds_pushout` of the `off` run; *us/step*: "
+         "(s - s_off) / steps; *MB*: the recording. *load*: the 1-minute load average at the start (the "
+         "machine is shared).\n\n")
+HEADER = ("| date | checkout | machine | repeats | off s (solve s) | default s, share, us/step, MB | full/1 s, share, "
+          "us/step, MB | series s, share, us/step, MB | load |\n|---|---|---|---|---|---|---|---|---|\n")
 
 
-def run_once(level: str | None, every: int, folder: Path) -> tuple[float, float, float, float]:
-    """One run: wall seconds, CPU seconds of the process (all threads), seconds inside the
-    recording's calls, size of the recording in MB."""
-    cfg = compose_config(OVERRIDES, folder)
-    scene, model, options = build(cfg)
-    sim = Simulation(scene, model, options)
-    path = folder / f"{level}-{every}.rrd"
-    rows, own = [], 0.0
-    clock, cpu = time.perf_counter(), time.process_time()
-    recording = None
-    if level is not None:
-        recording = RunRecording(path, scene=scene, effects=tuple(sorted(sim.effects)),
-                                 config=OmegaConf.to_container(cfg, resolve=True), version=version("stemgrowth"),
-                                 level=level, every=every)
-        own += time.perf_counter() - clock
-    for record in sim.steps():
-        rows.append(record.scalars())
-        if recording is not None:
-            start = time.perf_counter()
-            recording.log_step(record)
-            own += time.perf_counter() - start
-    if recording is not None:
-        start = time.perf_counter()
-        recording.close(sim.summary)
-        own += time.perf_counter() - start
-    wall, cpu = time.perf_counter() - clock, time.process_time() - cpu
-    assert sim.summary.status == "completed", sim.summary
-    return wall, cpu, own, path.stat().st_size / 1e6 if recording is not None else 0.0
-
-
-
-
+def run_once(repo: Path, overrides: list[str], out: Path) -> tuple[float, dict, float]:
+    """One process: wall seconds, its summary row, the recording's size in MB."""
+    command = [str(repo / ".venv" / "bin" / "python"), "-m", "pipeline", *RUN, *overrides, f"hydra.run.dir={out}"]
+    clock = time.perf_counter()
+    subprocess.run(command, cwd=repo, check=True, capture_output=True, env={**os.environ, "CI": "1"})
+    wall = time.perf_counter() - clock
+    rrd = out / "recording.rrd"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed", summary["message"]
+    return wall, summary, rrd.stat().st_size / 1e6 if rrd.exists() else 0.0
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--before", type=Path, default=None, help="another checkout to measure the same way")
     args = parser.parse_args()
     load = os.getloadavg()[0]
-    times = {label: [] for label, _, _ in CASES}
+    checkouts = {"after": ROOT, **({"before": args.before.resolve()} if args.before else {})}
+    runs = {(name, label): [] for name in checkouts for label, _ in CASES}
     with tempfile.TemporaryDirectory() as scratch:
-        for _ in range(args.repeat):
-            for label, level, every in CASES:
-                times[label].append(run_once(level, every, Path(scratch)))
-    wall, cpu, own, size = ({label: statistics.median(t[i] for t in runs) for label, runs in times.items()}
-                            for i in range(4))
-    base = wall["none"]
-    levels = [label for label, level, _ in CASES if level is not None]
-    for label in ("none", *levels):
-        print(f"{label:8s} {wall[label]:7.2f} s  x{wall[label] / base:5.2f}  CPU x{cpu[label] / cpu['none']:5.2f}  "
-              f"own {own[label] / base:6.1%}  {size[label]:6.2f} MB")
-    command = "`python benchmarks/recording_overhead.py`"
-    cells = " | ".join(f"{wall[label]:.2f} (x{wall[label] / base:.2f})" for label in levels)
-    cpus = ", ".join(f"x{cpu[label] / cpu['none']:.2f}" for label in levels)
-    shares = ", ".join(f"{own[label] / base:.0%}" for label in levels)
-    sizes = ", ".join(f"{size[label]:.2f}" for label in levels)
-    append_row(SECTION, INTRO + HEADER, f"| {datetime.now(timezone.utc):%Y-%m-%d} | {command} | {machine()} | {base:.2f} | {cells} | "
-               f"{cpus} | {shares} | {sizes} | {load:.1f} |")
+        for k in range(args.repeat):
+            for name, repo in checkouts.items():
+                for label, overrides in CASES:
+                    runs[name, label].append(run_once(repo, overrides, Path(scratch) / f"{name}-{label}-{k}"))
+    for name in checkouts:
+        wall = {label: statistics.median(r[0] for r in runs[name, label]) for label, _ in CASES}
+        off = runs[name, "off"]
+        solve = statistics.median(r[1]["seconds_regular"] + r[1]["seconds_pushout"] for r in off)
+        steps = off[0][1]["steps"]
+        cells = []
+        for label, _ in CASES[1:]:
+            extra = wall[label] - wall["off"]
+            size = statistics.median(r[2] for r in runs[name, label])
+            cells.append(f"{wall[label]:.2f}, {extra / solve:+.2f}, {extra / steps * 1e6:.0f}, {size:.2f}")
+            print(f"{name:6s} {label:8s} {wall[label]:7.2f} s  share {extra / solve:+.2f}  "
+                  f"{extra / steps * 1e6:6.0f} us/step  {size:6.2f} MB")
+        print(f"{name:6s} off      {wall['off']:7.2f} s  (solve {solve:.2f} s, {steps} steps)")
+        append_row(SECTION, INTRO + HEADER,
+                   f"| {datetime.now(timezone.utc):%Y-%m-%d} | {name} | {machine()} | {args.repeat} | "
+                   f"{wall['off']:.2f} ({solve:.2f}) | {' | '.join(cells)} | {load:.1f} |")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

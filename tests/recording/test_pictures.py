@@ -47,8 +47,9 @@ def test_the_picture_viewer_listens_on_localhost_only(contact_rrd, tmp_path, mon
     seen, stop = [], viewer.stop
 
     def stop_after_looking(process):
-        seen.append({c.laddr.ip for c in psutil.Process(process.pid).net_connections(kind="inet")
-                     if c.status == psutil.CONN_LISTEN})
+        root = psutil.Process(process.pid)  # the `rerun` wrapper and the viewer binary it starts
+        seen.append({c.laddr.ip for proc in (root, *root.children(recursive=True))
+                     for c in proc.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN})
         stop(process)
 
     monkeypatch.setattr(viewer, "stop", stop_after_looking)
