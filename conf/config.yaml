@@ -16,12 +16,12 @@ hydra:
   job:
     name: pipeline
   run:
-    dir: outputs/${experiment}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: outputs/${experiment}/${now:%Y-%m-%d_%H-%M-%S}_${run_id:}   # unique: runs in the same second do not mix
   sweep:
-    dir: multirun/${experiment}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: multirun/${experiment}/${now:%Y-%m-%d_%H-%M-%S}_${run_id:}
     subdir: ${hydra.job.num}
   # -m runs the jobs one after the other; hydra/launcher=joblib runs them in parallel
   # (worth it for jobs much longer than its ~3 s start-up: benchmarks/RESULTS.md)
   callbacks:
-    aggregate:         # runs.parquet / runs.csv in the sweep dir at the end of a -m sweep
-      _target_: pipeline.callbacks.AggregateSweep
+    aggregate:         # runs.parquet / runs.csv in the sweep dir at the end of a -m sweep (or when stopped)
+      _target_: pipeline.callbacks.AggregateSweep   # the only _target_ a config may name (pipeline.config)

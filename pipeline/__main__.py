@@ -1,14 +1,20 @@
 """``python -m pipeline +experiment=NAME [overrides]``: run one experiment (or a ``-m`` sweep).
 
 The run directory is Hydra's (``outputs/...``, or ``multirun/.../N`` per job);
-see :mod:`pipeline.app` for what goes into it.  A run that fails or is
-interrupted prints one line and exits non-zero; in a sweep each job writes its
-own summary and the sweep goes on (the callback in :mod:`pipeline.callbacks`
-gathers them all at the end, and exits 1 if a job did not finish).
+see :mod:`pipeline.app` for what goes into it.  Before Hydra starts, the
+command line is checked (:func:`pipeline.config.check_command_line`): an unknown
+experiment or key, a ``_target_``, outputs moved out of the run directory or a
+used run directory stop with one line and exit 2.  A run that fails or is
+interrupted prints one line and exits non-zero (128 + the signal's number when
+a signal stopped it).  In a sweep each job writes its own summary and a failed
+job does not stop the others; Ctrl-C, SIGTERM or SIGHUP stops the whole sweep,
+whose table (:mod:`pipeline.callbacks`) then keeps the finished jobs and marks
+the rest.
 """
 from __future__ import annotations
 
 import os
+import signal
 import sys
 
 import hydra
@@ -16,8 +22,10 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from .app import EXIT_CODES, run_experiment
-from .config import experiment_names, register
+from . import callbacks
+from .app import Interrupted, exit_code, run_experiment, stop_on_signals
+from .config import check_command_line, experiment_names, register
+from stemsolver import ConfigError
 
 register()
 
@@ -48,14 +56,38 @@ def main(cfg: DictConfig) -> dict:
     progress = cfg.progress
     if progress is None and (sweep or os.environ.get("CI")):
         progress = False
-    row = run_experiment(cfg, hydra_cfg.overrides.task, progress)
-    code = EXIT_CODES[row["status"]]
+    try:
+        row = run_experiment(cfg, hydra_cfg.overrides.task, progress)
+    except ConfigError as error:  # the run directory holds another run or cannot be written
+        print(error, file=sys.stderr)
+        sys.exit(2)
+    if sweep and row["status"] == "interrupted":  # stop the sweep, not only this job
+        raise Interrupted(signal.Signals[row["signal"]])
+    code = exit_code(row)
     if code and not sweep:
-        print(f"{row['status']}: {row['message']}", file=sys.stderr)
+        print(f"{row['status']}: {row['message']}" + (f" ({row['output_errors']})" if row.get("output_errors") else ""),
+              file=sys.stderr)
         sys.exit(code)
     return row
 
 
+def cli(argv: list[str]) -> None:
+    """The command: checks, then Hydra, with stop signals raising :class:`pipeline.app.Interrupted`."""
+    check_experiments(argv)
+    try:
+        check_command_line(argv)
+    except ConfigError as error:
+        print(error, file=sys.stderr)
+        sys.exit(2)
+    with stop_on_signals():
+        try:
+            main()
+        except KeyboardInterrupt as interrupt:
+            name = getattr(interrupt, "signal", "SIGINT")
+            if not callbacks.stop_sweep(name):
+                print(f"interrupted: by {name}", file=sys.stderr)
+            sys.exit(128 + signal.Signals[name])
+
+
 if __name__ == "__main__":
-    check_experiments(sys.argv[1:])
-    main()
+    cli(sys.argv[1:])

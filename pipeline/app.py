@@ -7,25 +7,31 @@ it is Hydra's run directory; under the compose API the caller sets it):
     the Rerun recording (:class:`pipeline.recording.RunRecording`), unless
     ``recording.level`` is ``off``;
 ``metrics.parquet``, ``metrics.csv``
-    one row per step, ``StepRecord.scalars()``;
+    one row per step, ``StepRecord.scalars()``, written as the run goes
+    (:class:`pipeline.tables.GrowingTable`: ``metrics.partial.csv`` until the end);
 ``summary.json``
     one row, :func:`pipeline.summary.summary_row`; written last.
 
 A failure never raises out of :func:`run_experiment`: a config error, an
-exception or Ctrl-C mid-run still writes the steps made so far and a summary
-whose status says what happened (``failed`` or ``interrupted``, with the reason
-in ``message``), and closes the recording so that it stays readable.  The
-caller decides the exit code (:data:`EXIT_CODES`).
+exception, Ctrl-C, SIGTERM or SIGHUP mid-run still writes the steps made so far
+and a summary whose status says what happened (``failed`` or ``interrupted``,
+with the reason or the signal in ``message``), and closes the recording so that
+it stays readable.  A recording that cannot be written (a full disk) is given up
+and named in the summary's ``output_errors``; the tables and the summary are
+still written.  A signal that arrives while the outputs are written is held
+until they are complete.  The caller decides the exit code (:func:`exit_code`).
 """
 from __future__ import annotations
 
 import logging
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from importlib.metadata import version
 from pathlib import Path
 from typing import Sequence
 
-import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
@@ -33,14 +39,78 @@ from tqdm.contrib.logging import logging_redirect_tqdm
 from stemsolver import ConfigError, RunSummary, Simulation, StepRecord
 
 from .build import build
-from .summary import flatten, summary_row
-from .tables import write_json, write_table
+from .config import check_writable
+from .summary import EXTREMES, flatten, summary_row
+from .tables import GrowingTable, write_json
 
 log = logging.getLogger(__name__)
 
 VERSION = version("stemgrowth")
 PARAMETER_GROUPS = ("scene", "model", "solver", "recording")
-EXIT_CODES = {"completed": 0, "breakdown": 0, "failed": 1, "interrupted": 130}
+EXIT_CODES = {"completed": 0, "breakdown": 0, "failed": 1}
+#: Signals that stop a run as Ctrl-C does: what ``timeout``, SLURM time limits and a dropped ssh session send.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: Files a run writes; a directory holding one of them belongs to another run.
+RUN_FILES = ("summary.json", "metrics.parquet", "metrics.csv", "metrics.partial.csv", "recording.rrd")
+
+
+class Interrupted(KeyboardInterrupt):
+    """Raised by a stop signal; ``signal`` is its name (``SIGTERM``)."""
+
+    def __init__(self, signum: int):
+        self.signal = signal.Signals(signum).name
+        super().__init__(self.signal)
+
+
+def _raise_interrupted(signum, frame):
+    raise Interrupted(signum)
+
+
+@contextmanager
+def handled_signals(handler):
+    """Install ``handler`` for :data:`STOP_SIGNALS` in this block (main thread only), then restore."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+def stop_on_signals():
+    """SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` naming the signal."""
+    return handled_signals(_raise_interrupted)
+
+
+@contextmanager
+def held_signals():
+    """Stop signals are held while the outputs are written; yields the list of those that came."""
+    caught: list[int] = []
+    with handled_signals(lambda signum, frame: caught.append(signum)):
+        yield caught
+
+
+def exit_code(row: dict) -> int:
+    """0 for a finished run, 1 for a failed one or a missing output, 128 + signal number when interrupted."""
+    if row["status"] == "interrupted":
+        return 128 + signal.Signals[row["signal"]]
+    return max(EXIT_CODES[row["status"]], 1 if row.get("output_errors") else 0)
+
+
+def check_run_dir(out: Path) -> None:
+    """Refuse a run directory that holds another run's outputs, or that cannot be written."""
+    used = [name for name in RUN_FILES if (out / name).exists()]
+    if used:
+        raise ConfigError("hydra.run.dir", f"{out} already holds a run ({used[0]})",
+                          "give a new directory (hydra.run.dir=...) or leave the default")
+    check_writable(out, "hydra.run.dir")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ConfigError("hydra.run.dir", f"{out} cannot be written ({error.strerror})", "give a writable directory") from None
 
 
 def parameters(cfg: DictConfig) -> dict:
@@ -60,29 +130,52 @@ def open_recording(out: Path, cfg: DictConfig, sim: Simulation):
 
 
 class Growth:
-    """The steps of a simulation as they are made: metrics rows, first and last record."""
+    """The steps of a simulation as they are made: the growing metrics table, first and last record,
+    the recording, and what could not be written."""
 
-    def __init__(self, sim: Simulation | None):
-        self.sim = sim
-        self.rows: list[dict] = []
+    def __init__(self, out: Path):
+        self.sim: Simulation | None = None
+        self.metrics = GrowingTable(out / "metrics")
+        self.recording = None
         self.initial: StepRecord | None = None
         self.final: StepRecord | None = None
         self.seconds_recording = 0.0
+        self.output_errors: dict[str, str] = {}
 
-    def advance(self, recording, progress: bool | None, label: str) -> RunSummary:
+    def _record(self, action, *args) -> None:
+        """``action(*args)`` on the recording; on an error the recording is given up and the error kept."""
+        if self.recording is None:
+            return
+        clock = time.perf_counter()
+        try:
+            action(*args)
+        except Exception as error:
+            log.error("recording.rrd could not be written, the run goes on without it: %s", error)
+            self.output_errors["recording.rrd"] = f"{type(error).__name__}: {error}"
+            self.recording = None
+        self.seconds_recording += time.perf_counter() - clock
+
+    def advance(self, progress: bool | None, label: str) -> RunSummary:
         """Run to the final time, logging each step; ``progress`` None: a bar on a terminal only."""
         bar = tqdm(total=self.sim.n_steps + 1, desc=label, unit="step", disable=None if progress is None else not progress)
         with logging_redirect_tqdm(), bar:
             for record in self.sim.steps():
-                self.rows.append(record.scalars())
+                self.metrics.append(record.scalars())
                 self.initial = self.initial or record
-                self.final = record
-                if recording is not None:
-                    clock = time.perf_counter()
-                    recording.log_step(record)
-                    self.seconds_recording += time.perf_counter() - clock
+                self.final = record  # before the table is flushed: a signal during the write keeps them in step
+                if self.metrics.full:
+                    self.flush()
+                if self.recording is not None:
+                    self._record(self.recording.log_step, record)
                 bar.update()
         return self.sim.summary
+
+    def flush(self) -> None:
+        """Append the buffered rows to both files of the table, a stop signal held until both are written."""
+        with held_signals() as held:
+            self.metrics.flush()
+        if held:
+            raise Interrupted(held[0])
 
     def stopped(self, status: str, reason: str) -> RunSummary:
         """The summary of a run stopped before its end, ``reason`` naming the cause."""
@@ -94,6 +187,17 @@ class Growth:
                           float("nan") if final is None else final.t, tuple(sorted(sim.effects)),
                           sim.phase_seconds(), sim.counters())
 
+    def finish(self, summary: RunSummary):
+        """Close the recording and the metrics table; the extremes' columns of the table as written."""
+        if self.recording is not None:
+            self._record(self.recording.close, summary)
+        try:
+            self.metrics.finish()
+        except OSError as error:
+            self.metrics.abandon()
+            self.output_errors["metrics"] = f"{type(error).__name__}: {error}"
+        return self.metrics.read(sorted({column for column, _ in EXTREMES.values()}))
+
 
 def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: bool | None = None) -> dict:
     """Run the experiment ``cfg`` into ``cfg.output_dir`` and return its summary row.
@@ -103,36 +207,43 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
     cfg : a config composed from ``conf/config.yaml`` (schema ``pipeline_schema``).
     overrides : the command-line overrides, kept in the summary's ``overrides`` column.
     progress : show a progress bar (True/False), or None for a terminal only.
+
+    Raises :class:`stemsolver.ConfigError` only when the run directory holds
+    another run or cannot be written (nothing is written then).
     """
     clock = time.perf_counter()
     out = Path(cfg.output_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").unlink(missing_ok=True)
+    check_run_dir(out)
     head = {"experiment": cfg.experiment, "overrides": " ".join(overrides), "version": VERSION}
-    growth, recording = Growth(None), None
-    try:
-        scene, model, options = build(cfg)
-        growth.sim = Simulation(scene, model, options)
-        log.info("%s: %d steps, effects %s, into %s", cfg.experiment, growth.sim.n_steps,
-                 ", ".join(sorted(growth.sim.effects)), out)
-        recording = open_recording(out, cfg, growth.sim)
-        summary = growth.advance(recording, progress, cfg.experiment)
-    except ConfigError as error:
-        summary = growth.stopped("failed", str(error))
-    except KeyboardInterrupt:
-        summary = growth.stopped("interrupted", "KeyboardInterrupt")
-    except Exception as error:  # a crash mid-run still leaves its partial outputs
-        log.exception("run failed")
-        summary = growth.stopped("failed", f"{type(error).__name__}: {error}")
-    if recording is not None:
-        recording.close(summary)
-    metrics = pd.DataFrame(growth.rows)
-    if growth.rows:
-        write_table(metrics, out / "metrics")
-    seconds = {"recording": growth.seconds_recording, "total": time.perf_counter() - clock}
-    obstacles = growth.sim.scene.obstacles if growth.sim is not None else ()
-    row = summary_row(head, metrics, summary, growth.initial, growth.final, obstacles, seconds, parameters(cfg))
-    write_json(row, out / "summary.json")
+    growth = Growth(out)
+    stop = None
+    with stop_on_signals():
+        try:
+            scene, model, options = build(cfg)
+            growth.sim = Simulation(scene, model, options)
+            log.info("%s: %d steps, effects %s, into %s", cfg.experiment, growth.sim.n_steps,
+                     ", ".join(sorted(growth.sim.effects)), out)
+            growth.recording = open_recording(out, cfg, growth.sim)
+            summary = growth.advance(progress, cfg.experiment)
+        except ConfigError as error:
+            summary = growth.stopped("failed", str(error))
+        except KeyboardInterrupt as interrupt:  # Interrupted, or a KeyboardInterrupt raised by a library
+            stop = getattr(interrupt, "signal", "SIGINT")
+            summary = growth.stopped("interrupted", f"interrupted by {stop}")
+        except Exception as error:  # a crash mid-run still leaves its partial outputs
+            log.exception("run failed")
+            summary = growth.stopped("failed", f"{type(error).__name__}: {error}")
+    with held_signals() as held:
+        metrics = growth.finish(summary)
+        seconds = {"recording": growth.seconds_recording, "total": time.perf_counter() - clock}
+        obstacles = growth.sim.scene.obstacles if growth.sim is not None else ()
+        head.update({"signal": stop} if stop else {})
+        head.update({"output_errors": "; ".join(f"{k}: {v}" for k, v in growth.output_errors.items())}
+                    if growth.output_errors else {})
+        row = summary_row(head, metrics, summary, growth.initial, growth.final, obstacles, seconds, parameters(cfg))
+        write_json(row, out / "summary.json")
     log.info("%s: %s after %d steps; summary in %s", cfg.experiment, summary.status, summary.steps,
              out / "summary.json")
+    if held and stop is None:  # a stop asked for while the outputs were written: honoured now
+        signal.raise_signal(held[0])
     return row

@@ -1,13 +1,23 @@
 """Turn a composed config into the solver's plain dataclasses.
 
 Shapes and initial stems are looked up by registered name; every domain check
-raises :class:`stemsolver.ConfigError` with the dotted field name, so a bad
-config stops with one line that says what to fix.
+raises :class:`stemsolver.ConfigError` with the dotted field name of the config,
+so a bad config stops with one line that says what to fix.  Before that, a key
+the schema lacks (added with ``+``) is refused (:func:`pipeline.config.check_keys`),
+and so is a parameter the model would ignore (gamma or delta0 on a tree stem,
+the twist weight c1 in a planar scene); after it, the grid and the constants are
+checked against the scene (:func:`stemsolver.model.check_resolution`).
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
+
+from stemsolver.model import check_resolution
+
+from .config import ModelConf, check_keys
 
 from stemsolver import (Box, Capsule, Clinging, ConfigError, CurveStem, Disc, HalfPlane, Model, Scene,
                         SolverOptions, StraightStem)
@@ -37,7 +47,13 @@ def build_obstacle(conf, where: str):
             raise ConfigError(f"{where}.{name}", f"is missing for a {conf.shape}", f"give {', '.join(needed)}")
         if name not in needed and given:
             raise ConfigError(f"{where}.{name}", f"is not a field of a {conf.shape}", f"a {conf.shape} takes {', '.join(needed)}")
-    return cls(**{name: _value(conf[name]) for name in needed})
+    values = {name: _value(conf[name]) for name in needed}
+    points = [name for name in needed if isinstance(values[name], tuple)]
+    for name in points:
+        if len(values[name]) not in (2, 3) or len(values[name]) != len(values[points[0]]):
+            raise ConfigError(f"{where}.{name}", f"has {len(values[name])} coordinates, {points[0]} has "
+                              f"{len(values[points[0]])}", "give every point of a shape 2 (planar) or 3 (spatial) coordinates")
+    return cls(**values)
 
 
 def graph_curve(coefficients):
@@ -50,7 +66,13 @@ def build_stem(conf, where: str = "scene.stem"):
     if conf.shape == "straight":
         return StraightStem(float(conf.length), _value(conf.direction))
     if conf.shape == "graph":
+        if len(conf.coefficients) == 0:
+            raise ConfigError(f"{where}.coefficients", "is empty", "give c_0, c_1, ... of x = sum c_i y^i, e.g. [0, 2, -1]")
+        if len(conf.y_range) != 2:
+            raise ConfigError(f"{where}.y_range", f"has {len(conf.y_range)} values", "give [y_start, y_end]")
         y0, y1 = _value(conf.y_range)
+        if not y1 > y0:
+            raise ConfigError(f"{where}.y_range", f"[{y0:g}, {y1:g}] is empty", "give y_end > y_start")
         return CurveStem(graph_curve([float(c) for c in conf.coefficients]), y0, y1)
     raise ConfigError(f"{where}.shape", f"unknown initial stem {conf.shape!r}", "choose straight or graph")
 
@@ -60,23 +82,36 @@ def build_scene(conf) -> Scene:
     return Scene(build_stem(conf.stem), obstacles)
 
 
-def build_model(conf) -> Model:
-    clinging = Clinging(float(conf.gamma), float(conf.delta0)) if conf.clinging else None
-    return Model(beta=float(conf.beta), kappa=float(conf.kappa), clinging=clinging, alpha=float(conf.alpha),
-                 c1=float(conf.c1), c2=float(conf.c2))
+CLINGING_FIELDS = tuple(f.name for f in dataclasses.fields(Clinging))
+
+
+def build_model(conf, dim: int = 2) -> Model:
+    """The Model of ``model``: ``clinging: true`` with gamma, delta0 is a vine; gamma, delta0 on a
+    tree stem and c1 (the twist weight of (E33)) in a planar scene would be ignored, so they are refused."""
+    values = OmegaConf.to_container(conf, resolve=True)
+    defaults = ModelConf()
+    ignored = [name for name in CLINGING_FIELDS if not values["clinging"] and values[name] != getattr(defaults, name)]
+    if ignored:
+        raise ConfigError(f"model.{ignored[0]}", "is ignored by a tree stem (model.clinging = false)",
+                          "set model.clinging=true for a vine, or leave it out")
+    if dim == 2 and values["c1"] != defaults.c1:
+        raise ConfigError("model.c1", "is the twist weight of (E33), ignored in a planar scene",
+                          "leave it out, or give a spatial (3D) scene")
+    clinging = Clinging(**{name: values.pop(name) for name in CLINGING_FIELDS})
+    return Model(**{**values, "clinging": clinging if values["clinging"] else None})
 
 
 def build_options(conf) -> SolverOptions:
-    return SolverOptions(ds=float(conf.ds), T=float(conf.T), dt=None if conf.dt is None else float(conf.dt),
-                         scheme=str(conf.scheme), pushout_tol=float(conf.pushout_tol),
-                         pushout_max_iter=int(conf.pushout_max_iter), contact_margin=float(conf.contact_margin),
-                         breakdown_rate=float(conf.breakdown_rate))
+    return SolverOptions(**OmegaConf.to_container(conf, resolve=True))
 
 
 def build(cfg: DictConfig) -> tuple[Scene, Model, SolverOptions]:
     """Scene, model and solver options of a composed config; validated."""
-    scene, model, options = build_scene(cfg.scene), build_model(cfg.model), build_options(cfg.solver)
+    check_keys(cfg)
+    scene = build_scene(cfg.scene)
     scene.validate()
+    model, options = build_model(cfg.model, scene.dim), build_options(cfg.solver)
     model.validate()
     options.validate(scene.stem.arc_length())
+    check_resolution(scene, model, options)
     return scene, model, options

@@ -89,9 +89,18 @@ def keyed(table: pd.DataFrame, key: list[str], name: str) -> pd.DataFrame:
     absent = [k for k in key if k not in table.columns]
     if absent:
         raise KeyColumnError(f"{name}: no key column {', '.join(absent)} (columns: {', '.join(map(str, table.columns[:8]))}, ...)")
+    numeric = [k for k in key if pd.api.types.is_numeric_dtype(table[k]) and not pd.api.types.is_bool_dtype(table[k])]
+    empty = table.index[table[numeric].isna().any(axis=1)] if numeric else []
+    if len(empty):
+        raise KeyColumnError(f"{name}: key {', '.join(numeric)} is NaN in {len(empty)} of {len(table)} rows "
+                             f"(rows {', '.join(map(str, empty[:5]))}{', ...' if len(empty) > 5 else ''}); "
+                             "give every row a key, or choose another --key")
     if table.duplicated(key).any():
         raise KeyColumnError(f"{name}: key {', '.join(key)} is not unique")
-    return table.assign(**{k: table[k].fillna("").astype(str) for k in key}).set_index(key).sort_index()
+    # numbers as floats (an int column in one table matches a float one in the other); "" for a
+    # missing text key (CSV reads an empty cell as NaN)
+    labels = {k: table[k].astype(float).astype(str) if k in numeric else table[k].astype("string").fillna("") for k in key}
+    return table.assign(**labels).set_index(key).sort_index()
 
 
 def _numeric(a: pd.Series, b: pd.Series) -> bool:

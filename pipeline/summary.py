@@ -19,6 +19,8 @@ import pandas as pd
 from stemsolver import RunSummary, StepRecord
 from stemsolver.outcomes import outcome_measures
 
+from .tables import strict
+
 EXTREMES = {  # summary column: (metrics column, reduction over the steps)
     "max_E_before": ("E_before", "max"),
     "max_E_after": ("E_after", "max"),
@@ -69,7 +71,9 @@ def summary_row(head: dict, metrics: pd.DataFrame, run: RunSummary, initial: Ste
                 final: StepRecord | None, obstacles: tuple, seconds: dict[str, float],
                 parameters: dict) -> dict:
     """The summary of a run, in column order: ``head`` (experiment, overrides), status,
-    extremes, final state, effects, counters, wall times, parameters."""
+    extremes, final state, effects, counters, wall times, parameters.  Values that are
+    undefined or infinite (an outcome measure of a stem that never reached the obstacle,
+    ``model.alpha`` = inf) are None, JSON null."""
     row = dict(head)
     row.update(status=run.status, message=run.message, steps=run.steps)
     row.update(extremes(metrics))
@@ -80,4 +84,4 @@ def summary_row(head: dict, metrics: pd.DataFrame, run: RunSummary, initial: Ste
     row.update(run.counters)
     row.update({f"seconds_{k}": v for k, v in {**run.seconds, **seconds}.items()})
     row.update(parameters)
-    return {k: v.item() if isinstance(v, np.generic) else v for k, v in row.items()}
+    return strict({k: v.item() if isinstance(v, np.generic) else v for k, v in row.items()})

@@ -1,29 +1,42 @@
 """Reading and writing the pipeline's tables, atomically.
 
-A table is written to a temporary name in its own directory and moved into
-place with :func:`os.replace`, so a killed run leaves either the previous file
-or the complete new one, never a half-written table that reads as complete.
+A finished table is written to a temporary name in its own directory and moved
+into place with :func:`os.replace`, so a killed run leaves either the previous
+file or the complete new one, never a half-written table that reads as
+complete.  The per-step table of a run grows as the run goes
+(:class:`GrowingTable`): its rows reach ``<name>.partial.csv`` every
+:data:`FLUSH_ROWS` rows, so a run killed outright (SIGKILL, out of memory)
+loses at most that many steps.  ``summary.json`` is strict JSON
+(:func:`strict`).
 """
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
 import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
 
 FORMATS = (".parquet", ".csv")
+FLUSH_ROWS = 200  # rows held in memory before they are appended: the most a killed run can lose
 
 
 def _atomic(path: Path, write) -> None:
     """Call ``write(tmp)`` on a temporary file next to ``path``, then rename it to ``path``."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp = _temporary(path)
     try:
         write(tmp)
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _temporary(path: Path) -> Path:
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
 
 
 def write_table(table: pd.DataFrame, stem: Path, formats: tuple[str, ...] = FORMATS) -> None:
@@ -34,6 +47,83 @@ def write_table(table: pd.DataFrame, stem: Path, formats: tuple[str, ...] = FORM
         _atomic(Path(stem).with_suffix(suffix), writers[suffix])
 
 
+class GrowingTable:
+    """A table written while its rows arrive, finished as ``stem.parquet`` and ``stem.csv``.
+
+    Rows are buffered and appended every ``flush_rows`` rows to ``stem.partial.csv``
+    (readable at any moment, the columns fixed by the first rows) and as a row
+    group to a temporary Parquet file; :meth:`finish` renames both into place.
+    The partial file is created exclusively: two runs cannot grow the same table.
+    """
+
+    def __init__(self, stem: Path, flush_rows: int = FLUSH_ROWS):
+        self.stem, self.flush_rows = Path(stem), flush_rows
+        self.partial = self.stem.with_name(f"{self.stem.name}.partial.csv")
+        self._parquet_tmp = _temporary(self.stem.with_suffix(".parquet"))
+        self._rows: list[dict] = []
+        self._columns: list[str] | None = None
+        self._csv = self._parquet = self._schema = None
+        self.finished = False
+
+    def append(self, row: dict) -> None:
+        """Buffer one row; the caller calls :meth:`flush` when the buffer is :attr:`full`."""
+        self._rows.append(row)
+
+    @property
+    def full(self) -> bool:
+        return len(self._rows) >= self.flush_rows
+
+    def flush(self) -> None:
+        """Append the buffered rows to the partial CSV and the Parquet row groups."""
+        if not self._rows:
+            return
+        chunk = pd.DataFrame(self._rows)
+        if self._columns is None:
+            self._columns = list(chunk.columns)
+            self._csv = open(self.partial, "x")
+        chunk = chunk.reindex(columns=self._columns)
+        chunk.to_csv(self._csv, header=self._csv.tell() == 0, index=False)
+        self._csv.flush()
+        batch = pa.Table.from_pandas(chunk, schema=self._schema, preserve_index=False)
+        if self._parquet is None:
+            self._schema = batch.schema
+            self._parquet = pq.ParquetWriter(self._parquet_tmp, self._schema)
+        self._parquet.write_table(batch)
+        self._rows = []
+
+    def finish(self) -> None:
+        """Write what is left and rename the table into place (nothing when it has no rows)."""
+        try:
+            self.flush()
+        finally:
+            self._close()
+        if self._columns is not None:
+            os.replace(self._parquet_tmp, self.stem.with_suffix(".parquet"))
+            os.replace(self.partial, self.stem.with_suffix(".csv"))
+            self.finished = True
+
+    def _close(self) -> None:
+        for handle in (self._csv, self._parquet):
+            if handle is not None:
+                handle.close()
+        self._csv = self._parquet = None
+
+    def abandon(self) -> None:
+        """After a write error: close the files, keep the partial CSV, drop the temporary Parquet."""
+        try:
+            self._close()
+        finally:
+            self._parquet_tmp.unlink(missing_ok=True)
+
+    def read(self, columns: list[str]) -> pd.DataFrame:
+        """The given columns of every row written so far (empty when none was)."""
+        if self.finished:
+            return pd.read_parquet(self.stem.with_suffix(".parquet"), columns=columns)
+        if self.partial.exists() and self.partial.stat().st_size:
+            return pd.read_csv(self.partial, usecols=lambda c: c in columns)
+        return pd.DataFrame(columns=columns, dtype=float)
+
+
 def read_table(path: Path) -> pd.DataFrame:
     """A table written by :func:`write_table`, from its ``.parquet`` or ``.csv`` file."""
     path = Path(path)
@@ -42,13 +132,24 @@ def read_table(path: Path) -> pd.DataFrame:
     return pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
 
 
+def strict(value):
+    """``value`` with every non-finite float (NaN, +-inf) replaced by None: JSON null."""
+    if isinstance(value, dict):
+        return {k: strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def write_json(row: dict, path: Path) -> None:
-    """Write one summary row as indented JSON (non-finite floats as ``NaN``/``Infinity``)."""
+    """Write one summary row as indented strict JSON (NaN and infinities as ``null``)."""
     path = Path(path)
 
     def write(tmp):
         with open(tmp, "w") as f:
-            json.dump(row, f, indent=2)
+            json.dump(strict(row), f, indent=2, allow_nan=False)
             f.write("\n")
 
     _atomic(path, write)

@@ -32,8 +32,8 @@ class Clinging:
     for d >= delta0, so grad psi = gamma e^{-d} n below delta0 and 0 above.
     """
 
-    gamma: float
-    delta0: float
+    gamma: float = 0.0
+    delta0: float = 0.05
 
     def validate(self, prefix: str) -> None:
         require_finite(f"{prefix}.gamma", self.gamma)
@@ -76,7 +76,7 @@ class Model:
         require_positive(f"{prefix}.c1", self.c1)
         require_positive(f"{prefix}.c2", self.c2)
         if self.clinging is not None:
-            self.clinging.validate(f"{prefix}.clinging")
+            self.clinging.validate(prefix)
 
 
 @dataclass(frozen=True)
@@ -112,6 +112,19 @@ class Scene:
 
 
 SCHEMES = tuple(SCHEME_CLASSES)
+#: Limits of SolverOptions.validate (lifted by ``force``): steps per run, and the solver state
+#: estimated at BYTES_PER_NODE per node (the arrays per segment and the push-out's working copies).
+MAX_STEPS = 1_000_000
+BYTES_PER_NODE = 2048
+MAX_STATE_BYTES = 2e9
+#: The exponent of the largest double: e^{beta (t - sigma)} of (E33) overflows past it.
+MAX_EXPONENT = math.log(np.finfo(float).max)
+#: The largest rotation one regular step (41) may give a tangent, and the fractions of the
+#: smallest obstacle size and of delta0 a segment may span.
+MAX_STEP_ROTATION = 1.0
+OBSTACLE_FRACTION = 0.5
+DELTA0_FRACTION = 2.0
+MIN_STEPS = 10
 
 
 @dataclass(frozen=True)
@@ -127,6 +140,7 @@ class SolverOptions:
     round that needs a rotation larger than breakdown_rate * E (rad, E the
     penetration depth (Ego) it removes) anywhere means no small push-out exists,
     breakdown (B): the constant of (omes), (ol2) has blown up;
+    force: run even past the size limits of :meth:`size` (MAX_STEPS, MAX_STATE_BYTES);
     always_compute: effects evaluated even where the scene and model make them
     vanish (tests use it to compare against the skipped computation).
     """
@@ -139,11 +153,18 @@ class SolverOptions:
     pushout_max_iter: int = 25
     contact_margin: float = 1.0
     breakdown_rate: float = 1000.0
+    force: bool = False
     always_compute: frozenset[str] = field(default_factory=frozenset)
 
     @property
     def step(self) -> float:
         return self.ds if self.dt is None else self.dt
+
+    def size(self, t0: float) -> tuple[int, int, float]:
+        """Estimated steps, nodes at T and bytes of solver state of a run from t0 (checked by validate)."""
+        steps = math.ceil((self.T - t0) / self.step - 1e-9)
+        nodes = math.ceil(self.T / self.ds) + 1
+        return steps, nodes, nodes * BYTES_PER_NODE
 
     def validate(self, t0: float, prefix: str = "solver") -> None:
         require_positive(f"{prefix}.ds", self.ds)
@@ -163,6 +184,16 @@ class SolverOptions:
             raise ConfigError(f"{prefix}.pushout_max_iter", f"{self.pushout_max_iter} < 1", "allow at least one round")
         require_positive(f"{prefix}.contact_margin", self.contact_margin)
         require_positive(f"{prefix}.breakdown_rate", self.breakdown_rate)
+        steps, nodes, state = self.size(t0)
+        if not self.force and state > MAX_STATE_BYTES:
+            raise ConfigError(f"{prefix}.ds", f"{self.ds:g} makes {nodes:.3g} nodes, about {state / 1e9:.3g} GB of "
+                              f"solver state (limit {MAX_STATE_BYTES / 1e9:g} GB)",
+                              f"give a coarser ds, or {prefix}.force=true to run anyway")
+        if not self.force and steps > MAX_STEPS:
+            raise ConfigError(f"{prefix}.dt" if self.dt is not None else f"{prefix}.ds",
+                              f"{self.step:g} makes {steps:.3g} steps (limit {MAX_STEPS:.0e}; the metrics tables "
+                              f"alone would take about {steps * 600 / 1e9:.3g} GB)",
+                              f"give a larger step, or {prefix}.force=true to run anyway")
         unknown = set(self.always_compute) - set(EFFECTS)
         if unknown:
             raise ConfigError(f"{prefix}.always_compute", f"unknown effects {sorted(unknown)}", f"choose from {EFFECTS}")
@@ -180,3 +211,48 @@ def active_effects(scene: Scene, model: Model, options: SolverOptions) -> frozen
     if scene.obstacles:
         on.add("contact")
     return frozenset(on | set(options.always_compute))
+
+
+def obstacle_size(obstacle) -> float:
+    """The length scale an obstacle's boundary bends on: its radius, its smallest half side, inf if flat."""
+    if hasattr(obstacle, "radius"):
+        return float(obstacle.radius)
+    if hasattr(obstacle, "half_size"):
+        return float(min(obstacle.half_size))
+    if hasattr(obstacle, "parts"):
+        return min((obstacle_size(p) for p in obstacle.parts), default=math.inf)
+    return math.inf
+
+
+def check_resolution(scene: Scene, model: Model, options: SolverOptions) -> None:
+    """Refuse a grid too coarse for the scene, and constants that overflow, before the first step.
+
+    - ds <= OBSTACLE_FRACTION * the smallest obstacle size (radius, half side): the
+      polygon must follow the boundary it is pushed out of (pig);
+    - ds <= DELTA0_FRACTION * delta0 for a vine: clinging acts within delta0 (Section 7);
+    - at least MIN_STEPS steps from t0 to T;
+    - beta T <= MAX_EXPONENT: the weights e^{beta (t - sigma)} of (E33) stay finite;
+    - one regular step (41) turns a tangent by at most dt (kappa + gamma) min(T, 1/beta)
+      (|Psi| <= (kappa + gamma) e^{-beta (t - sigma)}, (PSD2)); that must be <= MAX_STEP_ROTATION.
+    """
+    t0 = scene.stem.arc_length()
+    limits = [(OBSTACLE_FRACTION * obstacle_size(o), f"{OBSTACLE_FRACTION:g} x the size of scene.obstacles[{i}]")
+              for i, o in enumerate(scene.obstacles)]
+    if model.clinging is not None and scene.obstacles:
+        limits.append((DELTA0_FRACTION * model.clinging.delta0, f"{DELTA0_FRACTION:g} x model.delta0"))
+    limits.append(((options.T - t0) / MIN_STEPS, f"(T - t0) / {MIN_STEPS}"))
+    limit, why = min(limits)
+    if options.ds > limit:
+        raise ConfigError("solver.ds", f"{options.ds:g} is coarser than {why} = {limit:.3g}",
+                          f"give solver.ds <= {limit:.3g}")
+    if model.beta * options.T > MAX_EXPONENT:
+        raise ConfigError("model.beta", f"beta T = {model.beta * options.T:.3g} > {MAX_EXPONENT:.1f}: the weights "
+                          "e^{beta (t - s)} of (E33) overflow a double", f"give model.beta <= {MAX_EXPONENT / options.T:.3g}")
+    gamma = model.clinging.gamma if model.clinging is not None else 0.0
+    memory = options.T if model.beta == 0 else min(options.T, 1 / model.beta)
+    turn = options.step * (abs(model.kappa) + gamma) * memory
+    if turn > MAX_STEP_ROTATION:
+        raise ConfigError("model.kappa" if abs(model.kappa) >= gamma else "model.gamma",
+                          f"one step of dt = {options.step:g} may turn the stem by {turn:.3g} rad "
+                          f"(dt (|kappa| + gamma) min(T, 1/beta), limit {MAX_STEP_ROTATION:g})",
+                          "give a smaller kappa or gamma, or a smaller solver.dt")

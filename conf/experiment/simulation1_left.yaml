@@ -4,9 +4,6 @@ defaults:
   - override /scene: simulation1
   - override /model: tree
 experiment: simulation1_left
-model:
-  beta: 0.5
-  kappa: 1.0
 scene:
   obstacles:
     - shape: disc

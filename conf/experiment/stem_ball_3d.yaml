@@ -16,8 +16,5 @@ scene:
     - shape: ball
       center: [0.3, 0.25, 2.0]
       radius: 0.5
-model:
-  beta: 0.5
-  kappa: 1.0
 solver:
   T: 4.0

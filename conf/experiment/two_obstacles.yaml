@@ -5,10 +5,5 @@ defaults:
   - override /scene: two_discs
   - override /model: vine
 experiment: two_obstacles
-model:
-  beta: 2.0
-  kappa: 1.0
-  gamma: 7.0
-  delta0: 0.05
 solver:
   T: 9.0       # the outcomes of Section 7 are plain by t = 9 (README, Simulation 2)

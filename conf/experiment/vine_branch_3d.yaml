@@ -24,9 +24,6 @@ scene:
       point: [0.0, 0.0, -0.05]
       normal: [0.0, 0.0, 1.0]
 model:
-  beta: 2.0
-  kappa: 1.0
   gamma: 12.0
-  delta0: 0.05
 solver:
   T: 5.0

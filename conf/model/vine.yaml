@@ -1,9 +1,8 @@
 defaults:
   - model_schema
   - _self_
-# A vine: gravity and clinging with the eta of Section 7.
+# A vine: gravity and clinging with the eta of Section 7 (delta0: the default
+# of stemsolver.Clinging, 0.05).
 beta: 2.0
-kappa: 1.0
 clinging: true
 gamma: 7.0
-delta0: 0.05

@@ -1,7 +1,6 @@
 defaults:
   - solver_schema
   - _self_
-ds: 0.01
-dt: null        # null: dt = ds, as in the paper
-T: 4.0
-scheme: midpoint   # exponential midpoint: second order, exact rotations (benchmarks/accuracy)
+# Every option is the default of stemsolver.SolverOptions: ds 0.01, dt = ds
+# (null, as in the paper), T 4, scheme midpoint (second order, exact rotations:
+# benchmarks/accuracy).  Experiments and the command line set what differs.

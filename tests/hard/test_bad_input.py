@@ -40,13 +40,31 @@ CASES = {
     "3D disc in a 2D scene": (["scene.obstacles.0.center=[0.0,1.5,0.0]"], "scene.obstacles[0]"),
     "flat box": (["scene.obstacles=[{shape:box,center:[0.5,1.5],half_size:[0.0,0.2]}]"],
                  "scene.obstacles[0].half_size[0]"),
-    "negative gamma": (["model.clinging=true", "model.gamma=-1"], "model.clinging.gamma"),
-    "zero delta0": (["model.clinging=true", "model.gamma=7", "model.delta0=0"], "model.clinging.delta0"),
+    "negative gamma": (["model.clinging=true", "model.gamma=-1"], "model.gamma"),
+    "zero delta0": (["model.clinging=true", "model.gamma=7", "model.delta0=0"], "model.delta0"),
     "NaN alpha": (["model.alpha=nan"], "model.alpha"),
     "zero push-out tolerance": (["solver.pushout_tol=0"], "solver.pushout_tol"),
     "no push-out round": (["solver.pushout_max_iter=0"], "solver.pushout_max_iter"),
     "negative breakdown rate": (["solver.breakdown_rate=-1"], "solver.breakdown_rate"),
     "NaN contact margin": (["solver.contact_margin=nan"], "solver.contact_margin"),
+    # a grid too coarse for the scene, constants that overflow, a run too large (before the first step)
+    "ds through the disc": (["solver.ds=10", "solver.T=200"], "solver.ds"),
+    "ds = 1e300": (["solver.ds=1e300"], "solver.ds"),
+    "ds beyond (T - t0) / 10": (["solver.ds=0.2", "solver.T=1"], "solver.ds"),
+    "kappa = 1e300": (["model.kappa=1e300"], "model.kappa"),
+    "beta = 1e6 overflows": (["model.beta=1e6"], "model.beta"),
+    "1.9e7 steps": (["solver.dt=1e-7"], "solver.dt"),
+    "ds = 1e-9": (["solver.ds=1e-9"], "solver.ds"),
+    "gamma on a tree stem": (["model.gamma=5"], "model.gamma"),
+    "delta0 on a tree stem": (["model.delta0=0.1"], "model.delta0"),
+    "twist weight in the plane": (["model.c1=2"], "model.c1"),
+    "a typo added with +": (["+model.gama=3"], "model.gama"),
+    "a _target_ added with +": (["+scene._target_=os.system"], "scene._target_"),
+    "a typo in an obstacle": (["+scene.obstacles.0.radus=1"], "scene.obstacles[0].radus"),
+    "empty graph coefficients": (["scene.stem.shape=graph", "scene.stem.coefficients=[]"], "scene.stem.coefficients"),
+    "three-value y_range": (["scene.stem.shape=graph", "scene.stem.y_range=[0,1,2]"], "scene.stem.y_range"),
+    "capsule with a 2D a and a 3D b": (["scene.obstacles=[{shape:capsule,a:[0.5,1.5],b:[0.5,2.0,0.0],radius:0.2}]"],
+                                       "scene.obstacles[0].b"),
 }
 
 
@@ -56,3 +74,14 @@ def test_one_line_error_naming_the_field(overrides, field):
         simulate(*hard_case("breakdown", *overrides))
     assert error.value.field == field
     assert str(error.value).startswith(f"{field}: ") and "\n" not in str(error.value)
+
+
+def test_the_size_limit_is_lifted_by_force():
+    options = hard_case("breakdown", "solver.dt=1e-7", "solver.force=true")[2]
+    assert options.force and options.size(0.1)[0] == 19_000_000  # (T - t0) / dt, checked by hand: (2 - 0.1) / 1e-7
+
+
+def test_the_limits_are_stated_in_the_message():
+    with pytest.raises(ConfigError, match=r"coarser than 0\.5 x the size of scene\.obstacles\[0\] = 0\.25; "
+                                          r"give solver\.ds <= 0\.25"):
+        simulate(*hard_case("breakdown", "solver.ds=0.3", "solver.T=20"))

@@ -5,9 +5,7 @@ are started together and awaited together.
 """
 from __future__ import annotations
 
-import signal
 import subprocess
-import time
 
 import numpy as np
 import pandas as pd
@@ -114,25 +112,6 @@ def test_bad_input_exits_with_one_line_naming_the_field(bad_runs, case):
         assert not (run / "summary.json").exists()
     if case == "unknown experiment":
         assert all(name in first for name in EXPERIMENTS)
-
-
-def test_ctrl_c_leaves_partial_tables_a_readable_recording_and_an_interrupted_summary(start_cli, verify_recording,
-                                                                                      tmp_path):
-    run = tmp_path / "run"
-    proc = start_cli("pipeline", "+experiment=two_obstacles", "solver.ds=0.005", f"hydra.run.dir={run}", cwd=tmp_path)
-    for line in proc.stdout:  # Hydra logs to stdout; the run announces itself before step 0
-        if "steps, effects" in line:
-            break
-    time.sleep(1.0)
-    proc.send_signal(signal.SIGINT)
-    code, _, err = wait(proc)
-    assert code == 130
-    summary = read_json(run / "summary.json")
-    assert summary["status"] == "interrupted" and "KeyboardInterrupt" in summary["message"]
-    assert err.strip().splitlines() == [f"interrupted: {summary['message']}"]
-    metrics = read_table(run / "metrics.parquet")
-    assert 0 < summary["steps"] < 1580 and len(metrics) == summary["steps"] + 1
-    verify_recording(run / "recording.rrd")
 
 
 def test_a_sweep_in_parallel_keeps_a_failed_job_as_a_row(start_cli, tmp_path):

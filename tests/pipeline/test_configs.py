@@ -32,3 +32,41 @@ def test_experiment_composes_and_builds(name, compose_experiment, tmp_path):
     sim = Simulation(scene, model, options)
     assert sim.n_steps > 0
     assert ("contact" in sim.effects) == bool(scene.obstacles)
+
+
+TYPOS = {"scene": "+scene.stem.lenght=1", "model": "+model.gama=3", "solver": "+solver.dss=0.1",
+         "recording": "+recording.evry=2"}
+
+
+@pytest.mark.parametrize("group", TYPOS)
+@pytest.mark.parametrize("name", experiment_names())
+def test_every_experiment_refuses_an_injected_typo(name, group, compose_experiment, tmp_path):
+    from stemsolver import ConfigError
+
+    cfg = compose_experiment([f"+experiment={name}", TYPOS[group]], tmp_path)  # Hydra lets a + key through
+    with pytest.raises(ConfigError) as error:
+        build(cfg)
+    assert error.value.field == TYPOS[group].lstrip("+").partition("=")[0]
+    assert "valid keys:" in str(error.value)
+
+
+def test_each_default_is_written_once_in_the_solver_option_types():
+    """The schema's defaults are those of stemsolver's dataclasses, and no YAML file of a group repeats one."""
+    import dataclasses
+
+    from omegaconf import OmegaConf
+
+    from pipeline.config import ModelConf, SolverConf
+    from stemsolver import Clinging, Model, SolverOptions
+
+    solver = {f.name: f.default for f in dataclasses.fields(SolverOptions) if f.name != "always_compute"}
+    assert {f.name: f.default for f in dataclasses.fields(SolverConf)} == solver
+    model = {f.name: f.default for f in dataclasses.fields(ModelConf)}
+    assert {k: model[k] for k in ("beta", "kappa", "alpha", "c1", "c2")} == \
+        {f.name: f.default for f in dataclasses.fields(Model) if f.name != "clinging"}
+    assert {k: model[k] for k in ("gamma", "delta0")} == {f.name: f.default for f in dataclasses.fields(Clinging)}
+    for group, defaults in (("solver", solver), ("model", model)):
+        for path in (CONF_DIR / group).glob("*.yaml"):
+            values = OmegaConf.to_container(OmegaConf.load(path))
+            repeated = [k for k, v in values.items() if k != "defaults" and defaults.get(k) == v]
+            assert not repeated, f"{path.name} repeats the defaults of {', '.join(repeated)}"

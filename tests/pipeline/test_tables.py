@@ -100,3 +100,37 @@ def test_the_command_exits_non_zero_on_drift_and_names_a_missing_key(tmp_path, c
 def test_every_column_has_one_tolerance():
     assert compare.tolerance("anything") == compare.TOLERANCES["*"]
     assert all(compare.ignored(c) for c in ("seconds_total", "seconds_pushout", "run"))
+
+
+def test_summary_json_is_strict_json_with_null_for_undefined_and_infinite(tmp_path):
+    import json
+
+    write_json({"alpha": float("inf"), "pass_turn_0": float("nan"), "nested": [1.0, float("-inf")], "x": 1.5},
+               tmp_path / "s.json")
+    text = (tmp_path / "s.json").read_text()
+    row = json.loads(text, parse_constant=lambda token: pytest.fail(f"{token} is not JSON"))
+    assert row == {"alpha": None, "pass_turn_0": None, "nested": [1.0, None], "x": 1.5}
+
+
+def test_aggregate_keeps_an_unreadable_summary_as_a_row(tmp_path):
+    (tmp_path / "0").mkdir()
+    write_json({"overrides": "x=0", "status": "completed", "x": 0}, tmp_path / "0" / "summary.json")
+    for job, text in (("1", '{"overrides": "x=1", "sta'), ("2", "[1, 2]")):
+        (tmp_path / job / ".hydra").mkdir(parents=True)
+        (tmp_path / job / ".hydra" / "overrides.yaml").write_text(f"- x={job}\n")
+        (tmp_path / job / "summary.json").write_text(text)
+    (tmp_path / "runs.csv").write_text("stale\n")
+    runs = aggregate(tmp_path, planned=["x=0", "x=1", "x=2", "x=3"])
+    assert list(runs["status"]) == ["completed", "unreadable", "unreadable", "not_started"]
+    assert list(runs["overrides"]) == ["x=0", "x=1", "x=2", "x=3"]
+    assert "summary.json" in runs["message"].iloc[1] and "JSON list" in runs["message"].iloc[2]
+    assert list(read_table(tmp_path / "runs.csv")["status"]) == list(runs["status"]), "the stale table is replaced"
+
+
+def test_a_nan_key_is_reported_as_such(tmp_path, capsys):
+    ref = table().assign(job=[0.0, 1.0, 2.0])
+    new = ref.assign(job=[0.0, np.nan, 2.0])
+    with pytest.raises(compare.KeyColumnError, match=r"new: key job is NaN in 1 of 3 rows \(rows 1\)"):
+        compare.compare(ref, new, ["job"])
+    # an int key in one table and a float key in the other name the same rows
+    assert not compare.compare(ref.assign(job=[0, 1, 2]), ref, ["job"]).failed

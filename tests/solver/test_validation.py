@@ -33,7 +33,7 @@ CASES = {
                                          0.0, 1.0)), VINE, OPTIONS, "scene.stem"),
     "non-finite beta": (Scene(UP), Model(beta=math.nan), OPTIONS, "model.beta"),
     "non-finite kappa": (Scene(UP), Model(kappa=math.inf), OPTIONS, "model.kappa"),
-    "non-finite gamma": (Scene(UP), Model(clinging=Clinging(math.inf, 0.05)), OPTIONS, "model.clinging.gamma"),
+    "non-finite gamma": (Scene(UP), Model(clinging=Clinging(math.inf, 0.05)), OPTIONS, "model.gamma"),
     "non-finite ds": (Scene(UP), VINE, SolverOptions(ds=math.nan), "solver.ds"),
     "non-finite T": (Scene(UP), VINE, SolverOptions(T=math.inf), "solver.T"),
     "zero ds": (Scene(UP), VINE, SolverOptions(ds=0.0), "solver.ds"),

@@ -1,0 +1,179 @@
+"""Faults met by a cluster job or a new user, each on a real child process of ``python -m pipeline``:
+signals, a kill, a full disk (a real file-size limit), a sweep stopped, unsafe or mistyped overrides,
+run directories that would mix.  The runs of the module are started together and awaited together."""
+from __future__ import annotations
+
+import json
+import os
+import resource
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from pipeline.aggregate import aggregate
+from pipeline.app import exit_code
+from pipeline.tables import FLUSH_ROWS, read_json, read_table
+
+def poll(ready, timeout: float = 120, every: float = 0.05) -> None:
+    """Wait until ``ready()`` is true; fail after ``timeout`` seconds."""
+    end = time.monotonic() + timeout
+    while not ready():
+        assert time.monotonic() < end, "timed out waiting"
+        time.sleep(every)
+
+
+LONG = ("+experiment=two_obstacles", "solver.ds=0.005")  # ~1580 steps: seconds of work to interrupt
+
+
+def wait(proc: subprocess.Popen, timeout: float = 300) -> tuple[int, str, str]:
+    out, err = proc.communicate(timeout=timeout)
+    return proc.returncode, out, err
+
+
+def strict_json(path: Path) -> dict:
+    """``path`` parsed by a strict parser: NaN and Infinity are not JSON."""
+    def refuse(token):
+        raise ValueError(f"{path}: {token} is not JSON")
+    return json.loads(path.read_text(), parse_constant=refuse)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT], ids=lambda s: s.name)
+def test_a_stop_signal_leaves_partial_tables_a_closed_recording_and_a_summary_naming_it(
+        signum, start_cli, verify_recording, tmp_path):
+    run = tmp_path / "run"
+    proc = start_cli("pipeline", *LONG, f"hydra.run.dir={run}", cwd=tmp_path)
+    poll(lambda: (run / "metrics.partial.csv").exists() or proc.poll() is not None)  # FLUSH_ROWS steps made
+    proc.send_signal(signum)
+    code, _, err = wait(proc)
+    assert code == 128 + signum
+    summary = strict_json(run / "summary.json")
+    assert summary["status"] == "interrupted" and summary["signal"] == signum.name
+    assert summary["message"].startswith(f"interrupted by {signum.name} after step ")
+    assert err.strip().splitlines() == [f"interrupted: {summary['message']}"]
+    metrics = read_table(run / "metrics.parquet")
+    assert FLUSH_ROWS <= len(metrics) == summary["steps"] + 1 < 1580
+    pd.testing.assert_frame_equal(read_table(run / "metrics.csv"), metrics, check_exact=True)
+    assert not (run / "metrics.partial.csv").exists() and not list(run.glob(".*.tmp"))
+    verify_recording(run / "recording.rrd")
+
+
+def test_a_killed_run_keeps_its_steps_up_to_the_last_flush(start_cli, tmp_path):
+    run = tmp_path / "run"
+    proc = start_cli("pipeline", *LONG, "recording=off", f"hydra.run.dir={run}", cwd=tmp_path)
+    partial = run / "metrics.partial.csv"
+    poll(lambda: partial.exists() and len(partial.read_text().splitlines()) > 2 * FLUSH_ROWS)
+    proc.kill()
+    wait(proc)
+    kept = pd.read_csv(partial)
+    assert len(kept) % FLUSH_ROWS == 0 and len(kept) >= 2 * FLUSH_ROWS  # whole flushes, nothing half-written
+    assert list(kept["step"]) == list(range(len(kept)))
+    assert not (run / "summary.json").exists()
+    assert aggregate(tmp_path)["status"].tolist() == ["missing"]
+
+
+def limit_file_size():
+    """A full disk in miniature: files stop growing at 200 kB (SIGXFSZ ignored: writes fail instead)."""
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
+
+
+def test_a_recording_that_cannot_be_written_keeps_the_tables_and_the_summary(tmp_path):
+    run = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "pipeline", "+experiment=two_obstacles", "solver.ds=0.02",
+                           f"hydra.run.dir={run}"], cwd=tmp_path, env={**os.environ, "CI": "1"}, text=True,
+                          capture_output=True, preexec_fn=limit_file_size, timeout=300)
+    summary = strict_json(run / "summary.json")
+    assert (run / "recording.rrd").stat().st_size >= 200_000, "the limit must have been hit"
+    assert summary["status"] == "completed" and "recording.rrd" in summary["output_errors"]
+    assert proc.returncode == exit_code(summary) == 1
+    assert "recording.rrd" in proc.stderr.strip().splitlines()[-1]
+    metrics = read_table(run / "metrics.parquet")
+    assert len(metrics) == summary["steps"] + 1 == 446
+    pd.testing.assert_frame_equal(read_table(run / "metrics.csv"), metrics, check_exact=True)
+
+
+def test_one_signal_stops_a_sweep_and_its_table_marks_the_jobs_not_run(start_cli, tmp_path):
+    sweep = tmp_path / "sweep"
+    proc = start_cli("pipeline", "-m", "+experiment=two_obstacles", "solver.ds=0.01", "recording=off",
+                     "solver.T=2,9,9,9", f"hydra.sweep.dir={sweep}", cwd=tmp_path)
+    log = sweep / "1" / "pipeline.log"
+    poll(lambda: (log.exists() and "steps, effects" in log.read_text()) or proc.poll() is not None)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    code, _, err = wait(proc)
+    assert code == 128 + signal.SIGTERM
+    assert err.strip().splitlines()[-1].startswith("sweep: stopped by SIGTERM: 1 of 4 runs finished")
+    table = read_table(sweep / "runs.csv")
+    assert list(table["run"]) == [0, 1, 2, 3]
+    assert list(table["status"]) == ["completed", "interrupted", "not_started", "not_started"]
+    assert list(table["solver.T"].iloc[:2]) == [2.0, 9.0]
+    assert table["overrides"].iloc[3].endswith("solver.T=9")
+    assert not (sweep / "2").exists()
+
+
+REFUSED = {  # case: (arguments, what the one line must name)
+    "typo with +, in a sweep": (("-m", "+experiment=two_obstacles", "+model.gama=3,4"), "model.gama"),
+    "typo without +": (("+experiment=two_obstacles", "model.gama=4"), "model.gama"),
+    "a _target_ in a group": (("+scene._target_=os.system",), "scene._target_"),
+    "a callback calling Python": (("+hydra.callbacks.x._target_=builtins.open", "+hydra.callbacks.x._args_=[FILE,w]"),
+                                  "hydra.callbacks.x._target_"),
+    "tables into the current directory": (("output_dir=.",), "output_dir"),
+    "log out of the run dir": (("hydra.job.name=../../x",), "hydra.job.name"),
+    "interpolation to itself": (("solver.T=${solver.T}",), "solver.T"),
+    "unset environment variable": (("solver.T=${oc.env:STEMGROWTH_NOPE}",), "solver.T"),
+    "gamma on a tree stem": (("model.gamma=5", "solver.ds=0.05"), "model.gamma"),
+}
+
+
+@pytest.fixture(scope="module")
+def refused(start_cli, tmp_path_factory):
+    root = tmp_path_factory.mktemp("refused")
+    procs = {case: start_cli("pipeline", *args, f"hydra.run.dir={root / str(i)}", f"hydra.sweep.dir={root / str(i)}",
+                             cwd=root) for i, (case, (args, _)) in enumerate(REFUSED.items())}
+    return root, {case: (root / str(i), *wait(proc)) for i, (case, proc) in enumerate(procs.items())}
+
+
+@pytest.mark.parametrize("case", REFUSED)
+def test_a_refused_command_exits_with_one_line_naming_the_key(refused, case):
+    root, results = refused
+    run, code, out, err = results[case]
+    assert code != 0
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].removeprefix("failed: ").startswith(REFUSED[case][1] + ":"), err
+    assert not (root / "FILE").exists() and not (root / "x.log").exists() and not (root / "metrics.csv").exists()
+    if case.startswith("typo"):
+        assert "model.gamma" in lines[0], "the message names the key that exists"
+    if case == "gamma on a tree stem":  # a domain check of the composed config: a failed summary, no tables
+        assert read_json(run / "summary.json")["status"] == "failed" and not (run / "metrics.csv").exists()
+    else:  # refused before Hydra: nothing written at all
+        assert not run.exists()
+
+
+def test_runs_started_together_get_their_own_directories_and_a_used_one_is_refused(start_cli, tmp_path):
+    args = ("+experiment=free_stem", "solver.ds=0.05", "recording=off")
+    procs = [start_cli("pipeline", *args, f"solver.T={T}", cwd=tmp_path) for T in (2, 3)]
+    assert [wait(p)[0] for p in procs] == [0, 0]
+    runs = sorted((tmp_path / "outputs" / "free_stem").iterdir())
+    assert len(runs) == 2
+    assert sorted(read_json(r / "summary.json")["solver.T"] for r in runs) == [2.0, 3.0]
+    before = {p: p.read_bytes() for p in runs[0].rglob("*") if p.is_file()}
+    code, _, err = wait(start_cli("pipeline", *args, f"hydra.run.dir={runs[0]}", cwd=tmp_path))
+    assert code == 2 and err.strip().startswith("hydra.run.dir") and "already holds a run" in err
+    assert {p: p.read_bytes() for p in runs[0].rglob("*") if p.is_file()} == before, "the old run is untouched"
+
+
+def test_a_run_dir_that_cannot_be_written_is_one_line(start_cli, compose_experiment, tmp_path):
+    from pipeline.app import run_experiment
+    from stemsolver import ConfigError
+
+    blocked = tmp_path / "a_file"  # a directory cannot be made where a file is, whoever runs the test
+    blocked.write_text("")
+    with pytest.raises(ConfigError, match=r"^hydra\.run\.dir: .* cannot be written"):
+        run_experiment(compose_experiment(["solver.ds=0.05"], blocked / "run"), [])
+    code, _, err = wait(start_cli("pipeline", "solver.ds=0.05", f"hydra.run.dir={blocked / 'run'}", cwd=tmp_path))
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "cannot be written" in err
