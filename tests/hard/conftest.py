@@ -13,6 +13,8 @@ from stemsolver import simulate
 from stemsolver.contact import DistanceField
 from stemsolver.records import STATUSES
 
+from linearised import kkt_residual
+
 CONF = Path(__file__).resolve().parents[2] / "conf"
 
 
@@ -37,6 +39,19 @@ def turns(record) -> np.ndarray:
     lengths = np.linalg.norm(np.diff(record.P, axis=0), axis=1)
     return np.abs(np.cumsum(record.omega * lengths)) if record.omega.ndim == 1 else \
         np.linalg.norm(np.cumsum(record.omega * lengths[:, None], axis=0), axis=1)
+
+
+def assert_first_push_out_ends_on_the_boundary(run, scene, options) -> None:
+    """At the first step whose push-out had work to do (E before > tol), the stem ends on the
+    boundary: -tol <= min Phi <= 1e-3 ds over the grown part, Phi from each obstacle's own sdist.
+
+    Any correct push-out stops there: inside is infeasible, and a stem thrown clear of the
+    obstacle rotated by more than it had to (a damped round applied in full).
+    """
+    tol = options.pushout_tol * options.ds ** 2
+    first = next(rec for rec in run.records if rec.E_before > tol)
+    gap = min(float(o.sdist(first.P[1:])[0].min()) for o in scene.obstacles)
+    assert -tol <= gap <= 1e-3 * options.ds, f"step {first.step}: min Phi = {gap:.3g} after the push-out"
 
 
 def check_run(run, scene, options) -> None:
@@ -67,40 +82,43 @@ def check_run(run, scene, options) -> None:
 
 
 class DualSpy:
-    """Records every least-distance dual the push-out solves and checks its KKT conditions.
+    """Records every linearised push-out problem the solver solves and checks its KKT conditions
+    against the dense constraint rows of :mod:`linearised`, built from (disp)/(gomdef), not
+    against the solver's own Gram matrix.
 
-    For  min |u|^2 / 2  s.t.  B u >= h  with G = B B^T and u = B^T mu (410), the
-    multipliers must satisfy mu >= 0, G mu >= h (primal feasibility) and
-    mu_j (G mu - h)_j = 0 (complementary slackness: mu lives on the linearised
-    contact set (chik)), relative to the depth and to the largest mu.  Duals at the
-    edge of infeasibility, |u| / |h| > 1e6 (where ``least_distance`` gives up, its
-    1 - h.w <= 1e-12), are near (B): their residual grows with cond(G) and the
-    push-out rejects them as a breakdown; they are counted, not checked.
+    The multipliers mu of each solved program must satisfy mu >= 0, feasibility of the
+    linearised constraint Phi_j + A_j omega >= 0 on every candidate, and mu_j (Phi_j +
+    A_j omega) = 0 (complementary slackness: mu lives on the linearised contact set (chik)),
+    with omega = D^{-1} A^T mu (410), relative to the depth and to the largest mu.  Programs
+    at the edge of infeasibility, |u| / depth > 1e6 (|u|^2 twice the energy), are near (B):
+    their residual grows with the conditioning and the push-out rejects them as a breakdown;
+    they are counted, not checked.
+
+    This is the one place that knows how the push-out hands a program to its solver
+    (``stemsolver.pushout.working_set``): adapt it here when the push-out changes.
     """
 
     def __init__(self, monkeypatch):
-        from stemsolver import dual
+        from stemsolver import pushout
 
-        self.solve = dual.least_distance
+        self.solve = pushout.working_set
         self.residuals: list[float] = []
         self.infeasible = self.near_breakdown = 0
-        monkeypatch.setattr(dual, "least_distance", self)
+        monkeypatch.setattr(pushout, "working_set", self)
 
-    def __call__(self, gram, h):
-        mu = self.solve(gram, h)
+    def __call__(self, stem, model, nodes, cand, phi, normal, at=None):
+        work, gram, mu = self.solve(stem, model, nodes, cand, phi, normal, at)
         if mu is None:
             self.infeasible += 1
-            return mu
-        assert np.all(mu >= 0)
-        depth = np.abs(h).max()
-        if depth > 0 and np.sqrt(mu @ gram @ mu) > 1e6 * depth:
+            return work, gram, mu
+        at = np.arange(len(phi)) if at is None else at
+        position = np.searchsorted(cand, work)
+        residual, size = kkt_residual(stem, model, nodes, at[cand] + 1, normal[cand], phi[cand], position, mu)
+        if size > 1e6:
             self.near_breakdown += 1
-        elif depth > 0 and mu.max() > 0:
-            slack = gram @ mu - h
-            infeasibility = max(-slack.min(), 0.0) / depth
-            complementarity = np.abs(mu * slack).max() / (mu.max() * depth)
-            self.residuals.append(float(max(infeasibility, complementarity)))
-        return mu
+        elif mu.max() > 0:
+            self.residuals.append(residual)
+        return work, gram, mu
 
     def worst(self) -> float:
         return max(self.residuals, default=0.0)

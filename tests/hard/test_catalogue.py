@@ -13,7 +13,6 @@ from conftest import check_run, hard_case, turns
 from stemsolver import simulate
 from stemsolver.contact import DistanceField
 from stemsolver.outcomes import outcome_measures
-from stemsolver.pushout import TRUST_TURN
 
 pytestmark = pytest.mark.filterwarnings("error")
 
@@ -135,7 +134,6 @@ def test_square_corner_with_a_discontinuous_normal(ds):
     assert P[-1, 0] > 1.3 + 0.5, "the stem left the square past its corner (1.3, 0.9)"
     under = P[(P[:, 0] > 0.7) & (P[:, 0] < 1.3)]
     assert np.all(under[:, 1] <= 0.9 + 1e-6), "under the bottom face, never through it"
-    assert max(turns(rec).max(initial=0.0) for rec in run.records) < TRUST_TURN
 
 
 def test_vine_winds_at_least_twice_around_the_disc():

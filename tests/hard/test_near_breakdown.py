@@ -14,11 +14,10 @@ import re
 
 import numpy as np
 import pytest
-from conftest import check_run, hard_case, turns
+from conftest import assert_first_push_out_ends_on_the_boundary, check_run, hard_case
 from scipy.integrate import quad
 
 from stemsolver import simulate
-from stemsolver.pushout import TRUST_TURN
 
 pytestmark = pytest.mark.filterwarnings("error")
 BETA, RADIUS = 0.5, 0.5
@@ -36,14 +35,19 @@ def near(eps: float, ds: float, height: float = 1.5, T: float = 1.3):
                                       f"solver.ds={ds}", f"solver.T={T}")
     run = simulate(scene, model, options)
     check_run(run, scene, options)
+    if run.summary.status == "completed":
+        assert_first_push_out_ends_on_the_boundary(run, scene, options)
     return run
 
 
 @pytest.mark.parametrize("ds", [0.01, 0.005])
 def test_catalogue_offsets(ds):
-    bounded = simulate(*hard_case("near_breakdown_1e-2", f"solver.ds={ds}"))
+    """At 1e-2 the first push-out asks for more than a linearised round may turn (about 0.78 rad):
+    the damped round must stop on the boundary, not throw the stem clear of the disc."""
+    scene, model, options = hard_case("near_breakdown_1e-2", f"solver.ds={ds}")
+    bounded = simulate(scene, model, options)
     assert bounded.summary.status == "completed"
-    assert max(turns(rec).max(initial=0.0) for rec in bounded.records) <= TRUST_TURN
+    assert_first_push_out_ends_on_the_boundary(bounded, scene, options)
     assert bounded.records[-1].tip[0] < -0.3, "the stem slid off the disc on the side of the offset's opposite"
     for name in ("near_breakdown_1e-4", "near_breakdown_1e-6"):
         run = simulate(*hard_case(name, f"solver.ds={ds}"))
@@ -57,8 +61,7 @@ def test_threshold_is_the_same_at_every_ds(ds, height):
     """Just below eps* = 7.8e-4: breakdown at the contact; just above: a bounded push-out."""
     below, above = near(7.0e-4, ds, height), near(8.5e-4, ds, height)
     assert below.summary.status == "breakdown" and below.summary.t_end < height - 0.5 + 2 * ds
-    assert above.summary.status == "completed"
-    assert max(turns(rec).max(initial=0.0) for rec in above.records) <= TRUST_TURN
+    assert above.summary.status == "completed"  # and its first push-out ends on the boundary (near)
 
 
 @pytest.mark.parametrize("height", [1.5, 1.5037])

@@ -1,13 +1,16 @@
 """Property-based tests: random scenes, short runs, the invariants at every step.
 
 A scene is 1-4 discs that neither contain the root nor touch the initial straight
-stem, with random beta, kappa, clinging (gamma, delta0) and ds.  Every run must
-end ``completed``, ``breakdown`` or ``failed`` with every step finite, |k| = 1,
-the grown part outside the obstacles up to the push-out tolerance (Ego), (ol3),
-mu >= 0, and every dual solved with its KKT conditions, so that mu lives on the
-linearised contact set (chik).  The fast tier runs a fixed, derandomised sample;
-the slow tier a larger random one.  Failing examples found here are kept below
-as fixed regression tests.
+stem, with random beta, kappa, clinging (gamma, delta0) and ds.  The first disc lies
+across the stem's straight continuation, off its axis by at least a fifth of its
+radius, and the run is long enough to reach it, so that most runs touch it and none
+is near the breakdown configuration (B) by construction: every run must end
+``completed``, with every step finite, |k| = 1, the grown part outside the obstacles
+up to the push-out tolerance (Ego), (ol3), mu >= 0, and every linearised program
+solved with its KKT conditions against the dense rows (:class:`conftest.DualSpy`),
+so that mu lives on the linearised contact set (chik).  The fast tier runs a fixed,
+derandomised sample and requires most of it to touch an obstacle; the slow tier a
+larger random one.  Failing examples found here are kept below as fixed regression tests.
 """
 from __future__ import annotations
 
@@ -22,18 +25,23 @@ from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem
 FAST = settings(max_examples=25, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])
 SLOW = settings(max_examples=300, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+MIN_CONTACT_SHARE = 0.8  # of the examples must push the stem out of an obstacle
 
 
 @st.composite
 def scenes(draw):
-    """(scene, model, options) of a short random run; discs ahead of the stem, so that most runs touch one."""
+    """(scene, model, options) of a short random run; the first disc across the stem's path."""
     angle = draw(st.floats(np.radians(20), np.radians(160)))
     length = draw(st.floats(0.1, 0.5))
     stem = StraightStem(length, (float(np.cos(angle)), float(np.sin(angle))))
     samples = stem.sample()
     ahead, side = np.asarray(stem.direction), np.array([-stem.direction[1], stem.direction[0]])
-    discs = []
-    for _ in range(draw(st.integers(1, 4))):  # around the stem's straight continuation, where it will grow
+    radius = draw(st.floats(0.1, 0.8))
+    reach = draw(st.floats(0.05, 1.0))  # from the tip to the disc's boundary along the axis
+    offset = radius * draw(st.floats(0.2, 0.9)) * draw(st.sampled_from([-1.0, 1.0]))
+    center = (length + reach + np.sqrt(radius ** 2 - offset ** 2)) * ahead + offset * side
+    discs = [Disc(tuple(float(c) for c in center), radius)]
+    for _ in range(draw(st.integers(0, 3))):  # around the stem's straight continuation, where it will grow
         center = (length + draw(st.floats(0.0, 2.0))) * ahead + draw(st.floats(-1.0, 1.0)) * side
         clearance = float(np.linalg.norm(samples - center, axis=1).min())
         center = tuple(float(c) for c in center)
@@ -43,35 +51,50 @@ def scenes(draw):
     gamma = draw(st.one_of(st.none(), st.floats(0.0, 10.0)))
     clinging = None if gamma is None else Clinging(gamma, draw(st.floats(0.01, 0.2)))
     model = Model(beta=draw(st.floats(0.0, 3.0)), kappa=draw(st.floats(-1.0, 2.0)), clinging=clinging)
-    options = SolverOptions(ds=draw(st.sampled_from([0.01, 0.02, 0.03, 0.05])), T=length + draw(st.floats(0.5, 2.5)),
-                            scheme="rotation")
+    options = SolverOptions(ds=draw(st.sampled_from([0.01, 0.02, 0.03, 0.05])),
+                            T=length + reach + draw(st.floats(0.3, 1.5)), scheme="rotation")
     return Scene(stem, tuple(discs)), model, options
 
 
 def check_random_run(scene, model, options):
+    """Run, check every invariant and every program's KKT conditions; the run must complete."""
     with pytest.MonkeyPatch.context() as patch:
         spy = DualSpy(patch)
         run = simulate(scene, model, options)
+    assert run.summary.status == "completed", run.summary.message
     check_run(run, scene, options)
-    assert spy.worst() < 1e-8, "a dual solved off its KKT conditions"
-    if run.summary.status == "breakdown":
-        assert run.summary.breakdown is not None and "(B)" in run.summary.message or "rounds" in run.summary.message
+    assert spy.worst() < 1e-8, "a linearised program solved off its KKT conditions"
     return run
 
 
+def touched(run, options) -> bool:
+    """Did a push-out have work to do (a node deeper than the tolerance before it)?"""
+    return max(rec.E_before for rec in run.records) > options.pushout_tol * options.ds ** 2
+
+
+def check_sample(settings_) -> None:
+    """Every example of a sample holds the invariants; enough of them touch an obstacle."""
+    contacts = []
+
+    @settings_
+    @given(scenes())
+    def example(case):
+        scene, model, options = case
+        contacts.append(touched(check_random_run(scene, model, options), options))
+
+    example()
+    assert np.mean(contacts) >= MIN_CONTACT_SHARE, f"only {sum(contacts)} of {len(contacts)} examples touch a disc"
+
+
 @pytest.mark.filterwarnings("error")
-@FAST
-@given(scenes())
-def test_random_scenes_hold_the_invariants(case):
-    check_random_run(*case)
+def test_random_scenes_hold_the_invariants():
+    check_sample(FAST)
 
 
 @pytest.mark.slow
 @pytest.mark.filterwarnings("error")
-@SLOW
-@given(scenes())
-def test_random_scenes_hold_the_invariants_many(case):
-    check_random_run(*case)
+def test_random_scenes_hold_the_invariants_many():
+    check_sample(SLOW)
 
 
 # Found by the search above: overlapping discs whose concave corner the stem grows into.
@@ -103,5 +126,4 @@ def test_concave_corner_between_overlapping_discs_completes(name):
     stem, discs, model, ds, T = CORNERS[name]
     options = SolverOptions(ds=ds, T=T, scheme="rotation")
     run = check_random_run(Scene(stem, discs), model, options)
-    assert run.summary.status == "completed"
     assert max(rec.pushout_iterations for rec in run.records) < options.pushout_max_iter

@@ -47,8 +47,9 @@ def test_psi_is_psd2_with_gravity_clinging_stiffness_and_elongation():
     field = DistanceField((branch, ball))
     psi = GrowthField(model, frozenset({"gravity", "clinging"}), field, 3).weighted(stem, nodes)
 
-    def potential(x):
-        return clinging.eta(np.maximum(field.sdist(x)[0], 0.0))
+    def potential(x):  # psi = eta(d) with the eta of Section 7, written out
+        d = np.maximum(field.sdist(x)[0], 0.0)
+        return clinging.gamma * (1.0 - np.exp(-np.minimum(d, clinging.delta0)))
 
     step = 1e-6
     grad = np.stack([(potential(mid + step * e) - potential(mid - step * e)) / (2 * step) for e in np.eye(3)], axis=1)

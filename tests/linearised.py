@@ -1,0 +1,68 @@
+"""The linearised push-out problem (mino)-(const3), built densely from its definition.
+
+Independent of :mod:`stemsolver.dual`: the constraint rows are the first-order
+displacement (disp), (gomdef) of node P_j along its outer normal n_j when segment
+l < j turns by ell_l omega_l about its midpoint M_l,
+
+    A_jl = ell_l (P_j - M_l) x n_j          (a scalar in the plane, a vector in space),
+
+and the energy (E33) is 1/2 sum_l ell_l e^{beta (t - sigma_l)} omega_l . W_l omega_l with
+W = c1 k k^T + c2 (I - k k^T) (W = c2 in the plane).  The KKT conditions of
+min energy s.t. Phi_j + A_j omega >= 0 are omega = D^{-1} A^T mu (410) with
+D = diag(ell e^{beta (t - sigma)} W), mu >= 0, feasibility and mu_j (Phi_j + A_j omega) = 0.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b: the scalar a_x b_y - a_y b_x in the plane, the vector product in space."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0] if a.shape[-1] == 2 else np.cross(a, b)
+
+
+def dense_rows(stem, nodes: np.ndarray, node: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """A (m, n) or (m, n, 3): row j is the move of P_{node_j} along normal_j per unit omega_l."""
+    mid = nodes[:-1] + 0.5 * stem.lengths[:, None] * stem.k
+    rows = []
+    for j, n_j in zip(node, normal):
+        weight = stem.lengths * (np.arange(stem.n) < j)
+        lever = cross2(nodes[j] - mid, np.broadcast_to(n_j, mid.shape))
+        rows.append(weight * lever if stem.dim == 2 else weight[:, None] * lever)
+    return np.array(rows).reshape((len(node),) + stem.k.shape[:stem.dim - 1])
+
+
+def inverse_energy_weights(stem, model, x: np.ndarray) -> np.ndarray:
+    """D^{-1} x per segment, D = ell e^{beta (t - sigma)} W of (E33)."""
+    sigma = np.arange(stem.n) * stem.ds + stem.h / 2  # birth of each segment's middle cell
+    scale = 1.0 / (stem.lengths * np.exp(model.beta * (stem.t - sigma)))
+    if stem.dim == 2:
+        return x * scale / model.c2
+    along = np.sum(x * stem.k, axis=-1, keepdims=True) * stem.k
+    return (along / model.c1 + (x - along) / model.c2) * scale[:, None]
+
+
+def omega_of(stem, model, rows: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """omega = D^{-1} A^T mu (410)."""
+    return inverse_energy_weights(stem, model, np.tensordot(mu, rows, axes=1))
+
+
+def displacement(rows: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """A omega: the first-order normal move of each constrained node."""
+    return rows.reshape(len(rows), -1) @ omega.reshape(-1)
+
+
+def kkt_residual(stem, model, nodes, node_all, normal_all, phi_all, work, mu) -> tuple[float, float]:
+    """(relative KKT residual, |omega| / depth) of multipliers ``mu`` on the constraints ``work``.
+
+    Feasibility is checked on every candidate (``node_all``, ``normal_all``, ``phi_all``),
+    complementarity on the working set; both relative to the depth and the largest mu.
+    """
+    rows = dense_rows(stem, nodes, node_all, normal_all)
+    omega = omega_of(stem, model, rows[work], mu)
+    slack = phi_all + displacement(rows, omega)
+    depth = max(float(np.abs(phi_all[work]).max()), np.finfo(float).tiny)
+    infeasibility = max(-slack.min(), 0.0) / depth
+    complementarity = float(np.abs(mu * slack[work]).max() / (max(mu.max(), np.finfo(float).tiny) * depth))
+    size = float(np.sqrt(max(mu @ displacement(rows[work], omega), 0.0))) / depth
+    return max(infeasibility, complementarity, -min(mu.min(), 0.0) / max(mu.max(), np.finfo(float).tiny)), size
