@@ -7,6 +7,8 @@ from pipeline.build import build
 from pipeline.config import CONF_DIR, experiment_names
 from stemsolver import Simulation
 
+CLASSES = {"disc": "Disc", "ball": "Disc", "half_plane": "HalfPlane", "half_space": "HalfPlane",
+           "capsule": "Capsule", "box": "Box"}
 BASE = ("free_stem", "simulation1_left", "simulation1_right", "two_obstacles")
 
 
@@ -30,5 +32,16 @@ def test_experiment_composes_and_builds(name, compose_experiment, tmp_path):
         assert text.startswith("# @package _global_"), "an experiment must be global to override the groups"
     scene, model, options = build(cfg)
     sim = Simulation(scene, model, options)
-    assert sim.n_steps > 0
+    # the solver objects hold the composed values, each read back from the config
+    assert len(scene.obstacles) == len(cfg.scene.obstacles)
+    for obstacle, conf in zip(scene.obstacles, cfg.scene.obstacles):
+        assert type(obstacle).__name__ == CLASSES[conf.shape]
+    assert (model.beta, model.kappa, model.alpha) == (cfg.model.beta, cfg.model.kappa, cfg.model.alpha)
+    assert (model.clinging is None) != bool(cfg.model.clinging)
+    if model.clinging is not None:
+        assert (model.clinging.gamma, model.clinging.delta0) == (cfg.model.gamma, cfg.model.delta0)
+    assert (options.ds, options.T, options.scheme) == (cfg.solver.ds, cfg.solver.T, cfg.solver.scheme)
+    dt = cfg.solver.ds if cfg.solver.dt is None else cfg.solver.dt
+    start = scene.stem.arc_length()  # the steps of dt reach T, and one fewer would not
+    assert start + (sim.n_steps - 1) * dt < cfg.solver.T <= start + sim.n_steps * dt + 1e-9
     assert ("contact" in sim.effects) == bool(scene.obstacles)

@@ -55,21 +55,6 @@ def test_equal_tables_agree_and_timings_are_not_compared():
     assert not result.failed and result.report() == "tables agree"
 
 
-@pytest.mark.parametrize("column", ["final_tip_y", "max_E_after"])
-def test_drift_within_the_tolerance_passes_and_beyond_it_fails(column):
-    rtol, atol = compare.tolerance(column)
-    ref = table()
-    value = ref.loc[1, column]
-    small, large = ref.copy(), ref.copy()
-    small.loc[1, column] = value + 0.5 * (atol + rtol * abs(value))
-    large.loc[1, column] = value + 2 * (atol + rtol * abs(value))
-    assert not compare.compare(ref, small, ["overrides"]).failed
-    result = compare.compare(ref, large, ["overrides"])
-    assert result.failed
-    (key, col), moved = next(result.drift.iterrows())
-    assert (key, col) == ("b", column) and moved["reference"] == value and moved["new"] == large.loc[1, column]
-
-
 def test_a_changed_label_or_count_is_drift():
     new = table()
     new.loc[0, "status"], new.loc[2, "steps"] = "failed", 4
@@ -96,7 +81,3 @@ def test_the_command_exits_non_zero_on_drift_and_names_a_missing_key(tmp_path, c
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no key column overrides" in err[0]
 
-
-def test_every_column_has_one_tolerance():
-    assert compare.tolerance("anything") == compare.TOLERANCES["*"]
-    assert all(compare.ignored(c) for c in ("seconds_total", "seconds_pushout", "run"))

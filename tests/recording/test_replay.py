@@ -51,9 +51,12 @@ def test_unreadable_files_give_one_line(tmp_path, capsys, content, problem):
         metrics_table(path)
 
 
-def test_table_types(contact_rrd):
+def test_counts_come_back_as_the_run_s_integers(contact_rrd, contact_run):
+    """Step, nodes, contacts and rounds are integer columns holding the run's own counts, and the
+    per-phase timings are missing exactly where the phase did not run (step 0 has no regular step)."""
     table = metrics_table(contact_rrd)
-    assert table["step"].is_monotonic_increasing
-    assert {name: str(table[name].dtype) for name in ("step", "nodes", "contacts", "pushout_iterations")} == \
-        dict.fromkeys(("step", "nodes", "contacts", "pushout_iterations"), "int64")
-    assert pd.api.types.is_float_dtype(table["t"]) and table["seconds_regular"].isna().tolist()[:2] == [True, False]
+    for name in ("step", "nodes", "contacts", "pushout_iterations"):
+        assert pd.api.types.is_integer_dtype(table[name]), name
+        assert table[name].tolist() == [int(rec.scalars()[name]) for rec in contact_run.records], name
+    assert table["contacts"].max() > 0 and table["pushout_iterations"].max() > 0
+    assert table["seconds_regular"].isna().tolist() == ["regular" not in rec.seconds for rec in contact_run.records]

@@ -1,12 +1,16 @@
-"""After every push-out the grown part is outside every obstacle up to the tolerance.
+"""The push-out moves the stem exactly when it must, and leaves no node inside.
 
-The push-out stops when the penetration depth E (Ego) is <= pushout_tol * ds^2.
-Checked here against each obstacle's own sdist at every node of every record
-(not the solver's broad-phase query), on the paper's scenes and on shapes with
-flat faces and corners.
+Any correct push-out (pig) is the least-energy rotation that puts the grown part
+outside: where the stem after the regular step is already outside (up to the
+tolerance) that rotation is zero, so omega_k = 0 and mu_k = 0; where it is inside,
+omega_k != 0 and mu_k has positive mass (mubo), and afterwards no node is deeper
+than pushout_tol * ds^2 (Ego), (ol3).  The depth is measured with each obstacle's
+own sdist at every node, not with the solver's broad-phase query: a node the broad
+phase misses counts.  On the paper's scenes and on shapes with flat faces and corners.
 """
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from stemsolver import Box, Capsule, Disc, HalfPlane, Model, Scene, SolverOptions, StraightStem, Union, simulate
@@ -37,7 +41,12 @@ def test_no_node_deeper_than_the_tolerance_after_any_push_out(name):
     run, obstacles = scenario(name)
     assert run.summary.status == "completed", run.summary.message
     tol = SolverOptions().pushout_tol * DS ** 2
-    depth = max(-min(o.sdist(rec.P[1:])[0].min() for o in obstacles) for rec in run.records[1:])
-    assert depth <= tol
+    for rec in run.records[1:]:
+        depth = -min(o.sdist(rec.P[1:])[0].min() for o in obstacles)
+        assert depth <= tol, f"step {rec.step}: a node {depth:.3g} deep"
+        if rec.E_before <= tol:
+            assert not np.any(rec.omega) and not np.any(rec.mu), f"step {rec.step}: rotated although outside"
+        else:
+            assert np.any(rec.omega) and rec.mu_mass > 0, f"step {rec.step}: inside, yet not pushed"
     assert max(rec.E_before for rec in run.records) > 10 * tol, \
         "the regular step and the growth did push the stem into the obstacles"

@@ -55,7 +55,12 @@ def test_bad_input_raises_a_one_line_config_error_naming_the_field(case):
     assert "\n" not in message and len(message) < 200
 
 
-def test_the_valid_base_scene_is_accepted():
-    """The cases above differ from this valid input in the one field they name."""
-    Simulation(Scene(UP, (DISC,)), VINE, OPTIONS)
-    Simulation(Scene(UP), Model(), SolverOptions(ds=0.01, dt=0.01, T=1.01))
+def test_the_valid_base_scene_is_accepted_as_given():
+    """The cases above differ from this valid input in the one field they name: it builds a
+    simulation of the scene as given, with the step count of its grid and every effect it calls for."""
+    sim = Simulation(Scene(UP, (DISC,)), VINE, OPTIONS)
+    assert sim.scene.obstacles == (DISC,) and sim.model == VINE
+    assert sim.n_steps == round((OPTIONS.T - UP.length) / OPTIONS.ds)
+    assert set(sim.effects) == {"gravity", "clinging", "contact"}
+    edge = Simulation(Scene(UP), Model(), SolverOptions(ds=0.01, dt=0.01, T=1.01))
+    assert edge.n_steps == 1 and set(edge.effects) == {"gravity"}

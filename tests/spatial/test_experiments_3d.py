@@ -79,8 +79,12 @@ def test_the_3d_experiments_run_through_the_app(name, compose_experiment, tmp_pa
 
     overrides = [f"+experiment={name}", "solver.ds=0.04", "recording.level=series"]
     row = run_experiment(compose_experiment(overrides, tmp_path), overrides, progress=False)
+    from pipeline.replay import metrics_table
+
     assert row["status"] == "completed"
-    assert (tmp_path / "recording.rrd").stat().st_size > 0
+    recorded = metrics_table(tmp_path / "recording.rrd")  # the recording holds every step of this run
+    assert recorded["step"].tolist() == list(range(row["steps"] + 1))
+    assert [recorded["tip_" + c].iloc[-1] for c in "xyz"] == [row["final_tip_" + c] for c in "xyz"]
     assert abs(row["final_tip_y"]) > row["solver.ds"]  # off the vertical plane (x, z) it started in
 
 
