@@ -15,7 +15,7 @@ $(BIN)/.installed: pyproject.toml requirements.lock
 	$(BIN)/pip install -q --no-deps -e .
 	touch $@
 
-.PHONY: install viewer-driver run test test-slow test-all reference pictures study
+.PHONY: install viewer-driver run test test-slow test-all reference pictures study mutants
 install: $(BIN)/.installed
 
 # The software Vulkan driver lets the Rerun viewer run headless (pictures and their test).
@@ -45,3 +45,13 @@ pictures: install viewer-driver
 
 study: install
 	$(BIN)/python -m pipeline.study accuracy
+
+# Mutation testing (on demand, not in CI): mutmut plants one change at a time in a copy under
+# mutants/ and runs the fast tests that reach it ([tool.mutmut] in pyproject.toml).
+# `make mutants MODULES=stemsolver/forces.py` restricts it to some modules; the score is in
+# `$(BIN)/mutmut results` and, committed, in benchmarks/RESULTS.md.
+MODULES ?= stemsolver/dual.py stemsolver/pushout.py stemsolver/forces.py stemsolver/schemes.py \
+           stemsolver/stem.py stemsolver/outcomes.py pipeline/compare.py pipeline/tables.py pipeline/summary.py
+mutants: install
+	CI=1 $(BIN)/mutmut run --max-children 2 $(foreach m,$(MODULES),"$(subst /,.,$(m:.py=)).*")
+	$(BIN)/mutmut results
