@@ -131,7 +131,7 @@ class Linearisation:
     """
 
     def __init__(self, energy: Energy, nodes: np.ndarray, k: np.ndarray, Omega: np.ndarray):
-        self.energy = energy
+        self.energy, self.nodes, self.k = energy, nodes, k
         ell = energy.lengths[:, None, None]
         if energy.dim == 2:
             f = ell * skew(k)

@@ -1,6 +1,7 @@
 """Helpers of the hard-case tests: compose ``conf/experiment/hard/*`` and check a run step by step."""
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,8 @@ from pipeline.config import register
 from stemsolver import simulate
 from stemsolver.contact import DistanceField
 from stemsolver.records import STATUSES
+
+from linearised import kkt_residual
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 
@@ -37,6 +40,19 @@ def turns(record) -> np.ndarray:
     lengths = np.linalg.norm(np.diff(record.P, axis=0), axis=1)
     return np.abs(np.cumsum(record.omega * lengths)) if record.omega.ndim == 1 else \
         np.linalg.norm(np.cumsum(record.omega * lengths[:, None], axis=0), axis=1)
+
+
+def assert_first_push_out_ends_on_the_boundary(run, scene, options) -> None:
+    """At the first step whose push-out had work to do (E before > tol), the stem ends on the
+    boundary: -tol <= min Phi <= 1e-3 ds over the grown part, Phi from each obstacle's own sdist.
+
+    Any correct push-out stops there: inside is infeasible, and a stem thrown clear of the
+    obstacle rotated by more than it had to (a damped round applied in full).
+    """
+    tol = options.pushout_tol * options.ds ** 2
+    first = next(rec for rec in run.records if rec.E_before > tol)
+    gap = min(float(o.sdist(first.P[1:])[0].min()) for o in scene.obstacles)
+    assert -tol <= gap <= 1e-3 * options.ds, f"step {first.step}: min Phi = {gap:.3g} after the push-out"
 
 
 def check_run(run, scene, options) -> None:
@@ -67,40 +83,56 @@ def check_run(run, scene, options) -> None:
 
 
 class DualSpy:
-    """Records every least-distance dual the push-out solves and checks its KKT conditions.
+    """Records every linearised push-out problem the solver solves and checks its KKT conditions
+    against the dense constraint rows of :mod:`linearised`, built from (disp)/(gomdef), not
+    against the solver's own Gram matrix.
 
-    For  min |u|^2 / 2  s.t.  B u >= h  with G = B B^T and u = B^T mu (410), the
-    multipliers must satisfy mu >= 0, G mu >= h (primal feasibility) and
-    mu_j (G mu - h)_j = 0 (complementary slackness: mu lives on the linearised
-    contact set (chik)), relative to the depth and to the largest mu.  Duals at the
-    edge of infeasibility, |u| / |h| > 1e6 (where ``least_distance`` gives up, its
-    1 - h.w <= 1e-12), are near (B): their residual grows with cond(G) and the
-    push-out rejects them as a breakdown; they are counted, not checked.
+    The multipliers mu of each solved program must satisfy mu >= 0, feasibility of the
+    linearised constraint Phi_j + A_j omega >= 0 on every candidate, and mu_j (Phi_j +
+    A_j omega) = 0 (complementary slackness: mu lives on the linearised contact set (chik)),
+    with omega = D^{-1} A^T mu (410), relative to the depth and to the largest mu.  Programs
+    at the edge of infeasibility, |u| / depth > 1e6 (|u|^2 twice the energy), are near (B):
+    their residual grows with the conditioning and the push-out rejects them as a breakdown;
+    they are counted, not checked.
+
+    In the SQP the program is min (E33) s.t. A omega >= b with the rows A at the iterate
+    (exact derivatives of (pig) in the plane, where rotations commute): the check is that of
+    Phi_j + A_j omega >= 0 with -b in place of Phi.
+
+    This is the one place that knows how the push-out hands a program to its solver
+    (``stemsolver.pushout.working_set``, and the stem P(t_k-) the push-out starts from): adapt
+    it here when the push-out changes.
     """
 
     def __init__(self, monkeypatch):
-        from stemsolver import dual
+        from stemsolver import pushout
 
-        self.solve = dual.least_distance
+        self.solve = pushout.working_set
         self.residuals: list[float] = []
         self.infeasible = self.near_breakdown = 0
-        monkeypatch.setattr(dual, "least_distance", self)
+        self.start = self.model = None
+        operator = pushout.PushOut.__call__
 
-    def __call__(self, gram, h):
-        mu = self.solve(gram, h)
+        def remember(push_out, stem):
+            self.start, self.model = copy.copy(stem), push_out.model
+            return operator(push_out, stem)
+
+        monkeypatch.setattr(pushout.PushOut, "__call__", remember)
+        monkeypatch.setattr(pushout, "working_set", self)
+
+    def __call__(self, lin, node, normal, b, warm):
+        work, gram, mu = self.solve(lin, node, normal, b, warm)
         if mu is None:
             self.infeasible += 1
-            return mu
-        assert np.all(mu >= 0)
-        depth = np.abs(h).max()
-        if depth > 0 and np.sqrt(mu @ gram @ mu) > 1e6 * depth:
+            return work, gram, mu
+        assert self.start.dim == 2, "the dense rows of linearised are those of the plane"
+        iterate = self.start.with_tangents(lin.k)  # W = c2 in the plane: the weights need no start tangents
+        residual, size = kkt_residual(iterate, self.model, lin.nodes, node, normal, -b, work, mu[work])
+        if size > 1e6:
             self.near_breakdown += 1
-        elif depth > 0 and mu.max() > 0:
-            slack = gram @ mu - h
-            infeasibility = max(-slack.min(), 0.0) / depth
-            complementarity = np.abs(mu * slack).max() / (mu.max() * depth)
-            self.residuals.append(float(max(infeasibility, complementarity)))
-        return mu
+        elif mu.max() > 0:
+            self.residuals.append(residual)
+        return work, gram, mu
 
     def worst(self) -> float:
         return max(self.residuals, default=0.0)
