@@ -112,6 +112,6 @@ def build(cfg: DictConfig) -> tuple[Scene, Model, SolverOptions]:
     scene.validate()
     model, options = build_model(cfg.model, scene.dim), build_options(cfg.solver)
     model.validate()
-    options.validate(scene.stem.arc_length())
+    options.validate(scene.stem.birth_time(model.alpha))
     check_resolution(scene, model, options)
     return scene, model, options

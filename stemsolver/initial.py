@@ -3,13 +3,22 @@
 A stem is a chain of segments of parameter length ``ds`` (the last one may be
 shorter) with one unit tangent each.  Tangents are taken at segment midpoints,
 so the polygon is a second-order approximation of the curve.
+
+The given shape is the physical stem.  With finite alpha the cells born during
+[s, s + ds] are only (1 - e^{-alpha (t - s)}) ds long (dL), (PP), so the stem of
+physical length L was grown during [0, t0] with L(t0) = t0 - (1 - e^{-alpha t0})/alpha
+(L), and each segment's tangent is taken at the middle of its physical length:
+the (PP) positions then follow the given curve.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Callable
 
+import math
+
 import numpy as np
+from scipy.optimize import brentq
 
 from .errors import ConfigError, require_finite, require_positive
 
@@ -24,8 +33,37 @@ def segment_params(length: float, ds: float) -> np.ndarray:
     return h
 
 
+def cell_lengths(h: np.ndarray, ds: float, t: float, alpha: float) -> np.ndarray:
+    """Physical lengths (PP) at time t of segments of parameter lengths h born from s_i = i ds:
+    ell_i = int_{s_i}^{s_i + h_i} (1 - e^{-alpha (t - sigma)}) d sigma, = h_i when alpha = inf."""
+    if math.isinf(alpha):
+        return h
+    end_age = t - (np.arange(len(h)) * ds + h)
+    return h - np.exp(-alpha * end_age) * -np.expm1(-alpha * h) / alpha
+
+
+def birth_time(length: float, alpha: float) -> float:
+    """The time t0 at which a stem grown from t = 0 has the physical length ``length``:
+    L(t0) = t0 - (1 - e^{-alpha t0}) / alpha (L); t0 = length when alpha = inf."""
+    if math.isinf(alpha):
+        return length
+    return brentq(lambda t: t + math.expm1(-alpha * t) / alpha - length, length, length + 1 / alpha,
+                  xtol=1e-15, rtol=4 * np.finfo(float).eps)
+
+
+class InitialStem:
+    """What every initial stem gives: its physical length, and the time it was grown in."""
+
+    def arc_length(self) -> float:
+        raise NotImplementedError
+
+    def birth_time(self, alpha: float) -> float:
+        """t0 of (L) for this stem's length: the grown part is [0, t0]."""
+        return birth_time(self.arc_length(), alpha)
+
+
 @dataclass(frozen=True)
-class StraightStem:
+class StraightStem(InitialStem):
     """A straight initial stem of the given length along ``direction``."""
 
     length: float
@@ -44,9 +82,9 @@ class StraightStem:
     def arc_length(self) -> float:
         return self.length
 
-    def discretize(self, ds: float) -> tuple[np.ndarray, np.ndarray]:
-        """Unit tangents (n, d) and parameter lengths (n,) of the segments."""
-        h = segment_params(self.length, ds)
+    def discretize(self, ds: float, alpha: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
+        """Unit tangents (n, d) and parameter lengths (n,) of the segments of [0, t0]."""
+        h = segment_params(self.birth_time(alpha), ds)
         k = np.asarray(self.direction, dtype=float)
         return np.tile(k / np.linalg.norm(k), (len(h), 1)), h
 
@@ -56,7 +94,7 @@ class StraightStem:
 
 
 @dataclass(frozen=True)
-class CurveStem:
+class CurveStem(InitialStem):
     """A parametric initial curve u -> x(u), u in [u0, u1], with x(u0) = 0,
     re-parameterised by arc length.  ``curve`` maps an array of u (M,) to
     points (M, d)."""
@@ -92,10 +130,14 @@ class CurveStem:
     def arc_length(self) -> float:
         return float(self._arc()[1][-1])
 
-    def discretize(self, ds: float) -> tuple[np.ndarray, np.ndarray]:
+    def discretize(self, ds: float, alpha: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
+        """Unit tangents (n, d) at the middle of each segment's physical length (PP), and the
+        parameter lengths (n,) of the segments of [0, t0]."""
         u, s = self._arc()
-        h = segment_params(s[-1], ds)
-        mid = np.cumsum(h) - h / 2
+        t0 = birth_time(s[-1], alpha)
+        h = segment_params(t0, ds)
+        ell = cell_lengths(h, ds, t0, alpha)
+        mid = np.cumsum(ell) - ell / 2
         um = np.interp(mid, s, u)
         du = 1e-6 * (self.u1 - self.u0)
         tangent = self.curve(um + du) - self.curve(um - du)

@@ -81,7 +81,7 @@ class Model:
 
 @dataclass(frozen=True)
 class Scene:
-    """Obstacles and the initial stem P(t0, .), grown during [0, t0], t0 = its length."""
+    """Obstacles and the initial stem P(t0, .), grown during [0, t0] (t0 of (L) for its length)."""
 
     stem: StraightStem | CurveStem
     obstacles: tuple[Obstacle, ...] = ()
@@ -103,11 +103,18 @@ class Scene:
                 raise ConfigError(where, f"is {obstacle.dim}D in a {self.dim}D scene", "give shapes of the stem's dimension")
             if obstacle.sdist(origin)[0][0] <= 0:
                 raise ConfigError(where, "its closure contains the root P(t,0) = 0", "move it away from the origin")
-            phi = obstacle.sdist(samples)[0]
+        self.check_outside(samples, prefix)
+
+    def check_outside(self, points: np.ndarray, prefix: str = "scene") -> None:
+        """Refuse points of the initial stem (the given curve, or the nodes built from it) inside
+        an obstacle deeper than BOUNDARY_TOL (ovP)."""
+        for i, obstacle in enumerate(self.obstacles):
+            phi = obstacle.sdist(points)[0]
             if phi.min() < -BOUNDARY_TOL:
                 j = int(np.argmin(phi))
                 raise ConfigError(
-                    where, f"the initial stem enters it (depth {-phi[j]:.3g} at {np.round(samples[j], 4).tolist()})",
+                    f"{prefix}.obstacles[{i}]",
+                    f"the initial stem enters it (depth {-phi[j]:.3g} at {np.round(points[j], 4).tolist()})",
                     "move the obstacle or change the initial stem")
 
 
@@ -235,7 +242,7 @@ def check_resolution(scene: Scene, model: Model, options: SolverOptions) -> None
     - one regular step (41) turns a tangent by at most dt (kappa + gamma) min(T, 1/beta)
       (|Psi| <= (kappa + gamma) e^{-beta (t - sigma)}, (PSD2)); that must be <= MAX_STEP_ROTATION.
     """
-    t0 = scene.stem.arc_length()
+    t0 = scene.stem.birth_time(model.alpha)
     limits = [(OBSTACLE_FRACTION * obstacle_size(o), f"{OBSTACLE_FRACTION:g} x the size of scene.obstacles[{i}]")
               for i, o in enumerate(scene.obstacles)]
     if model.clinging is not None and scene.obstacles:

@@ -1,12 +1,15 @@
-"""Time-stepping schemes for the regular operator (41) and the rotation (pig).
+"""Time-stepping schemes for the regular operator (41).
 
 A scheme advances the stem from t_{k-1} to t_k without the obstacles: it
 integrates k_t(s) = (int_0^{s ^ t} Psi d sigma) x k(s) (41), (E6) over one step
-and grows the tip (Pex); the push-out (pig) then follows in the solver.  It also
-says how a rotation field acts on the tangents, which the push-out reuses.
+and grows the tip (Pex); the push-out (pig) then follows in the solver, with the
+exact rotation whatever the scheme.
 
-- ``euler``: the paper's own scheme (Section 7): forward Euler, k <- k + dt I x k,
-  I by trapezoid sums.  |k| drifts by O(dt^2) per step; order 1 in dt.
+- ``euler``: the paper's own scheme (Section 7): forward Euler of (2d)/(E2) for
+  the tangent, k <- k + dt I x k, I by trapezoid sums, as the paper's Matlab code
+  does it; the push-out is the exact rotation (pig), as for every scheme.  |k|^2
+  grows by (dt |I|)^2 per step (Simulation 2, gamma = 7: max | |k| - 1 | = 0.36,
+  0.28, 0.12 at ds = 0.02, 0.01, 0.005, and the stem is as much too long); order 1.
 - ``rotation``: Lie splitting with exact rotations (exponential Euler),
   k <- R[dt I(t_{k-1}, s)] k, I by the midpoint rule at each segment's middle
   (second order in ds).  |k| = 1 and every segment length are kept exactly;
@@ -35,7 +38,7 @@ from .geometry import rotate, spin
 
 
 class Scheme:
-    """A regular step (41) with growth (Pex), and a rotation map (pig).
+    """A regular step (41) with growth (Pex).
 
     Attributes
     ----------

@@ -38,7 +38,7 @@ class Simulation:
     def __init__(self, scene: Scene, model: Model, options: SolverOptions):
         scene.validate()
         model.validate()
-        self.t0 = scene.stem.arc_length()
+        self.t0 = scene.stem.birth_time(model.alpha)
         options.validate(self.t0)
         if "clinging" in options.always_compute and model.clinging is None:
             raise ConfigError("solver.always_compute", "asks for clinging but the model has none",
@@ -50,8 +50,9 @@ class Simulation:
         self.field = DistanceField(scene.obstacles, broad_phase="contact" not in options.always_compute)
         self.growth = GrowthField(model, self.effects, self.field, scene.dim)
         self.push_out = PushOut(self.field, model, options, always="contact" in options.always_compute)
-        k, h = scene.stem.discretize(options.ds)
+        k, h = scene.stem.discretize(options.ds, model.alpha)
         self.stem = Stem(k, h, options.ds, model.alpha)
+        scene.check_outside(self.stem.nodes())
         self.n_steps = int(np.ceil((options.T - self.t0) / self.dt - 1e-9))
         self.seconds = {"regular": 0.0, "pushout": 0.0}
         self.qp_solves = 0

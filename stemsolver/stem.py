@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .initial import segment_params
+from .initial import cell_lengths, segment_params
 
 
 class Stem:
@@ -54,10 +54,7 @@ class Stem:
     @property
     def lengths(self) -> np.ndarray:
         """Physical segment lengths ell_i from (PP)."""
-        if math.isinf(self.alpha):
-            return self.h
-        a, end_age = self.alpha, self.t - (self.start + self.h)
-        return self.h - np.exp(-a * end_age) * -np.expm1(-a * self.h) / a
+        return cell_lengths(self.h, self.ds, self.t, self.alpha)
 
     def nodes(self) -> np.ndarray:
         """P at the segment ends: (n + 1, d), P_0 = 0, P_n the tip P(t, t)."""

@@ -42,7 +42,7 @@ def test_experiment_composes_and_builds(name, compose_experiment, tmp_path):
         assert (model.clinging.gamma, model.clinging.delta0) == (cfg.model.gamma, cfg.model.delta0)
     assert (options.ds, options.T, options.scheme) == (cfg.solver.ds, cfg.solver.T, cfg.solver.scheme)
     dt = cfg.solver.ds if cfg.solver.dt is None else cfg.solver.dt
-    start = scene.stem.arc_length()  # the steps of dt reach T, and one fewer would not
+    start = scene.stem.birth_time(model.alpha)  # t0 of (L); the steps of dt reach T, one fewer would not
     assert start + (sim.n_steps - 1) * dt < cfg.solver.T <= start + sim.n_steps * dt + 1e-9
     assert ("contact" in sim.effects) == bool(scene.obstacles)
 

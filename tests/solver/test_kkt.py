@@ -3,7 +3,9 @@
 - KKT of the nonlinear problem on every contact step of Simulations 1 and 2: every
   node is outside up to the tolerance (feasibility), every node carrying mass of
   mu_k is on the boundary to 0.02 ds^2 (complementarity, (suppm), (423)), mu >= 0,
-  and the support of mu lies in the recorded contact set chi.  Phi is evaluated here
+  and the support of mu lies in the recorded contact set chi.  Between nodes the
+  polygon cuts a disc of radius r by at most the sagitta ds^2 / (8 r) of a chord
+  whose ends are on the boundary.  Phi is evaluated here
   with each obstacle's own signed distance, not the solver's query.
 - On stems captured just before a push-out, P(t_k-): the same omega and energy as
   scipy's SLSQP applied to the exact-rotation problem, min (E3)/(E33) subject to
@@ -29,6 +31,13 @@ from pushout_oracle import slsqp_exact
 SUPPORT = 0.02  # mass of mu_k only within SUPPORT * ds^2 of the boundary
 
 
+def chord_depth(P: np.ndarray, disc) -> float:
+    """The deepest point of the polygon's segments inside a disc (closest point of each segment)."""
+    c, a, d = np.asarray(disc.center), P[:-1], np.diff(P, axis=0)
+    t = np.clip(np.sum((c - a) * d, axis=1) / np.sum(d * d, axis=1), 0.0, 1.0)
+    return float(disc.radius - np.linalg.norm(a + t[:, None] * d - c, axis=1).min())
+
+
 def node_distance(P: np.ndarray, obstacles) -> np.ndarray:
     """Phi at the nodes 1..n, the nearest obstacle's own signed distance."""
     return np.min([o.sdist(P[1:])[0] for o in obstacles], axis=0)
@@ -50,6 +59,8 @@ def test_kkt_of_the_nonlinear_problem_on_every_contact_step(name, ds, scheme):
     for rec in run.records[1:]:
         phi = node_distance(rec.P, obstacles)
         assert phi.min() >= -tol, f"step {rec.step}: a node {-phi.min():.3g} inside"
+        for disc in obstacles:  # between nodes on the boundary a chord of length ds cuts the sagitta
+            assert chord_depth(rec.P, disc) <= ds ** 2 / (8 * disc.radius) * (1 + 1e-6) + tol
         assert np.all(rec.mu >= 0)
         carrying = rec.chi[rec.mu > 0]
         if carrying.size == 0:
