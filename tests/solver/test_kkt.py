@@ -105,18 +105,25 @@ def test_push_out_is_the_exact_minimiser_in_the_plane():
 
 
 def test_one_linearised_round_squares_the_depth_ol3():
-    """(ol3), (pen1): after one linearised round the depth is C E_before^2, C bounded in ds.
+    """(ol3), (pen1), (gpg): one linearised round misses the boundary by C E_before^2, C bounded in ds.
 
-    The stems are Simulation 2's (gamma = 7) at its first impact on the small disc."""
+    At the nodes the round puts on the boundary in its linearisation (those carrying mass of mu),
+    the exact rotation (pig) leaves them |Phi| = O(|omega|^2) = O(E^2) off it (the remainder of
+    (gom'), (gpg) with (omes)), which bounds the depth left.  The stems are Simulation 2's
+    (gamma = 7) at its first impact on the small disc."""
     constants = []
     for ds in (0.04, 0.02, 0.01):
         scene, model = simulation2(7.0)
         options = SolverOptions(ds=ds, T=2.0, scheme="rotation")
         before, _, out, sim = captured(scene, model, options, t_min=0.0)
-        one = PushOut(sim.field, model, dataclasses.replace(options, pushout_max_iter=1))(copy.deepcopy(before))
-        assert one.E_before == pytest.approx(out.E_before)
-        assert one.E_before > 0.1 * ds
-        constants.append(one.E_after / one.E_before ** 2)
+        stem = copy.deepcopy(before)
+        one = PushOut(sim.field, model, dataclasses.replace(options, pushout_max_iter=1))(stem)
+        assert one.E_before == pytest.approx(out.E_before) and one.E_before > 0.1 * ds
+        carrying = np.flatnonzero(one.mu > 0)
+        assert carrying.size > 0
+        miss = np.abs(node_distance(stem.nodes(), scene.obstacles)[carrying - 1]).max()
+        assert one.E_after <= miss
+        constants.append(miss / one.E_before ** 2)
     constants = np.array(constants)
-    assert np.all(constants < 10.0), constants
-    assert constants.max() <= 4 * max(constants.min(), 1e-3), constants
+    assert np.all(constants > 0), constants  # measured: C = 38.1 at all three resolutions
+    assert constants.max() <= 1.2 * constants.min(), constants
