@@ -13,6 +13,7 @@ $(BIN)/.installed: pyproject.toml requirements.lock
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -r requirements.lock
 	$(BIN)/pip install -q --no-deps -e .
+	$(BIN)/python -m stemsolver.warm
 	touch $@
 
 .PHONY: install viewer-driver run test test-slow test-all reference pictures study

@@ -2,18 +2,68 @@
 
 The solver asks for Phi only where it can matter: within a margin of an
 obstacle (delta0 for clinging, the reach of a step for the push-out).  Points
-are grouped in blocks of consecutive nodes; an obstacle whose lower bound over
-a block's bounding box exceeds the margin is not evaluated for that block.
+are grouped in blocks of BLOCK consecutive nodes; an obstacle whose lower bound
+over a block's bounding box exceeds the margin is not evaluated for that block.
 ``evaluations`` counts the exact distance evaluations per obstacle, so tests
-can show that far obstacles cost nothing.
+can show that far obstacles cost nothing.  Both queries are one kernel each over
+the obstacles' :class:`~stemsolver.obstacles.ShapeArrays`.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .obstacles import Obstacle
+from .jit import kernel
+from .obstacles import Obstacle, ShapeArrays, evaluate, nearest, primitive_bound
 
 BLOCK = 32
+
+
+@kernel
+def near_blocks(x, margin, offsets, kinds, params, broad):
+    """near[b, o]: obstacle o cannot be ruled out for block b (every pair when ``broad`` is off)."""
+    m, d = x.shape
+    nb, n_obs = -(-m // BLOCK), len(offsets) - 1
+    near = np.ones((nb, n_obs), dtype=np.bool_)
+    if not broad:
+        return near
+    lo, hi = np.empty(d), np.empty(d)
+    for b in range(nb):
+        for q in range(d):
+            lo[q] = hi[q] = x[b * BLOCK, q]
+        for j in range(b * BLOCK + 1, min((b + 1) * BLOCK, m)):
+            for q in range(d):
+                lo[q] = min(lo[q], x[j, q])
+                hi[q] = max(hi[q], x[j, q])
+        for o in range(n_obs):
+            bound = np.inf
+            for p in range(offsets[o], offsets[o + 1]):
+                bound = min(bound, primitive_bound(kinds[p], params, p, lo, hi))
+            near[b, o] = bound < margin
+    return near
+
+
+@kernel
+def nearest_kernel(x, margin, offsets, kinds, params, broad, evaluations):
+    """Phi and n of the nearest obstacle among those evaluated at each point (inf, 0 elsewhere)."""
+    wanted = near_blocks(x, margin, offsets, kinds, params, broad)
+    phi, normal = evaluate(x, wanted, BLOCK, offsets, kinds, params, evaluations)
+    best, n, _ = nearest(phi, normal)
+    return best, n
+
+
+@kernel
+def pairs_kernel(x, margin, offsets, kinds, params, broad, evaluations):
+    """Every pair (point j, obstacle o) with Phi_o(x_j) < margin, ordered by j, then o."""
+    wanted = near_blocks(x, margin, offsets, kinds, params, broad)
+    phi, normal = evaluate(x, wanted, BLOCK, offsets, kinds, params, evaluations)
+    at, which = np.nonzero(phi < margin)  # row-major: by point, then by obstacle
+    size = len(at)
+    picked_phi = np.empty(size)
+    picked_normal = np.empty((size, x.shape[1]))
+    for c in range(size):
+        picked_phi[c] = phi[at[c], which[c]]
+        picked_normal[c] = normal[at[c], which[c]]
+    return at, which, picked_phi, picked_normal
 
 
 class DistanceField:
@@ -21,29 +71,14 @@ class DistanceField:
 
     def __init__(self, obstacles: tuple[Obstacle, ...], broad_phase: bool = True):
         self.obstacles = tuple(obstacles)
+        self.shapes = ShapeArrays.of(self.obstacles)
         self.broad_phase = broad_phase
         self.evaluations = np.zeros(len(self.obstacles), dtype=np.int64)
 
-    def _evaluate(self, x: np.ndarray, margin: float):
-        """(i, idx, Phi_i, n_i) per obstacle i at the points idx the broad phase cannot rule out."""
-        m, dim = x.shape
-        if m == 0:
-            return
-        if self.broad_phase:
-            nb = -(-m // BLOCK)
-            padded = np.concatenate((x, np.repeat(x[-1:], nb * BLOCK - m, axis=0))).reshape(nb, BLOCK, dim)
-            lo, hi = padded.min(axis=1), padded.max(axis=1)
-        for i, obstacle in enumerate(self.obstacles):
-            if self.broad_phase:
-                near = np.flatnonzero(obstacle.lower_bound(lo, hi) < margin)
-                if near.size == 0:
-                    continue
-                idx = (near[:, None] * BLOCK + np.arange(BLOCK)).ravel()
-                idx = idx[idx < m]
-            else:
-                idx = np.arange(m)
-            self.evaluations[i] += idx.size
-            yield (i, idx, *obstacle.sdist(x[idx]))
+    def _args(self, x: np.ndarray, margin: float):
+        s = self.shapes
+        return (np.ascontiguousarray(x, dtype=float), float(margin), s.offsets, s.kinds, s.params,
+                self.broad_phase, self.evaluations)
 
     def query(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
         """Phi of the nearest obstacle and its gradient n at each point of x.
@@ -51,13 +86,9 @@ class DistanceField:
         Where every obstacle is provably farther than ``margin`` the point gets
         Phi = +inf and n = 0.
         """
-        phi = np.full(len(x), np.inf)
-        normal = np.zeros_like(x)
-        for _, idx, p, n in self._evaluate(x, margin):
-            closer = p < phi[idx]
-            sel = idx[closer]
-            phi[sel], normal[sel] = p[closer], n[closer]
-        return phi, normal
+        if len(x) == 0 or not self.obstacles:
+            return np.full(len(x), np.inf), np.zeros_like(x)
+        return nearest_kernel(*self._args(x, margin))
 
     def near(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every pair (point, obstacle) with Phi_i(x_j) < margin: point index j, obstacle i, Phi_i, n_i.
@@ -66,21 +97,10 @@ class DistanceField:
         shapes) gives two pairs, one constraint for each boundary; the pairs are
         sorted by point index.
         """
-        found = [(idx[p < margin], np.full(np.count_nonzero(p < margin), i), p[p < margin], n[p < margin])
-                 for i, idx, p, n in self._evaluate(x, margin)]
-        if not found:
-            return np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0), np.zeros((0, x.shape[1]))
-        at, which, phi, normal = (np.concatenate(parts) for parts in zip(*found))
-        order = np.argsort(at, kind="stable")
-        return at[order], which[order], phi[order], normal[order]
+        if len(x) == 0 or not self.obstacles:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, x.shape[1]))
+        return pairs_kernel(*self._args(x, margin))
 
     def sdist(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Phi, n and the obstacle index at every point (no broad phase, not counted)."""
-        phi = np.full(len(x), np.inf)
-        normal = np.zeros_like(x)
-        which = np.full(len(x), -1)
-        for i, obstacle in enumerate(self.obstacles):
-            p, n = obstacle.sdist(x)
-            closer = p < phi
-            phi[closer], normal[closer], which[closer] = p[closer], n[closer], i
-        return phi, normal, which
+        return self.shapes.sdist(x)

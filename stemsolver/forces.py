@@ -8,18 +8,54 @@ physical lengths ell of :class:`stemsolver.stem.Stem`, so Psi h = Psi_0 ell with
 Psi_0 the bracket times the stiffness factor.  Gravity is evaluated only when
 kappa != 0, clinging only for vines and only at points within delta0 of an
 obstacle (grad psi vanishes elsewhere); ``psi_evaluations`` counts the points
-where grad psi was computed, ``seconds`` the wall time of each effect.
+where grad psi was computed.  ``seconds`` holds the wall time of clinging's
+distance queries (``clinging``) and of the kernel that sums the bracket
+(``gravity`` when gravity is on, else ``clinging``).
 """
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 
 from .contact import DistanceField
-from .geometry import cross, up
+from .jit import kernel
 from .model import Model
 from .stem import Stem
+
+
+@kernel
+def psi_weighted(k, lengths, age, beta, kappa, phi, normal, gamma, delta0):
+    """Psi_l ell_l per segment, (n, r), and the number of points where grad psi was evaluated.
+
+    Gravity kappa (k x e3); clinging grad psi x k with grad psi = eta'(d) n,
+    eta'(d) = gamma e^{-d} below delta0 (Section 7), at the points where
+    ``phi`` < delta0 (``phi`` is empty for a stem without clinging).
+    """
+    n, d = k.shape
+    r = 1 if d == 2 else 3
+    out = np.zeros((n, r))
+    evaluated = 0
+    for i in range(n):
+        if d == 2:
+            out[i, 0] = kappa * k[i, 0]  # k x e2 in the plane
+        else:
+            out[i, 0], out[i, 1] = kappa * k[i, 1], kappa * -k[i, 0]
+        if phi.size and phi[i] < delta0:
+            evaluated += 1
+            g = gamma * math.exp(-max(phi[i], 0.0))
+            if d == 2:
+                out[i, 0] += g * normal[i, 0] * k[i, 1] - g * normal[i, 1] * k[i, 0]
+            else:
+                g0, g1, g2 = g * normal[i, 0], g * normal[i, 1], g * normal[i, 2]
+                out[i, 0] += g1 * k[i, 2] - g2 * k[i, 1]
+                out[i, 1] += g2 * k[i, 0] - g0 * k[i, 2]
+                out[i, 2] += g0 * k[i, 1] - g1 * k[i, 0]
+        weight = math.exp(-beta * age[i]) * lengths[i]
+        for q in range(r):
+            out[i, q] *= weight
+    return out, evaluated
 
 
 class GrowthField:
@@ -30,9 +66,9 @@ class GrowthField:
         self.gravity = "gravity" in effects
         self.clinging = model.clinging if "clinging" in effects else None
         self.field = field
-        self.e3 = up(dim)
         self.psi_evaluations = 0
         self.seconds = {"gravity": 0.0, "clinging": 0.0}
+        self._none = np.zeros(0), np.zeros((0, dim))
 
     @property
     def active(self) -> bool:
@@ -40,21 +76,17 @@ class GrowthField:
 
     def weighted(self, stem: Stem, nodes: np.ndarray) -> np.ndarray:
         """Psi_l ell_l-weighted per segment, shape (n,) in 2D and (n, 3) in 3D."""
-        k = stem.k
-        shape = k.shape[:1] if stem.dim == 2 else k.shape
-        bracket = np.zeros(shape)
-        if self.gravity:
-            clock = time.perf_counter()
-            bracket += self.model.kappa * cross(k, self.e3)
-            self.seconds["gravity"] += time.perf_counter() - clock
+        phi, normal = self._none
+        gamma = delta0 = 0.0
+        clock = time.perf_counter()
         if self.clinging is not None:
-            clock = time.perf_counter()
-            mid = stem.midpoints(nodes)
-            d, n = self.field.query(mid, self.clinging.delta0)
-            near = np.flatnonzero(d < self.clinging.delta0)
-            self.psi_evaluations += near.size
-            grad = self.clinging.eta_prime(np.maximum(d[near], 0.0))[:, None] * n[near]
-            bracket[near] += cross(grad, k[near])
+            gamma, delta0 = self.clinging.gamma, self.clinging.delta0
+            phi, normal = self.field.query(stem.midpoints(nodes), delta0)
             self.seconds["clinging"] += time.perf_counter() - clock
-        weight = np.exp(-self.model.beta * stem.age) * stem.lengths
-        return bracket * (weight if stem.dim == 2 else weight[:, None])
+            clock = time.perf_counter()
+        kappa = self.model.kappa if self.gravity else 0.0
+        out, evaluated = psi_weighted(stem.k, stem.lengths, stem.age, float(self.model.beta), float(kappa),
+                                      phi, normal, float(gamma), float(delta0))
+        self.psi_evaluations += evaluated
+        self.seconds["gravity" if self.gravity else "clinging"] += time.perf_counter() - clock
+        return out[:, 0] if stem.dim == 2 else out

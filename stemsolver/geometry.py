@@ -7,8 +7,16 @@ reads the same in 2D and 3D; only the functions below know the dimension.  The
 plane is the vertical plane (x, z) of space: the point (x, y) is (x, 0, y) and the
 rotation w is the vector (0, -w, 0), so a planar scene run in 3D gives the 2D
 curve to rounding (tests/spatial/test_planar.py).
+
+The rotations (R) and the arc-length sums (cumulative integrals at segment
+middles, the nodes P from the tangents) are compiled kernels; the planar and the
+spatial rotation are two kernels, so a planar run never compiles Rodrigues.
 """
+import math
+
 import numpy as np
+
+from .jit import kernel
 
 
 def up(dim: int) -> np.ndarray:
@@ -32,21 +40,75 @@ def spin(w: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.cross(w, v)
 
 
-def rotate(v: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """R[w] v, the exact rotation (R) of the vectors v by the rotation vectors w.
+@kernel
+def rotate_plane(v, w):
+    """R[w] v in the plane: each row of v (n, 2) turned by the angle w_i."""
+    out = np.empty_like(v)
+    for i in range(v.shape[0]):
+        c, s = math.cos(w[i]), math.sin(w[i])
+        out[i, 0] = c * v[i, 0] - s * v[i, 1]
+        out[i, 1] = s * v[i, 0] + c * v[i, 1]
+    return out
 
-    In 2D a rotation by the angle w; in 3D Rodrigues' formula for exp of the
-    skew matrix of w.  Lengths are preserved to rounding.
+
+@kernel
+def rotate_space(v, w):
+    """R[w] v in space by Rodrigues' formula (R): rows of v (n, 3), rotation vectors w (n, 3)."""
+    out = np.empty_like(v)
+    for i in range(v.shape[0]):
+        theta = math.sqrt(w[i, 0] ** 2 + w[i, 1] ** 2 + w[i, 2] ** 2)
+        safe = theta if theta > 0 else 1.0
+        a0, a1, a2 = w[i, 0] / safe, w[i, 1] / safe, w[i, 2] / safe
+        c, s = math.cos(theta), math.sin(theta)
+        v0, v1, v2 = v[i, 0], v[i, 1], v[i, 2]
+        along, fold = a0 * v0 + a1 * v1 + a2 * v2, 1 - c
+        out[i, 0] = v0 * c + (a1 * v2 - a2 * v1) * s + a0 * along * fold
+        out[i, 1] = v1 * c + (a2 * v0 - a0 * v2) * s + a1 * along * fold
+        out[i, 2] = v2 * c + (a0 * v1 - a1 * v0) * s + a2 * along * fold
+    return out
+
+
+def rotate(v: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """R[w] v, the exact rotation (R) of the vectors v (n, d) by the rotation vectors w.
+
+    In 2D a rotation by the angle w (n,) or (n, 1); in 3D Rodrigues' formula for exp of the
+    skew matrix of w (n, 3).  Lengths are preserved to rounding.
     """
+    v = np.ascontiguousarray(v, dtype=float)
     if v.shape[-1] == 2:
-        c, s = np.cos(w), np.sin(w)
-        return np.stack((c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1]), axis=-1)
-    theta = np.linalg.norm(w, axis=-1)
-    safe = np.where(theta > 0, theta, 1.0)
-    axis = w / safe[..., None]
-    c, s = np.cos(theta)[..., None], np.sin(theta)[..., None]
-    along = np.sum(axis * v, axis=-1)[..., None]
-    return v * c + np.cross(axis, v) * s + axis * along * (1 - c)
+        return rotate_plane(v, np.ascontiguousarray(w, dtype=float).reshape(len(v)))
+    return rotate_space(v, np.ascontiguousarray(w, dtype=float))
+
+
+@kernel
+def midpoint_sums(x, ell):
+    """int_0^s of a piecewise-constant density x (n, r) over segments of length ell (n,):
+    the integral at each segment's middle (n, r) and over all of them (r,)."""
+    n, r = x.shape
+    inner = np.empty((n, r))
+    total = np.zeros(r)
+    for i in range(n):
+        for q in range(r):
+            step = x[i, q] * ell[i]
+            total[q] += step
+            inner[i, q] = total[q] - step / 2
+    return inner, total
+
+
+@kernel
+def node_sums(k, ell):
+    """P at the segment ends (n + 1, d): P_0 = 0, P_{i+1} = P_i + ell_i k_i."""
+    n, d = k.shape
+    P = np.zeros((n + 1, d))
+    for i in range(n):
+        for q in range(d):
+            P[i + 1, q] = P[i, q] + ell[i] * k[i, q]
+    return P
+
+
+def columns(w: np.ndarray) -> np.ndarray:
+    """Rotation vectors as (n, r): r = 1 in the plane (w is (n,)), r = 3 in space."""
+    return np.ascontiguousarray(w, dtype=float).reshape(len(w), -1)
 
 
 def rotation_norm(w: np.ndarray) -> np.ndarray:

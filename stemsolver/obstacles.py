@@ -7,17 +7,26 @@ box (a square: corners, a discontinuous normal) and a union of shapes.
 
 ``sdist(x)`` returns ``(Phi, n)`` for an array of points ``x`` of shape (M, d):
 Phi > 0 outside, Phi < 0 inside, and ``n = grad Phi``, the outer normal of the
-nearest boundary point.  ``lower_bound(lo, hi)`` bounds Phi from below over a
-box of points, which is what the broad phase of :mod:`stemsolver.contact` needs
-to skip far obstacles without evaluating a distance.
+nearest boundary point.  The distances are compiled kernels over arrays of shape
+parameters (:class:`ShapeArrays`: a union is the list of its primitives):
+``evaluate`` is Phi and n of every obstacle at the points asked for, ``primitive_bound``
+bounds Phi from below over a box of points, which is what the broad phase of
+:mod:`stemsolver.contact` needs to skip far obstacles without evaluating a
+distance.  The dataclasses hold the parameters and their validation.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import ConfigError, require_finite, require_positive
+from .jit import kernel
+
+
+DISC, HALF_PLANE, CAPSULE, BOX = range(4)  # primitive kinds of the distance kernels
+WIDTH = 7  # parameters of a primitive: two points of up to 3 coordinates and a radius
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -25,10 +34,149 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.where(norm > 0, norm, 1.0)
 
 
-def _box_gap(lo: np.ndarray, hi: np.ndarray, blo: np.ndarray, bhi: np.ndarray) -> np.ndarray:
-    """Euclidean distance between boxes [lo, hi] (rows) and the box [blo, bhi]."""
-    gap = np.maximum(np.maximum(blo - hi, lo - bhi), 0.0)
-    return np.linalg.norm(gap, axis=-1)
+def _params(first, second=(), radius: float = 0.0) -> np.ndarray:
+    """A primitive's row of parameters: first point at [0:d], second at [3:3+d], radius at [6]."""
+    row = np.zeros(WIDTH)
+    row[:len(first)] = first
+    row[3:3 + len(second)] = second
+    row[6] = radius
+    return row
+
+
+@kernel
+def primitive_bound(kind, params, p, lo, hi):
+    """A lower bound of Phi of primitive p over the box [lo, hi] (the broad phase)."""
+    d = lo.shape[0]
+    if kind == HALF_PLANE:
+        bound = 0.0
+        for q in range(d):
+            corner = lo[q] if params[p, 3 + q] >= 0 else hi[q]  # the corner deepest along -n
+            bound += (corner - params[p, q]) * params[p, 3 + q]
+        return bound
+    gap2 = 0.0
+    for q in range(d):
+        a, b = params[p, q], params[p, 3 + q]
+        if kind == CAPSULE:
+            blo, bhi = min(a, b) - params[p, 6], max(a, b) + params[p, 6]
+        elif kind == BOX:
+            blo, bhi = a - b, a + b
+        else:
+            blo = bhi = a
+        gap2 += max(max(blo - hi[q], lo[q] - bhi), 0.0) ** 2
+    return math.sqrt(gap2) - (params[p, 6] if kind == DISC else 0.0)
+
+
+@kernel
+def evaluate(x, wanted, block, offsets, kinds, params, evaluations):
+    """Phi_o and n_o (sdist) of every obstacle o at every point x_j with wanted[j // block, o]
+    (inf and 0 elsewhere), counted in evaluations[o].  Obstacle o is the union of its
+    primitives, Phi = min (exact outside), ties to the first; the shapes' formulas are written
+    out here, in one loop, so the compiled code has no call per point."""
+    m, d = x.shape
+    n_obs = len(offsets) - 1
+    phi = np.full((m, n_obs), np.inf)
+    normal = np.zeros((m, n_obs, d))
+    v = np.zeros(d)
+    for o in range(n_obs):
+        for j in range(m):
+            if not wanted[j // block, o]:
+                continue
+            evaluations[o] += 1
+            for p in range(offsets[o], offsets[o + 1]):
+                kind = kinds[p]
+                if kind == HALF_PLANE:
+                    value = 0.0
+                    for q in range(d):
+                        value += (x[j, q] - params[p, q]) * params[p, 3 + q]
+                        v[q] = params[p, 3 + q]
+                elif kind == BOX:
+                    out2, inside, face, is_out = 0.0, -np.inf, 0, False
+                    for q in range(d):
+                        rel = x[j, q] - params[p, q]
+                        gap = abs(rel) - params[p, 3 + q]
+                        if gap > inside:
+                            inside, face = gap, q
+                        v[q] = max(gap, 0.0) * (1.0 if rel >= 0 else -1.0)
+                        out2 += max(gap, 0.0) ** 2
+                        is_out = is_out or gap > 0
+                    outside = math.sqrt(out2)
+                    if is_out:  # the gradient of the distance to the nearest boundary point
+                        for q in range(d):
+                            v[q] /= outside
+                    else:  # the face of least depth
+                        v[:] = 0.0
+                        v[face] = 1.0 if x[j, face] - params[p, face] >= 0 else -1.0
+                    value = outside + min(inside, 0.0)
+                else:  # a disc is a capsule with a = b
+                    tau = 0.0
+                    if kind == CAPSULE:
+                        num, den = 0.0, 0.0
+                        for q in range(d):
+                            ab = params[p, 3 + q] - params[p, q]
+                            num += (x[j, q] - params[p, q]) * ab
+                            den += ab * ab
+                        tau = min(max(num / den, 0.0), 1.0)
+                    r2 = 0.0
+                    for q in range(d):
+                        v[q] = x[j, q] - (params[p, q] + tau * (params[p, 3 + q] - params[p, q]))
+                        r2 += v[q] ** 2
+                    r = math.sqrt(r2)
+                    norm = r if r > 0 else 1.0
+                    for q in range(d):
+                        v[q] /= norm
+                    value = r - params[p, 6]
+                if value < phi[j, o]:
+                    phi[j, o] = value
+                    for q in range(d):
+                        normal[j, o, q] = v[q]
+    return phi, normal
+
+
+@kernel
+def nearest(phi, normal):
+    """Phi, n and the index of the nearest obstacle per point (-1 where none was evaluated)."""
+    m, n_obs, d = normal.shape
+    best = np.full(m, np.inf)
+    n = np.zeros((m, d))
+    which = np.full(m, -1)
+    for j in range(m):
+        for o in range(n_obs):
+            if phi[j, o] < best[j]:
+                best[j], which[j] = phi[j, o], o
+                for q in range(d):
+                    n[j, q] = normal[j, o, q]
+    return best, n, which
+
+
+@kernel
+def signed_distance(x, offsets, kinds, params):
+    """Phi, n and the index of the nearest obstacle at each row of x (no broad phase)."""
+    every = np.ones((len(x), len(offsets) - 1), dtype=np.bool_)
+    counts = np.zeros(len(offsets) - 1, dtype=np.int64)
+    phi, normal = evaluate(x, every, 1, offsets, kinds, params, counts)
+    return nearest(phi, normal)
+
+
+@dataclass(frozen=True)
+class ShapeArrays:
+    """Obstacles as arrays for the kernels: obstacle o is the union of the primitives
+    offsets[o]..offsets[o+1]-1, each a kind and a row of parameters."""
+
+    offsets: np.ndarray
+    kinds: np.ndarray
+    params: np.ndarray
+
+    @classmethod
+    def of(cls, obstacles) -> "ShapeArrays":
+        rows = [obstacle.primitives() for obstacle in obstacles]
+        offsets = np.concatenate(([0], np.cumsum([len(r) for r in rows]))).astype(np.int64)
+        flat = [p for r in rows for p in r]
+        kinds = np.array([k for k, _ in flat], dtype=np.int64)
+        params = np.array([prm for _, prm in flat], dtype=float).reshape(len(flat), WIDTH)
+        return cls(offsets, kinds, params)
+
+    def sdist(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return signed_distance(np.ascontiguousarray(x, dtype=float), self.offsets, self.kinds, self.params)
 
 
 class Obstacle:
@@ -40,17 +188,18 @@ class Obstacle:
     def dim(self) -> int:
         raise NotImplementedError
 
-    def sdist(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def primitives(self) -> list[tuple[int, np.ndarray]]:
+        """The shape as (kind, parameters) rows of the distance kernels (several for a union)."""
         raise NotImplementedError
+
+    def sdist(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Phi, n) at the points x (M, d)."""
+        phi, normal, _ = ShapeArrays.of((self,)).sdist(x)
+        return phi, normal
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounding box (may be infinite)."""
         raise NotImplementedError
-
-    def lower_bound(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """A lower bound of Phi over each box [lo_b, hi_b] (rows of lo, hi)."""
-        blo, bhi = self.bounds()
-        return _box_gap(lo, hi, blo, bhi)
 
     def validate(self, prefix: str) -> None:
         raise NotImplementedError
@@ -68,18 +217,12 @@ class Disc(Obstacle):
     def dim(self) -> int:
         return len(self.center)
 
-    def sdist(self, x):
-        d = x - np.asarray(self.center, dtype=float)
-        r = np.linalg.norm(d, axis=-1)
-        return r - self.radius, _unit(d)
+    def primitives(self):
+        return [(DISC, _params(self.center, (), self.radius))]
 
     def bounds(self):
         c = np.asarray(self.center, dtype=float)
         return c - self.radius, c + self.radius
-
-    def lower_bound(self, lo, hi):
-        c = np.asarray(self.center, dtype=float)
-        return _box_gap(lo, hi, c, c) - self.radius
 
     def validate(self, prefix):
         require_finite(f"{prefix}.center", self.center)
@@ -102,21 +245,12 @@ class HalfPlane(Obstacle):
     def dim(self) -> int:
         return len(self.point)
 
-    def _n(self):
-        return _unit(np.asarray(self.normal, dtype=float))
-
-    def sdist(self, x):
-        n = self._n()
-        return (x - np.asarray(self.point, dtype=float)) @ n, np.broadcast_to(n, x.shape)
+    def primitives(self):
+        return [(HALF_PLANE, _params(self.point, _unit(np.asarray(self.normal, dtype=float))))]
 
     def bounds(self):
         inf = np.full(self.dim, np.inf)
         return -inf, inf
-
-    def lower_bound(self, lo, hi):
-        n = self._n()
-        corner = np.where(n >= 0, lo, hi)  # the corner deepest along -n
-        return (corner - np.asarray(self.point, dtype=float)) @ n
 
     def validate(self, prefix):
         require_finite(f"{prefix}.point", self.point)
@@ -141,12 +275,8 @@ class Capsule(Obstacle):
     def dim(self) -> int:
         return len(self.a)
 
-    def sdist(self, x):
-        a, b = np.asarray(self.a, dtype=float), np.asarray(self.b, dtype=float)
-        ab = b - a
-        tau = np.clip(((x - a) @ ab) / (ab @ ab), 0.0, 1.0)
-        d = x - (a + tau[:, None] * ab)
-        return np.linalg.norm(d, axis=-1) - self.radius, _unit(d)
+    def primitives(self):
+        return [(CAPSULE, _params(self.a, self.b, self.radius))]
 
     def bounds(self):
         a, b = np.asarray(self.a, dtype=float), np.asarray(self.b, dtype=float)
@@ -172,20 +302,8 @@ class Box(Obstacle):
     def dim(self) -> int:
         return len(self.center)
 
-    def sdist(self, x):
-        c, h = np.asarray(self.center, dtype=float), np.asarray(self.half_size, dtype=float)
-        q = np.abs(x - c) - h
-        outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
-        inside = np.minimum(q.max(axis=-1), 0.0)
-        sgn = np.where(x - c >= 0, 1.0, -1.0)
-        # outside: gradient of the distance to the nearest boundary point
-        n_out = _unit(np.maximum(q, 0.0) * sgn)
-        # inside: the face of least depth
-        face = np.argmax(q, axis=-1)
-        n_in = np.zeros_like(x)
-        n_in[np.arange(len(x)), face] = sgn[np.arange(len(x)), face]
-        is_out = (q > 0).any(axis=-1)
-        return outside + inside, np.where(is_out[:, None], n_out, n_in)
+    def primitives(self):
+        return [(BOX, _params(self.center, self.half_size))]
 
     def bounds(self):
         c, h = np.asarray(self.center, dtype=float), np.asarray(self.half_size, dtype=float)
@@ -210,19 +328,12 @@ class Union(Obstacle):
     def dim(self) -> int:
         return self.parts[0].dim
 
-    def sdist(self, x):
-        phis, normals = zip(*(p.sdist(x) for p in self.parts))
-        phi = np.stack(phis)
-        nearest = np.argmin(phi, axis=0)
-        cols = np.arange(len(x))
-        return phi[nearest, cols], np.stack(normals)[nearest, cols]
+    def primitives(self):
+        return [p for part in self.parts for p in part.primitives()]
 
     def bounds(self):
         los, his = zip(*(p.bounds() for p in self.parts))
         return np.min(los, axis=0), np.max(his, axis=0)
-
-    def lower_bound(self, lo, hi):
-        return np.min([p.lower_bound(lo, hi) for p in self.parts], axis=0)
 
     def validate(self, prefix):
         if not self.parts:

@@ -99,6 +99,12 @@ class Constraints:
         return penetration(self.phi)
 
 
+def members(keys: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """keys in table, for a sorted table (constraint keys are sorted by node, then obstacle)."""
+    at = np.minimum(np.searchsorted(table, keys), max(len(table) - 1, 0))
+    return table[at] == keys if len(table) else np.zeros(len(keys), dtype=bool)
+
+
 def penetration(phi: np.ndarray) -> float:
     """The penetration depth E (Ego): max depth of the nodes inside an obstacle."""
     return float(max(0.0, -phi.min())) if phi.size else 0.0
@@ -139,7 +145,7 @@ class PushOut:
         for iterations in range(1, self.max_iter + 1):
             lin = Linearisation(energy, nodes, stem.k, Omega)
             b = lin.displacement(omega, cons.node, cons.normal) - cons.phi
-            warm = np.flatnonzero(np.isin(cons.key, self.warm))
+            warm = np.flatnonzero(members(cons.key, self.warm))
             work, gram, mu = working_set(lin, cons.node, cons.normal, b, warm)
             if mu is None:
                 return self._breakdown(stem, cons, work, gram, omega, energy, iterations, E_before,
@@ -174,7 +180,7 @@ class PushOut:
         """Residuals of the nonlinear KKT conditions at the new iterate: infeasibility (the depth E),
         complementarity (the largest |Phi_c| where mu_c > 0) and the last step (node displacement)."""
         active = solved.key[mu > 0]
-        where = np.isin(cons.key, active)
+        where = members(cons.key, active)
         gap = np.abs(cons.phi[where]).max(initial=0.0)
         if np.count_nonzero(where) < active.size:  # an active pair left the margin: far from complementary
             gap = np.inf

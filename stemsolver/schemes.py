@@ -31,7 +31,7 @@ import copy
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from .geometry import rotate, spin
+from .geometry import columns, midpoint_sums, rotate, spin
 
 
 class Scheme:
@@ -77,8 +77,7 @@ class LieRotation(Scheme):
     name = "rotation"
 
     def cumulative(self, weighted, stem):
-        c = np.cumsum(weighted, axis=0)
-        return c - weighted / 2, c[-1]
+        return midpoint_sums(columns(weighted), np.ones(len(weighted)))
 
     def apply(self, k, w):
         return rotate(k, w)

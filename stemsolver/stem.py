@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from .geometry import node_sums
 from .initial import segment_params
 
 
@@ -61,8 +62,7 @@ class Stem:
 
     def nodes(self) -> np.ndarray:
         """P at the segment ends: (n + 1, d), P_0 = 0, P_n the tip P(t, t)."""
-        steps = self.lengths[:, None] * self.k
-        return np.concatenate((np.zeros((1, self.dim)), np.cumsum(steps, axis=0)))
+        return node_sums(self.k, self.lengths)
 
     def midpoints(self, nodes: np.ndarray) -> np.ndarray:
         """P at the segment midpoints, given the nodes."""

@@ -1,0 +1,45 @@
+"""The compiled-kernel decorator of the solver, and the one notice that kernels are compiling.
+
+Every hot loop of the solver is a numba kernel: nopython, cached on disk
+(``cache=True``, in ``__pycache__`` next to the module or under
+``NUMBA_CACHE_DIR``), without the GIL so a recording thread can run beside the
+solve.  A kernel compiles on its first call with a new signature, so a scene
+compiles only the kernels it calls (a planar scene never compiles the 3D
+rotations).  A cache entry that is missing, stale or unwritable costs a
+recompilation, never a failure: numba checks each entry against the source
+file's time stamp and size and skips a directory it cannot write.
+
+The first compilation in a process prints one line to stderr, so a user who
+waits knows why; loading from the cache prints nothing.
+"""
+from __future__ import annotations
+
+import sys
+
+import numba
+from numba.core import event
+
+KERNEL = dict(nopython=True, cache=True, nogil=True)
+
+
+def kernel(func):
+    """Compile ``func`` as a cached nopython kernel (lazily, on first call)."""
+    return numba.jit(**KERNEL)(func)
+
+
+class _CompileNotice(event.Listener):
+    """Says once per process that kernels are being compiled (not when they load from the cache)."""
+
+    said = False
+
+    def on_start(self, ev):
+        if not self.said:
+            type(self).said = True
+            print("stemsolver: compiling the numba kernels (once; later runs load them from the cache)",
+                  file=sys.stderr, flush=True)
+
+    def on_end(self, ev):
+        pass
+
+
+event.register("numba:compile", _CompileNotice())
