@@ -1,0 +1,134 @@
+"""The speed targets of the compiled core, measured on this code and on a baseline checkout in one run.
+
+    python benchmarks/targets.py [--baseline DIR] [--repeats R] [--no-fine-baseline]
+
+Each code tree (this one, and DIR: a checkout of an earlier commit) is measured
+in its own process with the same interpreter, one after the other, pinned to
+one core with single-threaded BLAS, after a warm-up run that compiles (or loads)
+every kernel the scene needs.  Only the public solver API and the push-out and
+scheme objects that every version has are used, so both trees run this file.
+
+- ``rotation``, ``midpoint``: Simulation 2 (gamma 7, T 12, ds 0.005), seconds of
+  the solve (``Simulation.steps()``), median of R runs;
+- ``fine``: Simulation 2 (gamma 7, T 9, ds 0.001, ``rotation``), one run;
+- ``N=2000``, ``N=4000``: one step (regular step and push-out) from the
+  Simulation 2 state at t = 5 resampled onto N segments, median of 21, and the
+  ratio of the two;
+- ``planar``, ``3D``: Simulation 2 (T 9, ds 0.01, ``rotation``) in the plane and
+  lifted to the vertical plane (x, z) of space, and the ratio of the two.
+
+Prints one table, a column per tree, and the ratio baseline / this code.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cost_per_step import resampled  # this file's folder is on sys.path when it runs
+
+HERE = Path(__file__).resolve().parents[1]
+ROWS = ("rotation", "midpoint", "fine", "N=2000", "N=4000", "N=4000 / N=2000", "planar", "3D", "3D / planar")
+
+
+def scene_2(dim: int = 2):
+    from stemsolver import Clinging, Disc, Model, Scene, StraightStem
+    lift = (lambda p: (p[0], 0.0, p[1])) if dim == 3 else (lambda p: p)
+    scene = Scene(StraightStem(0.1, lift((0.0, 1.0))), (Disc(lift((0.1, 1.5)), 0.5), Disc(lift((0.6, 4.0)), 1.0)))
+    return scene, Model(beta=2, kappa=1, clinging=Clinging(7, 0.05))
+
+
+def solve(ds: float, T: float, scheme: str, dim: int = 2) -> float:
+    """Seconds of one whole solve of Simulation 2."""
+    from stemsolver import Simulation, SolverOptions
+    sim = Simulation(*scene_2(dim), SolverOptions(ds=ds, T=T, scheme=scheme))
+    clock = time.perf_counter()
+    for _ in sim.steps():
+        pass
+    assert sim.summary.status == "completed", sim.summary.message
+    return time.perf_counter() - clock
+
+
+def step_at(curve: np.ndarray, n: int, repeats: int = 21) -> float:
+    """Median seconds of one step (regular step with growth, then the push-out) at N = n."""
+    from stemsolver import Simulation, SolverOptions
+    from stemsolver.stem import Stem
+    scene, model = scene_2()
+    k, h = resampled(curve, n)
+    t = float(h.sum())
+    sim = Simulation(scene, model, SolverOptions(ds=h[0], T=t + 2 * h[0], scheme="rotation"))
+    state = Stem(k, h, h[0], model.alpha)
+    times = []
+    for _ in range(repeats):
+        stem = copy.copy(state)
+        clock = time.perf_counter()
+        sim.scheme.advance(stem, sim.growth, stem.t + h[0])
+        sim.push_out(stem)
+        times.append(time.perf_counter() - clock)
+    return float(np.median(times))
+
+
+def measure(repeats: int, fine: bool) -> dict[str, float]:
+    """Every row for the stemsolver on sys.path."""
+    from stemsolver import simulate, SolverOptions
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    for scheme in ("rotation", "midpoint"):  # warm-up: compile or load the kernels
+        solve(0.05, 3.0, scheme)
+    solve(0.05, 3.0, "rotation", dim=3)
+    out = {scheme: float(np.median([solve(0.005, 12.0, scheme) for _ in range(repeats)]))
+           for scheme in ("rotation", "midpoint")}
+    out["fine"] = solve(0.001, 9.0, "rotation") if fine else float("nan")
+    curve = simulate(*scene_2(), SolverOptions(ds=0.005, T=5.0, scheme="rotation")).records[-1].P
+    for n in (2000, 4000):
+        step_at(curve, n, 3)
+        out[f"N={n}"] = step_at(curve, n)
+    out["N=4000 / N=2000"] = out["N=4000"] / out["N=2000"]
+    out["planar"] = float(np.median([solve(0.01, 9.0, "rotation") for _ in range(repeats)]))
+    out["3D"] = float(np.median([solve(0.01, 9.0, "rotation", dim=3) for _ in range(repeats)]))
+    out["3D / planar"] = out["3D"] / out["planar"]
+    return out
+
+
+def run_tree(tree: Path, repeats: int, fine: bool) -> dict[str, float]:
+    env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    args = [sys.executable, __file__, "--measure", "--repeats", str(repeats)] + ([] if fine else ["--no-fine"])
+    done = subprocess.run(args, env=env, cwd=tree, capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--baseline", type=Path, help="a checkout of the code to compare with")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--no-fine", action="store_true", help="skip the ds = 0.001 run")
+    parser.add_argument("--no-fine-baseline", action="store_true", help="skip the ds = 0.001 run of the baseline")
+    parser.add_argument("--measure", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.measure:
+        print(json.dumps(measure(args.repeats, not args.no_fine)))
+        return
+    load = os.getloadavg()[0]
+    trees = {"this code": HERE} | ({"baseline": args.baseline.resolve()} if args.baseline else {})
+    results = {name: run_tree(tree, args.repeats, not args.no_fine and not (name == "baseline" and args.no_fine_baseline))
+               for name, tree in trees.items()}
+    print(f"one core, median of {args.repeats} (one-step rows: of 21); 1-min load average {load:.1f} before, "
+          f"{os.getloadavg()[0]:.1f} after\n")
+    names = list(results)
+    unit = {row: "" if "/" in row else " [s]" for row in ROWS}
+    print("| | " + " | ".join(names) + (" | baseline / this code |" if len(names) == 2 else " |"))
+    print("|---" * (len(names) + 1 + (len(names) == 2)) + "|")
+    for row in ROWS:
+        cells = [f"{results[name][row]:.4g}" for name in names]
+        ratio = [f"{results['baseline'][row] / results['this code'][row]:.3g}"] if len(names) == 2 and "/" not in row else [""] * (len(names) == 2)
+        print(f"| {row}{unit[row]} | " + " | ".join(cells + ratio) + " |")
+
+
+if __name__ == "__main__":
+    main()

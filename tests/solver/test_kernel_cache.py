@@ -1,0 +1,56 @@
+"""The compiled kernels: a scene compiles only what it needs, and a bad cache never breaks a run.
+
+Each case runs the planar Simulation 2 scene (discs only) in a fresh interpreter
+so the compilation state is that of a user's run.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+PLANAR_DISCS = """
+from stemsolver import *
+from stemsolver import dual, geometry
+run = simulate(Scene(StraightStem(0.1, (0.0, 1.0)), (Disc((0.1, 1.5), 0.5), Disc((0.6, 4.0), 1.0))),
+               Model(beta=2, kappa=1, clinging=Clinging(7, 0.05)), SolverOptions(ds=0.05, T=2.5, scheme="rotation"))
+assert run.summary.status == "completed" and run.summary.counters["qp_solves"] > 0
+print("space", len(geometry.rotate_space.signatures) + len(dual.rows_space.signatures))
+print("plane", len(geometry.rotate_plane.signatures) + len(dual.rows_plane.signatures))
+"""
+
+
+def run_planar(**env) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", PLANAR_DISCS], env={**os.environ, **env}, text=True,
+                          capture_output=True, timeout=600)
+
+
+def test_a_planar_disc_scene_does_not_compile_the_spatial_kernels():
+    done = run_planar()
+    assert done.returncode == 0, done.stderr
+    assert "space 0" in done.stdout and "plane 2" in done.stdout
+
+
+@pytest.mark.slow
+def test_an_empty_cache_compiles_once_and_says_so_once(tmp_path):
+    done = run_planar(NUMBA_CACHE_DIR=str(tmp_path / "new"))
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.count("compiling the numba kernels") == 1
+    again = run_planar(NUMBA_CACHE_DIR=str(tmp_path / "new"))
+    assert again.returncode == 0 and "compiling" not in again.stderr, again.stderr
+
+
+@pytest.mark.slow
+def test_an_unwritable_or_corrupt_cache_only_recompiles(tmp_path):
+    blocked = tmp_path / "a_file"
+    blocked.write_text("not a directory")
+    done = run_planar(NUMBA_CACHE_DIR=str(blocked))
+    assert done.returncode == 0, done.stderr
+    cache = tmp_path / "cache"
+    assert run_planar(NUMBA_CACHE_DIR=str(cache)).returncode == 0
+    for entry in cache.rglob("*.nb*"):  # a foreign or damaged cache: every entry overwritten with junk
+        entry.write_bytes(b"\x00junk")
+    damaged = run_planar(NUMBA_CACHE_DIR=str(cache))
+    assert damaged.returncode == 0, damaged.stderr
