@@ -34,7 +34,7 @@ import copy
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from .geometry import rotate, spin
+from .geometry import columns, midpoint_sums, rotate, spin
 
 
 class Scheme:
@@ -80,8 +80,7 @@ class LieRotation(Scheme):
     name = "rotation"
 
     def cumulative(self, weighted, stem):
-        c = np.cumsum(weighted, axis=0)
-        return c - weighted / 2, c[-1]
+        return midpoint_sums(columns(weighted), np.ones(len(weighted)))
 
     def apply(self, k, w):
         return rotate(k, w)

@@ -50,7 +50,7 @@ def test_a_stop_signal_leaves_partial_tables_a_closed_recording_and_a_summary_na
     poll(lambda: (run / "metrics.partial.csv").exists() or proc.poll() is not None)  # FLUSH_ROWS steps made
     proc.send_signal(signum)
     code, _, err = wait(proc)
-    assert code == 128 + signum
+    assert code == 128 + signum, err
     summary = strict_json(run / "summary.json")
     assert summary["status"] == "interrupted" and summary["signal"] == signum.name
     assert summary["message"].startswith(f"interrupted by {signum.name} after step ")
