@@ -5,9 +5,13 @@ Every hot loop of the solver is a numba kernel: nopython, cached on disk
 ``NUMBA_CACHE_DIR``), without the GIL so a recording thread can run beside the
 solve.  A kernel compiles on its first call with a new signature, so a scene
 compiles only the kernels it calls (a planar scene never compiles the 3D
-rotations).  A cache entry that is missing, stale or unwritable costs a
-recompilation, never a failure: numba checks each entry against the source
-file's time stamp and size and skips a directory it cannot write.
+rotations).  A cache entry that is missing, stale, foreign, damaged or
+unwritable costs a recompilation, never a failure: numba checks each entry
+against the source file's time stamp and size and skips a directory it cannot
+write, and :class:`TolerantCache` turns an entry that cannot be read back into a
+miss (its index is replaced by an empty one, so the recompiled kernel is saved
+anew).  numba writes every entry to a temporary file and renames it into place,
+so parallel processes compiling at once do not corrupt the cache.
 
 The first compilation in a process prints one line to stderr, so a user who
 waits knows why; loading from the cache prints nothing.
@@ -18,13 +22,30 @@ import sys
 
 import numba
 from numba.core import event
+from numba.core.caching import FunctionCache
 
 KERNEL = dict(nopython=True, cache=True, nogil=True)
 
 
+class TolerantCache(FunctionCache):
+    """numba's on-disk cache of a kernel, where an entry that cannot be read back is a miss."""
+
+    def load_overload(self, sig, target_context):
+        try:
+            return super().load_overload(sig, target_context)
+        except Exception:  # a damaged or foreign index or data file (pickle, EOF, ...)
+            try:
+                self._cache_file._save_index({})  # numba 0.68: the index of IndexDataCacheFile
+            except OSError:
+                pass  # an unwritable cache: the kernel is compiled and used without saving
+            return None
+
+
 def kernel(func):
     """Compile ``func`` as a cached nopython kernel (lazily, on first call)."""
-    return numba.jit(**KERNEL)(func)
+    dispatcher = numba.jit(**KERNEL)(func)
+    dispatcher._cache = TolerantCache(func)  # in place of the FunctionCache of cache=True
+    return dispatcher
 
 
 class _CompileNotice(event.Listener):

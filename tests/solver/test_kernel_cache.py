@@ -54,3 +54,5 @@ def test_an_unwritable_or_corrupt_cache_only_recompiles(tmp_path):
         entry.write_bytes(b"\x00junk")
     damaged = run_planar(NUMBA_CACHE_DIR=str(cache))
     assert damaged.returncode == 0, damaged.stderr
+    healed = run_planar(NUMBA_CACHE_DIR=str(cache))  # the recompiled kernels were saved over the junk
+    assert healed.returncode == 0 and "compiling" not in healed.stderr, healed.stderr
