@@ -54,11 +54,10 @@ study: install
 	$(BIN)/python -m pipeline.study accuracy
 
 # Mutation testing (on demand, not in CI): mutmut plants one change at a time in a copy under
-# mutants/ and runs the fast tests that reach it ([tool.mutmut] in pyproject.toml).
-# `make mutants MODULES=stemsolver/forces.py` restricts it to some modules; the score is in
-# `$(BIN)/mutmut results` and, committed, in benchmarks/RESULTS.md.
-MODULES ?= stemsolver/dual.py stemsolver/pushout.py stemsolver/forces.py stemsolver/schemes.py \
-           stemsolver/stem.py stemsolver/outcomes.py pipeline/compare.py pipeline/tables.py pipeline/summary.py
+# mutants/<module>/ and runs the tests that exercise that module (benchmarks/mutation.py, MODULES
+# there; [tool.mutmut] in pyproject.toml for the rest), one module after the other, one worker.
+# `make mutants MODULES=stemsolver/forces.py` restricts it to some modules; the score table is
+# `$(BIN)/python benchmarks/mutation.py results` and, committed, in benchmarks/RESULTS.md.
+MODULES ?=
 mutants: install
-	CI=1 $(BIN)/mutmut run --max-children 2 $(foreach m,$(MODULES),"$(subst /,.,$(m:.py=)).*")
-	$(BIN)/mutmut results
+	$(BIN)/python benchmarks/mutation.py run $(MODULES)
