@@ -1,0 +1,80 @@
+"""The growth field's bookkeeping (``stemsolver.forces.GrowthField``): clinging only when it is an
+effect of the run, ``psi_evaluations`` the number of midpoints within delta0 of an obstacle summed
+over the calls, and each effect's ``seconds`` the sum of the time spent in it (a clock that ticks
+one second a reading makes the sums exact)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stemsolver import Clinging, Disc, Model
+from stemsolver import forces
+from stemsolver.contact import DistanceField
+from stemsolver.forces import GrowthField
+from stemsolver.stem import Stem
+
+VINE = Model(beta=2.0, kappa=1.0, clinging=Clinging(7.0, 0.05))
+DISC = Disc((0.3, 0.5), 0.27)
+
+
+def stem() -> Stem:
+    s = np.linspace(0.0, 1.0, 51)
+    k = np.column_stack((np.full(50, 0.0), np.ones(50)))
+    return Stem(k, np.diff(s), 0.02)
+
+
+def near_midpoints(s: Stem) -> int:
+    mid = s.midpoints(s.nodes())
+    return int((DISC.sdist(mid)[0] < VINE.clinging.delta0).sum())
+
+
+class Spy(DistanceField):
+    def __init__(self, obstacles):
+        super().__init__(obstacles)
+        self.queries = 0
+
+    def query(self, x, margin):
+        self.queries += 1
+        return super().query(x, margin)
+
+
+def test_clinging_is_computed_only_when_it_is_an_effect_of_the_run():
+    s = stem()
+    field = Spy((DISC,))
+    gravity_only = GrowthField(VINE, frozenset({"gravity"}), field, 2)
+    assert gravity_only.clinging is None
+    expected = VINE.kappa * -s.k[:, 0] * np.exp(-VINE.beta * s.age) * s.lengths  # kappa (k x e2) e^{-beta age} ell
+    np.testing.assert_allclose(gravity_only.weighted(s, s.nodes()), expected, atol=1e-15)
+    assert field.queries == 0 and gravity_only.psi_evaluations == 0
+
+
+def test_psi_evaluations_count_the_midpoints_near_an_obstacle_over_every_call():
+    s = stem()
+    field = GrowthField(VINE, frozenset({"gravity", "clinging"}), DistanceField((DISC,)), 2)
+    near = near_midpoints(s)
+    assert 0 < near < s.n
+    for calls in (1, 2, 3):
+        field.weighted(s, s.nodes())
+        assert field.psi_evaluations == calls * near
+
+
+class Clock:
+    """time.perf_counter that advances by one second at each reading."""
+
+    def __init__(self):
+        self.now = 1000.0
+
+    def perf_counter(self):
+        self.now += 1.0
+        return self.now
+
+
+@pytest.mark.parametrize("effects", [{"gravity"}, {"gravity", "clinging"}, {"clinging"}])
+def test_the_seconds_of_each_effect_add_up_over_the_calls(effects, monkeypatch):
+    monkeypatch.setattr(forces, "time", Clock())
+    field = GrowthField(VINE, frozenset(effects), DistanceField((DISC,)), 2)
+    assert field.seconds == {"gravity": 0.0, "clinging": 0.0}
+    s = stem()
+    for calls in (1, 2, 3):
+        field.weighted(s, s.nodes())
+        assert field.seconds == {effect: (calls if effect in effects else 0.0) for effect in ("gravity", "clinging")}
