@@ -31,9 +31,9 @@ def polyline(turns: list[float], lengths: list[float], start=(0.0, 0.0), heading
 
 @pytest.mark.parametrize("offset, side", [(-0.01, "left"), (0.01, "right")])
 def test_pass_side_interpolates_between_the_nodes_around_the_centre_height(offset, side):
-    """The stem crosses the centre's height 1.5 half-way between nodes at heights 1 and 2 that lie
-    on either side of c_x, at x = c_x + offset; before and after it bends away."""
-    P = np.array([[1.0, 0.0], [offset - 0.3, 1.0], [offset + 0.3, 2.0], [-2.0, 3.0]]) + [C[0], 0.0]
+    """The stem crosses the centre's height 1.5 three eighths of the way from a node at height 1.2
+    to one at 2.0, on either side of c_x, at x = c_x + offset; before and after it bends away."""
+    P = np.array([[1.0, 0.0], [offset - 0.3, 1.2], [offset + 0.5, 2.0], [-2.0, 3.0]]) + [C[0], 0.0]
     assert pass_side(P, C) == side
     lifted = np.column_stack((P[:, 0], np.full(len(P), 5.0), P[:, 1]))  # 3D: the height is z, not y
     assert pass_side(lifted, np.array([C[0], -3.0, C[1]])) == side
@@ -71,6 +71,8 @@ def test_pass_turn_counts_the_turns_from_the_centre_height_to_the_top_only():
         assert pass_turn(P, C, top) == pytest.approx(incoming_turn(P, j0, j1), abs=1e-12)
         assert pass_turn(P, C, top) == pytest.approx(sum(turns[j0:j1]), abs=1e-12)
     assert outcome_measures(P, (DISC,))["pass_turn_0"] == pytest.approx(pass_turn(P, C, 2.0), abs=1e-15)
+    lifted = np.column_stack((P[:, 0], np.full(len(P), 5.0), P[:, 1]))  # the plane (x, z) of space
+    assert pass_turn(lifted, np.array([C[0], -3.0, C[1]]), 2.0) == pytest.approx(pass_turn(P, C, 2.0), abs=1e-12)
     assert pass_turn(P, C, 10.0) == pytest.approx(incoming_turn(P, j0, len(P) - 1), abs=1e-12), \
         "never the top: up to the tip"
 
@@ -128,7 +130,7 @@ def test_every_signed_measure_is_taken_about_the_given_axis_in_space():
     wound = np.column_stack((0.7 * np.cos(theta), 0.7 * np.sin(theta) + 1.5))
     P = np.concatenate((np.column_stack((np.full(20, -0.7), np.linspace(0.0, 1.5, 20, endpoint=False))), wound))
     lifted = np.column_stack((P[:, 0], np.zeros(len(P)), P[:, 1]))
-    initial = lifted[:10]
+    initial = np.array([[0.0, 0.0, 0.0], [0.3, 0.0, 1.0]])  # its root tangent differs from the final one
     ball = (Disc((0.0, 0.0, 1.5), 0.6),)
     default = outcome_measures(lifted, ball, initial=initial)
     flipped = outcome_measures(lifted, ball, initial=initial, axis=(0.0, 2.0, 0.0))
