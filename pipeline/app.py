@@ -163,7 +163,8 @@ class Growth:
     def advance(self, progress: bool | None, label: str) -> RunSummary:
         """Run to the final time, logging each step; ``progress`` None: a bar on a terminal only."""
         bar = tqdm(total=self.sim.n_steps + 1, desc=label, unit="step", disable=None if progress is None else not progress)
-        with logging_redirect_tqdm(), bar:
+        # a stop signal is taken between steps: raised inside a compiled kernel it would be a SystemError
+        with logging_redirect_tqdm(), bar, held_signals() as held:
             for record in self.sim.steps():
                 self.metrics.append(record.scalars())
                 self.initial = self.initial or record
@@ -173,6 +174,8 @@ class Growth:
                 if self.recording is not None:
                     self._record(self.recording.log_step, record)
                 bar.update()
+                if held:
+                    raise Interrupted(held[0])
         return self.sim.summary
 
     def flush(self) -> None:

@@ -82,8 +82,10 @@ class GrowthField:
         if self.clinging is not None:
             gamma, delta0 = self.clinging.gamma, self.clinging.delta0
             phi, normal = self.field.query(stem.midpoints(nodes), delta0)
-            self.seconds["clinging"] += time.perf_counter() - clock
-            clock = time.perf_counter()
+            if self.gravity:  # the query is clinging's; the kernel below computes both, counted as gravity
+                now = time.perf_counter()
+                self.seconds["clinging"] += now - clock
+                clock = now
         kappa = self.model.kappa if self.gravity else 0.0
         out, evaluated = psi_weighted(stem.k, stem.lengths, stem.age, float(self.model.beta), float(kappa),
                                       phi, normal, float(gamma), float(delta0))

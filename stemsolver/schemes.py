@@ -80,7 +80,8 @@ class LieRotation(Scheme):
     name = "rotation"
 
     def cumulative(self, weighted, stem):
-        return midpoint_sums(columns(weighted), np.ones(len(weighted)))
+        inner, total = midpoint_sums(columns(weighted), np.ones(len(weighted)))
+        return (inner[:, 0], total[0]) if weighted.ndim == 1 else (inner, total)
 
     def apply(self, k, w):
         return rotate(k, w)
