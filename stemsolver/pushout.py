@@ -127,15 +127,16 @@ class PushOut:
         self.always = always
         self.warm = np.zeros(0, dtype=np.int64)
 
-    def constraints(self, nodes: np.ndarray) -> Constraints:
-        at, obstacle, phi, normal = self.field.near(nodes[1:], self.margin)
+    def constraints(self, nodes: np.ndarray, margin: float) -> Constraints:
+        """The pairs (node, obstacle) with Phi < ``margin`` at the nodes 1..n."""
+        at, obstacle, phi, normal = self.field.near(nodes[1:], margin)
         return Constraints(at + 1, obstacle, phi, normal)
 
     def __call__(self, stem: Stem) -> PushOutStep:
         start_k, start_ext = stem.k, stem.k_ext
         energy = Energy(stem, self.model)
-        nodes = stem.nodes()
-        cons = self.constraints(nodes)
+        nodes = start_nodes = stem.nodes()
+        cons = self.constraints(nodes, self.margin)
         E_before = cons.depth()
         omega = np.zeros_like(start_k[:, 0]) if stem.dim == 2 else np.zeros_like(start_k)
         mu = np.zeros(len(cons.phi))
@@ -165,7 +166,8 @@ class PushOut:
             moved_nodes = stem.nodes()
             moved = float(np.abs(moved_nodes - nodes).max())
             nodes, solved = moved_nodes, cons
-            cons = self.constraints(nodes)
+            # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
+            cons = self.constraints(nodes, self.margin + float(np.abs(nodes - start_nodes).max()))
             self.warm = solved.key[mu > 0]  # the next round starts from this round's active set
             residuals = self._kkt(cons, solved, mu, moved)
             if max(residuals.values()) <= self.tol:

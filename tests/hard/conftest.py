@@ -125,6 +125,8 @@ class DualSpy:
         if mu is None:
             self.infeasible += 1
             return work, gram, mu
+        if work.size == 0:  # nothing violated at omega = 0 and no warm start: omega = 0, no program
+            return work, gram, mu
         assert self.start.dim == 2, "the dense rows of linearised are those of the plane"
         iterate = self.start.with_tangents(lin.k)  # W = c2 in the plane: the weights need no start tangents
         residual, size = kkt_residual(iterate, self.model, lin.nodes, node, normal, -b, work, mu[work])

@@ -3,7 +3,8 @@
 A scene is 1-4 discs that neither contain the root nor touch the initial straight
 stem, with random beta, kappa, clinging (gamma, delta0) and ds.  The first disc lies
 across the stem's straight continuation, off its axis by at least a fifth of its
-radius, and the run is long enough to reach it, so that most runs touch it and none
+radius (every other disc is off the axis by as much: a disc centred on it meets a
+stem without curvature head-on, (B), Remark 5), and the run is long enough to reach it, so that most runs touch it and none
 is near the breakdown configuration (B) by construction: every run must end
 ``completed``, with every step finite, |k| = 1, the grown part outside the obstacles
 up to the push-out tolerance (Ego), (ol3), mu >= 0, and every linearised program
@@ -42,11 +43,12 @@ def scenes(draw):
     center = (length + reach + np.sqrt(radius ** 2 - offset ** 2)) * ahead + offset * side
     discs = [Disc(tuple(float(c) for c in center), radius)]
     for _ in range(draw(st.integers(0, 3))):  # around the stem's straight continuation, where it will grow
-        center = (length + draw(st.floats(0.0, 2.0))) * ahead + draw(st.floats(-1.0, 1.0)) * side
+        lateral = draw(st.floats(-1.0, 1.0))
+        center = (length + draw(st.floats(0.0, 2.0))) * ahead + lateral * side
         clearance = float(np.linalg.norm(samples - center, axis=1).min())
         center = tuple(float(c) for c in center)
         radius = draw(st.floats(0.05, 0.8))
-        if radius < clearance - 0.01:
+        if radius < clearance - 0.01 and abs(lateral) >= 0.2 * radius:  # off the axis too: not (B)
             discs.append(Disc(center, radius))
     gamma = draw(st.one_of(st.none(), st.floats(0.0, 10.0)))
     clinging = None if gamma is None else Clinging(gamma, draw(st.floats(0.01, 0.2)))
@@ -117,6 +119,12 @@ CORNERS = {
                          Disc((-1.295153326127135, 1.8348662395143545), 0.7748913340831516)),
                         Model(beta=2.192079287962449, kappa=-1.0, clinging=Clinging(0.5, 0.036316732423926315)),
                         0.03, 2.3623550823599984),
+    # Found with the SQP push-out: a round moved the tip more than the contact margin off a small
+    # disc, the next round's candidates no longer held it, and the two rounds alternated; the
+    # candidates now keep every pair within the margin of P(t_k-).
+    "small-disc-cycle": (StraightStem(0.125, (0.3153223623952687, 0.9489846193555862)),
+                         (Disc((0.17504669627461839, 0.7002488524960218), 0.109375),),
+                         Model(beta=0.0, kappa=2.0), 0.01, 1.625),
 }
 
 

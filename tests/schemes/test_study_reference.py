@@ -21,14 +21,8 @@ def test_free_growth_reference_is_converged():
     check_reference("free")
 
 
-TIP_UNRESOLVED = pytest.mark.xfail(strict=True, reason=(
-    "Simulation 1: the reference's tip self-estimate (1.9e-4) exceeds the best tip error "
-    "(rotation dt = ds/4 at ds = 0.0025, 1.6e-4); its curve estimate is below every curve error"))
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("scene", [pytest.param(s, marks=TIP_UNRESOLVED) if s == "simulation1" else s
-                                   for s in SCENES if s != "free"])
+@pytest.mark.parametrize("scene", [s for s in SCENES if s != "free"])
 def test_reference_with_obstacles_is_converged(scene):
     check_reference(scene)
 
