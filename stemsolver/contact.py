@@ -52,10 +52,30 @@ def nearest_kernel(x, margin, offsets, kinds, params, broad, evaluations):
 
 
 @kernel
+def near_points(m, wanted):
+    """The points of the blocks that some obstacle is near (whole blocks, in order), and wanted[b, o]
+    of those blocks: the rows that ``evaluate`` then needs, so its arrays are as small as the contact."""
+    nb = wanted.shape[0]
+    keep = np.zeros(nb, dtype=np.bool_)
+    size = 0
+    for b in range(nb):
+        keep[b] = wanted[b].any()
+        if keep[b]:
+            size += min((b + 1) * BLOCK, m) - b * BLOCK
+    index = np.empty(size, dtype=np.int64)
+    at = 0
+    for b in np.flatnonzero(keep):
+        for j in range(b * BLOCK, min((b + 1) * BLOCK, m)):
+            index[at] = j
+            at += 1
+    return index, wanted[keep]
+
+
+@kernel
 def pairs_kernel(x, margin, offsets, kinds, params, broad, evaluations):
     """Every pair (point j, obstacle o) with Phi_o(x_j) < margin, ordered by j, then o."""
-    wanted = near_blocks(x, margin, offsets, kinds, params, broad)
-    phi, normal = evaluate(x, wanted, BLOCK, offsets, kinds, params, evaluations)
+    index, wanted = near_points(len(x), near_blocks(x, margin, offsets, kinds, params, broad))
+    phi, normal = evaluate(x[index], wanted, BLOCK, offsets, kinds, params, evaluations)
     at, which = np.nonzero(phi < margin)  # row-major: by point, then by obstacle
     size = len(at)
     picked_phi = np.empty(size)
@@ -63,7 +83,7 @@ def pairs_kernel(x, margin, offsets, kinds, params, broad, evaluations):
     for c in range(size):
         picked_phi[c] = phi[at[c], which[c]]
         picked_normal[c] = normal[at[c], which[c]]
-    return at, which, picked_phi, picked_normal
+    return index[at], which, picked_phi, picked_normal
 
 
 class DistanceField:

@@ -47,20 +47,29 @@ from the constraint above, and the tests check that it does.
 
 Every product with the rows is a prefix or suffix sum along the stem, one
 compiled kernel each: the Gram matrix G = B B^T of the whitened rows in
-O(n + m^2), B never formed; the displacement a . omega of all constraints and
+O(n + m^2), B never formed (in the plane the prefix sums are those of the
+scalars P_j x n and M_l x n); the displacement a . omega of all constraints and
 omega from mu in O(n + m).  The rows C, D are built by one kernel in the plane
-and one in space (the left Jacobian), so a planar run compiles no 3D code.  The
-least-distance program is solved by scipy's NNLS (Lawson-Hanson's LDP
-reduction) on a working set grown from the violated constraints.
+and one in space (the left Jacobian); :func:`linearise` picks one from the shape
+of Omega ((n,) in the plane, (n, 3) in space) when the caller is compiled, so a
+planar run compiles no 3D code.  The least-distance program is solved on a
+working set grown from the violated constraints (:func:`working_set`), each
+working set by Lawson-Hanson's reduction of the LDP to a non-negative least
+squares problem, solved in the kernel by their active-set method
+(:func:`least_distance`).
+
+The metric of the energy is the tuple ``metric = (k, scale, decay, c1, c2)``
+(:func:`energy_metric`): the tangents k of P(t_k-), scale = (ell e^{-beta (t -
+sigma)})^{1/2} that whitens the rows, decay = e^{-beta (t - sigma)} and the
+weights of (E33); W^{-power} acts through :func:`twist_bend`.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from scipy.optimize import nnls
 
-from .geometry import columns, midpoint_sums
+from .geometry import columns
 from .jit import kernel
 from .model import Model
 from .stem import Stem
@@ -151,8 +160,57 @@ def levers(C, shift, node, normal):
 
 
 @kernel
-def gram_kernel(C, D, k, scale, w1, w2, node, normal):
-    """G = B B^T of the whitened rows, see :meth:`Linearisation.gram`."""
+def prefix_metric(D, shift, metric, node, order):
+    """Q_j = sum_{l<j} K_l^T K_l at each constraint's node j (m, p, p), K_l = scale_l
+    W_l^{-1/2} [I, -(D_l - shift)] (r x p, p = r + d).  In the plane K_l is the row
+    scale_l c2^{-1/2} (1, -(M_l x . - shift)): six running sums; in space the 3 x 6 blocks."""
+    k, scale, _, c1, c2 = metric
+    r, dd = D.shape[1:]
+    p, m = r + dd, len(node)
+    w1, w2 = c1 ** -0.5, c2 ** -0.5
+    Q = np.zeros((m, p, p))
+    acc = np.zeros((p, p))
+    Kt = np.zeros((p, r))  # K_l^T: row e is column e of K_l
+    l = 0
+    for c in order:
+        if r == 1:
+            a00, a01, a02, a11, a12, a22 = acc[0, 0], acc[0, 1], acc[0, 2], acc[1, 1], acc[1, 2], acc[2, 2]
+            while l < node[c]:
+                s = scale[l] * w2
+                k1, k2 = -s * (D[l, 0, 0] - shift[0, 0]), -s * (D[l, 0, 1] - shift[0, 1])
+                a00 += s * s
+                a01 += s * k1
+                a02 += s * k2
+                a11 += k1 * k1
+                a12 += k1 * k2
+                a22 += k2 * k2
+                l += 1
+            acc[0, 0], acc[0, 1], acc[0, 2], acc[1, 1], acc[1, 2], acc[2, 2] = a00, a01, a02, a11, a12, a22
+        while l < node[c]:
+            for e in range(p):
+                for q in range(r):
+                    unit = (1.0 if e == q else 0.0) if e < r else -(D[l, q, e - r] - shift[q, e - r])
+                    Kt[e, q] = scale[l] * unit
+                Kt[e, 0], Kt[e, 1], Kt[e, 2] = twist_bend(Kt[e, 0], Kt[e, 1], Kt[e, 2],
+                                                          k[l, 0], k[l, 1], k[l, 2], w1, w2)
+            for e in range(p):
+                for f in range(e, p):
+                    acc[e, f] += Kt[e, 0] * Kt[f, 0] + Kt[e, 1] * Kt[f, 1] + Kt[e, 2] * Kt[f, 2]
+            l += 1
+        for e in range(p):
+            for f in range(e, p):
+                Q[c, e, f] = Q[c, f, e] = acc[e, f]
+    return Q
+
+
+@kernel
+def gram(C, D, metric, node, normal):
+    """G = B B^T of the whitened rows in O(n + m^2), B never formed.
+
+    (C_j - D_l) n_c = [I, -D_l] z_c with z_c = (C_j n_c, n_c), so with
+    K_l = scale_l W_l^{-1/2} [I, -D_l],  G_cd = z_c . Q_{min(j_c, j_d)} z_d,
+    Q_j = sum_{l<j} K_l^T K_l (prefix sums, kept only at the constraint nodes).
+    """
     m, (r, dd) = len(node), C.shape[1:]
     p = r + dd
     shift = node_shift(C, node)
@@ -163,108 +221,99 @@ def gram_kernel(C, D, k, scale, w1, w2, node, normal):
             z[c, q] = lever[c, q]
         for e in range(dd):
             z[c, r + e] = normal[c, e]
-    Q = np.zeros((m, p, p))
-    acc = np.zeros((p, p))
-    Kt = np.zeros((p, r))  # K_l^T: row e is column e of K_l
-    l = 0
-    for c in np.argsort(node):
-        while l < node[c]:
-            for e in range(p):
-                for q in range(r):
-                    unit = (1.0 if e == q else 0.0) if e < r else -(D[l, q, e - r] - shift[q, e - r])
-                    Kt[e, q] = scale[l] * unit
-                if r == 1:
-                    Kt[e, 0] *= w2
-                else:
-                    Kt[e, 0], Kt[e, 1], Kt[e, 2] = twist_bend(Kt[e, 0], Kt[e, 1], Kt[e, 2],
-                                                              k[l, 0], k[l, 1], k[l, 2], w1, w2)
-            for e in range(p):
-                for f in range(p):
-                    total = 0.0
-                    for q in range(r):
-                        total += Kt[e, q] * Kt[f, q]
-                    acc[e, f] += total
-            l += 1
+    Q = prefix_metric(D, shift, metric, node, np.argsort(node))
+    y = np.zeros((m, p))  # y_c = Q_{j_c} z_c, so G_cd = y_c . z_d where j_c <= j_d
+    for c in range(m):
         for e in range(p):
             for f in range(p):
-                Q[c, e, f] = acc[e, f]
+                y[c, e] += Q[c, e, f] * z[c, f]
     G = np.empty((m, m))
     for c in range(m):
-        for d in range(m):
-            near = c if node[c] <= node[d] else d
+        for d in range(c, m):
+            near, far = (c, d) if node[c] <= node[d] else (d, c)
             total = 0.0
             for e in range(p):
-                inner = 0.0
-                for f in range(p):
-                    inner += Q[near, e, f] * z[d, f]
-                total += z[c, e] * inner
-            G[c, d] = total
+                total += y[near, e] * z[far, e]
+            G[c, d] = G[d, c] = total
     return G
 
 
 @kernel
-def displacement_kernel(C, D, ell, omega, node, normal):
-    """a_c . omega of every constraint, see :meth:`Linearisation.displacement`."""
-    n, (r, dd) = len(ell), C.shape[1:]
+def displacement(C, D, ell, omega, node, normal):
+    """a_c . omega for every constraint, in O(n + m): the prefix sums of ell omega and of
+    ell D^T omega up to each constraint's node, (disp), (gomdef) at omega^m = 0."""
+    m, (r, dd) = len(node), C.shape[1:]
     shift = node_shift(C, node)
     lever = levers(C, shift, node, normal)
-    s1 = np.zeros((n + 1, r))
-    s2 = np.zeros((n + 1, dd))
-    for l in range(n):
+    s1, s2 = np.zeros(r), np.zeros(dd)
+    out = np.empty(m)
+    l = 0
+    for c in np.argsort(node):
+        while l < node[c]:
+            if r == 1:
+                turn = omega[l, 0] * ell[l]
+                s1[0] += turn
+                s2[0] += (D[l, 0, 0] - shift[0, 0]) * turn
+                s2[1] += (D[l, 0, 1] - shift[0, 1]) * turn
+            else:
+                for q in range(r):
+                    s1[q] += omega[l, q] * ell[l]
+                for e in range(dd):
+                    total = 0.0
+                    for q in range(r):
+                        total += (D[l, q, e] - shift[q, e]) * (omega[l, q] * ell[l])
+                    s2[e] += total
+            l += 1
+        total = 0.0
         for q in range(r):
-            s1[l + 1, q] = s1[l, q] + omega[l, q] * ell[l]
+            total += s1[q] * lever[c, q]
         for e in range(dd):
-            total = 0.0
-            for q in range(r):
-                total += (D[l, q, e] - shift[q, e]) * (omega[l, q] * ell[l])
-            s2[l + 1, e] = s2[l, e] + total
-    out = np.empty(len(node))
-    for c in range(len(node)):
-        j, total = node[c], 0.0
-        for q in range(r):
-            total += s1[j, q] * lever[c, q]
-        for e in range(dd):
-            total -= s2[j, e] * normal[c, e]
+            total -= s2[e] * normal[c, e]
         out[c] = total
     return out
 
 
 @kernel
-def rotation_kernel(C, D, k, decay, w1, w2, mu, node, normal):
-    """omega from mu by (410), see :meth:`Linearisation.rotation`; (n, r)."""
-    n, (r, dd) = len(decay), C.shape[1:]
+def rotation(C, D, metric, mu, node, normal):
+    """Formula (410): omega (n, r) from the multipliers mu_c, by suffix sums of mu C n and mu n
+    over the constraints at nodes j > l; O(n + m)."""
+    k, _, decay, c1, c2 = metric
+    n, m, (r, dd) = len(decay), len(node), C.shape[1:]
+    w1, w2 = 1 / c1, 1 / c2
     shift = node_shift(C, node)
     lever = levers(C, shift, node, normal)
-    t1 = np.zeros((n + 1, r))
-    t2 = np.zeros((n + 1, dd))
-    for c in range(len(node)):
-        for q in range(r):
-            t1[node[c], q] += mu[c] * lever[c, q]
-        for e in range(dd):
-            t2[node[c], e] += mu[c] * normal[c, e]
+    order = np.argsort(node)[::-1]
     omega = np.empty((n, r))
     s1, s2 = np.zeros(r), np.zeros(dd)
-    for l in range(n - 1, -1, -1):  # sums over the constraints at nodes j > l
-        for q in range(r):
-            s1[q] += t1[l + 1, q]
-        for e in range(dd):
-            s2[e] += t2[l + 1, e]
-        for q in range(r):
-            total = 0.0
+    at = 0
+    for l in range(n - 1, -1, -1):
+        while at < m and node[order[at]] > l:
+            c = order[at]
+            for q in range(r):
+                s1[q] += mu[c] * lever[c, q]
             for e in range(dd):
-                total += (D[l, q, e] - shift[q, e]) * s2[e]
-            omega[l, q] = (s1[q] - total) * decay[l]
+                s2[e] += mu[c] * normal[c, e]
+            at += 1
         if r == 1:
-            omega[l, 0] *= w2
+            total = (D[l, 0, 0] - shift[0, 0]) * s2[0] + (D[l, 0, 1] - shift[0, 1]) * s2[1]
+            omega[l, 0] = (s1[0] - total) * decay[l] * w2
         else:
+            for q in range(r):
+                total = 0.0
+                for e in range(dd):
+                    total += (D[l, q, e] - shift[q, e]) * s2[e]
+                omega[l, q] = (s1[q] - total) * decay[l]
             omega[l, 0], omega[l, 1], omega[l, 2] = twist_bend(omega[l, 0], omega[l, 1], omega[l, 2],
                                                                k[l, 0], k[l, 1], k[l, 2], w1, w2)
     return omega
 
 
 @kernel
-def energy_kernel(omega, k, lengths, age, beta, w1, w2):
-    """J(omega) of (E3)/(E33) with w = c^{1/2}: e^{+beta (t - s)} only on omega."""
+def energy(omega, metric, lengths, age, beta):
+    """J(omega) of (E3)/(E33), computed with e^{+beta (t - s)} only on omega (stiff weights stay
+    representable)."""
+    k, _, _, c1, c2 = metric
+    w1, w2 = math.sqrt(c1), math.sqrt(c2)
     total = 0.0
     for l in range(len(lengths)):
         if omega.shape[1] == 1:
@@ -276,130 +325,153 @@ def energy_kernel(omega, k, lengths, age, beta, w1, w2):
     return 0.5 * total
 
 
-def cumulative_rotation(omega: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Omega = int_0^s omega at each segment's middle, and over the whole grown part (pig);
-    in the shape of omega ((n,) in the plane)."""
-    inner, total = midpoint_sums(columns(omega), lengths)
-    return (inner[:, 0], total[0]) if omega.ndim == 1 else (inner, total)
+@kernel
+def linearise(k, ell, Omega):
+    """The rows C, D at the iterate with tangents k and cumulative rotation Omega: planar for
+    Omega of shape (n,), spatial (the left Jacobian) for (n, 3).  The branch is decided when the
+    caller is compiled, so a planar caller never compiles the spatial kernel."""
+    if Omega.ndim == 1:
+        return rows_plane(k, ell)
+    return rows_space(k, ell, Omega)
 
 
-class Energy:
-    """The deformation energy (E3)/(E33)/(E35) of the push-out at P(t_k-), and its metric.
+def energy_metric(stem: Stem, model: Model) -> tuple:
+    """The metric of the energy (E3)/(E33)/(E35) at P(t_k-): (k, scale, decay, c1, c2)."""
+    decay = np.exp(-model.beta * stem.age)
+    return (np.ascontiguousarray(stem.k, dtype=float), np.sqrt(stem.lengths * decay), decay,
+            float(model.c1), float(model.c2))
 
-    ``scale`` = (ell e^{-beta (t - sigma)})^{1/2} whitens the rows; ``decay`` =
-    e^{-beta (t - sigma)}; W^{-power} acts through :func:`twist_bend` with the
-    weights ``weights(power)`` = (c1^{-power}, c2^{-power}).
+
+INFEASIBLE = 1e10  # |u|^2 of a program over that of its most demanding constraint alone: infeasible
+
+
+@kernel
+def passive_solve(A, h, passive):
+    """z with A_PP z_P = h_P on the passive set P (z = 0 off it), by Cholesky; ok is False when
+    A_PP is singular to rounding (a passive column dependent on the others)."""
+    at = np.flatnonzero(passive)
+    p = len(at)
+    L = np.zeros((p, p))
+    z = np.zeros(len(h))
+    for i in range(p):
+        for j in range(i + 1):
+            total = A[at[i], at[j]]
+            for q in range(j):
+                total -= L[i, q] * L[j, q]
+            if i == j:
+                if total <= 1e-13 * A[at[i], at[i]]:
+                    return z, False
+                L[i, i] = math.sqrt(total)
+            else:
+                L[i, j] = total / L[j, j]
+    y = np.empty(p)
+    for i in range(p):
+        total = h[at[i]]
+        for q in range(i):
+            total -= L[i, q] * y[q]
+        y[i] = total / L[i, i]
+    for i in range(p - 1, -1, -1):
+        total = y[i]
+        for q in range(i + 1, p):
+            total -= L[q, i] * z[at[q]]
+        z[at[i]] = total / L[i, i]
+    return z, True
+
+
+@kernel
+def least_distance(G, h):
+    """Multipliers mu >= 0 of  min |u|^2/2  s.t.  B u >= h, given G = B B^T; ok False if the
+    constraints are infeasible.
+
+    Lawson-Hanson's LDP reduction: with E = [B^T; h^T] and f = e_{last}, the NNLS
+    min |E w - f| over w >= 0 gives mu = w / (1 - h . w), and the program is
+    infeasible when 1 - h . w vanishes.  E^T E = G + h h^T and E^T f = h, so the
+    NNLS is solved by Lawson-Hanson's active-set method on these normal equations
+    (B never formed): the column of largest gradient h - (G + h h^T) w enters the
+    passive set, the least squares on the passive set by Cholesky, and a passive
+    variable that would turn negative leaves it.  A column dependent on the passive
+    ones to rounding (a duplicated or collinear row) never enters.  The program is
+    infeasible to rounding when its |u|^2 ~ 1 / (1 - h . w) exceeds INFEASIBLE times
+    that of its most demanding constraint alone (rows that cancel: a straight stem
+    whose tip is in the concave corner of two shapes with normals on either side
+    of it), or 1e12.
     """
-
-    def __init__(self, stem: Stem, model: Model):
-        self.dim, self.k = stem.dim, stem.k
-        self.c1, self.c2, self.beta = model.c1, model.c2, model.beta
-        self.lengths, self.age = stem.lengths, stem.age
-        self.decay = np.exp(-model.beta * self.age)
-        self.scale = np.sqrt(self.lengths * self.decay)
-
-    def weights(self, power: float) -> tuple[float, float]:
-        return float(self.c1 ** -power), float(self.c2 ** -power)
-
-    def __call__(self, omega: np.ndarray) -> float:
-        """J(omega) of (E3)/(E33), computed with e^{+beta (t - s)} only on omega."""
-        return float(energy_kernel(columns(omega), self.k, self.lengths, self.age, float(self.beta),
-                                   *self.weights(-0.5)))
-
-
-class Linearisation:
-    """The constraint rows a_c of the push-out, linearised at an iterate omega^m.
-
-    ``nodes`` and ``k`` are the iterate's stem P(omega^m), ``Omega`` its cumulative
-    rotation at the segment middles (used in space only).  The constraints are
-    given by node index (1..n) and outer normal, one row per constraint.
-    """
-
-    def __init__(self, energy: Energy, nodes: np.ndarray, k: np.ndarray, Omega: np.ndarray):
-        self.energy, self.nodes, self.k = energy, nodes, k
-        if energy.dim == 2:
-            self.c, self.d = rows_plane(k, energy.lengths)
-        else:
-            self.c, self.d = rows_space(k, energy.lengths, np.ascontiguousarray(Omega, dtype=float))
-
-    def gram(self, node: np.ndarray, normal: np.ndarray) -> np.ndarray:
-        """G = B B^T of the whitened rows in O(n + m^2), B never formed.
-
-        (C_j - D_l) n_c = [I, -D_l] z_c with z_c = (C_j n_c, n_c), so with
-        K_l = scale_l W_l^{-1/2} [I, -D_l],  G_cd = z_c . Q_{min(j_c, j_d)} z_d,
-        Q_j = sum_{l<j} K_l^T K_l (prefix sums, kept only at the constraint nodes).
-        """
-        e = self.energy
-        return gram_kernel(self.c, self.d, e.k, e.scale, *e.weights(0.5), _index(node), _rows(normal))
-
-    def displacement(self, omega: np.ndarray, node: np.ndarray, normal: np.ndarray) -> np.ndarray:
-        """a_c . omega for every constraint, in O(n + m): the prefix sums of ell omega and of
-        ell D^T omega, (disp), (gomdef) at omega^m = 0."""
-        return displacement_kernel(self.c, self.d, self.energy.lengths, columns(omega), _index(node), _rows(normal))
-
-    def rotation(self, mu: np.ndarray, node: np.ndarray, normal: np.ndarray) -> np.ndarray:
-        """Formula (410): omega from the multipliers mu_c, by suffix sums of mu C n and mu n; O(n + m)."""
-        e = self.energy
-        omega = rotation_kernel(self.c, self.d, e.k, e.decay, *e.weights(1.0),
-                                np.ascontiguousarray(mu, dtype=float), _index(node), _rows(normal))
-        return omega[:, 0] if e.dim == 2 else omega
+    m = len(h)
+    A = G + np.outer(h, h)
+    w = np.zeros(m)
+    passive = np.zeros(m, dtype=np.bool_)
+    barred = np.zeros(m, dtype=np.bool_)
+    size = np.sqrt(np.maximum(np.diag(A), 0.0))
+    tol = 10 * max(m, 1) * 2.2e-16
+    for _ in range(3 * m + 10):
+        gradient = h - A @ w
+        enter, best = -1, 0.0
+        for j in range(m):
+            if not passive[j] and not barred[j] and gradient[j] > tol * size[j] and gradient[j] / size[j] > best:
+                enter, best = j, gradient[j] / size[j]
+        if enter < 0:
+            break
+        passive[enter] = True
+        while True:
+            z, ok = passive_solve(A, h, passive)
+            if not ok:  # the entering column depends on the passive ones
+                passive[enter], barred[enter], w[enter] = False, True, 0.0
+                break
+            if not (passive & (z <= 0)).any():
+                w = z
+                barred[:] = False
+                break
+            alpha, leave = np.inf, -1  # the longest step towards z that keeps w >= 0
+            for j in np.flatnonzero(passive & (z <= 0)):
+                step = w[j] / (w[j] - z[j]) if w[j] > z[j] else 0.0
+                if step < alpha:
+                    alpha, leave = step, j
+            w += alpha * (z - w)
+            w[leave] = 0.0
+            for j in range(m):
+                passive[j] = passive[j] and w[j] > 0
+            if not passive[enter]:  # the entering column left at once: rounding, not progress
+                barred[enter] = True
+                break
+    denom = 1.0 - h @ w  # = |E w - f|^2 at the NNLS solution, and 1 / denom ~ |u|^2
+    alone = 0.0  # the largest |u|^2 of one violated constraint on its own, h_c^2 / G_cc
+    for c in range(m):
+        if h[c] > 0:
+            alone = max(alone, h[c] ** 2 / G[c, c] if G[c, c] > 0 else np.inf)
+    if denom <= 1e-12 or (1 - denom) > INFEASIBLE * alone * denom:
+        return w, False
+    return w / denom, True
 
 
-def _index(node: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(node, dtype=np.int64)
-
-
-def _rows(normal: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(normal, dtype=float)
-
-
-def least_distance(gram: np.ndarray, h: np.ndarray) -> np.ndarray | None:
-    """Multipliers mu >= 0 of  min |u|^2/2  s.t.  B u >= h, given G = B B^T.
-
-    Lawson-Hanson: with G = R^T R, the program in z = R-coordinates is an LDP
-    whose solution comes from NNLS on [R; h^T] w ~ e_{m+1}; then
-    mu = w / (1 - h . w).  Returns None if the constraints are infeasible.
-    """
-    lam, vec = np.linalg.eigh(gram)
-    r = np.sqrt(np.clip(lam, 0.0, None))[:, None] * vec.T
-    e = np.vstack((r, h[None, :]))
-    f = np.zeros(len(e))
-    f[-1] = 1.0
-    w, _ = nnls(e, f)
-    denom = 1.0 - h @ w
-    if denom <= 1e-12:
-        return None
-    return w / denom
-
-
-def working_set(lin: Linearisation, node: np.ndarray, normal: np.ndarray, b: np.ndarray,
-                warm: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+@kernel
+def working_set(C, D, metric, ell, node, normal, b, warm):
     """The QP  min J(omega)  s.t.  a_c . omega >= b_c  on all constraints, solved on a working set.
 
     Starting from the constraints that omega = 0 violates (b_c > 0) and the warm
-    start ``warm`` (indices of constraints active before), solve the LDP on the
+    start ``warm`` (a flag per constraint: active before), solve the LDP on the
     working set, add every constraint its solution violates, and repeat.  The
     result satisfies every constraint with mu = 0 off the working set, so it is
     the QP's solution on all of them (KKT), at the cost of the few rows that matter.
-    Returns the working set, its Gram matrix and mu on all constraints (None if
-    the working set is infeasible: the rows vanish, (B)).
+    Returns the working set, its Gram matrix, mu on all constraints, omega of mu by
+    (410) and whether the working set is feasible (if not, the rows vanish or
+    cancel: (B)).
     """
-    chosen = b > 0
-    chosen[warm] = True
+    chosen = (b > 0) | warm
     work = np.flatnonzero(chosen)
     mu = np.zeros(len(b))
-    gram = np.zeros((0, 0))
-    while work.size:
-        gram = lin.gram(node[work], normal[work])
-        mu_work = least_distance(gram, b[work])
-        if mu_work is None:
-            return work, gram, None
+    G = np.zeros((0, 0))
+    omega = np.zeros((len(ell), C.shape[1]))
+    while len(work):
+        G = gram(C, D, metric, node[work], normal[work])
+        mu_work, feasible = least_distance(G, b[work])
+        if not feasible:
+            return work, G, mu, omega, False
         mu[:] = 0.0
         mu[work] = mu_work
-        omega = lin.rotation(mu_work, node[work], normal[work])
-        violated = (lin.displacement(omega, node, normal) < b) & ~chosen
+        omega = rotation(C, D, metric, mu_work, node[work], normal[work])
+        violated = (displacement(C, D, ell, omega, node, normal) < b) & ~chosen
         if not violated.any():
             break
         chosen |= violated
         work = np.flatnonzero(chosen)
-    return work, gram, mu
+    return work, G, mu, omega, True

@@ -87,11 +87,13 @@ def midpoint_sums(x, ell):
     n, r = x.shape
     inner = np.empty((n, r))
     total = np.zeros(r)
-    for i in range(n):
-        for q in range(r):
+    for q in range(r):
+        running = 0.0
+        for i in range(n):
             step = x[i, q] * ell[i]
-            total[q] += step
-            inner[i, q] = total[q] - step / 2
+            running += step
+            inner[i, q] = running - step / 2
+        total[q] = running
     return inner, total
 
 

@@ -38,6 +38,17 @@ Trust region: the rows are exact derivatives at omega^m, but a step larger than
 leaves their range.  Such a step is scaled down to ``TRUST_TURN`` and further,
 by bisection, to where the stem reaches the boundary, so no round turns the stem
 by more than the obstacle asks; the next round re-linearises from there.
+
+Compiled: the whole push-out is one kernel, :func:`rounds`, whose loop reads
+``constraints``, ``solve``, ``limit``, ``rotate`` (compiled functions of the same
+names) and stops on :func:`kkt`; the candidate query with the broad phase runs
+on the obstacles packed into arrays (:class:`~stemsolver.obstacles.ShapeArrays`:
+a shape code and a row of parameters per primitive, a union the list of its
+primitives), so every shape is evaluated inside the loop.  :class:`PushOut` calls
+it once per push-out and keeps the warm start of the working set, the active
+pairs (node, obstacle) of its last push-out.  The plane and space differ only in
+the shape of the rotation ((n,) or (n, 3)), which picks the kernels when
+``rounds`` is compiled.
 """
 from __future__ import annotations
 
@@ -45,13 +56,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import DistanceField
-from .dual import Energy, Linearisation, cumulative_rotation, working_set
-from .geometry import rotate, rotation_norm
+from .contact import DistanceField, pairs_kernel
+from .dual import displacement, energy, energy_metric, linearise, working_set
+from .geometry import midpoint_sums, node_sums, rotate_plane, rotate_space
+from .jit import kernel
 from .model import Model, SolverOptions
 from .stem import Stem
 
 TRUST_TURN = 0.25  # rad: the largest change of the cumulative rotation in one round
+PAIRS = 4096  # key of a pair (node, obstacle): node * PAIRS + obstacle
+SOLVED, ROWS_VANISH, TOO_LARGE, NOT_REACHED = range(4)  # how the rounds end
 
 
 @dataclass
@@ -81,41 +95,216 @@ class PushOutStep:
 
 
 @dataclass
-class Constraints:
-    """The candidate constraints Phi_c >= 0 at an iterate: one per (node, obstacle) pair."""
+class Program:
+    """The last linearised program of a push-out: min J(omega) s.t. a_c . omega >= b_c on the
+    candidates (node, normal) with the rows at the iterate of tangents k, solved by mu on the
+    working set ``work`` (mu = 0 off it)."""
 
-    node: np.ndarray      # node index 1..n
-    obstacle: np.ndarray  # obstacle index
-    phi: np.ndarray
+    k: np.ndarray
+    node: np.ndarray
     normal: np.ndarray
-
-    @property
-    def key(self) -> np.ndarray:
-        """An identity of each pair that survives a change of iterate (for warm starts)."""
-        return self.node * 4096 + self.obstacle
-
-    def depth(self) -> float:
-        """The penetration depth E (Ego) of the nodes."""
-        return penetration(self.phi)
-
-
-def members(keys: np.ndarray, table: np.ndarray) -> np.ndarray:
-    """keys in table, for a sorted table (constraint keys are sorted by node, then obstacle)."""
-    at = np.minimum(np.searchsorted(table, keys), max(len(table) - 1, 0))
-    return table[at] == keys if len(table) else np.zeros(len(keys), dtype=bool)
+    b: np.ndarray
+    work: np.ndarray
+    mu: np.ndarray
 
 
 def penetration(phi: np.ndarray) -> float:
     """The penetration depth E (Ego): max depth of the nodes inside an obstacle."""
-    return float(max(0.0, -phi.min())) if phi.size else 0.0
+    return float(depth(phi))
+
+
+@kernel
+def depth(phi):
+    """The penetration depth E (Ego) of Phi at the nodes: max(0, -min Phi)."""
+    return max(0.0, -phi.min()) if len(phi) else 0.0
+
+
+@kernel
+def members(keys, table):
+    """keys in table, for a sorted table (constraint keys are sorted by node, then obstacle)."""
+    found = np.zeros(len(keys), dtype=np.bool_)
+    if len(table):
+        at = np.minimum(np.searchsorted(table, keys), len(table) - 1)
+        found = table[at] == keys
+    return found
+
+
+@kernel
+def largest_turn(omega, ell):
+    """The largest |int_0^s omega| over the grown part: the most any tangent turns."""
+    n, r = omega.shape
+    total = np.zeros(r)
+    most = 0.0
+    for l in range(n):
+        square = 0.0
+        for q in range(r):
+            step = omega[l, q] * ell[l]
+            total[q] += step
+            square += (total[q] - step / 2) ** 2
+        most = max(most, square)
+    return np.sqrt(max(most, np.sum(total ** 2)))
+
+
+@kernel
+def largest_gap(a, b):
+    """max |a - b| over all entries."""
+    most = 0.0
+    for j in range(a.shape[0]):
+        for q in range(a.shape[1]):
+            most = max(most, abs(a[j, q] - b[j, q]))
+    return most
+
+
+@kernel
+def constraints(nodes, margin, shapes):
+    """The candidate constraints Phi_c >= 0 at an iterate: every pair (node j, obstacle i) with
+    Phi_i(P_j) < margin at the nodes 1..n, sorted by node, then obstacle: (j, i, Phi, n)."""
+    offsets, kinds, params, broad, evaluations = shapes
+    at, obstacle, phi, normal = pairs_kernel(nodes[1:], margin, offsets, kinds, params, broad, evaluations)
+    return at + 1, obstacle, phi, normal
+
+
+@kernel
+def solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm):
+    """The QP of one round for the total omega, rows linearised at the iterate: a_c . omega >= b_c
+    with b_c = a_c . omega^m - Phi_c, warm-started from the pairs in ``warm`` (sorted keys).
+    Returns b and the result of :func:`~stemsolver.dual.working_set` (its omega is the target
+    of the round)."""
+    b = displacement(C, D, ell, omega, node, normal) - phi
+    return (b,) + working_set(C, D, metric, ell, node, normal, b, members(node * PAIRS + obstacle, warm))
+
+
+@kernel
+def rotate(k0, k_ext0, ell, omega, like):
+    """(pig), (k+): the tangents of P(t_k-) and the extension turned by Omega = int_0^s omega, and
+    Omega at the segment middles in the shape of ``like`` ((n,) in the plane, (n, 3) in space)."""
+    inner, tip = midpoint_sums(omega, ell)
+    if like.ndim == 1:
+        Omega = inner[:, 0].copy()
+        return rotate_plane(k0, Omega), rotate_plane(k_ext0.reshape(1, 2), tip)[0], Omega
+    return rotate_space(k0, inner), rotate_space(k_ext0.reshape(1, 3), tip.reshape(1, 3))[0], inner
+
+
+@kernel
+def limit(k0, k_ext0, ell, omega, step, like, depth_now, shapes, margin, tol):
+    """The trust region: ``step`` if its cumulative rotation is at most TRUST_TURN; else scaled
+    down to it and, if the iterate penetrates (``depth_now`` > tol) and the whole scaled step
+    carries it out of the obstacles, by bisection (to 2^-30) to the least fraction whose stem
+    is outside up to tol."""
+    turn = largest_turn(step, ell)
+    if turn <= TRUST_TURN:
+        return step
+    step = step * (TRUST_TURN / turn)
+    if depth_now <= tol or trial_depth(k0, k_ext0, ell, omega + step, like, shapes, margin) > tol:
+        return step
+    inside, outside = 0.0, 1.0
+    for _ in range(30):
+        f = 0.5 * (inside + outside)
+        if trial_depth(k0, k_ext0, ell, omega + f * step, like, shapes, margin) > tol:
+            inside = f
+        else:
+            outside = f
+    return outside * step
+
+
+@kernel
+def trial_depth(k0, k_ext0, ell, omega, like, shapes, margin):
+    """The penetration depth E of the stem turned by omega (a trial of the trust region)."""
+    nodes = node_sums(rotate(k0, k_ext0, ell, omega, like)[0], ell)
+    return depth(constraints(nodes, margin, shapes)[2])
+
+
+@kernel
+def kkt(phi, key, active, moved):
+    """Residuals of the nonlinear KKT conditions at the new iterate: infeasibility (the depth E),
+    complementarity (the largest |Phi_c| where mu_c > 0; inf if an active pair left the margin)
+    and the last step (node displacement).  ``key`` of the candidates, ``active`` the sorted keys
+    of the pairs with mu_c > 0."""
+    where = members(key, active)
+    gap = 0.0
+    for c in np.flatnonzero(where):
+        gap = max(gap, abs(phi[c]))
+    if np.count_nonzero(where) < len(active):
+        gap = np.inf
+    return np.array([depth(phi), gap, moved])
+
+
+@kernel
+def per_node(n, node, phi, solved, mu):
+    """Phi at the nodes 1..n (the nearest obstacle; inf off the candidates) and the point masses
+    of mu_k at the nodes 0..n."""
+    nearest = np.full(n, np.inf)
+    for c in range(len(node)):
+        nearest[node[c] - 1] = min(nearest[node[c] - 1], phi[c])
+    mass = np.zeros(n + 1)
+    for c in range(len(solved)):
+        mass[solved[c]] += mu[c]
+    return nearest, mass
+
+
+@kernel
+def rounds(k0, k_ext0, ell, metric, like, shapes, controls, warm):
+    """The SQP of the push-out from P(t_k-) (tangents k0, extension k_ext0): constraints, solve,
+    limit, rotate, until the KKT conditions hold to tol.
+
+    ``controls`` = (tol, margin, max_iter, breakdown_rate, always); ``warm`` the sorted keys of
+    the pairs active before.  Returns (status, rounds, E_before, omega (n, r), k, k_ext, the
+    candidates at the last iterate (node, obstacle, Phi, n), the pairs solved last (node,
+    obstacle), their mu, the last program (its iterate's tangents, b, working set, normals),
+    and the diagnostics (largest turn, row norm and index of the deepest working constraint,
+    KKT residuals)).
+    """
+    tol, margin, max_iter, rate, always = controls
+    n, r = len(ell), 1 if like.ndim == 1 else 3
+    nodes = start_nodes = node_sums(k0, ell)
+    k, k_ext = k0.copy(), k_ext0.copy()
+    node, obstacle, phi, normal = constraints(nodes, margin, shapes)
+    E_before = depth(phi)
+    omega = np.zeros((n, r))
+    Omega = like.copy()
+    s_node, s_obstacle, s_normal, b = node, obstacle, normal, np.zeros(len(phi))
+    mu, work, lin_k = np.zeros(len(phi)), np.zeros(0, dtype=np.int64), k0.copy()
+    diagnosis = np.zeros(6)  # turn, row norm, deepest constraint, KKT residuals
+    if E_before <= tol and not always:
+        return (SOLVED, 0, E_before, omega, k, k_ext, node, obstacle, phi, normal, s_node, s_obstacle, mu,
+                lin_k, b, work, s_normal, diagnosis)
+    status, iterations = NOT_REACHED, 0
+    for iterations in range(1, max_iter + 1):
+        C, D = linearise(k, ell, Omega)
+        lin_k = k
+        b, work, G, mu, target, feasible = solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm)
+        s_node, s_obstacle, s_normal = node, obstacle, normal
+        diagnosis[0] = largest_turn(target, ell)
+        if not feasible or diagnosis[0] > rate * E_before:
+            status = ROWS_VANISH if not feasible else TOO_LARGE
+            deepest = np.argmin(phi[work])
+            diagnosis[1] = np.sqrt(max(G[deepest, deepest], 0.0)) if G.size else 0.0
+            diagnosis[2] = work[deepest]
+            mu = np.zeros(len(phi))
+            break
+        omega = omega + limit(k0, k_ext0, ell, omega, target - omega, like, depth(phi), shapes, margin, tol)
+        k, k_ext, Omega = rotate(k0, k_ext0, ell, omega, like)
+        moved_nodes = node_sums(k, ell)
+        moved = largest_gap(moved_nodes, nodes)
+        nodes = moved_nodes
+        # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
+        node, obstacle, phi, normal = constraints(nodes, margin + largest_gap(nodes, start_nodes), shapes)
+        warm = (s_node * PAIRS + s_obstacle)[mu > 0]  # the next round starts from this round's active set
+        diagnosis[3:] = kkt(phi, node * PAIRS + obstacle, warm, moved)
+        if diagnosis[3:].max() <= tol:
+            status = SOLVED
+            break
+    return (status, iterations, E_before, omega, k, k_ext, node, obstacle, phi, normal, s_node, s_obstacle, mu,
+            lin_k, b, work, s_normal, diagnosis)
 
 
 class PushOut:
     """The push-out operator of a simulation: ``push_out(stem)`` rotates ``stem`` in place.
 
     It keeps the active constraints of the last push-out to warm-start the
-    working set of the next.  ``always``: run the rounds even when nothing
-    penetrates (tests compare it with the skipped computation).
+    working set of the next, and that push-out's last linearised program
+    (``program``).  ``always``: run the rounds even when nothing penetrates
+    (tests compare it with the skipped computation).
     """
 
     def __init__(self, field: DistanceField, model: Model, options: SolverOptions, always: bool = False):
@@ -126,114 +315,49 @@ class PushOut:
         self.breakdown_rate = options.breakdown_rate
         self.always = always
         self.warm = np.zeros(0, dtype=np.int64)
-
-    def constraints(self, nodes: np.ndarray, margin: float) -> Constraints:
-        """The pairs (node, obstacle) with Phi < ``margin`` at the nodes 1..n."""
-        at, obstacle, phi, normal = self.field.near(nodes[1:], margin)
-        return Constraints(at + 1, obstacle, phi, normal)
+        self.program: Program | None = None
 
     def __call__(self, stem: Stem) -> PushOutStep:
-        start_k, start_ext = stem.k, stem.k_ext
-        energy = Energy(stem, self.model)
-        nodes = start_nodes = stem.nodes()
-        cons = self.constraints(nodes, self.margin)
-        E_before = cons.depth()
-        omega = np.zeros_like(start_k[:, 0]) if stem.dim == 2 else np.zeros_like(start_k)
-        mu = np.zeros(len(cons.phi))
-        if E_before <= self.tol and not self.always:
-            return self._result(stem, cons, cons, mu, omega, energy, 0, E_before)
-        Omega = np.zeros_like(omega)
-        for iterations in range(1, self.max_iter + 1):
-            lin = Linearisation(energy, nodes, stem.k, Omega)
-            b = lin.displacement(omega, cons.node, cons.normal) - cons.phi
-            warm = np.flatnonzero(members(cons.key, self.warm))
-            work, gram, mu = working_set(lin, cons.node, cons.normal, b, warm)
-            if mu is None:
-                return self._breakdown(stem, cons, work, gram, omega, energy, iterations, E_before,
-                                       "the constraint rows vanish: no rotation moves the penetrating node out (B)")
-            target = lin.rotation(mu[work], cons.node[work], cons.normal[work])
-            turn = _turn(target, energy.lengths)
-            if turn > self.breakdown_rate * E_before:
-                return self._breakdown(
-                    stem, cons, work, gram, omega, energy, iterations, E_before,
-                    f"the push-out needs a rotation of {turn:.3g} rad to remove a depth E = {E_before:.3g}, "
-                    f"{turn / E_before:.3g} rad per unit depth, beyond breakdown_rate = {self.breakdown_rate:.3g}: "
-                    f"no small push-out (B)")
-            step = self._limit(stem, start_k, omega, target - omega, cons.depth())
-            omega = omega + step
-            Omega, Omega_tip = cumulative_rotation(omega, energy.lengths)
-            stem.k, stem.k_ext = rotate(start_k, Omega), rotate(start_ext[None], Omega_tip[None])[0]
-            moved_nodes = stem.nodes()
-            moved = float(np.abs(moved_nodes - nodes).max())
-            nodes, solved = moved_nodes, cons
-            # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
-            cons = self.constraints(nodes, self.margin + float(np.abs(nodes - start_nodes).max()))
-            self.warm = solved.key[mu > 0]  # the next round starts from this round's active set
-            residuals = self._kkt(cons, solved, mu, moved)
-            if max(residuals.values()) <= self.tol:
-                return self._result(stem, cons, solved, mu, omega, energy, iterations, E_before)
-        j = int(cons.node[np.argmin(cons.phi)]) if cons.phi.size else stem.n
-        text = ", ".join(f"{name} {value:.3g}" for name, value in residuals.items())
-        return self._result(stem, cons, solved, mu, omega, energy, iterations, E_before, Breakdown(
-            f"push-out did not reach the KKT conditions to {self.tol:.3g} in {iterations} rounds ({text})",
-            j, float(stem.start[j - 1] + stem.h[j - 1]), nodes[j].copy(), float("nan"), cons.depth()))
+        s = self.field.shapes
+        metric = energy_metric(stem, self.model)
+        like = np.zeros(stem.n) if stem.dim == 2 else np.zeros((stem.n, 3))
+        lengths = np.ascontiguousarray(stem.lengths, dtype=float)
+        (status, iterations, E_before, omega, stem.k, stem.k_ext, node, obstacle, phi, normal, s_node, s_obstacle,
+         mu, lin_k, b, work, s_normal, diagnosis) = rounds(
+            metric[0], np.ascontiguousarray(stem.k_ext, dtype=float), lengths, metric, like,
+            (s.offsets, s.kinds, s.params, self.field.broad_phase, self.field.evaluations),
+            (float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate), bool(self.always)),
+            self.warm)
+        self.warm = (s_node * PAIRS + s_obstacle)[mu > 0]
+        self.program = Program(lin_k, s_node, s_normal, b, work, mu)
+        nearest, mass = per_node(stem.n, node, phi, s_node, mu)
+        out = PushOutStep(omega[:, 0] if stem.dim == 2 else omega, mass, nearest, iterations, E_before,
+                          penetration(phi), energy(omega, metric, lengths, stem.age, float(self.model.beta)))
+        if status != SOLVED:
+            out.breakdown = self._breakdown(stem, status, iterations, E_before, node, phi, diagnosis)
+        return out
 
-    def _kkt(self, cons: Constraints, solved: Constraints, mu: np.ndarray, moved: float) -> dict[str, float]:
-        """Residuals of the nonlinear KKT conditions at the new iterate: infeasibility (the depth E),
-        complementarity (the largest |Phi_c| where mu_c > 0) and the last step (node displacement)."""
-        active = solved.key[mu > 0]
-        where = members(cons.key, active)
-        gap = np.abs(cons.phi[where]).max(initial=0.0)
-        if np.count_nonzero(where) < active.size:  # an active pair left the margin: far from complementary
-            gap = np.inf
-        return {"infeasibility": cons.depth(), "complementarity": gap, "step": moved}
-
-    def _limit(self, stem: Stem, start_k: np.ndarray, omega: np.ndarray, step: np.ndarray,
-               depth_now: float) -> np.ndarray:
-        """The trust region: ``step`` if its cumulative rotation is at most TRUST_TURN; else scaled
-        down to it and, if the iterate penetrates (``depth_now`` > tol) and the whole scaled step
-        carries it out of the obstacles, by bisection (to 2^-30) to the least fraction whose stem
-        is outside up to tol."""
-        turn = _turn(step, stem.lengths)
-        if turn <= TRUST_TURN:
-            return step
-        step = step * (TRUST_TURN / turn)
-
-        def depth(f: float) -> float:
-            Omega = cumulative_rotation(omega + f * step, stem.lengths)[0]
-            trial = stem.with_tangents(rotate(start_k, Omega))
-            return penetration(self.field.query(trial.nodes()[1:], self.margin)[0])
-
-        if depth_now <= self.tol or depth(1.0) > self.tol:
-            return step
-        inside, outside = 0.0, 1.0
-        for _ in range(30):
-            f = 0.5 * (inside + outside)
-            inside, outside = (f, outside) if depth(f) > self.tol else (inside, f)
-        return outside * step
-
-    def _result(self, stem, cons, solved, mu, omega, energy, iterations, E_before, breakdown=None) -> PushOutStep:
-        phi = np.full(stem.n, np.inf)
-        np.minimum.at(phi, cons.node - 1, cons.phi)
-        mass = np.zeros(stem.n + 1)
-        np.add.at(mass, solved.node, mu)
-        self.warm = solved.key[mu > 0]
-        return PushOutStep(omega, mass, phi, iterations, E_before, cons.depth(), energy(omega), breakdown)
-
-    def _breakdown(self, stem, cons, work, gram, omega, energy, iterations, E_before, message) -> PushOutStep:
-        """The breakdown at the deepest constraint of the working set, at the current iterate."""
-        deepest = work[int(np.argmin(cons.phi[work]))]
-        row = int(np.flatnonzero(work == deepest)[0])
-        row_norm = float(np.sqrt(max(gram[row, row], 0.0))) if gram.size else 0.0
-        j = int(cons.node[deepest])
+    def _breakdown(self, stem: Stem, status: int, iterations: int, E_before: float, node: np.ndarray,
+                   phi: np.ndarray, diagnosis: np.ndarray) -> Breakdown:
+        """The breakdown at the deepest constraint of the working set (or, when the KKT conditions
+        were not reached, the deepest candidate), at the current iterate."""
+        nodes = stem.nodes()
+        if status == NOT_REACHED:
+            j = int(node[np.argmin(phi)]) if phi.size else stem.n
+            text = ", ".join(f"{name} {value:.3g}" for name, value in
+                             zip(("infeasibility", "complementarity", "step"), diagnosis[3:]))
+            return Breakdown(f"push-out did not reach the KKT conditions to {self.tol:.3g} in {iterations} rounds "
+                             f"({text})", j, float(stem.start[j - 1] + stem.h[j - 1]), nodes[j].copy(),
+                             float("nan"), penetration(phi))
+        turn, row_norm, deepest = diagnosis[:3]
+        if status == ROWS_VANISH:
+            message = "the constraint rows vanish or cancel: no rotation moves the penetrating nodes out (B)"
+        else:
+            message = (f"the push-out needs a rotation of {turn:.3g} rad to remove a depth E = {E_before:.3g}, "
+                       f"{turn / E_before:.3g} rad per unit depth, beyond breakdown_rate = {self.breakdown_rate:.3g}: "
+                       f"no small push-out (B)")
+        j = int(node[int(deepest)])
         s = float(stem.start[j - 1] + stem.h[j - 1])
-        depth = float(-cons.phi[deepest])
-        found = Breakdown(f"{message}; deepest node s = {s:.4g} at depth {depth:.3g}, row norm {row_norm:.3g}",
-                          j, s, stem.nodes()[j].copy(), row_norm, depth)
-        return self._result(stem, cons, cons, np.zeros(len(cons.phi)), omega, energy, iterations, E_before, found)
-
-
-def _turn(omega: np.ndarray, lengths: np.ndarray) -> float:
-    """The largest |int_0^s omega| over the grown part: the most any tangent turns."""
-    inner, tip = cumulative_rotation(omega, lengths)
-    return float(max(rotation_norm(inner).max(), rotation_norm(tip[None])[0]))
+        depth_j = float(-phi[int(deepest)])
+        return Breakdown(f"{message}; deepest node s = {s:.4g} at depth {depth_j:.3g}, row norm {row_norm:.3g}",
+                         j, s, nodes[j].copy(), float(row_norm), depth_j)

@@ -83,7 +83,7 @@ def check_run(run, scene, options) -> None:
 
 
 class DualSpy:
-    """Records every linearised push-out problem the solver solves and checks its KKT conditions
+    """Records the last linearised program of every push-out and checks its KKT conditions
     against the dense constraint rows of :mod:`linearised`, built from (disp)/(gomdef), not
     against the solver's own Gram matrix.
 
@@ -99,42 +99,41 @@ class DualSpy:
     (exact derivatives of (pig) in the plane, where rotations commute): the check is that of
     Phi_j + A_j omega >= 0 with -b in place of Phi.
 
-    This is the one place that knows how the push-out hands a program to its solver
-    (``stemsolver.pushout.working_set``, and the stem P(t_k-) the push-out starts from): adapt
-    it here when the push-out changes.
+    This is the one place that knows how the push-out hands its program out
+    (``PushOut.program``, and the stem P(t_k-) the push-out starts from): adapt it here when
+    the push-out changes.
     """
 
     def __init__(self, monkeypatch):
         from stemsolver import pushout
 
-        self.solve = pushout.working_set
         self.residuals: list[float] = []
         self.infeasible = self.near_breakdown = 0
-        self.start = self.model = None
         operator = pushout.PushOut.__call__
 
-        def remember(push_out, stem):
-            self.start, self.model = copy.copy(stem), push_out.model
-            return operator(push_out, stem)
+        def checked(push_out, stem):
+            start = copy.copy(stem)
+            out = operator(push_out, stem)
+            self.check(start, push_out.model, push_out.program, out)
+            return out
 
-        monkeypatch.setattr(pushout.PushOut, "__call__", remember)
-        monkeypatch.setattr(pushout, "working_set", self)
+        monkeypatch.setattr(pushout.PushOut, "__call__", checked)
 
-    def __call__(self, lin, node, normal, b, warm):
-        work, gram, mu = self.solve(lin, node, normal, b, warm)
-        if mu is None:
-            self.infeasible += 1
-            return work, gram, mu
-        if work.size == 0:  # nothing violated at omega = 0 and no warm start: omega = 0, no program
-            return work, gram, mu
-        assert self.start.dim == 2, "the dense rows of linearised are those of the plane"
-        iterate = self.start.with_tangents(lin.k)  # W = c2 in the plane: the weights need no start tangents
-        residual, size = kkt_residual(iterate, self.model, lin.nodes, node, normal, -b, work, mu[work])
+    def check(self, start, model, program, out) -> None:
+        if out.breakdown is not None:
+            self.infeasible += "vanish" in out.breakdown.message
+            return
+        if program.work.size == 0:  # nothing violated at omega = 0 and no warm start: omega = 0, no program
+            return
+        assert start.dim == 2, "the dense rows of linearised are those of the plane"
+        iterate = start.with_tangents(program.k)  # W = c2 in the plane: the weights need no start tangents
+        nodes = iterate.nodes()
+        residual, size = kkt_residual(iterate, model, nodes, program.node, program.normal, -program.b,
+                                      program.work, program.mu[program.work])
         if size > 1e6:
             self.near_breakdown += 1
-        elif mu.max() > 0:
+        elif program.mu.max() > 0:
             self.residuals.append(residual)
-        return work, gram, mu
 
     def worst(self) -> float:
         return max(self.residuals, default=0.0)

@@ -13,12 +13,12 @@ import pytest
 
 PLANAR_DISCS = """
 from stemsolver import *
-from stemsolver import dual, geometry
+from stemsolver import dual, geometry, pushout
 run = simulate(Scene(StraightStem(0.1, (0.0, 1.0)), (Disc((0.1, 1.5), 0.5), Disc((0.6, 4.0), 1.0))),
                Model(beta=2, kappa=1, clinging=Clinging(7, 0.05)), SolverOptions(ds=0.05, T=2.5, scheme="rotation"))
 assert run.summary.status == "completed" and run.summary.counters["qp_solves"] > 0
 print("space", len(geometry.rotate_space.signatures) + len(dual.rows_space.signatures))
-print("plane", len(geometry.rotate_plane.signatures) + len(dual.rows_plane.signatures))
+print("rounds", [signature[4].ndim for signature in pushout.rounds.signatures])
 """
 
 
@@ -30,7 +30,7 @@ def run_planar(**env) -> subprocess.CompletedProcess:
 def test_a_planar_disc_scene_does_not_compile_the_spatial_kernels():
     done = run_planar()
     assert done.returncode == 0, done.stderr
-    assert "space 0" in done.stdout and "plane 2" in done.stdout
+    assert "space 0" in done.stdout and "rounds [1]" in done.stdout, done.stdout
 
 
 @pytest.mark.slow
@@ -38,6 +38,7 @@ def test_an_empty_cache_compiles_once_and_says_so_once(tmp_path):
     done = run_planar(NUMBA_CACHE_DIR=str(tmp_path / "new"))
     assert done.returncode == 0, done.stderr
     assert done.stderr.count("compiling the numba kernels") == 1
+    assert "space 0" in done.stdout and "rounds [1]" in done.stdout, "compiled, the push-out is planar only"
     again = run_planar(NUMBA_CACHE_DIR=str(tmp_path / "new"))
     assert again.returncode == 0 and "compiling" not in again.stderr, again.stderr
 

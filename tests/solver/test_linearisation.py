@@ -1,4 +1,4 @@
-"""The push-out's linearisation (module ``stemsolver.dual``) against dense definitions.
+"""The push-out's linearisation (the kernels of ``stemsolver.dual``) against dense definitions.
 
 The oracle is the exact rotation (pig) itself, written here independently
 (scipy's Rotation in space): P_j(omega) = sum_{l<j} ell_l R[Omega_l] k_l with
@@ -18,7 +18,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stemsolver.dual import Energy, Linearisation, cumulative_rotation, least_distance, working_set
+from scipy.optimize import nnls
+
+from stemsolver.dual import displacement, energy_metric, gram, linearise, rotation, working_set
+from stemsolver.geometry import columns, midpoint_sums
 from stemsolver.model import Model
 from stemsolver.stem import Stem
 
@@ -40,12 +43,37 @@ def problem(dim: int, n: int = 60, m: int = 12, seed: int = 1):
     return stem, omega_m, node, normal / np.linalg.norm(normal, axis=1, keepdims=True), rng
 
 
-def linearisation(stem: Stem, omega_m: np.ndarray) -> Linearisation:
-    energy = Energy(stem, MODEL)
-    Omega = cumulative_rotation(omega_m, stem.lengths)[0]
+class Linearised:
+    """The rows C, D of the kernels at an iterate (tangents k, cumulative rotation Omega), with
+    the metric of P(t_k-), and the kernels' products in the shapes of the dense definitions."""
+
+    def __init__(self, stem: Stem, k: np.ndarray, Omega: np.ndarray):
+        self.stem, self.metric = stem, energy_metric(stem, MODEL)
+        self.c, self.d = linearise(k, stem.lengths, np.ascontiguousarray(Omega))
+
+    def gram(self, node, normal):
+        return gram(self.c, self.d, self.metric, node, normal)
+
+    def displacement(self, omega, node, normal):
+        return displacement(self.c, self.d, self.stem.lengths, columns(omega), node, normal)
+
+    def rotation(self, mu, node, normal):
+        omega = rotation(self.c, self.d, self.metric, mu, node, normal)
+        return omega[:, 0] if self.stem.dim == 2 else omega
+
+
+def linearisation(stem: Stem, omega_m: np.ndarray) -> Linearised:
+    inner = midpoint_sums(columns(omega_m), stem.lengths)[0]
     nodes = exact_nodes(stem.k, stem.lengths, omega_m)
-    k = np.diff(nodes, axis=0) / stem.lengths[:, None]
-    return Linearisation(energy, nodes, k, Omega)
+    return Linearised(stem, np.diff(nodes, axis=0) / stem.lengths[:, None], inner[:, 0] if stem.dim == 2 else inner)
+
+
+def least_distance(gram: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """mu of  min |u|^2/2  s.t.  B u >= h  by Lawson-Hanson's LDP with scipy's NNLS (G = R^T R by eigh)."""
+    lam, vec = np.linalg.eigh(gram)
+    e = np.vstack((np.sqrt(np.clip(lam, 0.0, None))[:, None] * vec.T, h[None, :]))
+    w = nnls(e, np.eye(len(e))[-1])[0]
+    return w / (1.0 - h @ w)
 
 
 def dense_rows(stem: Stem, omega_m: np.ndarray, node: np.ndarray, normal: np.ndarray) -> np.ndarray:
@@ -93,8 +121,7 @@ def test_the_left_jacobian_matters_in_space():
     stem, omega_m, node, normal, rng = problem(3)
     lin = linearisation(stem, omega_m)
     nodes = exact_nodes(stem.k, stem.lengths, omega_m)
-    naive = Linearisation(Energy(stem, MODEL), nodes, np.diff(nodes, axis=0) / stem.lengths[:, None],
-                          np.zeros_like(omega_m))
+    naive = Linearised(stem, np.diff(nodes, axis=0) / stem.lengths[:, None], np.zeros_like(omega_m))
     delta = rng.normal(size=omega_m.shape)
     exact, wrong = lin.displacement(delta, node, normal), naive.displacement(delta, node, normal)
     assert np.abs(exact - wrong).max() > 1e-2 * np.abs(exact).max()
@@ -118,9 +145,12 @@ def test_working_set_solves_the_qp_on_all_constraints(case):
     stem, omega_m, node, normal, rng, lin, rows = case
     b = rng.normal(size=len(node)) * np.abs(rows).max() * 0.05
     assert np.any(b <= 0) and np.any(b > 0)
-    work, _, mu = working_set(lin, node, normal, b, np.zeros(0, dtype=int))
+    work, _, mu, omega, feasible = working_set(lin.c, lin.d, lin.metric, stem.lengths, node, normal, b,
+                                               np.zeros(len(b), dtype=bool))
+    assert feasible
     full = least_distance(rows @ dense_metric_inverse(stem) @ rows.T, b)
     omega_work = lin.rotation(mu[work], node[work], normal[work])
+    np.testing.assert_array_equal(omega.reshape(omega_work.shape), omega_work)
     omega_full = (dense_metric_inverse(stem) @ rows.T @ full).reshape(omega_m.shape)
     np.testing.assert_allclose(omega_work, omega_full, rtol=0, atol=1e-6 * np.abs(omega_full).max())
     slack = rows @ omega_work.reshape(-1) - b
