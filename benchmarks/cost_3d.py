@@ -46,7 +46,7 @@ def timed_run(overrides: tuple[str, ...], repeats: int) -> dict[str, float]:
         clock = time.perf_counter()
         sizes = [len(record.P) - 1 for record in sim.steps()]
         walls.append(time.perf_counter() - clock)
-        phases.append(dict(sim.seconds))
+        phases.append(sim.summary.seconds)
         assert sim.summary.status == "completed", sim.summary.message
     best = int(np.argsort(walls)[len(walls) // 2])
     return {"wall": walls[best], **phases[best], "steps": sim.summary.steps, "nodes": sum(sizes), "N": sizes[-1]}

@@ -5,8 +5,10 @@
 Each code tree (this one, and DIR: a checkout of an earlier commit) is measured
 in its own process with the same interpreter, one after the other, pinned to
 one core with single-threaded BLAS, after a warm-up run that compiles (or loads)
-every kernel the scene needs.  Only the public solver API and the push-out and
-scheme objects that every version has are used, so both trees run this file.
+every kernel the scene needs.  Only the public solver API is used, so both trees
+run this file: the scene is this tree's :mod:`stemsolver.paper`, built from the
+solver under measurement, and a baseline without ``Simulation.step()`` makes its
+one step from the parts every version has (the scheme and the push-out).
 
 - ``rotation``, ``midpoint``: Simulation 2 (gamma 7, T 12, ds 0.005), seconds of
   the solve (``Simulation.steps()``), median of R runs;
@@ -22,7 +24,7 @@ Prints one table, a column per tree, and the ratio baseline / this code.
 from __future__ import annotations
 
 import argparse
-import copy
+import importlib.util
 import json
 import os
 import subprocess
@@ -38,11 +40,21 @@ HERE = Path(__file__).resolve().parents[1]
 ROWS = ("rotation", "midpoint", "fine", "N=2000", "N=4000", "N=4000 / N=2000", "planar", "3D", "3D / planar")
 
 
+def paper():
+    """:mod:`stemsolver.paper` of the solver under measurement, or this tree's file bound to it
+    (a baseline that predates the module)."""
+    try:
+        from stemsolver import paper
+    except ImportError:
+        spec = importlib.util.spec_from_file_location("stemsolver.paper", HERE / "stemsolver" / "paper.py")
+        paper = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(paper)
+    return paper
+
+
 def scene_2(dim: int = 2):
-    from stemsolver import Clinging, Disc, Model, Scene, StraightStem
-    lift = (lambda p: (p[0], 0.0, p[1])) if dim == 3 else (lambda p: p)
-    scene = Scene(StraightStem(0.1, lift((0.0, 1.0))), (Disc(lift((0.1, 1.5)), 0.5), Disc(lift((0.6, 4.0)), 1.0)))
-    return scene, Model(beta=2, kappa=1, clinging=Clinging(7, 0.05))
+    """Simulation 2, gamma = 7, in the plane or in the vertical plane (x, z) of space."""
+    return paper().simulation2(7.0, dim=dim)
 
 
 def solve(ds: float, T: float, scheme: str, dim: int = 2) -> float:
@@ -62,15 +74,19 @@ def step_at(curve: np.ndarray, n: int, repeats: int = 21) -> float:
     from stemsolver.stem import Stem
     scene, model = scene_2()
     k, h = resampled(curve, n)
-    t = float(h.sum())
-    sim = Simulation(scene, model, SolverOptions(ds=h[0], T=t + 2 * h[0], scheme="rotation"))
-    state = Stem(k, h, h[0], model.alpha)
+    options = SolverOptions(ds=h[0], T=float(h.sum()) + 2 * h[0], scheme="rotation")
     times = []
     for _ in range(repeats):
-        stem = copy.copy(state)
-        clock = time.perf_counter()
-        sim.scheme.advance(stem, sim.growth, stem.t + h[0])
-        sim.push_out(stem)
+        state = Stem(k, h, h[0], model.alpha)
+        if hasattr(Simulation, "step"):
+            sim = Simulation(scene, model, options, start=state)
+            clock = time.perf_counter()
+            sim.step()
+        else:  # a baseline before the step as a unit
+            sim = Simulation(scene, model, options)
+            clock = time.perf_counter()
+            sim.scheme.advance(state, sim.growth, state.t + h[0])
+            sim.push_out(state)
         times.append(time.perf_counter() - clock)
     return float(np.median(times))
 

@@ -25,7 +25,7 @@ from omegaconf import DictConfig
 from . import callbacks
 from .app import Interrupted, exit_code, run_experiment, stop_on_signals
 from .config import check_command_line, experiment_names, register
-from stemsolver import ConfigError
+from stemsolver import ConfigError, Status
 
 register()
 
@@ -61,7 +61,7 @@ def main(cfg: DictConfig) -> dict:
     except ConfigError as error:  # the run directory holds another run or cannot be written
         print(error, file=sys.stderr)
         sys.exit(2)
-    if sweep and row["status"] == "interrupted":  # stop the sweep, not only this job
+    if sweep and row["status"] == Status.INTERRUPTED:  # stop the sweep, not only this job
         raise Interrupted(signal.Signals[row["signal"]])
     code = exit_code(row)
     if code and not sweep:

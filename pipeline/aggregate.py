@@ -20,6 +20,8 @@ from typing import Sequence
 import pandas as pd
 from omegaconf import OmegaConf
 
+from stemsolver import Status
+
 from .tables import read_json, write_table
 
 TABLE = "runs"
@@ -48,14 +50,14 @@ def run_row(run: Path, root: Path) -> dict:
     """The summary row of one run directory, with its path relative to ``root`` as ``run``."""
     where = {"run": run.relative_to(root).as_posix()}
     if not (run / "summary.json").exists():
-        return {**where, "overrides": _overrides(run), "status": "missing",
+        return {**where, "overrides": _overrides(run), "status": Status.MISSING,
                 "message": "the run wrote no summary.json (killed?)"}
     try:
         row = read_json(run / "summary.json")
         if not isinstance(row, dict):
             raise ValueError(f"holds a JSON {type(row).__name__}, not one object")
     except (OSError, ValueError) as error:
-        return {**where, "overrides": _overrides(run), "status": "unreadable", "message": f"summary.json: {error}"}
+        return {**where, "overrides": _overrides(run), "status": Status.UNREADABLE, "message": f"summary.json: {error}"}
     return {**where, **row}
 
 
@@ -69,7 +71,7 @@ def aggregate(root: Path, planned: Sequence[str] = (), reason: str = "the sweep 
     runs = run_dirs(root)
     rows = [run_row(run, root) for run in runs]
     found = {row["run"] for row in rows}
-    rows += [{"run": str(job), "overrides": overrides, "status": "not_started", "message": reason}
+    rows += [{"run": str(job), "overrides": overrides, "status": Status.NOT_STARTED, "message": reason}
              for job, overrides in enumerate(planned) if str(job) not in found]
     if not rows:
         raise FileNotFoundError(f"{root}: no run directories (no summary.json or .hydra/ below it)")

@@ -36,7 +36,7 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
-from stemsolver import ConfigError, RunSummary, Simulation, StepRecord
+from stemsolver import ConfigError, RunSummary, Simulation, Status, StepRecord
 
 from .build import build
 from .config import check_writable
@@ -47,7 +47,7 @@ log = logging.getLogger(__name__)
 
 VERSION = version("stemgrowth")
 PARAMETER_GROUPS = ("scene", "model", "solver", "recording")
-EXIT_CODES = {"completed": 0, "breakdown": 0, "failed": 1}
+EXIT_CODES = {Status.COMPLETED: 0, Status.BREAKDOWN: 0, Status.FAILED: 1}
 #: Signals that stop a run as Ctrl-C does: what ``timeout``, SLURM time limits and a dropped ssh session send.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: Files a run writes; a directory holding one of them belongs to another run.
@@ -95,7 +95,7 @@ def held_signals():
 
 def exit_code(row: dict) -> int:
     """0 for a finished run, 1 for a failed one or a missing output, 128 + signal number when interrupted."""
-    if row["status"] == "interrupted":
+    if row["status"] == Status.INTERRUPTED:
         return 128 + signal.Signals[row["signal"]]
     return max(EXIT_CODES[row["status"]], 1 if row.get("output_errors") else 0)
 
@@ -185,7 +185,7 @@ class Growth:
         if held:
             raise Interrupted(held[0])
 
-    def stopped(self, status: str, reason: str) -> RunSummary:
+    def stopped(self, status: Status, reason: str) -> RunSummary:
         """The summary of a run stopped before its end, ``reason`` naming the cause."""
         sim, final = self.sim, self.final
         if sim is None:
@@ -193,7 +193,7 @@ class Growth:
         where = f" after step {final.step} (t = {final.t:.6g})" if final is not None else " before step 0"
         return RunSummary(status, reason + where, 0 if final is None else final.step,
                           float("nan") if final is None else final.t, tuple(sorted(sim.effects)),
-                          sim.phase_seconds(), sim.counters())
+                          sim.work.phase_seconds(), sim.work.counters())
 
     def finish(self, summary: RunSummary):
         """Close the recording and the metrics table; the extremes' columns of the table as written."""
@@ -234,13 +234,13 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
             growth.recording = open_recording(out, cfg, growth.sim)
             summary = growth.advance(progress, cfg.experiment)
         except ConfigError as error:
-            summary = growth.stopped("failed", str(error))
+            summary = growth.stopped(Status.FAILED, str(error))
         except KeyboardInterrupt as interrupt:  # Interrupted, or a KeyboardInterrupt raised by a library
             stop = getattr(interrupt, "signal", "SIGINT")
-            summary = growth.stopped("interrupted", f"interrupted by {stop}")
+            summary = growth.stopped(Status.INTERRUPTED, f"interrupted by {stop}")
         except Exception as error:  # a crash mid-run still leaves its partial outputs
             log.exception("run failed")
-            summary = growth.stopped("failed", f"{type(error).__name__}: {error}")
+            summary = growth.stopped(Status.FAILED, f"{type(error).__name__}: {error}")
     with held_signals() as held:
         metrics = growth.finish(summary)
         seconds = {"recording": growth.seconds_recording, "total": time.perf_counter() - clock}

@@ -24,13 +24,15 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from stemsolver import Status
+
 from .aggregate import TABLE, aggregate
 
 log = logging.getLogger(__name__)
 
 
 #: Statuses of a job that make the whole sweep exit non-zero (a breakdown is an outcome, not a fault).
-FAULTS = ("failed", "interrupted", "missing", "not_started", "unreadable")
+FAULTS = (Status.FAILED, Status.INTERRUPTED, Status.MISSING, Status.NOT_STARTED, Status.UNREADABLE)
 
 
 @dataclass

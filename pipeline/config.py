@@ -40,14 +40,12 @@ CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 PARAMETER_GROUPS = ("scene", "model", "solver", "recording")
 
 
-def _schema_fields(cls, skip: tuple[str, ...] = ()) -> list[tuple]:
+def _schema_fields(cls) -> list[tuple]:
     """``cls``'s dataclass fields as (name, type, field) for ``make_dataclass``, defaults kept;
     ``X | None`` becomes ``Optional[X]`` (what OmegaConf reads)."""
     hints = typing.get_type_hints(cls)
     out = []
     for f in dataclasses.fields(cls):
-        if f.name in skip:
-            continue
         kind = hints[f.name]
         args = typing.get_args(kind)
         if type(None) in args:
@@ -109,7 +107,7 @@ ModelConf = _derived(
     "Constants of (PSD)/(PSD2), those of stemsolver.Model; ``clinging: false`` is a tree stem "
     "(no psi, and gamma, delta0 must keep their defaults).")
 SolverConf = _derived(
-    "SolverConf", _schema_fields(SolverOptions, skip=("always_compute",)),
+    "SolverConf", _schema_fields(SolverOptions),
     "Grid, time step (null: dt = ds), final time, scheme, push-out controls and the size limit "
     "(``force``): those of stemsolver.SolverOptions.")
 

@@ -62,6 +62,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from stemsolver import Box, Capsule, ConfigError, Disc, HalfPlane, RunSummary, Scene, StepRecord, Union
+from stemsolver.curves import arc_length
 
 from .metrics import CONTACT_ONLY, INDEX, METRICS, PLOTS
 from .summary import flatten
@@ -159,11 +160,6 @@ def _obstacle_entities(obstacle, path: str, extent: float):
             yield from _obstacle_entities(part, f"{path}/{j}", extent)
     else:
         yield path, obstacle_archetype(obstacle, extent)
-
-
-def arc_lengths(P: np.ndarray) -> np.ndarray:
-    """Arc length s_i of every node of the polygon P."""
-    return np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))))
 
 
 def contact_radii(mu: np.ndarray) -> np.ndarray:
@@ -379,7 +375,7 @@ class RunRecording:
             self.stream.send_columns("/world/contact", indexes=index, columns=self._points.columns(
                 positions=np.concatenate([P[r.chi] for P, r in zip(curves, records)]).reshape(-1, self.dim),
                 radii=contact_radii(np.concatenate([r.mu for r in records])).astype(np.float32)).partition(counts))
-            s = [arc_lengths(P) for P in curves]
+            s = [arc_length(P) for P in curves]
             at = [np.concatenate(([0.0], si[r.chi], [si[-1]])) for si, r in zip(s, records)]
             masses = [np.concatenate(([0.0], r.mu, [0.0])) for r in records]
             widths = np.array([si[-1] / (len(si) - 1) for si in s], dtype=np.float32)

@@ -46,7 +46,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from stemsolver import Simulation, SolverOptions, StepRecord
+from stemsolver import Simulation, SolverOptions, Status, StepRecord
+from stemsolver.curves import curve_distance
 from stemsolver.schemes import SCHEME_CLASSES
 
 from .build import build
@@ -111,18 +112,6 @@ def run(scene, model, options: SolverOptions, repeats: int = 1) -> Outcome:
                    last.t - previous.t)
 
 
-def arc_length(P: np.ndarray) -> np.ndarray:
-    return np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))))
-
-
-def curve_distance(P: np.ndarray, P_ref: np.ndarray) -> float:
-    """max_s |P(s) - P_ref(s)| at equal arc length s, the polygon P evaluated at P_ref's nodes."""
-    s, s_ref = arc_length(P), arc_length(P_ref)
-    at = np.minimum(s_ref, s[-1])
-    Q = np.column_stack([np.interp(at, s, P[:, c]) for c in range(P.shape[1])])
-    return float(np.linalg.norm(Q - P_ref, axis=1).max())
-
-
 def errors(out: Outcome, ref: Outcome, contact: bool = True) -> dict[str, float]:
     """Tip, curve and penetration-rate errors of a run against the reference (E: NaN without obstacles)."""
     return {"tip": float(np.linalg.norm(out.last.tip - ref.last.tip)),
@@ -148,7 +137,7 @@ def ladder_rows(name, scene, model, base, ref, variants, ladder, repeats, log) -
     for scheme, m in variants:
         for ds in ladder:
             out = run(scene, model, dataclasses.replace(base, scheme=scheme, ds=ds, dt=ds / m), repeats)
-            err = errors(out, ref, bool(scene.obstacles)) if out.status == "completed" else dict.fromkeys(METRICS, np.nan)
+            err = errors(out, ref, bool(scene.obstacles)) if out.status == Status.COMPLETED else dict.fromkeys(METRICS, np.nan)
             table.append({"scene": name, "scheme": variant_label(scheme, m), "ds": ds, "dt": ds / m,
                           "steps": out.steps, "wall_s": out.seconds, "cpu_s": out.cpu_seconds,
                           "status": out.status, **{f"err_{k}": v for k, v in err.items()}})

@@ -65,7 +65,7 @@ def summary_row(head: dict, metrics: pd.DataFrame, run: RunSummary, initial: Ste
     undefined or infinite (an outcome measure of a stem that never reached the obstacle,
     ``model.alpha`` = inf) are None, JSON null."""
     row = dict(head)
-    row.update(status=run.status, message=run.message, steps=run.steps)
+    row.update(status=str(run.status), message=run.message, steps=run.steps)
     row.update(extremes(metrics))
     if final is not None:
         row.update(final_state(initial, final, obstacles))

@@ -11,11 +11,11 @@ from .errors import ConfigError
 from .initial import CurveStem, StraightStem
 from .model import Clinging, Model, Scene, SolverOptions, active_effects
 from .obstacles import Box, Capsule, Disc, HalfPlane, Union
-from .records import RunSummary, StepRecord
+from .records import RunSummary, Status, StepRecord
 from .solver import Run, Simulation, simulate
 
 __all__ = [
     "Box", "Capsule", "Clinging", "ConfigError", "CurveStem", "Disc", "HalfPlane", "Model", "Run",
-    "RunSummary", "Scene", "Simulation", "SolverOptions", "StepRecord", "StraightStem", "Union",
+    "RunSummary", "Scene", "Simulation", "SolverOptions", "Status", "StepRecord", "StraightStem", "Union",
     "active_effects", "simulate",
 ]

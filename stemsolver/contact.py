@@ -4,8 +4,9 @@ The solver asks for Phi only where it can matter: within a margin of an
 obstacle (delta0 for clinging, the reach of a step for the push-out).  Points
 are grouped in blocks of BLOCK consecutive nodes; an obstacle whose lower bound
 over a block's bounding box exceeds the margin is not evaluated for that block.
-``evaluations`` counts the exact distance evaluations per obstacle, so tests
-can show that far obstacles cost nothing.  Both queries are one kernel each over
+``evaluations`` counts the exact distance evaluations per obstacle (a run's
+counter, :attr:`stemsolver.work.Work.distance_evaluations`, when it is given), so
+tests can show that far obstacles cost nothing.  Both queries are one kernel each over
 the obstacles' :class:`~stemsolver.obstacles.ShapeArrays`.
 """
 from __future__ import annotations
@@ -69,11 +70,12 @@ def pairs_kernel(x, margin, offsets, kinds, params, broad, evaluations):
 class DistanceField:
     """Signed distance to the union of the scene's obstacles, queried near them."""
 
-    def __init__(self, obstacles: tuple[Obstacle, ...], broad_phase: bool = True):
+    def __init__(self, obstacles: tuple[Obstacle, ...], broad_phase: bool = True,
+                 evaluations: np.ndarray | None = None):
         self.obstacles = tuple(obstacles)
         self.shapes = ShapeArrays.of(self.obstacles)
         self.broad_phase = broad_phase
-        self.evaluations = np.zeros(len(self.obstacles), dtype=np.int64)
+        self.evaluations = np.zeros(len(self.obstacles), dtype=np.int64) if evaluations is None else evaluations
 
     def _args(self, x: np.ndarray, margin: float):
         s = self.shapes

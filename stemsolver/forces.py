@@ -7,10 +7,11 @@ evaluated at the segment midpoints.  The elongation factor is already in the
 physical lengths ell of :class:`stemsolver.stem.Stem`, so Psi h = Psi_0 ell with
 Psi_0 the bracket times the stiffness factor.  Gravity is evaluated only when
 kappa != 0, clinging only for vines and only at points within delta0 of an
-obstacle (grad psi vanishes elsewhere); ``psi_evaluations`` counts the points
-where grad psi was computed.  ``seconds`` holds the wall time of clinging's
-distance queries (``clinging``) and of the kernel that sums the bracket
-(``gravity`` when gravity is on, else ``clinging``).
+obstacle (grad psi vanishes elsewhere).  The run's :class:`~stemsolver.work.Work`
+counts the points where grad psi was computed (``psi_evaluations``) and holds,
+in ``effect_seconds``, the wall time of clinging's distance queries
+(``clinging``) and of the kernel that sums the bracket (``gravity`` when gravity
+is on, else ``clinging``).
 """
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ from .contact import DistanceField
 from .jit import kernel
 from .model import Model
 from .stem import Stem
+from .work import Work
 
 
 @kernel
@@ -61,13 +63,13 @@ def psi_weighted(k, lengths, age, beta, kappa, phi, normal, gamma, delta0):
 class GrowthField:
     """Psi of (PSD2) integrated against d sigma: returns Psi_l * h_l per segment."""
 
-    def __init__(self, model: Model, effects: frozenset[str], field: DistanceField, dim: int):
+    def __init__(self, model: Model, effects: frozenset[str], field: DistanceField, dim: int,
+                 work: Work | None = None):
         self.model = model
         self.gravity = "gravity" in effects
         self.clinging = model.clinging if "clinging" in effects else None
         self.field = field
-        self.psi_evaluations = 0
-        self.seconds = {"gravity": 0.0, "clinging": 0.0}
+        self.work = Work(effects, len(field.obstacles)) if work is None else work
         self._none = np.zeros(0), np.zeros((0, dim))
 
     @property
@@ -84,11 +86,11 @@ class GrowthField:
             phi, normal = self.field.query(stem.midpoints(nodes), delta0)
             if self.gravity:  # the query is clinging's; the kernel below computes both, counted as gravity
                 now = time.perf_counter()
-                self.seconds["clinging"] += now - clock
+                self.work.effect_seconds["clinging"] += now - clock
                 clock = now
         kappa = self.model.kappa if self.gravity else 0.0
         out, evaluated = psi_weighted(stem.k, stem.lengths, stem.age, float(self.model.beta), float(kappa),
                                       phi, normal, float(gamma), float(delta0))
-        self.psi_evaluations += evaluated
-        self.seconds["gravity" if self.gravity else "clinging"] += time.perf_counter() - clock
+        self.work.psi_evaluations += evaluated
+        self.work.effect_seconds["gravity" if self.gravity else "clinging"] += time.perf_counter() - clock
         return out[:, 0] if stem.dim == 2 else out

@@ -20,6 +20,7 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
+from .curves import arc_length
 from .errors import ConfigError, require_finite, require_positive
 
 FINE_SAMPLES = 20001
@@ -124,8 +125,7 @@ class CurveStem(InitialStem):
     def _arc(self) -> tuple[np.ndarray, np.ndarray]:
         u = np.linspace(self.u0, self.u1, FINE_SAMPLES)
         x = self.curve(u)
-        s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(x, axis=0), axis=1))))
-        return u, s
+        return u, arc_length(x)
 
     def arc_length(self) -> float:
         return float(self._arc()[1][-1])

@@ -11,7 +11,7 @@ scene simulates only what it calls for.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -147,9 +147,7 @@ class SolverOptions:
     round that needs a rotation larger than breakdown_rate * E (rad, E the
     penetration depth (Ego) it removes) anywhere means no small push-out exists,
     breakdown (B): the constant of (omes), (ol2) has blown up;
-    force: run even past the size limits of :meth:`size` (MAX_STEPS, MAX_STATE_BYTES);
-    always_compute: effects evaluated even where the scene and model make them
-    vanish (tests use it to compare against the skipped computation).
+    force: run even past the size limits of :meth:`size` (MAX_STEPS, MAX_STATE_BYTES).
     """
 
     ds: float = 0.01
@@ -161,7 +159,6 @@ class SolverOptions:
     contact_margin: float = 1.0
     breakdown_rate: float = 1000.0
     force: bool = False
-    always_compute: frozenset[str] = field(default_factory=frozenset)
 
     @property
     def step(self) -> float:
@@ -201,12 +198,9 @@ class SolverOptions:
                               f"{self.step:g} makes {steps:.3g} steps (limit {MAX_STEPS:.0e}; the metrics tables "
                               f"alone would take about {steps * 600 / 1e9:.3g} GB)",
                               f"give a larger step, or {prefix}.force=true to run anyway")
-        unknown = set(self.always_compute) - set(EFFECTS)
-        if unknown:
-            raise ConfigError(f"{prefix}.always_compute", f"unknown effects {sorted(unknown)}", f"choose from {EFFECTS}")
 
 
-def active_effects(scene: Scene, model: Model, options: SolverOptions) -> frozenset[str]:
+def active_effects(scene: Scene, model: Model) -> frozenset[str]:
     """The effects this run evaluates: only those the scene and model call for."""
     on = set()
     if model.kappa != 0:
@@ -217,7 +211,7 @@ def active_effects(scene: Scene, model: Model, options: SolverOptions) -> frozen
         on.add("elongation")
     if scene.obstacles:
         on.add("contact")
-    return frozenset(on | set(options.always_compute))
+    return frozenset(on)
 
 
 def obstacle_size(obstacle) -> float:

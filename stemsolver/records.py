@@ -7,10 +7,31 @@ metrics table.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
-STATUSES = ("completed", "breakdown", "failed", "interrupted")
+
+class Status(StrEnum):
+    """How a run ended, as its summary says it (``summary.json`` holds the value).
+
+    The solver ends a run ``completed``, ``breakdown`` (no small push-out exists (B))
+    or ``failed``; the app adds ``interrupted`` (a stop signal) and ``failed`` for a
+    config error or a crash; a sweep's table adds ``missing`` (no summary),
+    ``unreadable`` (a summary that is not one JSON object) and ``not_started``.
+    """
+
+    COMPLETED = "completed"
+    BREAKDOWN = "breakdown"
+    FAILED = "failed"
+    INTERRUPTED = "interrupted"
+    MISSING = "missing"
+    UNREADABLE = "unreadable"
+    NOT_STARTED = "not_started"
+
+
+#: The statuses a run of the solver ends with.
+SOLVER_STATUSES = (Status.COMPLETED, Status.BREAKDOWN, Status.FAILED)
 
 
 @dataclass
@@ -64,12 +85,12 @@ class StepRecord:
 class RunSummary:
     """How a run ended, with its counters and timings.
 
-    status: ``completed``, ``breakdown`` (no small push-out exists: t, location
-    and diagnostic in ``breakdown``), ``failed`` (``message`` says why) or
-    ``interrupted`` (set by the caller when it stops a run).
+    status: a :class:`Status`: ``completed``, ``breakdown`` (no small push-out
+    exists: t, location and diagnostic in ``breakdown``), ``failed`` (``message``
+    says why) or ``interrupted`` (set by the caller when it stops a run).
     """
 
-    status: str
+    status: Status
     message: str
     steps: int
     t_end: float

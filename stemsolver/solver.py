@@ -9,9 +9,11 @@ One step from t_{k-1} to t_k = t_{k-1} + dt:
 2. grows the tip to t_k, new cells continuing the tip direction (Pex);
 3. push-out operator (pig), (pig2): module :mod:`stemsolver.pushout`.
 
-``Simulation.steps()`` yields a :class:`~stemsolver.records.StepRecord` per step
-(step 0 is the initial stem), so a caller can stream them; ``summary`` is set
-when the generator ends.  ``simulate`` runs to the end and keeps the records.
+``Simulation.step()`` makes one step and returns its
+:class:`~stemsolver.records.StepRecord`; ``Simulation.steps()`` loops over it and
+yields the records (step 0 is the initial stem), so a caller can stream them;
+``summary`` is set when the generator ends.  ``simulate`` runs to the end and
+keeps the records.
 """
 from __future__ import annotations
 
@@ -25,40 +27,59 @@ from .contact import DistanceField
 from .errors import ConfigError
 from .forces import GrowthField
 from .geometry import rotation_norm
-from .model import Model, Scene, SolverOptions, active_effects
+from .model import EFFECTS, Model, Scene, SolverOptions, active_effects
 from .pushout import PushOut, PushOutStep
-from .records import RunSummary, StepRecord
+from .records import RunSummary, Status, StepRecord
 from .schemes import make_scheme
 from .stem import Stem
+from .work import Work
 
 
 class Simulation:
-    """A validated run of the model: iterate ``steps()`` to advance it."""
+    """A validated run of the model: ``step()`` makes one step, ``steps()`` all of them to T.
 
-    def __init__(self, scene: Scene, model: Model, options: SolverOptions):
+    Its parts are operator objects on the stem: the scheme (regular step (41) and
+    growth (Pex)), the growth field Psi (``growth``), the distance field
+    (``field``) and the push-out (pig) (``push_out``); they all count their work
+    into ``work``.  ``effects``: the effects evaluated, by default those the
+    scene and model call for (:func:`~stemsolver.model.active_effects`); a test
+    adds one that the scene or model makes vanish to compare it with the skipped
+    computation.  ``start``: the state at the first time, by default the scene's
+    initial stem on the grid of ``options`` (checked to be outside the obstacles).
+    """
+
+    def __init__(self, scene: Scene, model: Model, options: SolverOptions,
+                 effects: frozenset[str] | None = None, start: Stem | None = None):
         scene.validate()
         model.validate()
-        self.t0 = scene.stem.birth_time(model.alpha)
+        self.t0 = scene.stem.birth_time(model.alpha) if start is None else start.t
         options.validate(self.t0)
-        if "clinging" in options.always_compute and model.clinging is None:
-            raise ConfigError("solver.always_compute", "asks for clinging but the model has none",
+        self.effects = active_effects(scene, model) if effects is None else frozenset(effects)
+        if not self.effects <= set(EFFECTS):
+            raise ConfigError("effects", f"unknown effects {sorted(self.effects - set(EFFECTS))}",
+                              f"choose from {EFFECTS}")
+        if "clinging" in self.effects and model.clinging is None:
+            raise ConfigError("effects", "asks for clinging but the model has none",
                               "give model.clinging (gamma = 0 for zero strength)")
         self.scene, self.model, self.options = scene, model, options
-        self.effects = active_effects(scene, model, options)
         self.scheme = make_scheme(options.scheme)
         self.dt = options.step
-        self.field = DistanceField(scene.obstacles, broad_phase="contact" not in options.always_compute)
-        self.growth = GrowthField(model, self.effects, self.field, scene.dim)
-        self.push_out = PushOut(self.field, model, options, always="contact" in options.always_compute)
-        k, h = scene.stem.discretize(options.ds, model.alpha)
-        self.stem = Stem(k, h, options.ds, model.alpha)
-        scene.check_outside(self.stem.nodes())
+        self.work = Work(self.effects, len(scene.obstacles))
+        self.field = DistanceField(scene.obstacles, evaluations=self.work.distance_evaluations)
+        self.growth = GrowthField(model, self.effects, self.field, scene.dim, self.work)
+        self.push_out = PushOut(self.field, model, options)
+        if start is None:
+            k, h = scene.stem.discretize(options.ds, model.alpha)
+            start = Stem(k, h, options.ds, model.alpha)
+            scene.check_outside(start.nodes())
+        self.stem = start
         self.n_steps = int(np.ceil((options.T - self.t0) / self.dt - 1e-9))
-        self.seconds = {"regular": 0.0, "pushout": 0.0}
-        self.qp_solves = 0
+        self.steps_made = 0  # k of the last state: step k reaches t_k
+        self.ending: tuple[Status, str, dict | None] | None = None  # set by the step that ends the run early
         self.summary: RunSummary | None = None
 
-    def _record(self, step: int, out: PushOutStep | None, seconds: dict[str, float]) -> StepRecord:
+    def record(self, out: PushOutStep | None = None, seconds: dict[str, float] | None = None) -> StepRecord:
+        """The record of the current state, after the push-out ``out`` (None: no push-out ran)."""
         stem = self.stem
         nodes = stem.nodes()
         if out is None:
@@ -74,66 +95,63 @@ class Simulation:
             E_before, E_after, energy, iterations = out.E_before, out.E_after, out.energy, out.iterations
         size = rotation_norm(omega)
         return StepRecord(
-            step=step, t=stem.t, P=nodes, chi=chi, mu=mu, omega=omega,
+            step=self.steps_made, t=stem.t, P=nodes, chi=chi, mu=mu, omega=omega,
             E_before=E_before, E_after=E_after,
             omega_L2=float(np.sqrt(np.sum(size ** 2 * stem.lengths))),
             omega_Linf=float(size.max(initial=0.0)), mu_mass=float(mu.sum()), energy=energy,
             pushout_iterations=iterations,
             k_drift=float(np.abs(np.linalg.norm(stem.k, axis=1) - 1).max()),
-            length=float(np.sum(np.linalg.norm(np.diff(nodes, axis=0), axis=1))), seconds=seconds)
+            length=float(np.sum(np.linalg.norm(np.diff(nodes, axis=0), axis=1))), seconds=seconds or {})
+
+    def step(self) -> StepRecord:
+        """Step k from t_{k-1} to t_k: the scheme's regular step (41) with growth (Pex), then the
+        push-out (pig) if contact is an effect; returns the record of the state at t_k.
+
+        A step after which the run cannot go on sets ``ending``: a breakdown (B) of the push-out
+        (its record is the state the push-out reached), or a non-finite tangent (``failed``).
+        """
+        self.steps_made += 1
+        t_new = min(self.t0 + self.steps_made * self.dt, self.options.T)
+        clock = time.perf_counter()
+        self.scheme.advance(self.stem, self.growth, t_new)
+        seconds = {"regular": time.perf_counter() - clock}
+        out = None
+        if "contact" in self.effects:
+            clock = time.perf_counter()
+            out = self.push_out(self.stem)
+            seconds["pushout"] = time.perf_counter() - clock
+            self.work.qp_solves += out.iterations
+        for phase, sec in seconds.items():
+            self.work.seconds[phase] += sec
+        if not np.all(np.isfinite(self.stem.k)):
+            self.ending = Status.FAILED, f"non-finite tangent at t = {t_new:.6g}", None
+        elif out is not None and out.breakdown is not None:
+            b = out.breakdown
+            self.ending = Status.BREAKDOWN, f"t = {t_new:.6g}: {b.message}", {
+                "t": t_new, "s": b.s, "node": b.node, "point": b.point.tolist(), "row_norm": b.row_norm,
+                "depth": b.depth, "diagnostic": b.message}
+        return self.record(out, seconds)
 
     def steps(self) -> Iterator[StepRecord]:
-        """Advance to T, yielding one record per step; sets ``summary`` at the end."""
-        status, message, breakdown = "completed", "", None
-        contact = "contact" in self.effects
-        yield self._record(0, None, {})
-        step = 0
-        for step in range(1, self.n_steps + 1):
-            t_new = min(self.t0 + step * self.dt, self.options.T)
-            clock = time.perf_counter()
-            self.scheme.advance(self.stem, self.growth, t_new)
-            seconds = {"regular": time.perf_counter() - clock}
-            out = None
-            if contact:
-                clock = time.perf_counter()
-                out = self.push_out(self.stem)
-                seconds["pushout"] = time.perf_counter() - clock
-                self.qp_solves += out.iterations
-            for phase, sec in seconds.items():
-                self.seconds[phase] += sec
-            if not np.all(np.isfinite(self.stem.k)):
-                status, message = "failed", f"non-finite tangent at t = {t_new:.6g}"
-                break
-            record = self._record(step, out, seconds)
-            yield record
-            if out is not None and out.breakdown is not None:
-                b = out.breakdown
-                status, message = "breakdown", f"t = {t_new:.6g}: {b.message}"
-                breakdown = {"t": t_new, "s": b.s, "node": b.node, "point": b.point.tolist(),
-                             "row_norm": b.row_norm, "depth": b.depth, "diagnostic": b.message}
-                break
-        self.summary = RunSummary(status, message, step, self.stem.t, tuple(sorted(self.effects)),
-                                  self.phase_seconds(), self.counters(), breakdown)
+        """Advance to T, yielding one record per step, step 0 (the initial stem) first, and the
+        record of a breakdown step (not that of a failed one); sets ``summary`` at the end."""
+        yield self.record()
+        while self.ending is None and self.steps_made < self.n_steps:
+            record = self.step()
+            if self.ending is None or self.ending[0] is Status.BREAKDOWN:
+                yield record
+        status, message, breakdown = self.ending or (Status.COMPLETED, "", None)
+        self.summary = RunSummary(status, message, self.steps_made, self.stem.t, tuple(sorted(self.effects)),
+                                  self.work.phase_seconds(), self.work.counters(), breakdown)
 
-    def counters(self) -> dict[str, int]:
-        """The work done so far: QP solves, grad psi evaluations, distance evaluations per obstacle."""
-        counters = {"qp_solves": self.qp_solves, "psi_evaluations": self.growth.psi_evaluations}
-        counters.update({f"distance_evaluations_{i}": int(c) for i, c in enumerate(self.field.evaluations)})
-        counters["distance_evaluations"] = int(self.field.evaluations.sum())
-        return counters
-
-    def phase_seconds(self) -> dict[str, float]:
-        """Wall time so far of each phase (``regular``, ``pushout``) and of each effect that ran.
-
-        ``gravity`` and ``clinging`` (with its distance queries) are parts of the regular
-        phase; ``contact`` is the push-out; elongation has no phase of its own (it enters
-        the segment lengths (PP) that every phase uses).
-        """
-        seconds = dict(self.seconds)
-        seconds.update({effect: sec for effect, sec in self.growth.seconds.items() if effect in self.effects})
-        if "contact" in self.effects:
-            seconds["contact"] = self.seconds["pushout"]
-        return seconds
+    def run(self, callback: Callable[[StepRecord], None] | None = None) -> Run:
+        """All the steps, kept; ``callback`` sees each record as it is made."""
+        records = []
+        for record in self.steps():
+            records.append(record)
+            if callback is not None:
+                callback(record)
+        return Run(self.summary, records)
 
 
 @dataclass
@@ -147,10 +165,4 @@ class Run:
 def simulate(scene: Scene, model: Model, options: SolverOptions,
              callback: Callable[[StepRecord], None] | None = None) -> Run:
     """Run the model to the final time; ``callback`` sees each record as it is made."""
-    sim = Simulation(scene, model, options)
-    records = []
-    for record in sim.steps():
-        records.append(record)
-        if callback is not None:
-            callback(record)
-    return Run(sim.summary, records)
+    return Simulation(scene, model, options).run(callback)

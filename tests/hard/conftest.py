@@ -12,9 +12,10 @@ from pipeline.build import build
 from pipeline.config import register
 from stemsolver import simulate
 from stemsolver.contact import DistanceField
-from stemsolver.records import STATUSES
+from stemsolver.records import SOLVER_STATUSES
 
-from linearised import kkt_residual
+from tests.linearised import kkt_residual
+
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 
@@ -63,7 +64,7 @@ def check_run(run, scene, options) -> None:
     push-out tolerance (Ego), (ol3), except at a breakdown step; mu >= 0.  Where mu
     lives (complementary slackness) is checked on each dual by :class:`DualSpy`.
     """
-    assert run.summary.status in STATUSES[:3]
+    assert run.summary.status in SOLVER_STATUSES
     field = DistanceField(scene.obstacles)
     tol = options.pushout_tol * options.ds ** 2
     last = len(run.records) - 1

@@ -7,9 +7,10 @@ there with a traceback of their own.
 from __future__ import annotations
 
 import pytest
-from conftest import hard_case
 
 from stemsolver import ConfigError, simulate
+
+from tests.hard.conftest import hard_case
 
 CASES = {
     "negative radius": (["scene.obstacles.0.radius=-0.5"], "scene.obstacles[0].radius"),

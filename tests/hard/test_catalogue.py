@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import check_run, hard_case, turns
 
-from stemsolver import simulate
+from stemsolver import Run, Simulation, simulate
 from stemsolver.contact import DistanceField
 from stemsolver.outcomes import outcome_measures
+
+from tests.hard.conftest import check_run, hard_case, turns
 
 pytestmark = pytest.mark.filterwarnings("error")
 
@@ -145,21 +146,28 @@ def test_vine_winds_at_least_twice_around_the_disc():
 
 @pytest.mark.slow
 def test_fine_grid_is_stable_and_costs_linearly_per_step():
-    """Simulation 2 at ds = 1e-3 (7900 steps, up to 8000 nodes): completes, and costs O(N).
+    """Simulation 2 at ds = 1e-3 (7900 steps, up to 8000 nodes): completes, and its work is O(N)
+    per step, counted (the wall time is measured by ``benchmarks/cost_per_step.py``).
 
-    The regular step per node, and the push-out per node and per round (steps that
-    solve a dual), have medians over N > 4000 within twice those over 1000 < N <= 4000:
-    no superlinear term in N, whatever the contact does.
+    The exact distance evaluations of a step per node and per push-out round (the round's
+    constraints, and the clinging query of the regular step), and the push-out rounds of the
+    contact steps, have medians over N > 4000 within twice those over 1000 < N <= 4000: no
+    superlinear term in N, whatever the contact does.
     """
     scene, model, options = hard_case("fine_grid")
-    run = simulate(scene, model, options)
+    sim = Simulation(scene, model, options)
+    records, evaluations = [], []
+    for record in sim.steps():
+        records.append(record)
+        evaluations.append(sim.work.counters()["distance_evaluations"])
+    run = Run(sim.summary, records)
     check_run(run, scene, options)
     assert run.summary.status == "completed"
-    recs = run.records[1:]
+    recs = records[1:]
     n = np.array([len(rec.P) - 1 for rec in recs])
     rounds = np.array([rec.pushout_iterations for rec in recs])
-    regular = np.array([rec.seconds["regular"] for rec in recs]) / n
-    pushout = np.array([rec.seconds["pushout"] for rec in recs]) / (n * np.maximum(rounds, 1))
+    distances = np.diff(evaluations) / (n * (rounds + 1))
     low, high = (n > 1000) & (n <= 4000), n > 4000
-    for cost, steps in ((regular, n > 0), (pushout, rounds > 0)):
-        assert np.median(cost[high & steps]) < 2 * np.median(cost[low & steps])
+    contact = rounds > 0
+    for work, steps in ((distances, n > 0), (rounds, contact)):
+        assert np.median(work[high & steps]) < 2 * np.median(work[low & steps])

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import run_hard
+
+from tests.hard.conftest import run_hard
 
 
 def table(run) -> list[dict]:

@@ -14,10 +14,11 @@ import re
 
 import numpy as np
 import pytest
-from conftest import assert_first_push_out_ends_on_the_boundary, check_run, hard_case
 from scipy.integrate import quad
 
 from stemsolver import simulate
+
+from tests.hard.conftest import assert_first_push_out_ends_on_the_boundary, check_run, hard_case
 
 pytestmark = pytest.mark.filterwarnings("error")
 BETA, RADIUS = 0.5, 0.5

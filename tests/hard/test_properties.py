@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import DualSpy, check_run
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem, simulate
+
+from tests.hard.conftest import DualSpy, check_run
 
 FAST = settings(max_examples=25, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])

@@ -72,7 +72,7 @@ def test_each_default_is_written_once_in_the_solver_option_types():
     from pipeline.config import ModelConf, SolverConf
     from stemsolver import Clinging, Model, SolverOptions
 
-    solver = {f.name: f.default for f in dataclasses.fields(SolverOptions) if f.name != "always_compute"}
+    solver = {f.name: f.default for f in dataclasses.fields(SolverOptions)}
     assert {f.name: f.default for f in dataclasses.fields(SolverConf)} == solver
     model = {f.name: f.default for f in dataclasses.fields(ModelConf)}
     assert {k: model[k] for k in ("beta", "kappa", "alpha", "c1", "c2")} == \

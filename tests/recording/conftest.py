@@ -3,8 +3,9 @@ from __future__ import annotations
 
 import pytest
 
-from recording_runs import COARSE, CONFIG, FREE, TWO_DISCS, VINE, write_recording
 from stemsolver import Model, SolverOptions, simulate
+
+from tests.recording.recording_runs import COARSE, CONFIG, FREE, TWO_DISCS, VINE, write_recording
 
 
 @pytest.fixture(autouse=True)

@@ -3,11 +3,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem
+from stemsolver import Scene, SolverOptions, StraightStem
+from stemsolver.paper import simulation2
 
 #: The paper's Simulation 2 (gamma = 7) at a coarse grid: about 60 steps, most of them in contact.
-TWO_DISCS = Scene(StraightStem(0.1, (0.0, 1.0)), (Disc((0.1, 1.5), 0.5), Disc((0.6, 4.0), 1.0)))
-VINE = Model(beta=2.0, kappa=1.0, clinging=Clinging(7.0, 0.05))
+TWO_DISCS, VINE = simulation2(7.0)
 COARSE = SolverOptions(ds=0.05, T=3.0)
 FREE = Scene(StraightStem(0.1, (0.0, 1.0)))
 

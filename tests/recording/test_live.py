@@ -19,7 +19,7 @@ from pipeline.replay import metrics_table
 from pipeline.tables import read_table
 from stemsolver import ConfigError
 
-from browser import BrowserUnavailable, screenshot_when
+from tests.recording.browser import BrowserUnavailable, screenshot_when
 
 SMALL = ["+experiment=two_obstacles", "solver.ds=0.05", "solver.T=2"]
 

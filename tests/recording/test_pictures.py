@@ -5,7 +5,8 @@ import pytest
 
 from pipeline import pictures
 from pipeline.recording import RunRecording
-from recording_runs import TWO_DISCS
+
+from tests.recording.recording_runs import TWO_DISCS
 
 needs_vulkan = pytest.mark.skipif(
     pictures.vulkan_driver() is None,

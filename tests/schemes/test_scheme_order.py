@@ -6,8 +6,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pipeline.study import curve_distance, load_scene, run
+from pipeline.study import load_scene, run
 from stemsolver import simulate
+from stemsolver.curves import curve_distance
 from stemsolver.schemes import SCHEME_CLASSES
 
 COARSE = (0.02, 0.01, 0.005)

@@ -3,26 +3,39 @@
 Shown with the run's counters (``summary.counters``: ``distance_evaluations_i``,
 ``psi_evaluations``, ``qp_solves``) and, for gravity, a spy on the growth field:
 each skipped effect costs nothing, and the run that skips it grows the same
-curve as the run forced (``SolverOptions.always_compute``) to compute it at zero
-strength.
+curve as the run forced to compute it at zero strength (a ``Simulation`` given
+the effect, and for contact a push-out that runs its rounds at every step over a
+distance field without broad phase).
 """
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem, simulate
+from stemsolver import Clinging, Disc, Model, Scene, Simulation, SolverOptions, StraightStem, active_effects, simulate
+from stemsolver.contact import DistanceField
 from stemsolver.forces import GrowthField
+from stemsolver.paper import SIM1_LEFT, simulation1
+from stemsolver.pushout import PushOut
 
-from paper_scenes import SIM2_DISCS, simulation1
+from tests.solver.paper_scenes import SIM2_DISCS
 
 DS = 0.02
 TILTED = StraightStem(0.3, (1.0, 1.0))
 FAR = Disc((6.0, 2.0), 0.5)  # the stem of TILTED never comes within 3 of it before T = 2
 
 
-def options(T: float = 2.0, force: tuple[str, ...] = ()) -> SolverOptions:
-    return SolverOptions(ds=DS, T=T, always_compute=frozenset(force))
+def options(T: float = 2.0) -> SolverOptions:
+    return SolverOptions(ds=DS, T=T)
+
+
+def run_forced(scene: Scene, model: Model, force: tuple[str, ...], T: float = 2.0):
+    """The run that evaluates the effects ``force`` even where the scene and model make them vanish."""
+    sim = Simulation(scene, model, options(T), effects=active_effects(scene, model) | set(force))
+    if "contact" in force:
+        field = DistanceField(scene.obstacles, broad_phase=False, evaluations=sim.work.distance_evaluations)
+        sim.push_out = PushOut(field, model, options(T), always=True)
+    return sim.run()
 
 
 def final_curve(run) -> np.ndarray:
@@ -43,7 +56,7 @@ def test_skipped_contact_equals_contact_at_zero_strength():
     tree = Model(beta=0.5, kappa=1.0)
     free = simulate(Scene(TILTED), tree, options())
     far = simulate(Scene(TILTED, (FAR,)), tree, options())
-    forced = simulate(Scene(TILTED, (FAR,)), tree, options(force=("contact",)))
+    forced = run_forced(Scene(TILTED, (FAR,)), tree, ("contact",))
     assert far.summary.counters["distance_evaluations_0"] == 0
     assert far.summary.counters["qp_solves"] == 0
     assert forced.summary.counters["distance_evaluations_0"] > 0
@@ -54,10 +67,10 @@ def test_skipped_contact_equals_contact_at_zero_strength():
 
 def test_a_tree_stem_never_evaluates_psi_and_equals_clinging_at_zero_strength():
     """Simulation 1 at the disc (1.2, 1.5): the stem touches it, so the forced run evaluates psi near it."""
-    scene, tree = simulation1(1.2)
+    scene, tree = simulation1(SIM1_LEFT)
     skipped = simulate(scene, tree, options(T=3.0))
     zero = Model(beta=tree.beta, kappa=tree.kappa, clinging=Clinging(0.0, 0.05))
-    forced = simulate(scene, zero, options(T=3.0, force=("clinging",)))
+    forced = run_forced(scene, zero, ("clinging",), T=3.0)
     assert skipped.summary.counters["qp_solves"] > 0, "the stem does meet the obstacle"
     assert skipped.summary.counters["psi_evaluations"] == 0
     assert forced.summary.counters["psi_evaluations"] > 0
@@ -91,7 +104,7 @@ def test_gravity_at_kappa_zero_is_skipped_and_equals_gravity_at_zero_strength(mo
     weightless = Model(beta=0.5, kappa=0.0)
     skipped = simulate(Scene(TILTED), weightless, options())
     assert "gravity" not in skipped.summary.effects and not calls
-    forced = simulate(Scene(TILTED), weightless, options(force=("gravity",)))
+    forced = run_forced(Scene(TILTED), weightless, ("gravity",))
     assert "gravity" in forced.summary.effects and len(calls) >= forced.summary.steps  # every step
     np.testing.assert_array_equal(final_curve(forced), final_curve(skipped))
     np.testing.assert_allclose(final_curve(skipped)[-1], [np.sqrt(2.0), np.sqrt(2.0)], rtol=1e-12)
@@ -102,5 +115,5 @@ def test_clinging_only_near_obstacles(gamma):
     """psi is evaluated only at points within delta0 of an obstacle: a vine that grows away
     from the only disc evaluates it nowhere, at any strength."""
     vine = Model(beta=2.0, kappa=1.0, clinging=Clinging(gamma, 0.05))
-    run = simulate(Scene(TILTED, (Disc((-1.0, 0.5), 0.3),)), vine, options(force=("clinging",)))
+    run = run_forced(Scene(TILTED, (Disc((-1.0, 0.5), 0.3),)), vine, ("clinging",))
     assert run.summary.counters["psi_evaluations"] == 0

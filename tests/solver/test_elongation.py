@@ -15,7 +15,7 @@ import pytest
 
 from stemsolver import CurveStem, SolverOptions, simulate
 
-from paper_scenes import simulation1, simulation2
+from stemsolver.paper import simulation1, simulation2
 
 ALPHA = 2.0
 

@@ -1,7 +1,8 @@
-"""The growth field's bookkeeping (``stemsolver.forces.GrowthField``): clinging only when it is an
-effect of the run, ``psi_evaluations`` the number of midpoints within delta0 of an obstacle summed
-over the calls, and each effect's ``seconds`` the sum of the time spent in it (a clock that ticks
-one second a reading makes the sums exact)."""
+"""The growth field's bookkeeping (``stemsolver.forces.GrowthField``, counting into its
+``stemsolver.work.Work``): clinging only when it is an effect of the run, ``psi_evaluations`` the
+number of midpoints within delta0 of an obstacle summed over the calls, and each effect's
+``effect_seconds`` the sum of the time spent in it (a clock that ticks one second a reading makes
+the sums exact)."""
 from __future__ import annotations
 
 import numpy as np
@@ -45,7 +46,7 @@ def test_clinging_is_computed_only_when_it_is_an_effect_of_the_run():
     assert gravity_only.clinging is None
     expected = VINE.kappa * -s.k[:, 0] * np.exp(-VINE.beta * s.age) * s.lengths  # kappa (k x e2) e^{-beta age} ell
     np.testing.assert_allclose(gravity_only.weighted(s, s.nodes()), expected, atol=1e-15)
-    assert field.queries == 0 and gravity_only.psi_evaluations == 0
+    assert field.queries == 0 and gravity_only.work.psi_evaluations == 0
 
 
 def test_psi_evaluations_count_the_midpoints_near_an_obstacle_over_every_call():
@@ -55,7 +56,7 @@ def test_psi_evaluations_count_the_midpoints_near_an_obstacle_over_every_call():
     assert 0 < near < s.n
     for calls in (1, 2, 3):
         field.weighted(s, s.nodes())
-        assert field.psi_evaluations == calls * near
+        assert field.work.psi_evaluations == calls * near
 
 
 class Clock:
@@ -73,8 +74,8 @@ class Clock:
 def test_the_seconds_of_each_effect_add_up_over_the_calls(effects, monkeypatch):
     monkeypatch.setattr(forces, "time", Clock())
     field = GrowthField(VINE, frozenset(effects), DistanceField((DISC,)), 2)
-    assert field.seconds == {"gravity": 0.0, "clinging": 0.0}
+    assert field.work.effect_seconds == {"gravity": 0.0, "clinging": 0.0}
     s = stem()
     for calls in (1, 2, 3):
         field.weighted(s, s.nodes())
-        assert field.seconds == {effect: (calls if effect in effects else 0.0) for effect in ("gravity", "clinging")}
+        assert field.work.effect_seconds == {effect: (calls if effect in effects else 0.0) for effect in ("gravity", "clinging")}

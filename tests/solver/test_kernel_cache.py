@@ -12,10 +12,10 @@ import sys
 import pytest
 
 PLANAR_DISCS = """
-from stemsolver import *
+from stemsolver import SolverOptions, simulate
 from stemsolver import dual, geometry
-run = simulate(Scene(StraightStem(0.1, (0.0, 1.0)), (Disc((0.1, 1.5), 0.5), Disc((0.6, 4.0), 1.0))),
-               Model(beta=2, kappa=1, clinging=Clinging(7, 0.05)), SolverOptions(ds=0.05, T=2.5, scheme="rotation"))
+from stemsolver.paper import simulation2
+run = simulate(*simulation2(7.0), SolverOptions(ds=0.05, T=2.5, scheme="rotation"))
 assert run.summary.status == "completed" and run.summary.counters["qp_solves"] > 0
 print("space", len(geometry.rotate_space.signatures) + len(dual.rows_space.signatures))
 print("plane", len(geometry.rotate_plane.signatures) + len(dual.rows_plane.signatures))

@@ -23,10 +23,12 @@ import numpy as np
 import pytest
 
 from stemsolver import Simulation, SolverOptions
+from stemsolver.paper import simulation1, simulation2
 from stemsolver.pushout import PushOut
 
-from paper_scenes import run_simulation1, run_simulation2, simulation1, simulation2
-from pushout_oracle import slsqp_exact
+from tests.pushout_oracle import slsqp_exact
+from tests.solver.paper_scenes import run_simulation1, run_simulation2
+
 
 SUPPORT = 0.02  # mass of mu_k only within SUPPORT * ds^2 of the boundary
 

@@ -22,7 +22,7 @@ from stemsolver.dual import Energy, Linearisation, cumulative_rotation, least_di
 from stemsolver.model import Model
 from stemsolver.stem import Stem
 
-from pushout_oracle import exact_nodes
+from tests.pushout_oracle import exact_nodes
 
 MODEL = Model(beta=2.0, c1=0.3, c2=1.7)
 

@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from stemsolver import Box, Capsule, Disc, HalfPlane, Model, Scene, SolverOptions, StraightStem, Union, simulate
+from stemsolver.paper import SIM1_LEFT, simulation1
 
-from paper_scenes import SIM2_DISCS, run_simulation1, run_simulation2
+from tests.solver.paper_scenes import SIM2_DISCS, run_simulation1, run_simulation2
 
 DS = 0.02
 SQUARE = Box((0.55, 1.1), (0.25, 0.25))
@@ -29,7 +30,7 @@ SHAPES = {
 def scenario(name: str):
     """(run, obstacles) of a paper scene at ds = 0.02, or of a tilted tree stem among SHAPES[name]."""
     if name == "simulation1":
-        return run_simulation1(1.2, DS), (Disc((1.2, 1.5), 0.5),)
+        return run_simulation1(SIM1_LEFT, DS), simulation1(SIM1_LEFT)[0].obstacles
     if name.startswith("gamma"):
         return run_simulation2(float(name[len("gamma"):]), DS), SIM2_DISCS
     scene = Scene(StraightStem(0.3, (1.0, 1.0)), SHAPES[name])

@@ -15,19 +15,18 @@ from __future__ import annotations
 
 import pytest
 
-from stemsolver import Disc
 from stemsolver.outcomes import outcome_measures
+from stemsolver.paper import SIM1_LEFT as LEFT_CENTRE, SIM1_RIGHT as RIGHT_CENTRE, simulation1
 
-from paper_scenes import SIM2_DISCS, run_simulation1, run_simulation2
+from tests.solver.paper_scenes import SIM2_DISCS, run_simulation1, run_simulation2
 
-LEFT_CENTRE, RIGHT_CENTRE = 1.2, 1.25
 SWITCH_WIDTH = 5e-4
 
 
 def simulation1_outcome(cx: float, ds: float) -> dict:
     run = run_simulation1(cx, ds)
     assert run.summary.status == "completed", run.summary.message
-    return outcome_measures(run.records[-1].P, (Disc((cx, 1.5), 0.5),))
+    return outcome_measures(run.records[-1].P, simulation1(cx)[0].obstacles)
 
 
 def check_simulation1(ds: float) -> None:
@@ -49,7 +48,7 @@ def switching_centre(ds: float) -> float:
         if run.summary.status == "breakdown":
             return mid
         assert run.summary.status == "completed", run.summary.message
-        side = outcome_measures(run.records[-1].P, (Disc((mid, 1.5), 0.5),))["pass_side_0"]
+        side = outcome_measures(run.records[-1].P, simulation1(mid)[0].obstacles)["pass_side_0"]
         lo, hi = (mid, hi) if side == "right" else (lo, mid)
     return 0.5 * (lo + hi)
 

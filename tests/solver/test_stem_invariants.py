@@ -14,7 +14,7 @@ import pytest
 from stemsolver import Model, Scene, Simulation, SolverOptions, StraightStem
 from stemsolver.initial import segment_params
 
-from paper_scenes import simulation1, simulation2
+from stemsolver.paper import simulation1, simulation2
 
 ROUNDING = 1e-12
 

@@ -12,17 +12,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem, simulate
+from stemsolver import Clinging, Model, SolverOptions, simulate
 from stemsolver.model import SCHEMES
+from stemsolver.paper import simulation2
 
-from spatial_scenes import lift_scene
+from tests.spatial.spatial_scenes import lift_scene
 
 TOL = 1e-10
-
-
-def vine_scene():
-    """The paper's Simulation 2 (Section 7)."""
-    return Scene(StraightStem(0.1, (0.0, 1.0)), (Disc((0.1, 1.5), 0.5), Disc((0.6, 4.0), 1.0)))
 
 
 def assert_same_run(run2, run3):
@@ -42,7 +38,7 @@ def assert_same_run(run2, run3):
 def test_vine_with_two_discs_is_the_same_curve_in_2d_and_3d(scheme):
     model = Model(beta=2, kappa=1, clinging=Clinging(7, 0.05), c1=3.0, c2=0.5)
     options = SolverOptions(ds=0.04, T=8, scheme=scheme)
-    scene = vine_scene()
+    scene = simulation2()[0]
     assert_same_run(simulate(scene, model, options), simulate(lift_scene(scene), model, options))
 
 

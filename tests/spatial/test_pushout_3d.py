@@ -20,7 +20,7 @@ from stemsolver.contact import DistanceField
 from stemsolver.pushout import PushOut, penetration
 from stemsolver.stem import Stem
 
-from pushout_oracle import slsqp_exact
+from tests.pushout_oracle import slsqp_exact
 
 DS = 0.02
 
