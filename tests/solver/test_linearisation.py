@@ -25,7 +25,7 @@ from stemsolver.geometry import columns, midpoint_sums
 from stemsolver.model import Model
 from stemsolver.stem import Stem
 
-from pushout_oracle import exact_nodes
+from tests.pushout_oracle import exact_nodes
 
 MODEL = Model(beta=2.0, c1=0.3, c2=1.7)
 
