@@ -125,7 +125,7 @@ def open_recording(out: Path, cfg: DictConfig, sim: Simulation):
         if rec.live is not None:
             raise ConfigError("recording.live", "nothing to watch with recording.level=off", "record at level full or series")
         return None
-    from .recording import RunRecording  # imports rerun (~1 s): only when recording
+    from .recording import RunRecording  # starts the writer process, which imports rerun
     from .viewer import open_live
 
     viewer = open_live(rec.live, url=rec.url, port=rec.port, web_port=rec.web_port)
@@ -166,13 +166,14 @@ class Growth:
         # a stop signal is taken between steps: raised inside a compiled kernel it would be a SystemError
         with logging_redirect_tqdm(), bar, held_signals() as held:
             for record in self.sim.steps():
-                self.metrics.append(record.scalars())
+                row = record.scalars()
+                self.metrics.append(row)
                 self.initial = self.initial or record
                 self.final = record  # before the table is flushed: a signal during the write keeps them in step
                 if self.metrics.full:
                     self.flush()
                 if self.recording is not None:
-                    self._record(self.recording.log_step, record)
+                    self._record(self.recording.log_step, record, row)
                 bar.update()
                 if held:
                     raise Interrupted(held[0])

@@ -9,8 +9,8 @@ and 3, the 3D vine on a branch) the experiment's config is composed from
 ``conf/`` with Hydra's compose API, the solver is run directly at ds = 0.01
 (T = 4 for Simulation 1, T = 9 for Simulation 2, the experiment's T in 3D) into a :class:`~pipeline.recording.RunRecording`, and the viewer
 renders the recording headless with a software Vulkan driver, listening on
-127.0.0.1 only, and saves the screenshot once the recording has loaded
-(:func:`render`).
+127.0.0.1 only, and saves the screenshot once the recording has loaded and the
+viewer's start-up notice is gone (:func:`render`).
 
 The driver is Debian's ``mesa-vulkan-drivers`` (lavapipe); without it the
 command stops with a hint saying how to install it.
@@ -37,7 +37,8 @@ from stemsolver import ConfigError, Simulation
 from . import viewer
 
 from .build import build
-from .recording import STEM_COLOR, RunRecording
+from .recording import RunRecording
+from .writer import STEM_COLOR
 from .reference import compose_config
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -53,6 +54,11 @@ ATTEMPTS = 3
 #: saved as 2560x1600 pixels; a frame without the stem has none).
 MIN_STEM_PIXELS = 500
 COLOR_TOLERANCE = 60
+#: The background of the viewer's notification toasts (Rerun 0.41, dark theme), drawn at the top right.
+NOTICE_COLOR = (33, 33, 33)
+#: A toast covers about 20000 pixels of that colour in the top-right corner (the top fifth of the
+#: window, its right third); a picture without one has a few dozen there.
+MIN_NOTICE_PIXELS = 2000
 DRIVER_HINT = ("no software Vulkan driver (lavapipe) found; install it with "
                "`apt-get update && apt-get install -y mesa-vulkan-drivers`")
 
@@ -100,13 +106,27 @@ def stem_pixels(png: Path) -> int:
     return int(np.count_nonzero(np.abs(rgb - np.array(STEM_COLOR)).sum(axis=-1) < COLOR_TOLERANCE))
 
 
+def notice_pixels(png: Path) -> int:
+    """How many pixels of the picture's top-right corner have the background colour of a notification toast."""
+    rgb = np.rint(imread(png)[..., :3] * 255)
+    height, width = rgb.shape[:2]
+    corner = rgb[: height // 5, 2 * width // 3:]
+    return int(np.count_nonzero(np.all(corner == np.array(NOTICE_COLOR), axis=-1)))
+
+
 def render(recording: Path, png: Path, *, window: str = WINDOW, timeout: float = SCREENSHOT_TIMEOUT) -> Path:
-    """One run of the headless viewer: open ``recording`` and save the window as ``png`` once it has loaded.
+    """One run of the headless viewer: open ``recording`` and save the window as ``png`` once it has
+    loaded, with no notification drawn over the plots.
 
     The viewer listens on 127.0.0.1 at a free port and is driven through Rerun's
     ``ViewerClient``: the screenshot is taken when the viewer reports nothing left
-    to load, not after a fixed wait.  ``RUST_LOG=error`` keeps its start-up
-    notices (graphics backend, software rasterizer) off the picture.
+    to load, not after a fixed wait.  That gRPC server is what the client talks
+    to, and the viewer announces it ("Listening for gRPC connections") in a toast
+    over the top-right plots for its first 4 s.  ``RUST_LOG=error`` keeps the other
+    start-up notices (graphics backend, software rasterizer) off the picture, but
+    not that one, and Rerun 0.41 has no option, flag or variable that turns it off;
+    so the screenshot is taken again, half a second later, while the toast is on
+    it (:func:`notice_pixels`).
     """
     from rerun.experimental import ViewerClient
 
@@ -132,7 +152,13 @@ def render(recording: Path, png: Path, *, window: str = WINDOW, timeout: float =
             if time.monotonic() > deadline:
                 raise PictureError(f"the viewer took more than {timeout:.0f} s to load {recording}")
             time.sleep(0.1)
-        client.save_screenshot(str(Path(png).resolve()))
+        while True:
+            client.save_screenshot(str(Path(png).resolve()))
+            if notice_pixels(png) < MIN_NOTICE_PIXELS:
+                break
+            if time.monotonic() > deadline:
+                raise PictureError(f"the viewer's start-up notice stayed over the plots for more than {timeout:.0f} s")
+            time.sleep(0.5)
     finally:
         viewer.stop(process)
     if not png.is_file():

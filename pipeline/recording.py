@@ -1,96 +1,56 @@
-"""Stream a run into a Rerun recording (``recording.rrd``).
+"""A run's Rerun recording (``recording.rrd``), from the run's side: what is recorded, and when.
 
-Layout of the recording (entity paths), for a planar (2D) or spatial (3D) scene:
+:class:`RunRecording` starts the writer process (:mod:`pipeline.writer`, which
+imports Rerun and writes the file on the other core: its docstring has the
+layout of the recording) and feeds it the steps as plain numbers: the metrics
+row of every step, and the curve, contact set and mu_k of the steps whose curve
+is drawn.  The run's process never imports Rerun; what it pays per step is a
+row appended to a buffer, and every ``BATCH`` steps one pickle of the batch
+handed to a thread that writes it into the writer's pipe (so a writer still
+importing Rerun never holds the solve up).
 
-``/world/obstacles/<i>``
-    The obstacles Omega, logged once as static: discs (balls) as ellipses
-    (ellipsoids), boxes as boxes, capsules as an outline (a capsule), a
-    half-plane (half-space) as a stretch of its boundary line (a large quad).
-``/world/stem``
-    The grown part P(t, [0, t]) as a line strip.
-``/world/contact``
-    The contact set chi(t) (nodes touching Omega after the push-out (pig)) as
-    points on the curve, of area proportional to their mass of mu_k.
-``/mu``
-    The measure mu_k of (410) along arc length: a bar chart of the point masses
-    at the contact nodes' arc lengths s_j (with empty bars at the root and the
-    tip, so the axis spans the stem).
-``/series/<plot>/<name>``
-    One scalar time series per column of ``StepRecord.scalars()`` (E before
-    and after the push-out (Ego), ||omega||_L2 and _Linf (59), mu mass (mubo),
-    energy (E33), push-out iterations, |k| drift, length, tip, seconds per
-    phase; declared in :mod:`pipeline.metrics`), styled once with static
-    ``SeriesLines``.
-
-Everything that changes per step is buffered and sent with Rerun's columnar
-``send_columns`` every ``BATCH`` steps and at :meth:`RunRecording.close`: one
-call per entity for a whole batch of steps, instead of one ``log`` per entity
-and step (a few microseconds per logged step instead of about a millisecond).
-
-All positions are logged in model coordinates.  Rerun's 2D views draw y
-downwards (image convention), so a planar scene gets a static mirror
-``Transform3D`` at ``/world`` and is seen with y up, as in the paper.
-
-Timelines: ``step`` (sequence) and ``t`` (model time, one unit of t logged as
-one second).  Streams of effects that did not run are absent: without
-``contact`` there is no contact set, no mu and no push-out series.  The run's
-config (flattened to dotted keys by :func:`pipeline.summary.flatten`, which
-Rerun stores with underscores: ``model_gamma``) and version are recording
-properties, the summary is added as a property by :meth:`RunRecording.close`;
-the default blueprint opens on the stem view beside the plots.  At close the
-SHA-256 digest of the metrics table (:func:`metrics_digest`) becomes the
-property ``digest``: :mod:`pipeline.replay` recomputes it from what it read and
-refuses a recording whose numbers do not match it.
+Levels: ``full`` records the series every step and the curve, contact set and
+mu every ``every``-th step (and always at the last step); ``series`` records the
+series every step and the curve only at the last step.
 
 Sinks: the file always; with ``live`` also a viewer (:mod:`pipeline.viewer`),
 which receives the same stream while the run goes.
 
-Levels: ``full`` logs the series every step and the curve, contact set and mu
-every ``every``-th step (and always at the last step); ``series`` logs the
-series every step and the curve only at the last step.
+The writer is started with the run's stop signals blocked, so Ctrl-C or a
+SIGTERM sent to the whole job stops the run, which then closes the recording:
+:meth:`RunRecording.close` sends the rest, waits for the file to be finished
+and raises :class:`RecordingFailed` with the writer's error (a full disk) if it
+could not be.  A run killed outright (SIGKILL) closes the writer's input, and
+the writer finishes the file with the steps it has received.
 """
 from __future__ import annotations
 
-import hashlib
-import uuid
+import json
+import pickle
+import queue
+import signal
+import subprocess
+import sys
+import threading
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
-import pyarrow as pa
-import rerun as rr
-import rerun.blueprint as rrb
 
 from stemsolver import Box, Capsule, ConfigError, Disc, HalfPlane, RunSummary, Scene, StepRecord, Union
 
-from .metrics import CONTACT_ONLY, INDEX, METRICS, PLOTS
+from .app import STOP_SIGNALS
 from .summary import flatten
 
-APPLICATION_ID = "stemgrowth"
 LEVELS = ("full", "series")
-
-STEM_COLOR = (46, 160, 67)
 OBSTACLE_COLOR = (140, 110, 80)
-CONTACT_COLOR = (220, 50, 47)
-STEM_RADIUS = 0.015
-#: Line colours of the series of one plot, in the order of ``PLOTS``.
-SERIES_COLORS = ((38, 139, 210), (203, 75, 22), (133, 153, 0))
-
-#: The plots in the blueprint's grid, row by row (two columns); a plot not named here comes last.
-PLOT_ORDER = ("penetration", "seconds", "omega", "nodes", "mu_mass", "energy", "counts", "k_drift", "length", "tip")
-#: Steps buffered before they are sent as columns (a run killed without ``close`` loses at most these).
+#: Steps buffered before they are sent to the writer (a run killed outright loses at most these).
 BATCH = 100
+#: The folder that holds the ``pipeline`` package: the writer runs from there.
+ROOT = Path(__file__).resolve().parent.parent
 
 
-def series_path(name: str) -> str:
-    """Entity path of the time series of the metrics column ``name``."""
-    return f"/series/{PLOTS[name]}/{name}"
-
-
-def series_color(name: str) -> tuple[int, int, int]:
-    """The colour of a series: distinct among the series sharing its plot."""
-    siblings = [other for other, plot in PLOTS.items() if plot == PLOTS[name]]
-    return SERIES_COLORS[siblings.index(name) % len(SERIES_COLORS)]
+class RecordingFailed(Exception):
+    """The writer could not finish the recording: the message says why."""
 
 
 def _quaternion_from_z(u: np.ndarray) -> list[float]:
@@ -119,166 +79,61 @@ def _half_plane_extent(scene: Scene) -> float:
     return reach + 1.0
 
 
-def obstacle_archetype(obstacle, extent: float):
-    """The Rerun archetype drawing one (non-union) obstacle of dimension 2 or 3."""
+def obstacle_drawing(obstacle, extent: float) -> tuple[str, dict]:
+    """How one (non-union) obstacle of dimension 2 or 3 is drawn: a Rerun archetype's name and its fields."""
     dim, color = obstacle.dim, OBSTACLE_COLOR
     if isinstance(obstacle, Disc):
         half = [[obstacle.radius] * dim]
         if dim == 2:
-            return rr.Ellipses2D(centers=[obstacle.center], half_sizes=half, colors=color)
-        return rr.Ellipsoids3D(centers=[obstacle.center], half_sizes=half, colors=color, fill_mode="solid")
+            return "Ellipses2D", dict(centers=[obstacle.center], half_sizes=half, colors=color)
+        return "Ellipsoids3D", dict(centers=[obstacle.center], half_sizes=half, colors=color, fill_mode="solid")
     if isinstance(obstacle, Box):
         if dim == 2:
-            return rr.Boxes2D(centers=[obstacle.center], half_sizes=[obstacle.half_size], colors=color)
-        return rr.Boxes3D(centers=[obstacle.center], half_sizes=[obstacle.half_size], colors=color, fill_mode="solid")
+            return "Boxes2D", dict(centers=[obstacle.center], half_sizes=[obstacle.half_size], colors=color)
+        return "Boxes3D", dict(centers=[obstacle.center], half_sizes=[obstacle.half_size], colors=color,
+                               fill_mode="solid")
     if isinstance(obstacle, Capsule):
         a, b = np.asarray(obstacle.a, dtype=float), np.asarray(obstacle.b, dtype=float)
         if dim == 2:
-            return rr.LineStrips2D([_capsule_outline(a, b, obstacle.radius)], colors=color)
+            return "LineStrips2D", dict(strips=[_capsule_outline(a, b, obstacle.radius)], colors=color)
         length = float(np.linalg.norm(b - a))
-        return rr.Capsules3D(lengths=[length], radii=[obstacle.radius], translations=[a],
-                             quaternions=[_quaternion_from_z((b - a) / length)], colors=color, fill_mode="solid")
+        return "Capsules3D", dict(lengths=[length], radii=[obstacle.radius], translations=[a],
+                                  quaternions=[_quaternion_from_z((b - a) / length)], colors=color, fill_mode="solid")
     if isinstance(obstacle, HalfPlane):
         p = np.asarray(obstacle.point, dtype=float)
         n = np.asarray(obstacle.normal, dtype=float) / np.linalg.norm(obstacle.normal)
         if dim == 2:
             tangent = np.array([-n[1], n[0]])
-            return rr.LineStrips2D([[p - extent * tangent, p + extent * tangent]], colors=color)
+            return "LineStrips2D", dict(strips=[[p - extent * tangent, p + extent * tangent]], colors=color)
         e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
         e1 /= np.linalg.norm(e1)
         e2 = np.cross(n, e1)
         quad = p + extent * np.array([e1 + e2, e1 - e2, -e1 - e2, -e1 + e2])
-        return rr.Mesh3D(vertex_positions=quad, triangle_indices=[[0, 1, 2], [0, 2, 3]], albedo_factor=color)
+        return "Mesh3D", dict(vertex_positions=quad, triangle_indices=[[0, 1, 2], [0, 2, 3]], albedo_factor=color)
     raise TypeError(f"no drawing for obstacle {type(obstacle).__name__}")
 
 
 def _obstacle_entities(obstacle, path: str, extent: float):
-    """(entity path, archetype) pairs of an obstacle; a union is drawn part by part."""
+    """(entity path, archetype name, fields) of an obstacle; a union is drawn part by part."""
     if isinstance(obstacle, Union):
         for j, part in enumerate(obstacle.parts):
             yield from _obstacle_entities(part, f"{path}/{j}", extent)
     else:
-        yield path, obstacle_archetype(obstacle, extent)
+        yield path, *obstacle_drawing(obstacle, extent)
 
 
-def arc_lengths(P: np.ndarray) -> np.ndarray:
-    """Arc length s_i of every node of the polygon P."""
-    return np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))))
-
-
-def contact_radii(mu: np.ndarray) -> np.ndarray:
-    """Point radii for the contact set: area proportional to the mass of mu_k (plus a visible floor)."""
-    return 0.02 + 0.1 * np.sqrt(np.maximum(mu, 0.0))
-
-
-def plots(effects: tuple[str, ...], dim: int) -> list[str]:
-    """The plots (``/series/<plot>``) a run with these effects fills, in display order."""
-    names = [name for name in PLOTS if "contact" in effects or name not in CONTACT_ONLY]
-    if dim == 2:
-        names.remove("tip_z")
-    filled = dict.fromkeys(PLOTS[name] for name in names)
-    return sorted(filled, key=lambda plot: PLOT_ORDER.index(plot) if plot in PLOT_ORDER else len(PLOT_ORDER))
-
-
-def blueprint(effects: tuple[str, ...], dim: int, bounds: tuple[np.ndarray, np.ndarray] | None = None,
-              ranges: dict[str, tuple[float, float]] | None = None) -> rrb.Blueprint:
-    """The stem view (with mu below it when contact ran) beside a grid of the time series.
-
-    With ``bounds`` (the model-space box of the stem over the run) the stem view
-    opens framed on it (a planar view on that box, a spatial one looking at it), and with ``ranges`` each plot opens on its data's range:
-    :meth:`RunRecording.close` sends that blueprint once the run is known, so the
-    viewer (and a screenshot) does not wait for its own fitting.
-    """
-    view = rrb.Spatial2DView if dim == 2 else rrb.Spatial3DView
-    framing = {}
-    if bounds is not None and dim == 2:
-        lo, hi = bounds
-        pad = 0.05 * float(np.max(hi - lo))
-        # the view's y axis points down: the y flip of /world maps y to -y
-        framing["visual_bounds"] = rrb.VisualBounds2D(x_range=(lo[0] - pad, hi[0] + pad), y_range=(-hi[1] - pad, -lo[1] + pad))
-    elif bounds is not None:
-        lo, hi = bounds
-        centre, size = (lo + hi) / 2, max(float(np.max(hi - lo)), 1e-3)
-        # look at the stem from the front, a little from the side and above, z up
-        framing["eye_controls"] = rrb.EyeControls3D(position=centre + 1.8 * size * np.array([0.45, -0.8, 0.4]),
-                                                    look_target=centre, eye_up=(0.0, 0.0, 1.0))
-    # The origin is the root, so that the static transform of /world (the y flip of a
-    # planar scene) applies: a view ignores the transform of its own origin.
-    left = [view(origin="/", contents="/world/**", name="stem", **framing)]
-    if "contact" in effects:
-        left.append(rrb.BarChartView(origin="/mu", name="mu along arc length"))
-    ranges = ranges or {}
-    series = [rrb.TimeSeriesView(origin=f"/series/{plot}", name=plot,
-                                 **({"axis_y": rrb.ScalarAxis(range=padded(*ranges[plot]))} if plot in ranges else {}))
-              for plot in plots(effects, dim)]
-    return rrb.Blueprint(
-        rrb.Horizontal(rrb.Vertical(*left, row_shares=[3, 1][:len(left)]), rrb.Grid(*series, grid_columns=2),
-                       column_shares=[1, 1]),
-        rrb.TimePanel(timeline="step", play_state="following", state="collapsed"), collapse_panels=True)
-
-
-def padded(lo: float, hi: float) -> tuple[float, float]:
-    """The range [lo, hi] with 5% room on both sides (a unit range around a constant)."""
-    pad = 0.05 * (hi - lo) if hi > lo else max(abs(lo), 1.0)
-    return lo - pad, hi + pad
-
-
-def nanoseconds(t) -> np.ndarray:
-    """Model times t as the integer nanoseconds of the ``t`` timeline (one unit of t is one second)."""
-    return np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
-
-
-def time_columns(steps, t_ns) -> list[rr.TimeColumn]:
-    """The ``step`` and ``t`` timelines of a batch of steps."""
-    return [rr.TimeColumn("step", sequence=np.asarray(steps, dtype=np.int64)),
-            rr.TimeColumn("t", duration=np.asarray(t_ns, dtype=np.int64).astype("timedelta64[ns]"))]
-
-
-def tensor_column(vectors: list[np.ndarray]) -> rr.components.TensorDataBatch:
-    """One 1-D float64 tensor per step, as a single Arrow batch.
-
-    Rerun's Python converter takes one tensor at a time (about 0.2 ms each:
-    "Tensors do not support batches"); this builds the same Arrow array, the
-    struct (shape, names, buffer) with the buffer a dense union whose ``F64``
-    member holds the values, for all steps at once.
-    """
-    kind = rr.components.TensorDataBatch._ARROW_DATATYPE
-    shape_field, names_field, buffer_field = kind
-    union = buffer_field.type
-    n = len(vectors)
-    lengths = np.array([len(v) for v in vectors], dtype=np.uint64)
-    offsets = np.concatenate(([0], np.cumsum(lengths))).astype(np.int32)
-    values = np.concatenate(vectors).astype(np.float64) if n else np.zeros(0)
-    members = [field.name for field in union]
-    f64 = members.index("F64")
-    children = [pa.nulls(0) if field.type == pa.null() else pa.array([], type=field.type) for field in union]
-    children[f64] = pa.ListArray.from_arrays(pa.array(offsets), pa.array(values), type=union.field(f64).type)
-    buffer = pa.Array.from_buffers(union, n, [None, pa.py_buffer(np.full(n, union.type_codes[f64], dtype=np.int8)),
-                                              pa.py_buffer(np.arange(n, dtype=np.int32))], children=children)
-    shape = pa.ListArray.from_arrays(pa.array(np.arange(n + 1, dtype=np.int32)), pa.array(lengths),
-                                     type=shape_field.type)
-    names = pa.nulls(n, type=names_field.type)
-    return rr.components.TensorDataBatch(pa.StructArray.from_arrays([shape, names, buffer], fields=list(kind)))
-
-
-def metrics_digest(table: pd.DataFrame) -> str:
-    """SHA-256 of a metrics table as the recording holds it: ``step``, ``t`` in integer
-    nanoseconds, then each series as float64 (NaN where a step has no value), column by column."""
-    digest = hashlib.sha256()
-    for name in table.columns:
-        if name == "step":
-            values = table[name].to_numpy(dtype=np.int64)
-        elif name == "t":
-            values = nanoseconds(table[name])
-        else:
-            values = table[name].to_numpy(dtype=np.float64)
-            values = np.where(np.isnan(values), np.nan, values)  # one bit pattern for every NaN
-        digest.update(name.encode() + b"\0" + values.astype(values.dtype.newbyteorder("<")).tobytes())
-    return digest.hexdigest()
+def _start_writer() -> subprocess.Popen:
+    """Start ``python -m pipeline.writer`` with the stop signals blocked (the child inherits the mask)."""
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        return subprocess.Popen([sys.executable, "-m", "pipeline.writer"], cwd=ROOT,
+                                stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 
 class RunRecording:
-    """A run's Rerun recording, written to ``path`` as the solver streams its steps.
+    """A run's Rerun recording, written to ``path`` by a writer process as the solver streams its steps.
 
     Parameters
     ----------
@@ -295,7 +150,7 @@ class RunRecording:
     level
         ``full`` or ``series`` (see the module docstring).
     every
-        With ``full``, log the curve, contact set and mu every ``every``-th step.
+        With ``full``, record the curve, contact set and mu every ``every``-th step.
     viewer
         A live viewer (:class:`pipeline.viewer.LiveViewer`) that receives the stream as
         well as the file, or None.
@@ -309,144 +164,96 @@ class RunRecording:
         if every < 1:
             raise ConfigError("recording.every", f"{every} < 1", "log the curve at least every step (every >= 1)")
         self.path, self.level, self.every, self.viewer = Path(path), level, int(every), viewer
-        self.effects, self.dim = tuple(effects), scene.dim
-        self.contact = "contact" in self.effects
-        self._strips, self._points = (rr.LineStrips2D, rr.Points2D) if self.dim == 2 else (rr.LineStrips3D, rr.Points3D)
-        self.stream = rr.RecordingStream(application_id=APPLICATION_ID, recording_id=str(uuid.uuid4()))
-        sinks = [rr.FileSink(str(self.path))] + ([rr.GrpcSink(viewer.url)] if viewer is not None else [])
-        self.stream.set_sinks(*sinks, default_blueprint=blueprint(self.effects, self.dim))
-        self.stream.send_recording_name(str(config.get("experiment", self.path.stem)))
-        if config:
-            self.stream.send_property("config", rr.AnyValues(**flatten(config)))
-        self.stream.send_property("version", rr.AnyValues(version=version))
-        if self.dim == 2:
-            self.stream.log("/world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
-        extent = _half_plane_extent(scene)
-        for i, obstacle in enumerate(scene.obstacles):
-            for entity, archetype in _obstacle_entities(obstacle, f"/world/obstacles/{i}", extent):
-                self.stream.log(entity, archetype, static=True)
-        self._style()
-        self._rows: list[dict[str, float]] = []    # every step's metrics row (for the ranges and the digest)
-        self._sent = 0                             # rows already sent
-        self._shapes: list[StepRecord] = []        # steps whose curve waits to be sent
+        self._rows: list[dict[str, float]] = []  # steps not sent yet
+        self._shapes: list[tuple] = []           # (step, t, P, chi, mu) of their curves to draw
         self._last: StepRecord | None = None
         self._last_drawn = -1
         self._closed = False
+        self._failure: OSError | None = None      # the pipe broke: the writer is gone
+        self._process = _start_writer()
+        self._outbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+        self._sender = threading.Thread(target=self._send_all, name="recording", daemon=True)
+        self._sender.start()
+        extent = _half_plane_extent(scene)
+        obstacles = [entity for i, obstacle in enumerate(scene.obstacles)
+                     for entity in _obstacle_entities(obstacle, f"/world/obstacles/{i}", extent)]
         # a planar view is framed on the stem and the bounded obstacles (Simulation 2: both discs)
-        boxes = [np.stack(o.bounds()) for o in scene.obstacles if self.dim == 2 and np.all(np.isfinite(o.bounds()))]
-        self._lo = np.min([b[0] for b in boxes], axis=0) if boxes else None
-        self._hi = np.max([b[1] for b in boxes], axis=0) if boxes else None
+        boxes = [np.stack(o.bounds()) for o in scene.obstacles if scene.dim == 2 and np.all(np.isfinite(o.bounds()))]
+        bounds = (np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)) if boxes else None
+        self._post("open", dict(path=str(self.path.resolve()), url=viewer.url if viewer is not None else None,
+                                name=str(config.get("experiment", self.path.stem)), config=flatten(config),
+                                version=version, dim=scene.dim, effects=tuple(effects), obstacles=obstacles,
+                                bounds=bounds))
 
-    def _series_names(self) -> list[str]:
-        """The metrics columns recorded as series, in the table's order."""
-        return [metric.name for metric in METRICS if self.contact or not metric.contact_only]
+    def _post(self, kind: str, body) -> None:
+        """Queue one message for the writer (pickled here, written to its pipe by the sender thread)."""
+        self._outbox.put(pickle.dumps((kind, body), protocol=pickle.HIGHEST_PROTOCOL))
 
-    def _style(self) -> None:
-        """Series styles, colours and stem width, logged once as static: the steps then send only values."""
-        for name in self._series_names():
-            self.stream.log(series_path(name), rr.SeriesLines(names=name, colors=series_color(name)), static=True)
-        self.stream.log("/world/stem", self._strips.from_fields(radii=STEM_RADIUS, colors=STEM_COLOR), static=True)
-        if self.contact:
-            self.stream.log("/world/contact", self._points.from_fields(colors=CONTACT_COLOR), static=True)
-            self.stream.log("/mu", [rr.components.ColorBatch(CONTACT_COLOR).described(rr.BarChart.descriptor_color())],
-                            static=True)
+    def _send_all(self) -> None:
+        """The sender thread: write the queued messages into the writer's stdin until None; a broken pipe
+        (the writer died) is kept for :meth:`close` and the rest is dropped."""
+        pipe = self._process.stdin
+        while (message := self._outbox.get()) is not None:
+            if self._failure is None:
+                try:
+                    pipe.write(message)
+                    pipe.flush()
+                except OSError as error:
+                    self._failure = error
+        try:
+            pipe.close()
+        except OSError:
+            pass
 
-    def _send_series(self, rows: list[dict[str, float]]) -> None:
-        """One ``send_columns`` per series for a batch of rows (a series absent from a row is skipped there)."""
-        for name in self._series_names():
-            present = [row for row in rows if name in row]
-            if present:
-                self.stream.send_columns(series_path(name),
-                                         indexes=time_columns([r["step"] for r in present], nanoseconds([r["t"] for r in present])),
-                                         columns=rr.Scalars.columns(scalars=np.array([r[name] for r in present], dtype=float)))
+    def _send_batch(self) -> None:
+        """Hand the buffered steps to the writer."""
+        if self._rows or self._shapes:
+            self._post("steps", (self._rows, self._shapes))
+            self._rows, self._shapes = [], []
 
-    def _send_shapes(self, records: list[StepRecord]) -> None:
-        """The curves, contact sets and mu_k of a batch of steps: one ``send_columns`` per entity.
+    def _draw(self, record: StepRecord) -> None:
+        self._shapes.append((record.step, record.t, record.P, record.chi, record.mu))
+        self._last_drawn = record.step
 
-        mu_k is a bar chart along arc length with bars at the contact nodes only
-        (it vanishes elsewhere), between two empty bars at the root and the tip
-        that keep the axis on the whole stem; bars one grid step wide.
+    def log_step(self, record: StepRecord, row: dict[str, float] | None = None) -> None:
+        """Buffer one step: its series always, its curve when the level and ``every`` ask for it.
+
+        ``row`` is ``record.scalars()`` when the caller has it already (the app's metrics table).
         """
-        curves = [record.P.astype(np.float32) for record in records]
-        for P in curves:
-            lo, hi = P.min(axis=0), P.max(axis=0)
-            self._lo = lo if self._lo is None else np.minimum(self._lo, lo)
-            self._hi = hi if self._hi is None else np.maximum(self._hi, hi)
-        index = time_columns([r.step for r in records], nanoseconds([r.t for r in records]))
-        self.stream.send_columns("/world/stem", indexes=index, columns=self._strips.columns(strips=curves))
-        if self.contact:
-            counts = [len(record.chi) for record in records]
-            self.stream.send_columns("/world/contact", indexes=index, columns=self._points.columns(
-                positions=np.concatenate([P[r.chi] for P, r in zip(curves, records)]).reshape(-1, self.dim),
-                radii=contact_radii(np.concatenate([r.mu for r in records])).astype(np.float32)).partition(counts))
-            s = [arc_lengths(P) for P in curves]
-            at = [np.concatenate(([0.0], si[r.chi], [si[-1]])) for si, r in zip(s, records)]
-            masses = [np.concatenate(([0.0], r.mu, [0.0])) for r in records]
-            widths = np.array([si[-1] / (len(si) - 1) for si in s], dtype=np.float32)
-            self.stream.send_columns("/mu", indexes=index, columns=[
-                rr.ComponentColumn(rr.BarChart.descriptor_values(), tensor_column(masses)),
-                rr.ComponentColumn(rr.BarChart.descriptor_abscissa(), tensor_column(at)),
-                rr.ComponentColumn(rr.BarChart.descriptor_widths(), rr.components.LengthBatch(widths))])
-        self._last_drawn = records[-1].step
-
-    def _flush(self) -> None:
-        """Send what the buffers hold."""
-        self._send_series(self._rows[self._sent:])
-        self._sent = len(self._rows)
-        if self._shapes:
-            self._send_shapes(self._shapes)
-            self._shapes = []
-
-    def log_step(self, record: StepRecord) -> None:
-        """Buffer one step: its series always, its curve when the level and ``every`` ask for it."""
         if self._closed:
             raise RuntimeError(f"{self.path} is closed")
-        self._rows.append(record.scalars())
+        self._rows.append(record.scalars() if row is None else row)
         if self.level == "full" and record.step % self.every == 0:
-            self._shapes.append(record)
+            self._draw(record)
         self._last = record
-        if len(self._rows) - self._sent >= BATCH:
-            self._flush()
-
-    def metrics(self) -> pd.DataFrame:
-        """The metrics table the recording holds: ``step``, ``t`` and the recorded series."""
-        names = [name for name in self._series_names() if any(name in row for row in self._rows)]
-        return pd.DataFrame(self._rows, columns=[*INDEX, *names])
-
-    def _ranges(self, table: pd.DataFrame) -> dict[str, tuple[float, float]]:
-        """The range of each plot's finite values."""
-        ranges = {}
-        for name in table.columns.drop(list(INDEX)):
-            finite = table[name].to_numpy(dtype=float)
-            finite = finite[np.isfinite(finite)]
-            if finite.size:
-                lo, hi = ranges.get(PLOTS[name], (np.inf, -np.inf))
-                ranges[PLOTS[name]] = (min(lo, float(finite.min())), max(hi, float(finite.max())))
-        return ranges
+        if len(self._rows) >= BATCH:
+            self._send_batch()
 
     def close(self, summary: RunSummary) -> None:
-        """Send what is buffered, the last step's curve if it was skipped, the summary and the
-        digest of the metrics, then flush and finish the file.
+        """Send what is buffered, the last step's curve if it was skipped and the summary; wait until
+        the writer has finished the file (its footer written: ``rerun rrd verify`` passes).
 
-        Idempotent: later calls do nothing.  After it the file has its footer
-        (``rerun rrd verify`` passes) and can be read back.
+        Idempotent: later calls do nothing.  Raises :class:`RecordingFailed` when the
+        writer could not write the file (a full disk) or died.
         """
         if self._closed:
             return
-        if self._last is not None and self._last_drawn != self._last.step and \
-                (not self._shapes or self._shapes[-1] is not self._last):
-            self._shapes.append(self._last)
-        self._flush()
-        table = self.metrics()
-        if self._last_drawn >= 0:
-            self.stream.send_blueprint(blueprint(self.effects, self.dim, (self._lo, self._hi), self._ranges(table)))
-        self.stream.send_property("summary", rr.AnyValues(
-            status=summary.status, message=summary.message, steps=summary.steps, t_end=summary.t_end,
-            effects=", ".join(summary.effects)))
-        self.stream.send_property("digest", rr.AnyValues(metrics_sha256=metrics_digest(table)))
-        self.stream.flush()
-        self.stream.disconnect()
         self._closed = True
+        if self._last is not None and self._last_drawn != self._last.step:
+            self._draw(self._last)
+        self._send_batch()
+        self._post("close", dict(status=summary.status, message=summary.message, steps=summary.steps,
+                                 t_end=summary.t_end, effects=", ".join(summary.effects)))
+        self._outbox.put(None)
+        self._sender.join()
+        answer = self._process.stdout.readline()
+        self._process.stdout.close()
+        code = self._process.wait()
+        if self._failure is not None or not answer:
+            raise RecordingFailed(f"the recording writer exited with status {code}")
+        error = json.loads(answer)["error"]
+        if error:
+            raise RecordingFailed(error)
 
     def linger(self) -> None:
         """Keep a served viewer up until Ctrl-C (:meth:`pipeline.viewer.LiveViewer.linger`); else return."""

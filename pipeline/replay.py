@@ -9,12 +9,12 @@ prints the per-step metrics table held by the recording (the series of
 Rerun's dataframe API through a local server bound to 127.0.0.1.
 
 The numbers are never wrong: the table read back must have the SHA-256 digest
-that the writer stored at close (:func:`pipeline.recording.metrics_digest`,
+that the writer stored at close (:func:`pipeline.writer.metrics_digest`,
 property ``digest``), so a damaged payload cannot pass as data.  A file that is
 missing, empty, truncated (no RRD footer: the writer never finished), not an
 RRD at all, damaged (unreadable, or its numbers do not match the digest) or
 written by another program (no digest) stops with one line on stderr and exit
-status 2.
+status 2 (Rerun's own log lines on it are kept off stderr while the file is read).
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ import rerun as rr
 import rerun_bindings
 
 from .metrics import INTEGER_COLUMNS, METRICS
-from .recording import metrics_digest
+from .writer import metrics_digest
 
 SCALARS = ":Scalars:scalars"
 STEM = "/world/stem"
@@ -153,12 +153,29 @@ def properties(path: Path) -> dict[str, dict]:
     return groups
 
 
+@contextmanager
+def quiet_stderr() -> Iterator[None]:
+    """File descriptor 2 goes to the null device in this block: Rerun's own log lines (its
+    server logs an ERROR with a trace and metadata on a damaged file) stay off the terminal."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 2)
+    os.close(null)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pipeline.replay", description=__doc__.splitlines()[0])
     parser.add_argument("recording", type=Path, help="a run's recording.rrd")
     args = parser.parse_args(argv)
     try:
-        table = metrics_table(args.recording)
+        with quiet_stderr():
+            table = metrics_table(args.recording)
     except RecordingError as error:
         print(f"replay: {error}", file=sys.stderr)
         return 2

@@ -14,7 +14,7 @@ import pytest
 from pipeline import viewer
 from pipeline.app import run_experiment
 from pipeline.pictures import COLOR_TOLERANCE
-from pipeline.recording import STEM_COLOR
+from pipeline.writer import STEM_COLOR
 from pipeline.replay import metrics_table
 from pipeline.tables import read_table
 from stemsolver import ConfigError

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from pipeline import compare, metrics, recording, replay, summary
+from pipeline import compare, metrics, replay, summary, writer
 from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem, simulate
 
 
@@ -26,7 +26,7 @@ def test_an_undeclared_column_is_found():
 
 
 def test_the_tables_of_the_pipeline_are_the_declarations():
-    assert recording.PLOTS is metrics.PLOTS and replay.INTEGER_COLUMNS is metrics.INTEGER_COLUMNS
+    assert writer.PLOTS is metrics.PLOTS and replay.INTEGER_COLUMNS is metrics.INTEGER_COLUMNS
     assert summary.EXTREMES is metrics.EXTREMES and compare.TOLERANCES is metrics.TOLERANCES
     assert set(metrics.INTEGER_COLUMNS) == {"nodes", "pushout_iterations", "contacts"}
     assert metrics.EXTREMES["total_mu_mass"] == ("mu_mass", "sum")

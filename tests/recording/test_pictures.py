@@ -1,6 +1,7 @@
 """The headless Rerun viewer renders a recording, and the picture shows the stem."""
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from pipeline import pictures
@@ -21,6 +22,18 @@ def test_picture_shows_the_stem_and_a_blank_frame_does_not(contact_rrd, contact_
     assert pictures.stem_pixels(frame) == 0
     picture = pictures.screenshot(contact_rrd, tmp_path / "stem.png")
     assert pictures.stem_pixels(picture) >= pictures.MIN_STEM_PIXELS
+    assert pictures.notice_pixels(picture) < pictures.MIN_NOTICE_PIXELS  # the start-up toast is gone
+
+
+def test_a_notification_toast_in_the_top_right_corner_is_seen(tmp_path):
+    from matplotlib.image import imsave
+
+    frame = np.full((800, 1280, 3), 13, dtype=np.uint8)  # the viewer's dark background
+    imsave(tmp_path / "clean.png", frame)
+    frame[36:112, 945:1272] = pictures.NOTICE_COLOR  # where the viewer draws its toasts
+    imsave(tmp_path / "toast.png", frame)
+    assert pictures.notice_pixels(tmp_path / "clean.png") == 0
+    assert pictures.notice_pixels(tmp_path / "toast.png") >= pictures.MIN_NOTICE_PIXELS
 
 
 def test_missing_driver_gives_the_install_hint(monkeypatch, capsys, tmp_path):

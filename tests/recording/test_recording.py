@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.metrics import CONTACT_ONLY
-from pipeline.recording import (RunRecording, _capsule_outline, _quaternion_from_z,
-                                contact_radii, obstacle_archetype)
+from pipeline.recording import RunRecording, _capsule_outline, _quaternion_from_z, obstacle_drawing
 from pipeline.replay import dataset, final_curve, metrics_table, properties
+from pipeline.writer import contact_radii
 from stemsolver import (Box, Capsule, Clinging, ConfigError, Disc, HalfPlane, Model, Scene, SolverOptions,
                         StraightStem, Union, simulate)
 
@@ -201,9 +201,9 @@ def test_planar_capsule_outline_is_its_boundary(ends, radius):
 
 def test_half_space_quad_lies_in_its_boundary_plane():
     ground = HalfPlane((0.3, -0.2, 0.5), (1.0, 2.0, 2.0))
-    mesh = obstacle_archetype(ground, extent=3.0)
-    vertices = mesh.vertex_positions.as_arrow_array().to_numpy(zero_copy_only=False)
-    vertices = np.stack(vertices) if vertices.dtype == object else vertices.reshape(-1, 3)
+    archetype, fields = obstacle_drawing(ground, extent=3.0)
+    assert archetype == "Mesh3D"
+    vertices = fields["vertex_positions"]
     n = np.array(ground.normal) / 3.0
     np.testing.assert_allclose((vertices - ground.point) @ n, 0.0, atol=1e-6)
     assert np.linalg.norm(vertices - ground.point, axis=1).min() >= 3.0 - 1e-6
@@ -213,7 +213,7 @@ def test_tensor_column_is_rerun_s_own_conversion_of_each_tensor():
     import pyarrow as pa
     import rerun as rr
 
-    from pipeline.recording import tensor_column
+    from pipeline.writer import tensor_column
 
     vectors = [np.array([0.0, 1.5, 0.0]), np.zeros(2), np.array([0.0, 2.0, 3e-9, 0.0])]
     theirs = pa.concat_arrays([rr.components.TensorDataBatch(v).as_arrow_array() for v in vectors])

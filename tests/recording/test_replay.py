@@ -1,6 +1,7 @@
 """``python -m pipeline.replay``: the metrics table of a recording, one-line errors for bad files."""
 from __future__ import annotations
 
+import os
 import struct
 import subprocess
 import sys
@@ -71,10 +72,11 @@ def damaged(source, target, offset: int, junk: bytes = b"\xa5" * 8):
     return target
 
 
-def read_back_or_refused(path, capsys):
-    """Replay ``path``: either exit 0 and the table, or exit 2 and one line; never anything else."""
+def read_back_or_refused(path, capfd):
+    """Replay ``path``: either exit 0 and the table, or exit 2 and one line (on file descriptor 2,
+    where Rerun's own logs would go too); never anything else."""
     code = main([str(path)])
-    captured = capsys.readouterr()
+    captured = capfd.readouterr()
     assert code in (0, 2), captured.err
     if code == 2:
         assert captured.out == "" and captured.err.count("\n") == 1 and captured.err.startswith("replay: ")
@@ -83,13 +85,27 @@ def read_back_or_refused(path, capsys):
 
 
 @pytest.mark.parametrize("fraction", [0.02, 0.1, 0.25, 0.4, 0.5, 0.6, 0.75, 0.9, 0.98])
-def test_damaged_recording_is_read_back_identically_or_refused(contact_rrd, tmp_path, capsys, fraction):
+def test_damaged_recording_is_read_back_identically_or_refused(contact_rrd, tmp_path, capfd, fraction):
     size = contact_rrd.stat().st_size
-    expected = read_back_or_refused(contact_rrd, capsys)
+    expected = read_back_or_refused(contact_rrd, capfd)
     assert expected[0] == 0
-    code, out = read_back_or_refused(damaged(contact_rrd, tmp_path / "bad.rrd", int(fraction * size)), capsys)
+    code, out = read_back_or_refused(damaged(contact_rrd, tmp_path / "bad.rrd", int(fraction * size)), capfd)
     if code == 0:  # the damage missed the numbers: they must be exactly those of the intact file
         assert out == expected[1]
+
+
+def test_rerun_s_own_log_lines_stay_off_the_one_line(contact_rrd, monkeypatch, capfd):
+    """Rerun's server logs an ERROR of several lines to file descriptor 2 on some damaged files."""
+    import pipeline.replay
+
+    def noisy(path):
+        os.write(2, b"ERROR re_datafusion::segment_table: GetSegmentTableSchema failed\n- trace-id: abba\n")
+        raise RecordingError(f"{path}: unreadable recording: GetSegmentTableSchema failed")
+
+    monkeypatch.setattr(pipeline.replay, "metrics_table", noisy)
+    assert main([str(contact_rrd)]) == 2
+    captured = capfd.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1 and captured.err.startswith("replay: ")
 
 
 def test_a_damaged_number_never_passes(contact_rrd, contact_run, tmp_path, capsys):
@@ -119,3 +135,13 @@ def test_recording_of_another_program_is_refused(tmp_path, capsys):
     assert main([str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not a stemgrowth recording" in err
+
+
+def test_the_reading_server_listens_on_localhost_only(contact_rrd):
+    import psutil
+
+    from pipeline.replay import dataset
+
+    with dataset(contact_rrd):
+        listening = {c.laddr.ip for c in psutil.Process().net_connections(kind="inet") if c.status == psutil.CONN_LISTEN}
+    assert listening == {"127.0.0.1"}
