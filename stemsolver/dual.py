@@ -69,7 +69,6 @@ import math
 
 import numpy as np
 
-from .geometry import columns
 from .jit import kernel
 from .model import Model
 from .stem import Stem
@@ -335,10 +334,11 @@ def linearise(k, ell, Omega):
     return rows_space(k, ell, Omega)
 
 
-def energy_metric(stem: Stem, model: Model) -> tuple:
-    """The metric of the energy (E3)/(E33)/(E35) at P(t_k-): (k, scale, decay, c1, c2)."""
+def energy_metric(stem: Stem, lengths: np.ndarray, model: Model) -> tuple:
+    """The metric of the energy (E3)/(E33)/(E35) at P(t_k-) with segment lengths ``lengths``:
+    (k, scale, decay, c1, c2)."""
     decay = np.exp(-model.beta * stem.age)
-    return (np.ascontiguousarray(stem.k, dtype=float), np.sqrt(stem.lengths * decay), decay,
+    return (np.ascontiguousarray(stem.k, dtype=float), np.sqrt(lengths * decay), decay,
             float(model.c1), float(model.c2))
 
 

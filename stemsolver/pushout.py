@@ -248,11 +248,11 @@ def rounds(k0, k_ext0, ell, metric, like, shapes, controls, warm):
     limit, rotate, until the KKT conditions hold to tol.
 
     ``controls`` = (tol, margin, max_iter, breakdown_rate, always); ``warm`` the sorted keys of
-    the pairs active before.  Returns (status, rounds, E_before, omega (n, r), k, k_ext, the
-    candidates at the last iterate (node, obstacle, Phi, n), the pairs solved last (node,
-    obstacle), their mu, the last program (its iterate's tangents, b, working set, normals),
-    and the diagnostics (largest turn, row norm and index of the deepest working constraint,
-    KKT residuals)).
+    the pairs active before.  Returns (status, rounds, E before and after, omega (n, r), k,
+    k_ext, Phi at the nodes 1..n and the masses of mu_k at the nodes 0..n, the candidates at
+    the last iterate (node, Phi), the pairs solved last (node, obstacle), their mu, the last
+    program (its iterate's tangents, b, working set, normals), and the diagnostics (largest
+    turn, row norm and index of the deepest working constraint, KKT residuals)).
     """
     tol, margin, max_iter, rate, always = controls
     n, r = len(ell), 1 if like.ndim == 1 else 3
@@ -265,37 +265,37 @@ def rounds(k0, k_ext0, ell, metric, like, shapes, controls, warm):
     s_node, s_obstacle, s_normal, b = node, obstacle, normal, np.zeros(len(phi))
     mu, work, lin_k = np.zeros(len(phi)), np.zeros(0, dtype=np.int64), k0.copy()
     diagnosis = np.zeros(6)  # turn, row norm, deepest constraint, KKT residuals
-    if E_before <= tol and not always:
-        return (SOLVED, 0, E_before, omega, k, k_ext, node, obstacle, phi, normal, s_node, s_obstacle, mu,
-                lin_k, b, work, s_normal, diagnosis)
-    status, iterations = NOT_REACHED, 0
-    for iterations in range(1, max_iter + 1):
-        C, D = linearise(k, ell, Omega)
-        lin_k = k
-        b, work, G, mu, target, feasible = solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm)
-        s_node, s_obstacle, s_normal = node, obstacle, normal
-        diagnosis[0] = largest_turn(target, ell)
-        if not feasible or diagnosis[0] > rate * E_before:
-            status = ROWS_VANISH if not feasible else TOO_LARGE
-            deepest = np.argmin(phi[work])
-            diagnosis[1] = np.sqrt(max(G[deepest, deepest], 0.0)) if G.size else 0.0
-            diagnosis[2] = work[deepest]
-            mu = np.zeros(len(phi))
-            break
-        omega = omega + limit(k0, k_ext0, ell, omega, target - omega, like, depth(phi), shapes, margin, tol)
-        k, k_ext, Omega = rotate(k0, k_ext0, ell, omega, like)
-        moved_nodes = node_sums(k, ell)
-        moved = largest_gap(moved_nodes, nodes)
-        nodes = moved_nodes
-        # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
-        node, obstacle, phi, normal = constraints(nodes, margin + largest_gap(nodes, start_nodes), shapes)
-        warm = (s_node * PAIRS + s_obstacle)[mu > 0]  # the next round starts from this round's active set
-        diagnosis[3:] = kkt(phi, node * PAIRS + obstacle, warm, moved)
-        if diagnosis[3:].max() <= tol:
-            status = SOLVED
-            break
-    return (status, iterations, E_before, omega, k, k_ext, node, obstacle, phi, normal, s_node, s_obstacle, mu,
-            lin_k, b, work, s_normal, diagnosis)
+    status, iterations = SOLVED, 0
+    if E_before > tol or always:
+        status = NOT_REACHED
+        for iterations in range(1, max_iter + 1):
+            C, D = linearise(k, ell, Omega)
+            lin_k = k
+            b, work, G, mu, target, feasible = solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm)
+            s_node, s_obstacle, s_normal = node, obstacle, normal
+            diagnosis[0] = largest_turn(target, ell)
+            if not feasible or diagnosis[0] > rate * E_before:
+                status = ROWS_VANISH if not feasible else TOO_LARGE
+                deepest = np.argmin(phi[work])
+                diagnosis[1] = np.sqrt(max(G[deepest, deepest], 0.0)) if G.size else 0.0
+                diagnosis[2] = work[deepest]
+                mu = np.zeros(len(phi))
+                break
+            omega = omega + limit(k0, k_ext0, ell, omega, target - omega, like, depth(phi), shapes, margin, tol)
+            k, k_ext, Omega = rotate(k0, k_ext0, ell, omega, like)
+            moved_nodes = node_sums(k, ell)
+            moved = largest_gap(moved_nodes, nodes)
+            nodes = moved_nodes
+            # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
+            node, obstacle, phi, normal = constraints(nodes, margin + largest_gap(nodes, start_nodes), shapes)
+            warm = (s_node * PAIRS + s_obstacle)[mu > 0]  # the next round starts from this round's active set
+            diagnosis[3:] = kkt(phi, node * PAIRS + obstacle, warm, moved)
+            if diagnosis[3:].max() <= tol:
+                status = SOLVED
+                break
+    nearest, mass = per_node(n, node, phi, s_node, mu)
+    return (status, iterations, E_before, depth(phi), omega, k, k_ext, nearest, mass, node, phi, s_node, s_obstacle,
+            mu, lin_k, b, work, s_normal, diagnosis)
 
 
 class PushOut:
@@ -319,20 +319,19 @@ class PushOut:
 
     def __call__(self, stem: Stem) -> PushOutStep:
         s = self.field.shapes
-        metric = energy_metric(stem, self.model)
-        like = np.zeros(stem.n) if stem.dim == 2 else np.zeros((stem.n, 3))
         lengths = np.ascontiguousarray(stem.lengths, dtype=float)
-        (status, iterations, E_before, omega, stem.k, stem.k_ext, node, obstacle, phi, normal, s_node, s_obstacle,
-         mu, lin_k, b, work, s_normal, diagnosis) = rounds(
+        metric = energy_metric(stem, lengths, self.model)
+        like = np.zeros(stem.n) if stem.dim == 2 else np.zeros((stem.n, 3))
+        (status, iterations, E_before, E_after, omega, stem.k, stem.k_ext, nearest, mass, node, phi, s_node,
+         s_obstacle, mu, lin_k, b, work, s_normal, diagnosis) = rounds(
             metric[0], np.ascontiguousarray(stem.k_ext, dtype=float), lengths, metric, like,
             (s.offsets, s.kinds, s.params, self.field.broad_phase, self.field.evaluations),
             (float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate), bool(self.always)),
             self.warm)
         self.warm = (s_node * PAIRS + s_obstacle)[mu > 0]
         self.program = Program(lin_k, s_node, s_normal, b, work, mu)
-        nearest, mass = per_node(stem.n, node, phi, s_node, mu)
-        out = PushOutStep(omega[:, 0] if stem.dim == 2 else omega, mass, nearest, iterations, E_before,
-                          penetration(phi), energy(omega, metric, lengths, stem.age, float(self.model.beta)))
+        out = PushOutStep(omega[:, 0] if stem.dim == 2 else omega, mass, nearest, iterations, E_before, E_after,
+                          energy(omega, metric, lengths, stem.age, float(self.model.beta)))
         if status != SOLVED:
             out.breakdown = self._breakdown(stem, status, iterations, E_before, node, phi, diagnosis)
         return out

@@ -48,7 +48,7 @@ class Linearised:
     the metric of P(t_k-), and the kernels' products in the shapes of the dense definitions."""
 
     def __init__(self, stem: Stem, k: np.ndarray, Omega: np.ndarray):
-        self.stem, self.metric = stem, energy_metric(stem, MODEL)
+        self.stem, self.metric = stem, energy_metric(stem, stem.lengths, MODEL)
         self.c, self.d = linearise(k, stem.lengths, np.ascontiguousarray(Omega))
 
     def gram(self, node, normal):
