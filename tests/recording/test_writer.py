@@ -15,7 +15,7 @@ import pytest
 from pipeline.recording import BATCH, RecordingFailed, RunRecording
 from pipeline.replay import RecordingError, metrics_table, properties
 
-from recording_runs import TWO_DISCS
+from tests.recording.recording_runs import TWO_DISCS
 
 LONG = ["+experiment=two_obstacles", "solver.ds=0.005"]  # ~1780 steps: seconds of work to kill
 
