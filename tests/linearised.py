@@ -14,6 +14,7 @@ D = diag(ell e^{beta (t - sigma)} W), mu >= 0, feasibility and mu_j (Phi_j + A_j
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import linprog, minimize
 
 
 def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -66,3 +67,35 @@ def kkt_residual(stem, model, nodes, node_all, normal_all, phi_all, work, mu) ->
     complementarity = float(np.abs(mu * slack[work]).max() / (max(mu.max(), np.finfo(float).tiny) * depth))
     size = float(np.sqrt(max(mu @ displacement(rows[work], omega), 0.0))) / depth
     return max(infeasibility, complementarity, -min(mu.min(), 0.0) / max(mu.max(), np.finfo(float).tiny)), size
+
+
+def cancelling_rows(rows: np.ndarray, b: np.ndarray, tol: float = 1e-6) -> bool:
+    """Is A omega >= b infeasible for every omega, the rows vanishing or cancelling (B)?
+
+    Farkas: it is iff some y >= 0 has A^T y = 0 and b . y > 0.  An LP (scipy's HiGHS)
+    maximises b . y over sum y = 1, y >= 0, |A^T y| <= tol max_i |A_i| componentwise; the
+    rows cancel if that maximum is more than 1e-3 max |b| (the relaxation alone gives b . y
+    of order tol |b|).
+    """
+    A = rows.reshape(len(b), -1)
+    bound = tol * max(float(np.linalg.norm(A, axis=1).max()), np.finfo(float).tiny)
+    found = linprog(-b, A_ub=np.vstack((A.T, -A.T)), b_ub=np.full(2 * A.shape[1], bound),
+                    A_eq=np.ones((1, len(b))), b_eq=[1.0], bounds=(0, None), method="highs")
+    return bool(found.status == 0 and -found.fun > 1e-3 * np.abs(b).max())
+
+
+def least_turn(stem, model, rows: np.ndarray, b: np.ndarray) -> float:
+    """The largest |int_0^s omega| of the least-energy omega with A omega >= b, a lower estimate.
+
+    The dual of min (E33) s.t. A omega >= b, max_{y >= 0} b . y - |A^T y|^2_{D^-1} / 2, is solved
+    densely by L-BFGS-B; omega = D^{-1} A^T y (410).  An early stop underestimates y, so the turn
+    returned is never more than the exact one by more than rounding.
+    """
+    A = rows.reshape(len(b), -1)
+    gram = A @ np.array([inverse_energy_weights(stem, model, row.reshape(stem.k.shape[:stem.dim - 1])).reshape(-1)
+                         for row in A]).T
+    found = minimize(lambda y: (0.5 * y @ gram @ y - b @ y, gram @ y - b), np.zeros(len(b)), jac=True,
+                     method="L-BFGS-B", bounds=[(0, None)] * len(b), options={"maxiter": 10000, "gtol": 1e-14})
+    omega = omega_of(stem, model, rows, found.x)
+    turned = np.cumsum(omega * stem.lengths) if stem.dim == 2 else np.cumsum(omega * stem.lengths[:, None], axis=0)
+    return float(np.abs(turned).max()) if stem.dim == 2 else float(np.linalg.norm(turned, axis=1).max())

@@ -14,7 +14,7 @@ from stemsolver import simulate
 from stemsolver.contact import DistanceField
 from stemsolver.records import SOLVER_STATUSES
 
-from tests.linearised import kkt_residual
+from tests.linearised import cancelling_rows, dense_rows, kkt_residual, least_turn
 
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
@@ -109,11 +109,11 @@ class DualSpy:
         from stemsolver import pushout
 
         self.residuals: list[float] = []
-        self.infeasible = self.near_breakdown = 0
+        self.infeasible = self.near_breakdown = self.certified = 0
         operator = pushout.PushOut.__call__
 
         def checked(push_out, stem):
-            start = copy.copy(stem)
+            start, self.rate = copy.copy(stem), push_out.breakdown_rate
             out = operator(push_out, stem)
             self.check(start, push_out.model, push_out.program, out)
             return out
@@ -123,6 +123,7 @@ class DualSpy:
     def check(self, start, model, program, out) -> None:
         if out.breakdown is not None:
             self.infeasible += "vanish" in out.breakdown.message
+            self.certified += start.dim == 2 and self.certify(start, model, program, out)
             return
         if program.work.size == 0:  # nothing violated at omega = 0 and no warm start: omega = 0, no program
             return
@@ -135,6 +136,20 @@ class DualSpy:
             self.near_breakdown += 1
         elif program.mu.max() > 0:
             self.residuals.append(residual)
+
+    def certify(self, start, model, program, out) -> bool:
+        """An independent certificate of a breakdown (B) from the dense rows of its working set at
+        the iterate: "rows vanish or cancel" needs y >= 0 with A^T y = 0 and b . y > 0 (Farkas);
+        a rotation out of proportion needs the least-energy omega of the dense program to turn by
+        more than breakdown_rate * E (99% of it: the solver sums at the segment middles)."""
+        iterate = start.with_tangents(program.k)
+        work = program.work
+        rows = dense_rows(iterate, iterate.nodes(), program.node[work], program.normal[work])
+        if "vanish" in out.breakdown.message:
+            return cancelling_rows(rows, program.b[work])
+        if "per unit depth" in out.breakdown.message:
+            return least_turn(iterate, model, rows, program.b[work]) > 0.99 * self.rate * out.E_before
+        return False
 
     def worst(self) -> float:
         return max(self.residuals, default=0.0)

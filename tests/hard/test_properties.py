@@ -6,7 +6,9 @@ across the stem's straight continuation, off its axis by at least a fifth of its
 radius (every other disc is off the axis by as much: a disc centred on it meets a
 stem without curvature head-on, (B), Remark 5), and the run is long enough to reach it, so that most runs touch it and none
 is near the breakdown configuration (B) by construction: every run must end
-``completed``, with every step finite, |k| = 1, the grown part outside the obstacles
+``completed`` -- or in a breakdown that an independent computation on the dense rows
+certifies (:meth:`conftest.DualSpy.certify`: a straight stem wedged into the corner or
+the cusp between two discs, where no small push-out exists) -- with every step finite, |k| = 1, the grown part outside the obstacles
 up to the push-out tolerance (Ego), (ol3), mu >= 0, and every linearised program
 solved with its KKT conditions against the dense rows (:class:`conftest.DualSpy`),
 so that mu lives on the linearised contact set (chik).  The fast tier runs a fixed,
@@ -21,8 +23,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem, simulate
+from stemsolver.stem import Stem
 
 from tests.hard.conftest import DualSpy, check_run
+from tests.linearised import cancelling_rows, inverse_energy_weights, least_turn
 
 FAST = settings(max_examples=25, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])
@@ -60,11 +64,13 @@ def scenes(draw):
 
 
 def check_random_run(scene, model, options):
-    """Run, check every invariant and every program's KKT conditions; the run must complete."""
+    """Run, check every invariant and every program's KKT conditions; the run must complete, or
+    end in a breakdown (B) that the dense rows certify."""
     with pytest.MonkeyPatch.context() as patch:
         spy = DualSpy(patch)
         run = simulate(scene, model, options)
-    assert run.summary.status == "completed", run.summary.message
+    assert run.summary.status == "completed" or (run.summary.status == "breakdown" and spy.certified), \
+        run.summary.message
     check_run(run, scene, options)
     assert spy.worst() < 1e-8, "a linearised program solved off its KKT conditions"
     return run
@@ -136,3 +142,31 @@ def test_concave_corner_between_overlapping_discs_completes(name):
     options = SolverOptions(ds=ds, T=T, scheme="rotation")
     run = check_random_run(Scene(stem, discs), model, options)
     assert max(rec.pushout_iterations for rec in run.records) < options.pushout_max_iter
+
+
+# Found by the slow search with the compiled LDP: a straight stem (kappa = beta = 0) wedged into
+# the concave corner of two discs.  Its two rows at the tip are opposite (Gram eigenvalues 7e-18
+# and 0.16): no rotation moves it out, the LDP is infeasible and the run ends (B), certified.
+WEDGED = (StraightStem(0.5, (-0.1780, 0.9840) / np.hypot(-0.1780, 0.9840)),
+          (Disc((-0.5014, 1.3655), 0.5), Disc((0.0290, 1.6369), 0.6875)))
+
+
+def test_a_stem_wedged_into_a_corner_is_a_certified_breakdown():
+    with pytest.MonkeyPatch.context() as patch:
+        spy = DualSpy(patch)
+        run = simulate(Scene(*WEDGED), Model(beta=0.0, kappa=0.0), SolverOptions(ds=0.01, T=2.0, scheme="rotation"))
+    assert run.summary.status == "breakdown" and "cancel" in run.summary.message
+    assert spy.certified == 1
+
+
+def test_the_breakdown_certificates_tell_a_jam_from_a_contact():
+    """Farkas and the least turn on programs whose answers are known in closed form."""
+    iterate = Stem(np.tile([0.0, 1.0], (10, 1)), np.full(10, 0.1), 0.1, np.inf)
+    a = np.linspace(1.0, 0.1, 10) * 0.1  # one row: the lever of each segment times its length
+    assert cancelling_rows(np.array([a, -a]), np.array([1e-3, 1e-3]))       # opposite, both asking: a jam
+    assert not cancelling_rows(np.array([a, -a]), np.array([1e-3, -1e-3]))  # opposite, one satisfied: no jam
+    assert not cancelling_rows(np.array([a, 0.5 * a]), np.array([1e-3, 1e-3]))
+    model = Model(beta=0.0)
+    weights = inverse_energy_weights(iterate, model, a)
+    exact = np.abs(np.cumsum(weights * 1e-3 / (a @ weights) * iterate.lengths)).max()  # y = b / |a|^2_{D^-1}
+    assert least_turn(iterate, model, a[None], np.array([1e-3])) == pytest.approx(exact, rel=1e-6)
