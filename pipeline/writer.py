@@ -78,6 +78,8 @@ import rerun.blueprint as rrb
 from .metrics import CONTACT_ONLY, INDEX, METRICS, PLOTS
 
 APPLICATION_ID = "stemgrowth"
+#: The longest wait of the closing flush for a live viewer (a dead one must not hold the run).
+LIVE_FLUSH_SECONDS = 30.0
 
 STEM_COLOR = (46, 160, 67)
 CONTACT_COLOR = (220, 50, 47)
@@ -248,6 +250,7 @@ class StreamWriter:
                  effects: tuple[str, ...], obstacles: list[tuple[str, str, dict]],
                  bounds: tuple[np.ndarray, np.ndarray] | None):
         self.dim, self.effects, self.contact = dim, tuple(effects), "contact" in effects
+        self.live = url is not None
         self._strips, self._points = (rr.LineStrips2D, rr.Points2D) if dim == 2 else (rr.LineStrips3D, rr.Points3D)
         self.stream = rr.RecordingStream(application_id=APPLICATION_ID, recording_id=str(uuid.uuid4()))
         sinks = [rr.FileSink(str(path))] + ([rr.GrpcSink(url)] if url else [])
@@ -348,14 +351,20 @@ class StreamWriter:
 
     def close(self, summary: dict) -> None:
         """The framed blueprint, the ``summary`` property (status, message, steps, t_end, effects) and the
-        digest of the metrics; then flush and finish the file (it gets its footer: ``rerun rrd verify`` passes)."""
+        digest of the metrics; then flush and finish the file (it gets its footer: ``rerun rrd verify`` passes).
+
+        With a live viewer the flush waits at most ``LIVE_FLUSH_SECONDS``: a viewer that went away
+        mid-run makes it raise (the file is complete all the same), never wait for ever with the
+        run's stop signals held."""
         table = self.metrics()
         if self._drawn:
             self.stream.send_blueprint(blueprint(self.effects, self.dim, (self._lo, self._hi), self._ranges(table)))
         self.stream.send_property("summary", rr.AnyValues(**summary))
         self.stream.send_property("digest", rr.AnyValues(metrics_sha256=metrics_digest(table)))
-        self.stream.flush()
-        self.stream.disconnect()
+        try:
+            self.stream.flush(timeout_sec=LIVE_FLUSH_SECONDS if self.live else 1e38)
+        finally:  # the file gets its footer even when the live sink failed
+            self.stream.disconnect()
 
     def lost(self) -> dict:
         """The summary of a run whose process ended without closing the recording (killed)."""

@@ -6,6 +6,7 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 
 import numpy as np
 import psutil
@@ -138,3 +139,31 @@ def test_served_web_viewer_draws_the_stem_in_a_real_browser(tmp_path):
     assert not psutil.Process().children(recursive=True) or all(
         "serve-web" not in " ".join(p.cmdline()) for p in psutil.Process().children(recursive=True))
     assert len(metrics_table(tmp_path / "recording.rrd")) == len(read_table(tmp_path / "metrics.parquet"))
+
+
+def test_a_viewer_gone_mid_run_neither_holds_the_close_nor_spoils_the_file(tmp_path):
+    """The closing flush of a stream whose live viewer died returns (here with the severed
+    connection as its error) within LIVE_FLUSH_SECONDS, and the .rrd file is complete."""
+    from pipeline import writer
+
+    port = viewer.free_port()
+    server = viewer.start([viewer.rerun_command(), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)],
+                          (port,), what="gRPC server")
+    path = tmp_path / "gone.rrd"
+    stream = writer.StreamWriter(str(path), url=viewer.grpc_url(port), name="gone", config={}, version="0",
+                                 dim=2, effects=("gravity",), obstacles=[], bounds=None)
+    curve = np.cumsum(np.full((50, 2), 0.01), axis=0)
+    send = lambda step: stream.steps([{"step": step, "t": 0.01 * step}], [(step, 0.01 * step, curve, np.zeros(0, int), np.zeros(0))])
+    send(0)
+    stream.stream.flush()
+    viewer.stop(server)
+    for step in range(1, 100):
+        send(step)
+    clock = time.monotonic()
+    try:
+        stream.close({"status": "completed"})
+    except RuntimeError as severed:
+        assert "grpc" in str(severed).lower()
+    assert time.monotonic() - clock < writer.LIVE_FLUSH_SECONDS + 5
+    verified = subprocess.run([viewer.rerun_command(), "rrd", "verify", str(path)], capture_output=True, text=True)
+    assert verified.returncode == 0, verified.stderr
