@@ -3,6 +3,7 @@
     python benchmarks/mutation.py run [MODULE ...]      # mutmut on each module (default: MODULES, in order)
     python benchmarks/mutation.py results [MODULE ...]  # per module: killed / survived / equivalent / timeout
     python benchmarks/mutation.py show MODULE [MUTANT ...]  # the diffs of these mutants (default: those not killed)
+    python benchmarks/mutation.py why MODULE [MUTANT ...]   # the failure that killed each (default: every killed one)
 
 mutmut 3.10 reads a single configuration (``[tool.mutmut]`` in pyproject.toml),
 whose test selection would be the whole fast tier for every module: a mutant
@@ -13,6 +14,23 @@ change of one selection does not invalidate the others.  Everything else
 (timeouts, pytest arguments, copied files) comes from ``[tool.mutmut]``.  Each
 module runs in a child process with one mutmut worker and single-threaded BLAS,
 which leaves the other core of a 2-core machine free.
+
+The compiled kernels (functions decorated ``@kernel``, numba's njit with a disk
+cache: :mod:`stemsolver.jit`) need two things.  mutmut 3 leaves every decorated
+function unmutated, so their bodies would never be scored: :func:`mutate_kernels`
+lets it mutate a function whose only decorator is ``@kernel`` (the trampoline goes
+beneath the decorator, and each mutant copy keeps it).  And a trampoline is a
+Python function that dispatches on the active mutant, which numba cannot compile:
+with the JIT on, every mutant of a kernel would fail to compile in its first test
+and count as killed.  So a module with kernels is run with ``NUMBA_DISABLE_JIT=1``
+(:func:`compiled`): every kernel, the mutated ones and those they call, runs as
+plain Python, the trampolines dispatch as everywhere else and no cached machine
+code can hide a mutant.  The price is time (the kernels' tests run several times
+slower), which the focused selections keep to seconds per mutant.  Plain Python
+also checks what the compiled code does not (an index past the end of an array
+raises instead of reading memory); ``why MODULE`` runs the tests of each killed
+mutant and prints the error that killed it, to check that kills are failed
+assertions of the tests, not errors of the harness.
 
 Tests that start the command line in a subprocess (``tests/pipeline/test_cli.py``,
 ``test_faults.py``, the recording tests) are left out of every selection: the
@@ -27,6 +45,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -48,8 +67,13 @@ MODULES = {
                               "tests/solver/test_free_growth.py", "tests/solver/test_stem_invariants.py",
                               "tests/spatial/test_regular_3d.py"],
     "stemsolver/forces.py": ["tests/solver/test_growth_field.py", "tests/solver/test_clinging_law.py",
+                             "tests/solver/test_psi_effects.py",
                              "tests/solver/test_effects.py", "tests/solver/test_free_growth.py",
                              "tests/spatial/test_regular_3d.py"],
+    "stemsolver/geometry.py": ["tests/solver/test_geometry.py", "tests/schemes/test_scheme_quadrature.py",
+                               "tests/solver/test_stem.py"],
+    "stemsolver/obstacles.py": ["tests/solver/test_distances.py", "tests/solver/test_validation.py"],
+    "stemsolver/contact.py": ["tests/solver/test_distances.py", "tests/solver/test_growth_field.py"],
 }
 
 _TO_STRING = "DataFrame.to_string ignores the display options width, max_colwidth and max_rows"
@@ -61,7 +85,9 @@ _INDEX_NONE = "to_csv(index=None) writes no index, as index=False does"
 _NO_NAN_LEFT = "strict() has already replaced every non-finite float, so allow_nan never applies"
 _DTYPE = "numbers given as integers only enter float arithmetic (nothing is written into the array in place)"
 _NAN = 'float("NAN") is NaN'
-_TIE = "counts a midpoint at exactly delta0 as a psi evaluation; there eta' = 0, so Psi is unchanged"
+_PLANE_COLUMNS = "in 2D the kernel writes column 0 only, and weighted() reads column 0 only"
+_ANGLES = "the rotation vectors only enter cos, sin, sqrt and products with floats: integers give the same floats"
+_NO_CLINGING = "without clinging phi is empty (phi.size is 0): normal, gamma and delta0 are never read"
 
 #: mutant: why it cannot or need not be killed (equivalent: no result changes; harmless: only a
 #: detail no caller relies on)
@@ -139,11 +165,48 @@ EQUIVALENT: dict[str, str] = {
                                                   "(x < c_x left, x > c_x right) leaves open",
     "stemsolver.outcomes.x_pass_turn__mutmut_23": "a slice that ends past the last node ends at the last node",
     # stemsolver/forces.py
-    "stemsolver.forces.xǁGrowthFieldǁweighted__mutmut_11": "bracket is all zeros just before: += is =",
-    "stemsolver.forces.xǁGrowthFieldǁweighted__mutmut_34": "harmless: " + _TIE,
+    "stemsolver.forces.x_psi_weighted__mutmut_3": _PLANE_COLUMNS,
+    "stemsolver.forces.x_psi_weighted__mutmut_5": _PLANE_COLUMNS,
+    "stemsolver.forces.x_psi_weighted__mutmut_79": "k x e3 has no e3 component: out[i, 2] is 0 before += as before =",
+    "stemsolver.forces.xǁGrowthFieldǁ__init____mutmut_26": _NO_CLINGING,
+    "stemsolver.forces.xǁGrowthFieldǁweighted__mutmut_3": _NO_CLINGING,
+    # stemsolver/geometry.py
+    "stemsolver.geometry.x_rotate_space__mutmut_23": "the axis w / safe of a zero rotation is 0 whatever safe is",
+    "stemsolver.geometry.x_rotate__mutmut_6": "v is always (n, d): axis +1 is axis -1",
+    "stemsolver.geometry.x_rotation_norm__mutmut_10": "w is (n, 3) in space: axis +1 is axis -1",
+    **{f"stemsolver.geometry.x_rotate__mutmut_{n}": _ANGLES for n in (16, 18, 24, 26)},
+    **{f"stemsolver.geometry.x_columns__mutmut_{n}": _DTYPE for n in (6, 8)},
+    "stemsolver.geometry.x_columns__mutmut_10": "numpy takes any negative size in reshape as the one it infers",
 }
 
 STATUSES = ("killed", "survived", "equivalent", "timeout", "no tests", "other")
+
+
+def compiled(module: str) -> bool:
+    """Does ``module`` define compiled kernels (then its mutants run with the JIT off)?"""
+    return "\n@kernel\n" in (ROOT / module).read_text()
+
+
+def mutate_kernels() -> None:
+    """Let mutmut mutate the functions whose only decorator is ``@kernel``.
+
+    mutmut skips every decorated function (a decorator runs when the function is
+    defined, and a copy of it may register twice); ``kernel`` only wraps the function
+    in a lazily compiling dispatcher, which with the JIT off is the function itself.
+    """
+    import libcst as cst
+    import libcst.matchers as m
+    from mutmut.mutation.file_mutation import MutationVisitor
+
+    skip = MutationVisitor._skip_node_and_children
+
+    def skip_unless_kernel(self, node):
+        if isinstance(node, cst.FunctionDef) and len(node.decorators) == 1 and m.matches(
+                node.decorators[0].decorator, m.Name("kernel")):
+            return skip(self, node.with_changes(decorators=()))  # the other rules still apply
+        return skip(self, node)
+
+    MutationVisitor._skip_node_and_children = skip_unless_kernel
 
 
 def mutants_dir(module: str) -> Path:
@@ -167,6 +230,7 @@ def child(command: str, module: str, *names: str) -> None:
     """In this process: mutmut ``command`` (run, show) for one module."""
     os.chdir(ROOT)
     configure(module)
+    mutate_kernels()
     from mutmut.__main__ import cli
 
     if command == "run":
@@ -175,10 +239,61 @@ def child(command: str, module: str, *names: str) -> None:
     from mutmut.mutation.diff_apply import get_diff_for_mutant
 
     found = statuses(module)
+    if command == "why":
+        shutil.copytree(ROOT / "tests", ROOT / mutants_dir(module) / "tests", dirs_exist_ok=True)  # as they stand
+        errors: dict[str, int] = {}
+        for name in names or [n for n, status in found.items() if status == "killed"]:
+            error, line = first_failure(module, name)
+            errors[error or "none"] = errors.get(error or "none", 0) + 1
+            print(f"{name}: {line}", flush=True)
+        print("first errors:", ", ".join(f"{error} {count}" for error, count in sorted(errors.items())))
+        return
     for name in names or [n for n, status in found.items() if status not in ("killed", "timeout")]:
         reason = EQUIVALENT.get(name)
         print(f"# {name}: {found[name]}" + (f" (equivalent: {reason})" if reason else ""))
         print(get_diff_for_mutant(name, path=module))
+
+
+def first_failure(module: str, name: str) -> tuple[str, str]:
+    """(the error type, the first test to fail and the error) with mutant ``name`` active, among
+    the module's selection (as it stands, so a test written for a survivor counts): ("", "no
+    test failed") when none fails.
+
+    Runs in a forked process, as mutmut runs each mutant, so that caches filled by one
+    mutant's tests do not reach the next.
+    """
+    import pytest
+    from mutmut.mutation.trampoline import set_mutant_under_test
+
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid:
+        os.close(write)
+        with os.fdopen(read) as pipe:
+            told = pipe.read()
+        os.waitpid(pid, 0)
+        return tuple(told.split("\t")) if told else ("", "no test failed")
+
+    class FirstFailure:
+        def pytest_exception_interact(self, node, call, report):
+            if not told:
+                where = call.excinfo.traceback[-1]
+                message = " ".join(str(call.excinfo.value).split())[:160]
+                told.append(f"{call.excinfo.typename}\t{node.nodeid}: {call.excinfo.typename}: {message} "
+                            f"[{Path(str(where.path)).name}:{where.lineno + 1}]")
+
+    told: list[str] = []
+    os.close(read)
+    quiet = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(quiet, 1)  # pytest's own report
+    os.dup2(quiet, 2)
+    os.chdir(ROOT / mutants_dir(module))
+    sys.path.insert(0, os.getcwd())
+    set_mutant_under_test(name)
+    pytest.main(["-x", "-q", "-p", "no:cacheprovider", "--tb=no", *MODULES[module]], plugins=[FirstFailure()])
+    with os.fdopen(write, "w") as pipe:
+        pipe.write("".join(told))
+    os._exit(0)
 
 
 def statuses(module: str) -> dict[str, str]:
@@ -231,7 +346,15 @@ def results(modules: list[str]) -> int:
     return 1 if problems else 0
 
 
-USAGE = "\n".join(__doc__.strip().splitlines()[2:5])
+USAGE = "\n".join(__doc__.strip().splitlines()[2:6])
+
+
+def environment(module: str) -> dict[str, str]:
+    """The environment of a child process for ``module``: one BLAS thread, the JIT off for kernels."""
+    env = {**os.environ, "CI": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    if compiled(module):
+        env["NUMBA_DISABLE_JIT"] = "1"
+    return env
 
 
 def main(argv: list[str]) -> int:
@@ -239,8 +362,9 @@ def main(argv: list[str]) -> int:
         child(argv[1], argv[2], *argv[3:])
         return 0
     command, modules = (argv[0], argv[1:]) if argv else ("results", [])
-    if command == "show" and modules and modules[0] in MODULES:
-        return subprocess.call([sys.executable, __file__, "--child", "show", *modules], cwd=ROOT)
+    if command in ("show", "why") and modules and modules[0] in MODULES:
+        return subprocess.call([sys.executable, __file__, "--child", command, *modules], env=environment(modules[0]),
+                               cwd=ROOT)
     unknown = [m for m in modules if m not in MODULES]
     if command not in ("run", "results") or unknown:
         print(USAGE, file=sys.stderr)
@@ -250,10 +374,9 @@ def main(argv: list[str]) -> int:
     modules = modules or list(MODULES)
     if command == "results":
         return results(modules)
-    env = {**os.environ, "CI": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     for module in modules:
         print(f"== {module}: {' '.join(MODULES[module])}", flush=True)
-        code = subprocess.call([sys.executable, __file__, "--child", "run", module], env=env, cwd=ROOT)
+        code = subprocess.call([sys.executable, __file__, "--child", "run", module], env=environment(module), cwd=ROOT)
         if code:
             print(f"mutmut stopped with exit status {code} on {module}", file=sys.stderr)
             return code

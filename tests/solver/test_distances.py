@@ -1,0 +1,307 @@
+"""Signed distances, normals, bounds and the broad phase (stemsolver.obstacles, stemsolver.contact)
+against computations of their own.
+
+Phi of each shape against its distance computed another way (the projection onto a box by
+clipping, a segment sampled densely); the normal n against the central-difference gradient of that
+Phi; a bounding box against its defining property (it holds the shape and each face touches it);
+the broad phase's bound against the minimum of Phi over the box; the queries of DistanceField
+against brute force over every point and obstacle.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stemsolver import Capsule, Disc, HalfPlane
+from stemsolver.contact import BLOCK, DistanceField
+from stemsolver.obstacles import Box, ShapeArrays, Union, primitive_bound
+
+def segment_distance(x: np.ndarray, a, b) -> np.ndarray:
+    """Distance from each x to the segment [a, b]: to the line (area of the parallelogram over the
+    base) where the foot of the perpendicular is on the segment, else to the nearer end."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    u, r = b - a, x - a
+    if len(a) == 2:
+        area = np.abs(u[0] * r[:, 1] - u[1] * r[:, 0])
+    else:
+        area = np.linalg.norm(np.cross(u, r), axis=1)
+    along = r @ u
+    ends = np.minimum(np.linalg.norm(r, axis=1), np.linalg.norm(x - b, axis=1))
+    return np.where((along > 0) & (along < u @ u), area / np.linalg.norm(u), ends)
+
+
+def box_phi(x: np.ndarray, center, half) -> np.ndarray:
+    """Phi of a box: the distance to its projection (clipping) outside, minus the depth below the
+    nearest face inside."""
+    c, h = np.asarray(center, dtype=float), np.asarray(half, dtype=float)
+    outside = np.linalg.norm(x - np.clip(x, c - h, c + h), axis=1)
+    depth = (h - np.abs(x - c)).min(axis=1)
+    return np.where(depth > 0, -depth, outside)
+
+
+def expected_phi(shape, x: np.ndarray) -> np.ndarray:
+    """Phi of ``shape`` at x, computed without the solver's kernels."""
+    if isinstance(shape, Disc):
+        return np.linalg.norm(x - np.asarray(shape.center), axis=1) - shape.radius
+    if isinstance(shape, HalfPlane):
+        n = np.asarray(shape.normal, dtype=float)
+        return (x - np.asarray(shape.point)) @ (n / np.linalg.norm(n))
+    if isinstance(shape, Capsule):
+        return segment_distance(x, shape.a, shape.b) - shape.radius
+    if isinstance(shape, Box):
+        return box_phi(x, shape.center, shape.half_size)
+    return np.min([expected_phi(part, x) for part in shape.parts], axis=0)
+
+
+def gradient(shape, x: np.ndarray, h: float = 1e-5) -> np.ndarray:
+    """grad Phi by central differences of :func:`expected_phi`."""
+    columns = []
+    for q in range(x.shape[1]):
+        e = np.zeros(x.shape[1])
+        e[q] = h
+        columns.append((expected_phi(shape, x + e) - expected_phi(shape, x - e)) / (2 * h))
+    return np.stack(columns, axis=1)
+
+
+SHAPES = {
+    "disc": Disc((0.4, 1.1), 0.35),
+    "ball": Disc((0.4, -0.2, 1.1), 0.35),
+    "ground": HalfPlane((0.0, -0.1), (0.3, 2.0)),
+    "half-space": HalfPlane((0.2, 0.0, -0.1), (0.0, -1.0, 3.0)),
+    "branch": Capsule((-0.3, 0.9), (0.8, 1.4), 0.15),
+    "cylinder": Capsule((-0.3, 0.2, 0.9), (0.8, -0.1, 1.4), 0.15),
+    "square": Box((0.5, 0.8), (0.3, 0.2)),
+    "cube": Box((0.5, 0.1, 0.8), (0.3, 0.25, 0.2)),
+    "union": Union((Disc((0.0, 1.0), 0.3), Box((0.6, 1.0), (0.2, 0.4)), Capsule((0.0, 2.0), (1.0, 2.2), 0.1))),
+}
+BOUNDED = [name for name, shape in SHAPES.items() if not isinstance(shape, HalfPlane)]
+
+
+def points(shape, count: int = 60, seed: int = 0) -> np.ndarray:
+    """Random points inside and around ``shape`` where Phi is smooth (none next to a kink)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = shape.bounds()
+    lo, hi = np.where(np.isfinite(lo), lo, -1.0), np.where(np.isfinite(hi), hi, 2.0)
+    x = np.vstack((rng.uniform(lo, hi, size=(2 * count, shape.dim)),
+                   rng.uniform(lo - 0.5, hi + 0.5, size=(2 * count, shape.dim))))
+    # and as many within 0.1 of the boundary, on either side: x - (Phi(x) - delta) grad Phi
+    near = x - (expected_phi(shape, x) - rng.uniform(-0.1, 0.1, size=len(x)))[:, None] * gradient(shape, x)
+    x = rng.permutation(np.vstack((x, near)))
+    # keep points where Phi is smooth: the central differences over two steps agree
+    g, g1 = gradient(shape, x, 1e-5), gradient(shape, x, 1e-4)
+    return x[np.linalg.norm(g - g1, axis=1) < 1e-5][:count]
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_phi_is_the_signed_distance_and_n_its_gradient(name):
+    shape = SHAPES[name]
+    x = points(shape)
+    assert len(x) >= 30
+    phi, normal = shape.sdist(x)
+    np.testing.assert_allclose(phi, expected_phi(shape, x), atol=1e-8)
+    np.testing.assert_allclose(normal, gradient(shape, x), atol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(normal, axis=1), 1.0, rtol=1e-12)
+    assert (phi < 0).any() and (phi > 0).any()
+
+
+def test_inside_a_box_n_is_the_normal_of_the_nearest_face():
+    box = SHAPES["cube"]
+    x = np.array([[0.5, 0.1, 0.95], [0.25, 0.12, 0.8], [0.5, -0.1, 0.81]])  # nearest faces: +z, -x, -y
+    phi, normal = box.sdist(x)
+    np.testing.assert_allclose(phi, [-0.05, -0.05, -0.05], atol=1e-12)
+    np.testing.assert_array_equal(normal, [[0, 0, 1], [-1, 0, 0], [0, -1, 0]])
+
+
+def test_the_nearest_obstacle_gives_phi_n_and_its_index():
+    shapes = (SHAPES["disc"], SHAPES["branch"], SHAPES["square"])
+    x = np.concatenate([points(s, 20, seed) for seed, s in enumerate(shapes)])
+    each = np.array([expected_phi(s, x) for s in shapes])
+    phi, normal, which = ShapeArrays.of(shapes).sdist(x)
+    np.testing.assert_array_equal(which, each.argmin(axis=0))
+    np.testing.assert_allclose(phi, each.min(axis=0), atol=1e-8)
+    for o, shape in enumerate(shapes):
+        np.testing.assert_allclose(normal[which == o], shape.sdist(x[which == o])[1], atol=1e-15)
+
+
+@pytest.mark.parametrize("name", BOUNDED)
+def test_the_bounding_box_holds_the_shape_and_each_face_touches_it(name):
+    shape = SHAPES[name]
+    lo, hi = shape.bounds()
+    d = shape.dim
+    for q in range(d):
+        others = [np.linspace(lo[p], hi[p], 401 if d == 2 else 61) for p in range(d) if p != q]
+        across = np.stack(np.meshgrid(*others), axis=-1).reshape(-1, d - 1)
+        for side in (lo[q], hi[q]):
+            phi = shape.sdist(np.insert(across, q, side, axis=1))[0]
+            assert phi.min() >= -1e-12  # the shape is inside the box
+            assert phi.min() <= 0.01  # and touches this face (up to the grid's spacing)
+
+
+def test_a_half_plane_is_unbounded():
+    for name in ("ground", "half-space"):
+        lo, hi = SHAPES[name].bounds()
+        assert np.all(lo == -np.inf) and np.all(hi == np.inf)
+
+
+def test_dimensions():
+    assert [SHAPES[n].dim for n in ("disc", "ball", "ground", "half-space", "branch", "cylinder", "square",
+                                    "cube", "union")] == [2, 3, 2, 3, 2, 3, 2, 3, 2]
+
+
+def bounds_and_minima(shape, boxes: int = 40, seed: int = 1):
+    """The broad phase's bound of each primitive over random boxes, and min Phi sampled in each box."""
+    rng = np.random.default_rng(seed)
+    arrays = ShapeArrays.of((shape,))
+    out = []
+    lo_s, hi_s = shape.bounds()
+    lo_s, hi_s = np.where(np.isfinite(lo_s), lo_s, -1.0), np.where(np.isfinite(hi_s), hi_s, 2.0)
+    for _ in range(boxes):
+        a, b = rng.uniform(lo_s - 0.6, hi_s + 0.6, size=(2, shape.dim))
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        inside = rng.uniform(lo, hi, size=(400, shape.dim))
+        corners = np.array(np.meshgrid(*zip(lo, hi))).reshape(shape.dim, -1).T
+        sample = np.vstack((inside, corners))
+        bound = min(primitive_bound(arrays.kinds[p], arrays.params, p, lo, hi) for p in range(len(arrays.kinds)))
+        out.append((lo, hi, bound, shape.sdist(sample)[0].min()))
+    return out
+
+
+@pytest.mark.parametrize("name", ["disc", "ball", "ground", "half-space"])
+def test_the_bound_of_a_disc_or_half_plane_is_the_minimum_of_phi_over_the_box(name):
+    """For these the minimum over a box is at the projection of the centre (at a corner of the box
+    for a half-plane), so the bound is exact; the sample only comes near it from above."""
+    shape = SHAPES[name]
+    for lo, hi, bound, sampled in bounds_and_minima(shape):
+        assert bound <= sampled + 1e-12
+        exact = expected_phi(shape, np.array([np.clip(shape.center, lo, hi)]))[0] if isinstance(shape, Disc) \
+            else min(expected_phi(shape, np.array(np.meshgrid(*zip(lo, hi))).reshape(shape.dim, -1).T))
+        assert bound == pytest.approx(exact, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", ["branch", "cylinder", "square", "cube", "union"])
+def test_the_bound_of_a_capsule_or_box_never_exceeds_the_distance_over_the_box(name):
+    """The distance between the box and the shape's bounding box: a lower bound of Phi where it is
+    positive (where the boxes overlap it is 0 and Phi may be negative)."""
+    results = bounds_and_minima(SHAPES[name], 60)
+    for lo, hi, bound, sampled in results:
+        assert bound <= max(sampled, 0.0) + 1e-12
+    assert sum(bound > 0.05 for *_, bound, _ in results) >= 5  # far boxes are told apart
+
+
+def test_the_bound_of_a_box_from_a_point_outside_is_its_distance():
+    box = SHAPES["square"]
+    arrays = ShapeArrays.of((box,))
+    for x in ([1.3, 0.85], [0.1, 1.6], [-0.2, -0.1]):
+        p = np.array(x)
+        assert primitive_bound(arrays.kinds[0], arrays.params, 0, p, p) == pytest.approx(box.sdist(p[None])[0][0])
+
+
+def test_the_bound_of_a_capsule_is_its_distance_straight_across_its_side():
+    branch = Capsule((0.0, 1.0), (2.0, 1.0), 0.5)
+    arrays = ShapeArrays.of((branch,))
+    p = np.array([1.0, 3.0])
+    assert primitive_bound(arrays.kinds[0], arrays.params, 0, p, p) == pytest.approx(1.5)
+
+
+SCENE = (Disc((0.3, 1.0), 0.25), Capsule((0.68, 0.2), (1.0, 1.6), 0.1), Disc((5.0, 5.0), 0.5))
+
+
+def line(m: int = 3 * BLOCK + 7) -> np.ndarray:
+    """Points rising along x = 0.55 (near the first disc and the capsule, far from the last disc)."""
+    return np.column_stack((np.full(m, 0.55), np.linspace(0.0, 2.0, m)))
+
+
+def brute_force(x: np.ndarray):
+    each = np.array([expected_phi(s, x) for s in SCENE])  # (obstacles, points)
+    return each
+
+
+@pytest.mark.parametrize("broad", [True, False])
+@pytest.mark.parametrize("margin", [0.05, 0.3])
+def test_query_is_the_nearest_obstacle_wherever_it_is_within_the_margin(broad, margin):
+    x = line()
+    field = DistanceField(SCENE, broad_phase=broad)
+    phi, normal = field.query(x, margin)
+    each = brute_force(x)
+    close = each.min(axis=0) < margin
+    assert close.sum() >= 5 and (~close).sum() >= 5
+    np.testing.assert_allclose(phi[close], each.min(axis=0)[close], atol=1e-8)
+    np.testing.assert_allclose(normal[close], ShapeArrays.of(SCENE).sdist(x[close])[1], atol=1e-15)
+    far = np.isinf(phi)
+    assert np.all(each.min(axis=0)[far] >= margin) and np.all(normal[far] == 0)
+    assert np.all(phi >= each.min(axis=0) - 1e-12)  # elsewhere the nearest of the obstacles evaluated
+
+
+def test_without_the_broad_phase_every_point_is_evaluated_for_every_obstacle():
+    x = line()
+    field = DistanceField(SCENE, broad_phase=False)
+    field.query(x, 0.05)
+    field.near(x, 0.05)
+    np.testing.assert_array_equal(field.evaluations, [2 * len(x)] * len(SCENE))
+
+
+def test_the_broad_phase_skips_exactly_the_blocks_it_can_rule_out():
+    """A block of BLOCK points (the last one shorter) is evaluated for an obstacle unless the bound
+    over its bounding box reaches the margin: for a disc exactly when min Phi over that box is
+    below the margin, for a capsule at least then and at most when the box comes within the
+    margin of the capsule's bounding box; the far disc is never evaluated."""
+    x = line()
+    margin = 0.05
+    field = DistanceField(SCENE)
+    field.query(x, margin)
+    blocks = [x[b:b + BLOCK] for b in range(0, len(x), BLOCK)]
+    assert len(blocks[-1]) < BLOCK
+
+    def evaluated(reach) -> int:
+        return sum(len(block) for block in blocks if reach(block.min(axis=0), block.max(axis=0)) < margin)
+
+    def min_phi(shape):  # min Phi over the block's box (a vertical segment here), sampled finely
+        return lambda lo, hi: expected_phi(shape, np.column_stack((np.full(4001, lo[0]),
+                                                                  np.linspace(lo[1], hi[1], 4001)))).min()
+
+    def to_bounds(shape):  # the distance between the block's box and the shape's bounding box
+        s_lo, s_hi = shape.bounds()
+        return lambda lo, hi: np.linalg.norm(np.maximum(np.maximum(s_lo - hi, lo - s_hi), 0.0))
+
+    disc, capsule, far = SCENE
+    assert 0 < evaluated(min_phi(disc)) < len(x) and 0 < evaluated(min_phi(capsule))
+    assert field.evaluations[0] == evaluated(min_phi(disc))
+    assert evaluated(min_phi(capsule)) <= field.evaluations[1] <= evaluated(to_bounds(capsule))
+    assert field.evaluations[2] == 0
+
+
+@pytest.mark.parametrize("broad", [True, False])
+def test_near_lists_every_pair_within_the_margin_by_point_then_obstacle(broad):
+    x = line()
+    x[40] = (0.55, 1.0)  # a point near both the disc and the capsule
+    margin = 0.3
+    at, which, phi, normal = DistanceField(SCENE, broad_phase=broad).near(x, margin)
+    each = brute_force(x)
+    j, o = np.nonzero(each.T < margin)
+    np.testing.assert_array_equal(at, j)
+    np.testing.assert_array_equal(which, o)
+    assert len(set(which[at == 40])) == 2
+    np.testing.assert_allclose(phi, each.T[j, o], atol=1e-8)
+    for k in range(len(at)):
+        np.testing.assert_allclose(normal[k], SCENE[which[k]].sdist(x[at[k]][None])[1][0], atol=1e-15)
+
+
+def test_queries_without_points_or_obstacles():
+    x = line(5)
+    phi, normal = DistanceField(()).query(x, 1.0)
+    assert np.all(np.isinf(phi)) and normal.shape == x.shape and not normal.any()
+    phi, normal = DistanceField(SCENE).query(x[:0], 1.0)
+    assert phi.shape == (0,) and normal.shape == (0, 2)
+    for field, y in ((DistanceField(()), x), (DistanceField(SCENE), x[:0])):
+        at, which, phi, normal = field.near(y, 1.0)
+        assert len(at) == len(which) == len(phi) == 0 and normal.shape == (0, 2)
+        assert at.dtype.kind == which.dtype.kind == "i"
+
+
+def test_sdist_of_the_field_is_that_of_its_obstacles_and_is_not_counted():
+    x = line()
+    field = DistanceField(SCENE)
+    phi, normal, which = field.sdist(x)
+    np.testing.assert_allclose(phi, brute_force(x).min(axis=0), atol=1e-8)
+    np.testing.assert_array_equal(which, brute_force(x).argmin(axis=0))
+    assert not field.evaluations.any()

@@ -1,0 +1,114 @@
+"""The vector algebra of stemsolver.geometry against independent computations.
+
+The rotations (R) against complex multiplication in the plane and scipy's
+rotation vectors in space, the arc-length sums against numpy's cumulative sums,
+the planar cross product and spin against the spatial ones of the embedding
+(x, y) -> (x, 0, y), w -> (0, -w, 0) that the module's docstring states.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from stemsolver.geometry import columns, cross, midpoint_sums, node_sums, rotate, rotation_norm, spin, up
+
+RNG = np.random.default_rng(12)
+
+
+def embed(v: np.ndarray) -> np.ndarray:
+    """Planar vectors (x, y) as the spatial (x, 0, y)."""
+    return np.stack((v[..., 0], np.zeros(v.shape[:-1]), v[..., 1]), axis=-1)
+
+
+def test_up_is_the_last_unit_vector():
+    assert up(2).tolist() == [0.0, 1.0]
+    assert up(3).tolist() == [0.0, 0.0, 1.0]
+
+
+def test_the_planar_cross_product_and_spin_are_those_of_the_embedding():
+    a, b, w = RNG.normal(size=(5, 2)), RNG.normal(size=(5, 2)), RNG.normal(size=5)
+    np.testing.assert_allclose(cross(a, b), -np.cross(embed(a), embed(b))[:, 1], rtol=1e-13)
+    w3 = np.stack((np.zeros(5), -w, np.zeros(5)), axis=-1)
+    np.testing.assert_allclose(embed(spin(w, a)), np.cross(w3, embed(a)), rtol=1e-13, atol=1e-15)
+
+
+@pytest.mark.parametrize("shape", [(2,), (3, 4), ()], ids=str)
+def test_cross_and_spin_act_over_the_last_axis_whatever_the_leading_shape(shape):
+    """A single vector, two of them (a leading axis of length 2 is not a plane) and a grid of them."""
+    for d in (2, 3):
+        a, b = RNG.normal(size=shape + (d,)), RNG.normal(size=shape + (d,))
+        w = RNG.normal(size=shape + (() if d == 2 else (3,)))
+        if d == 2:
+            np.testing.assert_allclose(cross(a, b), a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0], rtol=1e-14)
+            np.testing.assert_allclose(embed(spin(w, b)), np.cross(np.stack((0 * w, -w, 0 * w), axis=-1), embed(b)),
+                                       rtol=1e-13, atol=1e-15)
+        else:
+            np.testing.assert_array_equal(cross(a, b), np.cross(a, b))
+            np.testing.assert_array_equal(spin(w, b), np.cross(w, b))
+
+
+def test_integer_vectors_turn_as_their_float_values():
+    v = np.array([[1, 0], [0, 2], [3, -1]])
+    w = np.array([0.5, 1.0, -2.0])
+    np.testing.assert_array_equal(rotate(v, w), rotate(v.astype(float), w))
+    v3 = np.array([[1, 0, 0], [0, 2, 1]])
+    w3 = np.array([[0.0, 0.0, 0.5], [0.3, -0.2, 1.0]])
+    np.testing.assert_array_equal(rotate(v3, w3), rotate(v3.astype(float), w3))
+
+
+def test_the_spatial_cross_product_and_spin_are_numpys():
+    a, b = RNG.normal(size=(4, 3)), RNG.normal(size=(4, 3))
+    np.testing.assert_array_equal(cross(a, b), np.cross(a, b))
+    np.testing.assert_array_equal(spin(a, b), np.cross(a, b))
+
+
+@pytest.mark.parametrize("shape", [(6,), (6, 1)])
+def test_the_planar_rotation_is_complex_multiplication(shape):
+    v, w = RNG.normal(size=(6, 2)), RNG.uniform(-4, 4, size=6)
+    turned = (v[:, 0] + 1j * v[:, 1]) * np.exp(1j * w)
+    np.testing.assert_allclose(rotate(v, w.reshape(shape)), np.stack((turned.real, turned.imag), axis=-1),
+                               rtol=1e-13, atol=1e-14)
+
+
+def test_the_spatial_rotation_is_the_exponential_of_the_rotation_vector():
+    v = RNG.normal(size=(8, 3))
+    w = RNG.normal(size=(8, 3)) * RNG.uniform(0, 3, size=(8, 1))
+    np.testing.assert_allclose(rotate(v, w), Rotation.from_rotvec(w).apply(v), rtol=1e-12, atol=1e-13)
+
+
+def test_a_planar_scene_turns_the_same_in_space():
+    v, w = RNG.normal(size=(5, 2)), RNG.uniform(-3, 3, size=5)
+    w3 = np.stack((np.zeros(5), -w, np.zeros(5)), axis=-1)
+    np.testing.assert_allclose(embed(rotate(v, w)), rotate(embed(v), w3), rtol=1e-12, atol=1e-13)
+
+
+def test_a_zero_rotation_and_a_rotation_about_the_vector_itself_leave_it_alone():
+    v = RNG.normal(size=(3, 3))
+    np.testing.assert_array_equal(rotate(v, np.zeros((3, 3))), v)
+    np.testing.assert_allclose(rotate(v, 0.7 * v), v, rtol=1e-13, atol=1e-14)
+
+
+@pytest.mark.parametrize("r", [1, 3])
+def test_midpoint_sums_are_the_integral_at_each_middle_and_over_all(r):
+    x, ell = RNG.normal(size=(7, r)), RNG.uniform(0.1, 1.0, size=7)
+    pieces = x * ell[:, None]
+    inner, total = midpoint_sums(x, ell)
+    np.testing.assert_allclose(inner, np.cumsum(pieces, axis=0) - pieces / 2, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(total, pieces.sum(axis=0), rtol=1e-13)
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_node_sums_start_at_the_root_and_add_each_segment(d):
+    k, ell = RNG.normal(size=(6, d)), RNG.uniform(0.1, 1.0, size=6)
+    P = node_sums(k, ell)
+    assert P.shape == (7, d)
+    np.testing.assert_allclose(P, np.vstack((np.zeros(d), np.cumsum(ell[:, None] * k, axis=0))), rtol=1e-13)
+
+
+def test_columns_and_rotation_norm():
+    w2, w3 = RNG.normal(size=4), RNG.normal(size=(4, 3))
+    assert columns(w2).shape == (4, 1) and columns(w3).shape == (4, 3)
+    np.testing.assert_array_equal(columns(w2)[:, 0], w2)
+    np.testing.assert_array_equal(rotation_norm(w2), np.abs(w2))
+    np.testing.assert_allclose(rotation_norm(w3), np.sqrt((w3 ** 2).sum(axis=1)), rtol=1e-14)
