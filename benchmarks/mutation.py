@@ -19,18 +19,20 @@ The compiled kernels (functions decorated ``@kernel``, numba's njit with a disk
 cache: :mod:`stemsolver.jit`) need two things.  mutmut 3 leaves every decorated
 function unmutated, so their bodies would never be scored: :func:`mutate_kernels`
 lets it mutate a function whose only decorator is ``@kernel`` (the trampoline goes
-beneath the decorator, and each mutant copy keeps it).  And a trampoline is a
-Python function that dispatches on the active mutant, which numba cannot compile:
-with the JIT on, every mutant of a kernel would fail to compile in its first test
-and count as killed.  So a module with kernels is run with ``NUMBA_DISABLE_JIT=1``
-(:func:`compiled`): every kernel, the mutated ones and those they call, runs as
-plain Python, the trampolines dispatch as everywhere else and no cached machine
-code can hide a mutant.  The price is time (the kernels' tests run several times
-slower), which the focused selections keep to seconds per mutant.  Plain Python
-also checks what the compiled code does not (an index past the end of an array
-raises instead of reading memory); ``why MODULE`` runs the tests of each killed
-mutant and prints the error that killed it, to check that kills are failed
-assertions of the tests, not errors of the harness.
+beneath the decorator, and each mutant copy keeps it; a bare ``mutmut run`` still
+skips them).  And a trampoline is a Python function that dispatches on the active
+mutant, which numba cannot compile: with the JIT on, every mutant of a kernel would
+fail to compile in the first test that calls it and count as killed.  So a module
+that defines kernels runs with ``NUMBA_DISABLE_JIT=1`` (:func:`compiled`): every
+kernel, the mutated ones and those they call, runs as plain Python, the
+trampolines dispatch as everywhere else and no cached machine code can hide a
+mutant.  The price is time (the kernels' tests run several times slower), which
+the focused selections keep to seconds per mutant; a module without kernels runs
+with the JIT on.  Plain Python also checks what compiled code does not (an index
+past the end of an array raises instead of reading memory).  ``why MODULE`` runs
+the module's selection, as the tests stand, with each mutant and prints the first
+failure and its error, to check that kills are failed assertions and not errors
+of the harness, and that a test written for a survivor kills it.
 
 Tests that start the command line in a subprocess (``tests/pipeline/test_cli.py``,
 ``test_faults.py``, the recording tests) are left out of every selection: the
@@ -72,7 +74,8 @@ MODULES = {
                              "tests/spatial/test_regular_3d.py"],
     "stemsolver/geometry.py": ["tests/solver/test_geometry.py", "tests/schemes/test_scheme_quadrature.py",
                                "tests/solver/test_stem.py"],
-    "stemsolver/obstacles.py": ["tests/solver/test_distances.py", "tests/solver/test_validation.py"],
+    "stemsolver/obstacles.py": ["tests/solver/test_distances.py", "tests/solver/test_obstacle_validation.py",
+                                "tests/solver/test_validation.py"],
     "stemsolver/contact.py": ["tests/solver/test_distances.py", "tests/solver/test_growth_field.py"],
 }
 
@@ -87,6 +90,14 @@ _DTYPE = "numbers given as integers only enter float arithmetic (nothing is writ
 _NAN = 'float("NAN") is NaN'
 _PLANE_COLUMNS = "in 2D the kernel writes column 0 only, and weighted() reads column 0 only"
 _ANGLES = "the rotation vectors only enter cos, sin, sqrt and products with floats: integers give the same floats"
+_MEDIAL = ("a point inside a box exactly as deep below two faces (on its medial axis, where n is undefined) "
+           "takes the other face's normal")
+_CENTRE = ("a point exactly at a disc's centre or on a capsule's axis (deep inside, where n is undefined) gets "
+           "a NaN normal instead of 0; no run gets there")
+_TRUTH = "the array is only tested for truth: ones as floats are true"
+_COUNTS = "counters held as floats count the same; the kernel adds 1 either way"
+_SHORTCUT = ("with no points or no obstacles the kernel gives the same empty or infinite answer: the test is "
+             "a shortcut")
 _NO_CLINGING = "without clinging phi is empty (phi.size is 0): normal, gamma and delta0 are never read"
 
 #: mutant: why it cannot or need not be killed (equivalent: no result changes; harmless: only a
@@ -177,6 +188,47 @@ EQUIVALENT: dict[str, str] = {
     **{f"stemsolver.geometry.x_rotate__mutmut_{n}": _ANGLES for n in (16, 18, 24, 26)},
     **{f"stemsolver.geometry.x_columns__mutmut_{n}": _DTYPE for n in (6, 8)},
     "stemsolver.geometry.x_columns__mutmut_10": "numpy takes any negative size in reshape as the one it infers",
+    # stemsolver/obstacles.py
+    "stemsolver.obstacles.x__params__mutmut_1": "the radius [6] is read for discs and capsules only, which always give it",
+    **{f"stemsolver.obstacles.x__unit__mutmut_{n}": "_unit gets one normal (a 1-D array): the norm over every axis "
+       "is the norm over the last, and keepdims does not change the division" for n in (3, 6, 7, 10)},
+    **{f"stemsolver.obstacles.x__unit__mutmut_{n}": "only a zero normal reaches the other branch, and validate "
+       "refuses it" for n in (14, 18, 20)},
+    **{f"stemsolver.obstacles.xǁ{shape}ǁbounds__mutmut_{n}": _DTYPE for shape, n in
+       (("Disc", 3), ("Disc", 5), ("Capsule", 3), ("Capsule", 5), ("Capsule", 7), ("Capsule", 9), ("Box", 3),
+        ("Box", 5), ("Box", 7), ("Box", 9))},
+    "stemsolver.obstacles.xǁHalfPlaneǁprimitives__mutmut_7": _DTYPE,
+    "stemsolver.obstacles.xǁHalfPlaneǁprimitives__mutmut_9": _DTYPE,
+    "stemsolver.obstacles.x_primitive_bound__mutmut_12": "a zero component of the normal multiplies the corner's "
+                                                         "coordinate by 0: either corner gives the bound",
+    "stemsolver.obstacles.x_evaluate__mutmut_46": "face is set at the first axis (every gap exceeds -inf)",
+    "stemsolver.obstacles.x_evaluate__mutmut_56": "harmless: " + _MEDIAL,
+    "stemsolver.obstacles.x_evaluate__mutmut_59": "dividing by +-1 is multiplying by +-1",
+    "stemsolver.obstacles.x_evaluate__mutmut_68": "at rel = 0 the gap is -h < 0: the component is 0 times the sign",
+    "stemsolver.obstacles.x_evaluate__mutmut_97": "harmless: " + _MEDIAL,
+    "stemsolver.obstacles.x_evaluate__mutmut_156": "harmless: " + _CENTRE,
+    "stemsolver.obstacles.x_evaluate__mutmut_157": "harmless: " + _CENTRE,
+    "stemsolver.obstacles.x_evaluate__mutmut_159": "at r = 0 v is the zero vector: divided by 1 or 2 it is 0",
+    "stemsolver.obstacles.x_nearest__mutmut_18": "harmless: a point exactly as near two obstacles gets the later "
+                                                 "one's index and normal (both are nearest)",
+    "stemsolver.obstacles.x_signed_distance__mutmut_3": _TRUTH,
+    "stemsolver.obstacles.x_signed_distance__mutmut_5": _TRUTH,
+    "stemsolver.obstacles.x_signed_distance__mutmut_6": "the columns past the last obstacle are never read",
+    **{f"stemsolver.obstacles.x_signed_distance__mutmut_{n}": "sdist discards the evaluation counts"
+       for n in (10, 12, 13)},
+    "stemsolver.obstacles.x_signed_distance__mutmut_30": "every point is wanted: row j // 2 of the all-true array "
+                                                         "is true as row j is",
+    # stemsolver/contact.py
+    "stemsolver.contact.x_near_blocks__mutmut_10": _TRUTH,
+    "stemsolver.contact.x_near_blocks__mutmut_12": _TRUTH,
+    "stemsolver.contact.x_near_blocks__mutmut_70": "harmless: a block whose bound is exactly the margin is evaluated "
+                                                   "too; near() still keeps only Phi < margin",
+    "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_9": _COUNTS,
+    "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_11": _COUNTS,
+    "stemsolver.contact.xǁDistanceFieldǁ_args__mutmut_3": _DTYPE,
+    "stemsolver.contact.xǁDistanceFieldǁ_args__mutmut_5": _DTYPE,
+    "stemsolver.contact.xǁDistanceFieldǁquery__mutmut_1": _SHORTCUT,
+    "stemsolver.contact.xǁDistanceFieldǁnear__mutmut_1": _SHORTCUT,
 }
 
 STATUSES = ("killed", "survived", "equivalent", "timeout", "no tests", "other")

@@ -67,6 +67,8 @@ SHAPES = {
     "disc": Disc((0.4, 1.1), 0.35),
     "ball": Disc((0.4, -0.2, 1.1), 0.35),
     "ground": HalfPlane((0.0, -0.1), (0.3, 2.0)),
+    "wall": HalfPlane((1.0, 0.5), (-0.5, 0.0)),  # a normal shorter than 1 is a direction too
+    "ceiling": HalfPlane((0.0, 2.5), (0.2, -1.0)),
     "half-space": HalfPlane((0.2, 0.0, -0.1), (0.0, -1.0, 3.0)),
     "branch": Capsule((-0.3, 0.9), (0.8, 1.4), 0.15),
     "cylinder": Capsule((-0.3, 0.2, 0.9), (0.8, -0.1, 1.4), 0.15),
@@ -112,6 +114,28 @@ def test_inside_a_box_n_is_the_normal_of_the_nearest_face():
     np.testing.assert_array_equal(normal, [[0, 0, 1], [-1, 0, 0], [0, -1, 0]])
 
 
+def test_on_a_face_of_a_box_phi_is_zero_and_n_the_face_normal():
+    box = Box((0.5, 0.25, 0.75), (0.25, 0.125, 0.25))  # binary fractions: the points are on the faces exactly
+    x = np.array([[0.75, 0.25, 0.75], [0.5, 0.125, 0.625], [0.375, 0.25, 1.0]])
+    phi, normal = box.sdist(x)
+    np.testing.assert_array_equal(phi, [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(normal, [[1, 0, 0], [0, -1, 0], [0, 0, 1]])
+
+
+def test_a_point_as_near_two_parts_of_a_union_takes_the_normal_of_the_first():
+    x = np.array([[0.0, 0.3]])
+    for first, second in ((-1.0, 1.0), (1.0, -1.0)):
+        union = Union((Disc((first, 0.0), 0.5), Disc((second, 0.0), 0.5)))
+        phi, normal = union.sdist(x)
+        np.testing.assert_allclose(normal, Disc((first, 0.0), 0.5).sdist(x)[1], rtol=1e-15)
+
+
+def test_without_obstacles_phi_is_infinite_and_no_obstacle_is_nearest():
+    x = np.array([[0.0, 1.0], [2.0, 3.0]])
+    phi, normal, which = ShapeArrays.of(()).sdist(x)
+    assert np.all(np.isinf(phi)) and not normal.any() and which.tolist() == [-1, -1]
+
+
 def test_the_nearest_obstacle_gives_phi_n_and_its_index():
     shapes = (SHAPES["disc"], SHAPES["branch"], SHAPES["square"])
     x = np.concatenate([points(s, 20, seed) for seed, s in enumerate(shapes)])
@@ -138,14 +162,14 @@ def test_the_bounding_box_holds_the_shape_and_each_face_touches_it(name):
 
 
 def test_a_half_plane_is_unbounded():
-    for name in ("ground", "half-space"):
+    for name in ("ground", "wall", "ceiling", "half-space"):
         lo, hi = SHAPES[name].bounds()
         assert np.all(lo == -np.inf) and np.all(hi == np.inf)
 
 
 def test_dimensions():
-    assert [SHAPES[n].dim for n in ("disc", "ball", "ground", "half-space", "branch", "cylinder", "square",
-                                    "cube", "union")] == [2, 3, 2, 3, 2, 3, 2, 3, 2]
+    assert [SHAPES[n].dim for n in ("disc", "ball", "ground", "wall", "ceiling", "half-space", "branch", "cylinder",
+                                    "square", "cube", "union")] == [2, 3, 2, 2, 2, 3, 2, 3, 2, 3, 2]
 
 
 def bounds_and_minima(shape, boxes: int = 40, seed: int = 1):
@@ -166,7 +190,7 @@ def bounds_and_minima(shape, boxes: int = 40, seed: int = 1):
     return out
 
 
-@pytest.mark.parametrize("name", ["disc", "ball", "ground", "half-space"])
+@pytest.mark.parametrize("name", ["disc", "ball", "ground", "wall", "ceiling", "half-space"])
 def test_the_bound_of_a_disc_or_half_plane_is_the_minimum_of_phi_over_the_box(name):
     """For these the minimum over a box is at the projection of the centre (at a corner of the box
     for a half-plane), so the bound is exact; the sample only comes near it from above."""
@@ -305,3 +329,41 @@ def test_sdist_of_the_field_is_that_of_its_obstacles_and_is_not_counted():
     np.testing.assert_allclose(phi, brute_force(x).min(axis=0), atol=1e-8)
     np.testing.assert_array_equal(which, brute_force(x).argmin(axis=0))
     assert not field.evaluations.any()
+
+
+def test_a_single_point_is_queried_like_many():
+    x = np.array([[0.55, 1.0]])  # on the disc's boundary, within 0.3 of the capsule
+    phi, normal = DistanceField(SCENE).query(x, 0.3)
+    np.testing.assert_allclose(phi, [expected_phi(SCENE[0], x)[0]], atol=1e-12)
+    at, which, phi, normal = DistanceField(SCENE).near(x, 0.3)
+    assert at.tolist() == [0, 0] and which.tolist() == [0, 1]
+
+
+def test_every_point_of_a_block_counts_for_its_box():
+    """One point near the disc among points far from every obstacle, in turn at each place of
+    the first blocks: its block is evaluated (the other blocks are not) and the point gets its
+    distance."""
+    for i in range(BLOCK + 3):
+        x = np.column_stack((np.full(BLOCK + 3, 3.0), np.linspace(0.0, 1.0, BLOCK + 3)))
+        x[i] = (0.56, 1.0)
+        phi, _ = DistanceField(SCENE).query(x, 0.05)
+        block = np.arange(len(x)) // BLOCK == i // BLOCK
+        np.testing.assert_allclose(phi[block], brute_force(x[block]).min(axis=0), atol=1e-12)
+        assert phi[i] == pytest.approx(0.01, abs=1e-12) and np.isinf(phi[~block]).all()
+
+
+def test_near_costs_the_evaluations_of_the_broad_phase_as_query_does():
+    x = line()
+    counts = []
+    for ask in ("query", "near"):
+        field = DistanceField(SCENE)
+        getattr(field, ask)(x, 0.05)
+        counts.append(field.evaluations.tolist())
+    assert counts[0] == counts[1] and counts[0][2] == 0 and counts[0][0] < len(x)
+
+
+def test_a_pair_at_exactly_the_margin_is_not_near():
+    disc = Disc((0.0, 0.0), 0.5)
+    x = np.array([[0.75, 0.0], [0.625, 0.0]])  # Phi = 0.25 and 0.125, binary fractions
+    at, which, phi, normal = DistanceField((disc,)).near(x, 0.25)
+    assert at.tolist() == [1] and phi.tolist() == [0.125]
