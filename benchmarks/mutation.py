@@ -1,6 +1,7 @@
 """Mutation testing one module at a time, each against the tests that exercise it.
 
     python benchmarks/mutation.py run [MODULE ...]      # mutmut on each module (default: MODULES, in order)
+    python benchmarks/mutation.py sample [MODULE ...]   # the same on every fifth mutant of each function
     python benchmarks/mutation.py results [MODULE ...]  # per module: killed / survived / equivalent / timeout
     python benchmarks/mutation.py show MODULE [MUTANT ...]  # the diffs of these mutants (default: those not killed)
     python benchmarks/mutation.py why MODULE [MUTANT ...]   # the failure that killed each (default: every killed one)
@@ -34,6 +35,11 @@ the module's selection, as the tests stand, with each mutant and prints the firs
 failure and its error, to check that kills are failed assertions and not errors
 of the harness, and that a test written for a survivor kills it.
 
+``sample`` runs mutmut on the mutants numbered 5, 10, 15, ... of each function only
+(:data:`SAMPLE`), a fifth of them spread over the whole module, for an estimate of
+the score when a full run would take hours; the mutants it leaves are counted as
+not run and left out of the score.
+
 Tests that start the command line in a subprocess (``tests/pipeline/test_cli.py``,
 ``test_faults.py``, the recording tests) are left out of every selection: the
 subprocess imports the unmutated package, so they can never kill a mutant.
@@ -53,6 +59,9 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+
+_KKT = "tests/solver/test_kkt.py::"
+_BREAKDOWN = "tests/hard/test_near_breakdown.py::"
 
 #: module: the test files whose tests exercise it (the rest of the fast tier adds minutes per survivor)
 MODULES = {
@@ -74,9 +83,19 @@ MODULES = {
                              "tests/spatial/test_regular_3d.py"],
     "stemsolver/geometry.py": ["tests/solver/test_geometry.py", "tests/schemes/test_scheme_quadrature.py",
                                "tests/solver/test_stem.py"],
-    "stemsolver/obstacles.py": ["tests/solver/test_distances.py", "tests/solver/test_obstacle_validation.py",
+    "stemsolver/obstacles.py": ["tests/solver/test_obstacle_validation.py", "tests/solver/test_distances.py",
                                 "tests/solver/test_validation.py"],
     "stemsolver/contact.py": ["tests/solver/test_distances.py", "tests/solver/test_growth_field.py"],
+    "stemsolver/dual.py": ["tests/solver/test_energy.py", "tests/solver/test_linearisation.py",
+                           "tests/solver/test_least_distance.py",
+                           _KKT + "test_one_linearised_round_squares_the_depth_ol3"],
+    # the push-out's runs at the coarser resolutions of these tests: with the JIT off a finer one costs minutes
+    "stemsolver/pushout.py": [_KKT + "test_push_out_is_the_exact_minimiser_in_the_plane",
+                              _KKT + "test_one_linearised_round_squares_the_depth_ol3",
+                              _BREAKDOWN + "test_catalogue_offsets[0.01]",
+                              _BREAKDOWN + "test_threshold_is_the_same_at_every_ds[0.02-contact-at-a-node]",
+                              _BREAKDOWN + "test_threshold_is_the_same_at_every_ds[0.02-contact-between-nodes]",
+                              _BREAKDOWN + "test_rotation_per_depth_is_the_first_order_push_out[0.01-1.5]"],
 }
 
 _TO_STRING = "DataFrame.to_string ignores the display options width, max_colwidth and max_rows"
@@ -98,6 +117,7 @@ _TRUTH = "the array is only tested for truth: ones as floats are true"
 _COUNTS = "counters held as floats count the same; the kernel adds 1 either way"
 _SHORTCUT = ("with no points or no obstacles the kernel gives the same empty or infinite answer: the test is "
              "a shortcut")
+_ROUNDING = "a column enters the NNLS with a gradient of 10 m eps |A_jj|^(1/2) or below: rounding"
 _NO_CLINGING = "without clinging phi is empty (phi.size is 0): normal, gamma and delta0 are never read"
 
 #: mutant: why it cannot or need not be killed (equivalent: no result changes; harmless: only a
@@ -199,6 +219,8 @@ EQUIVALENT: dict[str, str] = {
         ("Box", 5), ("Box", 7), ("Box", 9))},
     "stemsolver.obstacles.xǁHalfPlaneǁprimitives__mutmut_7": _DTYPE,
     "stemsolver.obstacles.xǁHalfPlaneǁprimitives__mutmut_9": _DTYPE,
+    **{f"stemsolver.obstacles.xǁShapeArraysǁ{name}__mutmut_{n}": _DTYPE for name, n in
+       (("of", 10), ("of", 12), ("of", 19), ("of", 21), ("sdist", 10), ("sdist", 12))},
     "stemsolver.obstacles.x_primitive_bound__mutmut_12": "a zero component of the normal multiplies the corner's "
                                                          "coordinate by 0: either corner gives the bound",
     "stemsolver.obstacles.x_evaluate__mutmut_46": "face is set at the first axis (every gap exceeds -inf)",
@@ -229,9 +251,30 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.contact.xǁDistanceFieldǁ_args__mutmut_5": _DTYPE,
     "stemsolver.contact.xǁDistanceFieldǁquery__mutmut_1": _SHORTCUT,
     "stemsolver.contact.xǁDistanceFieldǁnear__mutmut_1": _SHORTCUT,
+    # stemsolver/dual.py (the sample: mutants 5, 10, 15, ...)
+    "stemsolver.dual.x_rows_space__mutmut_15": "S is written and read in rows 0-2 only",
+    "stemsolver.dual.x_rows_space__mutmut_35": "harmless: at |Omega| = 1e-4 exactly the series of a, b is used, "
+                                               "which agrees with the closed form there to rounding",
+    "stemsolver.dual.x_rows_space__mutmut_40": "harmless: below |Omega| = 1e-4 a is off by at most 24 |Omega|^2 "
+                                               "= 2.4e-7, which changes J by at most 2.4e-11",
+    "stemsolver.dual.x_rows_space__mutmut_45": "harmless: below |Omega| = 1e-4 b is off by 1/42, times "
+                                               "|Omega|^2 <= 1e-8 in J",
+    "stemsolver.dual.x_prefix_metric__mutmut_135": "the lower triangle of acc is summed too but never read "
+                                                   "(Q takes acc[e, f] for f >= e)",
+    "stemsolver.dual.x_least_distance__mutmut_85": "None stored in a boolean array is False",
+    "stemsolver.dual.x_least_distance__mutmut_90": "leave is always set in the loop: some passive z <= 0 exists "
+                                                   "and every step is finite",
+    "stemsolver.dual.x_least_distance__mutmut_125": "h_c = 0 adds h_c^2 / G_cc = 0 to a maximum of non-negative numbers",
+    "stemsolver.dual.x_least_distance__mutmut_140": "harmless: denom exactly 1e-12",
+    "stemsolver.dual.x_least_distance__mutmut_30": "harmless: " + _ROUNDING,
+    "stemsolver.dual.x_least_distance__mutmut_55": "harmless: " + _ROUNDING,
+    "stemsolver.dual.x_least_distance__mutmut_60": "harmless: another pivot order of the active-set method; the "
+                                                   "NNLS solution it reaches is the same",
 }
 
-STATUSES = ("killed", "survived", "equivalent", "timeout", "no tests", "other")
+STATUSES = ("killed", "survived", "equivalent", "timeout", "no tests", "other", "not checked")
+#: the mutants of a sample: those numbered 5, 10, 15, ... in each function (mutmut matches names with fnmatch)
+SAMPLE = "*__mutmut_*[05]"
 
 
 def compiled(module: str) -> bool:
@@ -285,8 +328,8 @@ def child(command: str, module: str, *names: str) -> None:
     mutate_kernels()
     from mutmut.__main__ import cli
 
-    if command == "run":
-        cli(["run", "--max-children", "1"], standalone_mode=False)
+    if command in ("run", "sample"):
+        cli(["run", "--max-children", "1", *([SAMPLE] if command == "sample" else [])], standalone_mode=False)
         return
     from mutmut.mutation.diff_apply import get_diff_for_mutant
 
@@ -381,13 +424,14 @@ def score(module: str) -> tuple[dict[str, int], list[tuple[str, str]], list[str]
 
 
 def results(modules: list[str]) -> int:
-    print("| module | mutants | killed | survived | equivalent or harmless | timeout | no tests | other | killed of the rest |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| module | mutants | killed | survived | equivalent or harmless | timeout | no tests | other | not run "
+          "| killed of the rest |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     problems = []
     for module in modules:
         counts, open_, stale = score(module)
         total = sum(counts.values())
-        decided = total - counts["equivalent"]
+        decided = total - counts["equivalent"] - counts["not checked"]
         share = f"{100 * counts['killed'] / decided:.1f} %" if decided else "-"
         print(f"| `{module}` | {total} | " + " | ".join(str(counts[s]) for s in STATUSES) + f" | {share} |")
         problems += [f"{name}: {status}" for name, status in open_]
@@ -398,7 +442,7 @@ def results(modules: list[str]) -> int:
     return 1 if problems else 0
 
 
-USAGE = "\n".join(__doc__.strip().splitlines()[2:6])
+USAGE = "\n".join(__doc__.strip().splitlines()[2:7])
 
 
 def environment(module: str) -> dict[str, str]:
@@ -418,7 +462,7 @@ def main(argv: list[str]) -> int:
         return subprocess.call([sys.executable, __file__, "--child", command, *modules], env=environment(modules[0]),
                                cwd=ROOT)
     unknown = [m for m in modules if m not in MODULES]
-    if command not in ("run", "results") or unknown:
+    if command not in ("run", "sample", "results") or unknown:
         print(USAGE, file=sys.stderr)
         if unknown:
             print(f"unknown module {', '.join(unknown)}; the modules: {', '.join(MODULES)}", file=sys.stderr)
@@ -428,7 +472,8 @@ def main(argv: list[str]) -> int:
         return results(modules)
     for module in modules:
         print(f"== {module}: {' '.join(MODULES[module])}", flush=True)
-        code = subprocess.call([sys.executable, __file__, "--child", "run", module], env=environment(module), cwd=ROOT)
+        code = subprocess.call([sys.executable, __file__, "--child", command, module], env=environment(module),
+                               cwd=ROOT)
         if code:
             print(f"mutmut stopped with exit status {code} on {module}", file=sys.stderr)
             return code

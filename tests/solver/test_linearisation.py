@@ -149,6 +149,8 @@ def test_working_set_solves_the_qp_on_all_constraints(case):
                                                np.zeros(len(b), dtype=bool))
     assert feasible
     full = least_distance(rows @ dense_metric_inverse(stem) @ rows.T, b)
+    assert np.all(np.delete(mu, work) == 0)  # mu on every constraint: zero off the working set
+    np.testing.assert_allclose(mu, full, rtol=0, atol=1e-5 * full.max())
     omega_work = lin.rotation(mu[work], node[work], normal[work])
     np.testing.assert_array_equal(omega.reshape(omega_work.shape), omega_work)
     omega_full = (dense_metric_inverse(stem) @ rows.T @ full).reshape(omega_m.shape)

@@ -11,28 +11,28 @@ from stemsolver.obstacles import Box, Union
 
 PREFIX = "scene.obstacles[2]"
 
-#: shape: (field after the prefix, words of the problem, words of the fix)
+#: shape: (field after the prefix, the problem (after the value it names), the fix)
 BAD = {
-    "disc centre": (Disc((math.nan, 0.0), 1.0), ".center", "is not finite", "finite number"),
-    "disc radius": (Disc((0.0, 0.0), -1.0), ".radius", "must be > 0", "positive value"),
-    "half-plane point": (HalfPlane((0.0, math.inf), (0.0, 1.0)), ".point", "is not finite", "finite number"),
-    "half-plane normal": (HalfPlane((0.0, 0.0), (math.nan, 1.0)), ".normal", "is not finite", "finite number"),
+    "disc centre": (Disc((math.nan, 0.0), 1.0), ".center", "is not finite", "give a finite number"),
+    "disc radius": (Disc((0.0, 0.0), -1.0), ".radius", "must be > 0", "give a positive value"),
+    "half-plane point": (HalfPlane((0.0, math.inf), (0.0, 1.0)), ".point", "is not finite", "give a finite number"),
+    "half-plane normal": (HalfPlane((0.0, 0.0), (math.nan, 1.0)), ".normal", "is not finite", "give a finite number"),
     "half-plane dimensions": (HalfPlane((0.0, 0.0), (0.0, 0.0, 1.0)), ".normal",
                               "has a different dimension from point", "give both with the same length"),
     "half-plane zero normal": (HalfPlane((0.0, 0.0), (0.0, 0.0)), ".normal", "is the zero vector",
                                "give a nonzero outer normal"),
-    "capsule a": (Capsule((math.nan, 0.0), (1.0, 0.0), 0.1), ".a", "is not finite", "finite number"),
-    "capsule b": (Capsule((0.0, 0.0), (1.0, -math.inf), 0.1), ".b", "is not finite", "finite number"),
-    "capsule radius": (Capsule((0.0, 0.0), (1.0, 0.0), 0.0), ".radius", "0.0 must be > 0", "positive value"),
+    "capsule a": (Capsule((math.nan, 0.0), (1.0, 0.0), 0.1), ".a", "is not finite", "give a finite number"),
+    "capsule b": (Capsule((0.0, 0.0), (1.0, -math.inf), 0.1), ".b", "is not finite", "give a finite number"),
+    "capsule radius": (Capsule((0.0, 0.0), (1.0, 0.0), 0.0), ".radius", "0.0 must be > 0", "give a positive value"),
     "capsule of no length": (Capsule((0.5, 1.0), (0.5, 1.0 + 1e-12), 0.1), ".b", "equals a",
                              "give a segment of positive length (or use a disc)"),
-    "box centre": (Box((0.0, math.nan), (1.0, 1.0)), ".center", "is not finite", "finite number"),
-    "box half size": (Box((0.0, 0.0), (1.0, 0.0)), ".half_size[1]", "0.0 must be > 0", "positive value"),
+    "box centre": (Box((0.0, math.nan), (1.0, 1.0)), ".center", "is not finite", "give a finite number"),
+    "box half size": (Box((0.0, 0.0), (1.0, 0.0)), ".half_size[1]", "0.0 must be > 0", "give a positive value"),
     "box dimensions": (Box((0.0, 0.0), (1.0, 1.0, 1.0)), ".half_size", "has a different dimension from center",
                        "give both with the same length"),
     "empty union": (Union(()), ".parts", "is empty", "give at least one shape"),
     "union part": (Union((Disc((0.0, 0.0), 1.0), Capsule((0.0, 0.0), (1.0, 0.0), -0.5))), ".parts[1].radius",
-                   "-0.5 must be > 0", "positive value"),
+                   "-0.5 must be > 0", "give a positive value"),
     "union dimensions": (Union((Disc((0.0, 0.0), 1.0), Disc((0.0, 0.0, 0.0), 1.0))), ".parts[1]",
                          "has a different dimension", "use shapes of one dimension"),
 }
@@ -51,7 +51,7 @@ def test_a_bad_shape_is_refused_naming_the_field_the_problem_and_the_fix(case):
     message = str(error.value)
     assert message.startswith(f"{PREFIX}{field}: ") and "\n" not in message
     said, _, how = message[len(PREFIX + field) + 2:].partition("; ")
-    assert problem in said and fix in how
+    assert said.endswith(problem) and how == fix  # the problem after the value it names, the fix as a whole
 
 
 @pytest.mark.parametrize("shape", GOOD, ids=lambda s: s.name)

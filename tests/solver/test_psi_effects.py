@@ -29,17 +29,21 @@ def bent_stem(dim: int) -> Stem:
     return stem
 
 
+def lift(v: np.ndarray) -> np.ndarray:
+    """Vectors (x, y) of the plane as (x, 0, y) in space."""
+    return np.stack((v[..., 0], np.zeros(v.shape[:-1]), v[..., 1]), axis=-1)
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of vectors in the plane (x, y) embedded as (x, 0, y) in space: the scalar along -e_y
-    (counter-clockwise positive in the plane), the vector itself in space."""
+    """a x b in space; in the plane the component of the spatial product of the lifted vectors along
+    -e_y (counter-clockwise positive)."""
     if a.shape[-1] == 3:
         return np.cross(a, b)
-    lift = lambda v: np.stack((v[..., 0], np.zeros(v.shape[:-1]), v[..., 1]), axis=-1)
     return -np.cross(lift(a), lift(b))[..., 1]
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-@pytest.mark.parametrize("effects", [{"gravity"}, {"clinging"}, {"gravity", "clinging"}], ids="+".join)
+@pytest.mark.parametrize("effects", [("gravity",), ("clinging",), ("gravity", "clinging")], ids="+".join)
 def test_psi_holds_the_terms_of_the_effects_of_the_run(effects, dim):
     stem = bent_stem(dim)
     nodes = stem.nodes()

@@ -1,0 +1,51 @@
+"""The push-out's energy (E3)/(E33) and its program without a violated constraint, from their
+definitions: J(omega) = 1/2 sum_l ell_l e^{beta (t - sigma_l)} omega_l . W_l omega_l with
+W_l = c1 k_l k_l^T + c2 (I - k_l k_l^T) (W = c2 in the plane), and omega = 0 where nothing
+needs pushing."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stemsolver.dual import energy, energy_metric, linearise, working_set
+from stemsolver.model import Model
+from stemsolver.stem import Stem
+
+MODEL = Model(beta=1.4, c1=0.3, c2=1.7)
+
+
+def stem_of(dim: int, n: int = 40) -> Stem:
+    rng = np.random.default_rng(dim)
+    k = rng.normal(size=(n, dim)) + 1.5
+    stem = Stem(k / np.linalg.norm(k, axis=1, keepdims=True), np.full(n, 0.05), 0.05)
+    stem.t += 0.5
+    return stem
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_energy_is_e33(dim):
+    stem = stem_of(dim)
+    omega = np.random.default_rng(7).normal(size=(stem.n, 1 if dim == 2 else 3))
+    weight = stem.lengths * np.exp(MODEL.beta * stem.age)
+    if dim == 2:
+        quadratic = MODEL.c2 * omega[:, 0] ** 2
+    else:
+        kk = np.einsum("lp,lq->lpq", stem.k, stem.k)
+        W = MODEL.c1 * kk + MODEL.c2 * (np.eye(3) - kk)
+        quadratic = np.einsum("lp,lpq,lq->l", omega, W, omega)
+    expected = 0.5 * np.sum(weight * quadratic)
+    got = energy(omega, energy_metric(stem, MODEL), stem.lengths, stem.age, MODEL.beta)
+    assert got == pytest.approx(expected, rel=1e-13)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_without_a_violated_constraint_nothing_is_pushed(dim):
+    stem = stem_of(dim)
+    C, D = linearise(stem.k, stem.lengths, np.zeros(stem.n if dim == 2 else (stem.n, 3)))
+    node = np.array([5, 12, 30])
+    normal = np.tile(np.eye(dim)[0], (3, 1))
+    b = np.array([-0.1, -0.2, 0.0])  # every constraint holds at omega = 0
+    work, _, mu, omega, feasible = working_set(C, D, energy_metric(stem, MODEL), stem.lengths, node, normal, b,
+                                               np.zeros(3, dtype=bool))
+    assert feasible and len(work) == 0 and not mu.any()
+    assert omega.shape == (stem.n, 1 if dim == 2 else 3) and not omega.any()
