@@ -268,6 +268,10 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.dual.x_least_distance__mutmut_140": "harmless: denom exactly 1e-12",
     "stemsolver.dual.x_least_distance__mutmut_30": "harmless: " + _ROUNDING,
     "stemsolver.dual.x_least_distance__mutmut_55": "harmless: " + _ROUNDING,
+    # stemsolver/pushout.py (the sample)
+    "stemsolver.pushout.x_rounds__mutmut_40": "harmless: a stem exactly tol deep is pushed out as well",
+    "stemsolver.pushout.xǁPushOutǁ__call____mutmut_50": "harmless: every constraint warm-starts the next working "
+                                                        "set, which solves the same QP on all of them (more rows)",
     "stemsolver.dual.x_least_distance__mutmut_60": "harmless: another pivot order of the active-set method; the "
                                                    "NNLS solution it reaches is the same",
 }
