@@ -1,8 +1,10 @@
 """Mutation testing one module at a time, each against the tests that exercise it.
 
     python benchmarks/mutation.py run [MODULE ...]      # mutmut on each module (default: MODULES, in order)
+    python benchmarks/mutation.py sample [MODULE ...]   # the same on every fifth mutant of each function
     python benchmarks/mutation.py results [MODULE ...]  # per module: killed / survived / equivalent / timeout
     python benchmarks/mutation.py show MODULE [MUTANT ...]  # the diffs of these mutants (default: those not killed)
+    python benchmarks/mutation.py why MODULE [MUTANT ...]   # the failure that killed each (default: every killed one)
 
 mutmut 3.10 reads a single configuration (``[tool.mutmut]`` in pyproject.toml),
 whose test selection would be the whole fast tier for every module: a mutant
@@ -13,6 +15,30 @@ change of one selection does not invalidate the others.  Everything else
 (timeouts, pytest arguments, copied files) comes from ``[tool.mutmut]``.  Each
 module runs in a child process with one mutmut worker and single-threaded BLAS,
 which leaves the other core of a 2-core machine free.
+
+The compiled kernels (functions decorated ``@kernel``, numba's njit with a disk
+cache: :mod:`stemsolver.jit`) need two things.  mutmut 3 leaves every decorated
+function unmutated, so their bodies would never be scored: :func:`mutate_kernels`
+lets it mutate a function whose only decorator is ``@kernel`` (the trampoline goes
+beneath the decorator, and each mutant copy keeps it; a bare ``mutmut run`` still
+skips them).  And a trampoline is a Python function that dispatches on the active
+mutant, which numba cannot compile: with the JIT on, every mutant of a kernel would
+fail to compile in the first test that calls it and count as killed.  So a module
+that defines kernels runs with ``NUMBA_DISABLE_JIT=1`` (:func:`compiled`): every
+kernel, the mutated ones and those they call, runs as plain Python, the
+trampolines dispatch as everywhere else and no cached machine code can hide a
+mutant.  The price is time (the kernels' tests run several times slower), which
+the focused selections keep to seconds per mutant; a module without kernels runs
+with the JIT on.  Plain Python also checks what compiled code does not (an index
+past the end of an array raises instead of reading memory).  ``why MODULE`` runs
+the module's selection, as the tests stand, with each mutant and prints the first
+failure and its error, to check that kills are failed assertions and not errors
+of the harness, and that a test written for a survivor kills it.
+
+``sample`` runs mutmut on the mutants numbered 5, 10, 15, ... of each function only
+(:data:`SAMPLE`), a fifth of them spread over the whole module, for an estimate of
+the score when a full run would take hours; the mutants it leaves are counted as
+not run and left out of the score.
 
 Tests that start the command line in a subprocess (``tests/pipeline/test_cli.py``,
 ``test_faults.py``, the recording tests) are left out of every selection: the
@@ -27,11 +53,15 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+
+_KKT = "tests/solver/test_kkt.py::"
+_BREAKDOWN = "tests/hard/test_near_breakdown.py::"
 
 #: module: the test files whose tests exercise it (the rest of the fast tier adds minutes per survivor)
 MODULES = {
@@ -48,8 +78,24 @@ MODULES = {
                               "tests/solver/test_free_growth.py", "tests/solver/test_stem_invariants.py",
                               "tests/spatial/test_regular_3d.py"],
     "stemsolver/forces.py": ["tests/solver/test_growth_field.py", "tests/solver/test_clinging_law.py",
+                             "tests/solver/test_psi_effects.py",
                              "tests/solver/test_effects.py", "tests/solver/test_free_growth.py",
                              "tests/spatial/test_regular_3d.py"],
+    "stemsolver/geometry.py": ["tests/solver/test_geometry.py", "tests/schemes/test_scheme_quadrature.py",
+                               "tests/solver/test_stem.py"],
+    "stemsolver/obstacles.py": ["tests/solver/test_obstacle_validation.py", "tests/solver/test_distances.py",
+                                "tests/solver/test_validation.py"],
+    "stemsolver/contact.py": ["tests/solver/test_distances.py", "tests/solver/test_growth_field.py"],
+    "stemsolver/dual.py": ["tests/solver/test_energy.py", "tests/solver/test_linearisation.py",
+                           "tests/solver/test_least_distance.py",
+                           _KKT + "test_one_linearised_round_squares_the_depth_ol3"],
+    # the push-out's runs at the coarser resolutions of these tests: with the JIT off a finer one costs minutes
+    "stemsolver/pushout.py": [_KKT + "test_push_out_is_the_exact_minimiser_in_the_plane",
+                              _KKT + "test_one_linearised_round_squares_the_depth_ol3",
+                              _BREAKDOWN + "test_catalogue_offsets[0.01]",
+                              _BREAKDOWN + "test_threshold_is_the_same_at_every_ds[0.02-contact-at-a-node]",
+                              _BREAKDOWN + "test_threshold_is_the_same_at_every_ds[0.02-contact-between-nodes]",
+                              _BREAKDOWN + "test_rotation_per_depth_is_the_first_order_push_out[0.01-1.5]"],
 }
 
 _TO_STRING = "DataFrame.to_string ignores the display options width, max_colwidth and max_rows"
@@ -61,7 +107,18 @@ _INDEX_NONE = "to_csv(index=None) writes no index, as index=False does"
 _NO_NAN_LEFT = "strict() has already replaced every non-finite float, so allow_nan never applies"
 _DTYPE = "numbers given as integers only enter float arithmetic (nothing is written into the array in place)"
 _NAN = 'float("NAN") is NaN'
-_TIE = "counts a midpoint at exactly delta0 as a psi evaluation; there eta' = 0, so Psi is unchanged"
+_PLANE_COLUMNS = "in 2D the kernel writes column 0 only, and weighted() reads column 0 only"
+_ANGLES = "the rotation vectors only enter cos, sin, sqrt and products with floats: integers give the same floats"
+_MEDIAL = ("a point inside a box exactly as deep below two faces (on its medial axis, where n is undefined) "
+           "takes the other face's normal")
+_CENTRE = ("a point exactly at a disc's centre or on a capsule's axis (deep inside, where n is undefined) gets "
+           "a NaN normal instead of 0; no run gets there")
+_TRUTH = "the array is only tested for truth: ones as floats are true"
+_COUNTS = "counters held as floats count the same; the kernel adds 1 either way"
+_SHORTCUT = ("with no points or no obstacles the kernel gives the same empty or infinite answer: the test is "
+             "a shortcut")
+_ROUNDING = "a column enters the NNLS with a gradient of 10 m eps |A_jj|^(1/2) or below: rounding"
+_NO_CLINGING = "without clinging phi is empty (phi.size is 0): normal, gamma and delta0 are never read"
 
 #: mutant: why it cannot or need not be killed (equivalent: no result changes; harmless: only a
 #: detail no caller relies on)
@@ -139,11 +196,116 @@ EQUIVALENT: dict[str, str] = {
                                                   "(x < c_x left, x > c_x right) leaves open",
     "stemsolver.outcomes.x_pass_turn__mutmut_23": "a slice that ends past the last node ends at the last node",
     # stemsolver/forces.py
-    "stemsolver.forces.xǁGrowthFieldǁweighted__mutmut_11": "bracket is all zeros just before: += is =",
-    "stemsolver.forces.xǁGrowthFieldǁweighted__mutmut_34": "harmless: " + _TIE,
+    "stemsolver.forces.x_psi_weighted__mutmut_3": _PLANE_COLUMNS,
+    "stemsolver.forces.x_psi_weighted__mutmut_5": _PLANE_COLUMNS,
+    "stemsolver.forces.x_psi_weighted__mutmut_79": "k x e3 has no e3 component: out[i, 2] is 0 before += as before =",
+    "stemsolver.forces.xǁGrowthFieldǁ__init____mutmut_26": _NO_CLINGING,
+    "stemsolver.forces.xǁGrowthFieldǁweighted__mutmut_3": _NO_CLINGING,
+    # stemsolver/geometry.py
+    "stemsolver.geometry.x_rotate_space__mutmut_23": "the axis w / safe of a zero rotation is 0 whatever safe is",
+    "stemsolver.geometry.x_rotate__mutmut_6": "v is always (n, d): axis +1 is axis -1",
+    "stemsolver.geometry.x_rotation_norm__mutmut_10": "w is (n, 3) in space: axis +1 is axis -1",
+    **{f"stemsolver.geometry.x_rotate__mutmut_{n}": _ANGLES for n in (16, 18, 24, 26)},
+    **{f"stemsolver.geometry.x_columns__mutmut_{n}": _DTYPE for n in (6, 8)},
+    "stemsolver.geometry.x_columns__mutmut_10": "numpy takes any negative size in reshape as the one it infers",
+    # stemsolver/obstacles.py
+    "stemsolver.obstacles.x__params__mutmut_1": "the radius [6] is read for discs and capsules only, which always give it",
+    **{f"stemsolver.obstacles.x__unit__mutmut_{n}": "_unit gets one normal (a 1-D array): the norm over every axis "
+       "is the norm over the last, and keepdims does not change the division" for n in (3, 6, 7, 10)},
+    **{f"stemsolver.obstacles.x__unit__mutmut_{n}": "only a zero normal reaches the other branch, and validate "
+       "refuses it" for n in (14, 18, 20)},
+    **{f"stemsolver.obstacles.xǁ{shape}ǁbounds__mutmut_{n}": _DTYPE for shape, n in
+       (("Disc", 3), ("Disc", 5), ("Capsule", 3), ("Capsule", 5), ("Capsule", 7), ("Capsule", 9), ("Box", 3),
+        ("Box", 5), ("Box", 7), ("Box", 9))},
+    "stemsolver.obstacles.xǁHalfPlaneǁprimitives__mutmut_7": _DTYPE,
+    "stemsolver.obstacles.xǁHalfPlaneǁprimitives__mutmut_9": _DTYPE,
+    **{f"stemsolver.obstacles.xǁShapeArraysǁ{name}__mutmut_{n}": _DTYPE for name, n in
+       (("of", 10), ("of", 12), ("of", 19), ("of", 21), ("sdist", 10), ("sdist", 12))},
+    "stemsolver.obstacles.x_primitive_bound__mutmut_12": "a zero component of the normal multiplies the corner's "
+                                                         "coordinate by 0: either corner gives the bound",
+    "stemsolver.obstacles.x_evaluate__mutmut_46": "face is set at the first axis (every gap exceeds -inf)",
+    "stemsolver.obstacles.x_evaluate__mutmut_56": "harmless: " + _MEDIAL,
+    "stemsolver.obstacles.x_evaluate__mutmut_59": "dividing by +-1 is multiplying by +-1",
+    "stemsolver.obstacles.x_evaluate__mutmut_68": "at rel = 0 the gap is -h < 0: the component is 0 times the sign",
+    "stemsolver.obstacles.x_evaluate__mutmut_97": "harmless: " + _MEDIAL,
+    "stemsolver.obstacles.x_evaluate__mutmut_156": "harmless: " + _CENTRE,
+    "stemsolver.obstacles.x_evaluate__mutmut_157": "harmless: " + _CENTRE,
+    "stemsolver.obstacles.x_evaluate__mutmut_159": "at r = 0 v is the zero vector: divided by 1 or 2 it is 0",
+    "stemsolver.obstacles.x_nearest__mutmut_18": "harmless: a point exactly as near two obstacles gets the later "
+                                                 "one's index and normal (both are nearest)",
+    "stemsolver.obstacles.x_signed_distance__mutmut_3": _TRUTH,
+    "stemsolver.obstacles.x_signed_distance__mutmut_5": _TRUTH,
+    "stemsolver.obstacles.x_signed_distance__mutmut_6": "the columns past the last obstacle are never read",
+    **{f"stemsolver.obstacles.x_signed_distance__mutmut_{n}": "sdist discards the evaluation counts"
+       for n in (10, 12, 13)},
+    "stemsolver.obstacles.x_signed_distance__mutmut_30": "every point is wanted: row j // 2 of the all-true array "
+                                                         "is true as row j is",
+    # stemsolver/contact.py
+    "stemsolver.contact.x_near_blocks__mutmut_10": _TRUTH,
+    "stemsolver.contact.x_near_blocks__mutmut_12": _TRUTH,
+    "stemsolver.contact.x_near_blocks__mutmut_70": "harmless: a block whose bound is exactly the margin is evaluated "
+                                                   "too; near() still keeps only Phi < margin",
+    "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_9": _COUNTS,
+    "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_11": _COUNTS,
+    "stemsolver.contact.xǁDistanceFieldǁ_args__mutmut_3": _DTYPE,
+    "stemsolver.contact.xǁDistanceFieldǁ_args__mutmut_5": _DTYPE,
+    "stemsolver.contact.xǁDistanceFieldǁquery__mutmut_1": _SHORTCUT,
+    "stemsolver.contact.xǁDistanceFieldǁnear__mutmut_1": _SHORTCUT,
+    # stemsolver/dual.py (the sample: mutants 5, 10, 15, ...)
+    "stemsolver.dual.x_rows_space__mutmut_15": "S is written and read in rows 0-2 only",
+    "stemsolver.dual.x_rows_space__mutmut_35": "harmless: at |Omega| = 1e-4 exactly the series of a, b is used, "
+                                               "which agrees with the closed form there to rounding",
+    "stemsolver.dual.x_rows_space__mutmut_40": "harmless: below |Omega| = 1e-4 a is off by at most 24 |Omega|^2 "
+                                               "= 2.4e-7, which changes J by at most 2.4e-11",
+    "stemsolver.dual.x_rows_space__mutmut_45": "harmless: below |Omega| = 1e-4 b is off by 1/42, times "
+                                               "|Omega|^2 <= 1e-8 in J",
+    "stemsolver.dual.x_prefix_metric__mutmut_135": "the lower triangle of acc is summed too but never read "
+                                                   "(Q takes acc[e, f] for f >= e)",
+    "stemsolver.dual.x_least_distance__mutmut_85": "None stored in a boolean array is False",
+    "stemsolver.dual.x_least_distance__mutmut_90": "leave is always set in the loop: some passive z <= 0 exists "
+                                                   "and every step is finite",
+    "stemsolver.dual.x_least_distance__mutmut_125": "h_c = 0 adds h_c^2 / G_cc = 0 to a maximum of non-negative numbers",
+    "stemsolver.dual.x_least_distance__mutmut_140": "harmless: denom exactly 1e-12",
+    "stemsolver.dual.x_least_distance__mutmut_30": "harmless: " + _ROUNDING,
+    "stemsolver.dual.x_least_distance__mutmut_55": "harmless: " + _ROUNDING,
+    # stemsolver/pushout.py (the sample)
+    "stemsolver.pushout.x_rounds__mutmut_40": "harmless: a stem exactly tol deep is pushed out as well",
+    "stemsolver.pushout.xǁPushOutǁ__call____mutmut_50": "harmless: every constraint warm-starts the next working "
+                                                        "set, which solves the same QP on all of them (more rows)",
+    "stemsolver.dual.x_least_distance__mutmut_60": "harmless: another pivot order of the active-set method; the "
+                                                   "NNLS solution it reaches is the same",
 }
 
-STATUSES = ("killed", "survived", "equivalent", "timeout", "no tests", "other")
+STATUSES = ("killed", "survived", "equivalent", "timeout", "no tests", "other", "not checked")
+#: the mutants of a sample: those numbered 5, 10, 15, ... in each function (mutmut matches names with fnmatch)
+SAMPLE = "*__mutmut_*[05]"
+
+
+def compiled(module: str) -> bool:
+    """Does ``module`` define compiled kernels (then its mutants run with the JIT off)?"""
+    return "\n@kernel\n" in (ROOT / module).read_text()
+
+
+def mutate_kernels() -> None:
+    """Let mutmut mutate the functions whose only decorator is ``@kernel``.
+
+    mutmut skips every decorated function (a decorator runs when the function is
+    defined, and a copy of it may register twice); ``kernel`` only wraps the function
+    in a lazily compiling dispatcher, which with the JIT off is the function itself.
+    """
+    import libcst as cst
+    import libcst.matchers as m
+    from mutmut.mutation.file_mutation import MutationVisitor
+
+    skip = MutationVisitor._skip_node_and_children
+
+    def skip_unless_kernel(self, node):
+        if isinstance(node, cst.FunctionDef) and len(node.decorators) == 1 and m.matches(
+                node.decorators[0].decorator, m.Name("kernel")):
+            return skip(self, node.with_changes(decorators=()))  # the other rules still apply
+        return skip(self, node)
+
+    MutationVisitor._skip_node_and_children = skip_unless_kernel
 
 
 def mutants_dir(module: str) -> Path:
@@ -167,18 +329,70 @@ def child(command: str, module: str, *names: str) -> None:
     """In this process: mutmut ``command`` (run, show) for one module."""
     os.chdir(ROOT)
     configure(module)
+    mutate_kernels()
     from mutmut.__main__ import cli
 
-    if command == "run":
-        cli(["run", "--max-children", "1"], standalone_mode=False)
+    if command in ("run", "sample"):
+        cli(["run", "--max-children", "1", *([SAMPLE] if command == "sample" else [])], standalone_mode=False)
         return
     from mutmut.mutation.diff_apply import get_diff_for_mutant
 
     found = statuses(module)
+    if command == "why":
+        shutil.copytree(ROOT / "tests", ROOT / mutants_dir(module) / "tests", dirs_exist_ok=True)  # as they stand
+        errors: dict[str, int] = {}
+        for name in names or [n for n, status in found.items() if status == "killed"]:
+            error, line = first_failure(module, name)
+            errors[error or "none"] = errors.get(error or "none", 0) + 1
+            print(f"{name}: {line}", flush=True)
+        print("first errors:", ", ".join(f"{error} {count}" for error, count in sorted(errors.items())))
+        return
     for name in names or [n for n, status in found.items() if status not in ("killed", "timeout")]:
         reason = EQUIVALENT.get(name)
         print(f"# {name}: {found[name]}" + (f" (equivalent: {reason})" if reason else ""))
         print(get_diff_for_mutant(name, path=module))
+
+
+def first_failure(module: str, name: str) -> tuple[str, str]:
+    """(the error type, the first test to fail and the error) with mutant ``name`` active, among
+    the module's selection (as it stands, so a test written for a survivor counts): ("", "no
+    test failed") when none fails.
+
+    Runs in a forked process, as mutmut runs each mutant, so that caches filled by one
+    mutant's tests do not reach the next.
+    """
+    import pytest
+    from mutmut.mutation.trampoline import set_mutant_under_test
+
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid:
+        os.close(write)
+        with os.fdopen(read) as pipe:
+            told = pipe.read()
+        os.waitpid(pid, 0)
+        return tuple(told.split("\t")) if told else ("", "no test failed")
+
+    class FirstFailure:
+        def pytest_exception_interact(self, node, call, report):
+            if not told:
+                where = call.excinfo.traceback[-1]
+                message = " ".join(str(call.excinfo.value).split())[:160]
+                told.append(f"{call.excinfo.typename}\t{node.nodeid}: {call.excinfo.typename}: {message} "
+                            f"[{Path(str(where.path)).name}:{where.lineno + 1}]")
+
+    told: list[str] = []
+    os.close(read)
+    quiet = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(quiet, 1)  # pytest's own report
+    os.dup2(quiet, 2)
+    os.chdir(ROOT / mutants_dir(module))
+    sys.path.insert(0, os.getcwd())
+    set_mutant_under_test(name)
+    pytest.main(["-x", "-q", "-p", "no:cacheprovider", "--tb=no", *MODULES[module]], plugins=[FirstFailure()])
+    with os.fdopen(write, "w") as pipe:
+        pipe.write("".join(told))
+    os._exit(0)
 
 
 def statuses(module: str) -> dict[str, str]:
@@ -214,13 +428,14 @@ def score(module: str) -> tuple[dict[str, int], list[tuple[str, str]], list[str]
 
 
 def results(modules: list[str]) -> int:
-    print("| module | mutants | killed | survived | equivalent or harmless | timeout | no tests | other | killed of the rest |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| module | mutants | killed | survived | equivalent or harmless | timeout | no tests | other | not run "
+          "| killed of the rest |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     problems = []
     for module in modules:
         counts, open_, stale = score(module)
         total = sum(counts.values())
-        decided = total - counts["equivalent"]
+        decided = total - counts["equivalent"] - counts["not checked"]
         share = f"{100 * counts['killed'] / decided:.1f} %" if decided else "-"
         print(f"| `{module}` | {total} | " + " | ".join(str(counts[s]) for s in STATUSES) + f" | {share} |")
         problems += [f"{name}: {status}" for name, status in open_]
@@ -231,7 +446,15 @@ def results(modules: list[str]) -> int:
     return 1 if problems else 0
 
 
-USAGE = "\n".join(__doc__.strip().splitlines()[2:5])
+USAGE = "\n".join(__doc__.strip().splitlines()[2:7])
+
+
+def environment(module: str) -> dict[str, str]:
+    """The environment of a child process for ``module``: one BLAS thread, the JIT off for kernels."""
+    env = {**os.environ, "CI": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    if compiled(module):
+        env["NUMBA_DISABLE_JIT"] = "1"
+    return env
 
 
 def main(argv: list[str]) -> int:
@@ -239,10 +462,11 @@ def main(argv: list[str]) -> int:
         child(argv[1], argv[2], *argv[3:])
         return 0
     command, modules = (argv[0], argv[1:]) if argv else ("results", [])
-    if command == "show" and modules and modules[0] in MODULES:
-        return subprocess.call([sys.executable, __file__, "--child", "show", *modules], cwd=ROOT)
+    if command in ("show", "why") and modules and modules[0] in MODULES:
+        return subprocess.call([sys.executable, __file__, "--child", command, *modules], env=environment(modules[0]),
+                               cwd=ROOT)
     unknown = [m for m in modules if m not in MODULES]
-    if command not in ("run", "results") or unknown:
+    if command not in ("run", "sample", "results") or unknown:
         print(USAGE, file=sys.stderr)
         if unknown:
             print(f"unknown module {', '.join(unknown)}; the modules: {', '.join(MODULES)}", file=sys.stderr)
@@ -250,10 +474,10 @@ def main(argv: list[str]) -> int:
     modules = modules or list(MODULES)
     if command == "results":
         return results(modules)
-    env = {**os.environ, "CI": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     for module in modules:
         print(f"== {module}: {' '.join(MODULES[module])}", flush=True)
-        code = subprocess.call([sys.executable, __file__, "--child", "run", module], env=env, cwd=ROOT)
+        code = subprocess.call([sys.executable, __file__, "--child", command, module], env=environment(module),
+                               cwd=ROOT)
         if code:
             print(f"mutmut stopped with exit status {code} on {module}", file=sys.stderr)
             return code
