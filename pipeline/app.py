@@ -40,8 +40,9 @@ from stemsolver import ConfigError, RunSummary, Simulation, StepRecord
 
 from .build import build
 from .config import check_writable
+from .estimate import error_estimate
 from .summary import EXTREMES, flatten, summary_row
-from .tables import GrowingTable, write_json
+from .tables import GrowingTable, strict, write_json
 
 log = logging.getLogger(__name__)
 
@@ -224,7 +225,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
     check_run_dir(out)
     head = {"experiment": cfg.experiment, "overrides": " ".join(overrides), "version": VERSION}
     growth = Growth(out)
-    stop = None
+    stop, estimate = None, {}
     with stop_on_signals():
         try:
             scene, model, options = build(cfg)
@@ -233,6 +234,8 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
                      ", ".join(sorted(growth.sim.effects)), out)
             growth.recording = open_recording(out, cfg, growth.sim)
             summary = growth.advance(progress, cfg.experiment)
+            if options.error_estimate and summary.status == "completed":
+                estimate = error_estimate(scene, model, options, growth.final.P, growth.sim.effects)
         except ConfigError as error:
             summary = growth.stopped("failed", str(error))
         except KeyboardInterrupt as interrupt:  # Interrupted, or a KeyboardInterrupt raised by a library
@@ -249,6 +252,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
         head.update({"output_errors": "; ".join(f"{k}: {v}" for k, v in growth.output_errors.items())}
                     if growth.output_errors else {})
         row = summary_row(head, metrics, summary, growth.initial, growth.final, obstacles, seconds, parameters(cfg))
+        row.update(strict(estimate))
         write_json(row, out / "summary.json")
     log.info("%s: %s after %d steps; summary in %s", cfg.experiment, summary.status, summary.steps,
              out / "summary.json")

@@ -1,5 +1,7 @@
 """Accuracy against cost: ``python -m pipeline.study accuracy [--out DIR] [--repeats R]``.
 
+``python -m pipeline.study phase [options]``: the phase maps (:mod:`pipeline.phase`).
+
 Every scheme of :mod:`stemsolver.schemes` (and ``rotation`` with dt = ds/2,
 ds/4) runs on three scenes, taken from the committed experiments so that the
 study measures exactly what ``python -m pipeline +experiment=NAME`` runs:
@@ -282,8 +284,12 @@ def pin_one_core() -> None:
 
 
 def main(argv=None) -> None:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["phase"]:  # the phase maps have their own options (pipeline.phase)
+        from .phase import main as phase
+        sys.exit(phase(argv[1:]))
     parser = argparse.ArgumentParser(prog="python -m pipeline.study", description=__doc__.splitlines()[0])
-    parser.add_argument("study", choices=["accuracy"])
+    parser.add_argument("study", choices=["accuracy", "phase"])
     parser.add_argument("--out", type=Path, default=Path("benchmarks/accuracy"))
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--scenes", nargs="+", choices=list(SCENES), default=list(SCENES))

@@ -148,6 +148,9 @@ class SolverOptions:
     penetration depth (Ego) it removes) anywhere means no small push-out exists,
     breakdown (B): the constant of (omes), (ol2) has blown up;
     force: run even past the size limits of :meth:`size` (MAX_STEPS, MAX_STATE_BYTES);
+    error_estimate: the pipeline also runs a companion at 2 ds (and 2 dt) and reports the
+    Richardson estimate of the error of the final curve and tip (:mod:`pipeline.estimate`);
+    the solver itself ignores it;
     always_compute: effects evaluated even where the scene and model make them
     vanish (tests use it to compare against the skipped computation).
     """
@@ -161,6 +164,7 @@ class SolverOptions:
     contact_margin: float = 1.0
     breakdown_rate: float = 1000.0
     force: bool = False
+    error_estimate: bool = False
     always_compute: frozenset[str] = field(default_factory=frozenset)
 
     @property
