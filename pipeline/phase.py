@@ -458,7 +458,9 @@ def report(finals: dict[str, pd.DataFrame], costs: pd.DataFrame, windows: pd.Dat
                      f"{final.changed.mean():.1%} of all cells; unresolved {final.unresolved.mean():.1%}\n")
     lines.append("## Cost (process CPU time of the runs)\n\n" + markdown(costs))
     if len(windows):
-        lines.append("## Window edges in gamma on the paper's line (delta0 0.05, beta 2)\n\n" + markdown(windows))
+        digits = {c: windows[c].map("{:.3f}".format) for c in ("lo", "hi", "edge")}
+        lines.append("## Window edges in gamma on the paper's line (delta0 0.05, beta 2)\n\n"
+                     + markdown(windows.assign(**digits)))
     return "\n".join(lines)
 
 
