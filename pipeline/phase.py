@@ -77,9 +77,9 @@ from .build import build
 from .study import markdown
 from .tables import read_json, write_json, write_table
 
-#: CPU seconds per solver step of a Simulation 2 cell, measured on this 2-core machine (``benchmarks/RESULTS.md``,
+#: CPU seconds per solver step of a Simulation 2 cell with the compiled push-out (``benchmarks/RESULTS.md``,
 #: *Phase maps*): the estimate the ``--max-minutes`` check uses.
-SECONDS_PER_STEP = 1.2e-3
+SECONDS_PER_STEP = 0.5e-3
 #: The share of a map's cells assumed next to a boundary when a plan's cost is estimated.
 BOUNDARY_SHARE = 0.3
 OUTCOME_COLUMNS = ("status", "winding_0", "tip_distance_0", "winding_1", "tip_distance_1", "pass_side_0",
