@@ -147,7 +147,10 @@ class SolverOptions:
     round that needs a rotation larger than breakdown_rate * E (rad, E the
     penetration depth (Ego) it removes) anywhere means no small push-out exists,
     breakdown (B): the constant of (omes), (ol2) has blown up;
-    force: run even past the size limits of :meth:`size` (MAX_STEPS, MAX_STATE_BYTES).
+    force: run even past the size limits of :meth:`size` (MAX_STEPS, MAX_STATE_BYTES);
+    error_estimate: the pipeline also runs a companion at 2 ds (and 2 dt) and reports the
+    Richardson estimate of the error of the final curve and tip (:mod:`pipeline.estimate`);
+    the solver itself ignores it.
     """
 
     ds: float = 0.01
@@ -159,6 +162,7 @@ class SolverOptions:
     contact_margin: float = 1.0
     breakdown_rate: float = 1000.0
     force: bool = False
+    error_estimate: bool = False
 
     @property
     def step(self) -> float:
