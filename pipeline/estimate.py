@@ -27,10 +27,9 @@ from collections import deque
 import numpy as np
 
 from stemsolver import ConfigError, Model, Scene, Simulation, SolverOptions
+from stemsolver.curves import curve_distance
 from stemsolver.model import check_resolution
 from stemsolver.schemes import SCHEME_CLASSES
-
-from stemsolver.curves import curve_distance
 
 
 def richardson(difference: float, order: int) -> float:
