@@ -34,7 +34,7 @@ def test_the_energy_is_e33(dim):
         W = MODEL.c1 * kk + MODEL.c2 * (np.eye(3) - kk)
         quadratic = np.einsum("lp,lpq,lq->l", omega, W, omega)
     expected = 0.5 * np.sum(weight * quadratic)
-    got = energy(omega, energy_metric(stem, MODEL), stem.lengths, stem.age, MODEL.beta)
+    got = energy(omega, energy_metric(stem, stem.lengths, MODEL), stem.lengths, stem.age, MODEL.beta)
     assert got == pytest.approx(expected, rel=1e-13)
 
 
@@ -45,7 +45,7 @@ def test_without_a_violated_constraint_nothing_is_pushed(dim):
     node = np.array([5, 12, 30])
     normal = np.tile(np.eye(dim)[0], (3, 1))
     b = np.array([-0.1, -0.2, 0.0])  # every constraint holds at omega = 0
-    work, _, mu, omega, feasible = working_set(C, D, energy_metric(stem, MODEL), stem.lengths, node, normal, b,
+    work, _, mu, omega, feasible = working_set(C, D, energy_metric(stem, stem.lengths, MODEL), stem.lengths, node, normal, b,
                                                np.zeros(3, dtype=bool))
     assert feasible and len(work) == 0 and not mu.any()
     assert omega.shape == (stem.n, 1 if dim == 2 else 3) and not omega.any()

@@ -93,7 +93,7 @@ def test_at_exactly_delta0_grad_psi_vanishes():
         assert distance[1] == gap and distance[3] == close and np.all(distance[[0, 2]] > law.delta0)
         growth = GrowthField(model, frozenset({"clinging"}), DistanceField((obstacle,)), 2)
         psi = growth.weighted(stem, stem.nodes())
-        assert growth.psi_evaluations == felt + 1
+        assert growth.work.psi_evaluations == felt + 1
         # n = (0, 1) at the midpoints, k = (1, 0): n x k = -1, weight ell = 0.25
         g = law.gamma * np.exp(-np.array([gap, close])) * 0.25
         np.testing.assert_allclose(psi, [0.0, -felt * g[0], 0.0, -g[1]], rtol=1e-14)
