@@ -112,7 +112,3 @@ def columns(w: np.ndarray) -> np.ndarray:
     """Rotation vectors as (n, r): r = 1 in the plane (w is (n,)), r = 3 in space."""
     return np.ascontiguousarray(w, dtype=float).reshape(len(w), -1)
 
-
-def rotation_norm(w: np.ndarray) -> np.ndarray:
-    """|w| for rotation vectors (absolute value of the angle in 2D)."""
-    return np.abs(w) if w.ndim == 1 else np.linalg.norm(w, axis=-1)

@@ -330,7 +330,7 @@ class PushOut:
             self.warm)
         self.warm = (s_node * PAIRS + s_obstacle)[mu > 0]
         self.program = Program(lin_k, s_node, s_normal, b, work, mu)
-        out = PushOutStep(omega[:, 0] if stem.dim == 2 else omega, mass, nearest, iterations, E_before, E_after,
+        out = PushOutStep(omega.reshape(stem.n) if stem.dim == 2 else omega, mass, nearest, iterations, E_before, E_after,
                           energy(omega, metric, lengths, stem.age, float(self.model.beta)))
         if status != SOLVED:
             out.breakdown = self._breakdown(stem, status, iterations, E_before, node, phi, diagnosis)

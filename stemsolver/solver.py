@@ -26,13 +26,45 @@ import numpy as np
 from .contact import DistanceField
 from .errors import ConfigError
 from .forces import GrowthField
-from .geometry import rotation_norm
+from .jit import kernel
 from .model import EFFECTS, Model, Scene, SolverOptions, active_effects
 from .pushout import PushOut, PushOutStep
 from .records import RunSummary, Status, StepRecord
 from .schemes import make_scheme
 from .stem import Stem
 from .work import Work
+
+
+@kernel
+def figures(k, lengths, omega, phi, mass, tol):
+    """The numbers of a step's record from the tangents k, omega_k (n, r), Phi at the nodes 1..n
+    and the masses of mu_k at the nodes 0..n (both empty when no push-out ran), in one pass:
+    the nodes P, the contact set chi (the nodes with Phi <= tol or a mass) and mu on it,
+    ||omega|| in L2 (with the lengths ell) and in Linf, sum mu, max | |k| - 1 | and the length
+    of the polygon P."""
+    n, d = k.shape
+    P = np.zeros((n + 1, d))
+    in_chi = np.zeros(n + 1, dtype=np.bool_)
+    square = most = drift = length = 0.0
+    for l in range(n):
+        norm = step = 0.0
+        for q in range(d):
+            norm += k[l, q] ** 2
+            P[l + 1, q] = P[l, q] + lengths[l] * k[l, q]
+            step += (P[l + 1, q] - P[l, q]) ** 2
+        drift = max(drift, abs(np.sqrt(norm) - 1))
+        length += np.sqrt(step)
+        size = 0.0
+        for q in range(omega.shape[1]):
+            size += omega[l, q] ** 2
+        square += size * lengths[l]
+        most = max(most, np.sqrt(size))
+        in_chi[l + 1] = len(phi) > 0 and phi[l] <= tol
+    for j in range(len(mass)):
+        in_chi[j] = in_chi[j] or mass[j] > 0
+    chi = np.flatnonzero(in_chi)
+    mu = mass[chi] if len(mass) else np.zeros(len(chi))
+    return P, chi, mu, np.sqrt(square), most, mu.sum(), drift, length
 
 
 class Simulation:
@@ -81,27 +113,19 @@ class Simulation:
     def record(self, out: PushOutStep | None = None, seconds: dict[str, float] | None = None) -> StepRecord:
         """The record of the current state, after the push-out ``out`` (None: no push-out ran)."""
         stem = self.stem
-        nodes = stem.nodes()
         if out is None:
-            chi = np.zeros(0, dtype=int)
-            mu = np.zeros(0)
-            omega = np.zeros(stem.n) if stem.dim == 2 else np.zeros((stem.n, 3))
+            omega, phi, mass = np.zeros(stem.n) if stem.dim == 2 else np.zeros((stem.n, 3)), np.zeros(0), np.zeros(0)
             E_before = E_after = energy = 0.0
             iterations = 0
         else:
-            touching = np.flatnonzero(out.phi <= self.push_out.tol) + 1
-            chi = np.union1d(touching, np.flatnonzero(out.mu > 0))
-            mu, omega = out.mu[chi], out.omega
+            omega, phi, mass = out.omega, out.phi, out.mu
             E_before, E_after, energy, iterations = out.E_before, out.E_after, out.energy, out.iterations
-        size = rotation_norm(omega)
+        nodes, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length = figures(
+            stem.k, stem.lengths, omega.reshape(stem.n, -1), phi, mass, float(self.push_out.tol))
         return StepRecord(
             step=self.steps_made, t=stem.t, P=nodes, chi=chi, mu=mu, omega=omega,
-            E_before=E_before, E_after=E_after,
-            omega_L2=float(np.sqrt(np.sum(size ** 2 * stem.lengths))),
-            omega_Linf=float(size.max(initial=0.0)), mu_mass=float(mu.sum()), energy=energy,
-            pushout_iterations=iterations,
-            k_drift=float(np.abs(np.linalg.norm(stem.k, axis=1) - 1).max()),
-            length=float(np.sum(np.linalg.norm(np.diff(nodes, axis=0), axis=1))), seconds=seconds or {})
+            E_before=E_before, E_after=E_after, omega_L2=omega_L2, omega_Linf=omega_Linf, mu_mass=mu_mass,
+            energy=energy, pushout_iterations=iterations, k_drift=k_drift, length=length, seconds=seconds or {})
 
     def step(self) -> StepRecord:
         """Step k from t_{k-1} to t_k: the scheme's regular step (41) with growth (Pex), then the
