@@ -68,6 +68,17 @@ def rotate_space(v, w):
     return out
 
 
+@kernel
+def turn(k, k_ext, inner, total, dt):
+    """k <- R[dt I] k on the segments (the first len(k) rows of I) and k_ext <- R[dt I_tip] k_ext:
+    I of shape (m,) and I_tip a number in the plane, (m, 3) and (3,) in space (picked when the
+    kernel is compiled)."""
+    n = len(k)
+    if inner.ndim == 1:
+        return rotate_plane(k, dt * inner[:n]), rotate_plane(k_ext.reshape(1, 2), np.full(1, dt * total))[0]
+    return rotate_space(k, dt * inner[:n]), rotate_space(k_ext.reshape(1, 3), (dt * total).reshape(1, 3))[0]
+
+
 def rotate(v: np.ndarray, w: np.ndarray) -> np.ndarray:
     """R[w] v, the exact rotation (R) of the vectors v (n, d) by the rotation vectors w.
 
@@ -106,6 +117,17 @@ def node_sums(k, ell):
         for q in range(d):
             P[i + 1, q] = P[i, q] + ell[i] * k[i, q]
     return P
+
+
+@kernel
+def segment_middles(P, ell, k):
+    """P at the segment middles (n, d): P_l + ell_l k_l / 2."""
+    n, d = k.shape
+    M = np.empty((n, d))
+    for i in range(n):
+        for q in range(d):
+            M[i, q] = P[i, q] + 0.5 * ell[i] * k[i, q]
+    return M
 
 
 def columns(w: np.ndarray) -> np.ndarray:

@@ -146,13 +146,20 @@ def largest_turn(omega, ell):
 
 
 @kernel
-def largest_gap(a, b):
-    """max |a - b| over all entries."""
-    most = 0.0
-    for j in range(a.shape[0]):
-        for q in range(a.shape[1]):
-            most = max(most, abs(a[j, q] - b[j, q]))
-    return most
+def moved_nodes(k, ell, last, start):
+    """The nodes P of the tangents k (as ``node_sums``) and, in the same pass, the largest
+    |P - last| and |P - start| over all entries: the step of a round and how far the iterate is
+    from P(t_k-)."""
+    n, d = k.shape
+    P = np.zeros((n + 1, d))
+    step = reach = 0.0
+    for j in range(n + 1):
+        for q in range(d):
+            if j:
+                P[j, q] = P[j - 1, q] + ell[j - 1] * k[j - 1, q]
+            step = max(step, abs(P[j, q] - last[j, q]))
+            reach = max(reach, abs(P[j, q] - start[j, q]))
+    return P, step, reach
 
 
 @kernel
@@ -283,11 +290,9 @@ def rounds(k0, k_ext0, ell, metric, like, shapes, controls, warm):
                 break
             omega = omega + limit(k0, k_ext0, ell, omega, target - omega, like, depth(phi), shapes, margin, tol)
             k, k_ext, Omega = rotate(k0, k_ext0, ell, omega, like)
-            moved_nodes = node_sums(k, ell)
-            moved = largest_gap(moved_nodes, nodes)
-            nodes = moved_nodes
+            nodes, moved, reach = moved_nodes(k, ell, nodes, start_nodes)
             # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
-            node, obstacle, phi, normal = constraints(nodes, margin + largest_gap(nodes, start_nodes), shapes)
+            node, obstacle, phi, normal = constraints(nodes, margin + reach, shapes)
             warm = (s_node * PAIRS + s_obstacle)[mu > 0]  # the next round starts from this round's active set
             diagnosis[3:] = kkt(phi, node * PAIRS + obstacle, warm, moved)
             if diagnosis[3:].max() <= tol:

@@ -34,7 +34,7 @@ import copy
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from .geometry import columns, midpoint_sums, rotate, spin
+from .geometry import columns, midpoint_sums, spin, turn
 
 
 class Scheme:
@@ -83,8 +83,8 @@ class LieRotation(Scheme):
         inner, total = midpoint_sums(columns(weighted), np.ones(len(weighted)))
         return (inner[:, 0], total[0]) if weighted.ndim == 1 else (inner, total)
 
-    def apply(self, k, w):
-        return rotate(k, w)
+    def rotate(self, stem, rates, dt):
+        stem.k, stem.k_ext = turn(stem.k, stem.k_ext, *rates, dt)
 
 
 class ForwardEuler(Scheme):

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .geometry import node_sums
+from .geometry import node_sums, segment_middles
 from .initial import cell_lengths, segment_params
 
 
@@ -28,6 +28,7 @@ class Stem:
         self.alpha = alpha
         self.t = float(np.sum(h))
         self.h = np.array(h, dtype=float)
+        self._age = None, None, None
 
     @property
     def n(self) -> int:
@@ -49,8 +50,11 @@ class Stem:
 
     @property
     def age(self) -> np.ndarray:
-        """t - sigma at the segment midpoints."""
-        return self.t - self.sigma
+        """t - sigma at the segment midpoints (kept until t or h is reassigned)."""
+        t, h, _ = self._age
+        if t != self.t or h is not self.h:
+            self._age = self.t, self.h, self.t - self.sigma
+        return self._age[2]
 
     @property
     def lengths(self) -> np.ndarray:
@@ -63,7 +67,7 @@ class Stem:
 
     def midpoints(self, nodes: np.ndarray) -> np.ndarray:
         """P at the segment midpoints, given the nodes."""
-        return nodes[:-1] + 0.5 * self.lengths[:, None] * self.k
+        return segment_middles(nodes, self.lengths, self.k)
 
     def with_tangents(self, k: np.ndarray) -> "Stem":
         """The same stem with the tangents k (the arrays are shared, never written in place)."""
