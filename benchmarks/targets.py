@@ -19,7 +19,10 @@ one step from the parts every version has (the scheme and the push-out).
 - ``planar``, ``3D``: Simulation 2 (T 9, ds 0.01, ``rotation``) in the plane and
   lifted to the vertical plane (x, z) of space, and the ratio of the two.
 
-Prints one table, a column per tree, and the ratio baseline / this code.
+Every timed row is measured twice, as wall time and as the CPU time of the
+process (``time.process_time``), which a loaded machine inflates much less.
+Prints one table, a wall and a CPU column per tree, and the ratio baseline /
+this code of the CPU times.
 """
 from __future__ import annotations
 
@@ -57,19 +60,24 @@ def scene_2(dim: int = 2):
     return paper().simulation2(7.0, dim=dim)
 
 
-def solve(ds: float, T: float, scheme: str, dim: int = 2) -> float:
-    """Seconds of one whole solve of Simulation 2."""
+def clocks() -> np.ndarray:
+    """The wall and the CPU clock of this process, in seconds."""
+    return np.array([time.perf_counter(), time.process_time()])
+
+
+def solve(ds: float, T: float, scheme: str, dim: int = 2) -> np.ndarray:
+    """Seconds (wall, CPU) of one whole solve of Simulation 2."""
     from stemsolver import Simulation, SolverOptions
     sim = Simulation(*scene_2(dim), SolverOptions(ds=ds, T=T, scheme=scheme))
-    clock = time.perf_counter()
+    clock = clocks()
     for _ in sim.steps():
         pass
     assert sim.summary.status == "completed", sim.summary.message
-    return time.perf_counter() - clock
+    return clocks() - clock
 
 
-def step_at(curve: np.ndarray, n: int, repeats: int = 21) -> float:
-    """Median seconds of one step (regular step with growth, then the push-out) at N = n."""
+def step_at(curve: np.ndarray, n: int, repeats: int = 21) -> np.ndarray:
+    """Median seconds (wall, CPU) of one step (regular step with growth, then the push-out) at N = n."""
     from stemsolver import Simulation, SolverOptions
     from stemsolver.stem import Stem
     scene, model = scene_2()
@@ -80,39 +88,39 @@ def step_at(curve: np.ndarray, n: int, repeats: int = 21) -> float:
         state = Stem(k, h, h[0], model.alpha)
         if hasattr(Simulation, "step"):
             sim = Simulation(scene, model, options, start=state)
-            clock = time.perf_counter()
+            clock = clocks()
             sim.step()
         else:  # a baseline before the step as a unit
             sim = Simulation(scene, model, options)
-            clock = time.perf_counter()
+            clock = clocks()
             sim.scheme.advance(state, sim.growth, state.t + h[0])
             sim.push_out(state)
-        times.append(time.perf_counter() - clock)
-    return float(np.median(times))
+        times.append(clocks() - clock)
+    return np.median(times, axis=0)
 
 
-def measure(repeats: int, fine: bool) -> dict[str, float]:
-    """Every row for the stemsolver on sys.path."""
+def measure(repeats: int, fine: bool) -> dict[str, list[float]]:
+    """Every row, as (wall, CPU) seconds or their ratios, for the stemsolver on sys.path."""
     from stemsolver import simulate, SolverOptions
     os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     for scheme in ("rotation", "midpoint"):  # warm-up: compile or load the kernels
         solve(0.05, 3.0, scheme)
     solve(0.05, 3.0, "rotation", dim=3)
-    out = {scheme: float(np.median([solve(0.005, 12.0, scheme) for _ in range(repeats)]))
+    out = {scheme: np.median([solve(0.005, 12.0, scheme) for _ in range(repeats)], axis=0)
            for scheme in ("rotation", "midpoint")}
-    out["fine"] = solve(0.001, 9.0, "rotation") if fine else float("nan")
+    out["fine"] = solve(0.001, 9.0, "rotation") if fine else np.full(2, np.nan)
     curve = simulate(*scene_2(), SolverOptions(ds=0.005, T=5.0, scheme="rotation")).records[-1].P
     for n in (2000, 4000):
         step_at(curve, n, 3)
         out[f"N={n}"] = step_at(curve, n)
     out["N=4000 / N=2000"] = out["N=4000"] / out["N=2000"]
-    out["planar"] = float(np.median([solve(0.01, 9.0, "rotation") for _ in range(repeats)]))
-    out["3D"] = float(np.median([solve(0.01, 9.0, "rotation", dim=3) for _ in range(repeats)]))
+    out["planar"] = np.median([solve(0.01, 9.0, "rotation") for _ in range(repeats)], axis=0)
+    out["3D"] = np.median([solve(0.01, 9.0, "rotation", dim=3) for _ in range(repeats)], axis=0)
     out["3D / planar"] = out["3D"] / out["planar"]
-    return out
+    return {row: [float(v) for v in value] for row, value in out.items()}
 
 
-def run_tree(tree: Path, repeats: int, fine: bool) -> dict[str, float]:
+def run_tree(tree: Path, repeats: int, fine: bool) -> dict[str, list[float]]:
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     args = [sys.executable, __file__, "--measure", "--repeats", str(repeats)] + ([] if fine else ["--no-fine"])
     done = subprocess.run(args, env=env, cwd=tree, capture_output=True, text=True, check=True)
@@ -138,11 +146,13 @@ def main() -> None:
           f"{os.getloadavg()[0]:.1f} after\n")
     names = list(results)
     unit = {row: "" if "/" in row else " [s]" for row in ROWS}
-    print("| | " + " | ".join(names) + (" | baseline / this code |" if len(names) == 2 else " |"))
-    print("|---" * (len(names) + 1 + (len(names) == 2)) + "|")
+    heads = [f"{name} {clock}" for name in names for clock in ("wall", "CPU")]
+    both = len(names) == 2
+    print("| | " + " | ".join(heads) + (" | baseline / this code (CPU) |" if both else " |"))
+    print("|---" * (len(heads) + 1 + both) + "|")
     for row in ROWS:
-        cells = [f"{results[name][row]:.4g}" for name in names]
-        ratio = [f"{results['baseline'][row] / results['this code'][row]:.3g}"] if len(names) == 2 and "/" not in row else [""] * (len(names) == 2)
+        cells = [f"{value:.4g}" for name in names for value in results[name][row]]
+        ratio = [f"{results['baseline'][row][1] / results['this code'][row][1]:.3g}" if "/" not in row else ""] * both
         print(f"| {row}{unit[row]} | " + " | ".join(cells + ratio) + " |")
 
 
