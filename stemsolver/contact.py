@@ -14,9 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import kernel
-from .obstacles import Obstacle, ShapeArrays, evaluate, nearest, primitive_bound
-
-BLOCK = 32
+from .obstacles import BLOCK, Obstacle, ShapeArrays, evaluate, nearest, primitive_bound
 
 
 @kernel

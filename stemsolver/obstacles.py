@@ -27,6 +27,7 @@ from .jit import kernel
 
 DISC, HALF_PLANE, CAPSULE, BOX = range(4)  # primitive kinds of the distance kernels
 WIDTH = 7  # parameters of a primitive: two points of up to 3 coordinates and a radius
+BLOCK = 32  # consecutive points per block of the broad phase (module contact), passed to every ``evaluate``
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -151,9 +152,9 @@ def nearest(phi, normal):
 @kernel
 def signed_distance(x, offsets, kinds, params):
     """Phi, n and the index of the nearest obstacle at each row of x (no broad phase)."""
-    every = np.ones((len(x), len(offsets) - 1), dtype=np.bool_)
+    every = np.ones((-(-len(x) // BLOCK), len(offsets) - 1), dtype=np.bool_)
     counts = np.zeros(len(offsets) - 1, dtype=np.int64)
-    phi, normal = evaluate(x, every, 1, offsets, kinds, params, counts)
+    phi, normal = evaluate(x, every, BLOCK, offsets, kinds, params, counts)  # BLOCK: one compiled evaluate for all
     return nearest(phi, normal)
 
 
