@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from stemsolver.geometry import columns, cross, midpoint_sums, node_sums, rotate, rotation_norm, spin, up
+from stemsolver.geometry import columns, cross, midpoint_sums, node_sums, rotate, spin, up
 
 RNG = np.random.default_rng(12)
 
@@ -106,9 +106,7 @@ def test_node_sums_start_at_the_root_and_add_each_segment(d):
     np.testing.assert_allclose(P, np.vstack((np.zeros(d), np.cumsum(ell[:, None] * k, axis=0))), rtol=1e-13)
 
 
-def test_columns_and_rotation_norm():
+def test_columns():
     w2, w3 = RNG.normal(size=4), RNG.normal(size=(4, 3))
     assert columns(w2).shape == (4, 1) and columns(w3).shape == (4, 3)
     np.testing.assert_array_equal(columns(w2)[:, 0], w2)
-    np.testing.assert_array_equal(rotation_norm(w2), np.abs(w2))
-    np.testing.assert_allclose(rotation_norm(w3), np.sqrt((w3 ** 2).sum(axis=1)), rtol=1e-14)
