@@ -99,11 +99,10 @@ def test_a_recording_that_cannot_be_written_keeps_the_tables_and_the_summary(tmp
 
 def test_one_signal_stops_a_sweep_and_its_table_marks_the_jobs_not_run(start_cli, tmp_path):
     sweep = tmp_path / "sweep"
-    proc = start_cli("pipeline", "-m", "+experiment=two_obstacles", "solver.ds=0.01", "recording=off",
-                     "solver.T=2,9,9,9", f"hydra.sweep.dir={sweep}", cwd=tmp_path)
-    log = sweep / "1" / "pipeline.log"
-    poll(lambda: (log.exists() and "steps, effects" in log.read_text()) or proc.poll() is not None)
-    time.sleep(0.5)
+    proc = start_cli("pipeline", "-m", *LONG, "recording=off", "solver.T=2,12,12,12", f"hydra.sweep.dir={sweep}",
+                     cwd=tmp_path)
+    partial = sweep / "1" / "metrics.partial.csv"  # run 1 has made FLUSH_ROWS of its ~1580 steps
+    poll(lambda: partial.exists() or proc.poll() is not None)
     proc.send_signal(signal.SIGTERM)
     code, _, err = wait(proc)
     assert code == 128 + signal.SIGTERM
@@ -111,8 +110,8 @@ def test_one_signal_stops_a_sweep_and_its_table_marks_the_jobs_not_run(start_cli
     table = read_table(sweep / "runs.csv")
     assert list(table["run"]) == [0, 1, 2, 3]
     assert list(table["status"]) == ["completed", "interrupted", "not_started", "not_started"]
-    assert list(table["solver.T"].iloc[:2]) == [2.0, 9.0]
-    assert table["overrides"].iloc[3].endswith("solver.T=9")
+    assert list(table["solver.T"].iloc[:2]) == [2.0, 12.0]
+    assert table["overrides"].iloc[3].endswith("solver.T=12")
     assert not (sweep / "2").exists()
 
 
