@@ -13,9 +13,15 @@ the rest.
 """
 from __future__ import annotations
 
+import sys
+
+from . import writer_start
+
+if __name__ == "__main__":
+    writer_start.early(sys.argv[1:])  # before the heavy imports below: the writer starts beside them
+
 import os
 import signal
-import sys
 
 import hydra
 from hydra.core.hydra_config import HydraConfig

@@ -41,6 +41,7 @@ from stemsolver import ConfigError, RunSummary, Simulation, Status, StepRecord
 from .build import build
 from .config import check_writable
 from .estimate import error_estimate
+from .writer_start import STOP_SIGNALS
 from .summary import EXTREMES, flatten, summary_row
 from .tables import GrowingTable, strict, write_json
 
@@ -49,8 +50,6 @@ log = logging.getLogger(__name__)
 VERSION = version("stemgrowth")
 PARAMETER_GROUPS = ("scene", "model", "solver", "recording")
 EXIT_CODES = {Status.COMPLETED: 0, Status.BREAKDOWN: 0, Status.FAILED: 1}
-#: Signals that stop a run as Ctrl-C does: what ``timeout``, SLURM time limits and a dropped ssh session send.
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: Files a run writes; a directory holding one of them belongs to another run.
 RUN_FILES = ("summary.json", "metrics.parquet", "metrics.csv", "metrics.partial.csv", "recording.rrd")
 

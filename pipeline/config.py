@@ -25,6 +25,7 @@ import dataclasses
 import difflib
 import os
 import re
+import secrets
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -141,7 +142,14 @@ class PipelineConf:
 
 
 def register() -> None:
-    """Register the schema with Hydra's ConfigStore (idempotent)."""
+    """Register the schema with Hydra's ConfigStore and the ``run_id`` resolver (idempotent).
+
+    ``${run_id:}`` in conf/config.yaml is a random suffix that makes run
+    directories unique even for runs started in the same second (on one machine
+    or many); cached, so a run resolves it once and the jobs of a sweep (also in
+    other processes) see the parent's value.
+    """
+    OmegaConf.register_new_resolver("run_id", lambda: secrets.token_hex(3), use_cache=True, replace=True)
     cs = ConfigStore.instance()
     cs.store(name="pipeline_schema", node=PipelineConf)
     cs.store(group="scene", name="scene_schema", node=SceneConf)

@@ -16,7 +16,7 @@ series every step and the curve only at the last step.
 Sinks: the file always; with ``live`` also a viewer (:mod:`pipeline.viewer`),
 which receives the same stream while the run goes.
 
-The writer is started with the run's stop signals blocked, so Ctrl-C or a
+The writer is started with the run's stop signals blocked (:func:`pipeline.writer_start.start`), so Ctrl-C or a
 SIGTERM sent to the whole job stops the run, which then closes the recording:
 :meth:`RunRecording.close` sends the rest, waits for the file to be finished
 and raises :class:`RecordingFailed` with the writer's error (a full disk) if it
@@ -28,9 +28,6 @@ from __future__ import annotations
 import json
 import pickle
 import queue
-import signal
-import subprocess
-import sys
 import threading
 from pathlib import Path
 
@@ -38,15 +35,13 @@ import numpy as np
 
 from stemsolver import Box, Capsule, ConfigError, Disc, HalfPlane, RunSummary, Scene, StepRecord, Union
 
-from .app import STOP_SIGNALS
+from . import writer_start
 from .summary import flatten
 
 LEVELS = ("full", "series")
 OBSTACLE_COLOR = (140, 110, 80)
 #: Steps buffered before they are sent to the writer (a run killed outright loses at most these).
 BATCH = 100
-#: The folder that holds the ``pipeline`` package: the writer runs from there.
-ROOT = Path(__file__).resolve().parent.parent
 
 
 class RecordingFailed(Exception):
@@ -122,16 +117,6 @@ def _obstacle_entities(obstacle, path: str, extent: float):
         yield path, *obstacle_drawing(obstacle, extent)
 
 
-def _start_writer() -> subprocess.Popen:
-    """Start ``python -m pipeline.writer`` with the stop signals blocked (the child inherits the mask)."""
-    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
-    try:
-        return subprocess.Popen([sys.executable, "-m", "pipeline.writer"], cwd=ROOT,
-                                stdin=subprocess.PIPE, stdout=subprocess.PIPE)
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
-
-
 class RunRecording:
     """A run's Rerun recording, written to ``path`` by a writer process as the solver streams its steps.
 
@@ -170,7 +155,7 @@ class RunRecording:
         self._last_drawn = -1
         self._closed = False
         self._failure: OSError | None = None      # the pipe broke: the writer is gone
-        self._process = _start_writer()
+        self._process = writer_start.take()  # started early by ``python -m pipeline``, or now
         self._outbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
         self._sender = threading.Thread(target=self._send_all, name="recording", daemon=True)
         self._sender.start()
