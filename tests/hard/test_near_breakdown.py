@@ -7,6 +7,8 @@ and a lateral move lambda I2 = E (r - E) / eps, with I_k = int_0^L u^k e^{-beta 
 the rotation per unit depth is (r - E) I1 / (I2 eps), about 0.78 / eps here.  The
 solver declares (B) when that exceeds ``breakdown_rate`` (1000), so the threshold is
 eps* = 7.8e-4 whatever ds and however deep the grid happens to step into the disc.
+The diagnosis's row norm is that of the tip's row in the energy's metric,
+|a|_{D^-1} = I2^(1/2) eps / (r - E) (the outer normal's x component is eps / (r - E)).
 """
 from __future__ import annotations
 
@@ -24,11 +26,21 @@ pytestmark = pytest.mark.filterwarnings("error")
 BETA, RADIUS = 0.5, 0.5
 
 
+def moments(L: float) -> tuple[float, float]:
+    """I1, I2 by quadrature."""
+    return tuple(quad(lambda u: u ** k * np.exp(-BETA * u), 0, L)[0] for k in (1, 2))
+
+
 def rotation_per_depth(L: float, E: float, eps: float) -> float:
     """(r - E) I1 / (I2 eps): the first-order push-out's turn per unit depth, by quadrature."""
-    i1 = quad(lambda u: u * np.exp(-BETA * u), 0, L)[0]
-    i2 = quad(lambda u: u * u * np.exp(-BETA * u), 0, L)[0]
+    i1, i2 = moments(L)
     return (RADIUS - E) * i1 / (i2 * eps)
+
+
+def row_norm(L: float, E: float, eps: float) -> float:
+    """|a|_{D^-1} of the tip's constraint row a(s) = (L - s) n_x, n_x = eps / (r - E) (the outer normal
+    of the disc at the tip of the straight stem): (I2 / c2)^(1/2) eps / (r - E), c2 = 1."""
+    return np.sqrt(moments(L)[1]) * eps / (RADIUS - E)
 
 
 def near(eps: float, ds: float, height: float = 1.5, T: float = 1.3):
@@ -68,7 +80,8 @@ def test_threshold_is_the_same_at_every_ds(ds, height):
 @pytest.mark.parametrize("height", [1.5, 1.5037])
 @pytest.mark.parametrize("ds", [0.01, 0.0025])
 def test_rotation_per_depth_is_the_first_order_push_out(ds, height):
-    """The ratio in the diagnosis is the closed form above, at the contact's own L and E."""
+    """The ratio and the row norm in the diagnosis are the closed forms above, at the contact's own L and E
+    (the row norm by the midpoint rule: 8e-6 off at ds = 0.01)."""
     eps = 1e-4
     run = near(eps, ds, height)
     where = run.summary.breakdown
@@ -76,3 +89,4 @@ def test_rotation_per_depth_is_the_first_order_push_out(ds, height):
     expected = rotation_per_depth(where["s"], where["depth"], eps)
     assert measured == pytest.approx(expected, rel=5e-3)
     assert where["depth"] <= ds
+    assert where["row_norm"] == pytest.approx(row_norm(where["s"], where["depth"], eps), rel=1e-4)

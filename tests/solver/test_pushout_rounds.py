@@ -1,0 +1,159 @@
+"""The parts of a push-out round, each against its definition, and the breakdown it reports.
+
+- The largest turn |int_0^s omega| over the grown part (the quantity of the trust
+  region and of the discrete (B) test against Lemma 3, (omes)) against numpy's
+  cumulative sums, for rotations that change sign along the stem.
+- The trust region: a step that turns a tangent by more than TRUST_TURN is scaled to
+  exactly TRUST_TURN; when the iterate penetrates and the scaled step carries it out,
+  it is cut further, by bisection, to where the stem reaches the boundary: outside up
+  to tol, and inside for any smaller fraction.  The stems turned by a step are built
+  here by (pig) (``tests/pushout_oracle.py``) and measured with the obstacle's own sdist.
+- A push-out stopped before the KKT conditions (pushout_max_iter) is a breakdown that
+  names the deepest node of its last iterate, its arc length, its point P(omega) by
+  (pig) and its depth (Ego), all computed here.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import re
+
+import numpy as np
+import pytest
+
+from stemsolver import Disc, HalfPlane, Model, SolverOptions
+from stemsolver.contact import DistanceField
+from stemsolver.pushout import TRUST_TURN, PushOut, largest_turn, limit
+from stemsolver.stem import Stem
+
+from tests.pushout_oracle import exact_nodes
+
+DS = 0.02
+TOL = 1e-3 * DS ** 2  # the default pushout_tol * ds^2
+
+
+def vertical_stem(n: int = 50) -> Stem:
+    """A straight vertical stem of n segments of length DS from the origin."""
+    return Stem(np.tile([0.0, 1.0], (n, 1)), np.full(n, DS), DS)
+
+
+def turns_of(omega: np.ndarray, ell: np.ndarray) -> np.ndarray:
+    """|int_0^s omega| at every segment's middle and at the tip."""
+    turn = omega * ell[:, None]
+    total = np.cumsum(turn, axis=0)
+    return np.linalg.norm(np.concatenate((total - turn / 2, total[-1:])), axis=1)
+
+
+@pytest.mark.parametrize("r", [1, 3], ids=["plane", "space"])
+def test_the_largest_turn_is_the_largest_cumulative_rotation_along_the_stem(r):
+    rng = np.random.default_rng(7)
+    ell = rng.uniform(0.5, 1.0, 40) * DS
+    s = np.cumsum(ell)
+    # turning one way on the first half and back on the second: the largest turn is mid-stem, not at the tip
+    omega = np.cos(2 * np.pi * s / s[-1])[:, None] * rng.uniform(0.5, 1.5, (1, r)) + rng.normal(0, 0.1, (40, r))
+    expected = turns_of(omega, ell)
+    assert expected.argmax() < 39, "the test wants a largest turn away from the tip"
+    assert largest_turn(omega, ell) == pytest.approx(expected.max(), rel=1e-12)
+    tip_only = omega.copy()
+    tip_only[:20] = 0.0  # rotating the free end only: now the tip turns most
+    assert largest_turn(tip_only, ell) == pytest.approx(turns_of(tip_only, ell).max(), rel=1e-12)
+    assert largest_turn(np.zeros((40, r)), ell) == 0.0
+
+
+def depth_after(stem: Stem, obstacle, omega: np.ndarray) -> float:
+    """E (Ego) of the stem turned by omega by (pig), from the obstacle's own sdist."""
+    return max(0.0, -float(obstacle.sdist(exact_nodes(stem.k, stem.lengths, omega[:, 0])[1:])[0].min()))
+
+
+def trust_region(stem: Stem, obstacle, step: np.ndarray) -> np.ndarray:
+    """``limit`` from omega = 0 (the iterate P(t_k-)) with the arguments a push-out gives it."""
+    field = DistanceField((obstacle,))
+    s = field.shapes
+    shapes = (s.offsets, s.kinds, s.params, field.broad_phase, field.evaluations)
+    depth_now = max(0.0, -float(obstacle.sdist(stem.nodes()[1:])[0].min()))
+    omega = np.zeros((stem.n, 1))
+    return limit(stem.k, stem.k_ext.copy(), stem.lengths, omega, step, np.zeros(stem.n), depth_now, shapes, DS, TOL)
+
+
+def test_a_small_step_is_taken_whole():
+    stem = vertical_stem()
+    step = np.full((stem.n, 1), 0.9 * TRUST_TURN)  # a tip turn of 0.9 TRUST_TURN (length 1)
+    np.testing.assert_array_equal(trust_region(stem, Disc((0.5, 0.5), 0.1), step), step)
+
+
+def test_a_large_step_from_outside_is_scaled_to_the_trust_turn():
+    """The iterate is outside: no bisection, the step keeps its direction and turns by TRUST_TURN."""
+    stem = vertical_stem()
+    disc = Disc((0.1, 0.99), 0.09)  # beside the tip, 0.0105 from it: a candidate, not inside
+    assert 0 < disc.sdist(stem.nodes()[1:])[0].min() < DS
+    step = np.linspace(3.0, -1.0, stem.n)[:, None]  # turns to the left, away from the disc, back at the end
+    assert largest_turn(step, stem.lengths) > 2 * TRUST_TURN
+    damped = trust_region(stem, disc, step)
+    assert largest_turn(damped, stem.lengths) == pytest.approx(TRUST_TURN, rel=1e-12)
+    np.testing.assert_allclose(damped, step * (damped[0, 0] / step[0, 0]), rtol=1e-12)
+    assert depth_after(stem, disc, damped) <= TOL
+
+
+def test_a_large_step_out_of_the_obstacle_stops_on_its_boundary():
+    """The tip is 0.02 deep in a disc on its right; the step turns it left, far out: cut to the boundary."""
+    stem = vertical_stem()
+    disc = Disc((0.3, 1.0), 0.32)
+    assert depth_after(stem, disc, np.zeros((stem.n, 1))) == pytest.approx(0.02)
+    step = np.full((stem.n, 1), 1.0)
+    scaled = step * TRUST_TURN / largest_turn(step, stem.lengths)
+    assert depth_after(stem, disc, scaled) == 0.0, "the scaled step alone carries the stem out"
+    damped = trust_region(stem, disc, step)
+    fraction = damped[0, 0] / scaled[0, 0]
+    assert 0.05 < fraction < 0.95
+    np.testing.assert_allclose(damped, fraction * scaled, rtol=1e-12)
+    assert depth_after(stem, disc, damped) <= TOL, "outside up to tol"
+    assert depth_after(stem, disc, (1 - 1e-6) * damped) > TOL, "the least such fraction: a little less is inside"
+
+
+def test_a_large_step_that_stays_inside_is_scaled_only():
+    """The scaled step does not carry the stem out: no bisection (it would end where it starts)."""
+    stem = vertical_stem()
+    disc = Disc((0.3, 1.0), 0.5)  # 0.2 deep: a turn of TRUST_TURN moves the tip 0.125
+    step = np.full((stem.n, 1), 1.0)
+    damped = trust_region(stem, disc, step)
+    assert largest_turn(damped, stem.lengths) == pytest.approx(TRUST_TURN, rel=1e-12)
+    assert depth_after(stem, disc, damped) > TOL
+
+
+def test_a_push_out_stopped_before_the_kkt_conditions_is_a_breakdown_at_its_deepest_node():
+    """pushout_max_iter = 1 on a disc entered by ds / 2: one round leaves O(E^2) (ol3), more than tol."""
+    stem = vertical_stem()
+    disc = Disc((0.3, 0.9), 0.3 + 0.5 * DS)
+    options = SolverOptions(ds=DS, pushout_max_iter=1, pushout_tol=1e-5)
+    start = copy.deepcopy(stem)
+    out = PushOut(DistanceField((disc,)), Model(beta=0.5, kappa=1.0), options)(stem)
+    assert out.iterations == 1 and out.E_before == pytest.approx(0.5 * DS)
+    P = exact_nodes(start.k, start.lengths, out.omega)  # the last iterate P(omega_k) by (pig)
+    np.testing.assert_allclose(stem.nodes(), P, atol=1e-13)
+    phi = disc.sdist(P[1:])[0]
+    deepest = int(np.argmin(phi)) + 1
+    assert options.pushout_tol * DS ** 2 < -phi.min() < 0.1 * out.E_before, "one round: less deep, not out"
+    where = out.breakdown
+    assert where is not None and where.node == deepest
+    assert where.s == pytest.approx(np.linalg.norm(np.diff(P, axis=0), axis=1)[:deepest].sum(), rel=1e-12)
+    np.testing.assert_allclose(where.point, P[deepest], atol=1e-13)
+    assert where.depth == pytest.approx(-phi.min(), rel=1e-9)
+    assert np.isnan(where.row_norm)
+    text = re.fullmatch(r"push-out did not reach the KKT conditions to (\S+) in 1 rounds \(infeasibility (\S+), "
+                        r"complementarity (\S+), step (\S+)\)", where.message)
+    assert text, where.message
+    assert float(text.group(1)) == pytest.approx(options.pushout_tol * DS ** 2, rel=1e-3)
+    assert float(text.group(2)) == pytest.approx(-phi.min(), rel=1e-2)
+    # the step: the largest move of a node from P(t_k-), the rows' first round
+    assert float(text.group(4)) == pytest.approx(np.abs(P - start.nodes()).max(), rel=1e-2)
+
+
+def test_a_push_out_with_nothing_inside_hands_out_no_program():
+    """Nothing penetrates (a candidate within the margin only): no round, omega = 0, mu = 0, no working set."""
+    stem = vertical_stem()
+    wall = HalfPlane((0.5 * DS, 0.0), (-1.0, 0.0))  # x < DS / 2 is outside: every node is a candidate
+    push_out = PushOut(DistanceField((wall,)), Model(), SolverOptions(ds=DS))
+    out = push_out(stem)
+    assert out.iterations == 0 and out.breakdown is None
+    assert not np.any(out.omega) and not np.any(out.mu)
+    assert push_out.program.work.size == 0 and not np.any(push_out.program.mu)
