@@ -62,6 +62,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 _KKT = "tests/solver/test_kkt.py::"
 _BREAKDOWN = "tests/hard/test_near_breakdown.py::"
+_CATALOGUE = "tests/hard/test_catalogue.py::"
+_PROPERTIES = "tests/hard/test_properties.py::"
+_DEPTH = "tests/solver/test_pushout_depth.py::test_no_node_deeper_than_the_tolerance_after_any_push_out["
 
 #: module: the test files whose tests exercise it (the rest of the fast tier adds minutes per survivor)
 MODULES = {
@@ -95,7 +98,18 @@ MODULES = {
                               _BREAKDOWN + "test_catalogue_offsets[0.01]",
                               _BREAKDOWN + "test_threshold_is_the_same_at_every_ds[0.02-contact-at-a-node]",
                               _BREAKDOWN + "test_threshold_is_the_same_at_every_ds[0.02-contact-between-nodes]",
-                              _BREAKDOWN + "test_rotation_per_depth_is_the_first_order_push_out[0.01-1.5]"],
+                              _BREAKDOWN + "test_rotation_per_depth_is_the_first_order_push_out[0.01-1.5]",
+                              # the parts of a round; in space; the breakdowns (B) of the catalogue, with the KKT spy
+                              "tests/solver/test_pushout_rounds.py", "tests/spatial/test_pushout_3d.py",
+                              *(_DEPTH + name for name in ("simulation1]", "wall]", "corner_and_branch]", "union]")),
+                              _CATALOGUE + "test_breakdown_on_the_axis_stops_at_the_contact_before_any_rotation[0.02]",
+                              _CATALOGUE + "test_breakdown_already_at_the_initial_time_stops_at_the_first_step",
+                              _CATALOGUE + "test_grazing_overlap_is_pushed_out_in_proportion_to_its_depth",
+                              _CATALOGUE + "test_two_contacts_at_once_in_a_narrow_gap[0.02]",
+                              _CATALOGUE + "test_square_corner_with_a_discontinuous_normal[0.02]",
+                              _CATALOGUE + "test_stiff_weights_solve_every_dual_to_tolerance",
+                              _PROPERTIES + "test_a_stem_wedged_into_a_corner_is_a_certified_breakdown",
+                              _PROPERTIES + "test_concave_corner_between_overlapping_discs_completes"],
 }
 
 _TO_STRING = "DataFrame.to_string ignores the display options width, max_colwidth and max_rows"

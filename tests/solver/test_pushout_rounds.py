@@ -157,3 +157,21 @@ def test_a_push_out_with_nothing_inside_hands_out_no_program():
     assert out.iterations == 0 and out.breakdown is None
     assert not np.any(out.omega) and not np.any(out.mu)
     assert push_out.program.work.size == 0 and not np.any(push_out.program.mu)
+
+
+@pytest.mark.parametrize("ds", [0.02, 0.01])
+def test_the_push_out_leaves_no_node_deeper_than_pushout_tol_ds_squared(ds):
+    """(Ego): the tolerance is pushout_tol * ds^2.  With pushout_tol = 1 a stem entering a disc by ds / 2
+    is pushed out to within ds^2 of it; one entering by ds^2 / 2 is left alone (no round, omega = 0)."""
+    n = round(1 / ds)
+    options = SolverOptions(ds=ds, pushout_tol=1.0)
+    for depth, pushed in ((ds / 2, True), (ds ** 2 / 2, False)):
+        stem = Stem(np.tile([0.0, 1.0], (n, 1)), np.full(n, ds), ds)
+        disc = Disc((0.3, 0.9), 0.3 + depth)
+        out = PushOut(DistanceField((disc,)), Model(beta=0.5, kappa=1.0), options)(stem)
+        assert out.breakdown is None and out.E_before == pytest.approx(depth)
+        after = -float(disc.sdist(stem.nodes()[1:])[0].min())
+        assert after <= ds ** 2
+        assert (out.iterations > 0) == pushed and bool(np.any(out.omega)) == pushed
+        if not pushed:
+            assert after == pytest.approx(depth), "left where it was"
