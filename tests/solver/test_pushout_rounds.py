@@ -175,3 +175,24 @@ def test_the_push_out_leaves_no_node_deeper_than_pushout_tol_ds_squared(ds):
         assert (out.iterations > 0) == pushed and bool(np.any(out.omega)) == pushed
         if not pushed:
             assert after == pytest.approx(depth), "left where it was"
+
+
+def test_beside_a_wall_from_the_root_the_push_out_reports_phi_at_every_node_near_an_obstacle():
+    """A stem rooted ds / 2 from a wall that runs along it, its upper part pushed off a disc on the same
+    side: every node ends outside both, mu_k lives on the disc's boundary (complementarity), and the
+    push-out's Phi at the nodes 1..n is the nearest obstacle's own sdist wherever that is within the
+    margin (inf only off the candidates)."""
+    stem = vertical_stem()
+    wall = HalfPlane((0.5 * DS, 0.0), (-1.0, 0.0))  # x < DS / 2 outside: the root and every node within DS
+    disc = Disc((0.3, 0.9), 0.3 + 0.5 * DS)
+    options = SolverOptions(ds=DS)
+    out = PushOut(DistanceField((wall, disc)), Model(beta=0.5, kappa=1.0), options)(stem)
+    assert out.breakdown is None and out.iterations > 1 and out.E_before == pytest.approx(0.5 * DS)
+    nodes = stem.nodes()
+    phi_wall, phi_disc = wall.sdist(nodes[1:])[0], disc.sdist(nodes[1:])[0]
+    assert min(phi_wall.min(), phi_disc.min()) >= -TOL
+    assert out.mu.shape == (stem.n + 1,) and out.mu.sum() > 0
+    assert np.abs(phi_disc[out.mu[1:] > 0]).max() <= TOL
+    nearest = np.minimum(phi_wall, phi_disc)
+    assert np.all(nearest < DS), "every node is a candidate"
+    np.testing.assert_allclose(out.phi, nearest, rtol=0, atol=1e-12)
