@@ -286,6 +286,17 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.pushout.x_rounds__mutmut_40": "harmless: a stem exactly tol deep is pushed out as well",
     "stemsolver.pushout.xǁPushOutǁ__call____mutmut_50": "harmless: every constraint warm-starts the next working "
                                                         "set, which solves the same QP on all of them (more rows)",
+    "stemsolver.pushout.x_limit__mutmut_30": "harmless: the bisection from [0, 2] first tries the whole scaled step, "
+                                             "outside by the branch's own test, and ends 2^-29 instead of 2^-30 of "
+                                             "it past the boundary: outside up to tol either way",
+    "stemsolver.pushout.x_rounds__mutmut_90": "harmless: a turn of exactly breakdown_rate * E is a breakdown too",
+    "stemsolver.pushout.x_rounds__mutmut_170": "harmless: within a push-out only pairs with mu > 1 warm-start the next "
+                                               "round (which solves the same QP) and enter the complementarity residual; "
+                                               "a round that moves no node by more than tol leaves every pair with "
+                                               "mass on the boundary to O(tol^2), since the QP's own active rows do",
+    "stemsolver.pushout.xǁPushOutǁ_breakdown__mutmut_5": "a push-out that misses the KKT conditions has candidates: "
+                                                         "every pair within the margin of P(t_k-) stays one, and "
+                                                         "without any the first round meets the conditions",
     "stemsolver.dual.x_least_distance__mutmut_60": "harmless: another pivot order of the active-set method; the "
                                                    "NNLS solution it reaches is the same",
 }
