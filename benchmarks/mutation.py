@@ -283,7 +283,6 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.dual.x_least_distance__mutmut_30": "harmless: " + _ROUNDING,
     "stemsolver.dual.x_least_distance__mutmut_55": "harmless: " + _ROUNDING,
     # stemsolver/pushout.py (the sample)
-    "stemsolver.pushout.x_rounds__mutmut_40": "harmless: a stem exactly tol deep is pushed out as well",
     "stemsolver.pushout.xǁPushOutǁ__call____mutmut_50": "harmless: every constraint warm-starts the next working "
                                                         "set, which solves the same QP on all of them (more rows)",
     "stemsolver.pushout.x_limit__mutmut_30": "harmless: the bisection from [0, 2] first tries the whole scaled step, "
