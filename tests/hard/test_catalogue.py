@@ -6,6 +6,8 @@ inside an obstacle (``check_run``).  Warnings (overflow, invalid values) are err
 """
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -33,6 +35,8 @@ def test_breakdown_on_the_axis_stops_at_the_contact_before_any_rotation(ds):
     assert summary.status == "breakdown"
     assert summary.t_end == pytest.approx(1 + ds)
     assert "(B)" in summary.message and f"t = {1 + ds:.6g}" in summary.message
+    assert re.search(r": the constraint rows vanish or cancel: no rotation moves the penetrating nodes out \(B\); "
+                     rf"deepest node s = {1 + ds:.4g} at depth {ds:.3g}, row norm ", summary.message), summary.message
     where = summary.breakdown
     assert where["s"] == pytest.approx(1 + ds) and where["depth"] == pytest.approx(ds)
     np.testing.assert_allclose(where["point"], [0.0, 1 + ds], atol=1e-12)

@@ -26,6 +26,7 @@ from stemsolver.contact import DistanceField
 from stemsolver.pushout import TRUST_TURN, PushOut, largest_turn, limit
 from stemsolver.stem import Stem
 
+from tests.linearised import dense_rows, inverse_energy_weights, least_turn
 from tests.pushout_oracle import exact_nodes
 
 DS = 0.02
@@ -121,9 +122,11 @@ def test_a_large_step_that_stays_inside_is_scaled_only():
 
 
 def test_a_push_out_stopped_before_the_kkt_conditions_is_a_breakdown_at_its_deepest_node():
-    """pushout_max_iter = 1 on a disc entered by ds / 2: one round leaves O(E^2) (ol3), more than tol."""
-    stem = vertical_stem()
-    disc = Disc((0.3, 0.9), 0.3 + 0.5 * DS)
+    """pushout_max_iter = 1 on a disc entered by ds / 2 at the tip, on a short last segment: one round leaves
+    O(E^2) (ol3), more than tol.  The push-out's Phi is inf at the nodes that are no candidates (farther than
+    the margin plus the largest move from P(t_k-)) and the obstacle's sdist at those within the margin."""
+    stem = Stem(np.tile([0.0, 1.0], (50, 1)), np.append(np.full(49, DS), 0.5 * DS), DS)
+    disc = Disc((0.3, stem.nodes()[-1, 1]), 0.3 + 0.5 * DS)
     options = SolverOptions(ds=DS, pushout_max_iter=1, pushout_tol=1e-5)
     start = copy.deepcopy(stem)
     out = PushOut(DistanceField((disc,)), Model(beta=0.5, kappa=1.0), options)(stem)
@@ -132,6 +135,10 @@ def test_a_push_out_stopped_before_the_kkt_conditions_is_a_breakdown_at_its_deep
     np.testing.assert_allclose(stem.nodes(), P, atol=1e-13)
     phi = disc.sdist(P[1:])[0]
     deepest = int(np.argmin(phi)) + 1
+    assert deepest == stem.n, "the tip is the deepest node"
+    reach = np.abs(P - start.nodes()).max()
+    assert np.all(np.isinf(out.phi[phi >= DS + reach])) and np.count_nonzero(phi >= DS + reach) > 10
+    np.testing.assert_allclose(out.phi[phi < DS], phi[phi < DS], rtol=0, atol=1e-12)
     assert options.pushout_tol * DS ** 2 < -phi.min() < 0.1 * out.E_before, "one round: less deep, not out"
     where = out.breakdown
     assert where is not None and where.node == deepest
@@ -196,3 +203,32 @@ def test_beside_a_wall_from_the_root_the_push_out_reports_phi_at_every_node_near
     nearest = np.minimum(phi_wall, phi_disc)
     assert np.all(nearest < DS), "every node is a candidate"
     np.testing.assert_allclose(out.phi, nearest, rtol=0, atol=1e-12)
+
+
+def test_a_push_out_out_of_proportion_is_a_breakdown_at_the_tip():
+    """breakdown_rate = 0.1: the tip, on a short last segment, 0.01 deep in a disc beside it, needs more than
+    0.1 rad per unit depth.  The breakdown names the tip (the deepest node of the working set), its arc
+    length t, its point, its depth and the norm of its row in the energy's metric, |a|_{D^-1} with the
+    dense row of (disp) (``tests/linearised.py``), all at P(t_k-): no rotation is applied."""
+    stem = Stem(np.tile([0.0, 1.0], (50, 1)), np.append(np.full(49, DS), 0.5 * DS), DS)
+    tip = stem.nodes()[-1]
+    disc = Disc((0.3, tip[1]), 0.3 + 0.01)
+    model = Model(beta=0.5, kappa=1.0)
+    start = copy.deepcopy(stem)
+    out = PushOut(DistanceField((disc,)), model, SolverOptions(ds=DS, breakdown_rate=0.1))(stem)
+    where = out.breakdown
+    assert where is not None and out.iterations == 1
+    np.testing.assert_array_equal(stem.nodes(), start.nodes())
+    assert where.node == stem.n and where.s == pytest.approx(49.5 * DS, rel=1e-12)
+    np.testing.assert_allclose(where.point, tip, atol=1e-15)
+    assert where.depth == pytest.approx(0.01, rel=1e-9)
+    row = dense_rows(start, start.nodes(), np.array([stem.n]), np.array([[-1.0, 0.0]]))[0]  # n at the tip: -e_x
+    assert where.row_norm == pytest.approx(np.sqrt(row @ inverse_energy_weights(start, model, row)), rel=1e-9)
+    text = re.fullmatch(r"the push-out needs a rotation of (\S+) rad to remove a depth E = 0\.01, (\S+) rad per "
+                        r"unit depth, beyond breakdown_rate = 0\.1: no small push-out \(B\); deepest node "
+                        r"s = 0\.99 at depth 0\.01, row norm (\S+)", where.message)
+    assert text, where.message
+    turn = float(text.group(1))
+    assert turn > 0.1 * 0.01 and float(text.group(2)) == pytest.approx(turn / 0.01, rel=1e-2)
+    assert float(text.group(3)) == pytest.approx(where.row_norm, rel=1e-2)
+    assert turn == pytest.approx(least_turn(start, model, row[None], np.array([0.01])), rel=5e-3)  # 3 digits
