@@ -293,6 +293,29 @@ EQUIVALENT: dict[str, str] = {
                                                "round (which solves the same QP) and enter the complementarity residual; "
                                                "a round that moves no node by more than tol leaves every pair with "
                                                "mass on the boundary to O(tol^2), since the QP's own active rows do",
+    **{f"stemsolver.pushout.x_limit__mutmut_{n}": "harmless: " + what for n, what in (
+        (6, "a step that turns by exactly TRUST_TURN is treated as a larger one (scaled by 1, then bisected)"),
+        (11, "an iterate exactly tol deep counts as penetrating"),
+        (27, "a scaled step that leaves the stem exactly tol deep counts as not carrying it out"),
+        (53, "a trial exactly tol deep counts as inside"),
+        (32, "31 halvings instead of 30: the bisection ends 2^-31 of the step past the boundary"))},
+    "stemsolver.pushout.x_rounds__mutmut_42": "harmless: a stem exactly tol deep is pushed out as well",
+    **{f"stemsolver.pushout.x_rounds__mutmut_{n}": "a breakdown has a non-empty working set (an infeasible LDP has "
+       "rows; without any the target is 0, which turns by no more than breakdown_rate * E), so G is never empty "
+       "there" for n in (101, 108)},
+    **{f"stemsolver.pushout.x_rounds__mutmut_{n}": "the working set of a push-out with no round is empty: its "
+       "dtype indexes nothing (with the JIT off; compiled, numba would have to unify it with the int64 sets of "
+       "the loop)" for n in (32, 34)},
+    "stemsolver.pushout.x_rounds__mutmut_183": "harmless: the stop without the infeasibility; a round that moves "
+                                               "no node by more than tol leaves every candidate outside to O(tol^2) "
+                                               "(the QP's rows hold at its solution), and no other node is near",
+    "stemsolver.pushout.x_rounds__mutmut_184": "harmless: KKT residuals of exactly tol do not stop the rounds",
+    "stemsolver.pushout.x_kkt__mutmut_8": "harmless: the complementarity residual over no pair; a round that "
+                                          "moves no node by more than tol leaves every pair with mass on the "
+                                          "boundary to O(tol^2), since the QP's own active rows do",
+    **{f"stemsolver.pushout.x_solve__mutmut_{n}": "harmless: wrong keys of the warm start (none match, or other "
+       "obstacles'); the working set still solves the same QP on all constraints" for n in (36, 37)},
+    "stemsolver.pushout.xǁPushOutǁ_breakdown__mutmut_42": _NAN,
     "stemsolver.pushout.xǁPushOutǁ_breakdown__mutmut_5": "a push-out that misses the KKT conditions has candidates: "
                                                          "every pair within the margin of P(t_k-) stays one, and "
                                                          "without any the first round meets the conditions",
