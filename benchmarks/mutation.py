@@ -310,6 +310,18 @@ EQUIVALENT: dict[str, str] = {
                                                "no node by more than tol leaves every candidate outside to O(tol^2) "
                                                "(the QP's rows hold at its solution), and no other node is near",
     "stemsolver.pushout.x_rounds__mutmut_184": "harmless: KKT residuals of exactly tol do not stop the rounds",
+    **{f"stemsolver.pushout.xǁPushOutǁ__init____mutmut_{n}": "the empty warm start of the first push-out as "
+       "floats matches no key (with the JIT off; compiled, numba would have to unify it with the int64 keys "
+       "rounds assigns)" for n in (14, 16)},
+    "stemsolver.pushout.xǁPushOutǁ__init____mutmut_17": "a first warm start of key 0, the pair (node 0, obstacle 0): "
+                                                        "the root is never a candidate, so it matches nothing",
+    "stemsolver.pushout.xǁPushOutǁ__init____mutmut_18": "the program before the first push-out is never read",
+    **{f"stemsolver.pushout.xǁPushOutǁ__call____mutmut_{n}": "stem.lengths and stem.k_ext are arrays of floats "
+       "already" for n in (4, 6, 41, 43)},
+    "stemsolver.pushout.xǁPushOutǁ__call____mutmut_21": "the initial Omega of zeros with a fourth column: only "
+                                                        "its columns 0-2 are read, and like.ndim picks the kernels",
+    "stemsolver.pushout.xǁPushOutǁ__call____mutmut_51": "harmless: float keys of the next warm start match no pair; "
+                                                        "the working set solves the same QP on all constraints",
     "stemsolver.pushout.x_kkt__mutmut_8": "harmless: the complementarity residual over no pair; a round that "
                                           "moves no node by more than tol leaves every pair with mass on the "
                                           "boundary to O(tol^2), since the QP's own active rows do",
