@@ -322,6 +322,8 @@ EQUIVALENT: dict[str, str] = {
                                                         "its columns 0-2 are read, and like.ndim picks the kernels",
     "stemsolver.pushout.xǁPushOutǁ__call____mutmut_51": "harmless: float keys of the next warm start match no pair; "
                                                         "the working set solves the same QP on all constraints",
+    "stemsolver.pushout.xǁPushOutǁ__call____mutmut_53": "harmless: only pairs with mu > 1 warm-start the next "
+                                                        "push-out, whose working set solves the same QP",
     "stemsolver.pushout.x_kkt__mutmut_8": "harmless: the complementarity residual over no pair; a round that "
                                           "moves no node by more than tol leaves every pair with mass on the "
                                           "boundary to O(tol^2), since the QP's own active rows do",

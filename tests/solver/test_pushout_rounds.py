@@ -10,7 +10,12 @@
   here by (pig) (``tests/pushout_oracle.py``) and measured with the obstacle's own sdist.
 - A push-out stopped before the KKT conditions (pushout_max_iter) is a breakdown that
   names the deepest node of its last iterate, its arc length, its point P(omega) by
-  (pig) and its depth (Ego), all computed here.
+  (pig) and its depth (Ego), all computed here; one whose rotation is out of proportion
+  to the depth (Lemma 3) names the deepest node of P(t_k-) and the norm of its row, from
+  the dense rows of ``tests/linearised.py``.
+- The tolerance of (Ego) is pushout_tol * ds^2, at two resolutions; the push-out's Phi
+  at the nodes is each node's nearest obstacle's sdist (inf off the candidates); a
+  push-out with nothing inside runs no round and hands out no program.
 """
 from __future__ import annotations
 
