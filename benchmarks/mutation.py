@@ -62,6 +62,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 _KKT = "tests/solver/test_kkt.py::"
 _BREAKDOWN = "tests/hard/test_near_breakdown.py::"
+_CATALOGUE = "tests/hard/test_catalogue.py::"
+_PROPERTIES = "tests/hard/test_properties.py::"
+_DEPTH = "tests/solver/test_pushout_depth.py::test_no_node_deeper_than_the_tolerance_after_any_push_out["
 
 #: module: the test files whose tests exercise it (the rest of the fast tier adds minutes per survivor)
 MODULES = {
@@ -95,7 +98,18 @@ MODULES = {
                               _BREAKDOWN + "test_catalogue_offsets[0.01]",
                               _BREAKDOWN + "test_threshold_is_the_same_at_every_ds[0.02-contact-at-a-node]",
                               _BREAKDOWN + "test_threshold_is_the_same_at_every_ds[0.02-contact-between-nodes]",
-                              _BREAKDOWN + "test_rotation_per_depth_is_the_first_order_push_out[0.01-1.5]"],
+                              _BREAKDOWN + "test_rotation_per_depth_is_the_first_order_push_out[0.01-1.5]",
+                              # the parts of a round; in space; the breakdowns (B) of the catalogue, with the KKT spy
+                              "tests/solver/test_pushout_rounds.py", "tests/spatial/test_pushout_3d.py",
+                              *(_DEPTH + name for name in ("simulation1]", "wall]", "corner_and_branch]", "union]")),
+                              _CATALOGUE + "test_breakdown_on_the_axis_stops_at_the_contact_before_any_rotation[0.02]",
+                              _CATALOGUE + "test_breakdown_already_at_the_initial_time_stops_at_the_first_step",
+                              _CATALOGUE + "test_grazing_overlap_is_pushed_out_in_proportion_to_its_depth",
+                              _CATALOGUE + "test_two_contacts_at_once_in_a_narrow_gap[0.02]",
+                              _CATALOGUE + "test_square_corner_with_a_discontinuous_normal[0.02]",
+                              _CATALOGUE + "test_stiff_weights_solve_every_dual_to_tolerance",
+                              _PROPERTIES + "test_a_stem_wedged_into_a_corner_is_a_certified_breakdown",
+                              _PROPERTIES + "test_concave_corner_between_overlapping_discs_completes"],
 }
 
 _TO_STRING = "DataFrame.to_string ignores the display options width, max_colwidth and max_rows"
@@ -269,9 +283,56 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.dual.x_least_distance__mutmut_30": "harmless: " + _ROUNDING,
     "stemsolver.dual.x_least_distance__mutmut_55": "harmless: " + _ROUNDING,
     # stemsolver/pushout.py (the sample)
-    "stemsolver.pushout.x_rounds__mutmut_40": "harmless: a stem exactly tol deep is pushed out as well",
     "stemsolver.pushout.xǁPushOutǁ__call____mutmut_50": "harmless: every constraint warm-starts the next working "
                                                         "set, which solves the same QP on all of them (more rows)",
+    "stemsolver.pushout.x_limit__mutmut_30": "harmless: the bisection from [0, 2] first tries the whole scaled step, "
+                                             "outside by the branch's own test, and ends 2^-29 instead of 2^-30 of "
+                                             "it past the boundary: outside up to tol either way",
+    "stemsolver.pushout.x_rounds__mutmut_90": "harmless: a turn of exactly breakdown_rate * E is a breakdown too",
+    "stemsolver.pushout.x_rounds__mutmut_170": "harmless: within a push-out only pairs with mu > 1 warm-start the next "
+                                               "round (which solves the same QP) and enter the complementarity residual; "
+                                               "a round that moves no node by more than tol leaves every pair with "
+                                               "mass on the boundary to O(tol^2), since the QP's own active rows do",
+    **{f"stemsolver.pushout.x_limit__mutmut_{n}": "harmless: " + what for n, what in (
+        (6, "a step that turns by exactly TRUST_TURN is treated as a larger one (scaled by 1, then bisected)"),
+        (11, "an iterate exactly tol deep counts as penetrating"),
+        (27, "a scaled step that leaves the stem exactly tol deep counts as not carrying it out"),
+        (53, "a trial exactly tol deep counts as inside"),
+        (32, "31 halvings instead of 30: the bisection ends 2^-31 of the step past the boundary"))},
+    "stemsolver.pushout.x_rounds__mutmut_42": "harmless: a stem exactly tol deep is pushed out as well",
+    **{f"stemsolver.pushout.x_rounds__mutmut_{n}": "a breakdown has a non-empty working set (an infeasible LDP has "
+       "rows; without any the target is 0, which turns by no more than breakdown_rate * E), so G is never empty "
+       "there" for n in (101, 108)},
+    **{f"stemsolver.pushout.x_rounds__mutmut_{n}": "the working set of a push-out with no round is empty: its "
+       "dtype indexes nothing (with the JIT off; compiled, numba would have to unify it with the int64 sets of "
+       "the loop)" for n in (32, 34)},
+    "stemsolver.pushout.x_rounds__mutmut_183": "harmless: the stop without the infeasibility; a round that moves "
+                                               "no node by more than tol leaves every candidate outside to O(tol^2) "
+                                               "(the QP's rows hold at its solution), and no other node is near",
+    "stemsolver.pushout.x_rounds__mutmut_184": "harmless: KKT residuals of exactly tol do not stop the rounds",
+    **{f"stemsolver.pushout.xǁPushOutǁ__init____mutmut_{n}": "the empty warm start of the first push-out as "
+       "floats matches no key (with the JIT off; compiled, numba would have to unify it with the int64 keys "
+       "rounds assigns)" for n in (14, 16)},
+    "stemsolver.pushout.xǁPushOutǁ__init____mutmut_17": "a first warm start of key 0, the pair (node 0, obstacle 0): "
+                                                        "the root is never a candidate, so it matches nothing",
+    "stemsolver.pushout.xǁPushOutǁ__init____mutmut_18": "the program before the first push-out is never read",
+    **{f"stemsolver.pushout.xǁPushOutǁ__call____mutmut_{n}": "stem.lengths and stem.k_ext are arrays of floats "
+       "already" for n in (4, 6, 41, 43)},
+    "stemsolver.pushout.xǁPushOutǁ__call____mutmut_21": "the initial Omega of zeros with a fourth column: only "
+                                                        "its columns 0-2 are read, and like.ndim picks the kernels",
+    "stemsolver.pushout.xǁPushOutǁ__call____mutmut_51": "harmless: float keys of the next warm start match no pair; "
+                                                        "the working set solves the same QP on all constraints",
+    "stemsolver.pushout.xǁPushOutǁ__call____mutmut_53": "harmless: only pairs with mu > 1 warm-start the next "
+                                                        "push-out, whose working set solves the same QP",
+    "stemsolver.pushout.x_kkt__mutmut_8": "harmless: the complementarity residual over no pair; a round that "
+                                          "moves no node by more than tol leaves every pair with mass on the "
+                                          "boundary to O(tol^2), since the QP's own active rows do",
+    **{f"stemsolver.pushout.x_solve__mutmut_{n}": "harmless: wrong keys of the warm start (none match, or other "
+       "obstacles'); the working set still solves the same QP on all constraints" for n in (36, 37)},
+    "stemsolver.pushout.xǁPushOutǁ_breakdown__mutmut_42": _NAN,
+    "stemsolver.pushout.xǁPushOutǁ_breakdown__mutmut_5": "a push-out that misses the KKT conditions has candidates: "
+                                                         "every pair within the margin of P(t_k-) stays one, and "
+                                                         "without any the first round meets the conditions",
     "stemsolver.dual.x_least_distance__mutmut_60": "harmless: another pivot order of the active-set method; the "
                                                    "NNLS solution it reaches is the same",
 }
