@@ -81,7 +81,8 @@ def pairs_kernel(x, margin, offsets, kinds, params, broad, evaluations):
     picked_normal = np.empty((size, x.shape[1]))
     for c in range(size):
         picked_phi[c] = phi[at[c], which[c]]
-        picked_normal[c] = normal[at[c], which[c]]
+        for q in range(x.shape[1]):
+            picked_normal[c, q] = normal[at[c], which[c], q]
     return index[at], which, picked_phi, picked_normal
 
 

@@ -49,7 +49,8 @@ Every product with the rows is a prefix or suffix sum along the stem, one
 compiled kernel each: the Gram matrix G = B B^T of the whitened rows in
 O(n + m^2), B never formed (in the plane the prefix sums are those of the
 scalars P_j x n and M_l x n); the displacement a . omega of all constraints and
-omega from mu in O(n + m).  The rows C, D are built by one kernel in the plane
+omega from mu in O(n + m), with the constraints sorted by node (the order of the
+candidate query and of any subset of it).  The rows C, D are built by one kernel in the plane
 and one in space (the left Jacobian); :func:`linearise` picks one from the shape
 of Omega ((n,) in the plane, (n, 3) in space) when the caller is compiled, so a
 planar run compiles no 3D code.  The least-distance program is solved on a
@@ -159,8 +160,8 @@ def levers(C, shift, node, normal):
 
 
 @kernel
-def prefix_metric(D, shift, metric, node, order):
-    """Q_j = sum_{l<j} K_l^T K_l at each constraint's node j (m, p, p), K_l = scale_l
+def prefix_metric(D, shift, metric, node):
+    """Q_j = sum_{l<j} K_l^T K_l at each constraint's node j (m, p, p; ``node`` sorted), K_l = scale_l
     W_l^{-1/2} [I, -(D_l - shift)] (r x p, p = r + d).  In the plane K_l is the row
     scale_l c2^{-1/2} (1, -(M_l x . - shift)): six running sums; in space the 3 x 6 blocks."""
     k, scale, _, c1, c2 = metric
@@ -171,7 +172,7 @@ def prefix_metric(D, shift, metric, node, order):
     acc = np.zeros((p, p))
     Kt = np.zeros((p, r))  # K_l^T: row e is column e of K_l
     l = 0
-    for c in order:
+    for c in range(m):
         if r == 1:
             a00, a01, a02, a11, a12, a22 = acc[0, 0], acc[0, 1], acc[0, 2], acc[1, 1], acc[1, 2], acc[2, 2]
             while l < node[c]:
@@ -204,7 +205,7 @@ def prefix_metric(D, shift, metric, node, order):
 
 @kernel
 def gram(C, D, metric, node, normal):
-    """G = B B^T of the whitened rows in O(n + m^2), B never formed.
+    """G = B B^T of the whitened rows in O(n + m^2), B never formed (``node`` sorted).
 
     (C_j - D_l) n_c = [I, -D_l] z_c with z_c = (C_j n_c, n_c), so with
     K_l = scale_l W_l^{-1/2} [I, -D_l],  G_cd = z_c . Q_{min(j_c, j_d)} z_d,
@@ -220,7 +221,7 @@ def gram(C, D, metric, node, normal):
             z[c, q] = lever[c, q]
         for e in range(dd):
             z[c, r + e] = normal[c, e]
-    Q = prefix_metric(D, shift, metric, node, np.argsort(node))
+    Q = prefix_metric(D, shift, metric, node)
     y = np.zeros((m, p))  # y_c = Q_{j_c} z_c, so G_cd = y_c . z_d where j_c <= j_d
     for c in range(m):
         for e in range(p):
@@ -239,15 +240,15 @@ def gram(C, D, metric, node, normal):
 
 @kernel
 def displacement(C, D, ell, omega, node, normal):
-    """a_c . omega for every constraint, in O(n + m): the prefix sums of ell omega and of
-    ell D^T omega up to each constraint's node, (disp), (gomdef) at omega^m = 0."""
+    """a_c . omega for every constraint (``node`` sorted), in O(n + m): the prefix sums of ell
+    omega and of ell D^T omega up to each constraint's node, (disp), (gomdef) at omega^m = 0."""
     m, (r, dd) = len(node), C.shape[1:]
     shift = node_shift(C, node)
     lever = levers(C, shift, node, normal)
     s1, s2 = np.zeros(r), np.zeros(dd)
     out = np.empty(m)
     l = 0
-    for c in np.argsort(node):
+    for c in range(m):
         while l < node[c]:
             if r == 1:
                 turn = omega[l, 0] * ell[l]
@@ -275,19 +276,18 @@ def displacement(C, D, ell, omega, node, normal):
 @kernel
 def rotation(C, D, metric, mu, node, normal):
     """Formula (410): omega (n, r) from the multipliers mu_c, by suffix sums of mu C n and mu n
-    over the constraints at nodes j > l; O(n + m)."""
+    over the constraints at nodes j > l (``node`` sorted); O(n + m)."""
     k, _, decay, c1, c2 = metric
     n, m, (r, dd) = len(decay), len(node), C.shape[1:]
     w1, w2 = 1 / c1, 1 / c2
     shift = node_shift(C, node)
     lever = levers(C, shift, node, normal)
-    order = np.argsort(node)[::-1]
     omega = np.empty((n, r))
     s1, s2 = np.zeros(r), np.zeros(dd)
     at = 0
     for l in range(n - 1, -1, -1):
-        while at < m and node[order[at]] > l:
-            c = order[at]
+        while at < m and node[m - 1 - at] > l:
+            c = m - 1 - at
             for q in range(r):
                 s1[q] += mu[c] * lever[c, q]
             for e in range(dd):
@@ -397,11 +397,15 @@ def least_distance(G, h):
     of it), or 1e12.
     """
     m = len(h)
-    A = G + np.outer(h, h)
+    A = np.empty((m, m))
+    size = np.empty(m)
+    for i in range(m):
+        for j in range(m):
+            A[i, j] = G[i, j] + h[i] * h[j]
+        size[i] = math.sqrt(max(A[i, i], 0.0))
     w = np.zeros(m)
     passive = np.zeros(m, dtype=np.bool_)
     barred = np.zeros(m, dtype=np.bool_)
-    size = np.sqrt(np.maximum(np.diag(A), 0.0))
     tol = 10 * max(m, 1) * 2.2e-16
     for _ in range(3 * m + 10):
         gradient = h - A @ w
@@ -443,7 +447,7 @@ def least_distance(G, h):
     return w / denom, True
 
 
-@kernel
+@kernel(inline=True)
 def working_set(C, D, metric, ell, node, normal, b, warm):
     """The QP  min J(omega)  s.t.  a_c . omega >= b_c  on all constraints, solved on a working set.
 
@@ -467,7 +471,8 @@ def working_set(C, D, metric, ell, node, normal, b, warm):
         if not feasible:
             return work, G, mu, omega, False
         mu[:] = 0.0
-        mu[work] = mu_work
+        for c in range(len(work)):
+            mu[work[c]] = mu_work[c]
         omega = rotation(C, D, metric, mu_work, node[work], normal[work])
         violated = (displacement(C, D, ell, omega, node, normal) < b) & ~chosen
         if not violated.any():

@@ -13,6 +13,17 @@ miss (its index is replaced by an empty one, so the recompiled kernel is saved
 anew).  numba writes every entry to a temporary file and renames it into place,
 so parallel processes compiling at once do not corrupt the cache.
 
+Compile time.  numba compiles each kernel into a library of its own and links
+the libraries of the kernels it calls into it, then optimises and generates
+machine code for the whole again, so a kernel's code is compiled once more at
+every level of kernels above it.  A thin step of a larger kernel (a wrapper of
+a few calls) is therefore ``kernel(inline=True)``: numba inlines its code where
+another kernel calls it, so it adds no level, and compiles it as a kernel of
+its own only when Python calls it.  A large kernel stays a kernel of its own
+(numba's type inference is slow on one very long function).  Kernels assign
+arrays element by element: numba's assignment of an array to a slice or an
+index array compiles a string formatter for its shape error.
+
 The first compilation in a process prints one line to stderr, so a user who
 waits knows why; loading from the cache prints nothing.
 """
@@ -41,9 +52,12 @@ class TolerantCache(FunctionCache):
             return None
 
 
-def kernel(func):
-    """Compile ``func`` as a cached nopython kernel (lazily, on first call)."""
-    dispatcher = numba.jit(**KERNEL)(func)
+def kernel(func=None, *, inline=False):
+    """Compile ``func`` as a cached nopython kernel (lazily, on first call); ``inline``: inlined
+    into the kernels that call it (see the module's note on compile time)."""
+    if func is None:
+        return lambda f: kernel(f, inline=inline)
+    dispatcher = numba.jit(**KERNEL, inline="always" if inline else "never")(func)
     dispatcher._cache = TolerantCache(func)  # in place of the FunctionCache of cache=True
     return dispatcher
 

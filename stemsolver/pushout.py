@@ -41,7 +41,8 @@ by more than the obstacle asks; the next round re-linearises from there.
 
 Compiled: the whole push-out is one kernel, :func:`rounds`, whose loop reads
 ``constraints``, ``solve``, ``limit``, ``rotate`` (compiled functions of the same
-names) and stops on :func:`kkt`; the candidate query with the broad phase runs
+names; the thin ones are inlined into it, :mod:`stemsolver.jit`) and stops on
+:func:`kkt`; the candidate query with the broad phase runs
 on the obstacles packed into arrays (:class:`~stemsolver.obstacles.ShapeArrays`:
 a shape code and a row of parameters per primitive, a union the list of its
 primitives), so every shape is evaluated inside the loop.  :class:`PushOut` calls
@@ -119,7 +120,7 @@ def depth(phi):
     return max(0.0, -phi.min()) if len(phi) else 0.0
 
 
-@kernel
+@kernel(inline=True)
 def members(keys, table):
     """keys in table, for a sorted table (constraint keys are sorted by node, then obstacle)."""
     found = np.zeros(len(keys), dtype=np.bool_)
@@ -162,7 +163,7 @@ def moved_nodes(k, ell, last, start):
     return P, step, reach
 
 
-@kernel
+@kernel(inline=True)
 def constraints(nodes, margin, shapes):
     """The candidate constraints Phi_c >= 0 at an iterate: every pair (node j, obstacle i) with
     Phi_i(P_j) < margin at the nodes 1..n, sorted by node, then obstacle: (j, i, Phi, n)."""
@@ -171,7 +172,7 @@ def constraints(nodes, margin, shapes):
     return at + 1, obstacle, phi, normal
 
 
-@kernel
+@kernel(inline=True)
 def solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm):
     """The QP of one round for the total omega, rows linearised at the iterate: a_c . omega >= b_c
     with b_c = a_c . omega^m - Phi_c, warm-started from the pairs in ``warm`` (sorted keys).
@@ -192,7 +193,7 @@ def rotate(k0, k_ext0, ell, omega, like):
     return rotate_space(k0, inner), rotate_space(k_ext0.reshape(1, 3), tip.reshape(1, 3))[0], inner
 
 
-@kernel
+@kernel(inline=True)
 def limit(k0, k_ext0, ell, omega, step, like, depth_now, shapes, margin, tol):
     """The trust region: ``step`` if its cumulative rotation is at most TRUST_TURN; else scaled
     down to it and, if the iterate penetrates (``depth_now`` > tol) and the whole scaled step
@@ -214,14 +215,14 @@ def limit(k0, k_ext0, ell, omega, step, like, depth_now, shapes, margin, tol):
     return outside * step
 
 
-@kernel
+@kernel(inline=True)
 def trial_depth(k0, k_ext0, ell, omega, like, shapes, margin):
     """The penetration depth E of the stem turned by omega (a trial of the trust region)."""
     nodes = node_sums(rotate(k0, k_ext0, ell, omega, like)[0], ell)
     return depth(constraints(nodes, margin, shapes)[2])
 
 
-@kernel
+@kernel(inline=True)
 def kkt(phi, key, active, moved):
     """Residuals of the nonlinear KKT conditions at the new iterate: infeasibility (the depth E),
     complementarity (the largest |Phi_c| where mu_c > 0; inf if an active pair left the margin)
@@ -233,7 +234,7 @@ def kkt(phi, key, active, moved):
         gap = max(gap, abs(phi[c]))
     if np.count_nonzero(where) < len(active):
         gap = np.inf
-    return np.array([depth(phi), gap, moved])
+    return depth(phi), gap, moved
 
 
 @kernel
@@ -294,8 +295,9 @@ def rounds(k0, k_ext0, ell, metric, like, shapes, controls, warm):
             # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
             node, obstacle, phi, normal = constraints(nodes, margin + reach, shapes)
             warm = (s_node * PAIRS + s_obstacle)[mu > 0]  # the next round starts from this round's active set
-            diagnosis[3:] = kkt(phi, node * PAIRS + obstacle, warm, moved)
-            if diagnosis[3:].max() <= tol:
+            residual = kkt(phi, node * PAIRS + obstacle, warm, moved)
+            diagnosis[3], diagnosis[4], diagnosis[5] = residual
+            if max(residual) <= tol:
                 status = SOLVED
                 break
     nearest, mass = per_node(n, node, phi, s_node, mu)
