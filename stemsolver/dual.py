@@ -334,12 +334,20 @@ def linearise(k, ell, Omega):
     return rows_space(k, ell, Omega)
 
 
+@kernel(inline=True)
+def metric_of(k, ell, decay, c1, c2):
+    """The metric of the energy (E3)/(E33)/(E35) at the tangents k of P(t_k-), segment lengths
+    ell and decay = e^{-beta (t - sigma)}: (k, scale, decay, c1, c2), scale = (ell decay)^{1/2}.
+    The callers compute decay with numpy's exp, whose last bit differs from the C library's
+    (a kernel's) on some arguments: the push-out's numbers stay those of numpy's exp."""
+    return k, np.sqrt(ell * decay), decay, c1, c2
+
+
 def energy_metric(stem: Stem, lengths: np.ndarray, model: Model) -> tuple:
-    """The metric of the energy (E3)/(E33)/(E35) at P(t_k-) with segment lengths ``lengths``:
-    (k, scale, decay, c1, c2)."""
-    decay = np.exp(-model.beta * stem.age)
-    return (np.ascontiguousarray(stem.k, dtype=float), np.sqrt(lengths * decay), decay,
-            float(model.c1), float(model.c2))
+    """The metric of the energy (E3)/(E33)/(E35) at P(t_k-) with segment lengths ``lengths``
+    (:func:`metric_of`)."""
+    return metric_of(np.ascontiguousarray(stem.k, dtype=float), np.ascontiguousarray(lengths, dtype=float),
+                     np.exp(-model.beta * stem.age), float(model.c1), float(model.c2))
 
 
 INFEASIBLE = 1e10  # |u|^2 of a program over that of its most demanding constraint alone: infeasible

@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .contact import DistanceField, pairs_kernel
-from .dual import displacement, energy, energy_metric, linearise, working_set
+from .dual import displacement, energy, linearise, metric_of, working_set
 from .geometry import midpoint_sums, node_sums, rotate_plane, rotate_space
 from .jit import kernel
 from .model import Model, SolverOptions
@@ -251,18 +251,23 @@ def per_node(n, node, phi, solved, mu):
 
 
 @kernel
-def rounds(k0, k_ext0, ell, metric, like, shapes, controls, warm):
+def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm):
     """The SQP of the push-out from P(t_k-) (tangents k0, extension k_ext0): constraints, solve,
     limit, rotate, until the KKT conditions hold to tol.
 
-    ``controls`` = (tol, margin, max_iter, breakdown_rate, always); ``warm`` the sorted keys of
-    the pairs active before.  Returns (status, rounds, E before and after, omega (n, r), k,
-    k_ext, Phi at the nodes 1..n and the masses of mu_k at the nodes 0..n, the candidates at
-    the last iterate (node, Phi), the pairs solved last (node, obstacle), their mu, the last
-    program (its iterate's tangents, b, working set, normals), and the diagnostics (largest
-    turn, row norm and index of the deepest working constraint, KKT residuals)).
+    ``decay`` = e^{-beta (t - sigma)} and ``age`` = t - sigma at the segment middles, ``weights``
+    = (beta, c1, c2) of the energy (E3)/(E33)/(E35); ``controls`` = (tol, margin, max_iter,
+    breakdown_rate, always); ``warm`` the sorted keys of the pairs active before.  Returns
+    (status, rounds, E (Ego) before and after, the energy J(omega_k), omega (n, r), k, k_ext,
+    Phi at the nodes 1..n and the masses of mu_k at the nodes 0..n, the keys of the pairs with
+    mu_c > 0 (the next warm start), the last program (its iterate's tangents, the pairs' nodes
+    and normals, b, the working set, mu) and the diagnostics (largest turn, row norm, the node
+    and depth of a breakdown: the deepest working constraint, or the deepest candidate when the
+    KKT conditions were not reached; the KKT residuals)).
     """
     tol, margin, max_iter, rate, always = controls
+    beta, c1, c2 = weights
+    metric = metric_of(k0, ell, decay, c1, c2)
     n, r = len(ell), 1 if like.ndim == 1 else 3
     nodes = start_nodes = node_sums(k0, ell)
     k, k_ext = k0.copy(), k_ext0.copy()
@@ -272,7 +277,7 @@ def rounds(k0, k_ext0, ell, metric, like, shapes, controls, warm):
     Omega = like.copy()
     s_node, s_obstacle, s_normal, b = node, obstacle, normal, np.zeros(len(phi))
     mu, work, lin_k = np.zeros(len(phi)), np.zeros(0, dtype=np.int64), k0.copy()
-    diagnosis = np.zeros(6)  # turn, row norm, deepest constraint, KKT residuals
+    diagnosis = np.zeros(7)  # turn, row norm, node and depth of a breakdown, KKT residuals
     status, iterations = SOLVED, 0
     if E_before > tol or always:
         status = NOT_REACHED
@@ -286,7 +291,7 @@ def rounds(k0, k_ext0, ell, metric, like, shapes, controls, warm):
                 status = ROWS_VANISH if not feasible else TOO_LARGE
                 deepest = np.argmin(phi[work])
                 diagnosis[1] = np.sqrt(max(G[deepest, deepest], 0.0)) if G.size else 0.0
-                diagnosis[2] = work[deepest]
+                diagnosis[2], diagnosis[3] = node[work[deepest]], -phi[work[deepest]]
                 mu = np.zeros(len(phi))
                 break
             omega = omega + limit(k0, k_ext0, ell, omega, target - omega, like, depth(phi), shapes, margin, tol)
@@ -296,13 +301,15 @@ def rounds(k0, k_ext0, ell, metric, like, shapes, controls, warm):
             node, obstacle, phi, normal = constraints(nodes, margin + reach, shapes)
             warm = (s_node * PAIRS + s_obstacle)[mu > 0]  # the next round starts from this round's active set
             residual = kkt(phi, node * PAIRS + obstacle, warm, moved)
-            diagnosis[3], diagnosis[4], diagnosis[5] = residual
+            diagnosis[4], diagnosis[5], diagnosis[6] = residual
             if max(residual) <= tol:
                 status = SOLVED
                 break
+        if status == NOT_REACHED:
+            diagnosis[2], diagnosis[3] = node[np.argmin(phi)] if len(phi) else n, depth(phi)
     nearest, mass = per_node(n, node, phi, s_node, mu)
-    return (status, iterations, E_before, depth(phi), omega, k, k_ext, nearest, mass, node, phi, s_node, s_obstacle,
-            mu, lin_k, b, work, s_normal, diagnosis)
+    return (status, iterations, E_before, depth(phi), energy(omega, metric, ell, age, beta), omega, k, k_ext,
+            nearest, mass, (s_node * PAIRS + s_obstacle)[mu > 0], lin_k, s_node, s_normal, b, work, mu, diagnosis)
 
 
 class PushOut:
@@ -324,46 +331,44 @@ class PushOut:
         self.warm = np.zeros(0, dtype=np.int64)
         self.program: Program | None = None
 
-    def __call__(self, stem: Stem) -> PushOutStep:
-        s = self.field.shapes
-        lengths = np.ascontiguousarray(stem.lengths, dtype=float)
-        metric = energy_metric(stem, lengths, self.model)
+    def arguments(self, stem: Stem) -> tuple:
+        """The arguments of :func:`rounds` for a push-out of ``stem``."""
+        s, model = self.field.shapes, self.model
         like = np.zeros(stem.n) if stem.dim == 2 else np.zeros((stem.n, 3))
-        (status, iterations, E_before, E_after, omega, stem.k, stem.k_ext, nearest, mass, node, phi, s_node,
-         s_obstacle, mu, lin_k, b, work, s_normal, diagnosis) = rounds(
-            metric[0], np.ascontiguousarray(stem.k_ext, dtype=float), lengths, metric, like,
-            (s.offsets, s.kinds, s.params, self.field.broad_phase, self.field.evaluations),
-            (float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate), bool(self.always)),
-            self.warm)
-        self.warm = (s_node * PAIRS + s_obstacle)[mu > 0]
-        self.program = Program(lin_k, s_node, s_normal, b, work, mu)
-        out = PushOutStep(omega.reshape(stem.n) if stem.dim == 2 else omega, mass, nearest, iterations, E_before, E_after,
-                          energy(omega, metric, lengths, stem.age, float(self.model.beta)))
+        return (np.ascontiguousarray(stem.k, dtype=float), np.ascontiguousarray(stem.k_ext, dtype=float),
+                np.ascontiguousarray(stem.lengths, dtype=float), np.exp(-model.beta * stem.age), stem.age,
+                (float(model.beta), float(model.c1), float(model.c2)), like,
+                (s.offsets, s.kinds, s.params, self.field.broad_phase, self.field.evaluations),
+                (float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate), bool(self.always)),
+                self.warm)
+
+    def __call__(self, stem: Stem) -> PushOutStep:
+        (status, iterations, E_before, E_after, J, omega, stem.k, stem.k_ext, nearest, mass, self.warm,
+         *program, diagnosis) = rounds(*self.arguments(stem))
+        self.program = Program(*program)
+        out = PushOutStep(omega.reshape(stem.n) if stem.dim == 2 else omega, mass, nearest, iterations, E_before, E_after, J)
         if status != SOLVED:
-            out.breakdown = self._breakdown(stem, status, iterations, E_before, node, phi, diagnosis)
+            out.breakdown = self._breakdown(stem, status, iterations, E_before, diagnosis)
         return out
 
-    def _breakdown(self, stem: Stem, status: int, iterations: int, E_before: float, node: np.ndarray,
-                   phi: np.ndarray, diagnosis: np.ndarray) -> Breakdown:
+    def _breakdown(self, stem: Stem, status: int, iterations: int, E_before: float, diagnosis: np.ndarray) -> Breakdown:
         """The breakdown at the deepest constraint of the working set (or, when the KKT conditions
         were not reached, the deepest candidate), at the current iterate."""
         nodes = stem.nodes()
+        turn, row_norm, node, depth_j = diagnosis[:4]
+        j = int(node)
+        s = float(stem.start[j - 1] + stem.h[j - 1])
         if status == NOT_REACHED:
-            j = int(node[np.argmin(phi)]) if phi.size else stem.n
             text = ", ".join(f"{name} {value:.3g}" for name, value in
-                             zip(("infeasibility", "complementarity", "step"), diagnosis[3:]))
+                             zip(("infeasibility", "complementarity", "step"), diagnosis[4:]))
             return Breakdown(f"push-out did not reach the KKT conditions to {self.tol:.3g} in {iterations} rounds "
-                             f"({text})", j, float(stem.start[j - 1] + stem.h[j - 1]), nodes[j].copy(),
-                             float("nan"), penetration(phi))
-        turn, row_norm, deepest = diagnosis[:3]
+                             f"({text})", j, s, nodes[j].copy(), float("nan"), float(depth_j))
         if status == ROWS_VANISH:
             message = "the constraint rows vanish or cancel: no rotation moves the penetrating nodes out (B)"
         else:
             message = (f"the push-out needs a rotation of {turn:.3g} rad to remove a depth E = {E_before:.3g}, "
                        f"{turn / E_before:.3g} rad per unit depth, beyond breakdown_rate = {self.breakdown_rate:.3g}: "
                        f"no small push-out (B)")
-        j = int(node[int(deepest)])
-        s = float(stem.start[j - 1] + stem.h[j - 1])
-        depth_j = float(-phi[int(deepest)])
+        depth_j = float(depth_j)
         return Breakdown(f"{message}; deepest node s = {s:.4g} at depth {depth_j:.3g}, row norm {row_norm:.3g}",
                          j, s, nodes[j].copy(), float(row_norm), depth_j)
