@@ -6,9 +6,11 @@ Every hot loop of the solver is a numba kernel: nopython, cached on disk
 solve.  A kernel compiles on its first call with a new signature, so a scene
 compiles only the kernels it calls (a planar scene never compiles the 3D
 rotations).  A cache entry that is missing, stale, foreign, damaged or
-unwritable costs a recompilation, never a failure: numba checks each entry
-against the source file's time stamp and size and skips a directory it cannot
-write, and :class:`TolerantCache` turns an entry that cannot be read back into a
+unwritable costs a recompilation, never a failure: an entry is checked against
+its source file's time stamp and size and a digest of every source of its
+package (numba alone checks only the first two, and would keep the cached code
+of a kernel whose callees in other modules were edited), a directory that
+cannot be written is skipped, and :class:`TolerantCache` turns an entry that cannot be read back into a
 miss (its index is replaced by an empty one, so the recompiled kernel is saved
 anew).  numba writes every entry to a temporary file and renames it into place,
 so parallel processes compiling at once do not corrupt the cache.
@@ -29,7 +31,11 @@ waits knows why; loading from the cache prints nothing.
 """
 from __future__ import annotations
 
+import functools
+import hashlib
+import inspect
 import sys
+from pathlib import Path
 
 import numba
 from numba.core import event
@@ -38,8 +44,28 @@ from numba.core.caching import FunctionCache
 KERNEL = dict(nopython=True, cache=True, nogil=True)
 
 
+@functools.cache
+def package_digest(folder: Path) -> str:
+    """SHA-256 of the Python sources in ``folder`` (a kernel's package), in name order."""
+    digest = hashlib.sha256()
+    for source in sorted(folder.glob("*.py")):
+        digest.update(source.name.encode() + b"\0" + source.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
 class TolerantCache(FunctionCache):
-    """numba's on-disk cache of a kernel, where an entry that cannot be read back is a miss."""
+    """numba's on-disk cache of a kernel, where an entry that cannot be read back is a miss, and
+    an entry compiled from other sources of the kernel's package is stale.
+
+    numba stamps an entry with its own file's time stamp and size only, so a kernel
+    would keep the cached code of the kernels it calls from other modules after
+    these were edited; the stamp here also holds :func:`package_digest`.
+    """
+
+    def __init__(self, py_func):
+        super().__init__(py_func)
+        stamp = self._cache_file._source_stamp  # numba 0.68: compared with the index's at load
+        self._cache_file._source_stamp = (stamp, package_digest(Path(inspect.getfile(py_func)).resolve().parent))
 
     def load_overload(self, sig, target_context):
         try:

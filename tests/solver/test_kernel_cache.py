@@ -57,3 +57,24 @@ def test_an_unwritable_or_corrupt_cache_only_recompiles(tmp_path):
     assert damaged.returncode == 0, damaged.stderr
     healed = run_planar(NUMBA_CACHE_DIR=str(cache))  # the recompiled kernels were saved over the junk
     assert healed.returncode == 0 and "compiling" not in healed.stderr, healed.stderr
+
+
+CALLEE = "from stemsolver.jit import kernel\n\n\n@kernel\ndef scale():\n    return {value}.0\n"
+CALLER = ("from stemsolver.jit import kernel\n\nfrom .callee import scale\n\n\n@kernel\ndef twice(x):\n"
+          "    return 2.0 * scale() * x\n")
+
+
+def test_a_cached_kernel_is_recompiled_when_a_kernel_it_calls_from_another_module_is_edited(tmp_path):
+    package = tmp_path / "kernels"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "caller.py").write_text(CALLER)
+    run = [sys.executable, "-c", "from kernels.caller import twice; print(twice(1.0))"]
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    answers = []
+    for value in (1, 1, 3):  # the second run loads from the cache; the third follows the edit of callee.py
+        (package / "callee.py").write_text(CALLEE.format(value=value))
+        done = subprocess.run(run, env=env, text=True, capture_output=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        answers.append((float(done.stdout), "compiling" in done.stderr))
+    assert answers == [(2.0, True), (2.0, False), (6.0, True)]
