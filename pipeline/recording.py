@@ -171,7 +171,12 @@ class RunRecording:
                                 bounds=bounds))
 
     def _post(self, kind: str, body) -> None:
-        """Queue one message for the writer (pickled here, written to its pipe by the sender thread)."""
+        """Queue one message for the writer (pickled here, written to its pipe by the sender thread).
+
+        ``body`` holds only builtins and numpy: an object of :mod:`stemsolver` (a
+        ``Status``) would make the writer import the solver to unpickle it, a second
+        of its time.
+        """
         self._outbox.put(pickle.dumps((kind, body), protocol=pickle.HIGHEST_PROTOCOL))
 
     def _send_all(self) -> None:
@@ -227,7 +232,7 @@ class RunRecording:
         if self._last is not None and self._last_drawn != self._last.step:
             self._draw(self._last)
         self._send_batch()
-        self._post("close", dict(status=summary.status, message=summary.message, steps=summary.steps,
+        self._post("close", dict(status=str(summary.status), message=summary.message, steps=summary.steps,
                                  t_end=summary.t_end, effects=", ".join(summary.effects)))
         self._outbox.put(None)
         self._sender.join()

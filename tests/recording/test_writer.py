@@ -12,6 +12,7 @@ import pandas as pd
 import psutil
 import pytest
 
+from pipeline import writer_start
 from pipeline.recording import BATCH, RecordingFailed, RunRecording
 from pipeline.replay import RecordingError, metrics_table, properties
 
@@ -81,3 +82,26 @@ def test_a_killed_run_leaves_a_readable_recording_of_the_steps_handed_over(tmp_p
     np.testing.assert_array_equal(table["E_before"][:n], kept["E_before"][:n])
     summary = properties(run / "recording.rrd")["summary"]
     assert summary["status"] == "interrupted" and summary["steps"] == table["step"].iloc[-1]
+
+
+COPY_INPUT = "import shutil, sys; shutil.copyfileobj(sys.stdin.buffer, open(sys.argv[1], 'wb')); print('{\"error\": null}')"
+SERVE = ("import io, sys; from pipeline.writer import serve; serve(open(sys.argv[1], 'rb'), io.StringIO()); "
+         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('stemsolver', 'numba', 'scipy', 'omegaconf')))")
+
+
+def test_the_writer_reads_the_run_s_messages_without_importing_the_solver(tmp_path, monkeypatch, contact_run):
+    """What the run sends is builtins and numpy only: unpickling an object of the solver would import it
+    (numba, scipy: a second of the writer's time, which a short run waits for at its close)."""
+    messages = tmp_path / "messages"
+    monkeypatch.setattr(writer_start, "_early", subprocess.Popen([sys.executable, "-c", COPY_INPUT, str(messages)],
+                                                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE))
+    recording = RunRecording(tmp_path / "r.rrd", scene=TWO_DISCS, effects=contact_run.summary.effects, config={},
+                             version="0.1.0")
+    for record in contact_run.records:
+        recording.log_step(record)
+    recording.close(contact_run.summary)
+    served = subprocess.run([sys.executable, "-c", SERVE, str(messages)], cwd=tmp_path, text=True,
+                            capture_output=True, timeout=300)
+    assert served.returncode == 0, served.stderr
+    assert served.stdout.strip() == "[]"
+    assert metrics_table(tmp_path / "r.rrd")["step"].tolist() == [r.step for r in contact_run.records]
