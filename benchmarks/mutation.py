@@ -90,7 +90,7 @@ MODULES = {
                                 "tests/solver/test_validation.py"],
     "stemsolver/contact.py": ["tests/solver/test_distances.py", "tests/solver/test_growth_field.py"],
     "stemsolver/dual.py": ["tests/solver/test_energy.py", "tests/solver/test_linearisation.py",
-                           "tests/solver/test_least_distance.py",
+                           "tests/solver/test_least_distance.py", "tests/solver/test_dual_kernels.py",
                            _KKT + "test_one_linearised_round_squares_the_depth_ol3"],
     # the push-out's runs at the coarser resolutions of these tests: with the JIT off a finer one costs minutes
     "stemsolver/pushout.py": [_KKT + "test_push_out_is_the_exact_minimiser_in_the_plane",

@@ -1,0 +1,188 @@
+"""The dual's kernels where the tests of whole programs do not reach: the left Jacobian below
+the norm of Omega where its Taylor series is used, the Gram matrix of constraints far from the
+root and in any order, the Cholesky of the passive set at every scale, and the least-distance
+program's verdict on feasibility at every scale of h.
+
+Each is checked against an independent computation: the series J(phi) = sum_k [phi]_x^k / (k+1)!
+of the left Jacobian of SO(3), the whitened rows B formed densely from the stem's segments,
+numpy's solve, and the closed form of a two-row program."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stemsolver.dual import (INFEASIBLE, energy_metric, gram, least_distance, linearise, passive_solve, rows_plane,
+                             rows_space, working_set)
+from stemsolver.model import Model
+from stemsolver.stem import Stem
+
+
+def hat(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def left_jacobian(phi: np.ndarray) -> np.ndarray:
+    """sum_k [phi]_x^k / (k+1)!, summed until the terms are below rounding."""
+    total, term = np.eye(3), np.eye(3)
+    for k in range(1, 30):
+        term = term @ hat(phi) / (k + 1)
+        total = total + term
+    return total
+
+
+@pytest.mark.parametrize("norm", [3e-5, 9.9e-5, 1.1e-4, 0.3])
+def test_the_rows_in_space_carry_the_left_jacobian_at_every_norm_of_omega(norm):
+    """F_l = C_{l+1} - C_l = ell_l J(Omega_l)^T [k_l]_x, on both sides of the series' threshold 1e-4."""
+    rng = np.random.default_rng(4)
+    n = 12
+    k = rng.normal(size=(n, 3))
+    k /= np.linalg.norm(k, axis=1, keepdims=True)
+    ell = rng.uniform(0.5, 2.0, size=n)
+    Omega = rng.normal(size=(n, 3))
+    Omega *= norm / np.linalg.norm(Omega, axis=1, keepdims=True)
+    C, D = rows_space(k, ell, Omega)
+    F = np.array([ell[l] * left_jacobian(Omega[l]).T @ hat(k[l]) for l in range(n)])
+    # above the threshold (1 - cos|phi|) / |phi|^2 loses eps / |phi|^2 to cancellation, times |phi| in J
+    atol = ell.max() * (2e-15 if norm < 1e-4 else 4 * 2.2e-16 / norm)
+    np.testing.assert_allclose(C[1:] - C[:-1], F, rtol=0, atol=atol)
+    np.testing.assert_allclose(C[0], 0.0)
+    np.testing.assert_allclose(D, C[:-1] + F / 2, rtol=0, atol=atol * n)
+
+
+def dense_gram_plane(k, ell, scale, c2, node, normal):
+    """B B^T with B_cl = scale_l c2^{-1/2} (P_j - M_l) x n_c for l < j, the segment l to the node j
+    summed from the segments between them (never from the root)."""
+    m, n = len(node), len(ell)
+    B = np.zeros((m, n))
+    seg = ell[:, None] * k
+    for c in range(m):
+        for l in range(node[c]):
+            lever = seg[l] / 2 + seg[l + 1:node[c]].sum(axis=0)
+            B[c, l] = scale[l] * c2 ** -0.5 * (lever[0] * normal[c, 1] - lever[1] * normal[c, 0])
+    return B @ B.T
+
+
+def test_gram_of_constraints_far_from_the_root_is_the_dense_gram():
+    """A stem whose first segment is 1e6 long and old (its scale e^{-beta (t - s)/2} small): the
+    constraints are 1e6 from the root, where the prefix sums of C_j and D_l would cancel to
+    1e-4 without the shift by their mean."""
+    rng = np.random.default_rng(7)
+    n = 30
+    angle = np.cumsum(rng.normal(scale=0.2, size=n))
+    k = np.column_stack((np.cos(angle), np.sin(angle)))
+    ell = np.full(n, 0.05)
+    ell[0] = 1e6
+    decay = np.full(n, 1.0)
+    decay[0] = 1e-18
+    scale = np.sqrt(ell * decay)
+    node = np.array([12, 20, 25, 30])
+    normal = rng.normal(size=(4, 2))
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    C, D = rows_plane(k, ell)
+    G = gram(C, D, (k, scale, decay, 0.3, 1.7), node, normal)
+    dense = dense_gram_plane(k, ell, scale, 1.7, node, normal)
+    np.testing.assert_allclose(G, dense, rtol=0, atol=1e-9 * np.abs(dense).max())
+
+
+def test_gram_of_constraints_in_any_order_is_the_dense_gram():
+    """The kernel sorts the constraints by node itself: G of a permuted working set is the
+    permuted dense G."""
+    rng = np.random.default_rng(8)
+    n = 40
+    angle = np.cumsum(rng.normal(scale=0.2, size=n))
+    k = np.column_stack((np.cos(angle), np.sin(angle)))
+    ell = np.full(n, 0.05)
+    scale = np.sqrt(ell * np.exp(-0.5 * np.arange(n)[::-1] * 0.05))
+    node = np.array([31, 7, 40, 18, 25, 12])
+    normal = rng.normal(size=(len(node), 2))
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    C, D = rows_plane(k, ell)
+    G = gram(C, D, (k, scale, scale ** 2 / ell, 0.3, 1.7), node, normal)
+    dense = dense_gram_plane(k, ell, scale, 1.7, node, normal)
+    np.testing.assert_allclose(G, dense, rtol=0, atol=1e-12 * np.abs(dense).max())
+
+
+@pytest.mark.parametrize("size", [1e-10, 1.0, 1e10])
+def test_passive_solve_is_a_solve_on_the_passive_set_at_every_scale(size):
+    """A_PP z_P = h_P and z = 0 off P, for a well-conditioned A of any size; a rank-deficient A_PP
+    (passive columns dependent on each other) is reported singular at any size."""
+    rng = np.random.default_rng(9)
+    V = rng.normal(size=(6, 6))
+    A = size * (V @ V.T + 6 * np.eye(6))
+    h = size * rng.normal(size=6)
+    passive = np.array([True, False, True, True, False, True])
+    z, ok = passive_solve(A, h, passive)
+    assert ok
+    at = np.flatnonzero(passive)
+    np.testing.assert_allclose(z[at], np.linalg.solve(A[np.ix_(at, at)], h[at]), rtol=1e-10)
+    assert not z[~passive].any()
+    low = rng.normal(size=(6, 2))
+    singular = size * (low @ low.T)  # rank 2: any three passive columns are dependent
+    assert not passive_solve(singular, h, passive)[1]
+
+
+@pytest.mark.parametrize("t", [1e-3, 1.0, 5.0])
+@pytest.mark.parametrize("eps", [1e-7, 2.5e-5, 1e-4, 1e-3])
+def test_the_verdict_on_feasibility_is_the_documented_one_at_every_scale(eps, t):
+    """u_1 >= t and -u_1 + eps u_2 >= t: rows that nearly cancel.  Both are active, u = (t, 2t/eps)
+    and |u|^2 = t^2 (1 + 4/eps^2), while each constraint alone needs |u|^2 = t^2 (or t^2/(1+eps^2)).
+    The program is infeasible to rounding exactly when |u|^2 exceeds INFEASIBLE t^2 or about 1e12;
+    otherwise mu = (G^{-1} h) solves it."""
+    B = np.array([[1.0, 0.0], [-1.0, eps]])
+    h = np.array([t, t])
+    square = t ** 2 * (1 + 4 / eps ** 2)
+    mu, feasible = least_distance(B @ B.T, h)
+    expect = square <= INFEASIBLE * t ** 2 and square < 1e12
+    for bound in (INFEASIBLE * t ** 2, 1e12):
+        assert max(square, bound) > 1.5 * min(square, bound), "a case too near the verdict's boundary"
+    assert feasible == expect
+    if feasible:
+        np.testing.assert_allclose(B.T @ mu, [t, 2 * t / eps], rtol=1e-14 / eps ** 2)  # cond(G) ~ 4 / eps^2
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_working_set_of_opposite_demands_is_infeasible(dim):
+    """The tip pushed both ways along the same normal, by 0.1 each way: no omega, (B)."""
+    rng = np.random.default_rng(dim)
+    n = 20
+    k = rng.normal(size=(n, dim)) + 1.5
+    stem = Stem(k / np.linalg.norm(k, axis=1, keepdims=True), np.full(n, 0.05), 0.05)
+    C, D = linearise(stem.k, stem.lengths, np.zeros(n if dim == 2 else (n, 3)))
+    normal = np.array([np.eye(dim)[1], -np.eye(dim)[1]])
+    work, G, mu, omega, feasible = working_set(C, D, energy_metric(stem, stem.lengths, Model()), stem.lengths,
+                                               np.array([n, n]), normal, np.array([0.1, 0.1]),
+                                               np.zeros(2, dtype=bool))
+    assert not feasible
+    assert list(work) == [0, 1] and G.shape == (2, 2)
+
+
+@pytest.mark.parametrize("s", [1e-6, 1e-3, 1.0, 1e3, 1e6])
+def test_a_barely_violated_constraint_is_honoured_at_every_scale(s):
+    """2 u_1 >= 2 and u_1 + u_2 >= 1 + 1e-9, rows and h scaled by s (the same program): the second
+    is violated by 1e-9 once the first holds, and the solution is u = (1, 1e-9), mu = ((1 - 1e-9) / 2,
+    1e-9) / s.  The entering rule's tolerance is relative to the size of the column, so the
+    second constraint enters at every scale."""
+    B = s * np.array([[2.0, 0.0], [1.0, 1.0]])
+    h = s * np.array([2.0, 1.0 + 1e-9])
+    mu, feasible = least_distance(B @ B.T, h)
+    assert feasible
+    np.testing.assert_allclose(B.T @ mu, [1.0, 1e-9], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(mu * s, [(1 - 1e-9) / 2, 1e-9], rtol=0, atol=1e-14)
+
+
+def test_the_rows_in_the_plane_are_the_prefix_sums_of_the_segments():
+    """C (n+1, 1, 2) and D (n, 1, 2): F_l = ell_l k_l^perp, C_j = sum_{l<j} F_l, D_l = C_l + F_l / 2,
+    so that C_j n = P_j x n and D_l n = M_l x n for a stem from the origin."""
+    rng = np.random.default_rng(5)
+    n = 15
+    angle = rng.uniform(0, 2 * np.pi, size=n)
+    k = np.column_stack((np.cos(angle), np.sin(angle)))
+    ell = rng.uniform(0.5, 2.0, size=n)
+    C, D = rows_plane(k, ell)
+    assert C.shape == (n + 1, 1, 2) and D.shape == (n, 1, 2)
+    nodes = np.vstack((np.zeros(2), np.cumsum(ell[:, None] * k, axis=0)))
+    middles = (nodes[1:] + nodes[:-1]) / 2
+    normal = rng.normal(size=2)
+    for rows, points in ((C, nodes), (D, middles)):
+        cross = points[:, 0] * normal[1] - points[:, 1] * normal[0]
+        np.testing.assert_allclose(rows[:, 0] @ normal, cross, rtol=0, atol=1e-14 * ell.sum())
