@@ -133,6 +133,18 @@ _SHORTCUT = ("with no points or no obstacles the kernel gives the same empty or 
              "a shortcut")
 _ROUNDING = "a column enters the NNLS with a gradient of 10 m eps |A_jj|^(1/2) or below: rounding"
 _NO_CLINGING = "without clinging phi is empty (phi.size is 0): normal, gamma and delta0 are never read"
+_PIVOT = "another pivot order of the active-set method; the NNLS solution it reaches is the same"
+_NNLS_STOP = ("the outer loop stops only at a solve of the passive set (w = z > 0 there) with no gradient above "
+              "the tolerance off it, the NNLS optimum, which fixes u: another path, within the cap of 3m + 10 "
+              "iterations")
+_EXACT_ZERO = ("a passive z of exactly 0.0: the entering variable's z is positive (its gradient is), and no "
+               "program met gives another an exact zero")
+_DEPENDENT = ("the singular branch takes a column whose gradient is rounding-sized (one dependent on the passive "
+              "ones has none left once they are solved), so what enters after it is rounding too; "
+              "tests/solver/test_dual_kernels.py reaches the branch on programs with rows dependent to "
+              "rounding, with the NNLS solution either way")
+_LEFT_AT_ONCE = ("an entering column that leaves at once, by rounding (its z is positive in exact arithmetic): "
+                 "no test program, nor 20000 programs with rows dependent to rounding, reaches the branch")
 
 #: mutant: why it cannot or need not be killed (equivalent: no result changes; harmless: only a
 #: detail no caller relies on)
@@ -269,10 +281,6 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.dual.x_rows_space__mutmut_15": "S is written and read in rows 0-2 only",
     "stemsolver.dual.x_rows_space__mutmut_35": "harmless: at |Omega| = 1e-4 exactly the series of a, b is used, "
                                                "which agrees with the closed form there to rounding",
-    "stemsolver.dual.x_rows_space__mutmut_40": "harmless: below |Omega| = 1e-4 a is off by at most 24 |Omega|^2 "
-                                               "= 2.4e-7, which changes J by at most 2.4e-11",
-    "stemsolver.dual.x_rows_space__mutmut_45": "harmless: below |Omega| = 1e-4 b is off by 1/42, times "
-                                               "|Omega|^2 <= 1e-8 in J",
     "stemsolver.dual.x_prefix_metric__mutmut_135": "the lower triangle of acc is summed too but never read "
                                                    "(Q takes acc[e, f] for f >= e)",
     "stemsolver.dual.x_least_distance__mutmut_85": "None stored in a boolean array is False",
@@ -333,8 +341,43 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.pushout.xǁPushOutǁ_breakdown__mutmut_5": "a push-out that misses the KKT conditions has candidates: "
                                                          "every pair within the margin of P(t_k-) stays one, and "
                                                          "without any the first round meets the conditions",
-    "stemsolver.dual.x_least_distance__mutmut_60": "harmless: another pivot order of the active-set method; the "
-                                                   "NNLS solution it reaches is the same",
+    "stemsolver.dual.x_least_distance__mutmut_60": "harmless: " + _PIVOT,
+    # stemsolver/dual.py (the full run)
+    "stemsolver.dual.x_displacement__mutmut_27": "r is 1 or 3: with r == 2 the plane takes the general loop, "
+                                                 "which sums the same products",
+    **{f"stemsolver.dual.x_energy_metric__mutmut_{n}": "stem.k is an array of floats already" for n in (6, 8)},
+    "stemsolver.dual.x_gram__mutmut_52": "the lower triangle computed as well: G_dc = y_near . z_far is the same "
+                                         "number as G_cd",
+    "stemsolver.dual.x_gram__mutmut_57": "two constraints at the same node j: Q_j is symmetric, so z_c . Q_j z_d "
+                                         "= z_d . Q_j z_c (to rounding)",
+    "stemsolver.dual.x_passive_solve__mutmut_18": "harmless: a pivot of exactly 1e-13 A_ii (a pivot of 0 needs "
+                                                  "A_ii = 0, a column that never enters: its gradient is 0)",
+    "stemsolver.dual.x_passive_solve__mutmut_51": "L is lower triangular and z[at[q]] for q <= i is still 0 when "
+                                                  "row i is solved",
+    **{f"stemsolver.dual.x_rows_space__mutmut_{n}": "S, K and JT are written and read in their 3 x 3 block only"
+       for n in (16, 18, 19, 21, 22)},
+    **{f"stemsolver.dual.x_rows_space__mutmut_{n}": "harmless: below |Omega| = 1e-4 the series' second term "
+       "changes by " + what for n, what in ((41, "|Omega|^2 / 600 <= 2e-11 in a, times |Omega| in J: 2e-15"),
+                                            (42, "|Omega|^2 / 60 in b, times |Omega|^2 in J: 2e-18"),
+                                            (47, "|Omega|^2 / 14520 in b, times |Omega|^2 in J"))},
+    "stemsolver.dual.x_working_set__mutmut_64": "harmless: a constraint met exactly (a_c . omega = b_c) joins the "
+                                                "working set, whose program has the same solution",
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": _TRUTH for n in (17, 19)},
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _ROUNDING for n in (31, 36)},
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _PIVOT for n in (57, 58)},
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _NNLS_STOP for n in (41, 42, 50, 106, 107)},
+    "stemsolver.dual.x_least_distance__mutmut_47": "enter is only compared with 0",
+    "stemsolver.dual.x_least_distance__mutmut_89": "leave is always set in the loop: some passive z <= 0 exists "
+                                                   "and every step is finite",
+    "stemsolver.dual.x_least_distance__mutmut_102": "harmless: of two variables that reach 0 at the same step the "
+                                                    "last leaves instead of the first; " + _NNLS_STOP,
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _EXACT_ZERO for n in (82, 93, 97, 100, 101)},
+    "stemsolver.dual.x_least_distance__mutmut_108": "w[leave] as NaN is replaced by the next solve's z before the "
+                                                    "inner loop ends (but in the branch of 116-118)",
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _DEPENDENT for n in (76, 77)},
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _LEFT_AT_ONCE for n in (116, 117, 118)},
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "h_c^2 / 0 is inf in numpy floats, the value of the else "
+       "branch (G_cc >= 0)" for n in (133, 137)},
 }
 
 STATUSES = ("killed", "survived", "equivalent", "timeout", "no tests", "other", "not checked")

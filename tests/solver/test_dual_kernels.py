@@ -16,6 +16,8 @@ from stemsolver.dual import (INFEASIBLE, energy_metric, gram, least_distance, li
 from stemsolver.model import Model
 from stemsolver.stem import Stem
 
+from tests.solver.test_least_distance import check
+
 
 def hat(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
@@ -186,3 +188,21 @@ def test_the_rows_in_the_plane_are_the_prefix_sums_of_the_segments():
     for rows, points in ((C, nodes), (D, middles)):
         cross = points[:, 0] * normal[1] - points[:, 1] * normal[0]
         np.testing.assert_allclose(rows[:, 0] @ normal, cross, rtol=0, atol=1e-14 * ell.sum())
+
+
+def test_programs_with_rows_dependent_to_rounding_are_the_nnls_of_lawson_hanson():
+    """Rows that are multiples of others up to 1e-6 ... 1e-16: columns that depend on the passive
+    ones to rounding and are barred from entering, against scipy's NNLS on B itself."""
+    verdicts = []
+    for seed in range(1400):
+        rng = np.random.default_rng(seed)
+        m, d = rng.integers(2, 7), rng.integers(1, 4)
+        B = rng.normal(size=(m, d))
+        for _ in range(rng.integers(1, 3)):
+            i, j = rng.integers(m, size=2)
+            B[i] = B[j] * rng.choice([1.0, 2.0, 0.5, 3.0]) + rng.normal(size=d) * 10.0 ** -rng.integers(6, 17)
+        h = rng.normal(size=m)
+        if rng.random() < 0.5:
+            h = np.round(h, 1)
+        verdicts.append(check(B, h))
+    assert any(verdicts) and not all(verdicts)
