@@ -143,8 +143,6 @@ _DEPENDENT = ("the singular branch takes a column whose gradient is rounding-siz
               "ones has none left once they are solved), so what enters after it is rounding too; "
               "tests/solver/test_dual_kernels.py reaches the branch on programs with rows dependent to "
               "rounding, with the NNLS solution either way")
-_LEFT_AT_ONCE = ("an entering column that leaves at once, by rounding (its z is positive in exact arithmetic): "
-                 "no test program, nor 20000 programs with rows dependent to rounding, reaches the branch")
 
 #: mutant: why it cannot or need not be killed (equivalent: no result changes; harmless: only a
 #: detail no caller relies on)
@@ -372,10 +370,7 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.dual.x_least_distance__mutmut_102": "harmless: of two variables that reach 0 at the same step the "
                                                     "last leaves instead of the first; " + _NNLS_STOP,
     **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _EXACT_ZERO for n in (82, 93, 97, 100, 101)},
-    "stemsolver.dual.x_least_distance__mutmut_108": "w[leave] as NaN is replaced by the next solve's z before the "
-                                                    "inner loop ends (but in the branch of 116-118)",
     **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _DEPENDENT for n in (76, 77)},
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _LEFT_AT_ONCE for n in (116, 117, 118)},
     **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "h_c^2 / 0 is inf in numpy floats, the value of the else "
        "branch (G_cc >= 0)" for n in (133, 137)},
 }
