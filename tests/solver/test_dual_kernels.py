@@ -86,22 +86,21 @@ def test_gram_of_constraints_far_from_the_root_is_the_dense_gram():
     np.testing.assert_allclose(G, dense, rtol=0, atol=1e-9 * np.abs(dense).max())
 
 
-def test_gram_of_constraints_in_any_order_is_the_dense_gram():
-    """The kernel sorts the constraints by node itself: G of a permuted working set is the
-    permuted dense G."""
-    rng = np.random.default_rng(8)
-    n = 40
-    angle = np.cumsum(rng.normal(scale=0.2, size=n))
-    k = np.column_stack((np.cos(angle), np.sin(angle)))
-    ell = np.full(n, 0.05)
-    scale = np.sqrt(ell * np.exp(-0.5 * np.arange(n)[::-1] * 0.05))
-    node = np.array([31, 7, 40, 18, 25, 12])
-    normal = rng.normal(size=(len(node), 2))
-    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-    C, D = rows_plane(k, ell)
-    G = gram(C, D, (k, scale, scale ** 2 / ell, 0.3, 1.7), node, normal)
-    dense = dense_gram_plane(k, ell, scale, 1.7, node, normal)
-    np.testing.assert_allclose(G, dense, rtol=0, atol=1e-12 * np.abs(dense).max())
+def test_the_push_out_hands_gram_its_constraints_sorted_by_node():
+    """``gram`` (and ``displacement``, ``rotation``) walk the constraints in the order given and
+    take it to be sorted by node: every program of Simulation 2's contact steps is, working set included."""
+    from stemsolver import Simulation, SolverOptions
+    from stemsolver.paper import simulation2
+
+    sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=6.0, scheme="rotation"))
+    programs = 0
+    for _ in sim.steps():
+        program = sim.push_out.program
+        if program is not None and len(program.node):
+            programs += 1
+            assert np.all(np.diff(program.node) >= 0), program.node
+            assert np.all(np.diff(program.node[program.work]) >= 0)
+    assert programs >= 10
 
 
 @pytest.mark.parametrize("size", [1e-10, 1.0, 1e10])
