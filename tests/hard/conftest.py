@@ -139,16 +139,21 @@ class DualSpy:
 
     def certify(self, start, model, program, out) -> bool:
         """An independent certificate of a breakdown (B) from the dense rows of its working set at
-        the iterate: "rows vanish or cancel" needs y >= 0 with A^T y = 0 and b . y > 0 (Farkas);
-        a rotation out of proportion needs the least-energy omega of the dense program to turn by
-        more than breakdown_rate * E (99% of it: the solver sums at the segment middles)."""
+        the iterate.  A rotation out of proportion needs the least-energy omega of the dense program
+        to turn by more than breakdown_rate * E (99% of it: the solver sums at the segment middles).
+        "Rows vanish or cancel" needs y >= 0 with A^T y = 0 and b . y > 0 (Farkas), or rows that
+        cancel only up to rounding, so that the least push-out they allow is out of proportion as
+        above (a tip heading into the corner point of two discs: rows of rank 2 of 4, the least
+        turn 1e5 times the breakdown rate)."""
         iterate = start.with_tangents(program.k)
         work = program.work
         rows = dense_rows(iterate, iterate.nodes(), program.node[work], program.normal[work])
+        out_of_proportion = (lambda: least_turn(iterate, model, rows, program.b[work])
+                             > 0.99 * self.rate * out.E_before)
         if "vanish" in out.breakdown.message:
-            return cancelling_rows(rows, program.b[work])
+            return cancelling_rows(rows, program.b[work]) or out_of_proportion()
         if "per unit depth" in out.breakdown.message:
-            return least_turn(iterate, model, rows, program.b[work]) > 0.99 * self.rate * out.E_before
+            return out_of_proportion()
         return False
 
     def worst(self) -> float:

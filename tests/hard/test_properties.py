@@ -159,6 +159,24 @@ def test_a_stem_wedged_into_a_corner_is_a_certified_breakdown():
     assert spy.certified == 1
 
 
+# Found by the slow search: a straight stem heading into the corner point of two overlapping discs
+# (its line tangent to the small one where it meets the large one, both at s = 0.75).  The rows at
+# the tip cancel up to rounding (rank 2 of 4): the least push-out turns by 9e5 rad, far beyond
+# breakdown_rate * E, and the run ends (B), certified.
+CORNER_POINT = (StraightStem(0.5, (np.cos(1.0), np.sin(1.0))),
+                (Disc((0.8495522369056383, 0.8603952868344612), 0.5),
+                 Disc((0.1948589831991307, 0.7661788150729573), 0.25)))
+
+
+def test_a_stem_heading_into_the_corner_point_of_two_discs_is_a_certified_breakdown():
+    with pytest.MonkeyPatch.context() as patch:
+        spy = DualSpy(patch)
+        run = simulate(Scene(*CORNER_POINT), Model(beta=0.0, kappa=0.0),
+                       SolverOptions(ds=0.01, T=1.75, scheme="rotation"))
+    assert run.summary.status == "breakdown" and "cancel" in run.summary.message
+    assert spy.certified == 1
+
+
 def test_the_breakdown_certificates_tell_a_jam_from_a_contact():
     """Farkas and the least turn on programs whose answers are known in closed form."""
     iterate = Stem(np.tile([0.0, 1.0], (10, 1)), np.full(10, 0.1), 0.1, np.inf)
