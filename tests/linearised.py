@@ -14,7 +14,7 @@ D = diag(ell e^{beta (t - sigma)} W), mu >= 0, feasibility and mu_j (Phi_j + A_j
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linprog, minimize
+from scipy.optimize import linprog, nnls
 
 
 def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -85,17 +85,24 @@ def cancelling_rows(rows: np.ndarray, b: np.ndarray, tol: float = 1e-6) -> bool:
 
 
 def least_turn(stem, model, rows: np.ndarray, b: np.ndarray) -> float:
-    """The largest |int_0^s omega| of the least-energy omega with A omega >= b, a lower estimate.
+    """The largest |int_0^s omega| of the least-energy omega with A omega >= b (inf: no omega).
 
-    The dual of min (E33) s.t. A omega >= b, max_{y >= 0} b . y - |A^T y|^2_{D^-1} / 2, is solved
-    densely by L-BFGS-B; omega = D^{-1} A^T y (410).  An early stop underestimates y, so the turn
-    returned is never more than the exact one by more than rounding.
+    min (E33) s.t. A omega >= b is, with G = A D^{-1} A^T = B B^T (B = V Lambda^{1/2} from the
+    eigenvectors of G), the least-distance program min |x| s.t. B x >= b, x = B^T y, solved
+    by Lawson and Hanson's reduction to an NNLS (scipy's, an active-set method that ends on
+    the exact optimum): u >= 0 minimising |[B^T; b^T] u - e_last|, y = u / (1 - b . u),
+    omega = D^{-1} A^T y (410).  The program is infeasible when 1 - b . u vanishes; to
+    rounding, when the omega it gives does not meet the rows (to 1e-6 of the largest b).
     """
     A = rows.reshape(len(b), -1)
     gram = A @ np.array([inverse_energy_weights(stem, model, row.reshape(stem.k.shape[:stem.dim - 1])).reshape(-1)
                          for row in A]).T
-    found = minimize(lambda y: (0.5 * y @ gram @ y - b @ y, gram @ y - b), np.zeros(len(b)), jac=True,
-                     method="L-BFGS-B", bounds=[(0, None)] * len(b), options={"maxiter": 10000, "gtol": 1e-14})
-    omega = omega_of(stem, model, rows, found.x)
+    lam, V = np.linalg.eigh(gram)
+    B = V * np.sqrt(np.maximum(lam, 0.0))
+    u, _ = nnls(np.vstack((B.T, b)), np.eye(len(b) + 1)[-1], maxiter=50 * (len(b) + 1))
+    slack = 1.0 - b @ u
+    omega = omega_of(stem, model, rows, u / slack) if slack > 0 else None
+    if omega is None or np.any(A @ omega.reshape(-1) < b - 1e-6 * np.abs(b).max()):
+        return float("inf")  # no omega meets the rows, to rounding: they cancel
     turned = np.cumsum(omega * stem.lengths) if stem.dim == 2 else np.cumsum(omega * stem.lengths[:, None], axis=0)
     return float(np.abs(turned).max()) if stem.dim == 2 else float(np.linalg.norm(turned, axis=1).max())

@@ -143,8 +143,8 @@ class DualSpy:
         to turn by more than breakdown_rate * E (99% of it: the solver sums at the segment middles).
         "Rows vanish or cancel" needs y >= 0 with A^T y = 0 and b . y > 0 (Farkas), or rows that
         cancel only up to rounding, so that the least push-out they allow is out of proportion as
-        above (a tip heading into the corner point of two discs: rows of rank 2 of 4, the least
-        turn 1e5 times the breakdown rate)."""
+        above or none exists (a tip heading into the corner point of two discs: rows of rank 2 of
+        4, no omega of the exact least-distance program meets them)."""
         iterate = start.with_tangents(program.k)
         work = program.work
         rows = dense_rows(iterate, iterate.nodes(), program.node[work], program.normal[work])

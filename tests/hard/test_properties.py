@@ -160,19 +160,25 @@ def test_a_stem_wedged_into_a_corner_is_a_certified_breakdown():
 
 
 # Found by the slow search: a straight stem heading into the corner point of two overlapping discs
-# (its line tangent to the small one where it meets the large one, both at s = 0.75).  The rows at
-# the tip cancel up to rounding (rank 2 of 4): the least push-out turns by 9e5 rad, far beyond
-# breakdown_rate * E, and the run ends (B), certified.
-CORNER_POINT = (StraightStem(0.5, (np.cos(1.0), np.sin(1.0))),
-                (Disc((0.8495522369056383, 0.8603952868344612), 0.5),
-                 Disc((0.1948589831991307, 0.7661788150729573), 0.25)))
+# (its line tangent to the small one where it meets the large one, both at s = 0.75), and a
+# neighbour where it passes 0.016 from it.  The rows at the tip cancel up to rounding (rank 2 of 4,
+# singular values down to 1e-17): the Farkas LP at 1e-6 does not see it, the exact least-distance
+# program has no omega that meets them, and the run ends (B), certified.
+CORNER_POINTS = {
+    "tangent": (Disc((0.8495522369056383, 0.8603952868344612), 0.5),
+                Disc((0.1948589831991307, 0.7661788150729573), 0.25), 1.75),
+    "near": (Disc((0.8453311251410436, 0.8538212947656495), 0.5),
+             Disc((0.20143297526794238, 0.7619577033083624), 0.234375), 1.7421875),
+}
 
 
-def test_a_stem_heading_into_the_corner_point_of_two_discs_is_a_certified_breakdown():
+@pytest.mark.parametrize("case", CORNER_POINTS)
+def test_a_stem_heading_into_the_corner_point_of_two_discs_is_a_certified_breakdown(case):
+    *discs, T = CORNER_POINTS[case]
     with pytest.MonkeyPatch.context() as patch:
         spy = DualSpy(patch)
-        run = simulate(Scene(*CORNER_POINT), Model(beta=0.0, kappa=0.0),
-                       SolverOptions(ds=0.01, T=1.75, scheme="rotation"))
+        run = simulate(Scene(StraightStem(0.5, (np.cos(1.0), np.sin(1.0))), tuple(discs)),
+                       Model(beta=0.0, kappa=0.0), SolverOptions(ds=0.01, T=T, scheme="rotation"))
     assert run.summary.status == "breakdown" and "cancel" in run.summary.message
     assert spy.certified == 1
 
