@@ -18,27 +18,46 @@ from .obstacles import BLOCK, Obstacle, ShapeArrays, evaluate, nearest, primitiv
 
 
 @kernel
-def near_blocks(x, margin, offsets, kinds, params, broad):
-    """near[b, o]: obstacle o cannot be ruled out for block b (every pair when ``broad`` is off)."""
+def block_bounds(x):
+    """The bounding box [lo, hi] of each block of BLOCK consecutive points of x (nb, d each)."""
     m, d = x.shape
-    nb, n_obs = -(-m // BLOCK), len(offsets) - 1
+    nb = -(-m // BLOCK)
+    lo, hi = np.empty((nb, d)), np.empty((nb, d))
+    for b in range(nb):
+        for q in range(d):
+            lo[b, q] = hi[b, q] = x[b * BLOCK, q]
+        for j in range(b * BLOCK + 1, min((b + 1) * BLOCK, m)):
+            for q in range(d):
+                lo[b, q] = min(lo[b, q], x[j, q])
+                hi[b, q] = max(hi[b, q], x[j, q])
+    return lo, hi
+
+
+@kernel
+def near_bounds(lo, hi, margin, offsets, kinds, params, broad):
+    """near[b, o]: obstacle o cannot be ruled out for the block b with bounding box [lo_b, hi_b]
+    (every pair when ``broad`` is off)."""
+    (nb, d), n_obs = lo.shape, len(offsets) - 1
     near = np.ones((nb, n_obs), dtype=np.bool_)
     if not broad:
         return near
-    lo, hi = np.empty(d), np.empty(d)
+    box_lo, box_hi = np.empty(d), np.empty(d)
     for b in range(nb):
         for q in range(d):
-            lo[q] = hi[q] = x[b * BLOCK, q]
-        for j in range(b * BLOCK + 1, min((b + 1) * BLOCK, m)):
-            for q in range(d):
-                lo[q] = min(lo[q], x[j, q])
-                hi[q] = max(hi[q], x[j, q])
+            box_lo[q], box_hi[q] = lo[b, q], hi[b, q]
         for o in range(n_obs):
             bound = np.inf
             for p in range(offsets[o], offsets[o + 1]):
-                bound = min(bound, primitive_bound(kinds[p], params, p, lo, hi))
+                bound = min(bound, primitive_bound(kinds[p], params, p, box_lo, box_hi))
             near[b, o] = bound < margin
     return near
+
+
+@kernel
+def near_blocks(x, margin, offsets, kinds, params, broad):
+    """near[b, o]: obstacle o cannot be ruled out for block b of x (every pair when ``broad`` is off)."""
+    lo, hi = block_bounds(x)
+    return near_bounds(lo, hi, margin, offsets, kinds, params, broad)
 
 
 @kernel
@@ -71,9 +90,10 @@ def near_points(m, wanted):
 
 
 @kernel
-def pairs_kernel(x, margin, offsets, kinds, params, broad, evaluations):
-    """Every pair (point j, obstacle o) with Phi_o(x_j) < margin, ordered by j, then o."""
-    index, wanted = near_points(len(x), near_blocks(x, margin, offsets, kinds, params, broad))
+def near_pairs(x, near, margin, offsets, kinds, params, evaluations):
+    """Every pair (point j, obstacle o) with near[j // BLOCK, o] and Phi_o(x_j) < margin, ordered
+    by j, then o: (j, o, Phi, n)."""
+    index, wanted = near_points(len(x), near)
     phi, normal = evaluate(x[index], wanted, BLOCK, offsets, kinds, params, evaluations)
     at, which = np.nonzero(phi < margin)  # row-major: by point, then by obstacle
     size = len(at)
@@ -84,6 +104,13 @@ def pairs_kernel(x, margin, offsets, kinds, params, broad, evaluations):
         for q in range(x.shape[1]):
             picked_normal[c, q] = normal[at[c], which[c], q]
     return index[at], which, picked_phi, picked_normal
+
+
+@kernel
+def pairs_kernel(x, margin, offsets, kinds, params, broad, evaluations):
+    """Every pair (point j, obstacle o) with Phi_o(x_j) < margin, ordered by j, then o."""
+    return near_pairs(x, near_blocks(x, margin, offsets, kinds, params, broad), margin, offsets, kinds, params,
+                      evaluations)
 
 
 class DistanceField:

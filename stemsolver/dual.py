@@ -75,6 +75,43 @@ from .model import Model
 from .stem import Stem
 
 
+@kernel(inline=True)
+def segment_rows_plane(C, D, l, k, ell):
+    """C_{l+1} and D_l in the plane from C_l and the tangent k_l: F_l = ell_l k_l^perp,
+    C_{l+1} = C_l + F_l, D_l = C_l + F_l / 2 (C, D as in :func:`rows_plane`)."""
+    f0, f1 = ell[l] * -k[l, 1], ell[l] * k[l, 0]
+    C[l + 1, 0, 0], C[l + 1, 0, 1] = C[l, 0, 0] + f0, C[l, 0, 1] + f1
+    D[l, 0, 0], D[l, 0, 1] = C[l, 0, 0] + f0 / 2, C[l, 0, 1] + f1 / 2
+
+
+@kernel(inline=True)
+def segment_rows_space(C, D, l, k, ell, p0, p1, p2, S, K, JT):
+    """C_{l+1} and D_l in space from C_l, the tangent k_l and Omega_l = (p0, p1, p2):
+    F_l = ell_l J(Omega_l)^T [k_l]_x, J the left Jacobian of SO(3), J^T = I - a [phi]_x + b [phi]_x^2
+    (Taylor series below |phi| = 1e-4); S, K, JT are 3 x 3 scratch."""
+    theta2 = p0 * p0 + p1 * p1 + p2 * p2
+    if math.sqrt(theta2) < 1e-4:
+        a, b = 0.5 - theta2 / 24, 1 / 6 - theta2 / 120
+    else:
+        theta = math.sqrt(theta2)
+        a, b = (1 - math.cos(theta)) / theta ** 2, (theta - math.sin(theta)) / theta ** 3
+    S[0, 0], S[0, 1], S[0, 2] = 0.0, -p2, p1
+    S[1, 0], S[1, 1], S[1, 2] = p2, 0.0, -p0
+    S[2, 0], S[2, 1], S[2, 2] = -p1, p0, 0.0
+    K[0, 0], K[0, 1], K[0, 2] = 0.0, -k[l, 2], k[l, 1]
+    K[1, 0], K[1, 1], K[1, 2] = k[l, 2], 0.0, -k[l, 0]
+    K[2, 0], K[2, 1], K[2, 2] = -k[l, 1], k[l, 0], 0.0
+    for p in range(3):
+        for q in range(3):
+            square = S[p, 0] * S[0, q] + S[p, 1] * S[1, q] + S[p, 2] * S[2, q]
+            JT[p, q] = (1.0 if p == q else 0.0) - a * S[p, q] + b * square
+    for p in range(3):
+        for q in range(3):
+            f = ell[l] * (JT[p, 0] * K[0, q] + JT[p, 1] * K[1, q] + JT[p, 2] * K[2, q])
+            C[l + 1, p, q] = C[l, p, q] + f
+            D[l, p, q] = C[l, p, q] + f / 2
+
+
 @kernel
 def rows_plane(k, ell):
     """C (n+1, 1, 2) and D (n, 1, 2) in the plane: F_l = ell_l k_l^perp, C_j = sum_{l<j} F_l,
@@ -83,43 +120,20 @@ def rows_plane(k, ell):
     C = np.zeros((n + 1, 1, 2))
     D = np.empty((n, 1, 2))
     for l in range(n):
-        f0, f1 = ell[l] * -k[l, 1], ell[l] * k[l, 0]
-        C[l + 1, 0, 0], C[l + 1, 0, 1] = C[l, 0, 0] + f0, C[l, 0, 1] + f1
-        D[l, 0, 0], D[l, 0, 1] = C[l, 0, 0] + f0 / 2, C[l, 0, 1] + f1 / 2
+        segment_rows_plane(C, D, l, k, ell)
     return C, D
 
 
 @kernel
 def rows_space(k, ell, Omega):
     """C (n+1, 3, 3) and D (n, 3, 3) in space: F_l = ell_l J(Omega_l)^T [k_l]_x, J the left
-    Jacobian of SO(3), J^T = I - a [phi]_x + b [phi]_x^2 (Taylor series below |phi| = 1e-4)."""
+    Jacobian of SO(3) (:func:`segment_rows_space`)."""
     n = k.shape[0]
     C = np.zeros((n + 1, 3, 3))
     D = np.empty((n, 3, 3))
     S, K, JT = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     for l in range(n):
-        p0, p1, p2 = Omega[l, 0], Omega[l, 1], Omega[l, 2]
-        theta2 = p0 * p0 + p1 * p1 + p2 * p2
-        if math.sqrt(theta2) < 1e-4:
-            a, b = 0.5 - theta2 / 24, 1 / 6 - theta2 / 120
-        else:
-            theta = math.sqrt(theta2)
-            a, b = (1 - math.cos(theta)) / theta ** 2, (theta - math.sin(theta)) / theta ** 3
-        S[0, 0], S[0, 1], S[0, 2] = 0.0, -p2, p1
-        S[1, 0], S[1, 1], S[1, 2] = p2, 0.0, -p0
-        S[2, 0], S[2, 1], S[2, 2] = -p1, p0, 0.0
-        K[0, 0], K[0, 1], K[0, 2] = 0.0, -k[l, 2], k[l, 1]
-        K[1, 0], K[1, 1], K[1, 2] = k[l, 2], 0.0, -k[l, 0]
-        K[2, 0], K[2, 1], K[2, 2] = -k[l, 1], k[l, 0], 0.0
-        for p in range(3):
-            for q in range(3):
-                square = S[p, 0] * S[0, q] + S[p, 1] * S[1, q] + S[p, 2] * S[2, q]
-                JT[p, q] = (1.0 if p == q else 0.0) - a * S[p, q] + b * square
-        for p in range(3):
-            for q in range(3):
-                f = ell[l] * (JT[p, 0] * K[0, q] + JT[p, 1] * K[1, q] + JT[p, 2] * K[2, q])
-                C[l + 1, p, q] = C[l, p, q] + f
-                D[l, p, q] = C[l, p, q] + f / 2
+        segment_rows_space(C, D, l, k, ell, Omega[l, 0], Omega[l, 1], Omega[l, 2], S, K, JT)
     return C, D
 
 

@@ -41,13 +41,33 @@ def spin(w: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 @kernel
+def turned_plane(w, v0, v1):
+    """R[w] v in the plane for one vector (v0, v1) and the angle w (scalars in and out, so the
+    compiled callers inline it)."""
+    c, s = math.cos(w), math.sin(w)
+    return c * v0 - s * v1, s * v0 + c * v1
+
+
+@kernel
+def turned_space(w0, w1, w2, v0, v1, v2):
+    """R[w] v in space by Rodrigues' formula (R) for one vector v and rotation vector w (scalars in
+    and out)."""
+    theta = math.sqrt(w0 ** 2 + w1 ** 2 + w2 ** 2)
+    safe = theta if theta > 0 else 1.0
+    a0, a1, a2 = w0 / safe, w1 / safe, w2 / safe
+    c, s = math.cos(theta), math.sin(theta)
+    along, fold = a0 * v0 + a1 * v1 + a2 * v2, 1 - c
+    return (v0 * c + (a1 * v2 - a2 * v1) * s + a0 * along * fold,
+            v1 * c + (a2 * v0 - a0 * v2) * s + a1 * along * fold,
+            v2 * c + (a0 * v1 - a1 * v0) * s + a2 * along * fold)
+
+
+@kernel
 def rotate_plane(v, w):
     """R[w] v in the plane: each row of v (n, 2) turned by the angle w_i."""
     out = np.empty_like(v)
     for i in range(v.shape[0]):
-        c, s = math.cos(w[i]), math.sin(w[i])
-        out[i, 0] = c * v[i, 0] - s * v[i, 1]
-        out[i, 1] = s * v[i, 0] + c * v[i, 1]
+        out[i, 0], out[i, 1] = turned_plane(w[i], v[i, 0], v[i, 1])
     return out
 
 
@@ -56,15 +76,7 @@ def rotate_space(v, w):
     """R[w] v in space by Rodrigues' formula (R): rows of v (n, 3), rotation vectors w (n, 3)."""
     out = np.empty_like(v)
     for i in range(v.shape[0]):
-        theta = math.sqrt(w[i, 0] ** 2 + w[i, 1] ** 2 + w[i, 2] ** 2)
-        safe = theta if theta > 0 else 1.0
-        a0, a1, a2 = w[i, 0] / safe, w[i, 1] / safe, w[i, 2] / safe
-        c, s = math.cos(theta), math.sin(theta)
-        v0, v1, v2 = v[i, 0], v[i, 1], v[i, 2]
-        along, fold = a0 * v0 + a1 * v1 + a2 * v2, 1 - c
-        out[i, 0] = v0 * c + (a1 * v2 - a2 * v1) * s + a0 * along * fold
-        out[i, 1] = v1 * c + (a2 * v0 - a0 * v2) * s + a1 * along * fold
-        out[i, 2] = v2 * c + (a0 * v1 - a1 * v0) * s + a2 * along * fold
+        out[i, 0], out[i, 1], out[i, 2] = turned_space(w[i, 0], w[i, 1], w[i, 2], v[i, 0], v[i, 1], v[i, 2])
     return out
 
 

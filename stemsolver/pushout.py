@@ -40,16 +40,18 @@ by bisection, to where the stem reaches the boundary, so no round turns the stem
 by more than the obstacle asks; the next round re-linearises from there.
 
 Compiled: the whole push-out is one kernel, :func:`rounds`, whose loop reads
-``constraints``, ``solve``, ``limit``, ``rotate`` (compiled functions of the same
-names; the thin ones are inlined into it, :mod:`stemsolver.jit`) and stops on
-:func:`kkt`; the candidate query with the broad phase runs
-on the obstacles packed into arrays (:class:`~stemsolver.obstacles.ShapeArrays`:
-a shape code and a row of parameters per primitive, a union the list of its
-primitives), so every shape is evaluated inside the loop.  :class:`PushOut` calls
-it once per push-out and keeps the warm start of the working set, the active
-pairs (node, obstacle) of its last push-out.  The plane and space differ only in
-the shape of the rotation ((n,) or (n, 3)), which picks the kernels when
-``rounds`` is compiled.
+``constraints``, ``solve``, ``limit`` and ``iterate`` (the rotation (pig)) and stops on
+:func:`kkt`; the thin ones are inlined into it (:mod:`stemsolver.jit`).  ``iterate``
+makes in one pass over the segments everything a round reads off the new iterate:
+the turned tangents, the nodes, the step of the round, the rows of the next
+linearisation and the bounding boxes of the broad phase, so the candidate query
+only evaluates the distances of the blocks near an obstacle.  The obstacles are
+packed into arrays (:class:`~stemsolver.obstacles.ShapeArrays`: a shape code and a
+row of parameters per primitive, a union the list of its primitives), so every
+shape is evaluated inside the loop.  :class:`PushOut` calls ``rounds`` once per
+push-out and keeps the warm start of the working set, the active pairs (node,
+obstacle) of its last push-out.  The plane and space differ only in the shape of
+the rotation ((n,) or (n, 3)), which picks the kernels when ``rounds`` is compiled.
 """
 from __future__ import annotations
 
@@ -57,9 +59,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import DistanceField, pairs_kernel
-from .dual import displacement, energy, linearise, metric_of, working_set
-from .geometry import midpoint_sums, node_sums, rotate_plane, rotate_space
+from .contact import DistanceField, near_bounds, near_pairs
+from .dual import displacement, energy, metric_of, segment_rows_plane, segment_rows_space, working_set
+from .geometry import turned_plane, turned_space
+from .obstacles import BLOCK
 from .jit import kernel
 from .model import Model, SolverOptions
 from .stem import Stem
@@ -147,28 +150,100 @@ def largest_turn(omega, ell):
 
 
 @kernel
-def moved_nodes(k, ell, last, start):
-    """The nodes P of the tangents k (as ``node_sums``) and, in the same pass, the largest
-    |P - last| and |P - start| over all entries: the step of a round and how far the iterate is
-    from P(t_k-)."""
-    n, d = k.shape
-    P = np.zeros((n + 1, d))
+def iterate(k0, k_ext0, ell, omega, like, last, start):
+    """The iterate P(omega) and everything a round reads off it, in one pass over the segments.
+
+    - (pig), (k+): the tangents k of P(t_k-) (k0) and the extension turned by the
+      cumulative rotation Omega = int_0^s omega at the segment middles and at the tip;
+    - the nodes P, and the largest |P - last| and |P - start| over all entries: the
+      step of a round and how far the iterate is from P(t_k-);
+    - the rows C, D of the linearisation at the iterate (:mod:`stemsolver.dual`);
+    - the bounding box [lo, hi] of each block of BLOCK nodes 1..n (the broad phase of
+      :mod:`stemsolver.contact`).
+
+    ``like`` has the shape of a rotation field, (n,) in the plane and (n, 3) in space:
+    the branch is decided when the kernel is compiled, so a planar caller compiles no
+    3D code.  Returns (k, k_ext, P, C, D, lo, hi, step, reach).
+    """
+    if like.ndim == 1:
+        return iterate_plane(k0, k_ext0, ell, omega, last, start)
+    return iterate_space(k0, k_ext0, ell, omega, last, start)
+
+
+@kernel
+def iterate_plane(k0, k_ext0, ell, omega, last, start):
+    """:func:`iterate` in the plane, on running sums."""
+    n = len(k0)
+    k, P = np.empty((n, 2)), np.empty((n + 1, 2))
+    C, D = np.zeros((n + 1, 1, 2)), np.empty((n, 1, 2))
+    nb = -(-n // BLOCK)
+    lo, hi = np.empty((nb, 2)), np.empty((nb, 2))
+    P[0, 0] = P[0, 1] = 0.0
+    step = max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1]))
+    reach = max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1]))
+    total = x = y = x_lo = y_lo = x_hi = y_hi = 0.0
+    for l in range(n):
+        turn = omega[l, 0] * ell[l]
+        total += turn
+        k[l, 0], k[l, 1] = turned_plane(total - turn / 2, k0[l, 0], k0[l, 1])
+        segment_rows_plane(C, D, l, k, ell)
+        x, y = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1]
+        P[l + 1, 0], P[l + 1, 1] = x, y
+        step = max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1]))
+        reach = max(max(reach, abs(x - start[l + 1, 0])), abs(y - start[l + 1, 1]))
+        if l % BLOCK == 0:
+            x_lo = x_hi = x
+            y_lo = y_hi = y
+        else:
+            x_lo, x_hi, y_lo, y_hi = min(x_lo, x), max(x_hi, x), min(y_lo, y), max(y_hi, y)
+        if l % BLOCK == BLOCK - 1 or l == n - 1:
+            lo[l // BLOCK, 0], lo[l // BLOCK, 1], hi[l // BLOCK, 0], hi[l // BLOCK, 1] = x_lo, y_lo, x_hi, y_hi
+    k_ext = np.empty(2)
+    k_ext[0], k_ext[1] = turned_plane(total, k_ext0[0], k_ext0[1])
+    return k, k_ext, P, C, D, lo, hi, step, reach
+
+
+@kernel
+def iterate_space(k0, k_ext0, ell, omega, last, start):
+    """:func:`iterate` in space."""
+    n = len(k0)
+    k, P = np.empty((n, 3)), np.zeros((n + 1, 3))
+    C, D = np.zeros((n + 1, 3, 3)), np.empty((n, 3, 3))
+    nb = -(-n // BLOCK)
+    lo, hi = np.empty((nb, 3)), np.empty((nb, 3))
+    S, K, JT = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    total, middle = np.zeros(3), np.empty(3)
     step = reach = 0.0
-    for j in range(n + 1):
-        for q in range(d):
-            if j:
-                P[j, q] = P[j - 1, q] + ell[j - 1] * k[j - 1, q]
-            step = max(step, abs(P[j, q] - last[j, q]))
-            reach = max(reach, abs(P[j, q] - start[j, q]))
-    return P, step, reach
+    for q in range(3):
+        step = max(step, abs(P[0, q] - last[0, q]))
+        reach = max(reach, abs(P[0, q] - start[0, q]))
+    for l in range(n):
+        for q in range(3):  # the midpoint sums of omega
+            turn = omega[l, q] * ell[l]
+            total[q] += turn
+            middle[q] = total[q] - turn / 2
+        k[l, 0], k[l, 1], k[l, 2] = turned_space(middle[0], middle[1], middle[2], k0[l, 0], k0[l, 1], k0[l, 2])
+        segment_rows_space(C, D, l, k, ell, middle[0], middle[1], middle[2], S, K, JT)
+        b, first = l // BLOCK, l % BLOCK == 0
+        for q in range(3):
+            P[l + 1, q] = P[l, q] + ell[l] * k[l, q]
+            step = max(step, abs(P[l + 1, q] - last[l + 1, q]))
+            reach = max(reach, abs(P[l + 1, q] - start[l + 1, q]))
+            lo[b, q] = P[l + 1, q] if first else min(lo[b, q], P[l + 1, q])
+            hi[b, q] = P[l + 1, q] if first else max(hi[b, q], P[l + 1, q])
+    k_ext = np.empty(3)
+    k_ext[0], k_ext[1], k_ext[2] = turned_space(total[0], total[1], total[2], k_ext0[0], k_ext0[1], k_ext0[2])
+    return k, k_ext, P, C, D, lo, hi, step, reach
 
 
 @kernel(inline=True)
-def constraints(nodes, margin, shapes):
+def constraints(nodes, lo, hi, margin, shapes):
     """The candidate constraints Phi_c >= 0 at an iterate: every pair (node j, obstacle i) with
-    Phi_i(P_j) < margin at the nodes 1..n, sorted by node, then obstacle: (j, i, Phi, n)."""
+    Phi_i(P_j) < margin at the nodes 1..n, sorted by node, then obstacle: (j, i, Phi, n); [lo, hi]
+    bound the blocks of the nodes 1..n (:func:`iterate`)."""
     offsets, kinds, params, broad, evaluations = shapes
-    at, obstacle, phi, normal = pairs_kernel(nodes[1:], margin, offsets, kinds, params, broad, evaluations)
+    near = near_bounds(lo, hi, margin, offsets, kinds, params, broad)
+    at, obstacle, phi, normal = near_pairs(nodes[1:], near, margin, offsets, kinds, params, evaluations)
     return at + 1, obstacle, phi, normal
 
 
@@ -180,17 +255,6 @@ def solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm):
     of the round)."""
     b = displacement(C, D, ell, omega, node, normal) - phi
     return (b,) + working_set(C, D, metric, ell, node, normal, b, members(node * PAIRS + obstacle, warm))
-
-
-@kernel
-def rotate(k0, k_ext0, ell, omega, like):
-    """(pig), (k+): the tangents of P(t_k-) and the extension turned by Omega = int_0^s omega, and
-    Omega at the segment middles in the shape of ``like`` ((n,) in the plane, (n, 3) in space)."""
-    inner, tip = midpoint_sums(omega, ell)
-    if like.ndim == 1:
-        Omega = inner[:, 0].copy()
-        return rotate_plane(k0, Omega), rotate_plane(k_ext0.reshape(1, 2), tip)[0], Omega
-    return rotate_space(k0, inner), rotate_space(k_ext0.reshape(1, 3), tip.reshape(1, 3))[0], inner
 
 
 @kernel(inline=True)
@@ -218,8 +282,10 @@ def limit(k0, k_ext0, ell, omega, step, like, depth_now, shapes, margin, tol):
 @kernel(inline=True)
 def trial_depth(k0, k_ext0, ell, omega, like, shapes, margin):
     """The penetration depth E of the stem turned by omega (a trial of the trust region)."""
-    nodes = node_sums(rotate(k0, k_ext0, ell, omega, like)[0], ell)
-    return depth(constraints(nodes, margin, shapes)[2])
+    n, d = k0.shape
+    zero = np.zeros((n + 1, d))
+    _, _, nodes, _, _, lo, hi, _, _ = iterate(k0, k_ext0, ell, omega, like, zero, zero)
+    return depth(constraints(nodes, lo, hi, margin, shapes)[2])
 
 
 @kernel(inline=True)
@@ -253,7 +319,7 @@ def per_node(n, node, phi, solved, mu):
 @kernel
 def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm):
     """The SQP of the push-out from P(t_k-) (tangents k0, extension k_ext0): constraints, solve,
-    limit, rotate, until the KKT conditions hold to tol.
+    limit, iterate, until the KKT conditions hold to tol.
 
     ``decay`` = e^{-beta (t - sigma)} and ``age`` = t - sigma at the segment middles, ``weights``
     = (beta, c1, c2) of the energy (E3)/(E33)/(E35); ``controls`` = (tol, margin, max_iter,
@@ -269,12 +335,12 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm):
     beta, c1, c2 = weights
     metric = metric_of(k0, ell, decay, c1, c2)
     n, r = len(ell), 1 if like.ndim == 1 else 3
-    nodes = start_nodes = node_sums(k0, ell)
-    k, k_ext = k0.copy(), k_ext0.copy()
-    node, obstacle, phi, normal = constraints(nodes, margin, shapes)
-    E_before = depth(phi)
     omega = np.zeros((n, r))
-    Omega = like.copy()
+    origin = np.zeros((n + 1, k0.shape[1]))
+    k, k_ext, nodes, C, D, lo, hi, _, _ = iterate(k0, k_ext0, ell, omega, like, origin, origin)
+    start_nodes = nodes
+    node, obstacle, phi, normal = constraints(nodes, lo, hi, margin, shapes)
+    E_before = depth(phi)
     s_node, s_obstacle, s_normal, b = node, obstacle, normal, np.zeros(len(phi))
     mu, work, lin_k = np.zeros(len(phi)), np.zeros(0, dtype=np.int64), k0.copy()
     diagnosis = np.zeros(7)  # turn, row norm, node and depth of a breakdown, KKT residuals
@@ -282,7 +348,6 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm):
     if E_before > tol or always:
         status = NOT_REACHED
         for iterations in range(1, max_iter + 1):
-            C, D = linearise(k, ell, Omega)
             lin_k = k
             b, work, G, mu, target, feasible = solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm)
             s_node, s_obstacle, s_normal = node, obstacle, normal
@@ -295,10 +360,9 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm):
                 mu = np.zeros(len(phi))
                 break
             omega = omega + limit(k0, k_ext0, ell, omega, target - omega, like, depth(phi), shapes, margin, tol)
-            k, k_ext, Omega = rotate(k0, k_ext0, ell, omega, like)
-            nodes, moved, reach = moved_nodes(k, ell, nodes, start_nodes)
+            k, k_ext, nodes, C, D, lo, hi, moved, reach = iterate(k0, k_ext0, ell, omega, like, nodes, start_nodes)
             # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
-            node, obstacle, phi, normal = constraints(nodes, margin + reach, shapes)
+            node, obstacle, phi, normal = constraints(nodes, lo, hi, margin + reach, shapes)
             warm = (s_node * PAIRS + s_obstacle)[mu > 0]  # the next round starts from this round's active set
             residual = kkt(phi, node * PAIRS + obstacle, warm, moved)
             diagnosis[4], diagnosis[5], diagnosis[6] = residual

@@ -1,5 +1,10 @@
 """The parts of a push-out round, each against its definition, and the breakdown it reports.
 
+- The iterate of a round (``iterate``: one pass for the turned tangents, the nodes, the
+  step and reach, the rows of the linearisation and the blocks' bounding boxes) against
+  (pig) by numpy and scipy's rotations, the rows at the iterate by ``linearise`` and by
+  the planar identity C_j n = P_j x n, the boxes by numpy's min and max over the blocks,
+  and the pairs read off those boxes against the distance field's own query.
 - The largest turn |int_0^s omega| over the grown part (the quantity of the trust
   region and of the discrete (B) test against Lemma 3, (omes)) against numpy's
   cumulative sums, for rotations that change sign along the stem.
@@ -25,10 +30,14 @@ import re
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from stemsolver import Disc, HalfPlane, Model, SolverOptions
 from stemsolver.contact import DistanceField
-from stemsolver.pushout import TRUST_TURN, PushOut, largest_turn, limit
+from stemsolver.contact import near_bounds, near_pairs
+from stemsolver.dual import linearise
+from stemsolver.obstacles import BLOCK
+from stemsolver.pushout import TRUST_TURN, PushOut, iterate, largest_turn, limit
 from stemsolver.stem import Stem
 
 from tests.linearised import dense_rows, inverse_energy_weights, least_turn
@@ -64,6 +73,62 @@ def test_the_largest_turn_is_the_largest_cumulative_rotation_along_the_stem(r):
     tip_only[:20] = 0.0  # rotating the free end only: now the tip turns most
     assert largest_turn(tip_only, ell) == pytest.approx(turns_of(tip_only, ell).max(), rel=1e-12)
     assert largest_turn(np.zeros((40, r)), ell) == 0.0
+
+
+@pytest.mark.parametrize("n", [7, BLOCK, 3 * BLOCK + 5])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_boxes_and_step(dim, n):
+    rng = np.random.default_rng(n + dim)
+    k0 = rng.normal(size=(n, dim))
+    k0 /= np.linalg.norm(k0, axis=1, keepdims=True)
+    ell = rng.uniform(0.5, 1.0, n) * DS
+    r = 1 if dim == 2 else 3
+    omega = rng.normal(0, 3.0, (n, r))
+    like = np.zeros(n) if dim == 2 else np.zeros((n, 3))
+    last, start = rng.normal(0, 0.1, (n + 1, dim)), rng.normal(0, 0.1, (n + 1, dim))
+    k, k_ext, P, C, D, lo, hi, step, reach = iterate(k0, k0[-1].copy(), ell, omega, like, last, start)
+    expected = exact_nodes(k0, ell, omega[:, 0] if dim == 2 else omega)
+    np.testing.assert_allclose(P, expected, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(np.linalg.norm(k, axis=1), 1.0, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(ell[:, None] * k, np.diff(P, axis=0), rtol=0, atol=1e-15)
+    # the extension turns with the whole integral of omega
+    total = (omega * ell[:, None]).sum(axis=0)
+    if dim == 2:
+        c, s_ = np.cos(total[0]), np.sin(total[0])
+        turned_ext = np.array([c * k0[-1, 0] - s_ * k0[-1, 1], s_ * k0[-1, 0] + c * k0[-1, 1]])
+    else:
+        turned_ext = Rotation.from_rotvec(total).apply(k0[-1])
+    np.testing.assert_allclose(k_ext, turned_ext, rtol=0, atol=1e-14)
+    assert step == np.abs(P - last).max() and reach == np.abs(P - start).max()
+    turn = omega * ell[:, None]
+    Omega = np.cumsum(turn, axis=0) - turn / 2
+    C_def, D_def = linearise(k, ell, np.ascontiguousarray(Omega[:, 0] if dim == 2 else Omega))
+    np.testing.assert_array_equal(C, C_def)
+    np.testing.assert_array_equal(D, D_def)
+    if dim == 2:  # C_j n = P_j x n: the rows of the plane are the nodes turned by a right angle
+        n_c = rng.normal(size=2)
+        np.testing.assert_allclose(C[:, 0] @ n_c, P[:, 0] * n_c[1] - P[:, 1] * n_c[0], rtol=0, atol=1e-15)
+    blocks = [P[1 + b:1 + b + BLOCK] for b in range(0, n, BLOCK)]
+    np.testing.assert_array_equal(lo, [block.min(axis=0) for block in blocks])
+    np.testing.assert_array_equal(hi, [block.max(axis=0) for block in blocks])
+
+
+def test_the_pairs_read_off_the_iterate_s_boxes_are_those_of_the_distance_field():
+    field = DistanceField((Disc((0.1, 0.5), 0.2), HalfPlane((0.0, 0.9), (0.0, -1.0))))
+    n = 3 * BLOCK + 5
+    k0 = np.tile([0.0, 1.0], (n, 1))
+    ell = np.full(n, DS)
+    omega = np.full((n, 1), -0.5)
+    origin = np.zeros((n + 1, 2))
+    _, _, P, _, _, lo, hi, _, _ = iterate(k0, k0[-1].copy(), ell, omega, np.zeros(n), origin, origin)
+    s = field.shapes
+    for margin in (DS, 0.1, 10.0):
+        near = near_bounds(lo, hi, margin, s.offsets, s.kinds, s.params, True)
+        got = near_pairs(P[1:], near, margin, s.offsets, s.kinds, s.params, np.zeros(2, dtype=np.int64))
+        expected = field.near(P[1:], margin)
+        assert len(got[0]) > 0
+        for a, b in zip(got, expected):
+            np.testing.assert_array_equal(a, b)
 
 
 def depth_after(stem: Stem, obstacle, omega: np.ndarray) -> float:
