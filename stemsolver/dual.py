@@ -255,28 +255,34 @@ def gram(C, D, metric, node, normal):
 @kernel
 def displacement(C, D, ell, omega, node, normal):
     """a_c . omega for every constraint (``node`` sorted), in O(n + m): the prefix sums of ell
-    omega and of ell D^T omega up to each constraint's node, (disp), (gomdef) at omega^m = 0."""
+    omega and of ell D^T omega up to each constraint's node, (disp), (gomdef) at omega^m = 0.
+    In the plane the sums are three numbers."""
     m, (r, dd) = len(node), C.shape[1:]
     shift = node_shift(C, node)
     lever = levers(C, shift, node, normal)
-    s1, s2 = np.zeros(r), np.zeros(dd)
     out = np.empty(m)
     l = 0
+    if r == 1:
+        s1 = s20 = s21 = 0.0
+        for c in range(m):
+            while l < node[c]:
+                turn = omega[l, 0] * ell[l]
+                s1 += turn
+                s20 += (D[l, 0, 0] - shift[0, 0]) * turn
+                s21 += (D[l, 0, 1] - shift[0, 1]) * turn
+                l += 1
+            out[c] = s1 * lever[c, 0] - s20 * normal[c, 0] - s21 * normal[c, 1]
+        return out
+    s1, s2 = np.zeros(r), np.zeros(dd)
     for c in range(m):
         while l < node[c]:
-            if r == 1:
-                turn = omega[l, 0] * ell[l]
-                s1[0] += turn
-                s2[0] += (D[l, 0, 0] - shift[0, 0]) * turn
-                s2[1] += (D[l, 0, 1] - shift[0, 1]) * turn
-            else:
+            for q in range(r):
+                s1[q] += omega[l, q] * ell[l]
+            for e in range(dd):
+                total = 0.0
                 for q in range(r):
-                    s1[q] += omega[l, q] * ell[l]
-                for e in range(dd):
-                    total = 0.0
-                    for q in range(r):
-                        total += (D[l, q, e] - shift[q, e]) * (omega[l, q] * ell[l])
-                    s2[e] += total
+                    total += (D[l, q, e] - shift[q, e]) * (omega[l, q] * ell[l])
+                s2[e] += total
             l += 1
         total = 0.0
         for q in range(r):
@@ -290,15 +296,28 @@ def displacement(C, D, ell, omega, node, normal):
 @kernel
 def rotation(C, D, metric, mu, node, normal):
     """Formula (410): omega (n, r) from the multipliers mu_c, by suffix sums of mu C n and mu n
-    over the constraints at nodes j > l (``node`` sorted); O(n + m)."""
+    over the constraints at nodes j > l (``node`` sorted); O(n + m).  In the plane the sums are
+    three numbers."""
     k, _, decay, c1, c2 = metric
     n, m, (r, dd) = len(decay), len(node), C.shape[1:]
     w1, w2 = 1 / c1, 1 / c2
     shift = node_shift(C, node)
     lever = levers(C, shift, node, normal)
     omega = np.empty((n, r))
-    s1, s2 = np.zeros(r), np.zeros(dd)
     at = 0
+    if r == 1:
+        s1 = s20 = s21 = 0.0
+        for l in range(n - 1, -1, -1):
+            while at < m and node[m - 1 - at] > l:
+                c = m - 1 - at
+                s1 += mu[c] * lever[c, 0]
+                s20 += mu[c] * normal[c, 0]
+                s21 += mu[c] * normal[c, 1]
+                at += 1
+            total = (D[l, 0, 0] - shift[0, 0]) * s20 + (D[l, 0, 1] - shift[0, 1]) * s21
+            omega[l, 0] = (s1 - total) * decay[l] * w2
+        return omega
+    s1, s2 = np.zeros(r), np.zeros(dd)
     for l in range(n - 1, -1, -1):
         while at < m and node[m - 1 - at] > l:
             c = m - 1 - at
@@ -307,17 +326,13 @@ def rotation(C, D, metric, mu, node, normal):
             for e in range(dd):
                 s2[e] += mu[c] * normal[c, e]
             at += 1
-        if r == 1:
-            total = (D[l, 0, 0] - shift[0, 0]) * s2[0] + (D[l, 0, 1] - shift[0, 1]) * s2[1]
-            omega[l, 0] = (s1[0] - total) * decay[l] * w2
-        else:
-            for q in range(r):
-                total = 0.0
-                for e in range(dd):
-                    total += (D[l, q, e] - shift[q, e]) * s2[e]
-                omega[l, q] = (s1[q] - total) * decay[l]
-            omega[l, 0], omega[l, 1], omega[l, 2] = twist_bend(omega[l, 0], omega[l, 1], omega[l, 2],
-                                                               k[l, 0], k[l, 1], k[l, 2], w1, w2)
+        for q in range(r):
+            total = 0.0
+            for e in range(dd):
+                total += (D[l, q, e] - shift[q, e]) * s2[e]
+            omega[l, q] = (s1[q] - total) * decay[l]
+        omega[l, 0], omega[l, 1], omega[l, 2] = twist_bend(omega[l, 0], omega[l, 1], omega[l, 2],
+                                                           k[l, 0], k[l, 1], k[l, 2], w1, w2)
     return omega
 
 
