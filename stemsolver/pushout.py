@@ -137,8 +137,15 @@ def members(keys, table):
 def largest_turn(omega, ell):
     """The largest |int_0^s omega| over the grown part: the most any tangent turns."""
     n, r = omega.shape
-    total = np.zeros(r)
     most = 0.0
+    if r == 1:  # in the plane the running sum is a number
+        total = 0.0
+        for l in range(n):
+            step = omega[l, 0] * ell[l]
+            total += step
+            most = max(most, (total - step / 2) ** 2)
+        return np.sqrt(max(most, total ** 2))
+    total = np.zeros(r)
     for l in range(n):
         square = 0.0
         for q in range(r):
