@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import kernel
-from .obstacles import BLOCK, Obstacle, ShapeArrays, evaluate, nearest, primitive_bound
+from .obstacles import BLOCK, Obstacle, ShapeArrays, evaluate, lower_bounds, nearest
 
 
 @kernel
@@ -37,20 +37,9 @@ def block_bounds(x):
 def near_bounds(lo, hi, margin, offsets, kinds, params, broad):
     """near[b, o]: obstacle o cannot be ruled out for the block b with bounding box [lo_b, hi_b]
     (every pair when ``broad`` is off)."""
-    (nb, d), n_obs = lo.shape, len(offsets) - 1
-    near = np.ones((nb, n_obs), dtype=np.bool_)
     if not broad:
-        return near
-    box_lo, box_hi = np.empty(d), np.empty(d)
-    for b in range(nb):
-        for q in range(d):
-            box_lo[q], box_hi[q] = lo[b, q], hi[b, q]
-        for o in range(n_obs):
-            bound = np.inf
-            for p in range(offsets[o], offsets[o + 1]):
-                bound = min(bound, primitive_bound(kinds[p], params, p, box_lo, box_hi))
-            near[b, o] = bound < margin
-    return near
+        return np.ones((len(lo), len(offsets) - 1), dtype=np.bool_)
+    return lower_bounds(lo, hi, offsets, kinds, params) < margin
 
 
 @kernel

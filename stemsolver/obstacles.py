@@ -9,8 +9,8 @@ box (a square: corners, a discontinuous normal) and a union of shapes.
 Phi > 0 outside, Phi < 0 inside, and ``n = grad Phi``, the outer normal of the
 nearest boundary point.  The distances are compiled kernels over arrays of shape
 parameters (:class:`ShapeArrays`: a union is the list of its primitives):
-``evaluate`` is Phi and n of every obstacle at the points asked for, ``primitive_bound``
-bounds Phi from below over a box of points, which is what the broad phase of
+``evaluate`` is Phi and n of every obstacle at the points asked for, ``lower_bounds``
+bounds Phi from below over boxes of points, which is what the broad phase of
 :mod:`stemsolver.contact` needs to skip far obstacles without evaluating a
 distance.  The dataclasses hold the parameters and their validation.
 """
@@ -45,26 +45,35 @@ def _params(first, second=(), radius: float = 0.0) -> np.ndarray:
 
 
 @kernel
-def primitive_bound(kind, params, p, lo, hi):
-    """A lower bound of Phi of primitive p over the box [lo, hi] (the broad phase)."""
-    d = lo.shape[0]
-    if kind == HALF_PLANE:
-        bound = 0.0
-        for q in range(d):
-            corner = lo[q] if params[p, 3 + q] >= 0 else hi[q]  # the corner deepest along -n
-            bound += (corner - params[p, q]) * params[p, 3 + q]
-        return bound
-    gap2 = 0.0
-    for q in range(d):
-        a, b = params[p, q], params[p, 3 + q]
-        if kind == CAPSULE:
-            blo, bhi = min(a, b) - params[p, 6], max(a, b) + params[p, 6]
-        elif kind == BOX:
-            blo, bhi = a - b, a + b
-        else:
-            blo = bhi = a
-        gap2 += max(max(blo - hi[q], lo[q] - bhi), 0.0) ** 2
-    return math.sqrt(gap2) - (params[p, 6] if kind == DISC else 0.0)
+def lower_bounds(lo, hi, offsets, kinds, params):
+    """bound[b, o]: a lower bound of Phi_o over the box [lo_b, hi_b] (rows b of lo and hi), the
+    least over the obstacle's primitives (the broad phase).  The primitives' bounds are written
+    out in the loop over boxes, so the compiled code has no call per box."""
+    (nb, d), n_obs = lo.shape, len(offsets) - 1
+    bound = np.full((nb, n_obs), np.inf)
+    for b in range(nb):
+        for o in range(n_obs):
+            for p in range(offsets[o], offsets[o + 1]):
+                kind = kinds[p]
+                if kind == HALF_PLANE:
+                    value = 0.0
+                    for q in range(d):
+                        corner = lo[b, q] if params[p, 3 + q] >= 0 else hi[b, q]  # the corner deepest along -n
+                        value += (corner - params[p, q]) * params[p, 3 + q]
+                else:
+                    gap2 = 0.0
+                    for q in range(d):
+                        first, second = params[p, q], params[p, 3 + q]
+                        if kind == CAPSULE:
+                            blo, bhi = min(first, second) - params[p, 6], max(first, second) + params[p, 6]
+                        elif kind == BOX:
+                            blo, bhi = first - second, first + second
+                        else:
+                            blo = bhi = first
+                        gap2 += max(max(blo - hi[b, q], lo[b, q] - bhi), 0.0) ** 2
+                    value = math.sqrt(gap2) - (params[p, 6] if kind == DISC else 0.0)
+                bound[b, o] = min(bound[b, o], value)
+    return bound
 
 
 @kernel

@@ -14,7 +14,7 @@ import pytest
 
 from stemsolver import Capsule, Disc, HalfPlane
 from stemsolver.contact import BLOCK, DistanceField
-from stemsolver.obstacles import Box, ShapeArrays, Union, primitive_bound
+from stemsolver.obstacles import Box, ShapeArrays, Union, lower_bounds
 
 def segment_distance(x: np.ndarray, a, b) -> np.ndarray:
     """Distance from each x to the segment [a, b]: to the line (area of the parallelogram over the
@@ -185,7 +185,7 @@ def bounds_and_minima(shape, boxes: int = 40, seed: int = 1):
         inside = rng.uniform(lo, hi, size=(400, shape.dim))
         corners = np.array(np.meshgrid(*zip(lo, hi))).reshape(shape.dim, -1).T
         sample = np.vstack((inside, corners))
-        bound = min(primitive_bound(arrays.kinds[p], arrays.params, p, lo, hi) for p in range(len(arrays.kinds)))
+        bound = lower_bounds(lo[None], hi[None], arrays.offsets, arrays.kinds, arrays.params)[0, 0]
         out.append((lo, hi, bound, shape.sdist(sample)[0].min()))
     return out
 
@@ -217,14 +217,15 @@ def test_the_bound_of_a_box_from_a_point_outside_is_its_distance():
     arrays = ShapeArrays.of((box,))
     for x in ([1.3, 0.85], [0.1, 1.6], [-0.2, -0.1]):
         p = np.array(x)
-        assert primitive_bound(arrays.kinds[0], arrays.params, 0, p, p) == pytest.approx(box.sdist(p[None])[0][0])
+        assert lower_bounds(p[None], p[None], arrays.offsets, arrays.kinds, arrays.params)[0, 0] == \
+            pytest.approx(box.sdist(p[None])[0][0])
 
 
 def test_the_bound_of_a_capsule_is_its_distance_straight_across_its_side():
     branch = Capsule((0.0, 1.0), (2.0, 1.0), 0.5)
     arrays = ShapeArrays.of((branch,))
     p = np.array([1.0, 3.0])
-    assert primitive_bound(arrays.kinds[0], arrays.params, 0, p, p) == pytest.approx(1.5)
+    assert lower_bounds(p[None], p[None], arrays.offsets, arrays.kinds, arrays.params)[0, 0] == pytest.approx(1.5)
 
 
 SCENE = (Disc((0.3, 1.0), 0.25), Capsule((0.68, 0.2), (1.0, 1.6), 0.1), Disc((5.0, 5.0), 0.5))
