@@ -184,7 +184,6 @@ def prefix_metric(D, shift, metric, node):
     w1, w2 = c1 ** -0.5, c2 ** -0.5
     Q = np.zeros((m, p, p))
     acc = np.zeros((p, p))
-    Kt = np.zeros((p, r))  # K_l^T: row e is column e of K_l
     l = 0
     for c in range(m):
         if r == 1:
@@ -200,17 +199,64 @@ def prefix_metric(D, shift, metric, node):
                 a22 += k2 * k2
                 l += 1
             acc[0, 0], acc[0, 1], acc[0, 2], acc[1, 1], acc[1, 2], acc[2, 2] = a00, a01, a02, a11, a12, a22
-        while l < node[c]:
-            for e in range(p):
-                for q in range(r):
-                    unit = (1.0 if e == q else 0.0) if e < r else -(D[l, q, e - r] - shift[q, e - r])
-                    Kt[e, q] = scale[l] * unit
-                Kt[e, 0], Kt[e, 1], Kt[e, 2] = twist_bend(Kt[e, 0], Kt[e, 1], Kt[e, 2],
-                                                          k[l, 0], k[l, 1], k[l, 2], w1, w2)
-            for e in range(p):
-                for f in range(e, p):
-                    acc[e, f] += Kt[e, 0] * Kt[f, 0] + Kt[e, 1] * Kt[f, 1] + Kt[e, 2] * Kt[f, 2]
-            l += 1
+        if r == 3:  # in space: 21 running sums of the products of the rows of K_l^T (the columns of K_l)
+            (a00, a01, a02, a03, a04, a05,
+             a11, a12, a13, a14, a15,
+             a22, a23, a24, a25,
+             a33, a34, a35,
+             a44, a45,
+             a55) = \
+                (acc[0, 0], acc[0, 1], acc[0, 2], acc[0, 3], acc[0, 4], acc[0, 5],
+                 acc[1, 1], acc[1, 2], acc[1, 3], acc[1, 4], acc[1, 5],
+                 acc[2, 2], acc[2, 3], acc[2, 4], acc[2, 5],
+                 acc[3, 3], acc[3, 4], acc[3, 5],
+                 acc[4, 4], acc[4, 5],
+                 acc[5, 5])
+            while l < node[c]:
+                s, k0, k1, k2 = scale[l], k[l, 0], k[l, 1], k[l, 2]
+                x0, x1, x2 = twist_bend(s, 0.0, 0.0, k0, k1, k2, w1, w2)
+                y0, y1, y2 = twist_bend(0.0, s, 0.0, k0, k1, k2, w1, w2)
+                z0, z1, z2 = twist_bend(0.0, 0.0, s, k0, k1, k2, w1, w2)
+                u0, u1, u2 = twist_bend(s * -(D[l, 0, 0] - shift[0, 0]), s * -(D[l, 1, 0] - shift[1, 0]),
+                                         s * -(D[l, 2, 0] - shift[2, 0]), k0, k1, k2, w1, w2)
+                v0, v1, v2 = twist_bend(s * -(D[l, 0, 1] - shift[0, 1]), s * -(D[l, 1, 1] - shift[1, 1]),
+                                         s * -(D[l, 2, 1] - shift[2, 1]), k0, k1, k2, w1, w2)
+                t0, t1, t2 = twist_bend(s * -(D[l, 0, 2] - shift[0, 2]), s * -(D[l, 1, 2] - shift[1, 2]),
+                                         s * -(D[l, 2, 2] - shift[2, 2]), k0, k1, k2, w1, w2)
+                a00 += x0 * x0 + x1 * x1 + x2 * x2
+                a01 += x0 * y0 + x1 * y1 + x2 * y2
+                a02 += x0 * z0 + x1 * z1 + x2 * z2
+                a03 += x0 * u0 + x1 * u1 + x2 * u2
+                a04 += x0 * v0 + x1 * v1 + x2 * v2
+                a05 += x0 * t0 + x1 * t1 + x2 * t2
+                a11 += y0 * y0 + y1 * y1 + y2 * y2
+                a12 += y0 * z0 + y1 * z1 + y2 * z2
+                a13 += y0 * u0 + y1 * u1 + y2 * u2
+                a14 += y0 * v0 + y1 * v1 + y2 * v2
+                a15 += y0 * t0 + y1 * t1 + y2 * t2
+                a22 += z0 * z0 + z1 * z1 + z2 * z2
+                a23 += z0 * u0 + z1 * u1 + z2 * u2
+                a24 += z0 * v0 + z1 * v1 + z2 * v2
+                a25 += z0 * t0 + z1 * t1 + z2 * t2
+                a33 += u0 * u0 + u1 * u1 + u2 * u2
+                a34 += u0 * v0 + u1 * v1 + u2 * v2
+                a35 += u0 * t0 + u1 * t1 + u2 * t2
+                a44 += v0 * v0 + v1 * v1 + v2 * v2
+                a45 += v0 * t0 + v1 * t1 + v2 * t2
+                a55 += t0 * t0 + t1 * t1 + t2 * t2
+                l += 1
+            (acc[0, 0], acc[0, 1], acc[0, 2], acc[0, 3], acc[0, 4], acc[0, 5],
+             acc[1, 1], acc[1, 2], acc[1, 3], acc[1, 4], acc[1, 5],
+             acc[2, 2], acc[2, 3], acc[2, 4], acc[2, 5],
+             acc[3, 3], acc[3, 4], acc[3, 5],
+             acc[4, 4], acc[4, 5],
+             acc[5, 5]) = \
+                (a00, a01, a02, a03, a04, a05,
+                 a11, a12, a13, a14, a15,
+                 a22, a23, a24, a25,
+                 a33, a34, a35,
+                 a44, a45,
+                 a55)
         for e in range(p):
             for f in range(e, p):
                 Q[c, e, f] = Q[c, f, e] = acc[e, f]
@@ -256,7 +302,8 @@ def gram(C, D, metric, node, normal):
 def displacement(C, D, ell, omega, node, normal):
     """a_c . omega for every constraint (``node`` sorted), in O(n + m): the prefix sums of ell
     omega and of ell D^T omega up to each constraint's node, (disp), (gomdef) at omega^m = 0.
-    In the plane the sums are three numbers."""
+    The sums are numbers, three in the plane and six in space (not arrays: the compiled loop
+    keeps them in registers)."""
     m, (r, dd) = len(node), C.shape[1:]
     shift = node_shift(C, node)
     lever = levers(C, shift, node, normal)
@@ -273,31 +320,25 @@ def displacement(C, D, ell, omega, node, normal):
                 l += 1
             out[c] = s1 * lever[c, 0] - s20 * normal[c, 0] - s21 * normal[c, 1]
         return out
-    s1, s2 = np.zeros(r), np.zeros(dd)
+    a0 = a1 = a2 = b0 = b1 = b2 = 0.0  # in space: the sums of ell omega and of ell D^T omega
     for c in range(m):
         while l < node[c]:
-            for q in range(r):
-                s1[q] += omega[l, q] * ell[l]
-            for e in range(dd):
-                total = 0.0
-                for q in range(r):
-                    total += (D[l, q, e] - shift[q, e]) * (omega[l, q] * ell[l])
-                s2[e] += total
+            t0, t1, t2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
+            a0, a1, a2 = a0 + t0, a1 + t1, a2 + t2
+            b0 += 0.0 + (D[l, 0, 0] - shift[0, 0]) * t0 + (D[l, 1, 0] - shift[1, 0]) * t1 + (D[l, 2, 0] - shift[2, 0]) * t2
+            b1 += 0.0 + (D[l, 0, 1] - shift[0, 1]) * t0 + (D[l, 1, 1] - shift[1, 1]) * t1 + (D[l, 2, 1] - shift[2, 1]) * t2
+            b2 += 0.0 + (D[l, 0, 2] - shift[0, 2]) * t0 + (D[l, 1, 2] - shift[1, 2]) * t1 + (D[l, 2, 2] - shift[2, 2]) * t2
             l += 1
-        total = 0.0
-        for q in range(r):
-            total += s1[q] * lever[c, q]
-        for e in range(dd):
-            total -= s2[e] * normal[c, e]
-        out[c] = total
+        out[c] = (0.0 + a0 * lever[c, 0] + a1 * lever[c, 1] + a2 * lever[c, 2]
+                  - b0 * normal[c, 0] - b1 * normal[c, 1] - b2 * normal[c, 2])
     return out
 
 
 @kernel
 def rotation(C, D, metric, mu, node, normal):
     """Formula (410): omega (n, r) from the multipliers mu_c, by suffix sums of mu C n and mu n
-    over the constraints at nodes j > l (``node`` sorted); O(n + m).  In the plane the sums are
-    three numbers."""
+    over the constraints at nodes j > l (``node`` sorted); O(n + m).  The sums are numbers, three
+    in the plane and six in space (not arrays: the compiled loop keeps them in registers)."""
     k, _, decay, c1, c2 = metric
     n, m, (r, dd) = len(decay), len(node), C.shape[1:]
     w1, w2 = 1 / c1, 1 / c2
@@ -317,22 +358,20 @@ def rotation(C, D, metric, mu, node, normal):
             total = (D[l, 0, 0] - shift[0, 0]) * s20 + (D[l, 0, 1] - shift[0, 1]) * s21
             omega[l, 0] = (s1 - total) * decay[l] * w2
         return omega
-    s1, s2 = np.zeros(r), np.zeros(dd)
+    a0 = a1 = a2 = b0 = b1 = b2 = 0.0  # in space: the sums of mu C n and of mu n
     for l in range(n - 1, -1, -1):
         while at < m and node[m - 1 - at] > l:
             c = m - 1 - at
-            for q in range(r):
-                s1[q] += mu[c] * lever[c, q]
-            for e in range(dd):
-                s2[e] += mu[c] * normal[c, e]
+            a0, a1, a2 = a0 + mu[c] * lever[c, 0], a1 + mu[c] * lever[c, 1], a2 + mu[c] * lever[c, 2]
+            b0, b1, b2 = b0 + mu[c] * normal[c, 0], b1 + mu[c] * normal[c, 1], b2 + mu[c] * normal[c, 2]
             at += 1
-        for q in range(r):
-            total = 0.0
-            for e in range(dd):
-                total += (D[l, q, e] - shift[q, e]) * s2[e]
-            omega[l, q] = (s1[q] - total) * decay[l]
-        omega[l, 0], omega[l, 1], omega[l, 2] = twist_bend(omega[l, 0], omega[l, 1], omega[l, 2],
-                                                           k[l, 0], k[l, 1], k[l, 2], w1, w2)
+        x0 = (a0 - (0.0 + (D[l, 0, 0] - shift[0, 0]) * b0 + (D[l, 0, 1] - shift[0, 1]) * b1
+                    + (D[l, 0, 2] - shift[0, 2]) * b2)) * decay[l]
+        x1 = (a1 - (0.0 + (D[l, 1, 0] - shift[1, 0]) * b0 + (D[l, 1, 1] - shift[1, 1]) * b1
+                    + (D[l, 1, 2] - shift[1, 2]) * b2)) * decay[l]
+        x2 = (a2 - (0.0 + (D[l, 2, 0] - shift[2, 0]) * b0 + (D[l, 2, 1] - shift[2, 1]) * b1
+                    + (D[l, 2, 2] - shift[2, 2]) * b2)) * decay[l]
+        omega[l, 0], omega[l, 1], omega[l, 2] = twist_bend(x0, x1, x2, k[l, 0], k[l, 1], k[l, 2], w1, w2)
     return omega
 
 

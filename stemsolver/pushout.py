@@ -145,15 +145,12 @@ def largest_turn(omega, ell):
             total += step
             most = max(most, (total - step / 2) ** 2)
         return np.sqrt(max(most, total ** 2))
-    total = np.zeros(r)
+    t0 = t1 = t2 = 0.0  # in space
     for l in range(n):
-        square = 0.0
-        for q in range(r):
-            step = omega[l, q] * ell[l]
-            total[q] += step
-            square += (total[q] - step / 2) ** 2
-        most = max(most, square)
-    return np.sqrt(max(most, np.sum(total ** 2)))
+        u0, u1, u2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
+        t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
+        most = max(most, 0.0 + (t0 - u0 / 2) ** 2 + (t1 - u1 / 2) ** 2 + (t2 - u2 / 2) ** 2)
+    return np.sqrt(max(most, 0.0 + t0 ** 2 + t1 ** 2 + t2 ** 2))
 
 
 @kernel
@@ -212,34 +209,40 @@ def iterate_plane(k0, k_ext0, ell, omega, last, start):
 
 @kernel
 def iterate_space(k0, k_ext0, ell, omega, last, start):
-    """:func:`iterate` in space."""
+    """:func:`iterate` in space, on running sums."""
     n = len(k0)
-    k, P = np.empty((n, 3)), np.zeros((n + 1, 3))
+    k, P = np.empty((n, 3)), np.empty((n + 1, 3))
     C, D = np.zeros((n + 1, 3, 3)), np.empty((n, 3, 3))
     nb = -(-n // BLOCK)
     lo, hi = np.empty((nb, 3)), np.empty((nb, 3))
     S, K, JT = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-    total, middle = np.zeros(3), np.empty(3)
-    step = reach = 0.0
-    for q in range(3):
-        step = max(step, abs(P[0, q] - last[0, q]))
-        reach = max(reach, abs(P[0, q] - start[0, q]))
+    P[0, 0] = P[0, 1] = P[0, 2] = 0.0
+    step = max(max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1])), abs(0.0 - last[0, 2]))
+    reach = max(max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1])), abs(0.0 - start[0, 2]))
+    t0 = t1 = t2 = x = y = z = 0.0
+    x_lo = y_lo = z_lo = x_hi = y_hi = z_hi = 0.0
     for l in range(n):
-        for q in range(3):  # the midpoint sums of omega
-            turn = omega[l, q] * ell[l]
-            total[q] += turn
-            middle[q] = total[q] - turn / 2
-        k[l, 0], k[l, 1], k[l, 2] = turned_space(middle[0], middle[1], middle[2], k0[l, 0], k0[l, 1], k0[l, 2])
-        segment_rows_space(C, D, l, k, ell, middle[0], middle[1], middle[2], S, K, JT)
-        b, first = l // BLOCK, l % BLOCK == 0
-        for q in range(3):
-            P[l + 1, q] = P[l, q] + ell[l] * k[l, q]
-            step = max(step, abs(P[l + 1, q] - last[l + 1, q]))
-            reach = max(reach, abs(P[l + 1, q] - start[l + 1, q]))
-            lo[b, q] = P[l + 1, q] if first else min(lo[b, q], P[l + 1, q])
-            hi[b, q] = P[l + 1, q] if first else max(hi[b, q], P[l + 1, q])
+        u0, u1, u2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
+        t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
+        m0, m1, m2 = t0 - u0 / 2, t1 - u1 / 2, t2 - u2 / 2
+        k[l, 0], k[l, 1], k[l, 2] = turned_space(m0, m1, m2, k0[l, 0], k0[l, 1], k0[l, 2])
+        segment_rows_space(C, D, l, k, ell, m0, m1, m2, S, K, JT)
+        x, y, z = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1], z + ell[l] * k[l, 2]
+        P[l + 1, 0], P[l + 1, 1], P[l + 1, 2] = x, y, z
+        step = max(max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1])), abs(z - last[l + 1, 2]))
+        reach = max(max(max(reach, abs(x - start[l + 1, 0])), abs(y - start[l + 1, 1])), abs(z - start[l + 1, 2]))
+        if l % BLOCK == 0:
+            x_lo = x_hi = x
+            y_lo = y_hi = y
+            z_lo = z_hi = z
+        else:
+            x_lo, x_hi, y_lo, y_hi = min(x_lo, x), max(x_hi, x), min(y_lo, y), max(y_hi, y)
+            z_lo, z_hi = min(z_lo, z), max(z_hi, z)
+        if l % BLOCK == BLOCK - 1 or l == n - 1:
+            b = l // BLOCK
+            lo[b, 0], lo[b, 1], lo[b, 2], hi[b, 0], hi[b, 1], hi[b, 2] = x_lo, y_lo, z_lo, x_hi, y_hi, z_hi
     k_ext = np.empty(3)
-    k_ext[0], k_ext[1], k_ext[2] = turned_space(total[0], total[1], total[2], k_ext0[0], k_ext0[1], k_ext0[2])
+    k_ext[0], k_ext[1], k_ext[2] = turned_space(t0, t1, t2, k_ext0[0], k_ext0[1], k_ext0[2])
     return k, k_ext, P, C, D, lo, hi, step, reach
 
 
