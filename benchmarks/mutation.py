@@ -245,8 +245,6 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.obstacles.xǁHalfPlaneǁprimitives__mutmut_9": _DTYPE,
     **{f"stemsolver.obstacles.xǁShapeArraysǁ{name}__mutmut_{n}": _DTYPE for name, n in
        (("of", 10), ("of", 12), ("of", 19), ("of", 21), ("sdist", 10), ("sdist", 12))},
-    "stemsolver.obstacles.x_primitive_bound__mutmut_12": "a zero component of the normal multiplies the corner's "
-                                                         "coordinate by 0: either corner gives the bound",
     "stemsolver.obstacles.x_evaluate__mutmut_46": "face is set at the first axis (every gap exceeds -inf)",
     "stemsolver.obstacles.x_evaluate__mutmut_56": "harmless: " + _MEDIAL,
     "stemsolver.obstacles.x_evaluate__mutmut_59": "dividing by +-1 is multiplying by +-1",
@@ -265,10 +263,6 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.obstacles.x_signed_distance__mutmut_30": "every point is wanted: row j // 2 of the all-true array "
                                                          "is true as row j is",
     # stemsolver/contact.py
-    "stemsolver.contact.x_near_blocks__mutmut_10": _TRUTH,
-    "stemsolver.contact.x_near_blocks__mutmut_12": _TRUTH,
-    "stemsolver.contact.x_near_blocks__mutmut_70": "harmless: a block whose bound is exactly the margin is evaluated "
-                                                   "too; near() still keeps only Phi < margin",
     "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_9": _COUNTS,
     "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_11": _COUNTS,
     "stemsolver.contact.xǁDistanceFieldǁ_args__mutmut_3": _DTYPE,
