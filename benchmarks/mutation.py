@@ -196,7 +196,6 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.stem.xǁStemǁ__init____mutmut_5": _DTYPE,
     "stemsolver.stem.xǁStemǁ__init____mutmut_16": _DTYPE,
     "stemsolver.stem.xǁStemǁ__init____mutmut_18": _DTYPE,
-    "stemsolver.stem.xǁStemǁgrow__mutmut_8": "with no new segment the tangents are concatenated with an empty block",
     # stemsolver/outcomes.py
     **{f"stemsolver.outcomes.x_center__mutmut_{n}": _DTYPE for n in (2, 4, 9, 11, 13, 15)},
     **{f"stemsolver.outcomes.x_winding_axis__mutmut_{n}": _DTYPE for n in (3, 5, 7, 9, 11, 13)},
@@ -224,7 +223,6 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.forces.x_psi_weighted__mutmut_5": _PLANE_COLUMNS,
     "stemsolver.forces.x_psi_weighted__mutmut_79": "k x e3 has no e3 component: out[i, 2] is 0 before += as before =",
     "stemsolver.forces.xǁGrowthFieldǁ__init____mutmut_26": _NO_CLINGING,
-    "stemsolver.forces.xǁGrowthFieldǁweighted__mutmut_3": _NO_CLINGING,
     # stemsolver/geometry.py
     "stemsolver.geometry.x_rotate_space__mutmut_23": "the axis w / safe of a zero rotation is 0 whatever safe is",
     "stemsolver.geometry.x_rotate__mutmut_6": "v is always (n, d): axis +1 is axis -1",

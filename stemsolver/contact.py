@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .geometry import segment_middles
 from .jit import kernel
 from .obstacles import BLOCK, Obstacle, ShapeArrays, evaluate, nearest, primitive_bound
 
@@ -43,11 +44,26 @@ def near_blocks(x, margin, offsets, kinds, params, broad):
 
 @kernel
 def nearest_kernel(x, margin, offsets, kinds, params, broad, evaluations):
-    """Phi and n of the nearest obstacle among those evaluated at each point (inf, 0 elsewhere)."""
-    wanted = near_blocks(x, margin, offsets, kinds, params, broad)
-    phi, normal = evaluate(x, wanted, BLOCK, offsets, kinds, params, evaluations)
-    best, n, _ = nearest(phi, normal)
+    """Phi and n of the nearest obstacle among those evaluated at each point (inf, 0 elsewhere),
+    evaluated on the blocks that some obstacle is near (``near_points``)."""
+    m, d = x.shape
+    index, wanted = near_points(m, near_blocks(x, margin, offsets, kinds, params, broad))
+    phi, normal = evaluate(x[index], wanted, BLOCK, offsets, kinds, params, evaluations)
+    near_phi, near_n, _ = nearest(phi, normal)
+    best = np.full(m, np.inf)
+    n = np.zeros((m, d))
+    for c in range(len(index)):
+        best[index[c]] = near_phi[c]
+        for q in range(d):
+            n[index[c], q] = near_n[c, q]
     return best, n
+
+
+@kernel
+def middles_nearest(k, ell, margin, offsets, kinds, params, broad, evaluations):
+    """``nearest_kernel`` at the segment middles P_l + ell_l k_l / 2 of the polygon with tangents k
+    (n, d) and lengths ell (n,), P_0 = 0."""
+    return nearest_kernel(segment_middles(k, ell), margin, offsets, kinds, params, broad, evaluations)
 
 
 @kernel
@@ -110,6 +126,13 @@ class DistanceField:
         if len(x) == 0 or not self.obstacles:
             return np.full(len(x), np.inf), np.zeros_like(x)
         return nearest_kernel(*self._args(x, margin))
+
+    def at_middles(self, k: np.ndarray, ell: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+        """``query`` at the segment middles of the polygon with tangents k and lengths ell from the
+        root P_0 = 0: the points where clinging (PSD2) is evaluated."""
+        s = self.shapes
+        return middles_nearest(k, ell, float(margin), s.offsets, s.kinds, s.params, self.broad_phase,
+                               self.evaluations)
 
     def near(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every pair (point, obstacle) with Phi_i(x_j) < margin: point index j, obstacle i, Phi_i, n_i.

@@ -10,21 +10,26 @@ kappa != 0, clinging only for vines and only at points within delta0 of an
 obstacle (grad psi vanishes elsewhere).  The run's :class:`~stemsolver.work.Work`
 counts the points where grad psi was computed (``psi_evaluations``) and holds,
 in ``effect_seconds``, the wall time of clinging's distance queries
-(``clinging``) and of the kernel that sums the bracket (``gravity`` when gravity
-is on, else ``clinging``).
+(``clinging``) and of the compiled step that sums the bracket and applies it
+(``gravity`` when gravity is on, else ``clinging``): a scheme's step calls
+:func:`psi_weighted` inside its own kernel (``GrowthField.evaluate``), so one
+Python call makes the whole step.
 """
 from __future__ import annotations
 
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .contact import DistanceField
 from .jit import kernel
-from .model import Model
 from .stem import Stem
 from .work import Work
+
+if TYPE_CHECKING:  # the model imports the schemes, which import this module
+    from .model import Model
 
 
 @kernel
@@ -61,7 +66,8 @@ def psi_weighted(k, lengths, age, beta, kappa, phi, normal, gamma, delta0):
 
 
 class GrowthField:
-    """Psi of (PSD2) integrated against d sigma: returns Psi_l * h_l per segment."""
+    """Psi of (PSD2) integrated against d sigma: Psi_l * h_l per segment, for the compiled steps of
+    the schemes (:mod:`stemsolver.schemes`)."""
 
     def __init__(self, model: Model, effects: frozenset[str], field: DistanceField, dim: int,
                  work: Work | None = None):
@@ -76,21 +82,30 @@ class GrowthField:
     def active(self) -> bool:
         return self.gravity or self.clinging is not None
 
-    def weighted(self, stem: Stem, nodes: np.ndarray) -> np.ndarray:
-        """Psi_l ell_l-weighted per segment, shape (n,) in 2D and (n, 3) in 3D."""
+    def evaluate(self, stem: Stem, step, *args) -> list:
+        """``step(*args, *psi)``: a compiled step that evaluates Psi once, at the state ``stem``,
+        with ``psi`` the arguments of :func:`psi_weighted` there (clinging's distance query at the
+        segment midpoints is made here).  Returns the outputs of ``step`` but its last, the number
+        of points where grad psi was evaluated, which goes to the work, as do the seconds of the
+        query and of the step."""
         phi, normal = self._none
         gamma = delta0 = 0.0
         clock = time.perf_counter()
         if self.clinging is not None:
             gamma, delta0 = self.clinging.gamma, self.clinging.delta0
-            phi, normal = self.field.query(stem.midpoints(nodes), delta0)
-            if self.gravity:  # the query is clinging's; the kernel below computes both, counted as gravity
+            phi, normal = self.field.at_middles(stem.k, stem.lengths, delta0)
+            if self.gravity:  # the query is clinging's; the step below computes both, counted as gravity
                 now = time.perf_counter()
                 self.work.effect_seconds["clinging"] += now - clock
                 clock = now
         kappa = self.model.kappa if self.gravity else 0.0
-        out, evaluated = psi_weighted(stem.k, stem.lengths, stem.age, float(self.model.beta), float(kappa),
-                                      phi, normal, float(gamma), float(delta0))
+        *out, evaluated = step(*args, stem.k, stem.lengths, stem.age, float(self.model.beta), float(kappa),
+                               phi, normal, float(gamma), float(delta0))
         self.work.psi_evaluations += evaluated
         self.work.effect_seconds["gravity" if self.gravity else "clinging"] += time.perf_counter() - clock
+        return out
+
+    def weighted(self, stem: Stem) -> np.ndarray:
+        """Psi_l ell_l-weighted per segment, shape (n,) in 2D and (n, 3) in 3D."""
+        out, = self.evaluate(stem, psi_weighted)
         return out[:, 0] if stem.dim == 2 else out

@@ -120,13 +120,20 @@ def node_sums(k, ell):
 
 
 @kernel
-def segment_middles(P, ell, k):
-    """P at the segment middles (n, d): P_l + ell_l k_l / 2."""
+def segment_middles(k, ell):
+    """P at the segment middles (n, d), P_l + ell_l k_l / 2, with the nodes P of ``node_sums``
+    summed in the same pass (in registers: the third coordinate only in space)."""
     n, d = k.shape
     M = np.empty((n, d))
+    p0 = p1 = p2 = 0.0
     for i in range(n):
-        for q in range(d):
-            M[i, q] = P[i, q] + 0.5 * ell[i] * k[i, q]
+        M[i, 0] = p0 + 0.5 * ell[i] * k[i, 0]
+        M[i, 1] = p1 + 0.5 * ell[i] * k[i, 1]
+        p0 = p0 + ell[i] * k[i, 0]
+        p1 = p1 + ell[i] * k[i, 1]
+        if d == 3:
+            M[i, 2] = p2 + 0.5 * ell[i] * k[i, 2]
+            p2 = p2 + ell[i] * k[i, 2]
     return M
 
 

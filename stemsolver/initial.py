@@ -22,11 +22,13 @@ from scipy.optimize import brentq
 
 from .curves import arc_length
 from .errors import ConfigError, require_finite, require_positive
+from .jit import kernel
 
 FINE_SAMPLES = 20001
 
 
-def segment_params(length: float, ds: float) -> np.ndarray:
+@kernel
+def segment_params(length, ds):
     """Parameter lengths of the segments covering [0, length]: ds, ..., ds, rest."""
     n = max(int(np.ceil(length / ds - 1e-9)), 1)
     h = np.full(n, ds)

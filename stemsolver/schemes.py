@@ -34,7 +34,29 @@ import copy
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from .geometry import columns, midpoint_sums, spin, turn
+from .forces import psi_weighted
+from .geometry import midpoint_sums, spin, turn
+from .jit import kernel
+
+#: An empty rotation field of each dimension, (0,) in the plane and (0, 3) in space: its shape picks
+#: the planar or the spatial rotation when a step's kernel is compiled.
+NO_ROTATION = {2: np.zeros(0), 3: np.zeros((0, 3))}
+
+
+@kernel
+def rotation_step(k, k_ext, dt, like, k_psi, lengths, age, beta, kappa, phi, normal, gamma, delta0):
+    """The exponential Euler step of (41): k <- R[dt I] k on the segments and k_ext <- R[dt I_tip]
+    k_ext, I(s) = int_0^s Psi by the midpoint rule at each segment's middle, Psi = ``psi_weighted``
+    of the state (k_psi, lengths, age, phi, normal), which may have more segments than k (its
+    first len(k) rows of I are used); ``like`` is a ``NO_ROTATION``.  Returns k, k_ext and the
+    number of points where grad psi was evaluated."""
+    weighted, evaluated = psi_weighted(k_psi, lengths, age, beta, kappa, phi, normal, gamma, delta0)
+    inner, total = midpoint_sums(weighted, np.ones(len(weighted)))
+    if like.ndim == 1:
+        k, k_ext = turn(k, k_ext, inner[:, 0], total[0], dt)
+    else:
+        k, k_ext = turn(k, k_ext, inner, total, dt)
+    return k, k_ext, evaluated
 
 
 class Scheme:
@@ -51,53 +73,43 @@ class Scheme:
     name = "scheme"
     order = 1
 
-    def cumulative(self, weighted: np.ndarray, stem) -> tuple[np.ndarray, np.ndarray]:
-        """(I at each segment, I over the whole grown part) from Psi_l h_l."""
+    def turn(self, stem, state, growth, dt: float) -> None:
+        """k <- the step of (41) over dt of the tangents of ``stem`` and of its extension k_ext, with
+        Psi frozen at ``state`` (``stem`` itself, or a state of the same stem later in the step)."""
         raise NotImplementedError
-
-    def apply(self, k: np.ndarray, w: np.ndarray) -> np.ndarray:
-        """Apply the rotation vectors w to the tangents k."""
-        raise NotImplementedError
-
-    def rates(self, stem, growth) -> tuple[np.ndarray, np.ndarray]:
-        """I(t, s) = int_0^{s ^ t} Psi d sigma on the segments and at the tip, (41)."""
-        return self.cumulative(growth.weighted(stem, stem.nodes()), stem)
-
-    def rotate(self, stem, rates: tuple[np.ndarray, np.ndarray], dt: float) -> None:
-        """k <- R[dt I] k on the segments and the extension k_ext (41)."""
-        inner, total = rates
-        stem.k = self.apply(stem.k, dt * inner[:stem.n])
-        stem.k_ext = self.apply(stem.k_ext[None], dt * total[None])[0]
 
     def advance(self, stem, growth, t: float) -> None:
         """One regular step from stem.t to t with Psi frozen at stem.t, then growth to t."""
         if growth.active:
-            self.rotate(stem, self.rates(stem, growth), t - stem.t)
+            self.turn(stem, stem, growth, t - stem.t)
         stem.grow(t)
 
 
 class LieRotation(Scheme):
     name = "rotation"
 
-    def cumulative(self, weighted, stem):
-        inner, total = midpoint_sums(columns(weighted), np.ones(len(weighted)))
-        return (inner[:, 0], total[0]) if weighted.ndim == 1 else (inner, total)
-
-    def rotate(self, stem, rates, dt):
-        stem.k, stem.k_ext = turn(stem.k, stem.k_ext, *rates, dt)
+    def turn(self, stem, state, growth, dt):
+        stem.k, stem.k_ext = growth.evaluate(state, rotation_step, stem.k, stem.k_ext, float(dt), NO_ROTATION[stem.dim])
 
 
 class ForwardEuler(Scheme):
     name = "euler"
 
-    def cumulative(self, weighted, stem):
+    def cumulative(self, weighted: np.ndarray, stem) -> tuple[np.ndarray, np.ndarray]:
+        """(I at each segment, I over the whole grown part) from Psi_l h_l, by trapezoids."""
         h = stem.h if weighted.ndim == 1 else stem.h[:, None]
         psi, sigma = weighted / h, stem.sigma
         inner = cumulative_trapezoid(psi, x=sigma, axis=0, initial=0) + psi[0] * sigma[0]
         return inner, inner[-1] + psi[-1] * (stem.t - sigma[-1])
 
-    def apply(self, k, w):
+    def apply(self, k: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """k + w x k: the rotation vectors w applied to the tangents k to first order."""
         return k + spin(w, k)
+
+    def turn(self, stem, state, growth, dt):
+        inner, total = self.cumulative(growth.weighted(state), state)
+        stem.k = self.apply(stem.k, dt * inner[:stem.n])
+        stem.k_ext = self.apply(stem.k_ext[None], dt * total[None])[0]
 
 
 class ExponentialMidpoint(LieRotation):
@@ -109,7 +121,7 @@ class ExponentialMidpoint(LieRotation):
         if growth.active:
             half = copy.copy(stem)  # Stem updates reassign its arrays, never write into them
             super().advance(half, growth, (stem.t + t) / 2)
-            self.rotate(stem, self.rates(half, growth), t - stem.t)
+            self.turn(stem, half, growth, t - stem.t)
         stem.grow(t)
 
 

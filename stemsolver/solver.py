@@ -58,13 +58,13 @@ def figures(k, lengths, omega, phi, mass, tol):
         for q in range(omega.shape[1]):
             size += omega[l, q] ** 2
         square += size * lengths[l]
-        most = max(most, np.sqrt(size))
+        most = max(most, size)  # the largest |omega_l|^2: sqrt is monotone, so its root is the largest |omega_l|
         in_chi[l + 1] = len(phi) > 0 and phi[l] <= tol
     for j in range(len(mass)):
         in_chi[j] = in_chi[j] or mass[j] > 0
     chi = np.flatnonzero(in_chi)
     mu = mass[chi] if len(mass) else np.zeros(len(chi))
-    return P, chi, mu, np.sqrt(square), most, mu.sum(), drift, length
+    return P, chi, mu, np.sqrt(square), np.sqrt(most), mu.sum(), drift, length
 
 
 class Simulation:

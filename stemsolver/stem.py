@@ -16,6 +16,31 @@ import numpy as np
 
 from .geometry import node_sums, segment_middles
 from .initial import cell_lengths, segment_params
+from .jit import kernel
+
+
+@kernel
+def births(h, ds):
+    """sigma_i = s_i + h_i / 2, s_i = i ds: the birth parameter of each segment's middle cell."""
+    sigma = np.empty(len(h))
+    for i in range(len(h)):
+        sigma[i] = i * ds + h[i] / 2
+    return sigma
+
+
+@kernel
+def grown(k, k_ext, t, ds):
+    """The tangents and parameter lengths at time t of a stem whose tip continues along k_ext
+    (Pex): the segments of [0, t], the new ones along k_ext (k itself when there is none)."""
+    h = segment_params(t, ds)
+    n, d = k.shape
+    if len(h) == n:
+        return k, h
+    out = np.empty((len(h), d))
+    for i in range(len(h)):
+        for q in range(d):
+            out[i, q] = k[i, q] if i < n else k_ext[q]
+    return out, h
 
 
 class Stem:
@@ -28,7 +53,7 @@ class Stem:
         self.alpha = alpha
         self.t = float(np.sum(h))
         self.h = np.array(h, dtype=float)
-        self._age = None, None, None
+        self._at = None, None, None, None
 
     @property
     def n(self) -> int:
@@ -46,28 +71,31 @@ class Stem:
     @property
     def sigma(self) -> np.ndarray:
         """Birth parameter of each segment's middle cell."""
-        return self.start + self.h / 2
+        return births(self.h, self.ds)
+
+    def _grid(self) -> tuple:
+        """(t, h, age, lengths), kept until t or h is reassigned."""
+        if self._at[0] != self.t or self._at[1] is not self.h:
+            self._at = self.t, self.h, self.t - self.sigma, cell_lengths(self.h, self.ds, self.t, self.alpha)
+        return self._at
 
     @property
     def age(self) -> np.ndarray:
-        """t - sigma at the segment midpoints (kept until t or h is reassigned)."""
-        t, h, _ = self._age
-        if t != self.t or h is not self.h:
-            self._age = self.t, self.h, self.t - self.sigma
-        return self._age[2]
+        """t - sigma at the segment midpoints."""
+        return self._grid()[2]
 
     @property
     def lengths(self) -> np.ndarray:
         """Physical segment lengths ell_i from (PP)."""
-        return cell_lengths(self.h, self.ds, self.t, self.alpha)
+        return self._grid()[3]
 
     def nodes(self) -> np.ndarray:
         """P at the segment ends: (n + 1, d), P_0 = 0, P_n the tip P(t, t)."""
         return node_sums(self.k, self.lengths)
 
-    def midpoints(self, nodes: np.ndarray) -> np.ndarray:
-        """P at the segment midpoints, given the nodes."""
-        return segment_middles(nodes, self.lengths, self.k)
+    def midpoints(self) -> np.ndarray:
+        """P at the segment midpoints: (n, d)."""
+        return segment_middles(self.k, self.lengths)
 
     def with_tangents(self, k: np.ndarray) -> "Stem":
         """The same stem with the tangents k (the arrays are shared, never written in place)."""
@@ -77,8 +105,5 @@ class Stem:
 
     def grow(self, t: float) -> None:
         """Advance the tip to time t: new cells continue the tip direction (Pex)."""
-        h = segment_params(t, self.ds)
-        new = len(h) - self.n
-        if new > 0:
-            self.k = np.concatenate((self.k, np.tile(self.k_ext, (new, 1))))
-        self.h, self.t = h, t
+        self.k, self.h = grown(self.k, self.k_ext, float(t), float(self.ds))
+        self.t = t

@@ -2,19 +2,31 @@
 Euler update as the first-order expansion of the exact rotation (R).
 
 ``euler`` sums trapezoids between the segment midpoints (and rectangles for the two
-end pieces [0, sigma_0] and [sigma_n, t]), ``rotation`` takes the midpoint rule: both
-are second order in ds, here against a Psi whose integral is known in closed form.
+end pieces [0, sigma_0] and [sigma_n, t]), ``rotation`` takes the midpoint rule
+(``midpoint_sums`` of Psi_l h_l, inside its compiled step ``rotation_step``): both are
+second order in ds, here against a Psi whose integral is known in closed form.
 """
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from stemsolver.geometry import rotate
+from stemsolver.geometry import columns, midpoint_sums, rotate
 from stemsolver.initial import segment_params
-from stemsolver.schemes import ForwardEuler, LieRotation
+from stemsolver.schemes import ForwardEuler
 from stemsolver.stem import Stem
 
+
+class MidpointRule:
+    """The integral of ``rotation`` (and ``midpoint``, ``strang``): its step sums Psi_l h_l by
+    ``midpoint_sums`` with unit lengths."""
+
+    name = "rotation"
+
+    @staticmethod
+    def cumulative(weighted: np.ndarray, stem: Stem) -> tuple[np.ndarray, np.ndarray]:
+        inner, total = midpoint_sums(columns(weighted), np.ones(len(weighted)))
+        return (inner[:, 0], total[0]) if weighted.ndim == 1 else (inner, total)
 
 
 def psi(sigma: np.ndarray, dim: int) -> np.ndarray:
@@ -42,7 +54,7 @@ def errors(scheme, ds: float, dim: int) -> tuple[float, float]:
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-@pytest.mark.parametrize("scheme", [ForwardEuler(), LieRotation()], ids=lambda s: s.name)
+@pytest.mark.parametrize("scheme", [ForwardEuler(), MidpointRule()], ids=lambda s: s.name)
 def test_the_integral_of_psi_is_second_order_in_ds(scheme, dim):
     coarse, fine = errors(scheme, 0.02, dim), errors(scheme, 0.01, dim)
     for e_coarse, e_fine in zip(coarse, fine):
@@ -82,7 +94,7 @@ def test_for_a_linear_psi_the_errors_are_those_of_the_end_pieces(dim):
     np.testing.assert_allclose(inner, exact + b * stem.sigma[0] ** 2 / 2, atol=1e-13)
     np.testing.assert_allclose(total, exact_total + b * stem.sigma[0] ** 2 / 2 - b * (T - stem.sigma[-1]) ** 2 / 2,
                                atol=1e-13)
-    inner, total = LieRotation().cumulative(weighted, stem)
+    inner, total = MidpointRule().cumulative(weighted, stem)
     hh = h if dim == 2 else h[:, None]
     np.testing.assert_allclose(inner, exact + b * hh ** 2 / 8, atol=1e-13)
     np.testing.assert_allclose(total, exact_total, atol=1e-13)

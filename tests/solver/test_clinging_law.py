@@ -43,12 +43,12 @@ def test_the_clinging_bracket_is_gamma_e_minus_d_times_n_cross_k():
     grad psi x k = gamma e^{-d} (n x k) with d the midpoint's distance, the weight e^{-beta age} ell."""
     k, h = StraightStem(1.0, (1.0, 0.0)).discretize(0.1)
     stem = Stem(k, h, 0.1)
-    mid = stem.midpoints(stem.nodes())
+    mid = stem.midpoints()
     d0 = 0.03  # the midpoint of segment 4 is d0 under a disc of radius 0.5
     disc = Disc((mid[4, 0], mid[4, 1] - d0 - 0.5), 0.5)
     law = Clinging(gamma=7.0, delta0=0.05)
     model = Model(beta=1.5, kappa=0.0, clinging=law)
-    psi = GrowthField(model, frozenset({"clinging"}), DistanceField((disc,)), 2).weighted(stem, stem.nodes())
+    psi = GrowthField(model, frozenset({"clinging"}), DistanceField((disc,)), 2).weighted(stem)
     expected = np.zeros(stem.n)
     normal = (mid - disc.center) / np.linalg.norm(mid - disc.center, axis=1)[:, None]
     d = np.linalg.norm(mid - disc.center, axis=1) - disc.radius

@@ -94,13 +94,13 @@ def test_a_far_obstacle_costs_no_distance_evaluations():
 
 def test_gravity_at_kappa_zero_is_skipped_and_equals_gravity_at_zero_strength(monkeypatch):
     calls = []
-    weighted = GrowthField.weighted
+    evaluate = GrowthField.evaluate
 
-    def spy(self, stem, nodes):
+    def spy(self, stem, step, *args):
         calls.append(stem.t)
-        return weighted(self, stem, nodes)
+        return evaluate(self, stem, step, *args)
 
-    monkeypatch.setattr(GrowthField, "weighted", spy)
+    monkeypatch.setattr(GrowthField, "evaluate", spy)
     weightless = Model(beta=0.5, kappa=0.0)
     skipped = simulate(Scene(TILTED), weightless, options())
     assert "gravity" not in skipped.summary.effects and not calls

@@ -25,7 +25,7 @@ def stem() -> Stem:
 
 
 def near_midpoints(s: Stem) -> int:
-    mid = s.midpoints(s.nodes())
+    mid = s.midpoints()
     return int((DISC.sdist(mid)[0] < VINE.clinging.delta0).sum())
 
 
@@ -34,9 +34,9 @@ class Spy(DistanceField):
         super().__init__(obstacles)
         self.queries = 0
 
-    def query(self, x, margin):
+    def at_middles(self, k, ell, margin):
         self.queries += 1
-        return super().query(x, margin)
+        return super().at_middles(k, ell, margin)
 
 
 def test_clinging_is_computed_only_when_it_is_an_effect_of_the_run():
@@ -45,8 +45,10 @@ def test_clinging_is_computed_only_when_it_is_an_effect_of_the_run():
     gravity_only = GrowthField(VINE, frozenset({"gravity"}), field, 2)
     assert gravity_only.clinging is None
     expected = VINE.kappa * -s.k[:, 0] * np.exp(-VINE.beta * s.age) * s.lengths  # kappa (k x e2) e^{-beta age} ell
-    np.testing.assert_allclose(gravity_only.weighted(s, s.nodes()), expected, atol=1e-15)
+    np.testing.assert_allclose(gravity_only.weighted(s), expected, atol=1e-15)
     assert field.queries == 0 and gravity_only.work.psi_evaluations == 0
+    GrowthField(VINE, frozenset({"gravity", "clinging"}), field, 2).weighted(s)
+    assert field.queries == 1
 
 
 def test_psi_evaluations_count_the_midpoints_near_an_obstacle_over_every_call():
@@ -55,7 +57,7 @@ def test_psi_evaluations_count_the_midpoints_near_an_obstacle_over_every_call():
     near = near_midpoints(s)
     assert 0 < near < s.n
     for calls in (1, 2, 3):
-        field.weighted(s, s.nodes())
+        field.weighted(s)
         assert field.work.psi_evaluations == calls * near
 
 
@@ -77,5 +79,5 @@ def test_the_seconds_of_each_effect_add_up_over_the_calls(effects, monkeypatch):
     assert field.work.effect_seconds == {"gravity": 0.0, "clinging": 0.0}
     s = stem()
     for calls in (1, 2, 3):
-        field.weighted(s, s.nodes())
+        field.weighted(s)
         assert field.work.effect_seconds == {effect: (calls if effect in effects else 0.0) for effect in ("gravity", "clinging")}

@@ -46,12 +46,11 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("effects", [("gravity",), ("clinging",), ("gravity", "clinging")], ids="+".join)
 def test_psi_holds_the_terms_of_the_effects_of_the_run(effects, dim):
     stem = bent_stem(dim)
-    nodes = stem.nodes()
-    mid = stem.midpoints(nodes)
+    mid = stem.midpoints()
     # a ball just off the stem: its boundary passes within delta0 of a few midpoints
     centre = mid[25] + 0.33 * np.eye(dim)[0]
     field = DistanceField((Disc(tuple(centre), 0.3),))
-    psi = GrowthField(MODEL, frozenset(effects), field, dim).weighted(stem, nodes)
+    psi = GrowthField(MODEL, frozenset(effects), field, dim).weighted(stem)
 
     def potential(x):  # psi = eta(d) of Section 7, written out
         d = np.maximum(field.sdist(x)[0], 0.0)
@@ -84,7 +83,7 @@ def test_at_exactly_delta0_grad_psi_vanishes():
     law = Clinging(gamma=4.0, delta0=0.0625)
     model = Model(beta=0.0, kappa=0.0, clinging=law)
     stem = Stem(np.array([[1.0, 0.0]] * 4), np.full(4, 0.25), 0.25)
-    mid = stem.midpoints(stem.nodes())
+    mid = stem.midpoints()
     close = 2 ** -7
     other = Disc((mid[3, 0], mid[3, 1] - 0.5 - close), 0.5)
     for gap, felt in ((law.delta0, 0), (law.delta0 - 2 ** -10, 1)):
@@ -92,7 +91,7 @@ def test_at_exactly_delta0_grad_psi_vanishes():
         distance = obstacle.sdist(mid)[0]
         assert distance[1] == gap and distance[3] == close and np.all(distance[[0, 2]] > law.delta0)
         growth = GrowthField(model, frozenset({"clinging"}), DistanceField((obstacle,)), 2)
-        psi = growth.weighted(stem, stem.nodes())
+        psi = growth.weighted(stem)
         assert growth.work.psi_evaluations == felt + 1
         # n = (0, 1) at the midpoints, k = (1, 0): n x k = -1, weight ell = 0.25
         g = law.gamma * np.exp(-np.array([gap, close])) * 0.25

@@ -66,7 +66,7 @@ def test_nodes_and_midpoints_add_up_the_segments(alpha, dim):
     for ell, k in zip(s.lengths, s.k):
         expected.append(expected[-1] + ell * k)
     np.testing.assert_allclose(nodes, expected, atol=1e-14)
-    mid = s.midpoints(nodes)
+    mid = s.midpoints()
     np.testing.assert_allclose(mid, [0.5 * (a + b) for a, b in zip(expected[:-1], expected[1:])], atol=1e-14)
 
 

@@ -72,7 +72,7 @@ def dense_constraints(stem: Stem, obstacles, margin: float, mu: np.ndarray):
     field = DistanceField(obstacles)
     phi, normal, _ = field.sdist(nodes[1:])
     cand = np.flatnonzero((phi < margin) | (mu[1:] > 0))
-    mid = stem.midpoints(nodes)
+    mid = stem.midpoints()
     A = np.zeros((cand.size, stem.n, 3))
     for row, c in enumerate(cand):
         j = c + 1

@@ -36,8 +36,7 @@ def curved_stem(alpha: float) -> Stem:
 def test_psi_is_psd2_with_gravity_clinging_stiffness_and_elongation():
     """Psi ell per segment against (PSD2) rebuilt from the distance alone: grad psi by central differences."""
     stem = curved_stem(alpha=2.0)
-    nodes = stem.nodes()
-    mid = stem.midpoints(nodes)
+    mid = stem.midpoints()
     clinging = Clinging(gamma=5.0, delta0=0.05)
     # a branch and a ball whose boundaries pass within delta0 of some midpoints
     branch = Capsule((-1.0, 0.1, 0.3), (1.0, 0.1, 0.9), 0.0)
@@ -45,7 +44,7 @@ def test_psi_is_psd2_with_gravity_clinging_stiffness_and_elongation():
     ball = Disc(tuple(mid[90] + [0.3, 0.0, 0.0]), 0.27)
     model = Model(beta=1.3, kappa=0.8, clinging=clinging, alpha=stem.alpha)
     field = DistanceField((branch, ball))
-    psi = GrowthField(model, frozenset({"gravity", "clinging"}), field, 3).weighted(stem, nodes)
+    psi = GrowthField(model, frozenset({"gravity", "clinging"}), field, 3).weighted(stem)
 
     def potential(x):  # psi = eta(d) with the eta of Section 7, written out
         d = np.maximum(field.sdist(x)[0], 0.0)
