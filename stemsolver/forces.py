@@ -77,6 +77,7 @@ class GrowthField:
         self.field = field
         self.work = Work(effects, len(field.obstacles)) if work is None else work
         self._none = np.zeros(0), np.zeros((0, dim))
+        self._beta, self._kappa = float(model.beta), float(model.kappa if self.gravity else 0.0)
 
     @property
     def active(self) -> bool:
@@ -98,9 +99,8 @@ class GrowthField:
                 now = time.perf_counter()
                 self.work.effect_seconds["clinging"] += now - clock
                 clock = now
-        kappa = self.model.kappa if self.gravity else 0.0
-        *out, evaluated = step(*args, stem.k, stem.lengths, stem.age, float(self.model.beta), float(kappa),
-                               phi, normal, float(gamma), float(delta0))
+        *out, evaluated = step(*args, stem.k, stem.lengths, stem.age, self._beta, self._kappa, phi, normal,
+                               float(gamma), float(delta0))
         self.work.psi_evaluations += evaluated
         self.work.effect_seconds["gravity" if self.gravity else "clinging"] += time.perf_counter() - clock
         return out

@@ -40,15 +40,17 @@ def figures(k, lengths, omega, phi, mass, tol):
     """The numbers of a step's record from the tangents k, omega_k (n, r), Phi at the nodes 1..n
     and the masses of mu_k at the nodes 0..n (both empty when no push-out ran), in one pass:
     the nodes P, the contact set chi (the nodes with Phi <= tol or a mass) and mu on it,
-    ||omega|| in L2 (with the lengths ell) and in Linf, sum mu, max | |k| - 1 | and the length
-    of the polygon P."""
+    ||omega|| in L2 (with the lengths ell) and in Linf, sum mu, max | |k| - 1 |, the length
+    of the polygon P, and whether every entry of k is finite."""
     n, d = k.shape
     P = np.zeros((n + 1, d))
     in_chi = np.zeros(n + 1, dtype=np.bool_)
     square = most = drift = length = 0.0
+    finite = True
     for l in range(n):
         norm = step = 0.0
         for q in range(d):
+            finite = finite and np.isfinite(k[l, q])
             norm += k[l, q] ** 2
             P[l + 1, q] = P[l, q] + lengths[l] * k[l, q]
             step += (P[l + 1, q] - P[l, q]) ** 2
@@ -64,7 +66,7 @@ def figures(k, lengths, omega, phi, mass, tol):
         in_chi[j] = in_chi[j] or mass[j] > 0
     chi = np.flatnonzero(in_chi)
     mu = mass[chi] if len(mass) else np.zeros(len(chi))
-    return P, chi, mu, np.sqrt(square), np.sqrt(most), mu.sum(), drift, length
+    return P, chi, mu, np.sqrt(square), np.sqrt(most), mu.sum(), drift, length, finite
 
 
 class Simulation:
@@ -112,6 +114,10 @@ class Simulation:
 
     def record(self, out: PushOutStep | None = None, seconds: dict[str, float] | None = None) -> StepRecord:
         """The record of the current state, after the push-out ``out`` (None: no push-out ran)."""
+        return self._recorded(out, seconds)[0]
+
+    def _recorded(self, out: PushOutStep | None, seconds: dict[str, float] | None) -> tuple[StepRecord, bool]:
+        """``record(out, seconds)`` and whether every tangent is finite (from the same pass)."""
         stem = self.stem
         if out is None:
             omega, phi, mass = np.zeros(stem.n) if stem.dim == 2 else np.zeros((stem.n, 3)), np.zeros(0), np.zeros(0)
@@ -120,12 +126,13 @@ class Simulation:
         else:
             omega, phi, mass = out.omega, out.phi, out.mu
             E_before, E_after, energy, iterations = out.E_before, out.E_after, out.energy, out.iterations
-        nodes, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length = figures(
+        nodes, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, finite = figures(
             stem.k, stem.lengths, omega.reshape(stem.n, -1), phi, mass, float(self.push_out.tol))
         return StepRecord(
             step=self.steps_made, t=stem.t, P=nodes, chi=chi, mu=mu, omega=omega,
             E_before=E_before, E_after=E_after, omega_L2=omega_L2, omega_Linf=omega_Linf, mu_mass=mu_mass,
-            energy=energy, pushout_iterations=iterations, k_drift=k_drift, length=length, seconds=seconds or {})
+            energy=energy, pushout_iterations=iterations, k_drift=k_drift, length=length,
+            seconds=seconds or {}), finite
 
     def step(self) -> StepRecord:
         """Step k from t_{k-1} to t_k: the scheme's regular step (41) with growth (Pex), then the
@@ -147,14 +154,15 @@ class Simulation:
             self.work.qp_solves += out.iterations
         for phase, sec in seconds.items():
             self.work.seconds[phase] += sec
-        if not np.all(np.isfinite(self.stem.k)):
+        record, finite = self._recorded(out, seconds)
+        if not finite:
             self.ending = Status.FAILED, f"non-finite tangent at t = {t_new:.6g}", None
         elif out is not None and out.breakdown is not None:
             b = out.breakdown
             self.ending = Status.BREAKDOWN, f"t = {t_new:.6g}: {b.message}", {
                 "t": t_new, "s": b.s, "node": b.node, "point": b.point.tolist(), "row_norm": b.row_norm,
                 "depth": b.depth, "diagnostic": b.message}
-        return self.record(out, seconds)
+        return record
 
     def steps(self) -> Iterator[StepRecord]:
         """Advance to T, yielding one record per step, step 0 (the initial stem) first, and the

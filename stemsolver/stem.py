@@ -75,9 +75,10 @@ class Stem:
 
     def _grid(self) -> tuple:
         """(t, h, age, lengths), kept until t or h is reassigned."""
-        if self._at[0] != self.t or self._at[1] is not self.h:
-            self._at = self.t, self.h, self.t - self.sigma, cell_lengths(self.h, self.ds, self.t, self.alpha)
-        return self._at
+        at = self._at
+        if at[0] != self.t or at[1] is not self.h:
+            at = self._at = self.t, self.h, self.t - self.sigma, cell_lengths(self.h, self.ds, self.t, self.alpha)
+        return at
 
     @property
     def age(self) -> np.ndarray:
