@@ -12,8 +12,8 @@ counts the points where grad psi was computed (``psi_evaluations``) and holds,
 in ``effect_seconds``, the wall time of clinging's distance queries
 (``clinging``) and of the compiled step that sums the bracket and applies it
 (``gravity`` when gravity is on, else ``clinging``): a scheme's step calls
-:func:`psi_weighted` inside its own kernel (``GrowthField.evaluate``), so one
-Python call makes the whole step.
+:func:`psi_weighted` inside its own kernel (``GrowthField.evaluate``), so Psi
+and the update it drives are one compiled call after the query.
 """
 from __future__ import annotations
 

@@ -26,6 +26,11 @@ exact rotation whatever the scheme.
   growth to t_{k-1/2} and t_k in between.  The push-out is a projection (it has no
   time step of its own and P o P = P), so around it Strang is Lie splitting with
   a finer regular flow: its order against the push-out is that of Lie.
+
+A scheme's ``turn`` is one evaluation of Psi and the update it drives; for the
+exponential schemes it is one compiled kernel, :func:`rotation_step` (Psi, the
+midpoint rule and the rotations), called through ``GrowthField.evaluate``, which
+makes clinging's distance query first and keeps the work's counters.
 """
 from __future__ import annotations
 
@@ -89,7 +94,8 @@ class LieRotation(Scheme):
     name = "rotation"
 
     def turn(self, stem, state, growth, dt):
-        stem.k, stem.k_ext = growth.evaluate(state, rotation_step, stem.k, stem.k_ext, float(dt), NO_ROTATION[stem.dim])
+        stem.k, stem.k_ext = growth.evaluate(state, rotation_step, stem.k, stem.k_ext, float(dt),
+                                             NO_ROTATION[stem.dim])
 
 
 class ForwardEuler(Scheme):
