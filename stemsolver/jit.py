@@ -27,12 +27,15 @@ arrays element by element: numba's assignment of an array to a slice or an
 index array compiles a string formatter for its shape error.
 
 Run time.  A helper called once per element (a segment, a point, a box) takes
-and returns numbers (``geometry.turned_plane``, ``dual.twist_bend``): one that
-takes arrays counts references to them at every call, atomically, inlined or
-not, and made its loop several times slower here; such a loop is written out in
-the kernel that runs it (``obstacles.evaluate``, ``obstacles.lower_bounds``).  A
-running sum lives in a number, not in a small array: the compiled loop then
-keeps it in a register.
+and returns numbers (``geometry.turned_plane``, ``dual.twist_bend``).  One that
+takes arrays may count references to them at every call (an atomic operation
+each): a per-box bound, a per-point distance and a per-segment Psi made their
+loops several times slower here, inlined or not, so those loops are written out
+in the kernel that runs them (``obstacles.lower_bounds``, ``obstacles.evaluate``,
+``forces.psi_weighted``); the inlined row updates of ``dual.segment_rows_plane``
+and ``segment_rows_space`` were measured and cost nothing extra.  A running sum
+lives in a number, not in a small array: the compiled loop then keeps it in a
+register.
 
 The first compilation in a process prints one line to stderr, so a user who
 waits knows why; loading from the cache prints nothing.
