@@ -261,6 +261,7 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.obstacles.x_signed_distance__mutmut_30": "every point is wanted: row j // 2 of the all-true array "
                                                          "is true as row j is",
     # stemsolver/contact.py
+    "stemsolver.contact.x_near_bounds__mutmut_5": _TRUTH,
     "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_9": _COUNTS,
     "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_11": _COUNTS,
     "stemsolver.contact.xǁDistanceFieldǁ_args__mutmut_3": _DTYPE,
