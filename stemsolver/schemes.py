@@ -32,7 +32,6 @@ from __future__ import annotations
 import copy
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
 
 from .geometry import columns, midpoint_sums, spin, turn
 
@@ -91,6 +90,8 @@ class ForwardEuler(Scheme):
     name = "euler"
 
     def cumulative(self, weighted, stem):
+        from scipy.integrate import cumulative_trapezoid  # only for this scheme: scipy.integrate is slow to import
+
         h = stem.h if weighted.ndim == 1 else stem.h[:, None]
         psi, sigma = weighted / h, stem.sigma
         inner = cumulative_trapezoid(psi, x=sigma, axis=0, initial=0) + psi[0] * sigma[0]
