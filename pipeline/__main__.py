@@ -1,15 +1,16 @@
 """``python -m pipeline +experiment=NAME [overrides]``: run one experiment (or a ``-m`` sweep).
 
 The run directory is Hydra's (``outputs/...``, or ``multirun/.../N`` per job);
-see :mod:`pipeline.app` for what goes into it.  Before Hydra starts, the
-command line is checked (:func:`pipeline.config.check_command_line`): an unknown
-experiment or key, a ``_target_``, outputs moved out of the run directory or a
-used run directory stop with one line and exit 2.  A run that fails or is
-interrupted prints one line and exits non-zero (128 + the signal's number when
-a signal stopped it).  In a sweep each job writes its own summary and a failed
-job does not stop the others; Ctrl-C, SIGTERM or SIGHUP stops the whole sweep,
-whose table (:mod:`pipeline.callbacks`) then keeps the finished jobs and marks
-the rest.
+see :mod:`pipeline.app` for what goes into it.  Before anything is written, the
+command line is checked (:func:`pipeline.config.check_command_line` before
+Hydra starts, and a single run's composed config by the callback
+:class:`pipeline.callbacks.CheckRun`): an unknown experiment or key, a
+``_target_``, outputs moved out of the run directory or a used run directory
+stop with one line and exit 2.  A run that fails or is interrupted prints one
+line and exits non-zero (128 + the signal's number when a signal stopped it).
+In a sweep each job writes its own summary and a failed job does not stop the
+others; Ctrl-C, SIGTERM or SIGHUP stops the whole sweep, whose table
+(:mod:`pipeline.callbacks`) then keeps the finished jobs and marks the rest.
 """
 from __future__ import annotations
 
@@ -30,7 +31,7 @@ from omegaconf import DictConfig
 
 from . import callbacks
 from .app import Interrupted, exit_code, run_experiment, stop_on_signals
-from .config import check_command_line, experiment_names, register
+from .config import check_command_line, experiment_names, refuse, register
 from stemsolver import ConfigError, Status
 
 register()
@@ -65,8 +66,7 @@ def main(cfg: DictConfig) -> dict:
     try:
         row = run_experiment(cfg, hydra_cfg.overrides.task, progress)
     except ConfigError as error:  # the run directory holds another run or cannot be written
-        print(error, file=sys.stderr)
-        sys.exit(2)
+        refuse(error)
     if sweep and row["status"] == Status.INTERRUPTED:  # stop the sweep, not only this job
         raise Interrupted(signal.Signals[row["signal"]])
     code = exit_code(row)
@@ -83,8 +83,7 @@ def cli(argv: list[str]) -> None:
     try:
         check_command_line(argv)
     except ConfigError as error:
-        print(error, file=sys.stderr)
-        sys.exit(2)
+        refuse(error)
     with stop_on_signals():
         try:
             main()

@@ -1,16 +1,22 @@
-"""Hydra callback: aggregate a ``-m`` sweep when it ends, or when a signal stops it.
+"""Hydra callbacks: check a single run's composed config before it starts, and aggregate a ``-m``
+sweep when it ends, or when a signal stops it.
 
-Registered in ``conf/config.yaml`` under ``hydra.callbacks``; after the last
-job (with any launcher: ``on_multirun_end`` runs in the parent process) it
-writes ``runs.parquet`` and ``runs.csv`` into the sweep directory, as
-``python -m pipeline.aggregate`` would, and makes the sweep exit 1 when a job
-did not finish (its row says why; the other jobs' results are all kept).
+Both are registered in ``conf/config.yaml`` under ``hydra.callbacks``.
 
-At the start of a sweep it notes the sweep directory and the planned jobs
-(:data:`ACTIVE`), so that a sweep stopped by Ctrl-C, SIGTERM or SIGHUP
-(:func:`stop_sweep`, called by ``python -m pipeline``) still writes its table:
-the finished jobs as rows, the stopped one ``interrupted``, the ones not run
-``not_started``.
+:class:`CheckRun` checks the config of a single run
+(:func:`pipeline.config.check_composed`) on Hydra's own composition of it,
+before Hydra writes anything, and refuses it as a command line is refused
+before Hydra starts: one line, exit status 2.
+
+:class:`AggregateSweep`, after the last job (with any launcher:
+``on_multirun_end`` runs in the parent process), writes ``runs.parquet`` and
+``runs.csv`` into the sweep directory, as ``python -m pipeline.aggregate``
+would, and makes the sweep exit 1 when a job did not finish (its row says why;
+the other jobs' results are all kept).  At the start of a sweep it notes the
+sweep directory and the planned jobs (:data:`ACTIVE`), so that a sweep stopped
+by Ctrl-C, SIGTERM or SIGHUP (:func:`stop_sweep`, called by ``python -m
+pipeline``) still writes its table: the finished jobs as rows, the stopped one
+``interrupted``, the ones not run ``not_started``.
 """
 from __future__ import annotations
 
@@ -24,9 +30,10 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from stemsolver import Status
+from stemsolver import ConfigError, Status
 
 from .aggregate import TABLE, aggregate
+from .config import check_composed, refuse
 
 log = logging.getLogger(__name__)
 
@@ -78,6 +85,16 @@ def stop_sweep(signal_name: str) -> bool:
     table = aggregate(sweep.root, planned=sweep.jobs, reason=f"the sweep was stopped by {signal_name} before this job")
     report(table, sweep.root, stopped=signal_name)
     return True
+
+
+class CheckRun(Callback):
+    def on_run_start(self, config: DictConfig, **kwargs) -> None:
+        """Exit 2 with one line if the run's config is refused; nothing is written yet."""
+        overrides = OverridesParser.create().parse_overrides(list(config.hydra.overrides.hydra))
+        try:
+            check_composed(config, overrides, "hydra.run.dir")
+        except ConfigError as error:
+            refuse(error)
 
 
 class AggregateSweep(Callback):

@@ -13,11 +13,15 @@ registered names (no ``_target_``).
 ``+`` (which Hydra lets through); :func:`check_command_line` runs before Hydra
 starts and refuses what would otherwise be ignored or unsafe: unknown keys
 (with or without ``+``), ``_target_`` anywhere outside the project's own
-callbacks (from files or overrides), outputs moved out of the run directory,
-a run directory that already holds a run, and interpolations that cannot be
-resolved.  Domain checks (radius > 0 and the like) happen when
-:mod:`pipeline.build` turns a config into solver objects.  Every refusal is a
-:class:`stemsolver.ConfigError`: one line naming the key and the fix.
+callbacks (from files or overrides), outputs moved out of the run directory, a
+run directory that already holds a run, and interpolations that cannot be
+resolved.  The checks of the composed config (:func:`check_composed`) of a
+single run are made on Hydra's own composition of it, by the callback
+:class:`pipeline.callbacks.CheckRun` before anything is written, so that the
+config is not composed once more for them.  Domain checks (radius > 0 and the
+like) happen when :mod:`pipeline.build` turns a config into solver objects.
+Every refusal is a :class:`stemsolver.ConfigError`: one line naming the key and
+the fix.
 """
 from __future__ import annotations
 
@@ -26,10 +30,11 @@ import difflib
 import os
 import re
 import secrets
+import sys
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
+from typing import NoReturn, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
@@ -296,11 +301,34 @@ def _first_job(override) -> str:
     return f"{prefix}{override.key_or_group}={next(iter(override.sweep_string_iterator()))}"
 
 
+#: Overrides of what Hydra acts on before a run's callbacks are called: its config search path, its own
+#: logging and the callbacks themselves.
+BEFORE_CALLBACKS = ("hydra.searchpath", "hydra.hydra_logging", "hydra/hydra_logging", "hydra.callbacks")
+
+
+def checked_on_hydra_composition(args: list[str], overrides) -> bool:
+    """Whether the config of ``args`` can be checked on Hydra's own composition of the run.
+
+    True for a single run without flags or sweep values that leaves
+    :data:`BEFORE_CALLBACKS` alone: Hydra composes exactly that run, and reads
+    only the project's config files (which name no ``_target_`` but its
+    callbacks) before :class:`pipeline.callbacks.CheckRun` checks it.  A sweep's
+    jobs, ``--cfg``, ``--config-dir`` and the like compose other configs or
+    none, and Hydra refuses sweep values in a single run before its callbacks,
+    so such a command line is composed and checked first.
+    """
+    return not any(arg.startswith("-") for arg in args) and \
+        not any(o.is_sweep_override() or o.key_or_group.startswith(BEFORE_CALLBACKS) for o in overrides)
+
+
 def check_command_line(args: list[str]) -> None:
     """Check ``python -m pipeline ARGS`` before Hydra starts (see the module docstring).
 
     Raises ConfigError.  A command Hydra itself refuses (bad syntax, an unknown
-    experiment, a wrong type) is left to Hydra's own message.
+    experiment, a wrong type) is left to Hydra's own message.  The checks of
+    the composed config (:func:`check_composed`) of a single run that Hydra
+    composes as given (:func:`checked_on_hydra_composition`) are left to the
+    callback :class:`pipeline.callbacks.CheckRun`: one composition less per run.
     """
     from hydra import compose, initialize_config_dir
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -315,24 +343,39 @@ def check_command_line(args: list[str]) -> None:
         if "_target_" in override.key_or_group or "_target_" in override.input_line.partition("=")[2]:
             raise ConfigError(override.key_or_group, "names Python code (_target_)",
                               "a config cannot call Python; the project's callbacks are set in conf/config.yaml")
+    if checked_on_hydra_composition(args, parsed):
+        return
     register()
     try:
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="pipeline"):
             cfg = compose("config", overrides=[_first_job(o) for o in parsed], return_hydra_config=True)
     except (HydraException, OmegaConfBaseException):
         return
+    check_composed(cfg, parsed, "hydra.sweep.dir" if "-m" in args or "--multirun" in args else "hydra.run.dir")
+
+
+def check_composed(cfg: DictConfig, overrides, run_dir_key: str) -> None:
+    """Refuse what the composed ``cfg`` (with its ``hydra`` node) would ignore or do unsafely: a ``_target_``,
+    outputs moved out of the run directory, an unknown key, an interpolation that does not resolve, and a
+    run directory given by ``overrides`` at ``run_dir_key`` that holds a run or cannot be written."""
     check_targets(cfg)
     check_outputs_stay_in_run_dir(cfg)
     check_keys(cfg)
     check_resolves(cfg)
-    key = "hydra.sweep.dir" if "-m" in args or "--multirun" in args else "hydra.run.dir"
-    if not any(o.key_or_group == key for o in parsed):  # the default is unique (${run_id:})
+    if not any(o.key_or_group == run_dir_key for o in overrides):  # the default is unique (${run_id:})
         return
-    run_dir = Path(str(OmegaConf.select(cfg, key, throw_on_resolution_failure=False)))
+    run_dir = Path(str(OmegaConf.select(cfg, run_dir_key, throw_on_resolution_failure=False)))
     taken = [p.name for p in (run_dir / name for name in ("summary.json", "runs.csv", ".hydra")) if p.exists()]
     if taken:
-        raise ConfigError(key, f"{run_dir} already holds a run ({taken[0]})", "give a new directory or leave the default")
-    check_writable(run_dir, key)
+        raise ConfigError(run_dir_key, f"{run_dir} already holds a run ({taken[0]})",
+                          "give a new directory or leave the default")
+    check_writable(run_dir, run_dir_key)
+
+
+def refuse(error: ConfigError) -> NoReturn:
+    """Exit as a refused command line does: the one line of ``error`` on stderr, exit status 2."""
+    print(error, file=sys.stderr)
+    sys.exit(2)
 
 
 def check_writable(path: Path, key: str) -> None:

@@ -47,6 +47,21 @@ def test_experiment_composes_and_builds(name, compose_experiment, tmp_path):
     assert ("contact" in sim.effects) == bool(scene.obstacles)
 
 
+@pytest.mark.parametrize("name", [None, *experiment_names()])
+def test_an_experiment_calls_no_python_but_the_project_callbacks(name):
+    """A single run is checked by a callback (pipeline.callbacks.CheckRun) after Hydra has instantiated the
+    callbacks of its config files: the project's files name no ``_target_`` but the project's callbacks."""
+    from hydra import compose, initialize_config_dir
+
+    from pipeline.config import check_targets, register
+
+    register()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="pipeline"):
+        cfg = compose("config", overrides=[] if name is None else [f"+experiment={name}"], return_hydra_config=True)
+    check_targets(cfg)
+    assert list(cfg.hydra.callbacks) == ["check", "aggregate"], "the check comes first"
+
+
 TYPOS = {"scene": "+scene.stem.lenght=1", "model": "+model.gama=3", "solver": "+solver.dss=0.1",
          "recording": "+recording.evry=2"}
 
