@@ -14,11 +14,13 @@ others; Ctrl-C, SIGTERM or SIGHUP stops the whole sweep, whose table
 """
 from __future__ import annotations
 
+import gc
 import sys
 
 from . import writer_start
 
 if __name__ == "__main__":
+    gc.disable()  # until Hydra starts (resume_collector)
     writer_start.early(sys.argv[1:])  # before the heavy imports below: the writer starts beside them
 
 import os
@@ -56,6 +58,19 @@ def check_experiments(argv: list[str]) -> None:
             sys.exit(2)
 
 
+def resume_collector() -> None:
+    """Turn the garbage collector back on (the command starts with it off), the start-up's objects frozen.
+
+    The imports (numba, pandas, Hydra) make a few hundred thousand objects that
+    live as long as the process, and little garbage; the collector would
+    traverse them again and again, about a quarter of a second of the command's
+    start.  :func:`gc.freeze` keeps them out of every later collection (Hydra's
+    compositions, the run, a sweep's jobs).
+    """
+    gc.freeze()
+    gc.enable()
+
+
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> dict:
     hydra_cfg = HydraConfig.get()
@@ -84,6 +99,7 @@ def cli(argv: list[str]) -> None:
         check_command_line(argv)
     except ConfigError as error:
         refuse(error)
+    resume_collector()
     with stop_on_signals():
         try:
             main()

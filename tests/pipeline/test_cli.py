@@ -143,3 +143,19 @@ def test_a_sweep_with_submitit_local(start_cli, tmp_path):
     assert list(table["model.kappa"]) == [0.5, 1.0]
     # a stronger response to gravity lifts the tilted stem more
     assert np.diff(table["final_tip_y"].to_numpy())[0] > 0
+
+
+def test_the_collector_off_for_the_start_up_is_on_again_before_hydra_starts():
+    """``python -m pipeline`` imports with the garbage collector off; it is on again, with the objects of the
+    start-up out of its reach, before Hydra composes anything."""
+    import gc
+
+    from pipeline.__main__ import resume_collector
+
+    gc.disable()
+    try:
+        resume_collector()
+        assert gc.isenabled() and gc.get_freeze_count() > 0
+    finally:
+        gc.unfreeze()
+        gc.enable()
