@@ -37,7 +37,6 @@ from __future__ import annotations
 import copy
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
 
 from .forces import psi_weighted
 from .geometry import midpoint_sums, spin, turn
@@ -103,6 +102,8 @@ class ForwardEuler(Scheme):
 
     def cumulative(self, weighted: np.ndarray, stem) -> tuple[np.ndarray, np.ndarray]:
         """(I at each segment, I over the whole grown part) from Psi_l h_l, by trapezoids."""
+        from scipy.integrate import cumulative_trapezoid  # only for this scheme: scipy.integrate is slow to import
+
         h = stem.h if weighted.ndim == 1 else stem.h[:, None]
         psi, sigma = weighted / h, stem.sigma
         inner = cumulative_trapezoid(psi, x=sigma, axis=0, initial=0) + psi[0] * sigma[0]
