@@ -224,7 +224,6 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.forces.x_psi_weighted__mutmut_79": "k x e3 has no e3 component: out[i, 2] is 0 before += as before =",
     "stemsolver.forces.xǁGrowthFieldǁ__init____mutmut_26": _NO_CLINGING,
     # stemsolver/geometry.py
-    "stemsolver.geometry.x_rotate_space__mutmut_23": "the axis w / safe of a zero rotation is 0 whatever safe is",
     "stemsolver.geometry.x_rotate__mutmut_6": "v is always (n, d): axis +1 is axis -1",
     "stemsolver.geometry.x_rotation_norm__mutmut_10": "w is (n, 3) in space: axis +1 is axis -1",
     **{f"stemsolver.geometry.x_rotate__mutmut_{n}": _ANGLES for n in (16, 18, 24, 26)},

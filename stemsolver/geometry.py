@@ -43,7 +43,10 @@ def spin(w: np.ndarray, v: np.ndarray) -> np.ndarray:
 @kernel
 def turned_plane(w, v0, v1):
     """R[w] v in the plane for one vector (v0, v1) and the angle w (scalars in and out, so the
-    compiled callers inline it)."""
+    compiled callers inline it); R[0] v = v without the trigonometry (the push-out's first
+    iterate turns nothing)."""
+    if w == 0.0:
+        return v0, v1
     c, s = math.cos(w), math.sin(w)
     return c * v0 - s * v1, s * v0 + c * v1
 
@@ -51,10 +54,11 @@ def turned_plane(w, v0, v1):
 @kernel
 def turned_space(w0, w1, w2, v0, v1, v2):
     """R[w] v in space by Rodrigues' formula (R) for one vector v and rotation vector w (scalars in
-    and out)."""
+    and out); R[0] v = v without the trigonometry."""
     theta = math.sqrt(w0 ** 2 + w1 ** 2 + w2 ** 2)
-    safe = theta if theta > 0 else 1.0
-    a0, a1, a2 = w0 / safe, w1 / safe, w2 / safe
+    if theta == 0.0:
+        return v0, v1, v2
+    a0, a1, a2 = w0 / theta, w1 / theta, w2 / theta
     c, s = math.cos(theta), math.sin(theta)
     along, fold = a0 * v0 + a1 * v1 + a2 * v2, 1 - c
     return (v0 * c + (a1 * v2 - a2 * v1) * s + a0 * along * fold,
