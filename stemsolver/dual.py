@@ -85,8 +85,9 @@ def segment_rows_plane(C, D, l, k, ell):
 
 
 @kernel(inline=True)
-def segment_rows_space(C, D, l, k, ell, p0, p1, p2, S, K, JT):
-    """C_{l+1} and D_l in space from C_l, the tangent k_l and Omega_l = (p0, p1, p2):
+def segment_rows_space(C, D, l, k, ell, p0, p1, p2, c, s, S, K, JT):
+    """C_{l+1} and D_l in space from C_l, the tangent k_l and Omega_l = (p0, p1, p2), c and s the
+    cosine and sine of |Omega_l| (the rotation (pig) of the same segment needs them too):
     F_l = ell_l J(Omega_l)^T [k_l]_x, J the left Jacobian of SO(3), J^T = I - a [phi]_x + b [phi]_x^2
     (Taylor series below |phi| = 1e-4); S, K, JT are 3 x 3 scratch."""
     theta2 = p0 * p0 + p1 * p1 + p2 * p2
@@ -94,7 +95,7 @@ def segment_rows_space(C, D, l, k, ell, p0, p1, p2, S, K, JT):
         a, b = 0.5 - theta2 / 24, 1 / 6 - theta2 / 120
     else:
         theta = math.sqrt(theta2)
-        a, b = (1 - math.cos(theta)) / theta ** 2, (theta - math.sin(theta)) / theta ** 3
+        a, b = (1 - c) / theta ** 2, (theta - s) / theta ** 3
     S[0, 0], S[0, 1], S[0, 2] = 0.0, -p2, p1
     S[1, 0], S[1, 1], S[1, 2] = p2, 0.0, -p0
     S[2, 0], S[2, 1], S[2, 2] = -p1, p0, 0.0
@@ -133,7 +134,9 @@ def rows_space(k, ell, Omega):
     D = np.empty((n, 3, 3))
     S, K, JT = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     for l in range(n):
-        segment_rows_space(C, D, l, k, ell, Omega[l, 0], Omega[l, 1], Omega[l, 2], S, K, JT)
+        theta = math.sqrt(Omega[l, 0] ** 2 + Omega[l, 1] ** 2 + Omega[l, 2] ** 2)
+        segment_rows_space(C, D, l, k, ell, Omega[l, 0], Omega[l, 1], Omega[l, 2], math.cos(theta), math.sin(theta),
+                           S, K, JT)
     return C, D
 
 

@@ -52,18 +52,24 @@ def turned_plane(w, v0, v1):
 
 
 @kernel
-def turned_space(w0, w1, w2, v0, v1, v2):
-    """R[w] v in space by Rodrigues' formula (R) for one vector v and rotation vector w (scalars in
-    and out); R[0] v = v without the trigonometry."""
-    theta = math.sqrt(w0 ** 2 + w1 ** 2 + w2 ** 2)
+def rodrigues(w0, w1, w2, theta, c, s, v0, v1, v2):
+    """R[w] v by Rodrigues' formula (R) for one vector v and rotation vector w, given theta = |w|,
+    c = cos theta and s = sin theta (scalars in and out); R[0] v = v."""
     if theta == 0.0:
         return v0, v1, v2
     a0, a1, a2 = w0 / theta, w1 / theta, w2 / theta
-    c, s = math.cos(theta), math.sin(theta)
     along, fold = a0 * v0 + a1 * v1 + a2 * v2, 1 - c
     return (v0 * c + (a1 * v2 - a2 * v1) * s + a0 * along * fold,
             v1 * c + (a2 * v0 - a0 * v2) * s + a1 * along * fold,
             v2 * c + (a0 * v1 - a1 * v0) * s + a2 * along * fold)
+
+
+@kernel
+def turned_space(w0, w1, w2, v0, v1, v2):
+    """R[w] v in space by Rodrigues' formula (R) for one vector v and rotation vector w (scalars in
+    and out)."""
+    theta = math.sqrt(w0 ** 2 + w1 ** 2 + w2 ** 2)
+    return rodrigues(w0, w1, w2, theta, math.cos(theta), math.sin(theta), v0, v1, v2)
 
 
 @kernel

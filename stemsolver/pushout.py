@@ -55,13 +55,14 @@ the rotation ((n,) or (n, 3)), which picks the kernels when ``rounds`` is compil
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .contact import DistanceField, near_bounds, near_pairs
 from .dual import displacement, energy, metric_of, segment_rows_plane, segment_rows_space, working_set
-from .geometry import turned_plane, turned_space
+from .geometry import rodrigues, turned_plane, turned_space
 from .obstacles import BLOCK
 from .jit import kernel
 from .model import Model, SolverOptions
@@ -225,8 +226,10 @@ def iterate_space(k0, k_ext0, ell, omega, last, start):
         u0, u1, u2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
         t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
         m0, m1, m2 = t0 - u0 / 2, t1 - u1 / 2, t2 - u2 / 2
-        k[l, 0], k[l, 1], k[l, 2] = turned_space(m0, m1, m2, k0[l, 0], k0[l, 1], k0[l, 2])
-        segment_rows_space(C, D, l, k, ell, m0, m1, m2, S, K, JT)
+        theta = math.sqrt(m0 ** 2 + m1 ** 2 + m2 ** 2)
+        c, s = math.cos(theta), math.sin(theta)  # once for the rotation and its Jacobian
+        k[l, 0], k[l, 1], k[l, 2] = rodrigues(m0, m1, m2, theta, c, s, k0[l, 0], k0[l, 1], k0[l, 2])
+        segment_rows_space(C, D, l, k, ell, m0, m1, m2, c, s, S, K, JT)
         x, y, z = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1], z + ell[l] * k[l, 2]
         P[l + 1, 0], P[l + 1, 1], P[l + 1, 2] = x, y, z
         step = max(max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1])), abs(z - last[l + 1, 2]))
