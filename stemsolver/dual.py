@@ -85,32 +85,52 @@ def segment_rows_plane(C, D, l, k, ell):
 
 
 @kernel(inline=True)
-def segment_rows_space(C, D, l, k, ell, p0, p1, p2, c, s, S, K, JT):
+def segment_rows_space(C, D, l, k, ell, p0, p1, p2, c, s):
     """C_{l+1} and D_l in space from C_l, the tangent k_l and Omega_l = (p0, p1, p2), c and s the
     cosine and sine of |Omega_l| (the rotation (pig) of the same segment needs them too):
     F_l = ell_l J(Omega_l)^T [k_l]_x, J the left Jacobian of SO(3), J^T = I - a [phi]_x + b [phi]_x^2
-    (Taylor series below |phi| = 1e-4); S, K, JT are 3 x 3 scratch."""
+    (Taylor series below |phi| = 1e-4)."""
     theta2 = p0 * p0 + p1 * p1 + p2 * p2
     if math.sqrt(theta2) < 1e-4:
         a, b = 0.5 - theta2 / 24, 1 / 6 - theta2 / 120
     else:
         theta = math.sqrt(theta2)
         a, b = (1 - c) / theta ** 2, (theta - s) / theta ** 3
-    S[0, 0], S[0, 1], S[0, 2] = 0.0, -p2, p1
-    S[1, 0], S[1, 1], S[1, 2] = p2, 0.0, -p0
-    S[2, 0], S[2, 1], S[2, 2] = -p1, p0, 0.0
-    K[0, 0], K[0, 1], K[0, 2] = 0.0, -k[l, 2], k[l, 1]
-    K[1, 0], K[1, 1], K[1, 2] = k[l, 2], 0.0, -k[l, 0]
-    K[2, 0], K[2, 1], K[2, 2] = -k[l, 1], k[l, 0], 0.0
-    for p in range(3):
-        for q in range(3):
-            square = S[p, 0] * S[0, q] + S[p, 1] * S[1, q] + S[p, 2] * S[2, q]
-            JT[p, q] = (1.0 if p == q else 0.0) - a * S[p, q] + b * square
-    for p in range(3):
-        for q in range(3):
-            f = ell[l] * (JT[p, 0] * K[0, q] + JT[p, 1] * K[1, q] + JT[p, 2] * K[2, q])
-            C[l + 1, p, q] = C[l, p, q] + f
-            D[l, p, q] = C[l, p, q] + f / 2
+    # written out in numbers, so the compiled loop keeps them in registers: w = [Omega_l]_x,
+    # t = [k_l]_x, j = J^T
+    w00, w01, w02 = 0.0, -p2, p1
+    w10, w11, w12 = p2, 0.0, -p0
+    w20, w21, w22 = -p1, p0, 0.0
+    t00, t01, t02 = 0.0, -k[l, 2], k[l, 1]
+    t10, t11, t12 = k[l, 2], 0.0, -k[l, 0]
+    t20, t21, t22 = -k[l, 1], k[l, 0], 0.0
+    j00 = 1.0 - a * w00 + b * (w00 * w00 + w01 * w10 + w02 * w20)
+    j01 = 0.0 - a * w01 + b * (w00 * w01 + w01 * w11 + w02 * w21)
+    j02 = 0.0 - a * w02 + b * (w00 * w02 + w01 * w12 + w02 * w22)
+    j10 = 0.0 - a * w10 + b * (w10 * w00 + w11 * w10 + w12 * w20)
+    j11 = 1.0 - a * w11 + b * (w10 * w01 + w11 * w11 + w12 * w21)
+    j12 = 0.0 - a * w12 + b * (w10 * w02 + w11 * w12 + w12 * w22)
+    j20 = 0.0 - a * w20 + b * (w20 * w00 + w21 * w10 + w22 * w20)
+    j21 = 0.0 - a * w21 + b * (w20 * w01 + w21 * w11 + w22 * w21)
+    j22 = 1.0 - a * w22 + b * (w20 * w02 + w21 * w12 + w22 * w22)
+    f = ell[l] * (j00 * t00 + j01 * t10 + j02 * t20)
+    C[l + 1, 0, 0], D[l, 0, 0] = C[l, 0, 0] + f, C[l, 0, 0] + f / 2
+    f = ell[l] * (j00 * t01 + j01 * t11 + j02 * t21)
+    C[l + 1, 0, 1], D[l, 0, 1] = C[l, 0, 1] + f, C[l, 0, 1] + f / 2
+    f = ell[l] * (j00 * t02 + j01 * t12 + j02 * t22)
+    C[l + 1, 0, 2], D[l, 0, 2] = C[l, 0, 2] + f, C[l, 0, 2] + f / 2
+    f = ell[l] * (j10 * t00 + j11 * t10 + j12 * t20)
+    C[l + 1, 1, 0], D[l, 1, 0] = C[l, 1, 0] + f, C[l, 1, 0] + f / 2
+    f = ell[l] * (j10 * t01 + j11 * t11 + j12 * t21)
+    C[l + 1, 1, 1], D[l, 1, 1] = C[l, 1, 1] + f, C[l, 1, 1] + f / 2
+    f = ell[l] * (j10 * t02 + j11 * t12 + j12 * t22)
+    C[l + 1, 1, 2], D[l, 1, 2] = C[l, 1, 2] + f, C[l, 1, 2] + f / 2
+    f = ell[l] * (j20 * t00 + j21 * t10 + j22 * t20)
+    C[l + 1, 2, 0], D[l, 2, 0] = C[l, 2, 0] + f, C[l, 2, 0] + f / 2
+    f = ell[l] * (j20 * t01 + j21 * t11 + j22 * t21)
+    C[l + 1, 2, 1], D[l, 2, 1] = C[l, 2, 1] + f, C[l, 2, 1] + f / 2
+    f = ell[l] * (j20 * t02 + j21 * t12 + j22 * t22)
+    C[l + 1, 2, 2], D[l, 2, 2] = C[l, 2, 2] + f, C[l, 2, 2] + f / 2
 
 
 @kernel
@@ -132,11 +152,9 @@ def rows_space(k, ell, Omega):
     n = k.shape[0]
     C = np.zeros((n + 1, 3, 3))
     D = np.empty((n, 3, 3))
-    S, K, JT = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     for l in range(n):
         theta = math.sqrt(Omega[l, 0] ** 2 + Omega[l, 1] ** 2 + Omega[l, 2] ** 2)
-        segment_rows_space(C, D, l, k, ell, Omega[l, 0], Omega[l, 1], Omega[l, 2], math.cos(theta), math.sin(theta),
-                           S, K, JT)
+        segment_rows_space(C, D, l, k, ell, Omega[l, 0], Omega[l, 1], Omega[l, 2], math.cos(theta), math.sin(theta))
     return C, D
 
 

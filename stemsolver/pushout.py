@@ -216,7 +216,6 @@ def iterate_space(k0, k_ext0, ell, omega, last, start):
     C, D = np.zeros((n + 1, 3, 3)), np.empty((n, 3, 3))
     nb = -(-n // BLOCK)
     lo, hi = np.empty((nb, 3)), np.empty((nb, 3))
-    S, K, JT = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     P[0, 0] = P[0, 1] = P[0, 2] = 0.0
     step = max(max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1])), abs(0.0 - last[0, 2]))
     reach = max(max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1])), abs(0.0 - start[0, 2]))
@@ -229,7 +228,7 @@ def iterate_space(k0, k_ext0, ell, omega, last, start):
         theta = math.sqrt(m0 ** 2 + m1 ** 2 + m2 ** 2)
         c, s = math.cos(theta), math.sin(theta)  # once for the rotation and its Jacobian
         k[l, 0], k[l, 1], k[l, 2] = rodrigues(m0, m1, m2, theta, c, s, k0[l, 0], k0[l, 1], k0[l, 2])
-        segment_rows_space(C, D, l, k, ell, m0, m1, m2, c, s, S, K, JT)
+        segment_rows_space(C, D, l, k, ell, m0, m1, m2, c, s)
         x, y, z = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1], z + ell[l] * k[l, 2]
         P[l + 1, 0], P[l + 1, 1], P[l + 1, 2] = x, y, z
         step = max(max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1])), abs(z - last[l + 1, 2]))
