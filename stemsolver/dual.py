@@ -204,11 +204,12 @@ def prefix_metric(D, shift, metric, node):
     p, m = r + dd, len(node)
     w1, w2 = c1 ** -0.5, c2 ** -0.5
     Q = np.zeros((m, p, p))
-    acc = np.zeros((p, p))
+    acc = np.zeros((p, p))  # the sums up to the current constraint's node, kept in numbers a_ef in the loop
+    a00 = a01 = a02 = a03 = a04 = a05 = a11 = a12 = a13 = a14 = a15 = a22 = a23 = a24 = a25 = 0.0
+    a33 = a34 = a35 = a44 = a45 = a55 = 0.0
     l = 0
     for c in range(m):
-        if r == 1:
-            a00, a01, a02, a11, a12, a22 = acc[0, 0], acc[0, 1], acc[0, 2], acc[1, 1], acc[1, 2], acc[2, 2]
+        if r == 1:  # in the plane: six running sums
             while l < node[c]:
                 s = scale[l] * w2
                 k1, k2 = -s * (D[l, 0, 0] - shift[0, 0]), -s * (D[l, 0, 1] - shift[0, 1])
@@ -221,18 +222,6 @@ def prefix_metric(D, shift, metric, node):
                 l += 1
             acc[0, 0], acc[0, 1], acc[0, 2], acc[1, 1], acc[1, 2], acc[2, 2] = a00, a01, a02, a11, a12, a22
         if r == 3:  # in space: 21 running sums of the products of the rows of K_l^T (the columns of K_l)
-            (a00, a01, a02, a03, a04, a05,
-             a11, a12, a13, a14, a15,
-             a22, a23, a24, a25,
-             a33, a34, a35,
-             a44, a45,
-             a55) = \
-                (acc[0, 0], acc[0, 1], acc[0, 2], acc[0, 3], acc[0, 4], acc[0, 5],
-                 acc[1, 1], acc[1, 2], acc[1, 3], acc[1, 4], acc[1, 5],
-                 acc[2, 2], acc[2, 3], acc[2, 4], acc[2, 5],
-                 acc[3, 3], acc[3, 4], acc[3, 5],
-                 acc[4, 4], acc[4, 5],
-                 acc[5, 5])
             while l < node[c]:
                 s, k0, k1, k2 = scale[l], k[l, 0], k[l, 1], k[l, 2]
                 x0, x1, x2 = twist_bend(s, 0.0, 0.0, k0, k1, k2, w1, w2)

@@ -27,7 +27,7 @@ from .jit import kernel
 
 DISC, HALF_PLANE, CAPSULE, BOX = range(4)  # primitive kinds of the distance kernels
 WIDTH = 7  # parameters of a primitive: two points of up to 3 coordinates and a radius
-BLOCK = 16  # consecutive points per block of the broad phase (module contact), passed to every ``evaluate``
+BLOCK = 32  # consecutive points per block of the broad phase (module contact), passed to every ``evaluate``
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

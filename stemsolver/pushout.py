@@ -175,15 +175,22 @@ def iterate(k0, k_ext0, ell, omega, like, last, start):
     return iterate_space(k0, k_ext0, ell, omega, last, start)
 
 
+@kernel(inline=True)
+def iterate_arrays(n, d, r):
+    """The arrays an iterate of n segments fills: k (n, d), P (n + 1, d) with P_0 = 0, the rows
+    C (n + 1, r, d) with C_0 = 0 and D (n, r, d), and the boxes lo, hi of its blocks (nb, d)."""
+    nb = -(-n // BLOCK)
+    P = np.empty((n + 1, d))
+    for q in range(d):
+        P[0, q] = 0.0
+    return np.empty((n, d)), P, np.zeros((n + 1, r, d)), np.empty((n, r, d)), np.empty((nb, d)), np.empty((nb, d))
+
+
 @kernel
 def iterate_plane(k0, k_ext0, ell, omega, last, start):
     """:func:`iterate` in the plane, on running sums."""
     n = len(k0)
-    k, P = np.empty((n, 2)), np.empty((n + 1, 2))
-    C, D = np.zeros((n + 1, 1, 2)), np.empty((n, 1, 2))
-    nb = -(-n // BLOCK)
-    lo, hi = np.empty((nb, 2)), np.empty((nb, 2))
-    P[0, 0] = P[0, 1] = 0.0
+    k, P, C, D, lo, hi = iterate_arrays(n, 2, 1)
     step = max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1]))
     reach = max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1]))
     total = x = y = x_lo = y_lo = x_hi = y_hi = 0.0
@@ -212,11 +219,7 @@ def iterate_plane(k0, k_ext0, ell, omega, last, start):
 def iterate_space(k0, k_ext0, ell, omega, last, start):
     """:func:`iterate` in space, on running sums."""
     n = len(k0)
-    k, P = np.empty((n, 3)), np.empty((n + 1, 3))
-    C, D = np.zeros((n + 1, 3, 3)), np.empty((n, 3, 3))
-    nb = -(-n // BLOCK)
-    lo, hi = np.empty((nb, 3)), np.empty((nb, 3))
-    P[0, 0] = P[0, 1] = P[0, 2] = 0.0
+    k, P, C, D, lo, hi = iterate_arrays(n, 3, 3)
     step = max(max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1])), abs(0.0 - last[0, 2]))
     reach = max(max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1])), abs(0.0 - start[0, 2]))
     t0 = t1 = t2 = x = y = z = 0.0
