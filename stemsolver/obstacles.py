@@ -77,68 +77,102 @@ def lower_bounds(lo, hi, offsets, kinds, params):
 
 
 @kernel
+def half_plane(d, x0, x1, x2, a0, a1, a2, n0, n1, n2):
+    """Phi = (x - a) . n and its gradient n for the half-plane (half-space) through a with outer unit
+    normal n (scalars in and out: the third coordinates are read only when d = 3)."""
+    value = 0.0 + (x0 - a0) * n0 + (x1 - a1) * n1
+    if d == 3:
+        value += (x2 - a2) * n2
+    return value, n0, n1, n2
+
+
+@kernel
+def box_axis(q, rel, half, inside, face, out2, is_out):
+    """One axis of the box's distance: the gap |rel| - half beyond the face, the deepest axis so far
+    (inside, face), the sum of the squared gaps outside and whether the point is outside; returns
+    these and the axis' component of the unnormalised gradient."""
+    gap = abs(rel) - half
+    if gap > inside:
+        inside, face = gap, q
+    return max(gap, 0.0) * (1.0 if rel >= 0 else -1.0), inside, face, out2 + max(gap, 0.0) ** 2, is_out or gap > 0
+
+
+@kernel
+def box(d, x0, x1, x2, c0, c1, c2, h0, h1, h2):
+    """Phi and n of the axis-aligned box centre c +- h: outside, the distance to the nearest boundary
+    point and its gradient; inside, minus the depth below the nearest face and that face's normal."""
+    r0, r1, r2 = x0 - c0, x1 - c1, x2 - c2
+    v0, inside, face, out2, is_out = box_axis(0, r0, h0, -np.inf, 0, 0.0, False)
+    v1, inside, face, out2, is_out = box_axis(1, r1, h1, inside, face, out2, is_out)
+    v2 = 0.0
+    if d == 3:
+        v2, inside, face, out2, is_out = box_axis(2, r2, h2, inside, face, out2, is_out)
+    outside = math.sqrt(out2)
+    if is_out:  # the gradient of the distance to the nearest boundary point
+        v0, v1, v2 = v0 / outside, v1 / outside, v2 / outside
+    else:  # the face of least depth
+        rel = r0 if face == 0 else (r1 if face == 1 else r2)
+        sign = 1.0 if rel >= 0 else -1.0
+        v0, v1, v2 = (sign if face == 0 else 0.0), (sign if face == 1 else 0.0), (sign if face == 2 else 0.0)
+    return outside + min(inside, 0.0), v0, v1, v2
+
+
+@kernel
+def capsule(d, x0, x1, x2, a0, a1, a2, b0, b1, b2, radius, segment):
+    """Phi = |x - y| - radius and its gradient, y the point of the segment [a, b] nearest to x
+    (``segment``; a disc (ball) is the capsule of the point a: y = a)."""
+    tau = 0.0
+    if segment:
+        num = 0.0 + (x0 - a0) * (b0 - a0) + (x1 - a1) * (b1 - a1)
+        den = 0.0 + (b0 - a0) * (b0 - a0) + (b1 - a1) * (b1 - a1)
+        if d == 3:
+            num += (x2 - a2) * (b2 - a2)
+            den += (b2 - a2) * (b2 - a2)
+        tau = min(max(num / den, 0.0), 1.0)
+    v0, v1 = x0 - (a0 + tau * (b0 - a0)), x1 - (a1 + tau * (b1 - a1))
+    v2 = x2 - (a2 + tau * (b2 - a2)) if d == 3 else 0.0
+    r2 = 0.0 + v0 ** 2 + v1 ** 2
+    if d == 3:
+        r2 += v2 ** 2
+    r = math.sqrt(r2)
+    norm = r if r > 0 else 1.0
+    return r - radius, v0 / norm, v1 / norm, v2 / norm
+
+
+@kernel
 def evaluate(x, wanted, block, offsets, kinds, params, evaluations):
     """Phi_o and n_o (sdist) of every obstacle o at every point x_j with wanted[j // block, o]
     (inf and 0 elsewhere), counted in evaluations[o].  Obstacle o is the union of its
-    primitives, Phi = min (exact outside), ties to the first; the shapes' formulas are written
-    out here, in one loop, so the compiled code has no call per point."""
+    primitives, Phi = min (exact outside), ties to the first.  The shapes' formulas take and
+    return numbers (:func:`half_plane`, :func:`box`, :func:`capsule`), so the compiled loop has
+    no call per point and holds a point's coordinates in registers."""
     m, d = x.shape
     n_obs = len(offsets) - 1
     phi = np.full((m, n_obs), np.inf)
     normal = np.zeros((m, n_obs, d))
-    v = np.zeros(d)
     for o in range(n_obs):
-        for j in range(m):
-            if not wanted[j // block, o]:
+        count = 0
+        for b in range(wanted.shape[0]):
+            if not wanted[b, o]:
                 continue
-            evaluations[o] += 1
-            for p in range(offsets[o], offsets[o + 1]):
-                kind = kinds[p]
-                if kind == HALF_PLANE:
-                    value = 0.0
-                    for q in range(d):
-                        value += (x[j, q] - params[p, q]) * params[p, 3 + q]
-                        v[q] = params[p, 3 + q]
-                elif kind == BOX:
-                    out2, inside, face, is_out = 0.0, -np.inf, 0, False
-                    for q in range(d):
-                        rel = x[j, q] - params[p, q]
-                        gap = abs(rel) - params[p, 3 + q]
-                        if gap > inside:
-                            inside, face = gap, q
-                        v[q] = max(gap, 0.0) * (1.0 if rel >= 0 else -1.0)
-                        out2 += max(gap, 0.0) ** 2
-                        is_out = is_out or gap > 0
-                    outside = math.sqrt(out2)
-                    if is_out:  # the gradient of the distance to the nearest boundary point
-                        for q in range(d):
-                            v[q] /= outside
-                    else:  # the face of least depth
-                        v[:] = 0.0
-                        v[face] = 1.0 if x[j, face] - params[p, face] >= 0 else -1.0
-                    value = outside + min(inside, 0.0)
-                else:  # a disc is a capsule with a = b
-                    tau = 0.0
-                    if kind == CAPSULE:
-                        num, den = 0.0, 0.0
-                        for q in range(d):
-                            ab = params[p, 3 + q] - params[p, q]
-                            num += (x[j, q] - params[p, q]) * ab
-                            den += ab * ab
-                        tau = min(max(num / den, 0.0), 1.0)
-                    r2 = 0.0
-                    for q in range(d):
-                        v[q] = x[j, q] - (params[p, q] + tau * (params[p, 3 + q] - params[p, q]))
-                        r2 += v[q] ** 2
-                    r = math.sqrt(r2)
-                    norm = r if r > 0 else 1.0
-                    for q in range(d):
-                        v[q] /= norm
-                    value = r - params[p, 6]
-                if value < phi[j, o]:
-                    phi[j, o] = value
-                    for q in range(d):
-                        normal[j, o, q] = v[q]
+            for j in range(b * block, min((b + 1) * block, m)):
+                count += 1
+                x0, x1, x2 = x[j, 0], x[j, 1], x[j, 2] if d == 3 else 0.0
+                for p in range(offsets[o], offsets[o + 1]):
+                    kind = kinds[p]
+                    a0, a1, a2, b0, b1, b2 = params[p, 0], params[p, 1], params[p, 2], params[p, 3], params[p, 4], params[p, 5]
+                    if kind == HALF_PLANE:
+                        value, v0, v1, v2 = half_plane(d, x0, x1, x2, a0, a1, a2, b0, b1, b2)
+                    elif kind == BOX:
+                        value, v0, v1, v2 = box(d, x0, x1, x2, a0, a1, a2, b0, b1, b2)
+                    else:
+                        value, v0, v1, v2 = capsule(d, x0, x1, x2, a0, a1, a2, b0, b1, b2, params[p, 6], kind == CAPSULE)
+                    if value < phi[j, o]:
+                        phi[j, o] = value
+                        normal[j, o, 0], normal[j, o, 1] = v0, v1
+                        if d == 3:
+                            normal[j, o, 2] = v2
+        evaluations[o] += count
     return phi, normal
 
 

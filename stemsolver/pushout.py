@@ -41,7 +41,9 @@ by more than the obstacle asks; the next round re-linearises from there.
 
 Compiled: the whole push-out is one kernel, :func:`rounds`, whose loop reads
 ``constraints``, ``solve``, ``limit`` and ``iterate`` (the rotation (pig)) and stops on
-:func:`kkt`; the thin ones are inlined into it (:mod:`stemsolver.jit`).  ``iterate``
+:func:`kkt`; the thin ones are inlined into it (:mod:`stemsolver.jit`).  One pass,
+:func:`proposal`, makes the round's whole step and the largest turns of the target
+and of the step, so ``limit`` runs only for a step beyond the trust region.  ``iterate``
 makes in one pass over the segments everything a round reads off the new iterate:
 the turned tangents, the nodes, the step of the round, the rows of the next
 linearisation and the bounding boxes of the broad phase, so the candidate query
@@ -135,6 +137,21 @@ def members(keys, table):
 
 
 @kernel
+def running_turn(total, most, u):
+    """One segment of :func:`largest_turn` in the plane: the running sum of ell omega with the
+    segment's u = ell_l omega_l, and the largest squared |Omega| at a middle so far."""
+    total += u
+    return total, max(most, (total - u / 2) ** 2)
+
+
+@kernel
+def running_turn_space(t0, t1, t2, most, u0, u1, u2):
+    """:func:`running_turn` in space, the sum and u as three numbers."""
+    t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
+    return t0, t1, t2, max(most, 0.0 + (t0 - u0 / 2) ** 2 + (t1 - u1 / 2) ** 2 + (t2 - u2 / 2) ** 2)
+
+
+@kernel
 def largest_turn(omega, ell):
     """The largest |int_0^s omega| over the grown part: the most any tangent turns."""
     n, r = omega.shape
@@ -142,16 +159,40 @@ def largest_turn(omega, ell):
     if r == 1:  # in the plane the running sum is a number
         total = 0.0
         for l in range(n):
-            step = omega[l, 0] * ell[l]
-            total += step
-            most = max(most, (total - step / 2) ** 2)
+            total, most = running_turn(total, most, omega[l, 0] * ell[l])
         return np.sqrt(max(most, total ** 2))
     t0 = t1 = t2 = 0.0  # in space
     for l in range(n):
-        u0, u1, u2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
-        t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
-        most = max(most, 0.0 + (t0 - u0 / 2) ** 2 + (t1 - u1 / 2) ** 2 + (t2 - u2 / 2) ** 2)
+        t0, t1, t2, most = running_turn_space(t0, t1, t2, most, omega[l, 0] * ell[l], omega[l, 1] * ell[l],
+                                              omega[l, 2] * ell[l])
     return np.sqrt(max(most, 0.0 + t0 ** 2 + t1 ** 2 + t2 ** 2))
+
+
+@kernel
+def proposal(omega, target, ell):
+    """A round's whole step in one pass: omega + (target - omega), and the largest turns
+    (:func:`largest_turn`) of the target (the breakdown test) and of the step target - omega
+    (the trust region of :func:`limit`)."""
+    n, r = omega.shape
+    out = np.empty((n, r))
+    most, most_step = 0.0, 0.0
+    if r == 1:
+        total = total_step = 0.0
+        for l in range(n):
+            step = target[l, 0] - omega[l, 0]
+            out[l, 0] = omega[l, 0] + step
+            total, most = running_turn(total, most, target[l, 0] * ell[l])
+            total_step, most_step = running_turn(total_step, most_step, step * ell[l])
+        return out, np.sqrt(max(most, total ** 2)), np.sqrt(max(most_step, total_step ** 2))
+    t0 = t1 = t2 = s0 = s1 = s2 = 0.0
+    for l in range(n):
+        d0, d1, d2 = target[l, 0] - omega[l, 0], target[l, 1] - omega[l, 1], target[l, 2] - omega[l, 2]
+        out[l, 0], out[l, 1], out[l, 2] = omega[l, 0] + d0, omega[l, 1] + d1, omega[l, 2] + d2
+        t0, t1, t2, most = running_turn_space(t0, t1, t2, most, target[l, 0] * ell[l], target[l, 1] * ell[l],
+                                              target[l, 2] * ell[l])
+        s0, s1, s2, most_step = running_turn_space(s0, s1, s2, most_step, d0 * ell[l], d1 * ell[l], d2 * ell[l])
+    return (out, np.sqrt(max(most, 0.0 + t0 ** 2 + t1 ** 2 + t2 ** 2)),
+            np.sqrt(max(most_step, 0.0 + s0 ** 2 + s1 ** 2 + s2 ** 2)))
 
 
 @kernel
@@ -366,7 +407,7 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm):
             lin_k = k
             b, work, G, mu, target, feasible = solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm)
             s_node, s_obstacle, s_normal = node, obstacle, normal
-            diagnosis[0] = largest_turn(target, ell)
+            proposed, diagnosis[0], turn = proposal(omega, target, ell)
             if not feasible or diagnosis[0] > rate * E_before:
                 status = ROWS_VANISH if not feasible else TOO_LARGE
                 deepest = np.argmin(phi[work])
@@ -374,7 +415,9 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm):
                 diagnosis[2], diagnosis[3] = node[work[deepest]], -phi[work[deepest]]
                 mu = np.zeros(len(phi))
                 break
-            omega = omega + limit(k0, k_ext0, ell, omega, target - omega, like, depth(phi), shapes, margin, tol)
+            if turn > TRUST_TURN:
+                proposed = omega + limit(k0, k_ext0, ell, omega, target - omega, like, depth(phi), shapes, margin, tol)
+            omega = proposed
             k, k_ext, nodes, C, D, lo, hi, moved, reach = iterate(k0, k_ext0, ell, omega, like, nodes, start_nodes)
             # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
             node, obstacle, phi, normal = constraints(nodes, lo, hi, margin + reach, shapes)
