@@ -82,7 +82,8 @@ def near_points(m, wanted):
     keep = np.zeros(nb, dtype=np.bool_)
     size = 0
     for b in range(nb):
-        keep[b] = wanted[b].any()
+        for o in range(wanted.shape[1]):  # a loop, not wanted[b].any(): no array view per block
+            keep[b] = keep[b] or wanted[b, o]
         if keep[b]:
             size += min((b + 1) * BLOCK, m) - b * BLOCK
     index = np.empty(size, dtype=np.int64)
