@@ -1,6 +1,6 @@
 """The speed targets of the compiled core, measured on this code and on a baseline checkout in one run.
 
-    python benchmarks/targets.py [--baseline DIR] [--repeats R] [--no-fine-baseline]
+    python benchmarks/targets.py [--baseline DIR] [--repeats R] [--no-fine-baseline] [--pushout-tol TOL]
 
 Each code tree (this one, and DIR: a checkout of an earlier commit) is measured
 in its own process with the same interpreter, one after the other, pinned to
@@ -11,7 +11,11 @@ solver under measurement, and a baseline without ``Simulation.step()`` makes its
 one step from the parts every version has (the scheme and the push-out).
 
 - ``rotation``, ``midpoint``: Simulation 2 (gamma 7, T 12, ds 0.005), seconds of
-  the solve (``Simulation.steps()``), median of R runs;
+  the solve (``Simulation.steps()``), median of R runs, with the push-out's
+  ``pushout_tol`` of ``--pushout-tol`` (by default the solver's); ``rounds / step``:
+  the push-out rounds per step of the ``rotation`` run (the KKT stop of
+  :mod:`stemsolver.pushout` needs a round whose step is below tol, so a smaller
+  tol costs rounds);
 - ``fine``: Simulation 2 (gamma 7, T 9, ds 0.001, ``rotation``), one run;
 - ``N=2000``, ``N=4000``: one step (regular step and push-out) from the
   Simulation 2 state at t = 5 resampled onto N segments, median of 21, and the
@@ -40,7 +44,7 @@ import numpy as np
 from cost_per_step import resampled  # this file's folder is on sys.path when it runs
 
 HERE = Path(__file__).resolve().parents[1]
-ROWS = ("rotation", "midpoint", "fine", "N=2000", "N=4000", "N=4000 / N=2000", "planar", "3D", "3D / planar")
+ROWS = ("rotation", "midpoint", "rounds / step", "fine", "N=2000", "N=4000", "N=4000 / N=2000", "planar", "3D", "3D / planar")
 
 
 def paper():
@@ -65,15 +69,17 @@ def clocks() -> np.ndarray:
     return np.array([time.perf_counter(), time.process_time()])
 
 
-def solve(ds: float, T: float, scheme: str, dim: int = 2) -> np.ndarray:
-    """Seconds (wall, CPU) of one whole solve of Simulation 2."""
+def solve(ds: float, T: float, scheme: str, dim: int = 2, tol: dict | None = None) -> np.ndarray:
+    """Seconds (wall, CPU) of one whole solve of Simulation 2, and its push-out rounds per step
+    (``tol``: the ``pushout_tol`` option, if given)."""
     from stemsolver import Simulation, SolverOptions
-    sim = Simulation(*scene_2(dim), SolverOptions(ds=ds, T=T, scheme=scheme))
+    sim = Simulation(*scene_2(dim), SolverOptions(ds=ds, T=T, scheme=scheme, **(tol or {})))
     clock = clocks()
     for _ in sim.steps():
         pass
+    seconds = clocks() - clock
     assert sim.summary.status == "completed", sim.summary.message
-    return clocks() - clock
+    return np.append(seconds, sim.work.qp_solves / sim.steps_made)
 
 
 def step_at(curve: np.ndarray, n: int, repeats: int = 21) -> np.ndarray:
@@ -99,16 +105,18 @@ def step_at(curve: np.ndarray, n: int, repeats: int = 21) -> np.ndarray:
     return np.median(times, axis=0)
 
 
-def measure(repeats: int, fine: bool) -> dict[str, list[float]]:
+def measure(repeats: int, fine: bool, pushout_tol: float | None) -> dict[str, list[float]]:
     """Every row, as (wall, CPU) seconds or their ratios, for the stemsolver on sys.path."""
     from stemsolver import simulate, SolverOptions
     os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     for scheme in ("rotation", "midpoint"):  # warm-up: compile or load the kernels
         solve(0.05, 3.0, scheme)
     solve(0.05, 3.0, "rotation", dim=3)
-    out = {scheme: np.median([solve(0.005, 12.0, scheme) for _ in range(repeats)], axis=0)
+    tol = None if pushout_tol is None else {"pushout_tol": pushout_tol}
+    out = {scheme: np.median([solve(0.005, 12.0, scheme, tol=tol) for _ in range(repeats)], axis=0)
            for scheme in ("rotation", "midpoint")}
-    out["fine"] = solve(0.001, 9.0, "rotation") if fine else np.full(2, np.nan)
+    out["rounds / step"] = np.full(2, out["rotation"][2])
+    out["fine"] = solve(0.001, 9.0, "rotation") if fine else np.full(3, np.nan)
     curve = simulate(*scene_2(), SolverOptions(ds=0.005, T=5.0, scheme="rotation")).records[-1].P
     for n in (2000, 4000):
         step_at(curve, n, 3)
@@ -117,12 +125,13 @@ def measure(repeats: int, fine: bool) -> dict[str, list[float]]:
     out["planar"] = np.median([solve(0.01, 9.0, "rotation") for _ in range(repeats)], axis=0)
     out["3D"] = np.median([solve(0.01, 9.0, "rotation", dim=3) for _ in range(repeats)], axis=0)
     out["3D / planar"] = out["3D"] / out["planar"]
-    return {row: [float(v) for v in value] for row, value in out.items()}
+    return {row: [float(v) for v in value[:2]] for row, value in out.items()}
 
 
-def run_tree(tree: Path, repeats: int, fine: bool) -> dict[str, list[float]]:
+def run_tree(tree: Path, repeats: int, fine: bool, pushout_tol: float | None) -> dict[str, list[float]]:
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    args = [sys.executable, __file__, "--measure", "--repeats", str(repeats)] + ([] if fine else ["--no-fine"])
+    args = ([sys.executable, __file__, "--measure", "--repeats", str(repeats)] + ([] if fine else ["--no-fine"])
+            + ([] if pushout_tol is None else ["--pushout-tol", str(pushout_tol)]))
     done = subprocess.run(args, env=env, cwd=tree, capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -133,14 +142,16 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-fine", action="store_true", help="skip the ds = 0.001 run")
     parser.add_argument("--no-fine-baseline", action="store_true", help="skip the ds = 0.001 run of the baseline")
+    parser.add_argument("--pushout-tol", type=float, help="pushout_tol of the rotation and midpoint rows")
     parser.add_argument("--measure", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.measure:
-        print(json.dumps(measure(args.repeats, not args.no_fine)))
+        print(json.dumps(measure(args.repeats, not args.no_fine, args.pushout_tol)))
         return
     load = os.getloadavg()[0]
     trees = {"this code": HERE} | ({"baseline": args.baseline.resolve()} if args.baseline else {})
-    results = {name: run_tree(tree, args.repeats, not args.no_fine and not (name == "baseline" and args.no_fine_baseline))
+    results = {name: run_tree(tree, args.repeats, not args.no_fine and not (name == "baseline" and args.no_fine_baseline),
+                              args.pushout_tol)
                for name, tree in trees.items()}
     print(f"one core, median of {args.repeats} (one-step rows: of 21); 1-min load average {load:.1f} before, "
           f"{os.getloadavg()[0]:.1f} after\n")

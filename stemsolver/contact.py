@@ -15,7 +15,7 @@ import numpy as np
 
 from .geometry import segment_middles
 from .jit import kernel
-from .obstacles import BLOCK, Obstacle, ShapeArrays, evaluate, lower_bounds, nearest
+from .obstacles import BLOCK, Obstacle, ShapeArrays, evaluate, lower_bounds
 
 
 @kernel
@@ -53,18 +53,11 @@ def near_blocks(x, margin, offsets, kinds, params, broad):
 @kernel
 def nearest_kernel(x, margin, offsets, kinds, params, broad, evaluations):
     """Phi and n of the nearest obstacle among those evaluated at each point (inf, 0 elsewhere),
-    evaluated on the blocks that some obstacle is near (``near_points``)."""
+    evaluated on the blocks that some obstacle is near."""
     m, d = x.shape
-    index, wanted = near_points(m, near_blocks(x, margin, offsets, kinds, params, broad))
-    phi, normal = evaluate(x[index], wanted, BLOCK, offsets, kinds, params, evaluations)
-    near_phi, near_n, _ = nearest(phi, normal)
-    best = np.full(m, np.inf)
-    n = np.zeros((m, d))
-    for c in range(len(index)):
-        best[index[c]] = near_phi[c]
-        for q in range(d):
-            n[index[c], q] = near_n[c, q]
-    return best, n
+    phi, normal = evaluate(x, near_blocks(x, margin, offsets, kinds, params, broad), BLOCK, offsets, kinds, params,
+                           evaluations, True)
+    return phi.reshape(m), normal.reshape(m, d)
 
 
 @kernel
@@ -100,7 +93,7 @@ def near_pairs(x, near, margin, offsets, kinds, params, evaluations):
     """Every pair (point j, obstacle o) with near[j // BLOCK, o] and Phi_o(x_j) < margin, ordered
     by j, then o: (j, o, Phi, n)."""
     index, wanted = near_points(len(x), near)
-    phi, normal = evaluate(x[index], wanted, BLOCK, offsets, kinds, params, evaluations)
+    phi, normal = evaluate(x[index], wanted, BLOCK, offsets, kinds, params, evaluations, False)
     at, which = np.nonzero(phi < margin)  # row-major: by point, then by obstacle
     size = len(at)
     picked_phi = np.empty(size)

@@ -140,17 +140,20 @@ def capsule(d, x0, x1, x2, a0, a1, a2, b0, b1, b2, radius, segment):
 
 
 @kernel
-def evaluate(x, wanted, block, offsets, kinds, params, evaluations):
+def evaluate(x, wanted, block, offsets, kinds, params, evaluations, merged):
     """Phi_o and n_o (sdist) of every obstacle o at every point x_j with wanted[j // block, o]
-    (inf and 0 elsewhere), counted in evaluations[o].  Obstacle o is the union of its
-    primitives, Phi = min (exact outside), ties to the first.  The shapes' formulas take and
-    return numbers (:func:`half_plane`, :func:`box`, :func:`capsule`), so the compiled loop has
-    no call per point and holds a point's coordinates in registers."""
+    (inf and 0 elsewhere), counted in evaluations[o]: (m, n_obs) and (m, n_obs, d), or with
+    ``merged`` those of the nearest obstacle, (m, 1) and (m, 1, d), what :func:`nearest` makes of
+    the first.  Obstacle o is the union of its primitives, Phi = min (exact outside), ties to the
+    first primitive and, merged, to the first obstacle.  The shapes' formulas take and return
+    numbers (:func:`half_plane`, :func:`box`, :func:`capsule`), so the compiled loop has no call
+    per point and holds a point's coordinates in registers."""
     m, d = x.shape
     n_obs = len(offsets) - 1
-    phi = np.full((m, n_obs), np.inf)
-    normal = np.zeros((m, n_obs, d))
+    phi = np.full((m, 1 if merged else n_obs), np.inf)
+    normal = np.zeros((m, 1 if merged else n_obs, d))
     for o in range(n_obs):
+        col = 0 if merged else o
         count = 0
         for b in range(wanted.shape[0]):
             if not wanted[b, o]:
@@ -167,11 +170,11 @@ def evaluate(x, wanted, block, offsets, kinds, params, evaluations):
                         value, v0, v1, v2 = box(d, x0, x1, x2, a0, a1, a2, b0, b1, b2)
                     else:
                         value, v0, v1, v2 = capsule(d, x0, x1, x2, a0, a1, a2, b0, b1, b2, params[p, 6], kind == CAPSULE)
-                    if value < phi[j, o]:
-                        phi[j, o] = value
-                        normal[j, o, 0], normal[j, o, 1] = v0, v1
+                    if value < phi[j, col]:
+                        phi[j, col] = value
+                        normal[j, col, 0], normal[j, col, 1] = v0, v1
                         if d == 3:
-                            normal[j, o, 2] = v2
+                            normal[j, col, 2] = v2
         evaluations[o] += count
     return phi, normal
 
@@ -197,7 +200,7 @@ def signed_distance(x, offsets, kinds, params):
     """Phi, n and the index of the nearest obstacle at each row of x (no broad phase)."""
     every = np.ones((-(-len(x) // BLOCK), len(offsets) - 1), dtype=np.bool_)
     counts = np.zeros(len(offsets) - 1, dtype=np.int64)
-    phi, normal = evaluate(x, every, BLOCK, offsets, kinds, params, counts)  # BLOCK: one compiled evaluate for all
+    phi, normal = evaluate(x, every, BLOCK, offsets, kinds, params, counts, False)  # BLOCK: one compiled evaluate
     return nearest(phi, normal)
 
 
