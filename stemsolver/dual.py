@@ -59,10 +59,13 @@ working set by Lawson-Hanson's reduction of the LDP to a non-negative least
 squares problem, solved in the kernel by their active-set method
 (:func:`least_distance`).
 
-The metric of the energy is the tuple ``metric = (k, scale, decay, c1, c2)``
+The metric of the energy is the tuple ``metric = (k, scale, decay, c1, c2, X, S)``
 (:func:`energy_metric`): the tangents k of P(t_k-), scale = (ell e^{-beta (t -
 sigma)})^{1/2} that whitens the rows, decay = e^{-beta (t - sigma)} and the
-weights of (E33); W^{-power} acts through :func:`twist_bend`.
+weights of (E33); W^{-power} acts through :func:`twist_bend`.  In space X holds
+the whitened unit columns scale_l W_l^{-1/2} e_i of each segment and S their
+products' prefix sums (:func:`whitened_columns`): they depend on P(t_k-) only,
+so the Gram of every round of a push-out reads them instead of making them.
 """
 from __future__ import annotations
 
@@ -97,39 +100,36 @@ def segment_rows_space(C, D, l, k, ell, p0, p1, p2, c, s):
         theta = math.sqrt(theta2)
         a, b = (1 - c) / theta ** 2, (theta - s) / theta ** 3
     # written out in numbers, so the compiled loop keeps them in registers: w = [Omega_l]_x,
-    # t = [k_l]_x, j = J^T
-    w00, w01, w02 = 0.0, -p2, p1
-    w10, w11, w12 = p2, 0.0, -p0
-    w20, w21, w22 = -p1, p0, 0.0
-    t00, t01, t02 = 0.0, -k[l, 2], k[l, 1]
-    t10, t11, t12 = k[l, 2], 0.0, -k[l, 0]
-    t20, t21, t22 = -k[l, 1], k[l, 0], 0.0
-    j00 = 1.0 - a * w00 + b * (w00 * w00 + w01 * w10 + w02 * w20)
-    j01 = 0.0 - a * w01 + b * (w00 * w01 + w01 * w11 + w02 * w21)
-    j02 = 0.0 - a * w02 + b * (w00 * w02 + w01 * w12 + w02 * w22)
-    j10 = 0.0 - a * w10 + b * (w10 * w00 + w11 * w10 + w12 * w20)
-    j11 = 1.0 - a * w11 + b * (w10 * w01 + w11 * w11 + w12 * w21)
-    j12 = 0.0 - a * w12 + b * (w10 * w02 + w11 * w12 + w12 * w22)
-    j20 = 0.0 - a * w20 + b * (w20 * w00 + w21 * w10 + w22 * w20)
-    j21 = 0.0 - a * w21 + b * (w20 * w01 + w21 * w11 + w22 * w21)
-    j22 = 1.0 - a * w22 + b * (w20 * w02 + w21 * w12 + w22 * w22)
-    f = ell[l] * (j00 * t00 + j01 * t10 + j02 * t20)
+    # t = [k_l]_x, j = J^T; the products with the zero diagonals of w and t are left out (exactly
+    # what adding them would give: x * 0 adds nothing to a sum of finite numbers)
+    w01, w02, w10, w12, w20, w21 = -p2, p1, p2, -p0, -p1, p0
+    t01, t02, t10, t12, t20, t21 = -k[l, 2], k[l, 1], k[l, 2], -k[l, 0], -k[l, 1], k[l, 0]
+    j00 = 1.0 + b * (w01 * w10 + w02 * w20)
+    j01 = 0.0 - a * w01 + b * (w02 * w21)
+    j02 = 0.0 - a * w02 + b * (w01 * w12)
+    j10 = 0.0 - a * w10 + b * (w12 * w20)
+    j11 = 1.0 + b * (w10 * w01 + w12 * w21)
+    j12 = 0.0 - a * w12 + b * (w10 * w02)
+    j20 = 0.0 - a * w20 + b * (w21 * w10)
+    j21 = 0.0 - a * w21 + b * (w20 * w01)
+    j22 = 1.0 + b * (w20 * w02 + w21 * w12)
+    f = ell[l] * (j01 * t10 + j02 * t20)
     C[l + 1, 0, 0], D[l, 0, 0] = C[l, 0, 0] + f, C[l, 0, 0] + f / 2
-    f = ell[l] * (j00 * t01 + j01 * t11 + j02 * t21)
+    f = ell[l] * (j00 * t01 + j02 * t21)
     C[l + 1, 0, 1], D[l, 0, 1] = C[l, 0, 1] + f, C[l, 0, 1] + f / 2
-    f = ell[l] * (j00 * t02 + j01 * t12 + j02 * t22)
+    f = ell[l] * (j00 * t02 + j01 * t12)
     C[l + 1, 0, 2], D[l, 0, 2] = C[l, 0, 2] + f, C[l, 0, 2] + f / 2
-    f = ell[l] * (j10 * t00 + j11 * t10 + j12 * t20)
+    f = ell[l] * (j11 * t10 + j12 * t20)
     C[l + 1, 1, 0], D[l, 1, 0] = C[l, 1, 0] + f, C[l, 1, 0] + f / 2
-    f = ell[l] * (j10 * t01 + j11 * t11 + j12 * t21)
+    f = ell[l] * (j10 * t01 + j12 * t21)
     C[l + 1, 1, 1], D[l, 1, 1] = C[l, 1, 1] + f, C[l, 1, 1] + f / 2
-    f = ell[l] * (j10 * t02 + j11 * t12 + j12 * t22)
+    f = ell[l] * (j10 * t02 + j11 * t12)
     C[l + 1, 1, 2], D[l, 1, 2] = C[l, 1, 2] + f, C[l, 1, 2] + f / 2
-    f = ell[l] * (j20 * t00 + j21 * t10 + j22 * t20)
+    f = ell[l] * (j21 * t10 + j22 * t20)
     C[l + 1, 2, 0], D[l, 2, 0] = C[l, 2, 0] + f, C[l, 2, 0] + f / 2
-    f = ell[l] * (j20 * t01 + j21 * t11 + j22 * t21)
+    f = ell[l] * (j20 * t01 + j22 * t21)
     C[l + 1, 2, 1], D[l, 2, 1] = C[l, 2, 1] + f, C[l, 2, 1] + f / 2
-    f = ell[l] * (j20 * t02 + j21 * t12 + j22 * t22)
+    f = ell[l] * (j20 * t02 + j21 * t12)
     C[l + 1, 2, 2], D[l, 2, 2] = C[l, 2, 2] + f, C[l, 2, 2] + f / 2
 
 
@@ -199,7 +199,7 @@ def prefix_metric(D, shift, metric, node):
     """Q_j = sum_{l<j} K_l^T K_l at each constraint's node j (m, p, p; ``node`` sorted), K_l = scale_l
     W_l^{-1/2} [I, -(D_l - shift)] (r x p, p = r + d).  In the plane K_l is the row
     scale_l c2^{-1/2} (1, -(M_l x . - shift)): six running sums; in space the 3 x 6 blocks."""
-    k, scale, _, c1, c2 = metric
+    k, scale, _, c1, c2, X, S = metric
     r, dd = D.shape[1:]
     p, m = r + dd, len(node)
     w1, w2 = c1 ** -0.5, c2 ** -0.5
@@ -221,30 +221,24 @@ def prefix_metric(D, shift, metric, node):
                 a22 += k2 * k2
                 l += 1
             acc[0, 0], acc[0, 1], acc[0, 2], acc[1, 1], acc[1, 2], acc[2, 2] = a00, a01, a02, a11, a12, a22
-        if r == 3:  # in space: 21 running sums of the products of the rows of K_l^T (the columns of K_l)
+        if r == 3:  # in space: 21 running sums of the products of the rows of K_l^T (the columns of K_l);
+            # the six of the unit columns x, y, z are the metric's prefix sums S
             while l < node[c]:
                 s, k0, k1, k2 = scale[l], k[l, 0], k[l, 1], k[l, 2]
-                x0, x1, x2 = twist_bend(s, 0.0, 0.0, k0, k1, k2, w1, w2)
-                y0, y1, y2 = twist_bend(0.0, s, 0.0, k0, k1, k2, w1, w2)
-                z0, z1, z2 = twist_bend(0.0, 0.0, s, k0, k1, k2, w1, w2)
+                x0, x1, x2, y0, y1, y2 = X[l, 0], X[l, 1], X[l, 2], X[l, 3], X[l, 4], X[l, 5]
+                z0, z1, z2 = X[l, 6], X[l, 7], X[l, 8]
                 u0, u1, u2 = twist_bend(s * -(D[l, 0, 0] - shift[0, 0]), s * -(D[l, 1, 0] - shift[1, 0]),
                                          s * -(D[l, 2, 0] - shift[2, 0]), k0, k1, k2, w1, w2)
                 v0, v1, v2 = twist_bend(s * -(D[l, 0, 1] - shift[0, 1]), s * -(D[l, 1, 1] - shift[1, 1]),
                                          s * -(D[l, 2, 1] - shift[2, 1]), k0, k1, k2, w1, w2)
                 t0, t1, t2 = twist_bend(s * -(D[l, 0, 2] - shift[0, 2]), s * -(D[l, 1, 2] - shift[1, 2]),
                                          s * -(D[l, 2, 2] - shift[2, 2]), k0, k1, k2, w1, w2)
-                a00 += x0 * x0 + x1 * x1 + x2 * x2
-                a01 += x0 * y0 + x1 * y1 + x2 * y2
-                a02 += x0 * z0 + x1 * z1 + x2 * z2
                 a03 += x0 * u0 + x1 * u1 + x2 * u2
                 a04 += x0 * v0 + x1 * v1 + x2 * v2
                 a05 += x0 * t0 + x1 * t1 + x2 * t2
-                a11 += y0 * y0 + y1 * y1 + y2 * y2
-                a12 += y0 * z0 + y1 * z1 + y2 * z2
                 a13 += y0 * u0 + y1 * u1 + y2 * u2
                 a14 += y0 * v0 + y1 * v1 + y2 * v2
                 a15 += y0 * t0 + y1 * t1 + y2 * t2
-                a22 += z0 * z0 + z1 * z1 + z2 * z2
                 a23 += z0 * u0 + z1 * u1 + z2 * u2
                 a24 += z0 * v0 + z1 * v1 + z2 * v2
                 a25 += z0 * t0 + z1 * t1 + z2 * t2
@@ -255,6 +249,7 @@ def prefix_metric(D, shift, metric, node):
                 a45 += v0 * t0 + v1 * t1 + v2 * t2
                 a55 += t0 * t0 + t1 * t1 + t2 * t2
                 l += 1
+            a00, a01, a02, a11, a12, a22 = S[l, 0], S[l, 1], S[l, 2], S[l, 3], S[l, 4], S[l, 5]
             (acc[0, 0], acc[0, 1], acc[0, 2], acc[0, 3], acc[0, 4], acc[0, 5],
              acc[1, 1], acc[1, 2], acc[1, 3], acc[1, 4], acc[1, 5],
              acc[2, 2], acc[2, 3], acc[2, 4], acc[2, 5],
@@ -349,7 +344,7 @@ def rotation(C, D, metric, mu, node, normal):
     """Formula (410): omega (n, r) from the multipliers mu_c, by suffix sums of mu C n and mu n
     over the constraints at nodes j > l (``node`` sorted); O(n + m).  The sums are numbers, three
     in the plane and six in space (not arrays: the compiled loop keeps them in registers)."""
-    k, _, decay, c1, c2 = metric
+    k, _, decay, c1, c2, _, _ = metric
     n, m, (r, dd) = len(decay), len(node), C.shape[1:]
     w1, w2 = 1 / c1, 1 / c2
     shift = node_shift(C, node)
@@ -389,7 +384,7 @@ def rotation(C, D, metric, mu, node, normal):
 def energy(omega, metric, lengths, age, beta):
     """J(omega) of (E3)/(E33), computed with e^{+beta (t - s)} only on omega (stiff weights stay
     representable)."""
-    k, _, _, c1, c2 = metric
+    k, _, _, c1, c2, _, _ = metric
     w1, w2 = math.sqrt(c1), math.sqrt(c2)
     total = 0.0
     for l in range(len(lengths)):
@@ -412,13 +407,45 @@ def linearise(k, ell, Omega):
     return rows_space(k, ell, Omega)
 
 
+@kernel
+def whitened_columns(k, scale, c1, c2):
+    """In space, X (n, 9): the columns x, y, z = scale_l W_l^{-1/2} e_1, e_2, e_3 of each segment, and
+    S (n + 1, 6): the prefix sums sum_{l<j} of x.x, x.y, x.z, y.y, y.z, z.z (:func:`prefix_metric`);
+    empty in the plane."""
+    n, d = k.shape
+    if d == 2:
+        return np.empty((0, 9)), np.empty((0, 6))
+    w1, w2 = c1 ** -0.5, c2 ** -0.5
+    X, S = np.empty((n, 9)), np.empty((n + 1, 6))
+    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+    for l in range(n):
+        s, k0, k1, k2 = scale[l], k[l, 0], k[l, 1], k[l, 2]
+        S[l, 0], S[l, 1], S[l, 2], S[l, 3], S[l, 4], S[l, 5] = a00, a01, a02, a11, a12, a22
+        x0, x1, x2 = twist_bend(s, 0.0, 0.0, k0, k1, k2, w1, w2)
+        y0, y1, y2 = twist_bend(0.0, s, 0.0, k0, k1, k2, w1, w2)
+        z0, z1, z2 = twist_bend(0.0, 0.0, s, k0, k1, k2, w1, w2)
+        X[l, 0], X[l, 1], X[l, 2], X[l, 3], X[l, 4], X[l, 5] = x0, x1, x2, y0, y1, y2
+        X[l, 6], X[l, 7], X[l, 8] = z0, z1, z2
+        a00 += x0 * x0 + x1 * x1 + x2 * x2
+        a01 += x0 * y0 + x1 * y1 + x2 * y2
+        a02 += x0 * z0 + x1 * z1 + x2 * z2
+        a11 += y0 * y0 + y1 * y1 + y2 * y2
+        a12 += y0 * z0 + y1 * z1 + y2 * z2
+        a22 += z0 * z0 + z1 * z1 + z2 * z2
+    S[n, 0], S[n, 1], S[n, 2], S[n, 3], S[n, 4], S[n, 5] = a00, a01, a02, a11, a12, a22
+    return X, S
+
+
 @kernel(inline=True)
 def metric_of(k, ell, decay, c1, c2):
     """The metric of the energy (E3)/(E33)/(E35) at the tangents k of P(t_k-), segment lengths
-    ell and decay = e^{-beta (t - sigma)}: (k, scale, decay, c1, c2), scale = (ell decay)^{1/2}.
+    ell and decay = e^{-beta (t - sigma)}: (k, scale, decay, c1, c2, X, S), scale = (ell
+    decay)^{1/2}, X and S the whitened columns and their sums in space (:func:`whitened_columns`).
     The callers compute decay with numpy's exp, whose last bit differs from the C library's
     (a kernel's) on some arguments: the push-out's numbers stay those of numpy's exp."""
-    return k, np.sqrt(ell * decay), decay, c1, c2
+    scale = np.sqrt(ell * decay)
+    X, S = whitened_columns(k, scale, c1, c2)
+    return k, scale, decay, c1, c2, X, S
 
 
 def energy_metric(stem: Stem, lengths: np.ndarray, model: Model) -> tuple:

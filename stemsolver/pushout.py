@@ -221,10 +221,12 @@ def iterate_arrays(n, d, r):
     """The arrays an iterate of n segments fills: k (n, d), P (n + 1, d) with P_0 = 0, the rows
     C (n + 1, r, d) with C_0 = 0 and D (n, r, d), and the boxes lo, hi of its blocks (nb, d)."""
     nb = -(-n // BLOCK)
-    P = np.empty((n + 1, d))
+    P, C = np.empty((n + 1, d)), np.empty((n + 1, r, d))  # only the first rows need zeros: the loop fills the rest
     for q in range(d):
         P[0, q] = 0.0
-    return np.empty((n, d)), P, np.zeros((n + 1, r, d)), np.empty((n, r, d)), np.empty((nb, d)), np.empty((nb, d))
+        for e in range(r):
+            C[0, e, q] = 0.0
+    return np.empty((n, d)), P, C, np.empty((n, r, d)), np.empty((nb, d)), np.empty((nb, d))
 
 
 @kernel

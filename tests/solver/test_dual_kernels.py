@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stemsolver.dual import (INFEASIBLE, energy_metric, gram, least_distance, linearise, passive_solve, rows_plane,
-                             rows_space, working_set)
+from stemsolver.dual import (INFEASIBLE, energy_metric, gram, least_distance, linearise, metric_of, passive_solve,
+                             rows_plane, rows_space, working_set)
 from stemsolver.model import Model
 from stemsolver.stem import Stem
 
@@ -81,7 +81,7 @@ def test_gram_of_constraints_far_from_the_root_is_the_dense_gram():
     normal = rng.normal(size=(4, 2))
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     C, D = rows_plane(k, ell)
-    G = gram(C, D, (k, scale, decay, 0.3, 1.7), node, normal)
+    G = gram(C, D, metric_of(k, ell, decay, 0.3, 1.7), node, normal)
     dense = dense_gram_plane(k, ell, scale, 1.7, node, normal)
     np.testing.assert_allclose(G, dense, rtol=0, atol=1e-9 * np.abs(dense).max())
 
