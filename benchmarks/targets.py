@@ -163,7 +163,7 @@ def main() -> None:
     print("|---" * (len(heads) + 1 + both) + "|")
     for row in ROWS:
         cells = [f"{value:.4g}" for name in names for value in results[name][row]]
-        ratio = [f"{results['baseline'][row][1] / results['this code'][row][1]:.3g}" if "/" not in row else ""] * both
+        ratio = [f"{results['baseline'][row][1] / results['this code'][row][1]:.3g}" if "/" not in row else ""] if both else []
         print(f"| {row}{unit[row]} | " + " | ".join(cells + ratio) + " |")
 
 

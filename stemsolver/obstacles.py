@@ -76,7 +76,7 @@ def lower_bounds(lo, hi, offsets, kinds, params):
     return bound
 
 
-@kernel
+@kernel(inline=True)
 def half_plane(d, x0, x1, x2, a0, a1, a2, n0, n1, n2):
     """Phi = (x - a) . n and its gradient n for the half-plane (half-space) through a with outer unit
     normal n (scalars in and out: the third coordinates are read only when d = 3)."""
@@ -86,7 +86,7 @@ def half_plane(d, x0, x1, x2, a0, a1, a2, n0, n1, n2):
     return value, n0, n1, n2
 
 
-@kernel
+@kernel(inline=True)
 def box_axis(q, rel, half, inside, face, out2, is_out):
     """One axis of the box's distance: the gap |rel| - half beyond the face, the deepest axis so far
     (inside, face), the sum of the squared gaps outside and whether the point is outside; returns
@@ -97,7 +97,7 @@ def box_axis(q, rel, half, inside, face, out2, is_out):
     return max(gap, 0.0) * (1.0 if rel >= 0 else -1.0), inside, face, out2 + max(gap, 0.0) ** 2, is_out or gap > 0
 
 
-@kernel
+@kernel(inline=True)
 def box(d, x0, x1, x2, c0, c1, c2, h0, h1, h2):
     """Phi and n of the axis-aligned box centre c +- h: outside, the distance to the nearest boundary
     point and its gradient; inside, minus the depth below the nearest face and that face's normal."""
@@ -117,7 +117,7 @@ def box(d, x0, x1, x2, c0, c1, c2, h0, h1, h2):
     return outside + min(inside, 0.0), v0, v1, v2
 
 
-@kernel
+@kernel(inline=True)
 def capsule(d, x0, x1, x2, a0, a1, a2, b0, b1, b2, radius, segment):
     """Phi = |x - y| - radius and its gradient, y the point of the segment [a, b] nearest to x
     (``segment``; a disc (ball) is the capsule of the point a: y = a)."""

@@ -136,7 +136,7 @@ def members(keys, table):
     return found
 
 
-@kernel
+@kernel(inline=True)
 def running_turn(total, most, u):
     """One segment of :func:`largest_turn` in the plane: the running sum of ell omega with the
     segment's u = ell_l omega_l, and the largest squared |Omega| at a middle so far."""
@@ -144,7 +144,7 @@ def running_turn(total, most, u):
     return total, max(most, (total - u / 2) ** 2)
 
 
-@kernel
+@kernel(inline=True)
 def running_turn_space(t0, t1, t2, most, u0, u1, u2):
     """:func:`running_turn` in space, the sum and u as three numbers."""
     t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2

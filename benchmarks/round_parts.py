@@ -1,0 +1,137 @@
+"""Where a step's time goes: each kernel of a push-out round, of the regular step and of the record timed on its own.
+
+    python benchmarks/round_parts.py [--step 1500] [--scheme rotation]
+
+Simulation 2 (gamma 7, T 12, ds 0.005) runs ``--step`` steps; the push-out of the
+last one is watched (a wrapper of the simulation's push-out operator keeps the stem
+P(t_k-) it starts from).  Each part is then called from Python on that state:
+
+- the push-out's kernels (:mod:`stemsolver.pushout`, :mod:`stemsolver.dual`) at the
+  push-out's result omega_k: ``iterate`` (the rotation (pig) with the rows and the
+  boxes), ``constraints`` (broad phase and distances), ``displacement``, ``gram``,
+  ``least_distance`` and ``rotation`` (410) on the last working set, ``proposal``;
+  a round calls each once, ``displacement`` twice (the QP's right side and the
+  working set's check), when its working set is found at the first try;
+- the whole ``rounds`` call, per round;
+- the regular step: clinging's distance query at the segment middles and the
+  compiled step (:func:`~stemsolver.schemes.rotation_step`: Psi and the rotation);
+- the record's pass (:func:`~stemsolver.solver.figures`).
+
+Each is the least over 15 interleaved batches of the median of 60 calls, on one
+core (the machine is shared).  A call from Python adds its dispatch, about a
+microsecond, which inside ``rounds`` is a direct call; the parts of a round summed
+against ``rounds`` per round show what is left between them (allocation, the
+working-set logic, the KKT test).
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import time
+
+import numpy as np
+
+from pipeline.study import pin_one_core
+from stemsolver import Simulation, SolverOptions, paper
+from stemsolver.dual import displacement, gram, least_distance, metric_of, rotation
+from stemsolver.pushout import constraints, iterate, proposal, rounds
+from stemsolver.schemes import NO_ROTATION, rotation_step
+from stemsolver.solver import figures
+
+
+class Watched:
+    """The simulation's push-out operator, keeping a copy of the stem of its last call."""
+
+    def __init__(self, push_out):
+        self.push_out, self.stem = push_out, None
+
+    def __call__(self, stem):
+        self.stem = copy.deepcopy(stem)
+        return self.push_out(stem)
+
+    def __getattr__(self, name):  # tol, program, ...: those of the operator
+        return getattr(self.push_out, name)
+
+
+def timed(parts: dict, outer: int = 15, inner: int = 60) -> dict[str, float]:
+    """Microseconds per call of each (function, arguments): least over ``outer`` interleaved batches
+    of the median of ``inner`` calls."""
+    best = dict.fromkeys(parts, np.inf)
+    for f, args in parts.values():
+        f(*args)
+    for _ in range(outer):
+        for name, (f, args) in parts.items():
+            times = []
+            for _ in range(inner):
+                clock = time.perf_counter()
+                f(*args)
+                times.append(time.perf_counter() - clock)
+            best[name] = min(best[name], float(np.median(times)) * 1e6)
+    return best
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--step", type=int, default=1500)
+    parser.add_argument("--scheme", default="rotation", choices=("rotation", "midpoint"))
+    args = parser.parse_args()
+    pin_one_core()
+    sim = Simulation(*paper.simulation2(7.0), SolverOptions(ds=0.005, T=12.0, scheme=args.scheme))
+    sim.push_out = watched = Watched(sim.push_out)
+    for _ in range(args.step):
+        record = sim.step()
+    push_out, program = watched.push_out, watched.push_out.program
+    call = push_out.arguments(watched.stem)
+    k0, k_ext0, ell, decay, age, (beta, c1, c2), like, shapes, (tol, margin, *_), warm = call
+    n = len(ell)
+    omega = record.omega.reshape(n, -1)
+    nodes = record.P
+    _, _, _, C, D, lo, hi, _, reach = iterate(k0, k_ext0, ell, omega, like, nodes, nodes)
+    node, obstacle, phi, normal = constraints(nodes, lo, hi, margin + reach, shapes)
+    metric = metric_of(k0, ell, decay, c1, c2)
+    work = program.work
+    G = gram(C, D, metric, node[work], normal[work])
+    b = displacement(C, D, ell, omega, node, normal) - phi
+    mu, _ = least_distance(G, b[work])
+    round_parts = {
+        "iterate": (iterate, (k0, k_ext0, ell, omega, like, nodes, nodes)),
+        "constraints": (constraints, (nodes, lo, hi, margin + reach, shapes)),
+        "displacement": (displacement, (C, D, ell, omega, node, normal)),
+        "gram": (gram, (C, D, metric, node[work], normal[work])),
+        "least_distance": (least_distance, (G, b[work])),
+        "rotation (410)": (rotation, (C, D, metric, mu, node[work], normal[work])),
+        "proposal": (proposal, (omega, omega, ell)),
+    }
+    per_round = dict.fromkeys(round_parts, 1) | {"displacement": 2}
+    stem = sim.stem
+    clinging, kappa = sim.model.clinging, float(sim.model.kappa) if "gravity" in sim.effects else 0.0
+    delta0 = float(clinging.delta0)
+    phi_mid, normal_mid = sim.field.at_middles(stem.k, stem.lengths, delta0)
+    other_parts = {
+        "rounds (whole push-out)": (rounds, call),
+        "clinging query (middles)": (sim.field.at_middles, (stem.k, stem.lengths, delta0)),
+        "regular step kernel": (rotation_step, (stem.k, stem.k_ext, float(sim.dt), NO_ROTATION[2], stem.k,
+                                                stem.lengths, stem.age, float(sim.model.beta), kappa, phi_mid,
+                                                normal_mid, float(clinging.gamma), delta0)),
+        "record (figures)": (figures, (stem.k, stem.lengths, omega, np.ones(n), np.zeros(n + 1), float(tol))),
+    }
+    seconds = timed(round_parts | other_parts)
+    count = rounds(*call)[1]
+    print(f"Simulation 2, {args.scheme}, step {args.step}: n = {n} segments, {len(node)} candidates, "
+          f"{len(work)} in the working set, {count} rounds in this push-out\n")
+    print("| part | us per call | ns per segment | calls per round | us per round |")
+    print("|---|---|---|---|---|")
+    total = 0.0
+    for name in round_parts:
+        us = seconds[name]
+        total += us * per_round[name]
+        print(f"| {name} | {us:.2f} | {us * 1e3 / n:.1f} | {per_round[name]} | {us * per_round[name]:.2f} |")
+    whole = seconds["rounds (whole push-out)"]
+    print(f"| sum of the parts | | {total * 1e3 / n:.1f} | | {total:.2f} |")
+    print(f"| `rounds` per round ({whole:.1f} us / {count}) | | {whole / count * 1e3 / n:.1f} | | {whole / count:.2f} |")
+    for name in list(other_parts)[1:]:
+        print(f"| {name} | {seconds[name]:.2f} | {seconds[name] * 1e3 / n:.1f} | | |")
+
+
+if __name__ == "__main__":
+    main()
