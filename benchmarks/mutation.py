@@ -242,25 +242,38 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.obstacles.xǁHalfPlaneǁprimitives__mutmut_9": _DTYPE,
     **{f"stemsolver.obstacles.xǁShapeArraysǁ{name}__mutmut_{n}": _DTYPE for name, n in
        (("of", 10), ("of", 12), ("of", 19), ("of", 21), ("sdist", 10), ("sdist", 12))},
-    "stemsolver.obstacles.x_evaluate__mutmut_46": "face is set at the first axis (every gap exceeds -inf)",
-    "stemsolver.obstacles.x_evaluate__mutmut_56": "harmless: " + _MEDIAL,
-    "stemsolver.obstacles.x_evaluate__mutmut_59": "dividing by +-1 is multiplying by +-1",
-    "stemsolver.obstacles.x_evaluate__mutmut_68": "at rel = 0 the gap is -h < 0: the component is 0 times the sign",
-    "stemsolver.obstacles.x_evaluate__mutmut_97": "harmless: " + _MEDIAL,
-    "stemsolver.obstacles.x_evaluate__mutmut_156": "harmless: " + _CENTRE,
-    "stemsolver.obstacles.x_evaluate__mutmut_157": "harmless: " + _CENTRE,
-    "stemsolver.obstacles.x_evaluate__mutmut_159": "at r = 0 v is the zero vector: divided by 1 or 2 it is 0",
+    **{f"stemsolver.obstacles.x_box__mutmut_{n}": "face is set at the first axis (every gap exceeds -inf)"
+       for n in (10, 22)},
+    "stemsolver.obstacles.x_box__mutmut_12": "is_out None or a test is that test's truth, as False or it is",
+    "stemsolver.obstacles.x_box__mutmut_32": ("a point out along the first axis only is then taken as inside: "
+                                              "the nearest face's normal is the gradient's direction, the same n"),
+    "stemsolver.obstacles.x_box__mutmut_42": "in the plane the third component is never stored",
+    "stemsolver.obstacles.x_box__mutmut_80": "harmless: " + _MEDIAL,
+    "stemsolver.obstacles.x_box_axis__mutmut_4": "harmless: " + _MEDIAL,
+    "stemsolver.obstacles.x_box_axis__mutmut_6": "dividing by +-1 is multiplying by +-1",
+    "stemsolver.obstacles.x_box_axis__mutmut_15": "at rel = 0 the gap is -h < 0: the component is 0 times the sign",
+    "stemsolver.obstacles.x_capsule__mutmut_58": "in the plane the third coordinates are zeros: v2 = 0, and r2 skips it",
+    "stemsolver.obstacles.x_capsule__mutmut_65": "in the plane the third component is never stored nor summed",
+    **{f"stemsolver.obstacles.x_capsule__mutmut_{n}": "harmless: " + _CENTRE for n in (84, 85)},
+    "stemsolver.obstacles.x_capsule__mutmut_87": "at r = 0 v is the zero vector: divided by 1 or 2 it is 0",
+    "stemsolver.obstacles.x_evaluate__mutmut_52": "in the plane the third coordinate of a point is never read",
+    "stemsolver.obstacles.x_lower_bounds__mutmut_27": ("for a zero component of the normal either corner adds "
+                                                       "(corner - p) * 0 = 0"),
     "stemsolver.obstacles.x_nearest__mutmut_18": "harmless: a point exactly as near two obstacles gets the later "
                                                  "one's index and normal (both are nearest)",
     "stemsolver.obstacles.x_signed_distance__mutmut_3": _TRUTH,
     "stemsolver.obstacles.x_signed_distance__mutmut_5": _TRUTH,
-    "stemsolver.obstacles.x_signed_distance__mutmut_6": "the columns past the last obstacle are never read",
+    "stemsolver.obstacles.x_signed_distance__mutmut_9": "the columns past the last obstacle are never read",
     **{f"stemsolver.obstacles.x_signed_distance__mutmut_{n}": "sdist discards the evaluation counts"
-       for n in (10, 12, 13)},
-    "stemsolver.obstacles.x_signed_distance__mutmut_30": "every point is wanted: row j // 2 of the all-true array "
-                                                         "is true as row j is",
+       for n in (13, 15, 16)},
+    "stemsolver.obstacles.x_signed_distance__mutmut_26": "merged None is false, as False: the per-obstacle columns",
     # stemsolver/contact.py
-    "stemsolver.contact.x_near_bounds__mutmut_5": _TRUTH,
+    **{f"stemsolver.contact.x_near_bounds__mutmut_{n}": _TRUTH for n in (3, 5)},
+    "stemsolver.contact.x_near_bounds__mutmut_6": "the columns past the last obstacle are never read",
+    "stemsolver.contact.x_near_bounds__mutmut_18": ("harmless: a block whose bound is exactly the margin is "
+                                                    "evaluated too; its pairs are kept only below the margin"),
+    "stemsolver.contact.x_near_pairs__mutmut_14": "merged None is false, as False: the per-obstacle columns",
+    "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_13": _COUNTS,
     "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_9": _COUNTS,
     "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_11": _COUNTS,
     "stemsolver.contact.xǁDistanceFieldǁ_args__mutmut_3": _DTYPE,
@@ -378,11 +391,13 @@ def compiled(module: str) -> bool:
 
 
 def mutate_kernels() -> None:
-    """Let mutmut mutate the functions whose only decorator is ``@kernel``.
+    """Let mutmut mutate the functions whose only decorator is ``@kernel`` or ``@kernel(inline=True)``.
 
     mutmut skips every decorated function (a decorator runs when the function is
     defined, and a copy of it may register twice); ``kernel`` only wraps the function
     in a lazily compiling dispatcher, which with the JIT off is the function itself.
+    The inlined kernels (the push-out's thin steps, the shapes' formulas) are kernels
+    too: matching the bare name only would leave them unmutated, silently.
     """
     import libcst as cst
     import libcst.matchers as m
@@ -392,7 +407,7 @@ def mutate_kernels() -> None:
 
     def skip_unless_kernel(self, node):
         if isinstance(node, cst.FunctionDef) and len(node.decorators) == 1 and m.matches(
-                node.decorators[0].decorator, m.Name("kernel")):
+                node.decorators[0].decorator, m.Name("kernel") | m.Call(func=m.Name("kernel"))):
             return skip(self, node.with_changes(decorators=()))  # the other rules still apply
         return skip(self, node)
 

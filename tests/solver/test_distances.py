@@ -363,6 +363,24 @@ def test_near_costs_the_evaluations_of_the_broad_phase_as_query_does():
     assert counts[0] == counts[1] and counts[0][2] == 0 and counts[0][0] < len(x)
 
 
+def test_clinging_query_at_the_middles_is_query_there_with_the_broad_phase_s_cost():
+    """``at_middles`` (the clinging query of (PSD2), from the tangents) gives what ``query`` gives at
+    the segment middles P_l + ell_l k_l / 2, and evaluates the same distances: the far disc none."""
+    nodes = np.vstack(([0.0, 0.0], line()))  # P_0 = 0
+    steps = np.diff(nodes, axis=0)
+    ell = np.linalg.norm(steps, axis=1)
+    k = steps / ell[:, None]
+    middles = nodes[:-1] + ell[:, None] * k / 2
+    along, at = DistanceField(SCENE), DistanceField(SCENE)
+    phi, normal = at.at_middles(k, ell, 0.05)
+    expected_phi, expected_normal = along.query(middles, 0.05)
+    np.testing.assert_array_equal(phi, expected_phi)
+    np.testing.assert_array_equal(normal, expected_normal)
+    assert np.isfinite(phi).sum() >= 5
+    assert at.evaluations.tolist() == along.evaluations.tolist() and at.evaluations[2] == 0
+    assert at.evaluations[0] < len(ell)
+
+
 def test_a_pair_at_exactly_the_margin_is_not_near():
     disc = Disc((0.0, 0.0), 0.5)
     x = np.array([[0.75, 0.0], [0.625, 0.0]])  # Phi = 0.25 and 0.125, binary fractions
