@@ -222,7 +222,10 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.forces.x_psi_weighted__mutmut_3": _PLANE_COLUMNS,
     "stemsolver.forces.x_psi_weighted__mutmut_5": _PLANE_COLUMNS,
     "stemsolver.forces.x_psi_weighted__mutmut_79": "k x e3 has no e3 component: out[i, 2] is 0 before += as before =",
-    "stemsolver.forces.xǁGrowthFieldǁ__init____mutmut_26": _NO_CLINGING,
+    "stemsolver.forces.xǁGrowthFieldǁ__init____mutmut_25": _NO_CLINGING,
+    "stemsolver.forces.xǁGrowthFieldǁevaluate__mutmut_3": _NO_CLINGING,
+    "stemsolver.forces.xǁGrowthFieldǁ__init____mutmut_1": "GrowthField.model is read by no caller: beta, kappa and "
+                                                          "the clinging law are taken from the model in __init__",
     # stemsolver/geometry.py
     "stemsolver.geometry.x_rotate__mutmut_6": "v is always (n, d): axis +1 is axis -1",
     "stemsolver.geometry.x_rotation_norm__mutmut_10": "w is (n, 3) in space: axis +1 is axis -1",

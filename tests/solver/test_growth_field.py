@@ -81,3 +81,6 @@ def test_the_seconds_of_each_effect_add_up_over_the_calls(effects, monkeypatch):
     for calls in (1, 2, 3):
         field.weighted(s)
         assert field.work.effect_seconds == {effect: (calls if effect in effects else 0.0) for effect in ("gravity", "clinging")}
+    # the field's own work (none given) is that of the run's effects and reports their seconds among its phases
+    assert field.work.effects == frozenset(effects)
+    assert field.work.phase_seconds() == {"regular": 0.0, "pushout": 0.0, **{effect: 3.0 for effect in effects}}

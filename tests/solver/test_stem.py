@@ -95,3 +95,25 @@ def test_growth_continues_along_the_extension_and_keeps_the_old_tangents(dim):
     s.grow(1.03)  # within the tip segment: no new segment, the tip segment is longer
     assert s.n == 11 and s.h[-1] == pytest.approx(0.03, abs=1e-12)
     np.testing.assert_allclose(s.nodes()[-1], tip + 0.01 * s.k[-1], atol=1e-14)
+
+
+def test_the_grid_is_computed_once_per_state_and_again_after_t_or_h_is_reassigned():
+    """age and lengths are kept until t or h is reassigned (either alone), then follow them: against
+    t - sigma and the (PP) integral by quadrature at the new state."""
+    s = stem(0.75, alpha=2.0)
+
+    def expected(t, h):
+        start = DS * np.arange(len(h))
+        ell = [quad(lambda sigma: 1.0 - math.exp(-2.0 * (t - sigma)), a, a + b, epsabs=1e-15, epsrel=1e-13)[0]
+               for a, b in zip(start, h)]
+        return t - (start + h / 2), ell
+
+    assert s.lengths is s.lengths and s.age is s.age, "the grid of an unchanged state is computed again"
+    for change in ("t", "h"):
+        if change == "t":
+            s.t = 0.9  # the same segments, later
+        else:
+            s.h = s.h * np.linspace(0.5, 1.0, s.n)  # other segments, the same time
+        age, ell = expected(s.t, s.h)
+        np.testing.assert_allclose(s.age, age, rtol=0, atol=1e-15, err_msg=f"{change} reassigned")
+        np.testing.assert_allclose(s.lengths, ell, rtol=1e-12, atol=1e-15, err_msg=f"{change} reassigned")
