@@ -270,19 +270,6 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.contact.xǁDistanceFieldǁ_args__mutmut_5": _DTYPE,
     "stemsolver.contact.xǁDistanceFieldǁquery__mutmut_1": _SHORTCUT,
     "stemsolver.contact.xǁDistanceFieldǁnear__mutmut_1": _SHORTCUT,
-    # stemsolver/dual.py (the sample: mutants 5, 10, 15, ...)
-    "stemsolver.dual.x_rows_space__mutmut_15": "S is written and read in rows 0-2 only",
-    "stemsolver.dual.x_rows_space__mutmut_35": "harmless: at |Omega| = 1e-4 exactly the series of a, b is used, "
-                                               "which agrees with the closed form there to rounding",
-    "stemsolver.dual.x_prefix_metric__mutmut_135": "the lower triangle of acc is summed too but never read "
-                                                   "(Q takes acc[e, f] for f >= e)",
-    "stemsolver.dual.x_least_distance__mutmut_85": "None stored in a boolean array is False",
-    "stemsolver.dual.x_least_distance__mutmut_90": "leave is always set in the loop: some passive z <= 0 exists "
-                                                   "and every step is finite",
-    "stemsolver.dual.x_least_distance__mutmut_125": "h_c = 0 adds h_c^2 / G_cc = 0 to a maximum of non-negative numbers",
-    "stemsolver.dual.x_least_distance__mutmut_140": "harmless: denom exactly 1e-12",
-    "stemsolver.dual.x_least_distance__mutmut_30": "harmless: " + _ROUNDING,
-    "stemsolver.dual.x_least_distance__mutmut_55": "harmless: " + _ROUNDING,
     # stemsolver/pushout.py (the sample)
     "stemsolver.pushout.xǁPushOutǁ__call____mutmut_50": "harmless: every constraint warm-starts the next working "
                                                         "set, which solves the same QP on all of them (more rows)",
@@ -334,40 +321,32 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.pushout.xǁPushOutǁ_breakdown__mutmut_5": "a push-out that misses the KKT conditions has candidates: "
                                                          "every pair within the margin of P(t_k-) stays one, and "
                                                          "without any the first round meets the conditions",
-    "stemsolver.dual.x_least_distance__mutmut_60": "harmless: " + _PIVOT,
-    # stemsolver/dual.py (the full run)
-    "stemsolver.dual.x_displacement__mutmut_27": "r is 1 or 3: with r == 2 the plane takes the general loop, "
-                                                 "which sums the same products",
-    **{f"stemsolver.dual.x_energy_metric__mutmut_{n}": "stem.k is an array of floats already" for n in (6, 8)},
-    "stemsolver.dual.x_gram__mutmut_52": "the lower triangle computed as well: G_dc = y_near . z_far is the same "
+    # stemsolver/dual.py
+    "stemsolver.dual.x_gram__mutmut_49": "the lower triangle computed as well: G_dc = y_near . z_far is the same "
                                          "number as G_cd",
-    "stemsolver.dual.x_gram__mutmut_57": "two constraints at the same node j: Q_j is symmetric, so z_c . Q_j z_d "
+    "stemsolver.dual.x_gram__mutmut_53": "gram takes its constraints sorted by node (tests/solver/test_dual_kernels.py "
+                                         "checks that the push-out hands them so): node[c] <= node[d] for d >= c",
+    "stemsolver.dual.x_gram__mutmut_54": "two constraints at the same node j: Q_j is symmetric, so z_c . Q_j z_d "
                                          "= z_d . Q_j z_c (to rounding)",
+    **{f"stemsolver.dual.x_energy_metric__mutmut_{n}": "stem.k and the segment lengths are arrays of floats already"
+       for n in (12, 14, 16, 18)},
     "stemsolver.dual.x_passive_solve__mutmut_18": "harmless: a pivot of exactly 1e-13 A_ii (a pivot of 0 needs "
                                                   "A_ii = 0, a column that never enters: its gradient is 0)",
     "stemsolver.dual.x_passive_solve__mutmut_51": "L is lower triangular and z[at[q]] for q <= i is still 0 when "
                                                   "row i is solved",
-    **{f"stemsolver.dual.x_rows_space__mutmut_{n}": "S, K and JT are written and read in their 3 x 3 block only"
-       for n in (16, 18, 19, 21, 22)},
-    **{f"stemsolver.dual.x_rows_space__mutmut_{n}": "harmless: below |Omega| = 1e-4 the series' second term "
-       "changes by " + what for n, what in ((41, "|Omega|^2 / 600 <= 2e-11 in a, times |Omega| in J: 2e-15"),
-                                            (42, "|Omega|^2 / 60 in b, times |Omega|^2 in J: 2e-18"),
-                                            (47, "|Omega|^2 / 14520 in b, times |Omega|^2 in J"))},
-    "stemsolver.dual.x_working_set__mutmut_64": "harmless: a constraint met exactly (a_c . omega = b_c) joins the "
-                                                "working set, whose program has the same solution",
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": _TRUTH for n in (17, 19)},
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _ROUNDING for n in (31, 36)},
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _PIVOT for n in (57, 58)},
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _NNLS_STOP for n in (41, 42, 50, 106, 107)},
-    "stemsolver.dual.x_least_distance__mutmut_47": "enter is only compared with 0",
-    "stemsolver.dual.x_least_distance__mutmut_89": "leave is always set in the loop: some passive z <= 0 exists "
-                                                   "and every step is finite",
-    "stemsolver.dual.x_least_distance__mutmut_102": "harmless: of two variables that reach 0 at the same step the "
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": _TRUTH for n in (27, 29)},
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _ROUNDING for n in (32, 33, 38)},
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _PIVOT for n in (59, 60, 62)},
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _NNLS_STOP for n in (43, 44, 52, 108, 109)},
+    "stemsolver.dual.x_least_distance__mutmut_49": "enter is only compared with 0",
+    "stemsolver.dual.x_least_distance__mutmut_87": "None stored in a boolean array is False",
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "leave is always set in the loop: some passive z <= 0 "
+       "exists and every step is finite" for n in (91, 92)},
+    "stemsolver.dual.x_least_distance__mutmut_104": "harmless: of two variables that reach 0 at the same step the "
                                                     "last leaves instead of the first; " + _NNLS_STOP,
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _EXACT_ZERO for n in (82, 93, 97, 100, 101)},
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _DEPENDENT for n in (76, 77)},
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "h_c^2 / 0 is inf in numpy floats, the value of the else "
-       "branch (G_cc >= 0)" for n in (133, 137)},
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _EXACT_ZERO for n in (84, 95, 99, 102, 103)},
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _DEPENDENT for n in (78, 79)},
+    "stemsolver.dual.x_least_distance__mutmut_142": "harmless: denom exactly 1e-12",
 }
 
 STATUSES = ("killed", "survived", "equivalent", "timeout", "no tests", "other", "not checked")

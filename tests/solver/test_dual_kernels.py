@@ -1,7 +1,7 @@
 """The dual's kernels where the tests of whole programs do not reach: the left Jacobian below
 the norm of Omega where its Taylor series is used, the Gram matrix of constraints far from the
 root and in any order, the Cholesky of the passive set at every scale, and the least-distance
-program's verdict on feasibility at every scale of h.
+program's verdict on feasibility at every scale of h and on rows that vanish.
 
 Each is checked against an independent computation: the series J(phi) = sum_k [phi]_x^k / (k+1)!
 of the left Jacobian of SO(3), the whitened rows B formed densely from the stem's segments,
@@ -205,3 +205,50 @@ def test_programs_with_rows_dependent_to_rounding_are_the_nnls_of_lawson_hanson(
             h = np.round(h, 1)
         verdicts.append(check(B, h))
     assert any(verdicts) and not all(verdicts)
+
+
+
+ROW = [1.0, 0.0]
+ZERO = [0.0, 0.0]
+
+
+def without_dividing_by_zero(B: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, bool]:
+    """least_distance(B B^T, h), failing if it divides by zero: compiled code raises
+    ZeroDivisionError there, and numpy's warning is raised here for the kernels run as Python."""
+    try:
+        with np.errstate(divide="raise", invalid="raise"):
+            return least_distance(B @ B.T, h)
+    except ArithmeticError as error:  # FloatingPointError, ZeroDivisionError
+        raise AssertionError(f"a division by zero on a zero row: {error}") from None
+
+
+@pytest.mark.parametrize("rows, h, mu", [([ZERO], [1.0], None), ([ROW, ZERO], [1.0, 1.0], None),
+                                         ([ROW, ZERO], [1.0, 0.0], [1.0, 0.0]),
+                                         ([ZERO, ROW], [-1.0, 1.0], [0.0, 1.0]),
+                                         ([ROW, ZERO], [1.0, -1.0], [1.0, 0.0])])
+def test_a_row_that_vanishes_is_infeasible_exactly_when_its_demand_is_positive(rows, h, mu):
+    """A constraint whose row is zero (nothing turns its node: the rows vanish, (B)) asks 0 >= h_c:
+    the program is infeasible when h_c > 0, and otherwise that of the other rows, here u_1 >= 1
+    with u = e_1 (mu 1 on that row, 0 on the zero row).  G_cc = 0 is never a divisor."""
+    B, h = np.array(rows), np.array(h)
+    got, feasible = without_dividing_by_zero(B, h)
+    assert feasible == (mu is not None)
+    if feasible:
+        np.testing.assert_allclose(got, mu, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(B.T @ got, ROW, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("eps", [1e-5, 1e-3])
+def test_a_row_that_vanishes_without_demand_changes_no_verdict(eps):
+    """The rows u_1 >= 1 and -u_1 + eps u_2 >= 1 of the verdict's test (infeasible to rounding at
+    eps = 1e-5 by the ratio of |u|^2 = 1 + 4/eps^2 to that of one constraint alone, feasible at
+    1e-3), and a zero row that asks 0 >= 0 besides: the same verdict and multipliers as without it,
+    mu 0 on that row."""
+    B = np.array([[1.0, 0.0], [-1.0, eps]])
+    h = np.array([1.0, 1.0])
+    mu, feasible = least_distance(B @ B.T, h)
+    assert feasible == (eps > 1e-4)
+    more, also = without_dividing_by_zero(np.vstack((B, ZERO)), np.append(h, 0.0))
+    assert also == feasible
+    if feasible:
+        np.testing.assert_allclose(more, np.append(mu, 0.0), rtol=1e-12, atol=0)
