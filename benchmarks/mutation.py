@@ -337,7 +337,7 @@ EQUIVALENT: dict[str, str] = {
     **{f"stemsolver.dual.x_least_distance__mutmut_{n}": _TRUTH for n in (27, 29)},
     **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _ROUNDING for n in (32, 33, 38)},
     **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _PIVOT for n in (59, 60, 62)},
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _NNLS_STOP for n in (43, 44, 52, 108, 109)},
+    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _NNLS_STOP for n in (43, 44, 108, 109)},
     "stemsolver.dual.x_least_distance__mutmut_49": "enter is only compared with 0",
     "stemsolver.dual.x_least_distance__mutmut_87": "None stored in a boolean array is False",
     **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "leave is always set in the loop: some passive z <= 0 "
