@@ -283,58 +283,77 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.contact.xǁDistanceFieldǁ_args__mutmut_5": _DTYPE,
     "stemsolver.contact.xǁDistanceFieldǁquery__mutmut_1": _SHORTCUT,
     "stemsolver.contact.xǁDistanceFieldǁnear__mutmut_1": _SHORTCUT,
-    # stemsolver/pushout.py (the sample)
-    "stemsolver.pushout.xǁPushOutǁ__call____mutmut_50": "harmless: every constraint warm-starts the next working "
-                                                        "set, which solves the same QP on all of them (more rows)",
-    "stemsolver.pushout.x_limit__mutmut_30": "harmless: the bisection from [0, 2] first tries the whole scaled step, "
-                                             "outside by the branch's own test, and ends 2^-29 instead of 2^-30 of "
-                                             "it past the boundary: outside up to tol either way",
-    "stemsolver.pushout.x_rounds__mutmut_90": "harmless: a turn of exactly breakdown_rate * E is a breakdown too",
-    "stemsolver.pushout.x_rounds__mutmut_170": "harmless: within a push-out only pairs with mu > 1 warm-start the next "
+    # stemsolver/pushout.py (the full run with the inlined kernels mutated)
+    **{f"stemsolver.pushout.x_iterate_plane__mutmut_{n}": "P_0 = 0 in every iterate: the root's term of the step "
+       "and the reach is 0 whichever of its coordinates is read" for n in (22, 25, 27, 42, 45, 47)},
+    **{f"stemsolver.pushout.x_iterate_space__mutmut_{n}": "P_0 = 0 in every iterate: the root's term of the step "
+       "and the reach is 0 whichever of its coordinates is read" for n in (26, 29, 31, 34, 36, 55, 58, 60, 63, 65)},
+    **{f"stemsolver.pushout.x_iterate_space__mutmut_{n}": "the boxes' first values are set at the first node of "
+       "every block" for n in (71, 72)},
+    "stemsolver.pushout.x_rounds__mutmut_115": "harmless: a turn of exactly breakdown_rate * E is a breakdown too",
+    **{f"stemsolver.pushout.x_rounds__mutmut_{n}": "a breakdown has a non-empty working set (an infeasible LDP has "
+       "rows; without any the target is 0, which turns by no more than breakdown_rate * E), so G is never empty "
+       "there" for n in (126, 133)},
+    "stemsolver.pushout.x_rounds__mutmut_141": ("a step that turns by exactly TRUST_TURN goes through limit, which "
+                                                "hands it back unchanged"),
+    "stemsolver.pushout.x_rounds__mutmut_198": "harmless: within a push-out only pairs with mu > 1 warm-start the next "
                                                "round (which solves the same QP) and enter the complementarity residual; "
                                                "a round that moves no node by more than tol leaves every pair with "
                                                "mass on the boundary to O(tol^2), since the QP's own active rows do",
+    "stemsolver.pushout.x_rounds__mutmut_215": "harmless: KKT residuals of exactly tol do not stop the rounds",
+    "stemsolver.pushout.x_rounds__mutmut_223": ("a push-out that misses the KKT conditions has candidates: every "
+                                                "pair within the margin of P(t_k-) stays one, and without any the "
+                                                "first round meets the conditions"),
+    **{f"stemsolver.pushout.x_rounds__mutmut_{n}": "harmless: wrong keys of the next push-out's warm start (none "
+       "match, or other pairs); its working set still solves the same QP on all constraints" for n in (248, 249)},
+    "stemsolver.pushout.x_rounds__mutmut_250": ("harmless: every candidate of the last program warm-starts the next "
+                                                "push-out: its working set starts larger and finds the same QP "
+                                                "solution (mu = 0 off it)"),
+    "stemsolver.pushout.x_rounds__mutmut_251": "harmless: only pairs with mu > 1 warm-start the next push-out, whose "
+                                               "working set solves the same QP",
+    "stemsolver.pushout.x_rounds__mutmut_26": "the row past the last node of the zero arrays is never read",
+    **{f"stemsolver.pushout.x_rounds__mutmut_{n}": "the working set of a push-out with no round is empty: its "
+       "dtype indexes nothing (with the JIT off; compiled, numba would have to unify it with the int64 sets of "
+       "the loop)" for n in (62, 64)},
+    "stemsolver.pushout.x_rounds__mutmut_68": "an eighth diagnosis slot is never read",
+    "stemsolver.pushout.x_rounds__mutmut_72": "harmless: a stem exactly tol deep is pushed out as well",
+    "stemsolver.pushout.x_trial_depth__mutmut_5": "the row past the last node of the zero arrays is never read",
+    **{f"stemsolver.pushout.xǁPushOutǁarguments__mutmut_{n}": "stem.k, stem.k_ext and the lengths are arrays of "
+       "floats already" for n in (11, 13, 15, 17, 19, 21)},
+    "stemsolver.pushout.xǁPushOutǁarguments__mutmut_9": ("like of zeros with a fourth column: only its number of "
+                                                         "dimensions is read, to pick the kernels"),
+    "stemsolver.pushout.x_limit__mutmut_30": "harmless: the bisection from [0, 2] first tries the whole scaled step, "
+                                             "outside by the branch's own test, and ends 2^-29 instead of 2^-30 of "
+                                             "it past the boundary: outside up to tol either way",
     **{f"stemsolver.pushout.x_limit__mutmut_{n}": "harmless: " + what for n, what in (
         (6, "a step that turns by exactly TRUST_TURN is treated as a larger one (scaled by 1, then bisected)"),
         (11, "an iterate exactly tol deep counts as penetrating"),
         (27, "a scaled step that leaves the stem exactly tol deep counts as not carrying it out"),
         (53, "a trial exactly tol deep counts as inside"),
         (32, "31 halvings instead of 30: the bisection ends 2^-31 of the step past the boundary"))},
-    "stemsolver.pushout.x_rounds__mutmut_42": "harmless: a stem exactly tol deep is pushed out as well",
-    **{f"stemsolver.pushout.x_rounds__mutmut_{n}": "a breakdown has a non-empty working set (an infeasible LDP has "
-       "rows; without any the target is 0, which turns by no more than breakdown_rate * E), so G is never empty "
-       "there" for n in (101, 108)},
-    **{f"stemsolver.pushout.x_rounds__mutmut_{n}": "the working set of a push-out with no round is empty: its "
-       "dtype indexes nothing (with the JIT off; compiled, numba would have to unify it with the int64 sets of "
-       "the loop)" for n in (32, 34)},
-    "stemsolver.pushout.x_rounds__mutmut_183": "harmless: the stop without the infeasibility; a round that moves "
-                                               "no node by more than tol leaves every candidate outside to O(tol^2) "
-                                               "(the QP's rows hold at its solution), and no other node is near",
-    "stemsolver.pushout.x_rounds__mutmut_184": "harmless: KKT residuals of exactly tol do not stop the rounds",
     **{f"stemsolver.pushout.xǁPushOutǁ__init____mutmut_{n}": "the empty warm start of the first push-out as "
        "floats matches no key (with the JIT off; compiled, numba would have to unify it with the int64 keys "
        "rounds assigns)" for n in (14, 16)},
     "stemsolver.pushout.xǁPushOutǁ__init____mutmut_17": "a first warm start of key 0, the pair (node 0, obstacle 0): "
                                                         "the root is never a candidate, so it matches nothing",
     "stemsolver.pushout.xǁPushOutǁ__init____mutmut_18": "the program before the first push-out is never read",
-    **{f"stemsolver.pushout.xǁPushOutǁ__call____mutmut_{n}": "stem.lengths and stem.k_ext are arrays of floats "
-       "already" for n in (4, 6, 41, 43)},
-    "stemsolver.pushout.xǁPushOutǁ__call____mutmut_21": "the initial Omega of zeros with a fourth column: only "
-                                                        "its columns 0-2 are read, and like.ndim picks the kernels",
-    "stemsolver.pushout.xǁPushOutǁ__call____mutmut_51": "harmless: float keys of the next warm start match no pair; "
-                                                        "the working set solves the same QP on all constraints",
-    "stemsolver.pushout.xǁPushOutǁ__call____mutmut_53": "harmless: only pairs with mu > 1 warm-start the next "
-                                                        "push-out, whose working set solves the same QP",
     "stemsolver.pushout.x_kkt__mutmut_8": "harmless: the complementarity residual over no pair; a round that "
                                           "moves no node by more than tol leaves every pair with mass on the "
                                           "boundary to O(tol^2), since the QP's own active rows do",
     **{f"stemsolver.pushout.x_solve__mutmut_{n}": "harmless: wrong keys of the warm start (none match, or other "
        "obstacles'); the working set still solves the same QP on all constraints" for n in (36, 37)},
     "stemsolver.pushout.xǁPushOutǁ_breakdown__mutmut_42": _NAN,
-    "stemsolver.pushout.xǁPushOutǁ_breakdown__mutmut_5": "a push-out that misses the KKT conditions has candidates: "
-                                                         "every pair within the margin of P(t_k-) stays one, and "
-                                                         "without any the first round meets the conditions",
     # stemsolver/dual.py
+    **{f"stemsolver.dual.x_segment_rows_space__mutmut_{n}": ("below |Omega| = 1e-4 the series term theta^2 / 120 is "
+                                                             "below 1e-10 of b: changed, it moves no digit tested")
+       for n in (14, 15, 20)},
+    "stemsolver.dual.x_segment_rows_space__mutmut_8": ("harmless: at |Omega| = 1e-4 exactly the series and the "
+                                                       "closed form of a, b agree to rounding"),
+    "stemsolver.dual.x_whitened_columns__mutmut_5": "in the plane the columns X are never read",
+    **{f"stemsolver.dual.x_whitened_columns__mutmut_{n}": "an array with a row or column more than is written: "
+       "the extra one is never read" for n in (6, 8, 9, 19, 22, 23)},
+    "stemsolver.dual.x_working_set__mutmut_65": ("harmless: a constraint met with equality by the working set's "
+                                                 "solution is added too; the solution already satisfies it"),
     "stemsolver.dual.x_gram__mutmut_49": "the lower triangle computed as well: G_dc = y_near . z_far is the same "
                                          "number as G_cd",
     "stemsolver.dual.x_gram__mutmut_53": "gram takes its constraints sorted by node (tests/solver/test_dual_kernels.py "

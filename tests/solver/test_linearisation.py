@@ -31,14 +31,15 @@ MODEL = Model(beta=2.0, c1=0.3, c2=1.7)
 
 
 def problem(dim: int, n: int = 60, m: int = 12, seed: int = 1):
-    """A random stem P(t_k-), an iterate omega^m with |Omega| up to ~0.5 rad, m constraints."""
+    """A random stem P(t_k-), an iterate omega^m with |Omega| up to ~0.5 rad, m constraints, one of
+    them at the tip (node n: the prefix sums over the whole stem)."""
     rng = np.random.default_rng(seed)
     k = rng.normal(size=(n, dim)) + 2.0
     k /= np.linalg.norm(k, axis=1, keepdims=True)
     stem = Stem(k, np.full(n, 0.05), 0.05)
     stem.t += 0.3
     omega_m = 0.3 * rng.normal(size=n if dim == 2 else (n, 3))
-    node = np.sort(rng.choice(np.arange(2, n + 1), m, replace=False))
+    node = np.sort(np.append(rng.choice(np.arange(2, n), m - 1, replace=False), n))
     normal = rng.normal(size=(m, dim))
     return stem, omega_m, node, normal / np.linalg.norm(normal, axis=1, keepdims=True), rng
 

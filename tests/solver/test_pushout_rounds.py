@@ -37,7 +37,7 @@ from stemsolver.contact import DistanceField
 from stemsolver.contact import near_bounds, near_pairs
 from stemsolver.dual import linearise
 from stemsolver.obstacles import BLOCK
-from stemsolver.pushout import TRUST_TURN, PushOut, iterate, largest_turn, limit
+from stemsolver.pushout import TRUST_TURN, PushOut, iterate, kkt, largest_turn, limit, proposal
 from stemsolver.stem import Stem
 
 from tests.linearised import dense_rows, inverse_energy_weights, least_turn
@@ -72,7 +72,29 @@ def test_the_largest_turn_is_the_largest_cumulative_rotation_along_the_stem(r):
     tip_only = omega.copy()
     tip_only[:20] = 0.0  # rotating the free end only: now the tip turns most
     assert largest_turn(tip_only, ell) == pytest.approx(turns_of(tip_only, ell).max(), rel=1e-12)
+    steady = np.tile(rng.uniform(0.5, 1.5, (1, r)), (40, 1))  # turning one way all along: the tip turns most
+    assert turns_of(steady, ell).argmax() == 40
+    assert largest_turn(steady, ell) == pytest.approx(turns_of(steady, ell)[40], rel=1e-12)
     assert largest_turn(np.zeros((40, r)), ell) == 0.0
+
+
+@pytest.mark.parametrize("r", [1, 3], ids=["plane", "space"])
+def test_a_round_s_proposal_is_its_whole_step_with_the_largest_turns_of_target_and_step(r):
+    """``proposal``: omega + (target - omega), and the largest turns of the target (the breakdown test)
+    and of the step (the trust region), against the cumulative rotations summed by numpy; once with
+    the largest turn mid-stem and once at the tip."""
+    rng = np.random.default_rng(11)
+    ell = rng.uniform(0.5, 1.0, 40) * DS
+    s = np.cumsum(ell)
+    omega = rng.normal(0, 1.0, (40, r))
+    for target in (np.cos(2 * np.pi * s / s[-1])[:, None] * rng.uniform(0.5, 1.5, (1, r)),
+                   np.tile(rng.uniform(0.5, 1.5, (1, r)), (40, 1)) + omega):
+        moved, turn_target, turn_step = proposal(omega, target, ell)
+        np.testing.assert_array_equal(moved, omega + (target - omega))
+        assert turn_target == pytest.approx(turns_of(target, ell).max(), rel=1e-12)
+        assert turn_step == pytest.approx(turns_of(target - omega, ell).max(), rel=1e-12)
+        assert turn_step == largest_turn(target - omega, ell)
+    assert turns_of(target - omega, ell).argmax() == 40  # the second step turns most at the tip
 
 
 @pytest.mark.parametrize("n", [7, BLOCK, 3 * BLOCK + 5])
@@ -100,6 +122,10 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_boxes_and_step(dim,
         turned_ext = Rotation.from_rotvec(total).apply(k0[-1])
     np.testing.assert_allclose(k_ext, turned_ext, rtol=0, atol=1e-14)
     assert step == np.abs(P - last).max() and reach == np.abs(P - start).max()
+    near_last, near_start = P + rng.normal(0, 1e-3, P.shape), P + rng.normal(0, 1e-3, P.shape)
+    near_last[0] = near_start[0] = 0.0  # P_0 = 0 in every iterate
+    *_, step, reach = iterate(k0, k0[-1].copy(), ell, omega, like, near_last, near_start)
+    assert step == np.abs(P - near_last).max() and reach == np.abs(P - near_start).max()  # a round's small step
     turn = omega * ell[:, None]
     Omega = np.cumsum(turn, axis=0) - turn / 2
     C_def, D_def = linearise(k, ell, np.ascontiguousarray(Omega[:, 0] if dim == 2 else Omega))
@@ -111,6 +137,11 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_boxes_and_step(dim,
     blocks = [P[1 + b:1 + b + BLOCK] for b in range(0, n, BLOCK)]
     np.testing.assert_array_equal(lo, [block.min(axis=0) for block in blocks])
     np.testing.assert_array_equal(hi, [block.max(axis=0) for block in blocks])
+    # a straight stem rising along every axis: each block's last node is its box's upper corner
+    straight = np.tile(np.full(dim, dim ** -0.5), (n, 1))
+    *_, P, _, _, lo, hi, _, _ = iterate(straight, straight[-1].copy(), ell, np.zeros((n, r)), like, last, start)
+    np.testing.assert_array_equal(hi, [P[min(b + BLOCK, n)] for b in range(0, n, BLOCK)])
+    np.testing.assert_array_equal(lo, [P[b + 1] for b in range(0, n, BLOCK)])
 
 
 def test_the_pairs_read_off_the_iterate_s_boxes_are_those_of_the_distance_field():
@@ -221,8 +252,32 @@ def test_a_push_out_stopped_before_the_kkt_conditions_is_a_breakdown_at_its_deep
     assert text, where.message
     assert float(text.group(1)) == pytest.approx(options.pushout_tol * DS ** 2, rel=1e-3)
     assert float(text.group(2)) == pytest.approx(-phi.min(), rel=1e-2)
+    # the deepest node, the tip, carries mass: complementarity is at least its depth
+    assert float(text.group(3)) >= 0.99 * -phi.min()
     # the step: the largest move of a node from P(t_k-), the rows' first round
     assert float(text.group(4)) == pytest.approx(np.abs(P - start.nodes()).max(), rel=1e-2)
+
+
+def test_kkt_residuals_are_depth_largest_gap_of_the_active_pairs_and_the_step():
+    """``kkt``: E of Phi, the largest |Phi_c| over the pairs with mu_c > 0 (inf when one of them is no
+    longer a candidate) and the step as given."""
+    phi, key = np.array([-0.3, 0.2, -0.1, 0.05]), np.array([11, 12, 21, 30])
+    assert kkt(phi, key, np.array([12, 30]), 0.5) == (0.3, 0.2, 0.5)
+    assert kkt(phi, key, np.array([21]), 0.0) == (0.3, 0.1, 0.0)
+    assert kkt(phi, key, np.array([12, 40]), 0.0)[1] == np.inf  # pair 40 left the margin
+    assert kkt(phi, key, np.zeros(0, dtype=np.int64), 0.0)[1] == 0.0
+
+
+def test_the_push_out_evaluates_no_distance_of_a_far_obstacle():
+    """The candidate queries of every round go through the broad phase: a disc far from the stem
+    costs no distance evaluation, the near one fewer than one per node and query."""
+    stem = vertical_stem()
+    near, far = Disc((0.045, 0.8), 0.05), Disc((5.0, 5.0), 0.5)
+    field = DistanceField((near, far))
+    out = PushOut(field, Model(), SolverOptions(ds=DS))(stem)
+    assert out.iterations >= 1 and out.breakdown is None and out.E_before > 0
+    assert field.evaluations[1] == 0
+    assert 0 < field.evaluations[0] < (out.iterations + 1) * stem.n
 
 
 def test_a_push_out_with_nothing_inside_hands_out_no_program():
