@@ -13,7 +13,7 @@ $(BIN)/.installed: pyproject.toml requirements.lock
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -r requirements.lock
 	$(BIN)/pip install -q --no-deps -e .
-	$(BIN)/python -m stemsolver.warm
+	$(BIN)/python -m stemsolver.compiled.warm
 	touch $@
 
 .PHONY: install viewer-driver browser run test test-slow test-all reference pictures study mutants
@@ -46,19 +46,19 @@ test-all: install viewer-driver browser
 	CI=1 $(BIN)/python -m pytest -q -n 2 -m "slow or not slow"
 
 reference: install
-	$(BIN)/python -m pipeline.reference
+	$(BIN)/python -m pipeline.studies.reference
 
 pictures: install viewer-driver
-	$(BIN)/python -m pipeline.pictures
+	$(BIN)/python -m pipeline.studies.pictures
 
 study: install
-	$(BIN)/python -m pipeline.study accuracy
+	$(BIN)/python -m pipeline.studies accuracy
 
 # Mutation testing (on demand, not in CI): mutmut plants one change at a time in a copy under
 # mutants/<module>/ and runs the tests that exercise that module (benchmarks/mutation.py, MODULES
 # there; [tool.mutmut] in pyproject.toml for the rest), one module after the other, one worker; a
 # module with compiled kernels runs with NUMBA_DISABLE_JIT=1 (its kernels are mutated as plain Python).
-# `make mutants MODULES=stemsolver/forces.py` restricts it to some modules; the score table is
+# `make mutants MODULES=stemsolver/regular/forces.py` restricts it to some modules; the score table is
 # `$(BIN)/python benchmarks/mutation.py results` and, committed, in benchmarks/RESULTS.md.
 MODULES ?=
 mutants: install

@@ -24,9 +24,9 @@ import time
 
 import numpy as np
 
-from pipeline.build import build
-from pipeline.reference import compose_config
-from pipeline.study import pin_one_core
+from pipeline.config.build import build
+from pipeline.studies.reference import compose_config
+from pipeline.studies.cpu import pin_one_core
 from stemsolver import Simulation
 
 RESOLUTIONS = (0.02, 0.01, 0.005)

@@ -26,12 +26,13 @@ import time
 
 import numpy as np
 
-from pipeline.build import build
-from pipeline.reference import compose_config
-from pipeline.study import load_scene, pin_one_core, run
+from pipeline.config.build import build
+from pipeline.studies.reference import compose_config
+from pipeline.studies.accuracy import load_scene, run
+from pipeline.studies.cpu import pin_one_core
 from stemsolver import Simulation
-from stemsolver.curves import arc_length
-from stemsolver.stem import Stem
+from stemsolver.geometry.curves import arc_length
+from stemsolver.problem.stem import Stem
 
 SIZES = (250, 500, 1000, 2000, 4000, 8000)
 SHARE_DS = (0.01, 0.005, 0.0025)

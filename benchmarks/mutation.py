@@ -17,7 +17,7 @@ module runs in a child process with one mutmut worker and single-threaded BLAS,
 which leaves the other core of a 2-core machine free.
 
 The compiled kernels (functions decorated ``@kernel``, numba's njit with a disk
-cache: :mod:`stemsolver.jit`) need two things.  mutmut 3 leaves every decorated
+cache: :mod:`stemsolver.compiled.jit`) need two things.  mutmut 3 leaves every decorated
 function unmutated, so their bodies would never be scored: :func:`mutate_kernels`
 lets it mutate a function whose only decorator is ``@kernel`` (the trampoline goes
 beneath the decorator, and each mutant copy keeps it; a bare ``mutmut run`` still
@@ -68,32 +68,32 @@ _DEPTH = "tests/solver/test_pushout_depth.py::test_no_node_deeper_than_the_toler
 
 #: module: the test files whose tests exercise it (the rest of the fast tier adds minutes per survivor)
 MODULES = {
-    "pipeline/compare.py": ["tests/pipeline/test_compare_report.py", "tests/pipeline/test_compare_columns.py",
+    "pipeline/tables/compare.py": ["tests/pipeline/test_compare_report.py", "tests/pipeline/test_compare_columns.py",
                             "tests/pipeline/test_tables.py"],
-    "pipeline/tables.py": ["tests/pipeline/test_growing_table.py", "tests/pipeline/test_tables.py",
+    "pipeline/tables/io.py": ["tests/pipeline/test_growing_table.py", "tests/pipeline/test_tables.py",
                            "tests/pipeline/test_output_order.py", "tests/pipeline/test_app.py"],
-    "pipeline/summary.py": ["tests/pipeline/test_summary.py"],
-    "stemsolver/stem.py": ["tests/solver/test_stem.py", "tests/solver/test_stem_invariants.py",
+    "pipeline/run/summary.py": ["tests/pipeline/test_summary.py"],
+    "stemsolver/problem/stem.py": ["tests/solver/test_stem.py", "tests/solver/test_stem_invariants.py",
                            "tests/solver/test_free_growth.py"],
-    "stemsolver/outcomes.py": ["tests/solver/test_outcome_definitions.py", "tests/solver/test_outcomes.py",
+    "stemsolver/run/outcomes.py": ["tests/solver/test_outcome_definitions.py", "tests/solver/test_outcomes.py",
                                "tests/solver/test_section7.py"],
-    "stemsolver/schemes.py": ["tests/schemes/test_scheme_quadrature.py", "tests/schemes/test_scheme_order.py",
+    "stemsolver/regular/schemes.py": ["tests/schemes/test_scheme_quadrature.py", "tests/schemes/test_scheme_order.py",
                               "tests/solver/test_free_growth.py", "tests/solver/test_stem_invariants.py",
                               "tests/spatial/test_regular_3d.py"],
-    "stemsolver/forces.py": ["tests/solver/test_growth_field.py", "tests/solver/test_clinging_law.py",
+    "stemsolver/regular/forces.py": ["tests/solver/test_growth_field.py", "tests/solver/test_clinging_law.py",
                              "tests/solver/test_psi_effects.py",
                              "tests/solver/test_effects.py", "tests/solver/test_free_growth.py",
                              "tests/spatial/test_regular_3d.py"],
-    "stemsolver/geometry.py": ["tests/solver/test_geometry.py", "tests/schemes/test_scheme_quadrature.py",
+    "stemsolver/geometry/vectors.py": ["tests/solver/test_geometry.py", "tests/schemes/test_scheme_quadrature.py",
                                "tests/solver/test_stem.py"],
     "stemsolver/obstacles.py": ["tests/solver/test_obstacle_validation.py", "tests/solver/test_distances.py",
                                 "tests/solver/test_validation.py"],
     "stemsolver/contact.py": ["tests/solver/test_distances.py", "tests/solver/test_growth_field.py"],
-    "stemsolver/dual.py": ["tests/solver/test_energy.py", "tests/solver/test_linearisation.py",
+    "stemsolver/pushout/dual.py": ["tests/solver/test_energy.py", "tests/solver/test_linearisation.py",
                            "tests/solver/test_least_distance.py", "tests/solver/test_dual_kernels.py",
                            _KKT + "test_one_linearised_round_squares_the_depth_ol3"],
     # the push-out's runs at the coarser resolutions of these tests: with the JIT off a finer one costs minutes
-    "stemsolver/pushout.py": [_KKT + "test_push_out_is_the_exact_minimiser_in_the_plane",
+    "stemsolver/pushout/sqp.py": [_KKT + "test_push_out_is_the_exact_minimiser_in_the_plane",
                               _KKT + "test_one_linearised_round_squares_the_depth_ol3",
                               _BREAKDOWN + "test_catalogue_offsets[0.01]",
                               _BREAKDOWN + "test_threshold_is_the_same_at_every_ds[0.02-contact-at-a-node]",
@@ -147,91 +147,91 @@ _DEPENDENT = ("the singular branch takes a column whose gradient is rounding-siz
 #: mutant: why it cannot or need not be killed (equivalent: no result changes; harmless: only a
 #: detail no caller relies on)
 EQUIVALENT: dict[str, str] = {
-    # pipeline/compare.py
-    "pipeline.compare.xǁComparisonǁreport__mutmut_14": _TO_STRING,
-    "pipeline.compare.xǁComparisonǁreport__mutmut_16": _TO_STRING,
-    "pipeline.compare.xǁComparisonǁreport__mutmut_18": _TO_STRING,
-    "pipeline.compare.xǁComparisonǁreport__mutmut_31": _TO_STRING,
-    "pipeline.compare.xǁComparisonǁreport__mutmut_34": _TO_STRING,
-    "pipeline.compare.xǁComparisonǁreport__mutmut_37": _TO_STRING,
-    "pipeline.compare.xǁComparisonǁreport__mutmut_30": _CASE,
-    "pipeline.compare.xǁComparisonǁreport__mutmut_33": _CASE,
-    "pipeline.compare.xǁComparisonǁreport__mutmut_36": _CASE,
-    "pipeline.compare.xǁComparisonǁreport__mutmut_39": _CASE,
-    "pipeline.compare.xǁComparisonǁreport__mutmut_40": "harmless: the drift table printed to 11 decimals instead of 10",
-    "pipeline.compare.x_keyed__mutmut_12": "harmless: the message names 9 of the present columns instead of 8",
-    "pipeline.compare.x_keyed__mutmut_17": "a boolean key is labelled 1.0 / 0.0 instead of True / False, in both tables alike",
-    "pipeline.compare.x_keyed__mutmut_20": "with no numeric key the NaN check selects no column and finds no row either way",
-    "pipeline.compare.x_keyed__mutmut_48": "harmless: numeric key labels stay floats; the same rows match, listed in numeric order",
-    "pipeline.compare.x_keyed__mutmut_49": _FLOAT64,
-    "pipeline.compare.x_column_drift__mutmut_6": _FLOAT64,
-    "pipeline.compare.x_column_drift__mutmut_7": _FLOAT64,
-    "pipeline.compare.x_column_drift__mutmut_67": "the frame of two label Series takes their index, ref.index[bad]",
-    "pipeline.compare.x_column_drift__mutmut_69": "the frame of two label Series takes their index, ref.index[bad]",
-    "pipeline.compare.x_main__mutmut_10": _PATH,
-    "pipeline.compare.x_main__mutmut_13": _PATH,
-    "pipeline.compare.x_main__mutmut_20": _PATH,
-    "pipeline.compare.x_main__mutmut_23": _PATH,
-    "pipeline.compare.x_main__mutmut_17": "harmless: " + _HELP,
-    "pipeline.compare.x_main__mutmut_27": "harmless: " + _HELP,
-    "pipeline.compare.x_main__mutmut_39": "harmless: " + _HELP,
-    # pipeline/tables.py
-    "pipeline.tables.x_write_table__mutmut_14": _INDEX_NONE,
-    "pipeline.tables.xǁGrowingTableǁflush__mutmut_18": _INDEX_NONE,
-    "pipeline.tables.x_write_json__mutmut_12": _NO_NAN_LEFT,
-    "pipeline.tables.x_write_json__mutmut_16": _NO_NAN_LEFT,
-    "pipeline.tables.x_write_json__mutmut_19": _NO_NAN_LEFT,
-    "pipeline.tables.xǁGrowingTableǁ__init____mutmut_9": "harmless: the temporary Parquet file is named .PARQUET until renamed",
-    "pipeline.tables.xǁGrowingTableǁ__init____mutmut_13": "None is as false as False (finished is only tested for truth)",
-    "pipeline.tables.xǁGrowingTableǁflush__mutmut_28": "a chunk's index is a fresh RangeIndex, which preserve_index=None keeps "
+    # pipeline/tables/compare.py
+    "pipeline.tables.compare.xǁComparisonǁreport__mutmut_14": _TO_STRING,
+    "pipeline.tables.compare.xǁComparisonǁreport__mutmut_16": _TO_STRING,
+    "pipeline.tables.compare.xǁComparisonǁreport__mutmut_18": _TO_STRING,
+    "pipeline.tables.compare.xǁComparisonǁreport__mutmut_31": _TO_STRING,
+    "pipeline.tables.compare.xǁComparisonǁreport__mutmut_34": _TO_STRING,
+    "pipeline.tables.compare.xǁComparisonǁreport__mutmut_37": _TO_STRING,
+    "pipeline.tables.compare.xǁComparisonǁreport__mutmut_30": _CASE,
+    "pipeline.tables.compare.xǁComparisonǁreport__mutmut_33": _CASE,
+    "pipeline.tables.compare.xǁComparisonǁreport__mutmut_36": _CASE,
+    "pipeline.tables.compare.xǁComparisonǁreport__mutmut_39": _CASE,
+    "pipeline.tables.compare.xǁComparisonǁreport__mutmut_40": "harmless: the drift table printed to 11 decimals instead of 10",
+    "pipeline.tables.compare.x_keyed__mutmut_12": "harmless: the message names 9 of the present columns instead of 8",
+    "pipeline.tables.compare.x_keyed__mutmut_17": "a boolean key is labelled 1.0 / 0.0 instead of True / False, in both tables alike",
+    "pipeline.tables.compare.x_keyed__mutmut_20": "with no numeric key the NaN check selects no column and finds no row either way",
+    "pipeline.tables.compare.x_keyed__mutmut_48": "harmless: numeric key labels stay floats; the same rows match, listed in numeric order",
+    "pipeline.tables.compare.x_keyed__mutmut_49": _FLOAT64,
+    "pipeline.tables.compare.x_column_drift__mutmut_6": _FLOAT64,
+    "pipeline.tables.compare.x_column_drift__mutmut_7": _FLOAT64,
+    "pipeline.tables.compare.x_column_drift__mutmut_67": "the frame of two label Series takes their index, ref.index[bad]",
+    "pipeline.tables.compare.x_column_drift__mutmut_69": "the frame of two label Series takes their index, ref.index[bad]",
+    "pipeline.tables.compare.x_main__mutmut_10": _PATH,
+    "pipeline.tables.compare.x_main__mutmut_13": _PATH,
+    "pipeline.tables.compare.x_main__mutmut_20": _PATH,
+    "pipeline.tables.compare.x_main__mutmut_23": _PATH,
+    "pipeline.tables.compare.x_main__mutmut_17": "harmless: " + _HELP,
+    "pipeline.tables.compare.x_main__mutmut_27": "harmless: " + _HELP,
+    "pipeline.tables.compare.x_main__mutmut_39": "harmless: " + _HELP,
+    # pipeline/tables/io.py
+    "pipeline.tables.io.x_write_table__mutmut_14": _INDEX_NONE,
+    "pipeline.tables.io.xǁGrowingTableǁflush__mutmut_18": _INDEX_NONE,
+    "pipeline.tables.io.x_write_json__mutmut_12": _NO_NAN_LEFT,
+    "pipeline.tables.io.x_write_json__mutmut_16": _NO_NAN_LEFT,
+    "pipeline.tables.io.x_write_json__mutmut_19": _NO_NAN_LEFT,
+    "pipeline.tables.io.xǁGrowingTableǁ__init____mutmut_9": "harmless: the temporary Parquet file is named .PARQUET until renamed",
+    "pipeline.tables.io.xǁGrowingTableǁ__init____mutmut_13": "None is as false as False (finished is only tested for truth)",
+    "pipeline.tables.io.xǁGrowingTableǁflush__mutmut_28": "a chunk's index is a fresh RangeIndex, which preserve_index=None keeps "
                                                        "only as metadata: the rows read back the same",
-    "pipeline.tables.xǁGrowingTableǁflush__mutmut_31": "a chunk's index is a fresh RangeIndex, which preserve_index=None keeps "
+    "pipeline.tables.io.xǁGrowingTableǁflush__mutmut_31": "a chunk's index is a fresh RangeIndex, which preserve_index=None keeps "
                                                        "only as metadata: the rows read back the same",
-    "pipeline.tables.xǁGrowingTableǁread__mutmut_16": "harmless: the dtype of a table without rows; no value is ever read from it",
-    "pipeline.tables.xǁGrowingTableǁread__mutmut_18": "harmless: the dtype of a table without rows; no value is ever read from it",
-    # pipeline/summary.py
-    "pipeline.summary.x_extremes__mutmut_9": _NAN,
-    # stemsolver/stem.py
-    "stemsolver.stem.xǁStemǁ__init____mutmut_3": _DTYPE,
-    "stemsolver.stem.xǁStemǁ__init____mutmut_5": _DTYPE,
-    "stemsolver.stem.xǁStemǁ__init____mutmut_16": _DTYPE,
-    "stemsolver.stem.xǁStemǁ__init____mutmut_18": _DTYPE,
-    # stemsolver/outcomes.py
-    **{f"stemsolver.outcomes.x_center__mutmut_{n}": _DTYPE for n in (2, 4, 9, 11, 13, 15)},
-    **{f"stemsolver.outcomes.x_winding_axis__mutmut_{n}": _DTYPE for n in (3, 5, 7, 9, 11, 13)},
-    **{f"stemsolver.outcomes.x_outcome_measures__mutmut_{n}": _DTYPE for n in (3, 5, 109, 111)},
-    "stemsolver.outcomes.x_signed_angles__mutmut_26": _DTYPE,
-    "stemsolver.outcomes.x_signed_angles__mutmut_28": _DTYPE,
-    "stemsolver.outcomes.x_outcome_measures__mutmut_41": _NAN,
-    "stemsolver.outcomes.x_outcome_measures__mutmut_46": _NAN,
-    "stemsolver.outcomes.x_pass_turn__mutmut_12": _NAN,
-    **{f"stemsolver.outcomes.x_signed_angles__mutmut_{n}": "u and v are always (n, d) arrays: axis +1 is axis -1"
+    "pipeline.tables.io.xǁGrowingTableǁread__mutmut_16": "harmless: the dtype of a table without rows; no value is ever read from it",
+    "pipeline.tables.io.xǁGrowingTableǁread__mutmut_18": "harmless: the dtype of a table without rows; no value is ever read from it",
+    # pipeline/run/summary.py
+    "pipeline.run.summary.x_extremes__mutmut_9": _NAN,
+    # stemsolver/problem/stem.py
+    "stemsolver.problem.stem.xǁStemǁ__init____mutmut_3": _DTYPE,
+    "stemsolver.problem.stem.xǁStemǁ__init____mutmut_5": _DTYPE,
+    "stemsolver.problem.stem.xǁStemǁ__init____mutmut_16": _DTYPE,
+    "stemsolver.problem.stem.xǁStemǁ__init____mutmut_18": _DTYPE,
+    # stemsolver/run/outcomes.py
+    **{f"stemsolver.run.outcomes.x_center__mutmut_{n}": _DTYPE for n in (2, 4, 9, 11, 13, 15)},
+    **{f"stemsolver.run.outcomes.x_winding_axis__mutmut_{n}": _DTYPE for n in (3, 5, 7, 9, 11, 13)},
+    **{f"stemsolver.run.outcomes.x_outcome_measures__mutmut_{n}": _DTYPE for n in (3, 5, 109, 111)},
+    "stemsolver.run.outcomes.x_signed_angles__mutmut_26": _DTYPE,
+    "stemsolver.run.outcomes.x_signed_angles__mutmut_28": _DTYPE,
+    "stemsolver.run.outcomes.x_outcome_measures__mutmut_41": _NAN,
+    "stemsolver.run.outcomes.x_outcome_measures__mutmut_46": _NAN,
+    "stemsolver.run.outcomes.x_pass_turn__mutmut_12": _NAN,
+    **{f"stemsolver.run.outcomes.x_signed_angles__mutmut_{n}": "u and v are always (n, d) arrays: axis +1 is axis -1"
        for n in (1, 21, 55)},
-    **{f"stemsolver.outcomes.x_signed_angles__mutmut_{n}": "one vector projected suffices: the other's component "
+    **{f"stemsolver.run.outcomes.x_signed_angles__mutmut_{n}": "one vector projected suffices: the other's component "
        "along the axis drops out of both (u x v) . a and u . v" for n in (31, 37)},
-    "stemsolver.outcomes.x_unwrapped_tip_angle__mutmut_9": "a second row of zeros: only the angle of the first row "
+    "stemsolver.run.outcomes.x_unwrapped_tip_angle__mutmut_9": "a second row of zeros: only the angle of the first row "
                                                            "is read ([0])",
-    "stemsolver.outcomes.x_unwrapped_tip_angle__mutmut_13": "the angle from (2, 0) is the angle from (1, 0)",
-    "stemsolver.outcomes.x_unwrapped_tip_angle__mutmut_21": "the angle to a second segment is computed but never read ([0])",
-    "stemsolver.outcomes.x_pass_side__mutmut_9": "from a node exactly at the height the interpolation from the next "
+    "stemsolver.run.outcomes.x_unwrapped_tip_angle__mutmut_13": "the angle from (2, 0) is the angle from (1, 0)",
+    "stemsolver.run.outcomes.x_unwrapped_tip_angle__mutmut_21": "the angle to a second segment is computed but never read ([0])",
+    "stemsolver.run.outcomes.x_pass_side__mutmut_9": "from a node exactly at the height the interpolation from the next "
                                                  "node above lands on it (w = 0)",
-    "stemsolver.outcomes.x_pass_side__mutmut_44": "harmless: a crossing exactly at x = c_x, which the definition "
+    "stemsolver.run.outcomes.x_pass_side__mutmut_44": "harmless: a crossing exactly at x = c_x, which the definition "
                                                   "(x < c_x left, x > c_x right) leaves open",
-    "stemsolver.outcomes.x_pass_turn__mutmut_23": "a slice that ends past the last node ends at the last node",
-    # stemsolver/forces.py
-    "stemsolver.forces.x_psi_weighted__mutmut_3": _PLANE_COLUMNS,
-    "stemsolver.forces.x_psi_weighted__mutmut_5": _PLANE_COLUMNS,
-    "stemsolver.forces.x_psi_weighted__mutmut_79": "k x e3 has no e3 component: out[i, 2] is 0 before += as before =",
-    "stemsolver.forces.xǁGrowthFieldǁ__init____mutmut_25": _NO_CLINGING,
-    "stemsolver.forces.xǁGrowthFieldǁevaluate__mutmut_3": _NO_CLINGING,
-    "stemsolver.forces.xǁGrowthFieldǁ__init____mutmut_1": "GrowthField.model is read by no caller: beta, kappa and "
+    "stemsolver.run.outcomes.x_pass_turn__mutmut_23": "a slice that ends past the last node ends at the last node",
+    # stemsolver/regular/forces.py
+    "stemsolver.regular.forces.x_psi_weighted__mutmut_3": _PLANE_COLUMNS,
+    "stemsolver.regular.forces.x_psi_weighted__mutmut_5": _PLANE_COLUMNS,
+    "stemsolver.regular.forces.x_psi_weighted__mutmut_79": "k x e3 has no e3 component: out[i, 2] is 0 before += as before =",
+    "stemsolver.regular.forces.xǁGrowthFieldǁ__init____mutmut_25": _NO_CLINGING,
+    "stemsolver.regular.forces.xǁGrowthFieldǁevaluate__mutmut_3": _NO_CLINGING,
+    "stemsolver.regular.forces.xǁGrowthFieldǁ__init____mutmut_1": "GrowthField.model is read by no caller: beta, kappa and "
                                                           "the clinging law are taken from the model in __init__",
-    # stemsolver/geometry.py
-    "stemsolver.geometry.x_rotate__mutmut_6": "v is always (n, d): axis +1 is axis -1",
-    "stemsolver.geometry.x_rotation_norm__mutmut_10": "w is (n, 3) in space: axis +1 is axis -1",
-    **{f"stemsolver.geometry.x_rotate__mutmut_{n}": _ANGLES for n in (16, 18, 24, 26)},
-    **{f"stemsolver.geometry.x_columns__mutmut_{n}": _DTYPE for n in (6, 8)},
-    "stemsolver.geometry.x_columns__mutmut_10": "numpy takes any negative size in reshape as the one it infers",
+    # stemsolver/geometry/vectors.py
+    "stemsolver.geometry.vectors.x_rotate__mutmut_6": "v is always (n, d): axis +1 is axis -1",
+    "stemsolver.geometry.vectors.x_rotation_norm__mutmut_10": "w is (n, 3) in space: axis +1 is axis -1",
+    **{f"stemsolver.geometry.vectors.x_rotate__mutmut_{n}": _ANGLES for n in (16, 18, 24, 26)},
+    **{f"stemsolver.geometry.vectors.x_columns__mutmut_{n}": _DTYPE for n in (6, 8)},
+    "stemsolver.geometry.vectors.x_columns__mutmut_10": "numpy takes any negative size in reshape as the one it infers",
     # stemsolver/obstacles.py
     "stemsolver.obstacles.x__params__mutmut_1": "the radius [6] is read for discs and capsules only, which always give it",
     **{f"stemsolver.obstacles.x__unit__mutmut_{n}": "_unit gets one normal (a 1-D array): the norm over every axis "
@@ -283,102 +283,102 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.contact.xǁDistanceFieldǁ_args__mutmut_5": _DTYPE,
     "stemsolver.contact.xǁDistanceFieldǁquery__mutmut_1": _SHORTCUT,
     "stemsolver.contact.xǁDistanceFieldǁnear__mutmut_1": _SHORTCUT,
-    # stemsolver/pushout.py (the full run with the inlined kernels mutated)
-    **{f"stemsolver.pushout.x_iterate_plane__mutmut_{n}": "P_0 = 0 in every iterate: the root's term of the step "
+    # stemsolver/pushout/sqp.py (the full run with the inlined kernels mutated)
+    **{f"stemsolver.pushout.sqp.x_iterate_plane__mutmut_{n}": "P_0 = 0 in every iterate: the root's term of the step "
        "and the reach is 0 whichever of its coordinates is read" for n in (22, 25, 27, 42, 45, 47)},
-    **{f"stemsolver.pushout.x_iterate_space__mutmut_{n}": "P_0 = 0 in every iterate: the root's term of the step "
+    **{f"stemsolver.pushout.sqp.x_iterate_space__mutmut_{n}": "P_0 = 0 in every iterate: the root's term of the step "
        "and the reach is 0 whichever of its coordinates is read" for n in (26, 29, 31, 34, 36, 55, 58, 60, 63, 65)},
-    **{f"stemsolver.pushout.x_iterate_space__mutmut_{n}": "the boxes' first values are set at the first node of "
+    **{f"stemsolver.pushout.sqp.x_iterate_space__mutmut_{n}": "the boxes' first values are set at the first node of "
        "every block" for n in (71, 72)},
-    "stemsolver.pushout.x_rounds__mutmut_115": "harmless: a turn of exactly breakdown_rate * E is a breakdown too",
-    **{f"stemsolver.pushout.x_rounds__mutmut_{n}": "a breakdown has a non-empty working set (an infeasible LDP has "
+    "stemsolver.pushout.sqp.x_rounds__mutmut_115": "harmless: a turn of exactly breakdown_rate * E is a breakdown too",
+    **{f"stemsolver.pushout.sqp.x_rounds__mutmut_{n}": "a breakdown has a non-empty working set (an infeasible LDP has "
        "rows; without any the target is 0, which turns by no more than breakdown_rate * E), so G is never empty "
        "there" for n in (126, 133)},
-    "stemsolver.pushout.x_rounds__mutmut_141": ("a step that turns by exactly TRUST_TURN goes through limit, which "
+    "stemsolver.pushout.sqp.x_rounds__mutmut_141": ("a step that turns by exactly TRUST_TURN goes through limit, which "
                                                 "hands it back unchanged"),
-    "stemsolver.pushout.x_rounds__mutmut_198": "harmless: within a push-out only pairs with mu > 1 warm-start the next "
+    "stemsolver.pushout.sqp.x_rounds__mutmut_198": "harmless: within a push-out only pairs with mu > 1 warm-start the next "
                                                "round (which solves the same QP) and enter the complementarity residual; "
                                                "a round that moves no node by more than tol leaves every pair with "
                                                "mass on the boundary to O(tol^2), since the QP's own active rows do",
-    "stemsolver.pushout.x_rounds__mutmut_215": "harmless: KKT residuals of exactly tol do not stop the rounds",
-    "stemsolver.pushout.x_rounds__mutmut_223": ("a push-out that misses the KKT conditions has candidates: every "
+    "stemsolver.pushout.sqp.x_rounds__mutmut_215": "harmless: KKT residuals of exactly tol do not stop the rounds",
+    "stemsolver.pushout.sqp.x_rounds__mutmut_223": ("a push-out that misses the KKT conditions has candidates: every "
                                                 "pair within the margin of P(t_k-) stays one, and without any the "
                                                 "first round meets the conditions"),
-    **{f"stemsolver.pushout.x_rounds__mutmut_{n}": "harmless: wrong keys of the next push-out's warm start (none "
+    **{f"stemsolver.pushout.sqp.x_rounds__mutmut_{n}": "harmless: wrong keys of the next push-out's warm start (none "
        "match, or other pairs); its working set still solves the same QP on all constraints" for n in (248, 249)},
-    "stemsolver.pushout.x_rounds__mutmut_250": ("harmless: every candidate of the last program warm-starts the next "
+    "stemsolver.pushout.sqp.x_rounds__mutmut_250": ("harmless: every candidate of the last program warm-starts the next "
                                                 "push-out: its working set starts larger and finds the same QP "
                                                 "solution (mu = 0 off it)"),
-    "stemsolver.pushout.x_rounds__mutmut_251": "harmless: only pairs with mu > 1 warm-start the next push-out, whose "
+    "stemsolver.pushout.sqp.x_rounds__mutmut_251": "harmless: only pairs with mu > 1 warm-start the next push-out, whose "
                                                "working set solves the same QP",
-    "stemsolver.pushout.x_rounds__mutmut_26": "the row past the last node of the zero arrays is never read",
-    **{f"stemsolver.pushout.x_rounds__mutmut_{n}": "the working set of a push-out with no round is empty: its "
+    "stemsolver.pushout.sqp.x_rounds__mutmut_26": "the row past the last node of the zero arrays is never read",
+    **{f"stemsolver.pushout.sqp.x_rounds__mutmut_{n}": "the working set of a push-out with no round is empty: its "
        "dtype indexes nothing (with the JIT off; compiled, numba would have to unify it with the int64 sets of "
        "the loop)" for n in (62, 64)},
-    "stemsolver.pushout.x_rounds__mutmut_68": "an eighth diagnosis slot is never read",
-    "stemsolver.pushout.x_rounds__mutmut_72": "harmless: a stem exactly tol deep is pushed out as well",
-    "stemsolver.pushout.x_trial_depth__mutmut_5": "the row past the last node of the zero arrays is never read",
-    **{f"stemsolver.pushout.xǁPushOutǁarguments__mutmut_{n}": "stem.k, stem.k_ext and the lengths are arrays of "
+    "stemsolver.pushout.sqp.x_rounds__mutmut_68": "an eighth diagnosis slot is never read",
+    "stemsolver.pushout.sqp.x_rounds__mutmut_72": "harmless: a stem exactly tol deep is pushed out as well",
+    "stemsolver.pushout.sqp.x_trial_depth__mutmut_5": "the row past the last node of the zero arrays is never read",
+    **{f"stemsolver.pushout.sqp.xǁPushOutǁarguments__mutmut_{n}": "stem.k, stem.k_ext and the lengths are arrays of "
        "floats already" for n in (11, 13, 15, 17, 19, 21)},
-    "stemsolver.pushout.xǁPushOutǁarguments__mutmut_9": ("like of zeros with a fourth column: only its number of "
+    "stemsolver.pushout.sqp.xǁPushOutǁarguments__mutmut_9": ("like of zeros with a fourth column: only its number of "
                                                          "dimensions is read, to pick the kernels"),
-    "stemsolver.pushout.x_limit__mutmut_30": "harmless: the bisection from [0, 2] first tries the whole scaled step, "
+    "stemsolver.pushout.sqp.x_limit__mutmut_30": "harmless: the bisection from [0, 2] first tries the whole scaled step, "
                                              "outside by the branch's own test, and ends 2^-29 instead of 2^-30 of "
                                              "it past the boundary: outside up to tol either way",
-    **{f"stemsolver.pushout.x_limit__mutmut_{n}": "harmless: " + what for n, what in (
+    **{f"stemsolver.pushout.sqp.x_limit__mutmut_{n}": "harmless: " + what for n, what in (
         (6, "a step that turns by exactly TRUST_TURN is treated as a larger one (scaled by 1, then bisected)"),
         (11, "an iterate exactly tol deep counts as penetrating"),
         (27, "a scaled step that leaves the stem exactly tol deep counts as not carrying it out"),
         (53, "a trial exactly tol deep counts as inside"),
         (32, "31 halvings instead of 30: the bisection ends 2^-31 of the step past the boundary"))},
-    **{f"stemsolver.pushout.xǁPushOutǁ__init____mutmut_{n}": "the empty warm start of the first push-out as "
+    **{f"stemsolver.pushout.sqp.xǁPushOutǁ__init____mutmut_{n}": "the empty warm start of the first push-out as "
        "floats matches no key (with the JIT off; compiled, numba would have to unify it with the int64 keys "
        "rounds assigns)" for n in (14, 16)},
-    "stemsolver.pushout.xǁPushOutǁ__init____mutmut_17": "a first warm start of key 0, the pair (node 0, obstacle 0): "
+    "stemsolver.pushout.sqp.xǁPushOutǁ__init____mutmut_17": "a first warm start of key 0, the pair (node 0, obstacle 0): "
                                                         "the root is never a candidate, so it matches nothing",
-    "stemsolver.pushout.xǁPushOutǁ__init____mutmut_18": "the program before the first push-out is never read",
-    "stemsolver.pushout.x_kkt__mutmut_8": "harmless: the complementarity residual over no pair; a round that "
+    "stemsolver.pushout.sqp.xǁPushOutǁ__init____mutmut_18": "the program before the first push-out is never read",
+    "stemsolver.pushout.sqp.x_kkt__mutmut_8": "harmless: the complementarity residual over no pair; a round that "
                                           "moves no node by more than tol leaves every pair with mass on the "
                                           "boundary to O(tol^2), since the QP's own active rows do",
-    **{f"stemsolver.pushout.x_solve__mutmut_{n}": "harmless: wrong keys of the warm start (none match, or other "
+    **{f"stemsolver.pushout.sqp.x_solve__mutmut_{n}": "harmless: wrong keys of the warm start (none match, or other "
        "obstacles'); the working set still solves the same QP on all constraints" for n in (36, 37)},
-    "stemsolver.pushout.xǁPushOutǁ_breakdown__mutmut_42": _NAN,
-    # stemsolver/dual.py
-    **{f"stemsolver.dual.x_segment_rows_space__mutmut_{n}": ("below |Omega| = 1e-4 the series term theta^2 / 120 is "
+    "stemsolver.pushout.sqp.xǁPushOutǁ_breakdown__mutmut_42": _NAN,
+    # stemsolver/pushout/dual.py
+    **{f"stemsolver.pushout.dual.x_segment_rows_space__mutmut_{n}": ("below |Omega| = 1e-4 the series term theta^2 / 120 is "
                                                              "below 1e-10 of b: changed, it moves no digit tested")
        for n in (14, 15, 20)},
-    "stemsolver.dual.x_segment_rows_space__mutmut_8": ("harmless: at |Omega| = 1e-4 exactly the series and the "
+    "stemsolver.pushout.dual.x_segment_rows_space__mutmut_8": ("harmless: at |Omega| = 1e-4 exactly the series and the "
                                                        "closed form of a, b agree to rounding"),
-    "stemsolver.dual.x_whitened_columns__mutmut_5": "in the plane the columns X are never read",
-    **{f"stemsolver.dual.x_whitened_columns__mutmut_{n}": "an array with a row or column more than is written: "
+    "stemsolver.pushout.dual.x_whitened_columns__mutmut_5": "in the plane the columns X are never read",
+    **{f"stemsolver.pushout.dual.x_whitened_columns__mutmut_{n}": "an array with a row or column more than is written: "
        "the extra one is never read" for n in (6, 8, 9, 19, 22, 23)},
-    "stemsolver.dual.x_working_set__mutmut_65": ("harmless: a constraint met with equality by the working set's "
+    "stemsolver.pushout.dual.x_working_set__mutmut_65": ("harmless: a constraint met with equality by the working set's "
                                                  "solution is added too; the solution already satisfies it"),
-    "stemsolver.dual.x_gram__mutmut_49": "the lower triangle computed as well: G_dc = y_near . z_far is the same "
+    "stemsolver.pushout.dual.x_gram__mutmut_49": "the lower triangle computed as well: G_dc = y_near . z_far is the same "
                                          "number as G_cd",
-    "stemsolver.dual.x_gram__mutmut_53": "gram takes its constraints sorted by node (tests/solver/test_dual_kernels.py "
+    "stemsolver.pushout.dual.x_gram__mutmut_53": "gram takes its constraints sorted by node (tests/solver/test_dual_kernels.py "
                                          "checks that the push-out hands them so): node[c] <= node[d] for d >= c",
-    "stemsolver.dual.x_gram__mutmut_54": "two constraints at the same node j: Q_j is symmetric, so z_c . Q_j z_d "
+    "stemsolver.pushout.dual.x_gram__mutmut_54": "two constraints at the same node j: Q_j is symmetric, so z_c . Q_j z_d "
                                          "= z_d . Q_j z_c (to rounding)",
-    **{f"stemsolver.dual.x_energy_metric__mutmut_{n}": "stem.k and the segment lengths are arrays of floats already"
+    **{f"stemsolver.pushout.dual.x_energy_metric__mutmut_{n}": "stem.k and the segment lengths are arrays of floats already"
        for n in (12, 14, 16, 18)},
-    "stemsolver.dual.x_passive_solve__mutmut_18": "harmless: a pivot of exactly 1e-13 A_ii (a pivot of 0 needs "
+    "stemsolver.pushout.dual.x_passive_solve__mutmut_18": "harmless: a pivot of exactly 1e-13 A_ii (a pivot of 0 needs "
                                                   "A_ii = 0, a column that never enters: its gradient is 0)",
-    "stemsolver.dual.x_passive_solve__mutmut_51": "L is lower triangular and z[at[q]] for q <= i is still 0 when "
+    "stemsolver.pushout.dual.x_passive_solve__mutmut_51": "L is lower triangular and z[at[q]] for q <= i is still 0 when "
                                                   "row i is solved",
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": _TRUTH for n in (27, 29)},
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _ROUNDING for n in (32, 33, 38)},
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _PIVOT for n in (59, 60, 62)},
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _NNLS_STOP for n in (43, 44, 108, 109)},
-    "stemsolver.dual.x_least_distance__mutmut_49": "enter is only compared with 0",
-    "stemsolver.dual.x_least_distance__mutmut_87": "None stored in a boolean array is False",
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "leave is always set in the loop: some passive z <= 0 "
+    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": _TRUTH for n in (27, 29)},
+    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _ROUNDING for n in (32, 33, 38)},
+    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _PIVOT for n in (59, 60, 62)},
+    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _NNLS_STOP for n in (43, 44, 108, 109)},
+    "stemsolver.pushout.dual.x_least_distance__mutmut_49": "enter is only compared with 0",
+    "stemsolver.pushout.dual.x_least_distance__mutmut_87": "None stored in a boolean array is False",
+    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "leave is always set in the loop: some passive z <= 0 "
        "exists and every step is finite" for n in (91, 92)},
-    "stemsolver.dual.x_least_distance__mutmut_104": "harmless: of two variables that reach 0 at the same step the "
+    "stemsolver.pushout.dual.x_least_distance__mutmut_104": "harmless: of two variables that reach 0 at the same step the "
                                                     "last leaves instead of the first; " + _NNLS_STOP,
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _EXACT_ZERO for n in (84, 95, 99, 102, 103)},
-    **{f"stemsolver.dual.x_least_distance__mutmut_{n}": "harmless: " + _DEPENDENT for n in (78, 79)},
-    "stemsolver.dual.x_least_distance__mutmut_142": "harmless: denom exactly 1e-12",
+    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _EXACT_ZERO for n in (84, 95, 99, 102, 103)},
+    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _DEPENDENT for n in (78, 79)},
+    "stemsolver.pushout.dual.x_least_distance__mutmut_142": "harmless: denom exactly 1e-12",
 }
 
 STATUSES = ("killed", "survived", "equivalent", "timeout", "no tests", "other", "not checked")

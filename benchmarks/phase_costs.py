@@ -8,7 +8,7 @@ time, not the CPU time), seconds per cell of Simulation 2 at ds 0.02:
   numba cache, composition, Hydra), median of ``--repeat``: what one job per cell pays;
 - *Hydra job*: a ``-m`` sweep of ``--cells`` values of gamma with the serial launcher,
   (CPU time - the process overhead - the cells' own CPU time) / cells;
-- *batch cell*: the same cells through :func:`pipeline.batch.run_cells` in this process,
+- *batch cell*: the same cells through :func:`pipeline.studies.batch.run_cells` in this process,
   (CPU time - the cells' own CPU time in the solver) / cells;
 - *error estimate*: the paper's three cases of Simulation 2 at ds 0.01 with and without
   ``solver.error_estimate=true``, the ratio of the CPU times.
@@ -34,8 +34,8 @@ import numpy as np
 
 from results import append_row, machine
 
-from pipeline.batch import run_cells
-from pipeline.tables import read_json
+from pipeline.studies.batch import run_cells
+from pipeline.tables.io import read_json
 
 S2 = ["+experiment=two_obstacles", "solver.ds=0.02"]
 SECTION = "## Phase maps"

@@ -15,7 +15,8 @@ import argparse
 
 import numpy as np
 
-from pipeline.study import load_scene, pin_one_core
+from pipeline.studies.accuracy import load_scene
+from pipeline.studies.cpu import pin_one_core
 from stemsolver import Simulation
 
 

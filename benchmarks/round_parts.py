@@ -6,7 +6,7 @@ Simulation 2 (gamma 7, T 12, ds 0.005) runs ``--step`` steps; the push-out of th
 last one is watched (a wrapper of the simulation's push-out operator keeps the stem
 P(t_k-) it starts from).  Each part is then called from Python on that state:
 
-- the push-out's kernels (:mod:`stemsolver.pushout`, :mod:`stemsolver.dual`) at the
+- the push-out's kernels (:mod:`stemsolver.pushout.sqp`, :mod:`stemsolver.pushout.dual`) at the
   push-out's result omega_k: ``iterate`` (the rotation (pig) with the rows and the
   boxes), ``constraints`` (broad phase and distances), ``displacement``, ``gram``,
   ``least_distance`` and ``rotation`` (410) on the last working set, ``proposal``;
@@ -14,8 +14,8 @@ P(t_k-) it starts from).  Each part is then called from Python on that state:
   working set's check), when its working set is found at the first try;
 - the whole ``rounds`` call, per round;
 - the regular step: clinging's distance query at the segment middles and the
-  compiled step (:func:`~stemsolver.schemes.rotation_step`: Psi and the rotation);
-- the record's pass (:func:`~stemsolver.solver.figures`).
+  compiled step (:func:`~stemsolver.regular.schemes.rotation_step`: Psi and the rotation);
+- the record's pass (:func:`~stemsolver.run.solver.figures`).
 
 Each is the least over 15 interleaved batches of the median of 60 calls, on one
 core (the machine is shared).  A call from Python adds its dispatch, about a
@@ -31,12 +31,13 @@ import time
 
 import numpy as np
 
-from pipeline.study import pin_one_core
-from stemsolver import Simulation, SolverOptions, paper
-from stemsolver.dual import displacement, gram, least_distance, metric_of, rotation
-from stemsolver.pushout import constraints, iterate, proposal, rounds
-from stemsolver.schemes import NO_ROTATION, rotation_step
-from stemsolver.solver import figures
+from pipeline.studies.cpu import pin_one_core
+from stemsolver import Simulation, SolverOptions
+from stemsolver.problem import paper
+from stemsolver.pushout.dual import displacement, gram, least_distance, metric_of, rotation
+from stemsolver.pushout.sqp import constraints, iterate, proposal, rounds
+from stemsolver.regular.schemes import NO_ROTATION, rotation_step
+from stemsolver.run.solver import figures
 
 
 class Watched:

@@ -6,7 +6,7 @@ Each code tree (this one, and DIR: a checkout of an earlier commit) is measured
 in its own process with the same interpreter, one after the other, pinned to
 one core with single-threaded BLAS, after a warm-up run that compiles (or loads)
 every kernel the scene needs.  Only the public solver API is used, so both trees
-run this file: the scene is this tree's :mod:`stemsolver.paper`, built from the
+run this file: the scene is this tree's :mod:`stemsolver.problem.paper`, built from the
 solver under measurement, and a baseline without ``Simulation.step()`` makes its
 one step from the parts every version has (the scheme and the push-out).
 
@@ -14,7 +14,7 @@ one step from the parts every version has (the scheme and the push-out).
   the solve (``Simulation.steps()``), median of R runs, with the push-out's
   ``pushout_tol`` of ``--pushout-tol`` (by default the solver's); ``rounds / step``:
   the push-out rounds per step of the ``rotation`` run (the KKT stop of
-  :mod:`stemsolver.pushout` needs a round whose step is below tol, so a smaller
+  :mod:`stemsolver.pushout.sqp` needs a round whose step is below tol, so a smaller
   tol costs rounds);
 - ``fine``: Simulation 2 (gamma 7, T 9, ds 0.001, ``rotation``), one run;
 - ``N=2000``, ``N=4000``: one step (regular step and push-out) from the
@@ -31,7 +31,6 @@ this code of the CPU times.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import os
 import subprocess
@@ -48,14 +47,12 @@ ROWS = ("rotation", "midpoint", "rounds / step", "fine", "N=2000", "N=4000", "N=
 
 
 def paper():
-    """:mod:`stemsolver.paper` of the solver under measurement, or this tree's file bound to it
-    (a baseline that predates the module)."""
+    """:mod:`stemsolver.problem.paper` of the solver under measurement (``stemsolver.paper`` in a
+    baseline of the flat layout)."""
     try:
-        from stemsolver import paper
+        from stemsolver.problem import paper
     except ImportError:
-        spec = importlib.util.spec_from_file_location("stemsolver.paper", HERE / "stemsolver" / "paper.py")
-        paper = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(paper)
+        from stemsolver import paper
     return paper
 
 
@@ -85,7 +82,7 @@ def solve(ds: float, T: float, scheme: str, dim: int = 2, tol: dict | None = Non
 def step_at(curve: np.ndarray, n: int, repeats: int = 21) -> np.ndarray:
     """Median seconds (wall, CPU) of one step (regular step with growth, then the push-out) at N = n."""
     from stemsolver import Simulation, SolverOptions
-    from stemsolver.stem import Stem
+    from stemsolver.problem.stem import Stem
     scene, model = scene_2()
     k, h = resampled(curve, n)
     options = SolverOptions(ds=h[0], T=float(h.sum()) + 2 * h[0], scheme="rotation")

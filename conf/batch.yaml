@@ -1,5 +1,5 @@
-# One job of many runs in one process (pipeline.batch): the cells part, part + parts, ...
-# of a spec written by the phase study (pipeline.phase), which sets every key.
+# One job of many runs in one process (pipeline.studies.batch): the cells part, part + parts, ...
+# of a spec written by the phase study (pipeline.studies.phase), which sets every key.
 spec: ???
 part: 0
 parts: 1

@@ -22,8 +22,8 @@ hydra:
     subdir: ${hydra.job.num}
   # -m runs the jobs one after the other; hydra/launcher=joblib runs them in parallel
   # (worth it for jobs much longer than its ~3 s start-up: benchmarks/RESULTS.md)
-  callbacks:          # the only _target_s a config may name (pipeline.config)
+  callbacks:          # the only _target_s a config may name (pipeline.config.schema)
     check:             # a single run's config checked before anything is written (first: before the others)
-      _target_: pipeline.callbacks.CheckRun
+      _target_: pipeline.config.callbacks.CheckRun
     aggregate:         # runs.parquet / runs.csv in the sweep dir at the end of a -m sweep (or when stopped)
-      _target_: pipeline.callbacks.AggregateSweep
+      _target_: pipeline.config.callbacks.AggregateSweep

@@ -1,23 +1,23 @@
 """``python -m pipeline +experiment=NAME [overrides]``: run one experiment (or a ``-m`` sweep).
 
 The run directory is Hydra's (``outputs/...``, or ``multirun/.../N`` per job);
-see :mod:`pipeline.app` for what goes into it.  Before anything is written, the
-command line is checked (:func:`pipeline.config.check_command_line` before
+see :mod:`pipeline.run.experiment` for what goes into it.  Before anything is written, the
+command line is checked (:func:`pipeline.config.schema.check_command_line` before
 Hydra starts, and a single run's composed config by the callback
-:class:`pipeline.callbacks.CheckRun`): an unknown experiment or key, a
+:class:`pipeline.config.callbacks.CheckRun`): an unknown experiment or key, a
 ``_target_``, outputs moved out of the run directory or a used run directory
 stop with one line and exit 2.  A run that fails or is interrupted prints one
 line and exits non-zero (128 + the signal's number when a signal stopped it).
 In a sweep each job writes its own summary and a failed job does not stop the
 others; Ctrl-C, SIGTERM or SIGHUP stops the whole sweep, whose table
-(:mod:`pipeline.callbacks`) then keeps the finished jobs and marks the rest.
+(:mod:`pipeline.config.callbacks`) then keeps the finished jobs and marks the rest.
 """
 from __future__ import annotations
 
 import gc
 import sys
 
-from . import writer_start
+from .recording import writer_start
 
 if __name__ == "__main__":
     gc.disable()  # until Hydra starts (resume_collector)
@@ -31,9 +31,9 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from . import callbacks
-from .app import Interrupted, exit_code, run_experiment, stop_on_signals
-from .config import check_command_line, experiment_names, refuse, register
+from .config import callbacks
+from .run.experiment import Interrupted, exit_code, run_experiment, stop_on_signals
+from .config.schema import check_command_line, experiment_names, refuse, register
 from stemsolver import ConfigError, Status
 
 register()
@@ -93,7 +93,7 @@ def main(cfg: DictConfig) -> dict:
 
 
 def cli(argv: list[str]) -> None:
-    """The command: checks, then Hydra, with stop signals raising :class:`pipeline.app.Interrupted`."""
+    """The command: checks, then Hydra, with stop signals raising :class:`pipeline.run.experiment.Interrupted`."""
     check_experiments(argv)
     try:
         check_command_line(argv)

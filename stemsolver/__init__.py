@@ -8,11 +8,11 @@ Three lines from a notebook::
                    Model(beta=2, kappa=1, clinging=Clinging(7, 0.05)), SolverOptions(ds=0.01, T=6))
 """
 from .errors import ConfigError
-from .initial import CurveStem, StraightStem
-from .model import Clinging, Model, Scene, SolverOptions, active_effects
+from .problem.initial import CurveStem, StraightStem
+from .problem.model import Clinging, Model, Scene, SolverOptions, active_effects
 from .obstacles import Box, Capsule, Disc, HalfPlane, Union
-from .records import RunSummary, Status, StepRecord
-from .solver import Run, Simulation, simulate
+from .run.records import RunSummary, Status, StepRecord
+from .run.solver import Run, Simulation, simulate
 
 __all__ = [
     "Box", "Capsule", "Clinging", "ConfigError", "CurveStem", "Disc", "HalfPlane", "Model", "Run",

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import segment_middles
-from .jit import kernel
+from .geometry.vectors import segment_middles
+from .compiled.jit import kernel
 from .obstacles import BLOCK, Obstacle, ShapeArrays, evaluate, lower_bounds
 
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ConfigError, require_finite, require_positive
-from .jit import kernel
+from .compiled.jit import kernel
 
 
 DISC, HALF_PLANE, CAPSULE, BOX = range(4)  # primitive kinds of the distance kernels

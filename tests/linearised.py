@@ -1,6 +1,6 @@
 """The linearised push-out problem (mino)-(const3), built densely from its definition.
 
-Independent of :mod:`stemsolver.dual`: the constraint rows are the first-order
+Independent of :mod:`stemsolver.pushout.dual`: the constraint rows are the first-order
 displacement (disp), (gomdef) of node P_j along its outer normal n_j when segment
 l < j turns by ell_l omega_l about its midpoint M_l,
 

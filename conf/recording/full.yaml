@@ -3,4 +3,4 @@ defaults:
   - _self_
 level: full
 every: 5       # the curve, contact set and mu every 5th step (and the last); series every step
-live: null     # spawn | serve | connect (to recording.url): watch the run live, see pipeline/viewer.py
+live: null     # spawn | serve | connect (to recording.url): watch the run live, see pipeline/recording/viewer.py

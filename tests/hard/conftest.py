@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from pipeline.build import build
-from pipeline.config import register
+from pipeline.config.build import build
+from pipeline.config.schema import register
 from stemsolver import simulate
 from stemsolver.contact import DistanceField
-from stemsolver.records import SOLVER_STATUSES
+from stemsolver.run.records import SOLVER_STATUSES
 
 from tests.linearised import cancelling_rows, dense_rows, kkt_residual, least_turn
 
@@ -106,7 +106,7 @@ class DualSpy:
     """
 
     def __init__(self, monkeypatch):
-        from stemsolver import pushout
+        from stemsolver.pushout import sqp as pushout
 
         self.residuals: list[float] = []
         self.infeasible = self.near_breakdown = self.certified = 0

@@ -13,7 +13,7 @@ import pytest
 
 from stemsolver import Run, Simulation, simulate
 from stemsolver.contact import DistanceField
-from stemsolver.outcomes import outcome_measures
+from stemsolver.run.outcomes import outcome_measures
 
 from tests.hard.conftest import check_run, hard_case, turns
 

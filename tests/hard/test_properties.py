@@ -23,7 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem, simulate
-from stemsolver.stem import Stem
+from stemsolver.problem.stem import Stem
 
 from tests.hard.conftest import DualSpy, check_run
 from tests.linearised import cancelling_rows, inverse_energy_weights, least_turn

@@ -1,14 +1,14 @@
-"""pipeline.batch: many cells in one process give the app's summaries; the paper's cases land in their outcomes."""
+"""pipeline.studies.batch: many cells in one process give the app's summaries; the paper's cases land in their outcomes."""
 from __future__ import annotations
 
 import pandas as pd
 import pytest
 
-from pipeline.app import run_experiment
-from pipeline.batch import cell_overrides, run_cells
-from pipeline.compare import ignored
-from pipeline.phase import MAPS
-from pipeline.tables import read_json
+from pipeline.run.experiment import run_experiment
+from pipeline.studies.batch import cell_overrides, run_cells
+from pipeline.tables.compare import ignored
+from pipeline.studies.phase import MAPS
+from pipeline.tables.io import read_json
 
 S2 = ["+experiment=two_obstacles", "solver.ds=0.02"]
 

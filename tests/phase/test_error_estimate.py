@@ -7,9 +7,9 @@ from collections import deque
 import numpy as np
 import pytest
 
-from pipeline.app import run_experiment
-from pipeline.estimate import error_estimate, estimate_order, richardson
-from pipeline.study import curve_distance, load_scene
+from pipeline.run.experiment import run_experiment
+from pipeline.run.estimate import error_estimate, estimate_order, richardson
+from pipeline.studies.accuracy import curve_distance, load_scene
 from stemsolver import Simulation
 
 

@@ -1,4 +1,4 @@
-"""python -m pipeline.study phase: the grids, bad input before any run, resuming, launchers."""
+"""python -m pipeline.studies phase: the grids, bad input before any run, resuming, launchers."""
 from __future__ import annotations
 
 import signal
@@ -7,8 +7,8 @@ import time
 import pandas as pd
 import pytest
 
-from pipeline.phase import MAPS, Axis, PhaseMap, boundary_cells, main
-from pipeline.tables import read_table
+from pipeline.studies.phase import MAPS, Axis, PhaseMap, boundary_cells, main
+from pipeline.tables.io import read_table
 
 TINY = ["phase", "--map", "gamma_delta0", "--axis", "model.gamma=3:7:3", "--axis", "model.delta0=0.05:0.1:3",
         "--ds", "0.05", "--refine", "0", "--tolerance", "0"]
@@ -50,7 +50,7 @@ def test_bad_input_stops_with_one_line_before_any_run(tmp_path, capsys, args, sa
 
 
 def study(start_cli, tmp_path, store: str, *extra):
-    return start_cli("pipeline.study", *TINY, "--launcher", "basic", "--runs", str(tmp_path / store),
+    return start_cli("pipeline.studies", *TINY, "--launcher", "basic", "--runs", str(tmp_path / store),
                      "--out", str(tmp_path / f"out-{store}"), *extra, cwd=tmp_path)
 
 

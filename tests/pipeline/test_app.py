@@ -6,10 +6,10 @@ import json
 import pandas as pd
 import pytest
 
-import pipeline.app
-from pipeline.app import run_experiment
-from pipeline.compare import ignored
-from pipeline.tables import read_json, read_table
+import pipeline.run.experiment
+from pipeline.run.experiment import run_experiment
+from pipeline.tables.compare import ignored
+from pipeline.tables.io import read_json, read_table
 from stemsolver import Simulation
 
 COARSE = ["+experiment=two_obstacles", "solver.ds=0.02", "solver.T=3", "recording=off"]
@@ -57,7 +57,7 @@ def crash_after(monkeypatch):
                     raise FloatingPointError("injected fault")
                 yield record
 
-        monkeypatch.setattr(pipeline.app.Simulation, "steps", failing)
+        monkeypatch.setattr(pipeline.run.experiment.Simulation, "steps", failing)
 
     return arm
 

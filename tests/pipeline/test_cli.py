@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline import aggregate
-from pipeline.tables import read_json, read_table
+from pipeline.tables import aggregate
+from pipeline.tables.io import read_json, read_table
 
 COARSE = ("solver.ds=0.02",)
 EXPERIMENTS = ("free_stem", "simulation1_left", "simulation1_right", "two_obstacles")
@@ -60,7 +60,7 @@ def test_a_run_writes_its_files(runs, name):
 
 
 def test_the_summary_extremes_are_those_of_the_metrics_table(runs):
-    from pipeline.summary import EXTREMES
+    from pipeline.run.summary import EXTREMES
 
     run = runs["two_obstacles"][0]
     metrics, summary = read_table(run / "metrics.parquet"), read_json(run / "summary.json")
@@ -73,7 +73,7 @@ def test_a_recording_is_readable(runs, verify_recording):
     verify_recording(runs["two_obstacles"][0] / "recording.rrd")
 
 
-BAD_INPUT = {  # case: (overrides, the field the message must name, a domain check of pipeline.build?)
+BAD_INPUT = {  # case: (overrides, the field the message must name, a domain check of pipeline.config.build?)
     "negative radius": (("+experiment=two_obstacles", "scene.obstacles.0.radius=-0.5"), "scene.obstacles[0].radius", True),
     "ds = 0": (("solver.ds=0",), "solver.ds", True),
     "ds < 0": (("solver.ds=-0.01",), "solver.ds", True),

@@ -1,6 +1,6 @@
 """Every result column of the reference suite is compared, with tolerances pinned here.
 
-The tolerances of :data:`pipeline.compare.TOLERANCES` are written out below a second
+The tolerances of :data:`pipeline.tables.compare.TOLERANCES` are written out below a second
 time: loosening one, or ignoring a family of columns, must be a visible change of this
 file too.  Against ``tests/reference/suite.csv`` itself: drift of 10 times its
 tolerance in any single column fails the comparison, naming that column and row, and
@@ -14,14 +14,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline import compare
-from pipeline.reference import REFERENCE
-from pipeline.tables import read_table
+from pipeline.tables import compare
+from pipeline.studies.reference import REFERENCE
+from pipeline.tables.io import read_table
 from stemsolver import Model, Scene, SolverOptions, StraightStem, simulate
 
 KEY = ["overrides"]
 PINNED_IGNORED = ("seconds_*", "run", "version")
-PINNED = {  # column or pattern: (rtol, atol), first match wins; declared in pipeline.metrics
+PINNED = {  # column or pattern: (rtol, atol), first match wins; declared in pipeline.tables.metrics
     "E_before": (1e-4, 1e-12), "max_E_before": (1e-4, 1e-12),
     "E_after": (1e-4, 1e-12), "max_E_after": (1e-4, 1e-12),
     "omega_L2": (1e-5, 1e-12), "max_omega_L2": (1e-5, 1e-12),

@@ -1,4 +1,4 @@
-"""What ``python -m pipeline.compare`` reports: which rows and columns, what moved and by how much.
+"""What ``python -m pipeline.tables.compare`` reports: which rows and columns, what moved and by how much.
 
 README, *Sweeps, tables and CI*: it "compares two tables row by row with the
 per-column tolerances of TOLERANCES, prints what moved and by how much, and exits
@@ -16,8 +16,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline import compare
-from pipeline.tables import write_table
+from pipeline.tables import compare
+from pipeline.tables.io import write_table
 
 
 def reference() -> pd.DataFrame:
@@ -172,7 +172,7 @@ def test_the_command_takes_a_comma_separated_key_and_documents_its_arguments(tmp
         compare.main(["--help"])
     assert done.value.code == 0
     text = " ".join(capsys.readouterr().out.split())
-    assert text.startswith("usage: python -m pipeline.compare "), "the command as README gives it"
+    assert text.startswith("usage: python -m pipeline.tables.compare "), "the command as README gives it"
     assert compare.__doc__.splitlines()[0] in text
     arguments = re.search(r"positional arguments: reference (.*) new (.*) options: .* --key KEY (.*)$", text)
     assert arguments, text

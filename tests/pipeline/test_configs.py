@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import pytest
 
-from pipeline.build import build
-from pipeline.config import CONF_DIR, experiment_names
+from pipeline.config.build import build
+from pipeline.config.schema import CONF_DIR, experiment_names
 from stemsolver import Simulation
 
 CLASSES = {"disc": "Disc", "ball": "Disc", "half_plane": "HalfPlane", "half_space": "HalfPlane",
@@ -49,11 +49,11 @@ def test_experiment_composes_and_builds(name, compose_experiment, tmp_path):
 
 @pytest.mark.parametrize("name", [None, *experiment_names()])
 def test_an_experiment_calls_no_python_but_the_project_callbacks(name):
-    """A single run is checked by a callback (pipeline.callbacks.CheckRun) after Hydra has instantiated the
+    """A single run is checked by a callback (pipeline.config.callbacks.CheckRun) after Hydra has instantiated the
     callbacks of its config files: the project's files name no ``_target_`` but the project's callbacks."""
     from hydra import compose, initialize_config_dir
 
-    from pipeline.config import check_targets, register
+    from pipeline.config.schema import check_targets, register
 
     register()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="pipeline"):
@@ -84,7 +84,7 @@ def test_each_default_is_written_once_in_the_solver_option_types():
 
     from omegaconf import OmegaConf
 
-    from pipeline.config import ModelConf, SolverConf
+    from pipeline.config.schema import ModelConf, SolverConf
     from stemsolver import Clinging, Model, SolverOptions
 
     solver = {f.name: f.default for f in dataclasses.fields(SolverOptions)}

@@ -15,9 +15,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from pipeline.aggregate import aggregate
-from pipeline.app import exit_code
-from pipeline.tables import FLUSH_ROWS, read_json, read_table
+from pipeline.tables.aggregate import aggregate
+from pipeline.run.experiment import exit_code
+from pipeline.tables.io import FLUSH_ROWS, read_json, read_table
 
 def poll(ready, timeout: float = 120, every: float = 0.05) -> None:
     """Wait until ``ready()`` is true; fail after ``timeout`` seconds."""
@@ -125,7 +125,7 @@ REFUSED = {  # case: (arguments, what the one line must name)
     "log out of the run dir": (("hydra.job.name=../../x",), "hydra.job.name"),
     "interpolation to itself": (("solver.T=${solver.T}",), "solver.T"),
     "unset environment variable": (("solver.T=${oc.env:STEMGROWTH_NOPE}",), "solver.T"),
-    # composed before Hydra starts, not on Hydra's composition of the run (pipeline.config.checked_on_hydra_composition)
+    # composed before Hydra starts, not on Hydra's composition of the run (pipeline.config.schema.checked_on_hydra_composition)
     "interpolation to itself, in a sweep": (("-m", "solver.T=${solver.T},2"), "solver.T"),
     "interpolation to itself, the check removed": (("~hydra.callbacks.check", "solver.T=${solver.T}"), "solver.T"),
     "gamma on a tree stem": (("model.gamma=5", "solver.ds=0.05"), "model.gamma"),
@@ -170,7 +170,7 @@ def test_runs_started_together_get_their_own_directories_and_a_used_one_is_refus
 
 
 def test_a_run_dir_that_cannot_be_written_is_one_line(start_cli, compose_experiment, tmp_path):
-    from pipeline.app import run_experiment
+    from pipeline.run.experiment import run_experiment
     from stemsolver import ConfigError
 
     blocked = tmp_path / "a_file"  # a directory cannot be made where a file is, whoever runs the test

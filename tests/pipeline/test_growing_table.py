@@ -1,4 +1,4 @@
-"""The table files of a run (``pipeline.tables``) as the module promises them.
+"""The table files of a run (``pipeline.tables.io``) as the module promises them.
 
 A finished table holds exactly the rows given, in order, as columns only (no
 index column), in Parquet and CSV alike; a growing table is readable at any
@@ -16,7 +16,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from pipeline.tables import FORMATS, GrowingTable, read_table, write_json, write_table
+from pipeline.tables.io import FORMATS, GrowingTable, read_table, write_json, write_table
 
 
 def rows(start: int, stop: int) -> list[dict]:

@@ -7,8 +7,8 @@ import os
 
 import pytest
 
-from pipeline.app import run_experiment
-from pipeline.tables import read_table
+from pipeline.run.experiment import run_experiment
+from pipeline.tables.io import read_table
 from stemsolver import Simulation
 
 OVERRIDES = ["+experiment=free_stem", "solver.ds=0.05", "solver.T=1.5", "recording=off"]

@@ -1,4 +1,4 @@
-"""The app's experiments of the paper's simulations are the scenes of ``stemsolver.paper``: the
+"""The app's experiments of the paper's simulations are the scenes of ``stemsolver.problem.paper``: the
 same obstacles, the same model and the same initial stem on the grid (the YAML gives Simulation 1's
 parabola as the graph x = 2y - y^2, whose tangents on the arc-length grid agree to the quadrature
 of its re-parameterisation, 1e-10)."""
@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.build import build
-from pipeline.reference import compose_config
-from stemsolver.paper import SIM1_LEFT, SIM1_RIGHT, simulation1, simulation2
+from pipeline.config.build import build
+from pipeline.studies.reference import compose_config
+from stemsolver.problem.paper import SIM1_LEFT, SIM1_RIGHT, simulation1, simulation2
 
 EXPERIMENTS = {
     "simulation1_left": simulation1(SIM1_LEFT),

@@ -1,15 +1,15 @@
 """The CI comparison: the fast suite against the committed reference table.
 
 When a change of the results is intended, regenerate the table with
-``python -m pipeline.reference`` and commit it with the change.
+``python -m pipeline.studies.reference`` and commit it with the change.
 """
 from __future__ import annotations
 
 import pytest
 
-from pipeline import compare
-from pipeline.reference import REFERENCE, SUITE, run_suite
-from pipeline.tables import read_table
+from pipeline.tables import compare
+from pipeline.studies.reference import REFERENCE, SUITE, run_suite
+from pipeline.tables.io import read_table
 
 
 @pytest.fixture(scope="module")

@@ -1,8 +1,8 @@
-"""The summary row (``pipeline.summary``) against what README, *What a run writes*, promises.
+"""The summary row (``pipeline.run.summary``) against what README, *What a run writes*, promises.
 
 Each value is checked against an independent computation from its inputs: the
 extremes against numpy's max and sum of the named metrics column, the final state
-against the last record and :func:`stemsolver.outcomes.outcome_measures`, the
+against the last record and :func:`stemsolver.run.outcomes.outcome_measures`, the
 dotted columns against the nesting they flatten.
 """
 from __future__ import annotations
@@ -14,10 +14,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.metrics import METRICS
-from pipeline.summary import extremes, final_state, flatten, summary_row
+from pipeline.tables.metrics import METRICS
+from pipeline.run.summary import extremes, final_state, flatten, summary_row
 from stemsolver import Disc, RunSummary, StepRecord
-from stemsolver.outcomes import outcome_measures
+from stemsolver.run.outcomes import outcome_measures
 
 OBSTACLES = (Disc((0.5, 1.0), 0.3), Disc((-1.0, 2.0), 0.5))
 

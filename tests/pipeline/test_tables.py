@@ -5,9 +5,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline import compare
-from pipeline.aggregate import aggregate
-from pipeline.tables import read_table, write_json, write_table
+from pipeline.tables import compare
+from pipeline.tables.aggregate import aggregate
+from pipeline.tables.io import read_table, write_json, write_table
 
 
 def table() -> pd.DataFrame:

@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from stemsolver import Scene, SolverOptions, StraightStem
-from stemsolver.paper import simulation2
+from stemsolver.problem.paper import simulation2
 
 #: The paper's Simulation 2 (gamma = 7) at a coarse grid: about 60 steps, most of them in contact.
 TWO_DISCS, VINE = simulation2(7.0)
@@ -18,7 +18,7 @@ CONFIG = {"experiment": "two_obstacles", "model": {"beta": 2.0, "gamma": 7.0, "c
 
 def write_recording(path: Path, scene: Scene, run, *, config=None, **options) -> Path:
     """Stream a finished run's records into a recording at ``path``, as the app does."""
-    from pipeline.recording import RunRecording
+    from pipeline.recording.recording import RunRecording
 
     recording = RunRecording(path, scene=scene, effects=run.summary.effects, config=config or {},
                              version="0.1.0", **options)

@@ -12,12 +12,12 @@ import numpy as np
 import psutil
 import pytest
 
-from pipeline import viewer
-from pipeline.app import run_experiment
-from pipeline.pictures import COLOR_TOLERANCE
-from pipeline.writer import STEM_COLOR
-from pipeline.replay import metrics_table
-from pipeline.tables import read_table
+from pipeline.recording import viewer
+from pipeline.run.experiment import run_experiment
+from pipeline.studies.pictures import COLOR_TOLERANCE
+from pipeline.recording.writer import STEM_COLOR
+from pipeline.recording.replay import metrics_table
+from pipeline.tables.io import read_table
 from stemsolver import ConfigError
 
 from tests.recording.browser import BrowserUnavailable, screenshot_when
@@ -144,7 +144,7 @@ def test_served_web_viewer_draws_the_stem_in_a_real_browser(tmp_path):
 def test_a_viewer_gone_mid_run_neither_holds_the_close_nor_spoils_the_file(tmp_path):
     """The closing flush of a stream whose live viewer died returns (here with the severed
     connection as its error) within LIVE_FLUSH_SECONDS, and the .rrd file is complete."""
-    from pipeline import writer
+    from pipeline.recording import writer
 
     port = viewer.free_port()
     server = viewer.start([viewer.rerun_command(), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)],

@@ -1,10 +1,14 @@
-"""Every column of the metrics table is declared once in ``pipeline.metrics``, and the rest derives from it."""
+"""Every column of the metrics table is declared once in ``pipeline.tables.metrics``, and the rest derives from it."""
 from __future__ import annotations
 
 import pandas as pd
 import pytest
 
-from pipeline import compare, metrics, replay, summary, writer
+from pipeline.tables import compare
+from pipeline.tables import metrics
+from pipeline.recording import replay
+from pipeline.run import summary
+from pipeline.recording import writer
 from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem, simulate
 
 

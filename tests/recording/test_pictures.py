@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline import pictures
-from pipeline.recording import RunRecording
+from pipeline.studies import pictures
+from pipeline.recording.recording import RunRecording
 
 from tests.recording.recording_runs import TWO_DISCS
 
@@ -56,7 +56,7 @@ def test_unknown_picture_is_refused(capsys):
 def test_the_picture_viewer_listens_on_localhost_only(contact_rrd, tmp_path, monkeypatch):
     import psutil
 
-    from pipeline import viewer
+    from pipeline.recording import viewer
 
     seen, stop = [], viewer.stop
 

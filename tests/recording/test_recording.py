@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.metrics import CONTACT_ONLY
-from pipeline.recording import RunRecording, _capsule_outline, _quaternion_from_z, obstacle_drawing
-from pipeline.replay import dataset, final_curve, metrics_table, properties
-from pipeline.writer import contact_radii
+from pipeline.tables.metrics import CONTACT_ONLY
+from pipeline.recording.recording import RunRecording, _capsule_outline, _quaternion_from_z, obstacle_drawing
+from pipeline.recording.replay import dataset, final_curve, metrics_table, properties
+from pipeline.recording.writer import contact_radii
 from stemsolver import (Box, Capsule, Clinging, ConfigError, Disc, HalfPlane, Model, Scene, SolverOptions,
                         StraightStem, Union, simulate)
 
@@ -213,7 +213,7 @@ def test_tensor_column_is_rerun_s_own_conversion_of_each_tensor():
     import pyarrow as pa
     import rerun as rr
 
-    from pipeline.writer import tensor_column
+    from pipeline.recording.writer import tensor_column
 
     vectors = [np.array([0.0, 1.5, 0.0]), np.zeros(2), np.array([0.0, 2.0, 3e-9, 0.0])]
     theirs = pa.concat_arrays([rr.components.TensorDataBatch(v).as_arrow_array() for v in vectors])

@@ -1,4 +1,4 @@
-"""``python -m pipeline.replay``: the metrics table of a recording, one-line errors for bad files."""
+"""``python -m pipeline.recording.replay``: the metrics table of a recording, one-line errors for bad files."""
 from __future__ import annotations
 
 import os
@@ -9,11 +9,11 @@ import sys
 import pandas as pd
 import pytest
 
-from pipeline.replay import RecordingError, main, metrics_table
+from pipeline.recording.replay import RecordingError, main, metrics_table
 
 
 def replay(path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "pipeline.replay", str(path)], text=True,
+    return subprocess.Popen([sys.executable, "-m", "pipeline.recording.replay", str(path)], text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
@@ -96,13 +96,13 @@ def test_damaged_recording_is_read_back_identically_or_refused(contact_rrd, tmp_
 
 def test_rerun_s_own_log_lines_stay_off_the_one_line(contact_rrd, monkeypatch, capfd):
     """Rerun's server logs an ERROR of several lines to file descriptor 2 on some damaged files."""
-    import pipeline.replay
+    import pipeline.recording.replay
 
     def noisy(path):
         os.write(2, b"ERROR re_datafusion::segment_table: GetSegmentTableSchema failed\n- trace-id: abba\n")
         raise RecordingError(f"{path}: unreadable recording: GetSegmentTableSchema failed")
 
-    monkeypatch.setattr(pipeline.replay, "metrics_table", noisy)
+    monkeypatch.setattr(pipeline.recording.replay, "metrics_table", noisy)
     assert main([str(contact_rrd)]) == 2
     captured = capfd.readouterr()
     assert captured.out == "" and captured.err.count("\n") == 1 and captured.err.startswith("replay: ")
@@ -140,7 +140,7 @@ def test_recording_of_another_program_is_refused(tmp_path, capsys):
 def test_the_reading_server_listens_on_localhost_only(contact_rrd):
     import psutil
 
-    from pipeline.replay import dataset
+    from pipeline.recording.replay import dataset
 
     with dataset(contact_rrd):
         listening = {c.laddr.ip for c in psutil.Process().net_connections(kind="inet") if c.status == psutil.CONN_LISTEN}

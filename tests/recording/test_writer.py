@@ -12,9 +12,9 @@ import pandas as pd
 import psutil
 import pytest
 
-from pipeline import writer_start
-from pipeline.recording import BATCH, RecordingFailed, RunRecording
-from pipeline.replay import RecordingError, metrics_table, properties
+from pipeline.recording import writer_start
+from pipeline.recording.recording import BATCH, RecordingFailed, RunRecording
+from pipeline.recording.replay import RecordingError, metrics_table, properties
 
 from tests.recording.recording_runs import TWO_DISCS
 
@@ -23,7 +23,7 @@ LONG = ["+experiment=two_obstacles", "solver.ds=0.005"]  # ~1780 steps: seconds 
 
 def writers() -> list[psutil.Process]:
     """The writer processes this test process started."""
-    return [child for child in psutil.Process().children() if "pipeline.writer" in " ".join(child.cmdline())]
+    return [child for child in psutil.Process().children() if "pipeline.recording.writer" in " ".join(child.cmdline())]
 
 
 def test_the_run_s_stop_signals_do_not_reach_the_writer(tmp_path, contact_run):
@@ -85,7 +85,7 @@ def test_a_killed_run_leaves_a_readable_recording_of_the_steps_handed_over(tmp_p
 
 
 COPY_INPUT = "import shutil, sys; shutil.copyfileobj(sys.stdin.buffer, open(sys.argv[1], 'wb')); print('{\"error\": null}')"
-SERVE = ("import io, sys; from pipeline.writer import serve; serve(open(sys.argv[1], 'rb'), io.StringIO()); "
+SERVE = ("import io, sys; from pipeline.recording.writer import serve; serve(open(sys.argv[1], 'rb'), io.StringIO()); "
          "print(sorted(m for m in sys.modules if m.split('.')[0] in ('stemsolver', 'numba', 'scipy', 'omegaconf')))")
 
 

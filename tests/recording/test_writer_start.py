@@ -10,16 +10,16 @@ import time
 import psutil
 import pytest
 
-from pipeline import writer_start
-from pipeline.recording import RunRecording
-from pipeline.replay import metrics_table
+from pipeline.recording import writer_start
+from pipeline.recording.recording import RunRecording
+from pipeline.recording.replay import metrics_table
 
 from tests.recording.recording_runs import TWO_DISCS
 
 
 @pytest.fixture
 def fresh_start(monkeypatch):
-    """``pipeline.writer_start`` with nothing started early, and a record of what ``start`` is asked for."""
+    """``pipeline.recording.writer_start`` with nothing started early, and a record of what ``start`` is asked for."""
     monkeypatch.setattr(writer_start, "_early", None)
     started = []
     monkeypatch.setattr(writer_start, "start", lambda: started.append(object()) or started[-1])
@@ -73,7 +73,7 @@ def test_the_command_starts_its_writer_before_hydra_makes_the_run_directory(tmp_
     end = time.monotonic() + 120
     while started is None and proc.poll() is None and time.monotonic() < end:
         started = next((child.create_time() for child in psutil.Process(proc.pid).children()
-                        if "pipeline.writer" in " ".join(child.cmdline())), None)
+                        if "pipeline.recording.writer" in " ".join(child.cmdline())), None)
         time.sleep(0.01)
     assert proc.wait(timeout=300) == 0, proc.stderr.read()
     assert started is not None, "no writer process was seen"

@@ -6,10 +6,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pipeline.study import load_scene, run
+from pipeline.studies.accuracy import load_scene, run
 from stemsolver import simulate
-from stemsolver.curves import curve_distance
-from stemsolver.schemes import SCHEME_CLASSES
+from stemsolver.geometry.curves import curve_distance
+from stemsolver.regular.schemes import SCHEME_CLASSES
 
 COARSE = (0.02, 0.01, 0.005)
 

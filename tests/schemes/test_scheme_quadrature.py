@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stemsolver.geometry import columns, midpoint_sums, rotate
-from stemsolver.initial import segment_params
-from stemsolver.schemes import ForwardEuler
-from stemsolver.stem import Stem
+from stemsolver.geometry.vectors import columns, midpoint_sums, rotate
+from stemsolver.problem.initial import segment_params
+from stemsolver.regular.schemes import ForwardEuler
+from stemsolver.problem.stem import Stem
 
 
 class MidpointRule:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.study import LADDER, SCENES, VARIANTS, study
+from pipeline.studies.accuracy import LADDER, SCENES, VARIANTS, study
 
 
 def check_reference(scene: str) -> None:
@@ -29,7 +29,7 @@ def test_reference_with_obstacles_is_converged(scene):
 
 def test_orders_are_computed_between_successive_resolutions():
     """The table's order column against a hand computation: e = C h^p gives p exactly."""
-    from pipeline.study import observed_order
+    from pipeline.studies.accuracy import observed_order
     h = np.array(LADDER)
     assert np.allclose(observed_order(3.0 * h ** 1.5)[1:], 1.5)
     assert np.isnan(observed_order(h)[0])

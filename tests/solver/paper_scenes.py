@@ -1,10 +1,10 @@
-"""Cached runs of the paper's Section 7 scenes (:mod:`stemsolver.paper`), shared by the solver tests."""
+"""Cached runs of the paper's Section 7 scenes (:mod:`stemsolver.problem.paper`), shared by the solver tests."""
 from __future__ import annotations
 
 from functools import lru_cache
 
 from stemsolver import SolverOptions, simulate
-from stemsolver.paper import simulation1, simulation2
+from stemsolver.problem.paper import simulation1, simulation2
 
 SIM1_T = 4.0  # the stem has passed the disc's top (y = 2) well before t = 4
 SIM2_T = 9.0  # the final time of the Section 7 outcomes (see test_section7.py)

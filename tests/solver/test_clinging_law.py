@@ -7,8 +7,8 @@ import pytest
 
 from stemsolver import Clinging, Disc, Model, StraightStem
 from stemsolver.contact import DistanceField
-from stemsolver.forces import GrowthField
-from stemsolver.stem import Stem
+from stemsolver.regular.forces import GrowthField
+from stemsolver.problem.stem import Stem
 
 LAWS = [Clinging(7.0, 0.05), Clinging(0.5, 0.2), Clinging(12.0, 1.5)]
 

@@ -1,10 +1,10 @@
-"""Curves compared at equal arc length (``stemsolver.curves``), against hand-computed polygons."""
+"""Curves compared at equal arc length (``stemsolver.geometry.curves``), against hand-computed polygons."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from stemsolver.curves import arc_length, curve_distance
+from stemsolver.geometry.curves import arc_length, curve_distance
 
 L_SHAPE = np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 6.0]])  # segments of length 5 and 2
 

@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stemsolver.dual import (INFEASIBLE, energy_metric, gram, least_distance, linearise, metric_of, passive_solve,
+from stemsolver.pushout.dual import (INFEASIBLE, energy_metric, gram, least_distance, linearise, metric_of, passive_solve,
                              rows_plane, rows_space, working_set)
-from stemsolver.model import Model
-from stemsolver.stem import Stem
+from stemsolver.problem.model import Model
+from stemsolver.problem.stem import Stem
 
 from tests.solver.test_least_distance import check
 
@@ -90,7 +90,7 @@ def test_the_push_out_hands_gram_its_constraints_sorted_by_node():
     """``gram`` (and ``displacement``, ``rotation``) walk the constraints in the order given and
     take it to be sorted by node: every program of Simulation 2's contact steps is, working set included."""
     from stemsolver import Simulation, SolverOptions
-    from stemsolver.paper import simulation2
+    from stemsolver.problem.paper import simulation2
 
     sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=6.0, scheme="rotation"))
     programs = 0

@@ -14,9 +14,9 @@ import pytest
 
 from stemsolver import Clinging, Disc, Model, Scene, Simulation, SolverOptions, StraightStem, active_effects, simulate
 from stemsolver.contact import DistanceField
-from stemsolver.forces import GrowthField
-from stemsolver.paper import SIM1_LEFT, simulation1
-from stemsolver.pushout import PushOut
+from stemsolver.regular.forces import GrowthField
+from stemsolver.problem.paper import SIM1_LEFT, simulation1
+from stemsolver.pushout.sqp import PushOut
 
 from tests.solver.paper_scenes import SIM2_DISCS
 

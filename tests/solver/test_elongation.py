@@ -15,7 +15,7 @@ import pytest
 
 from stemsolver import CurveStem, SolverOptions, simulate
 
-from stemsolver.paper import simulation1, simulation2
+from stemsolver.problem.paper import simulation1, simulation2
 
 ALPHA = 2.0
 

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stemsolver.dual import energy, energy_metric, linearise, working_set
-from stemsolver.model import Model
-from stemsolver.stem import Stem
+from stemsolver.pushout.dual import energy, energy_metric, linearise, working_set
+from stemsolver.problem.model import Model
+from stemsolver.problem.stem import Stem
 
 MODEL = Model(beta=1.4, c1=0.3, c2=1.7)
 

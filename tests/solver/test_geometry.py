@@ -1,4 +1,4 @@
-"""The vector algebra of stemsolver.geometry against independent computations.
+"""The vector algebra of stemsolver.geometry.vectors against independent computations.
 
 The rotations (R) against complex multiplication in the plane and scipy's
 rotation vectors in space, the arc-length sums against numpy's cumulative sums,
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from stemsolver.geometry import columns, cross, midpoint_sums, node_sums, rotate, spin, up
+from stemsolver.geometry.vectors import columns, cross, midpoint_sums, node_sums, rotate, spin, up
 
 RNG = np.random.default_rng(12)
 

@@ -1,4 +1,4 @@
-"""The growth field's bookkeeping (``stemsolver.forces.GrowthField``, counting into its
+"""The growth field's bookkeeping (``stemsolver.regular.forces.GrowthField``, counting into its
 ``stemsolver.work.Work``): clinging only when it is an effect of the run, ``psi_evaluations`` the
 number of midpoints within delta0 of an obstacle summed over the calls, and each effect's
 ``effect_seconds`` the sum of the time spent in it (a clock that ticks one second a reading makes
@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from stemsolver import Clinging, Disc, Model
-from stemsolver import forces
+from stemsolver.regular import forces
 from stemsolver.contact import DistanceField
-from stemsolver.forces import GrowthField
-from stemsolver.stem import Stem
+from stemsolver.regular.forces import GrowthField
+from stemsolver.problem.stem import Stem
 
 VINE = Model(beta=2.0, kappa=1.0, clinging=Clinging(7.0, 0.05))
 DISC = Disc((0.3, 0.5), 0.27)

@@ -13,8 +13,10 @@ import pytest
 
 PLANAR_DISCS = """
 from stemsolver import SolverOptions, simulate
-from stemsolver import dual, geometry, pushout
-from stemsolver.paper import simulation2
+from stemsolver.pushout import dual
+from stemsolver.geometry import vectors as geometry
+from stemsolver.pushout import sqp as pushout
+from stemsolver.problem.paper import simulation2
 run = simulate(*simulation2(7.0), SolverOptions(ds=0.05, T=2.5, scheme="rotation"))
 assert run.summary.status == "completed" and run.summary.counters["qp_solves"] > 0
 print("space", len(geometry.rotate_space.signatures) + len(dual.rows_space.signatures))
@@ -59,8 +61,8 @@ def test_an_unwritable_or_corrupt_cache_only_recompiles(tmp_path):
     assert healed.returncode == 0 and "compiling" not in healed.stderr, healed.stderr
 
 
-CALLEE = "from stemsolver.jit import kernel\n\n\n@kernel\ndef scale():\n    return {value}.0\n"
-CALLER = ("from stemsolver.jit import kernel\n\nfrom .callee import scale\n\n\n@kernel\ndef twice(x):\n"
+CALLEE = "from stemsolver.compiled.jit import kernel\n\n\n@kernel\ndef scale():\n    return {value}.0\n"
+CALLER = ("from stemsolver.compiled.jit import kernel\n\nfrom .callee import scale\n\n\n@kernel\ndef twice(x):\n"
           "    return 2.0 * scale() * x\n")
 
 

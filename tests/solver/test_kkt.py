@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 
 from stemsolver import Simulation, SolverOptions
-from stemsolver.paper import simulation1, simulation2
-from stemsolver.pushout import PushOut
+from stemsolver.problem.paper import simulation1, simulation2
+from stemsolver.pushout.sqp import PushOut
 
 from tests.pushout_oracle import slsqp_exact
 from tests.solver.paper_scenes import run_simulation1, run_simulation2

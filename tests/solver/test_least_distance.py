@@ -1,4 +1,4 @@
-"""The least-distance program of the push-out, solved in the kernel (``stemsolver.dual.least_distance``).
+"""The least-distance program of the push-out, solved in the kernel (``stemsolver.pushout.dual.least_distance``).
 
 min |u|^2 / 2 s.t. B u >= h, given only G = B B^T, against the oracle of
 Lawson-Hanson's reduction solved by scipy's NNLS on B itself: the NNLS
@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import nnls
 
-from stemsolver.dual import least_distance
+from stemsolver.pushout.dual import least_distance
 
 
 def oracle(B: np.ndarray, h: np.ndarray) -> np.ndarray | None:

@@ -1,4 +1,4 @@
-"""The push-out's linearisation (the kernels of ``stemsolver.dual``) against dense definitions.
+"""The push-out's linearisation (the kernels of ``stemsolver.pushout.dual``) against dense definitions.
 
 The oracle is the exact rotation (pig) itself, written here independently
 (scipy's Rotation in space): P_j(omega) = sum_{l<j} ell_l R[Omega_l] k_l with
@@ -20,10 +20,10 @@ import pytest
 
 from scipy.optimize import nnls
 
-from stemsolver.dual import displacement, energy_metric, gram, linearise, rotation, working_set
-from stemsolver.geometry import columns, midpoint_sums
-from stemsolver.model import Model
-from stemsolver.stem import Stem
+from stemsolver.pushout.dual import displacement, energy_metric, gram, linearise, rotation, working_set
+from stemsolver.geometry.vectors import columns, midpoint_sums
+from stemsolver.problem.model import Model
+from stemsolver.problem.stem import Stem
 
 from tests.pushout_oracle import exact_nodes
 

@@ -1,4 +1,4 @@
-"""The outcome measures at the edges of their definitions (``stemsolver.outcomes`` docstring).
+"""The outcome measures at the edges of their definitions (``stemsolver.run.outcomes`` docstring).
 
 Polylines built so that each measure has a value known by construction: where the
 stem first reaches the centre's height between two nodes (linear interpolation),
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from stemsolver import Capsule, Disc, HalfPlane
-from stemsolver.outcomes import outcome_measures, pass_side, pass_turn, signed_angles
+from stemsolver.run.outcomes import outcome_measures, pass_side, pass_turn, signed_angles
 
 C = np.array([0.0, 1.5])
 DISC = Disc(tuple(C), 0.5)  # its top is at height 2.0

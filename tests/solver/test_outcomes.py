@@ -1,11 +1,11 @@
-"""The outcome measures of :mod:`stemsolver.outcomes` on curves whose answers are known by construction."""
+"""The outcome measures of :mod:`stemsolver.run.outcomes` on curves whose answers are known by construction."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from stemsolver import Capsule, Disc, HalfPlane
-from stemsolver.outcomes import NEAR, outcome_measures
+from stemsolver.run.outcomes import NEAR, outcome_measures
 
 DISC = Disc((0.0, 1.5), 0.5)
 

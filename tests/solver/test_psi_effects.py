@@ -9,9 +9,9 @@ import pytest
 
 from stemsolver import Clinging, CurveStem, Disc, Model
 from stemsolver.contact import DistanceField
-from stemsolver.forces import GrowthField
+from stemsolver.regular.forces import GrowthField
 from stemsolver.obstacles import Union
-from stemsolver.stem import Stem
+from stemsolver.problem.stem import Stem
 
 LAW = Clinging(gamma=6.0, delta0=0.08)
 MODEL = Model(beta=1.2, kappa=0.9, clinging=LAW)

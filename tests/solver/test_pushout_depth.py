@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from stemsolver import Box, Capsule, Disc, HalfPlane, Model, Scene, SolverOptions, StraightStem, Union, simulate
-from stemsolver.paper import SIM1_LEFT, simulation1
+from stemsolver.problem.paper import SIM1_LEFT, simulation1
 
 from tests.solver.paper_scenes import SIM2_DISCS, run_simulation1, run_simulation2
 

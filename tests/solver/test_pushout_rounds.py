@@ -35,10 +35,10 @@ from scipy.spatial.transform import Rotation
 from stemsolver import Disc, HalfPlane, Model, SolverOptions
 from stemsolver.contact import DistanceField
 from stemsolver.contact import near_bounds, near_pairs
-from stemsolver.dual import linearise
+from stemsolver.pushout.dual import linearise
 from stemsolver.obstacles import BLOCK
-from stemsolver.pushout import TRUST_TURN, PushOut, iterate, kkt, largest_turn, limit, proposal
-from stemsolver.stem import Stem
+from stemsolver.pushout.sqp import TRUST_TURN, PushOut, iterate, kkt, largest_turn, limit, proposal
+from stemsolver.problem.stem import Stem
 
 from tests.linearised import dense_rows, inverse_energy_weights, least_turn
 from tests.pushout_oracle import exact_nodes

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from stemsolver import SolverOptions, simulate
-from stemsolver.paper import simulation2
+from stemsolver.problem.paper import simulation2
 
 
 @pytest.mark.parametrize("dim", [2, 3])

@@ -1,4 +1,4 @@
-"""Acceptance: the outcomes of the paper's Section 7, measured by :mod:`stemsolver.outcomes`.
+"""Acceptance: the outcomes of the paper's Section 7, measured by :mod:`stemsolver.run.outcomes`.
 
 Simulation 1 (final time 4): with the disc at (1.2, 1.5) the tip touches the disc,
 slides right along it, and the stem passes it on the right, curving
@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import pytest
 
-from stemsolver.outcomes import outcome_measures
-from stemsolver.paper import SIM1_LEFT as LEFT_CENTRE, SIM1_RIGHT as RIGHT_CENTRE, simulation1
+from stemsolver.run.outcomes import outcome_measures
+from stemsolver.problem.paper import SIM1_LEFT as LEFT_CENTRE, SIM1_RIGHT as RIGHT_CENTRE, simulation1
 
 from tests.solver.paper_scenes import SIM2_DISCS, run_simulation1, run_simulation2
 

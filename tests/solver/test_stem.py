@@ -1,4 +1,4 @@
-"""The discrete stem (``stemsolver.stem``) against its definitions, computed independently.
+"""The discrete stem (``stemsolver.problem.stem``) against its definitions, computed independently.
 
 Segment i is born over [s_i, s_i + h_i], s_i = i ds; its physical length is (PP)
 ell_i = int_{s_i}^{s_i + h_i} (1 - e^{-alpha (t - sigma)}) d sigma (here by
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from stemsolver.initial import segment_params
-from stemsolver.stem import Stem
+from stemsolver.problem.initial import segment_params
+from stemsolver.problem.stem import Stem
 
 DS = 0.1
 

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from stemsolver import Model, Scene, Simulation, SolverOptions, StraightStem
-from stemsolver.initial import segment_params
+from stemsolver.problem.initial import segment_params
 
-from stemsolver.paper import simulation1, simulation2
+from stemsolver.problem.paper import simulation1, simulation2
 
 ROUNDING = 1e-12
 

@@ -3,13 +3,13 @@ from __future__ import annotations
 
 import pytest
 
-from pipeline.build import build
+from pipeline.config.build import build
 
 
 @pytest.fixture(scope="session")
 def experiment(tmp_path_factory):
     """``experiment(name, *overrides)``: (scene, model, options) of ``+experiment=name``."""
-    from pipeline.reference import compose_config
+    from pipeline.studies.reference import compose_config
 
     def make(name: str, *overrides: str):
         cfg = compose_config([f"+experiment={name}", *overrides], tmp_path_factory.mktemp(name))

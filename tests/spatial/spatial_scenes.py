@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from stemsolver import Capsule, CurveStem, Disc, HalfPlane, Scene, StraightStem
-from stemsolver.outcomes import signed_angles
+from stemsolver.run.outcomes import signed_angles
 
 
 def lift_point(p) -> tuple[float, ...]:

@@ -75,11 +75,11 @@ def test_twist_stiffness_moves_the_push_out_from_twisting_to_bending(experiment)
 @pytest.mark.parametrize("name", ["vine_branch_3d", "stem_ball_3d"])
 def test_the_3d_experiments_run_through_the_app(name, compose_experiment, tmp_path):
     """``python -m pipeline +experiment=NAME``'s code path: a 3D recording and summary with the tip in space."""
-    from pipeline.app import run_experiment
+    from pipeline.run.experiment import run_experiment
 
     overrides = [f"+experiment={name}", "solver.ds=0.04", "recording.level=series"]
     row = run_experiment(compose_experiment(overrides, tmp_path), overrides, progress=False)
-    from pipeline.replay import metrics_table
+    from pipeline.recording.replay import metrics_table
 
     assert row["status"] == "completed"
     recorded = metrics_table(tmp_path / "recording.rrd")  # the recording holds every step of this run

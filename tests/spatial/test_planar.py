@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from stemsolver import Clinging, Model, SolverOptions, simulate
-from stemsolver.model import SCHEMES
-from stemsolver.paper import simulation2
+from stemsolver.problem.model import SCHEMES
+from stemsolver.problem.paper import simulation2
 
 from tests.spatial.spatial_scenes import lift_scene
 

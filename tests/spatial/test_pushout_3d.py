@@ -17,8 +17,8 @@ from scipy.optimize import minimize
 
 from stemsolver import Capsule, CurveStem, Disc, Model, Scene, SolverOptions, StraightStem, simulate
 from stemsolver.contact import DistanceField
-from stemsolver.pushout import PushOut, penetration
-from stemsolver.stem import Stem
+from stemsolver.pushout.sqp import PushOut, penetration
+from stemsolver.problem.stem import Stem
 
 from tests.pushout_oracle import slsqp_exact
 

@@ -12,10 +12,10 @@ from scipy.spatial.transform import Rotation
 from stemsolver import (Capsule, Clinging, CurveStem, Disc, HalfPlane, Model, Scene, SolverOptions, StraightStem,
                         simulate)
 from stemsolver.contact import DistanceField
-from stemsolver.forces import GrowthField
-from stemsolver.geometry import rotate
-from stemsolver.model import SCHEMES
-from stemsolver.stem import Stem
+from stemsolver.regular.forces import GrowthField
+from stemsolver.geometry.vectors import rotate
+from stemsolver.problem.model import SCHEMES
+from stemsolver.problem.stem import Stem
 
 
 def test_rodrigues_is_the_rotation_of_the_rotation_vector():

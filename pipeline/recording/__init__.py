@@ -1,0 +1,1 @@
+"""The Rerun recording of a run: what is recorded, the writer process, the viewers, and reading a recording back."""

@@ -1,0 +1,261 @@
+"""Accuracy against cost: ``python -m pipeline.studies accuracy [--out DIR] [--repeats R]``.
+
+Every scheme of :mod:`stemsolver.regular.schemes` (and ``rotation`` with dt = ds/2,
+ds/4) runs on three scenes, taken from the committed experiments so that the
+study measures exactly what ``python -m pipeline +experiment=NAME`` runs:
+
+- ``free``: ``free_stem`` (a tilted tree stem, no obstacle), T = 3;
+- ``simulation1``: ``simulation1_left`` (one disc, centre (1.2, 1.5)), T = 4;
+- ``simulation2``: ``two_obstacles`` with gamma = 7 (two discs, clinging), T = 5.
+
+Each runs on the ladder ds = 0.04 ... 0.0025 (dt = ds / m).  The reference is
+the finest run: ``REFERENCE_SCHEME`` at ds = ``REFERENCE_DS``, dt = ds / ``REFERENCE_M``
+(with obstacles the O(dt) error of splitting off the push-out dominates, hence the
+small dt); its own error is estimated by its distance to the same scheme at twice
+its ds and dt (for any order >= 1 that bounds it), and ``reference.csv`` says
+whether that estimate is below the smallest error it judges.  Errors at the final
+time: the tip position, the max over arc length of |P - P_ref| (both polygons
+compared at the reference's node arc lengths), and the penetration rate E / dt
+of (Ego) before the last push-out (the depth per unit time the regular step drives
+into the obstacles; none without obstacles).  Times are medians of ``--repeats``
+runs in this process, pinned to one core with single-threaded BLAS: wall time and
+process CPU time (the same on an idle core; the CPU time does not count the waits
+of a loaded machine, so the picture uses it).  ``target.csv``: the coarsest ds at
+which each scheme (dt = ds) reaches the curve error of the paper's scheme at
+ds = 0.005, and the ratio of their times.
+
+The runs are plain solver calls in one process (the configs are composed with
+Hydra's compose API, not launched): the timing must see the solver alone, on
+one core, without a process start-up per run.  Outputs in ``--out``:
+``accuracy.csv``, ``reference.csv``, ``target.csv``, ``accuracy.md`` (the three
+tables, with observed orders between successive resolutions), ``accuracy.png``
+(curve error against time, one panel per scene, one line per scheme) and
+``accuracy.rrd`` (the same series and the page in a Rerun recording, on a ``ds``
+sequence).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from stemsolver import Simulation, SolverOptions, Status, StepRecord
+from stemsolver.geometry.curves import curve_distance
+from stemsolver.regular.schemes import SCHEME_CLASSES
+
+from ..config.build import build
+from ..config.schema import CONF_DIR, register
+from ..tables.format import markdown
+from .cpu import pin_one_core
+
+SCENES = {
+    "free": (("+experiment=free_stem",), 3.0),
+    "simulation1": (("+experiment=simulation1_left",), 4.0),
+    "simulation2": (("+experiment=two_obstacles", "model.gamma=7"), 5.0),
+}
+LADDER = (0.04, 0.02, 0.01, 0.005, 0.0025)
+VARIANTS = (("euler", 1), ("rotation", 1), ("rotation", 2), ("rotation", 4), ("midpoint", 1), ("strang", 1))
+REFERENCE_SCHEME, REFERENCE_M, REFERENCE_DS = "midpoint", 2, 0.000625
+PAPER_DS, TARGET_DS = 0.005, (0.2, 0.1, 0.05, 0.04, 0.02, 0.01, 0.005)
+METRICS = ("tip", "curve", "E")
+
+
+def load_scene(name: str):
+    """Scene, model and options of a study scene, composed from its experiment config."""
+    from hydra import compose, initialize_config_dir
+
+    overrides, T = SCENES[name]
+    register()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="pipeline"):
+        cfg = compose("config", overrides=[*overrides, "output_dir=.", "recording=off", f"solver.T={T}"])
+    return build(cfg)
+
+
+def variant_label(scheme: str, m: int) -> str:
+    return scheme if m == 1 else f"{scheme} dt=ds/{m}"
+
+
+@dataclass
+class Outcome:
+    """The final state of a run and its cost."""
+
+    status: str
+    steps: int
+    seconds: float
+    cpu_seconds: float
+    last: StepRecord
+    dt: float  # the last step's (shorter than dt when T - t0 is not a multiple of it)
+
+    @property
+    def penetration_rate(self) -> float:
+        return self.last.E_before / self.dt
+
+
+def run(scene, model, options: SolverOptions, repeats: int = 1) -> Outcome:
+    """Run to T ``repeats`` times, keeping only the last record; wall and CPU times are medians."""
+    wall, cpu = [], []
+    for _ in range(repeats):
+        clock, clock_cpu = time.perf_counter(), time.process_time()
+        sim = Simulation(scene, model, options)
+        previous = last = None
+        for record in sim.steps():
+            previous, last = last, record
+        wall.append(time.perf_counter() - clock)
+        cpu.append(time.process_time() - clock_cpu)
+    return Outcome(sim.summary.status, sim.summary.steps, float(np.median(wall)), float(np.median(cpu)), last,
+                   last.t - previous.t)
+
+
+def errors(out: Outcome, ref: Outcome, contact: bool = True) -> dict[str, float]:
+    """Tip, curve and penetration-rate errors of a run against the reference (E: NaN without obstacles)."""
+    return {"tip": float(np.linalg.norm(out.last.tip - ref.last.tip)),
+            "curve": curve_distance(out.last.P, ref.last.P),
+            "E": abs(out.penetration_rate - ref.penetration_rate) if contact else np.nan}
+
+
+def observed_order(e: np.ndarray, ratio: float = 2.0) -> np.ndarray:
+    """p = log(e_coarse / e_fine) / log(ratio) between successive resolutions (NaN first)."""
+    e = np.asarray(e, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.concatenate(([np.nan], np.log(e[:-1] / e[1:]) / np.log(ratio)))
+
+
+def self_estimate(out: Outcome, coarser: Outcome, contact: bool) -> dict[str, float]:
+    """The reference's error estimate: its distance to the same scheme at twice its ds and dt."""
+    return errors(coarser, out, contact)
+
+
+def ladder_rows(name, scene, model, base, ref, variants, ladder, repeats, log) -> pd.DataFrame:
+    """One row per variant and ds: errors against ``ref``, cost, and observed orders."""
+    table = []
+    for scheme, m in variants:
+        for ds in ladder:
+            out = run(scene, model, dataclasses.replace(base, scheme=scheme, ds=ds, dt=ds / m), repeats)
+            err = errors(out, ref, bool(scene.obstacles)) if out.status == Status.COMPLETED else dict.fromkeys(METRICS, np.nan)
+            table.append({"scene": name, "scheme": variant_label(scheme, m), "ds": ds, "dt": ds / m,
+                          "steps": out.steps, "wall_s": out.seconds, "cpu_s": out.cpu_seconds,
+                          "status": out.status, **{f"err_{k}": v for k, v in err.items()}})
+        log(f"  {variant_label(scheme, m)}: curve errors " + " ".join(f"{r['err_curve']:.2e}" for r in table[-len(ladder):]))
+    frame = pd.DataFrame(table)
+    for k in METRICS:
+        frame[f"order_{k}"] = frame.groupby("scheme")[f"err_{k}"].transform(lambda e: observed_order(e.to_numpy()))
+    return frame
+
+
+def paper_target(frame: pd.DataFrame, scene, model, base, ref, repeats: int) -> list[dict]:
+    """For each scheme (dt = ds): the coarsest ds at which it reaches the curve error of the
+    paper's scheme at ds = PAPER_DS, and the ratio of their times."""
+    paper = frame[(frame.scheme == "euler") & (frame.ds == PAPER_DS)].iloc[0]
+    rows = []
+    for scheme in (s for s in SCHEME_CLASSES if s != "euler"):
+        for ds in TARGET_DS:
+            out = run(scene, model, dataclasses.replace(base, scheme=scheme, ds=ds, dt=ds), repeats)
+            err = errors(out, ref, bool(scene.obstacles))["curve"]
+            if err <= paper.err_curve:
+                break
+        rows.append({"scene": frame.scene.iloc[0], "paper_err_curve": paper.err_curve, "paper_cpu_s": paper.cpu_s,
+                     "scheme": scheme, "reached": bool(err <= paper.err_curve), "ds": ds, "err_curve": err,
+                     "wall_s": out.seconds, "cpu_s": out.cpu_seconds, "time_ratio": out.cpu_seconds / paper.cpu_s})
+    return rows
+
+
+def study(scenes=tuple(SCENES), ladder=LADDER, variants=VARIANTS, repeats: int = 3,
+          log=print) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """The accuracy table (scene x scheme x ds), the references' self-estimates, the paper target."""
+    rows, refs, targets = [], [], []
+    for name in scenes:
+        scene, model, base = load_scene(name)
+        contact = bool(scene.obstacles)
+        reference = lambda ds: dataclasses.replace(base, scheme=REFERENCE_SCHEME, ds=ds, dt=ds / REFERENCE_M)
+        clock = time.perf_counter()
+        ref, check = run(scene, model, reference(REFERENCE_DS)), run(scene, model, reference(2 * REFERENCE_DS))
+        log(f"{name}: reference {REFERENCE_SCHEME} ds={REFERENCE_DS} dt=ds/{REFERENCE_M} {ref.status}, "
+            f"{time.perf_counter() - clock:.0f} s")
+        frame = ladder_rows(name, scene, model, base, ref, variants, ladder, repeats, log)
+        rows.append(frame)
+        if PAPER_DS in ladder and ("euler", 1) in variants:
+            targets.extend(paper_target(frame, scene, model, base, ref, repeats))
+        estimate = self_estimate(ref, check, contact)
+        judged = frame[[f"err_{k}" for k in METRICS]].min()
+        refs.append({"scene": name, "scheme": REFERENCE_SCHEME, "ds": REFERENCE_DS, "dt": REFERENCE_DS / REFERENCE_M,
+                     "status": ref.status, **{f"estimate_{k}": estimate[k] for k in METRICS},
+                     **{f"smallest_{k}": float(judged[f"err_{k}"]) for k in METRICS},
+                     "converged": bool(all(estimate[k] < judged[f"err_{k}"] for k in ("tip", "curve")))})
+    return pd.concat(rows, ignore_index=True), pd.DataFrame(refs), pd.DataFrame(targets)
+
+
+TABLE_COLUMNS = ["scene", "scheme", "ds", "steps", "wall_s", "cpu_s", "err_tip", "order_tip", "err_curve",
+                 "order_curve", "err_E", "order_E"]
+
+
+def report(frame: pd.DataFrame, refs: pd.DataFrame, targets: pd.DataFrame) -> str:
+    """The Markdown page: the table, the references' self-estimates and the paper target."""
+    return ("## Accuracy against cost\n\n" + markdown(frame, TABLE_COLUMNS)
+            + "\n## Reference solutions (finest run) and their self-estimates\n\n" + markdown(refs)
+            + "\n## Each scheme (dt = ds) against the paper's scheme at ds = 0.005\n\n" + markdown(targets))
+
+
+def plot(frame: pd.DataFrame, refs: pd.DataFrame, path: Path) -> None:
+    """Log-log curve error against time on one core, one panel per scene, one line per scheme."""
+    import matplotlib
+    import matplotlib.ticker
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenes = list(dict.fromkeys(frame.scene))
+    fig, axes = plt.subplots(1, len(scenes), figsize=(5.2 * len(scenes), 4.6), squeeze=False)
+    for ax, name in zip(axes[0], scenes):
+        for label, group in frame[frame.scene == name].groupby("scheme", sort=False):
+            ax.loglog(group.cpu_s, group.err_curve, "o-", label=label, ms=4)
+        estimate = refs.set_index("scene").loc[name, "estimate_curve"]
+        ax.axhline(estimate, color="grey", ls=":", lw=1, label="reference self-estimate")
+        ax.set(title=name, xlabel="time per run on one core [s] (median CPU time)", ylabel="max_s |P - P_ref| at T")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle("Accuracy against cost: ds = 0.04 ... 0.0025 along each line (left to right)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def record(frame: pd.DataFrame, page: str, path: Path) -> None:
+    """The same series in a Rerun recording: errors and times on the ``ds`` sequence (0 = coarsest)."""
+    import rerun as rr
+
+    rec = rr.RecordingStream(application_id="stemgrowth_accuracy")
+    rec.save(str(path))
+    rec.log("/table", rr.TextDocument(page, media_type="text/markdown"), static=True)
+    for (name, label), group in frame.groupby(["scene", "scheme"], sort=False):
+        for level, row in enumerate(group.itertuples()):
+            rec.set_time("ds", sequence=level)
+            for metric in ("err_tip", "err_curve", "err_E", "wall_s", "cpu_s"):
+                value = getattr(row, metric)
+                if np.isfinite(value):
+                    rec.log(f"/{name}/{metric}/{label.replace(' ', '_')}", rr.Scalars(value))
+    rec.flush(timeout_sec=10)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m pipeline.studies accuracy", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/accuracy"))
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--scenes", nargs="+", choices=list(SCENES), default=list(SCENES))
+    args = parser.parse_args(argv)
+    pin_one_core()
+    args.out.mkdir(parents=True, exist_ok=True)
+    frame, refs, targets = study(args.scenes, repeats=args.repeats)
+    frame.to_csv(args.out / "accuracy.csv", index=False)
+    refs.to_csv(args.out / "reference.csv", index=False)
+    targets.to_csv(args.out / "target.csv", index=False)
+    page = report(frame, refs, targets)
+    (args.out / "accuracy.md").write_text(page)
+    plot(frame, refs, args.out / "accuracy.png")
+    record(frame, page, args.out / "accuracy.rrd")
+    print(markdown(refs), markdown(targets), sep="\n")
+    return 0

@@ -1,0 +1,112 @@
+"""Many runs in one process: ``python -m pipeline.studies.batch spec=SPEC.json [part=I parts=K]``.
+
+A phase map has thousands of short runs; a Hydra job per run would pay the
+process start-up, the imports and the composition every time (about 2-3 s,
+``benchmarks/RESULTS.md``, *Phase maps*).  A batch job runs a share of the
+cells of a spec one after the other in one process instead.  The spec, a JSON
+file written by :mod:`pipeline.studies.phase`, holds
+
+``overrides``
+    the overrides common to every cell (``+experiment=two_obstacles``, ``solver.ds=0.01``, ...);
+``cells``
+    a list of ``{"id": ..., "values": {config key: value}}``;
+``store``
+    the folder of the cells' summaries, ``<store>/<id>.json``.
+
+Job ``part`` of ``parts`` takes the cells ``part, part + parts, ...`` (every job
+gets cells from all over the map).  The config is composed once; each cell sets
+its values on a copy (``OmegaConf.update``) and runs through
+:func:`pipeline.run.experiment.run_experiment` with the recording off in a scratch run
+directory, so its summary is the row ``python -m pipeline OVERRIDES`` writes,
+plus ``cell`` (the id) and ``cpu_seconds`` (the process CPU time of the run).
+Only the summary is kept.  A cell whose summary is in the store is skipped: a
+job started again after an interruption resumes where it stopped.  A stop
+signal ends the job after the running cell, whose summary is not kept.
+
+As a Hydra app it runs under any launcher: ``-m part=0,1 parts=2
+hydra/launcher=joblib`` on this machine, ``hydra/launcher=slurm`` on a cluster
+(``conf/hydra/launcher/slurm.yaml``), ``hydra/launcher=submitit_local`` to try
+that here.
+"""
+from __future__ import annotations
+
+import copy
+import signal
+import tempfile
+import time
+from pathlib import Path
+from typing import Sequence
+
+import hydra
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from omegaconf import DictConfig, OmegaConf
+
+from ..run.experiment import Interrupted, run_experiment
+from ..config.schema import CONF_DIR, register
+from ..tables.io import read_json, write_json
+
+#: A cell with one of these statuses is done; any other (``interrupted``) is run again.
+FINAL = ("completed", "breakdown", "failed")
+
+register()
+
+
+def compose_base(overrides: Sequence[str]) -> DictConfig:
+    """The config of ``python -m pipeline OVERRIDES`` with the recording off (inside a Hydra app or not)."""
+    overrides = [*overrides, "recording=off", "progress=false", "output_dir=."]
+    if GlobalHydra.instance().is_initialized():
+        return compose("config", overrides=overrides)
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="pipeline"):
+        return compose("config", overrides=overrides)
+
+
+def cell_overrides(values: dict) -> list[str]:
+    """A cell's values as command-line overrides."""
+    return [f"{key}={value!r}" for key, value in values.items()]
+
+
+def done(path: Path) -> bool:
+    """Whether a cell's summary is in the store with a final status."""
+    try:
+        return read_json(path).get("status") in FINAL
+    except (OSError, ValueError):
+        return False
+
+
+def run_cell(base: DictConfig, overrides: Sequence[str], cell: dict, store: Path) -> dict:
+    """Run one cell of ``base`` and keep its summary as ``store/<id>.json``; the summary row."""
+    cfg = copy.deepcopy(base)
+    for key, value in cell["values"].items():
+        OmegaConf.update(cfg, key, value)
+    with tempfile.TemporaryDirectory(dir=store, prefix=".run-") as scratch:
+        cfg.output_dir = str(Path(scratch) / "run")
+        clock = time.process_time()
+        row = run_experiment(cfg, [*overrides, *cell_overrides(cell["values"])], progress=False)
+        row.update(cell=cell["id"], cpu_seconds=time.process_time() - clock)
+    if row["status"] == "interrupted":
+        raise Interrupted(signal.Signals[row["signal"]])
+    write_json(row, store / f"{cell['id']}.json")
+    return row
+
+
+def run_cells(overrides: Sequence[str], cells: Sequence[dict], store: Path, part: int = 0, parts: int = 1) -> int:
+    """Run this job's share of ``cells`` (those not yet in ``store``); the number run."""
+    store = Path(store)
+    store.mkdir(parents=True, exist_ok=True)
+    todo = [cell for cell in cells[part::parts] if not done(store / f"{cell['id']}.json")]
+    if todo:
+        base = compose_base(overrides)
+        for cell in todo:
+            run_cell(base, overrides, cell, store)
+    return len(todo)
+
+
+@hydra.main(version_base="1.3", config_path="../../conf", config_name="batch")
+def main(cfg: DictConfig) -> int:
+    spec = read_json(Path(cfg.spec))
+    return run_cells(spec["overrides"], spec["cells"], Path(spec["store"]), cfg.part, cfg.parts)
+
+
+if __name__ == "__main__":
+    main()

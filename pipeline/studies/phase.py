@@ -1,0 +1,524 @@
+"""Phase maps: ``python -m pipeline.studies phase [--map NAME ...] [options]``.
+
+A phase map runs one experiment over a grid of two parameters and classifies
+each cell's outcome with the measures of :mod:`stemsolver.run.outcomes`:
+
+``gamma_delta0``, ``gamma_beta``
+    Simulation 2 (``two_obstacles``, T = 9) over gamma and delta0 (clinging
+    distance) or beta (stiffness exponent).  Outcome ``curls_0`` (the vine curls
+    around the small disc), ``curls_1`` (the large one) or ``neither``.
+``simulation1_centre``
+    Simulation 1 (``simulation1_left``, T = 4) over the disc centre (cx, cy).
+    Outcome ``<side>_<turn>``: the side on which the stem passes the disc
+    (``pass_side_0``) and the direction of its turn (the sign of ``pass_turn_0``);
+    the paper's centres give ``right_ccw`` (1.2, 1.5) and ``left_cw`` (1.25, 1.5).
+
+A cell that does not complete has its status as outcome (``breakdown``,
+``failed``: a disc that meets the initial stem).  Each grid is ``np.linspace``
+with the point nearest each of the paper's values moved onto it, so the paper's
+line (delta0 = 0.05, beta = 2) is a row of every Simulation 2 map.
+
+The study, per map:
+
+1. the whole grid at each ds of ``--ds`` (0.02, 0.01), the finest with
+   ``solver.error_estimate=true`` (:mod:`pipeline.run.estimate`; ``--no-estimate``: without);
+2. at ``--refine`` (0.005) the *boundary cells*: those of the finest map with a
+   4-neighbour of another outcome, or whose outcome changed with ds;
+3. on the paper's line of the Simulation 2 maps, each edge of an outcome window
+   in gamma bisected to ``--tolerance`` (0.01) at every resolution.
+
+A cell is *unresolved* when its outcome changes between the resolutions it was
+computed at, or when the estimated tip error exceeds the margin of its
+clinging decision (|tip_distance_i - near|, :data:`stemsolver.run.outcomes.NEAR`).
+
+The runs go through :mod:`pipeline.studies.batch` as a Hydra multirun of ``--parts``
+jobs under ``--launcher`` (``joblib``: one job per core here; ``slurm`` or
+``submitit_local``: one job per ``--cells-per-job`` cells).  Every cell's
+summary is kept in ``--runs`` (``outputs/phase/cells/``) under a digest of its
+overrides, so an interrupted study started again computes only the missing
+cells (``--fresh`` recomputes them), and maps that share cells (the paper's line
+is in both Simulation 2 maps) compute them once.  Before any run, the command
+is checked: an empty axis, a parameter the config does not have, or a plan
+estimated above ``--max-minutes`` of CPU time without ``--force`` stops with
+one line and exit status 2.
+
+Outputs in ``--out`` (``benchmarks/phase/``): ``<map>.csv``/``.parquet`` (one
+row per cell: the parameters, ``outcome`` at the finest full resolution, the
+outcome at every ds, ``changed``, ``boundary``, ``unresolved``, the windings and
+tip distances, the error estimate), ``<map>_ds0_02.csv``/``.parquet`` (every
+resolution's own table), ``<map>.png``, ``windows.csv`` (the bisected edges),
+``cost.csv`` (cells and CPU time per map and ds) and ``phase.md`` (all of it).
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+import pandas as pd
+from omegaconf import OmegaConf
+from tqdm import tqdm
+
+from stemsolver import ConfigError
+from stemsolver.run.outcomes import NEAR
+
+from ..run.experiment import stop_on_signals
+from .batch import cell_overrides, compose_base, done, run_cells
+from ..config.build import build
+from ..tables.format import markdown
+from ..tables.io import read_json, write_json, write_table
+
+#: CPU seconds per solver step of a Simulation 2 cell with the compiled push-out (``benchmarks/RESULTS.md``,
+#: *Phase maps*): the estimate the ``--max-minutes`` check uses.
+SECONDS_PER_STEP = 0.5e-3
+#: The share of a map's cells assumed next to a boundary when a plan's cost is estimated.
+BOUNDARY_SHARE = 0.3
+OUTCOME_COLUMNS = ("status", "winding_0", "tip_distance_0", "winding_1", "tip_distance_1", "pass_side_0",
+                   "pass_turn_0", "error_curve", "error_tip", "error_companion", "steps", "cpu_seconds")
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One parameter of a map: ``n`` values from ``lo`` to ``hi``, the nearest moved onto each of ``paper``."""
+
+    key: str
+    lo: float
+    hi: float
+    n: int
+    paper: tuple[float, ...] = ()
+    label: str = ""
+
+    def values(self) -> np.ndarray:
+        v = np.linspace(self.lo, self.hi, self.n)
+        for p in self.paper:
+            v[np.argmin(abs(v - p))] = p
+        return v.round(12)
+
+    def check(self) -> None:
+        if not (self.n >= 2 and self.hi > self.lo or self.n == 1 and self.hi == self.lo):
+            raise ConfigError(self.key, f"the range {self.lo:g}:{self.hi:g}:{self.n} is empty",
+                              "give LO:HI:N with HI > LO and N >= 2, or V:V:1 for a line")
+
+
+def s2_outcome(table: pd.DataFrame) -> pd.Series:
+    """``curls_0`` / ``curls_1`` / ``neither``, or the status of a run that did not complete."""
+    curls = table[["curls_0", "curls_1"]].fillna(False).astype(bool)
+    return pd.Series(np.select([table.status != "completed", curls.curls_0, curls.curls_1],
+                               [table.status, "curls_0", "curls_1"], "neither"), index=table.index)
+
+
+def s1_outcome(table: pd.DataFrame) -> pd.Series:
+    """``<pass side>_<turn>`` (``ccw``: pass_turn_0 > 0, a left turn), or the status."""
+    turn = np.where(table.pass_turn_0.astype(float) > 0, "ccw", "cw")
+    return pd.Series(np.where(table.status != "completed", table.status, table.pass_side_0.astype(str) + "_" + turn),
+                     index=table.index)
+
+
+def clinging_margin(table: pd.DataFrame) -> pd.Series:
+    """How far the tip is from changing the clinging decision: min_i |tip_distance_i - near|."""
+    return (table[["tip_distance_0", "tip_distance_1"]].astype(float) - NEAR).abs().min(axis=1)
+
+
+@dataclass(frozen=True)
+class PhaseMap:
+    """A map: the experiment, its two axes (x, y), the paper's cases, how a cell's outcome is read."""
+
+    name: str
+    overrides: tuple[str, ...]
+    axes: tuple[Axis, Axis]
+    cases: tuple[tuple[str, float, float], ...]  # (label, x, y)
+    outcome: Callable[[pd.DataFrame], pd.Series]
+    margin: Callable[[pd.DataFrame], pd.Series] | None = None
+    line: float | None = None  # the y of the paper's line, bisected in x
+
+    def cells(self) -> list[dict]:
+        """Every cell as {key: value}, y slowest."""
+        x, y = (a.values() for a in self.axes)
+        return [{self.axes[0].key: float(a), self.axes[1].key: float(b)} for b in y for a in x]
+
+
+GAMMA = Axis("model.gamma", 2.0, 10.0, 41, (3.0, 4.0, 7.0), "gamma (clinging strength)")
+PAPER_GAMMA = (("gamma 3", 3.0), ("gamma 4", 4.0), ("gamma 7", 7.0))
+MAPS = {m.name: m for m in (
+    PhaseMap("gamma_delta0", ("+experiment=two_obstacles",),
+             (GAMMA, Axis("model.delta0", 0.01, 0.2, 25, (0.05,), "delta0 (clinging distance)")),
+             tuple((label, g, 0.05) for label, g in PAPER_GAMMA), s2_outcome, clinging_margin, 0.05),
+    PhaseMap("gamma_beta", ("+experiment=two_obstacles",),
+             (GAMMA, Axis("model.beta", 0.5, 4.0, 25, (2.0,), "beta (stiffness exponent)")),
+             tuple((label, g, 2.0) for label, g in PAPER_GAMMA), s2_outcome, clinging_margin, 2.0),
+    PhaseMap("simulation1_centre", ("+experiment=simulation1_left",),
+             (Axis("scene.obstacles.0.center.0", 1.0, 1.5, 21, (1.2, 1.25), "disc centre x"),
+              Axis("scene.obstacles.0.center.1", 1.4, 1.9, 21, (1.5,), "disc centre y")),
+             (("(1.2, 1.5)", 1.2, 1.5), ("(1.25, 1.5)", 1.25, 1.5)), s1_outcome),
+)}
+
+
+def parse_axis(text: str) -> tuple[str, float, float, int]:
+    """``KEY=LO:HI:N`` -> (key, lo, hi, n)."""
+    key, _, spec = text.partition("=")
+    parts = spec.split(":")
+    try:
+        lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
+    except (IndexError, ValueError):
+        raise ConfigError(key or text, f"{text!r} is not KEY=LO:HI:N", "give e.g. model.gamma=2:10:41") from None
+    return key, lo, hi, n
+
+
+def with_axes(phase_map: PhaseMap, axes: Sequence[str]) -> PhaseMap:
+    """The map with each axis given as ``KEY=LO:HI:N`` replacing the one of the same key, else the
+    first, then the second; the paper's values and cases stay while the keys do."""
+    current = list(phase_map.axes)
+    for i, text in enumerate(axes):
+        key, lo, hi, n = parse_axis(text)
+        at = next((j for j, a in enumerate(current) if a.key == key), i)
+        if at > 1:
+            raise ConfigError("--axis", "a map has two axes", "give at most two --axis")
+        kept = current[at] if current[at].key == key else Axis(key, lo, hi, n, label=key)
+        current[at] = replace(kept, lo=lo, hi=hi, n=n, paper=tuple(p for p in kept.paper if lo <= p <= hi))
+    same = [a.key for a in current] == [a.key for a in phase_map.axes]
+    return replace(phase_map, axes=tuple(current), cases=phase_map.cases if same else (),
+                   line=phase_map.line if same else None)
+
+
+@dataclass
+class Plan:
+    """A map at the resolutions of the study, and where the cells' summaries are kept."""
+
+    phase_map: PhaseMap
+    ds: tuple[float, ...]
+    refine: float | None
+    store: Path
+    extra: tuple[str, ...] = ()
+    estimate: bool = True
+    base: dict = field(default_factory=dict)
+
+    def overrides(self, ds: float) -> list[str]:
+        estimate = self.estimate and ds == min(self.ds)
+        return [*self.phase_map.overrides, f"solver.ds={ds!r}", f"solver.error_estimate={str(estimate).lower()}",
+                *self.extra]
+
+    def check(self) -> None:
+        """Refuse an empty axis or a key the config does not have, before any run."""
+        cfg = compose_base(self.overrides(min(self.ds)))
+        for axis in self.phase_map.axes:
+            axis.check()
+            if OmegaConf.select(cfg, axis.key, default="<missing>") == "<missing>":
+                raise ConfigError(axis.key, "is not a parameter of this experiment",
+                                  "give a config key such as model.gamma, model.beta, solver.T")
+        scene, model, options = build(cfg)
+        self.base = {"t0": scene.stem.birth_time(model.alpha), "T": options.T}
+
+    def cpu_estimate(self) -> float:
+        """Estimated CPU seconds of the whole plan: cells x steps x SECONDS_PER_STEP (x 1.25 with the estimate)."""
+        n = len(self.phase_map.cells())
+        levels = [(ds, n * (1.25 if self.estimate and ds == min(self.ds) else 1.0)) for ds in self.ds]
+        if self.refine:
+            levels.append((self.refine, n * BOUNDARY_SHARE))
+        return sum(cells * (self.base["T"] - self.base["t0"]) / ds * SECONDS_PER_STEP for ds, cells in levels)
+
+
+def cell_id(overrides: Sequence[str], values: dict) -> str:
+    """The key of a cell's summary in the store: a digest of its overrides."""
+    text = " ".join([*overrides, *cell_overrides(values)])
+    return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+
+@dataclass
+class Runner:
+    """Runs cells through :mod:`pipeline.studies.batch` as a Hydra multirun, with a progress bar over the cells."""
+
+    store: Path
+    launcher: str = "joblib"
+    parts: int | None = None
+    cells_per_job: int = 50
+    hydra: tuple[str, ...] = ()
+    fresh: bool = False
+    inline: int = 4  # fewer cells than this run in this process (the bisection): no job start-up
+
+    def job_count(self, cells: int) -> int:
+        if self.parts:
+            return self.parts
+        if self.launcher == "joblib":
+            return min(len(os.sched_getaffinity(0)), cells)
+        if self.launcher == "basic":
+            return 1
+        return max(1, math.ceil(cells / self.cells_per_job))
+
+    def __call__(self, overrides: Sequence[str], values: Sequence[dict], label: str) -> pd.DataFrame:
+        """The summaries of the cells ``values`` under ``overrides`` (running those not in the store)."""
+        cells = [{"id": cell_id(overrides, v), "values": v} for v in values]
+        paths = [self.store / f"{c['id']}.json" for c in cells]
+        if self.fresh:
+            for path in paths:
+                path.unlink(missing_ok=True)
+        todo = [c for c, path in zip(cells, paths) if not done(path)]
+        if len(todo) >= self.inline:
+            self.launch(list(overrides), todo, label)
+        elif todo:
+            run_cells(overrides, todo, self.store)
+        return pd.DataFrame([read_json(path) for path in paths])
+
+    def launch(self, overrides: list[str], todo: list[dict], label: str) -> None:
+        jobs = self.job_count(len(todo))
+        stage = self.store.parent / "jobs" / f"{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}"
+        stage.mkdir(parents=True)
+        write_json({"overrides": overrides, "cells": todo, "store": str(self.store.resolve())}, stage / "spec.json")
+        command = [sys.executable, "-m", "pipeline.studies.batch", "-m", f"spec={(stage / 'spec.json').resolve()}",
+                   f"parts={jobs}", f"part={','.join(map(str, range(jobs)))}", f"hydra/launcher={self.launcher}",
+                   f"hydra.sweep.dir={stage.resolve()}", *(["hydra.launcher.n_jobs=" + str(jobs)]
+                                                           if self.launcher == "joblib" else []), *self.hydra]
+        paths = [self.store / f"{c['id']}.json" for c in todo]
+        bar = tqdm(total=len(todo), desc=label, unit="cell", disable=True if os.environ.get("CI") else None)
+        with open(stage / "batch.out", "w") as out, bar:
+            proc = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT,
+                                    env={**os.environ, "CI": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
+            try:
+                while proc.poll() is None:
+                    time.sleep(0.5)
+                    bar.update(sum(p.exists() for p in paths) - bar.n)
+            except KeyboardInterrupt:
+                proc.send_signal(signal.SIGINT)
+                proc.wait()
+                raise
+            bar.update(sum(p.exists() for p in paths) - bar.n)
+        if proc.returncode:
+            raise RuntimeError(f"{label}: the batch jobs exited with {proc.returncode} (log: {stage / 'batch.out'})")
+
+
+def map_table(phase_map: PhaseMap, summaries: pd.DataFrame, values: Sequence[dict]) -> pd.DataFrame:
+    """One row per cell: the parameters, ``outcome``, the outcome measures and the error estimate."""
+    table = pd.DataFrame(values).reset_index(drop=True)
+    rows = summaries.reset_index(drop=True).reindex(columns=[*OUTCOME_COLUMNS, "curls_0", "curls_1"])
+    table["outcome"] = phase_map.outcome(rows)
+    for column in OUTCOME_COLUMNS:
+        if rows[column].notna().any():
+            table[column] = rows[column]
+    if phase_map.margin is not None:
+        table["decision_margin"] = phase_map.margin(rows)
+    return table
+
+
+def grid_index(phase_map: PhaseMap, table: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """The (row, column) of each cell of a table in the map's grid."""
+    (kx, ky), (x, y) = (a.key for a in phase_map.axes), (a.values() for a in phase_map.axes)
+    return np.searchsorted(y, table[ky].round(12)), np.searchsorted(x, table[kx].round(12))
+
+
+def boundary_cells(phase_map: PhaseMap, table: pd.DataFrame) -> np.ndarray:
+    """Cells with a 4-neighbour of another outcome (the table in grid order)."""
+    grid = table.outcome.to_numpy().reshape(len(phase_map.axes[1].values()), len(phase_map.axes[0].values()))
+    edge = np.zeros(grid.shape, bool)
+    across, along = grid[1:, :] != grid[:-1, :], grid[:, 1:] != grid[:, :-1]
+    edge[1:, :] |= across
+    edge[:-1, :] |= across
+    edge[:, 1:] |= along
+    edge[:, :-1] |= along
+    return edge.ravel()
+
+
+def resolution_table(phase_map: PhaseMap, tables: dict[float, pd.DataFrame], boundary: np.ndarray) -> pd.DataFrame:
+    """The map at its finest full resolution with the outcome at every ds, ``changed``, ``boundary``, ``unresolved``."""
+    full = [ds for ds in tables if len(tables[ds]) == len(boundary)]
+    main = tables[min(full)].copy()
+    keys = [a.key for a in phase_map.axes]
+    outcomes = pd.DataFrame({ds: main[keys].merge(t[[*keys, "outcome"]], on=keys, how="left").outcome
+                             for ds, t in tables.items()})
+    for ds in outcomes:
+        main[f"outcome_ds{ds:g}"] = outcomes[ds]
+    main["boundary"] = boundary
+    main["changed"] = outcomes.nunique(axis=1) > 1
+    estimate = main.get("error_tip", pd.Series(np.nan, index=main.index)).astype(float)
+    margin = main.get("decision_margin", pd.Series(np.inf, index=main.index)).astype(float)
+    main["unresolved"] = main.changed | (estimate > margin)
+    return main
+
+
+def bisect_edges(phase_map: PhaseMap, row: pd.DataFrame, run: Callable, overrides: list[str],
+                 tolerance: float) -> list[dict]:
+    """Each change of outcome along a row (increasing x) bisected in x to ``tolerance``."""
+    kx, ky = (a.key for a in phase_map.axes)
+    row = row.sort_values(kx)
+    x, outcome = row[kx].to_numpy(), row.outcome.to_numpy()
+    edges = []
+    for j in np.flatnonzero(outcome[1:] != outcome[:-1]):
+        lo, hi, below, above = x[j], x[j + 1], outcome[j], outcome[j + 1]
+        while hi - lo > tolerance * (1 + 1e-9):
+            mid = float(round(0.5 * (lo + hi), 12))
+            got = phase_map.outcome(run(overrides, [{kx: mid, ky: phase_map.line}], f"bisect {mid:g}")).iloc[0]
+            lo, hi = (mid, hi) if got == below else (lo, mid)
+            if got not in (below, above):  # a third outcome inside the bracket: follow the side it replaces
+                above = got
+        edges.append({"below": below, "above": above, "lo": lo, "hi": hi, "edge": 0.5 * (lo + hi)})
+    return edges
+
+
+def shares(table: pd.DataFrame) -> str:
+    return ", ".join(f"{k} {v:.1%}" for k, v in table.outcome.value_counts(normalize=True).items())
+
+
+def cell_edges(v: np.ndarray) -> np.ndarray:
+    """The edges of the cells centred on the grid values ``v`` (a single value: a band 5% of it wide)."""
+    if len(v) == 1:
+        return v[0] + np.array([-0.5, 0.5]) * (0.05 * abs(v[0]) or 1.0)
+    middle = 0.5 * (v[1:] + v[:-1])
+    return np.concatenate(([2 * v[0] - middle[0]], middle, [2 * v[-1] - middle[-1]]))
+
+
+def plot(phase_map: PhaseMap, tables: dict[float, pd.DataFrame], final: pd.DataFrame, path: Path) -> None:
+    """One panel per resolution and one of the finest outcome per cell (unresolved cells dotted), paper cases marked."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    (ax_x, ax_y), (x, y) = phase_map.axes, (a.values() for a in phase_map.axes)
+    labels = sorted(set().union(*(set(t.outcome) for t in tables.values())))
+    colours = ListedColormap(plt.get_cmap("tab10").colors[:len(labels)])
+    finest = final.outcome.copy()
+    for ds in sorted(tables, reverse=True):
+        finest = final[f"outcome_ds{ds:g}"].fillna(finest) if f"outcome_ds{ds:g}" in final else finest
+    panels = [*((f"ds = {ds:g}", final[f"outcome_ds{ds:g}"]) for ds in sorted(tables, reverse=True)
+                if final[f"outcome_ds{ds:g}"].notna().all()), ("finest per cell (boundary cells refined)", finest)]
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 4.6), squeeze=False, sharey=True)
+    for ax, (title, outcome) in zip(axes[0], panels):
+        rows, cols = grid_index(phase_map, final)
+        grid = np.full((len(y), len(x)), np.nan)
+        grid[rows, cols] = [labels.index(o) for o in outcome]
+        ax.pcolormesh(cell_edges(x), cell_edges(y), grid, cmap=colours, vmin=-0.5, vmax=len(labels) - 0.5)
+        ax.set(title=title, xlabel=ax_x.label or ax_x.key)
+        for label, cx, cy in phase_map.cases:
+            ax.plot(cx, cy, "k*", ms=11, mec="white")
+            ax.annotate(label, (cx, cy), textcoords="offset points", xytext=(4, 6 if label == phase_map.cases[0][0]
+                                                                         else -12), fontsize=8)
+    unresolved = final[final.unresolved]
+    axes[0][-1].plot(unresolved[ax_x.key], unresolved[ax_y.key], "k.", ms=3, label="unresolved")
+    axes[0][0].set_ylabel(ax_y.label or ax_y.key)
+    axes[0][-1].legend(handles=[Patch(color=colours(i), label=l) for i, l in enumerate(labels)]
+                       + ([axes[0][-1].lines[-1]] if len(unresolved) else []), fontsize=8, loc="upper right")
+    fig.suptitle(f"{phase_map.name}: {len(final)} cells")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def study_map(plan: Plan, run: Runner, out: Path, tolerance: float, log=print) -> tuple[pd.DataFrame, list, list]:
+    """Compute one map at every resolution, refine its boundary cells, bisect its paper line; write its files."""
+    phase_map, values = plan.phase_map, plan.phase_map.cells()
+    tables, costs, windows = {}, [], []
+    for ds in sorted(plan.ds, reverse=True):
+        summaries = run(plan.overrides(ds), values, f"{phase_map.name} ds={ds:g}")
+        tables[ds] = map_table(phase_map, summaries, values)
+        costs.append({"map": phase_map.name, "ds": ds, "cells": len(values), "error_estimate": plan.estimate and ds == min(plan.ds),
+                      "cpu_s": tables[ds].cpu_seconds.sum()})
+        log(f"{phase_map.name} ds={ds:g}: {shares(tables[ds])}; {costs[-1]['cpu_s']:.0f} CPU s")
+    finest_full = min(plan.ds)
+    edge = boundary_cells(phase_map, tables[finest_full])
+    changed = resolution_table(phase_map, tables, edge).changed.to_numpy()
+    if plan.refine:
+        refined = [v for v, e in zip(values, edge | changed) if e]
+        summaries = run(plan.overrides(plan.refine), refined, f"{phase_map.name} ds={plan.refine:g} (boundary)")
+        tables[plan.refine] = map_table(phase_map, summaries, refined)
+        costs.append({"map": phase_map.name, "ds": plan.refine, "cells": len(refined), "error_estimate": False,
+                      "cpu_s": tables[plan.refine].cpu_seconds.sum()})
+    final = resolution_table(phase_map, tables, edge)
+    for ds, table in tables.items():
+        write_table(table, out / f"{phase_map.name}_ds{ds:g}".replace(".", "_"))
+    write_table(final, out / phase_map.name)
+    plot(phase_map, tables, final, out / f"{phase_map.name}.png")
+    if phase_map.line is not None and tolerance:
+        ky = phase_map.axes[1].key
+        for ds, table in sorted(tables.items(), reverse=True):
+            row = table[np.isclose(table[ky], phase_map.line)]
+            for e in bisect_edges(phase_map, row, run, plan.overrides(ds), tolerance):
+                windows.append({"map": phase_map.name, "ds": ds, **e})
+    return final, costs, windows
+
+
+def report(finals: dict[str, pd.DataFrame], costs: pd.DataFrame, windows: pd.DataFrame) -> str:
+    """The page ``phase.md``: per map the outcome shares, the share changing with ds, costs; the windows."""
+    lines = ["# Phase maps\n"]
+    for name, final in finals.items():
+        ds_columns = [c for c in final if c.startswith("outcome_ds")]
+        lines.append(f"## {name}: {len(final)} cells\n")
+        for c in ds_columns:
+            computed = final[c].dropna()
+            lines.append(f"- {c[8:]}: {len(computed)} cells; " + ", ".join(
+                f"{k} {v:.1%}" for k, v in computed.value_counts(normalize=True).items()))
+        lines.append(f"- boundary cells {final.boundary.mean():.1%}; outcome changes with ds in "
+                     f"{final.changed.mean():.1%} of all cells; unresolved {final.unresolved.mean():.1%}\n")
+    lines.append("## Cost (process CPU time of the runs)\n\n" + markdown(costs))
+    if len(windows):
+        digits = {c: windows[c].map("{:.3f}".format) for c in ("lo", "hi", "edge")}
+        lines.append("## Window edges in gamma on the paper's line (delta0 0.05, beta 2)\n\n"
+                     + markdown(windows.assign(**digits)))
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m pipeline.studies phase", description=__doc__.splitlines()[0])
+    parser.add_argument("--map", nargs="+", choices=list(MAPS), default=list(MAPS), dest="maps")
+    parser.add_argument("--ds", nargs="+", type=float, default=[0.02, 0.01], help="resolutions of the whole grid")
+    parser.add_argument("--refine", type=float, default=0.005, help="resolution of the boundary cells (0: none)")
+    parser.add_argument("--axis", action="append", default=[], metavar="KEY=LO:HI:N", help="replace an axis")
+    parser.add_argument("--tolerance", type=float, default=0.01, help="bisection width of the window edges (0: none)")
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/phase"))
+    parser.add_argument("--runs", type=Path, default=Path("outputs/phase/cells"), help="the store of cell summaries")
+    parser.add_argument("--launcher", default="joblib", help="joblib, basic, submitit_local, slurm")
+    parser.add_argument("--parts", type=int, help="jobs per stage (default: one per core; slurm: cells / --cells-per-job)")
+    parser.add_argument("--cells-per-job", type=int, default=50)
+    parser.add_argument("--estimate", action=argparse.BooleanOptionalAction, default=True,
+                        help="solver.error_estimate=true at the finest full resolution")
+    parser.add_argument("--max-minutes", type=float, default=60.0, help="CPU minutes a plan may take without --force")
+    parser.add_argument("--force", action="store_true", help="run a plan above --max-minutes")
+    parser.add_argument("--fresh", action="store_true", help="recompute cells already in the store")
+    parser.add_argument("overrides", nargs="*", help="config overrides for every cell (solver.T=5) and launcher "
+                                                     "settings (hydra.launcher.partition=NAME)")
+    args = parser.parse_args(argv)
+    hydra = tuple(o for o in args.overrides if o.lstrip("+~").startswith("hydra."))
+    extra = tuple(o for o in args.overrides if o not in hydra)
+    try:
+        plans = [Plan(with_axes(MAPS[name], args.axis), tuple(args.ds), args.refine or None, args.runs, extra, args.estimate)
+                 for name in args.maps]
+        for plan in plans:
+            plan.check()
+        minutes = sum(plan.cpu_estimate() for plan in plans) / 60
+        if minutes > args.max_minutes and not args.force:
+            raise ConfigError("--max-minutes", f"the plan takes about {minutes:.0f} CPU minutes (limit "
+                              f"{args.max_minutes:g})", "give --force, a coarser grid or a larger --max-minutes")
+    except ConfigError as error:
+        print(f"phase: {error}", file=sys.stderr)
+        return 2
+    print(f"phase: {', '.join(args.maps)}, about {minutes:.0f} CPU minutes; cell summaries in {args.runs}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    run = Runner(args.runs, args.launcher, args.parts, args.cells_per_job, hydra, args.fresh)
+    finals, costs, windows = {}, [], []
+    try:
+        with stop_on_signals():  # SIGTERM and SIGHUP too: the batch jobs are stopped, not orphaned
+            for plan in plans:
+                finals[plan.phase_map.name], c, w = study_map(plan, run, args.out, args.tolerance)
+                costs += c
+                windows += w
+    except KeyboardInterrupt:
+        print("phase: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+    except RuntimeError as error:
+        print(f"phase: {error}", file=sys.stderr)
+        return 1
+    costs, windows = pd.DataFrame(costs), pd.DataFrame(windows)
+    write_table(costs, args.out / "cost", formats=(".csv",))
+    if len(windows):
+        write_table(windows, args.out / "windows", formats=(".csv",))
+    page = report(finals, costs, windows)
+    (args.out / "phase.md").write_text(page)
+    print(page)
+    return 0

@@ -1,0 +1,1 @@
+"""Compiled kernels: the numba decorator, its on-disk cache and the warm-up of every kernel."""

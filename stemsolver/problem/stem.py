@@ -1,0 +1,110 @@
+"""The discrete stem: piecewise-constant unit tangents on the arc-length grid.
+
+Cells born during [s, s + ds] form one segment with tangent k_i.  The grown part
+[0, t] has n segments of parameter length h_i = ds (the tip segment may be
+shorter); beyond the tip the curve is continued straight along k_ext (Pex).
+Physical segment lengths follow (PP) exactly for piecewise-constant tangents:
+ell_i = int_{s_i}^{s_i + h_i} (1 - e^{-alpha (t - sigma)}) d sigma, = h_i when
+alpha = inf.  Positions are cumulative sums: P_0 = 0, P_{i+1} = P_i + ell_i k_i.
+"""
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+
+from ..geometry.vectors import node_sums, segment_middles
+from .initial import cell_lengths, segment_params
+from ..compiled.jit import kernel
+
+
+@kernel
+def births(h, ds):
+    """sigma_i = s_i + h_i / 2, s_i = i ds: the birth parameter of each segment's middle cell."""
+    sigma = np.empty(len(h))
+    for i in range(len(h)):
+        sigma[i] = i * ds + h[i] / 2
+    return sigma
+
+
+@kernel
+def grown(k, k_ext, t, ds):
+    """The tangents and parameter lengths at time t of a stem whose tip continues along k_ext
+    (Pex): the segments of [0, t], the new ones along k_ext (k itself when there is none)."""
+    h = segment_params(t, ds)
+    n, d = k.shape
+    if len(h) == n:
+        return k, h
+    out = np.empty((len(h), d))
+    for i in range(len(h)):
+        for q in range(d):
+            out[i, q] = k[i, q] if i < n else k_ext[q]
+    return out, h
+
+
+class Stem:
+    """State of the stem at time t: tangents k (n, d), extension k_ext (d,)."""
+
+    def __init__(self, k: np.ndarray, h: np.ndarray, ds: float, alpha: float = math.inf):
+        self.k = np.array(k, dtype=float)
+        self.k_ext = self.k[-1].copy()
+        self.ds = ds
+        self.alpha = alpha
+        self.t = float(np.sum(h))
+        self.h = np.array(h, dtype=float)
+        self._at = None, None, None, None
+
+    @property
+    def n(self) -> int:
+        return len(self.h)
+
+    @property
+    def dim(self) -> int:
+        return self.k.shape[1]
+
+    @property
+    def start(self) -> np.ndarray:
+        """Birth parameter of each segment's first cell."""
+        return np.arange(self.n) * self.ds
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """Birth parameter of each segment's middle cell."""
+        return births(self.h, self.ds)
+
+    def _grid(self) -> tuple:
+        """(t, h, age, lengths), kept until t or h is reassigned."""
+        at = self._at
+        if at[0] != self.t or at[1] is not self.h:
+            at = self._at = self.t, self.h, self.t - self.sigma, cell_lengths(self.h, self.ds, self.t, self.alpha)
+        return at
+
+    @property
+    def age(self) -> np.ndarray:
+        """t - sigma at the segment midpoints."""
+        return self._grid()[2]
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """Physical segment lengths ell_i from (PP)."""
+        return self._grid()[3]
+
+    def nodes(self) -> np.ndarray:
+        """P at the segment ends: (n + 1, d), P_0 = 0, P_n the tip P(t, t)."""
+        return node_sums(self.k, self.lengths)
+
+    def midpoints(self) -> np.ndarray:
+        """P at the segment midpoints: (n, d)."""
+        return segment_middles(self.k, self.lengths)
+
+    def with_tangents(self, k: np.ndarray) -> "Stem":
+        """The same stem with the tangents k (the arrays are shared, never written in place)."""
+        other = copy.copy(self)
+        other.k = k
+        return other
+
+    def grow(self, t: float) -> None:
+        """Advance the tip to time t: new cells continue the tip direction (Pex)."""
+        self.k, self.h = grown(self.k, self.k_ext, float(t), float(self.ds))
+        self.t = t

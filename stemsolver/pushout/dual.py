@@ -1,0 +1,595 @@
+"""The push-out problem (mino)-(const3) linearised at an iterate, and its dual.
+
+The push-out seeks the rotation field omega of least elastic energy (E3)/(E33)/(E35),
+
+    J(omega) = 1/2 sum_l ell_l e^{beta (t - sigma_l)} omega_l . W_l omega_l,
+    W_l = c1 k_l k_l^T + c2 (I - k_l k_l^T)      (W = c2 in the plane),
+
+with W at the tangents k_l of P(t_k-), such that the stem turned by omega with
+the exact rotation (pig), (k+),
+
+    k_l(omega) = R[Omega_l] k_l,   Omega_l = int_0^{sigma_l} omega  (sigma_l the
+    middle of segment l: Omega_l = sum_{m<l} ell_m omega_m + ell_l omega_l / 2),
+
+has every node outside every obstacle: Phi_c(omega) = Phi_i(P_j(omega)) >= 0 for
+each constraint c = (node j, obstacle i) within the contact margin (a node in
+the concave corner of two overlapping shapes has one for each).
+
+Linearisation at an iterate omega^m (the SQP of :mod:`stemsolver.pushout.sqp`).  The
+derivative of the exponential map is d R[Omega] = [J(Omega) dOmega]_x R[Omega],
+J the left Jacobian of SO(3), J(phi) = I + a [phi]_x + b [phi]_x^2 with
+a = (1 - cos|phi|)/|phi|^2, b = (|phi| - sin|phi|)/|phi|^3 (J = 1 in the plane,
+where rotations commute).  So the exact gradient of Phi_c is
+
+    a_{c,l} = ell_l (C_j - D_l) n_c,
+    F_l = ell_l J(Omega_l)^T [k_l(omega^m)]_x,  C_j = sum_{l<j} F_l,  D_l = C_l + F_l / 2,
+
+n_c the outer normal at P_j(omega^m).  At omega^m = 0, C_j = [P_j]_x and
+D_l = [M_l]_x (M_l the midpoint of segment l), and a_c . omega is the first-order
+displacement (disp), (gomdef) of P_j along n_c: ell_l omega_l . ((P_j - M_l) x n_c).
+In the plane [v]_x is the row v^perp, so C_j n = P_j x n and D_l n = M_l x n.
+
+The QP of one SQP round is for the *total* omega, with the energy of the whole
+omega: min J(omega) s.t. a_c . omega >= b_c := a_c . omega^m - Phi_c(omega^m).
+In whitened variables u_l = (ell_l e^{beta(t-s_l)} W_l)^{1/2} omega_l the energy
+is |u|^2 / 2 and the rows carry e^{-beta (t - s)/2}, never e^{+beta (t - s)}
+(stiff weights stay representable).  It is a least-distance program; its dual is
+a non-negative QP in multipliers mu_c >= 0, the point masses of the measure mu_k
+on the contact set chi (Lemma 4), and its minimiser is (410):
+
+    omega_l = e^{-beta (t - s_l)} W_l^{-1} sum_{c: j_c > l} mu_c (C_{j_c} - D_l) n_c.
+
+A note on the sign: at omega^m = 0 this is -e^{-beta(t-s)} int n x (P(s') - P(s)) d mu(s'),
+the sign of (RC), (nc4) and (410).  The planar equation (2d) prints the obstacle
+term with a minus in front of the same positive integrand, which would pull the
+stem into the obstacle; the sign used here is the one that pushes out, derived
+from the constraint above, and the tests check that it does.
+
+Every product with the rows is a prefix or suffix sum along the stem, one
+compiled kernel each: the Gram matrix G = B B^T of the whitened rows in
+O(n + m^2), B never formed (in the plane the prefix sums are those of the
+scalars P_j x n and M_l x n); the displacement a . omega of all constraints and
+omega from mu in O(n + m), with the constraints sorted by node (the order of the
+candidate query and of any subset of it).  The rows C, D are built by one kernel in the plane
+and one in space (the left Jacobian); :func:`linearise` picks one from the shape
+of Omega ((n,) in the plane, (n, 3) in space) when the caller is compiled, so a
+planar run compiles no 3D code.  The least-distance program is solved on a
+working set grown from the violated constraints (:func:`working_set`), each
+working set by Lawson-Hanson's reduction of the LDP to a non-negative least
+squares problem, solved in the kernel by their active-set method
+(:func:`least_distance`).
+
+The metric of the energy is the tuple ``metric = (k, scale, decay, c1, c2, X, S)``
+(:func:`energy_metric`): the tangents k of P(t_k-), scale = (ell e^{-beta (t -
+sigma)})^{1/2} that whitens the rows, decay = e^{-beta (t - sigma)} and the
+weights of (E33); W^{-power} acts through :func:`twist_bend`.  In space X holds
+the whitened unit columns scale_l W_l^{-1/2} e_i of each segment and S their
+products' prefix sums (:func:`whitened_columns`): they depend on P(t_k-) only,
+so the Gram of every round of a push-out reads them instead of making them.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..compiled.jit import kernel
+from ..problem.model import Model
+from ..problem.stem import Stem
+
+
+@kernel(inline=True)
+def segment_rows_plane(C, D, l, k, ell):
+    """C_{l+1} and D_l in the plane from C_l and the tangent k_l: F_l = ell_l k_l^perp,
+    C_{l+1} = C_l + F_l, D_l = C_l + F_l / 2 (C, D as in :func:`rows_plane`)."""
+    f0, f1 = ell[l] * -k[l, 1], ell[l] * k[l, 0]
+    C[l + 1, 0, 0], C[l + 1, 0, 1] = C[l, 0, 0] + f0, C[l, 0, 1] + f1
+    D[l, 0, 0], D[l, 0, 1] = C[l, 0, 0] + f0 / 2, C[l, 0, 1] + f1 / 2
+
+
+@kernel(inline=True)
+def segment_rows_space(C, D, l, k, ell, p0, p1, p2, c, s):
+    """C_{l+1} and D_l in space from C_l, the tangent k_l and Omega_l = (p0, p1, p2), c and s the
+    cosine and sine of |Omega_l| (the rotation (pig) of the same segment needs them too):
+    F_l = ell_l J(Omega_l)^T [k_l]_x, J the left Jacobian of SO(3), J^T = I - a [phi]_x + b [phi]_x^2
+    (Taylor series below |phi| = 1e-4)."""
+    theta2 = p0 * p0 + p1 * p1 + p2 * p2
+    if math.sqrt(theta2) < 1e-4:
+        a, b = 0.5 - theta2 / 24, 1 / 6 - theta2 / 120
+    else:
+        theta = math.sqrt(theta2)
+        a, b = (1 - c) / theta ** 2, (theta - s) / theta ** 3
+    # written out in numbers, so the compiled loop keeps them in registers: w = [Omega_l]_x,
+    # t = [k_l]_x, j = J^T; the products with the zero diagonals of w and t are left out (exactly
+    # what adding them would give: x * 0 adds nothing to a sum of finite numbers)
+    w01, w02, w10, w12, w20, w21 = -p2, p1, p2, -p0, -p1, p0
+    t01, t02, t10, t12, t20, t21 = -k[l, 2], k[l, 1], k[l, 2], -k[l, 0], -k[l, 1], k[l, 0]
+    j00 = 1.0 + b * (w01 * w10 + w02 * w20)
+    j01 = 0.0 - a * w01 + b * (w02 * w21)
+    j02 = 0.0 - a * w02 + b * (w01 * w12)
+    j10 = 0.0 - a * w10 + b * (w12 * w20)
+    j11 = 1.0 + b * (w10 * w01 + w12 * w21)
+    j12 = 0.0 - a * w12 + b * (w10 * w02)
+    j20 = 0.0 - a * w20 + b * (w21 * w10)
+    j21 = 0.0 - a * w21 + b * (w20 * w01)
+    j22 = 1.0 + b * (w20 * w02 + w21 * w12)
+    f = ell[l] * (j01 * t10 + j02 * t20)
+    C[l + 1, 0, 0], D[l, 0, 0] = C[l, 0, 0] + f, C[l, 0, 0] + f / 2
+    f = ell[l] * (j00 * t01 + j02 * t21)
+    C[l + 1, 0, 1], D[l, 0, 1] = C[l, 0, 1] + f, C[l, 0, 1] + f / 2
+    f = ell[l] * (j00 * t02 + j01 * t12)
+    C[l + 1, 0, 2], D[l, 0, 2] = C[l, 0, 2] + f, C[l, 0, 2] + f / 2
+    f = ell[l] * (j11 * t10 + j12 * t20)
+    C[l + 1, 1, 0], D[l, 1, 0] = C[l, 1, 0] + f, C[l, 1, 0] + f / 2
+    f = ell[l] * (j10 * t01 + j12 * t21)
+    C[l + 1, 1, 1], D[l, 1, 1] = C[l, 1, 1] + f, C[l, 1, 1] + f / 2
+    f = ell[l] * (j10 * t02 + j11 * t12)
+    C[l + 1, 1, 2], D[l, 1, 2] = C[l, 1, 2] + f, C[l, 1, 2] + f / 2
+    f = ell[l] * (j21 * t10 + j22 * t20)
+    C[l + 1, 2, 0], D[l, 2, 0] = C[l, 2, 0] + f, C[l, 2, 0] + f / 2
+    f = ell[l] * (j20 * t01 + j22 * t21)
+    C[l + 1, 2, 1], D[l, 2, 1] = C[l, 2, 1] + f, C[l, 2, 1] + f / 2
+    f = ell[l] * (j20 * t02 + j21 * t12)
+    C[l + 1, 2, 2], D[l, 2, 2] = C[l, 2, 2] + f, C[l, 2, 2] + f / 2
+
+
+@kernel
+def rows_plane(k, ell):
+    """C (n+1, 1, 2) and D (n, 1, 2) in the plane: F_l = ell_l k_l^perp, C_j = sum_{l<j} F_l,
+    D_l = C_l + F_l / 2."""
+    n = k.shape[0]
+    C = np.zeros((n + 1, 1, 2))
+    D = np.empty((n, 1, 2))
+    for l in range(n):
+        segment_rows_plane(C, D, l, k, ell)
+    return C, D
+
+
+@kernel
+def rows_space(k, ell, Omega):
+    """C (n+1, 3, 3) and D (n, 3, 3) in space: F_l = ell_l J(Omega_l)^T [k_l]_x, J the left
+    Jacobian of SO(3) (:func:`segment_rows_space`)."""
+    n = k.shape[0]
+    C = np.zeros((n + 1, 3, 3))
+    D = np.empty((n, 3, 3))
+    for l in range(n):
+        theta = math.sqrt(Omega[l, 0] ** 2 + Omega[l, 1] ** 2 + Omega[l, 2] ** 2)
+        segment_rows_space(C, D, l, k, ell, Omega[l, 0], Omega[l, 1], Omega[l, 2], math.cos(theta), math.sin(theta))
+    return C, D
+
+
+@kernel
+def twist_bend(x0, x1, x2, k0, k1, k2, w1, w2):
+    """W^{-power} x in space (E33): w1 = c1^{-power} on the twist (along the unit tangent k),
+    w2 = c2^{-power} on the bend.  Scalars in and out, so the compiled callers inline it."""
+    along = x0 * k0 + x1 * k1 + x2 * k2
+    return (along * k0 * w1 + (x0 - along * k0) * w2, along * k1 * w1 + (x1 - along * k1) * w2,
+            along * k2 * w1 + (x2 - along * k2) * w2)
+
+
+@kernel
+def node_shift(C, node):
+    """The mean of C over the constraint nodes: C_j - D_l does not change when both are shifted
+    by it, and the prefix sums are then taken on small numbers."""
+    r, dd = C.shape[1:]
+    shift = np.zeros((r, dd))
+    for c in range(len(node)):
+        for q in range(r):
+            for e in range(dd):
+                shift[q, e] += C[node[c], q, e]
+    if len(node):
+        shift /= len(node)
+    return shift
+
+
+@kernel
+def levers(C, shift, node, normal):
+    """(C_j - shift) n_c per constraint, (m, r)."""
+    r, dd = C.shape[1:]
+    out = np.zeros((len(node), r))
+    for c in range(len(node)):
+        for q in range(r):
+            for e in range(dd):
+                out[c, q] += (C[node[c], q, e] - shift[q, e]) * normal[c, e]
+    return out
+
+
+@kernel
+def prefix_metric(D, shift, metric, node):
+    """Q_j = sum_{l<j} K_l^T K_l at each constraint's node j (m, p, p; ``node`` sorted), K_l = scale_l
+    W_l^{-1/2} [I, -(D_l - shift)] (r x p, p = r + d).  In the plane K_l is the row
+    scale_l c2^{-1/2} (1, -(M_l x . - shift)): six running sums; in space the 3 x 6 blocks."""
+    k, scale, _, c1, c2, X, S = metric
+    r, dd = D.shape[1:]
+    p, m = r + dd, len(node)
+    w1, w2 = c1 ** -0.5, c2 ** -0.5
+    Q = np.zeros((m, p, p))
+    acc = np.zeros((p, p))  # the sums up to the current constraint's node, kept in numbers a_ef in the loop
+    a00 = a01 = a02 = a03 = a04 = a05 = a11 = a12 = a13 = a14 = a15 = a22 = a23 = a24 = a25 = 0.0
+    a33 = a34 = a35 = a44 = a45 = a55 = 0.0
+    l = 0
+    for c in range(m):
+        if r == 1:  # in the plane: six running sums
+            while l < node[c]:
+                s = scale[l] * w2
+                k1, k2 = -s * (D[l, 0, 0] - shift[0, 0]), -s * (D[l, 0, 1] - shift[0, 1])
+                a00 += s * s
+                a01 += s * k1
+                a02 += s * k2
+                a11 += k1 * k1
+                a12 += k1 * k2
+                a22 += k2 * k2
+                l += 1
+            acc[0, 0], acc[0, 1], acc[0, 2], acc[1, 1], acc[1, 2], acc[2, 2] = a00, a01, a02, a11, a12, a22
+        if r == 3:  # in space: 21 running sums of the products of the rows of K_l^T (the columns of K_l);
+            # the six of the unit columns x, y, z are the metric's prefix sums S
+            while l < node[c]:
+                s, k0, k1, k2 = scale[l], k[l, 0], k[l, 1], k[l, 2]
+                x0, x1, x2, y0, y1, y2 = X[l, 0], X[l, 1], X[l, 2], X[l, 3], X[l, 4], X[l, 5]
+                z0, z1, z2 = X[l, 6], X[l, 7], X[l, 8]
+                u0, u1, u2 = twist_bend(s * -(D[l, 0, 0] - shift[0, 0]), s * -(D[l, 1, 0] - shift[1, 0]),
+                                         s * -(D[l, 2, 0] - shift[2, 0]), k0, k1, k2, w1, w2)
+                v0, v1, v2 = twist_bend(s * -(D[l, 0, 1] - shift[0, 1]), s * -(D[l, 1, 1] - shift[1, 1]),
+                                         s * -(D[l, 2, 1] - shift[2, 1]), k0, k1, k2, w1, w2)
+                t0, t1, t2 = twist_bend(s * -(D[l, 0, 2] - shift[0, 2]), s * -(D[l, 1, 2] - shift[1, 2]),
+                                         s * -(D[l, 2, 2] - shift[2, 2]), k0, k1, k2, w1, w2)
+                a03 += x0 * u0 + x1 * u1 + x2 * u2
+                a04 += x0 * v0 + x1 * v1 + x2 * v2
+                a05 += x0 * t0 + x1 * t1 + x2 * t2
+                a13 += y0 * u0 + y1 * u1 + y2 * u2
+                a14 += y0 * v0 + y1 * v1 + y2 * v2
+                a15 += y0 * t0 + y1 * t1 + y2 * t2
+                a23 += z0 * u0 + z1 * u1 + z2 * u2
+                a24 += z0 * v0 + z1 * v1 + z2 * v2
+                a25 += z0 * t0 + z1 * t1 + z2 * t2
+                a33 += u0 * u0 + u1 * u1 + u2 * u2
+                a34 += u0 * v0 + u1 * v1 + u2 * v2
+                a35 += u0 * t0 + u1 * t1 + u2 * t2
+                a44 += v0 * v0 + v1 * v1 + v2 * v2
+                a45 += v0 * t0 + v1 * t1 + v2 * t2
+                a55 += t0 * t0 + t1 * t1 + t2 * t2
+                l += 1
+            a00, a01, a02, a11, a12, a22 = S[l, 0], S[l, 1], S[l, 2], S[l, 3], S[l, 4], S[l, 5]
+            (acc[0, 0], acc[0, 1], acc[0, 2], acc[0, 3], acc[0, 4], acc[0, 5],
+             acc[1, 1], acc[1, 2], acc[1, 3], acc[1, 4], acc[1, 5],
+             acc[2, 2], acc[2, 3], acc[2, 4], acc[2, 5],
+             acc[3, 3], acc[3, 4], acc[3, 5],
+             acc[4, 4], acc[4, 5],
+             acc[5, 5]) = \
+                (a00, a01, a02, a03, a04, a05,
+                 a11, a12, a13, a14, a15,
+                 a22, a23, a24, a25,
+                 a33, a34, a35,
+                 a44, a45,
+                 a55)
+        for e in range(p):
+            for f in range(e, p):
+                Q[c, e, f] = Q[c, f, e] = acc[e, f]
+    return Q
+
+
+@kernel
+def gram(C, D, metric, node, normal):
+    """G = B B^T of the whitened rows in O(n + m^2), B never formed (``node`` sorted).
+
+    (C_j - D_l) n_c = [I, -D_l] z_c with z_c = (C_j n_c, n_c), so with
+    K_l = scale_l W_l^{-1/2} [I, -D_l],  G_cd = z_c . Q_{min(j_c, j_d)} z_d,
+    Q_j = sum_{l<j} K_l^T K_l (prefix sums, kept only at the constraint nodes).
+    """
+    m, (r, dd) = len(node), C.shape[1:]
+    p = r + dd
+    shift = node_shift(C, node)
+    lever = levers(C, shift, node, normal)
+    z = np.empty((m, p))
+    for c in range(m):
+        for q in range(r):
+            z[c, q] = lever[c, q]
+        for e in range(dd):
+            z[c, r + e] = normal[c, e]
+    Q = prefix_metric(D, shift, metric, node)
+    y = np.zeros((m, p))  # y_c = Q_{j_c} z_c, so G_cd = y_c . z_d where j_c <= j_d
+    for c in range(m):
+        for e in range(p):
+            for f in range(p):
+                y[c, e] += Q[c, e, f] * z[c, f]
+    G = np.empty((m, m))
+    for c in range(m):
+        for d in range(c, m):
+            near, far = (c, d) if node[c] <= node[d] else (d, c)
+            total = 0.0
+            for e in range(p):
+                total += y[near, e] * z[far, e]
+            G[c, d] = G[d, c] = total
+    return G
+
+
+@kernel
+def displacement(C, D, ell, omega, node, normal):
+    """a_c . omega for every constraint (``node`` sorted), in O(n + m): the prefix sums of ell
+    omega and of ell D^T omega up to each constraint's node, (disp), (gomdef) at omega^m = 0.
+    The sums are numbers, three in the plane and six in space (not arrays: the compiled loop
+    keeps them in registers)."""
+    m, (r, dd) = len(node), C.shape[1:]
+    shift = node_shift(C, node)
+    lever = levers(C, shift, node, normal)
+    out = np.empty(m)
+    l = 0
+    if r == 1:
+        s1 = s20 = s21 = 0.0
+        for c in range(m):
+            while l < node[c]:
+                turn = omega[l, 0] * ell[l]
+                s1 += turn
+                s20 += (D[l, 0, 0] - shift[0, 0]) * turn
+                s21 += (D[l, 0, 1] - shift[0, 1]) * turn
+                l += 1
+            out[c] = s1 * lever[c, 0] - s20 * normal[c, 0] - s21 * normal[c, 1]
+        return out
+    a0 = a1 = a2 = b0 = b1 = b2 = 0.0  # in space: the sums of ell omega and of ell D^T omega
+    for c in range(m):
+        while l < node[c]:
+            t0, t1, t2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
+            a0, a1, a2 = a0 + t0, a1 + t1, a2 + t2
+            b0 += 0.0 + (D[l, 0, 0] - shift[0, 0]) * t0 + (D[l, 1, 0] - shift[1, 0]) * t1 + (D[l, 2, 0] - shift[2, 0]) * t2
+            b1 += 0.0 + (D[l, 0, 1] - shift[0, 1]) * t0 + (D[l, 1, 1] - shift[1, 1]) * t1 + (D[l, 2, 1] - shift[2, 1]) * t2
+            b2 += 0.0 + (D[l, 0, 2] - shift[0, 2]) * t0 + (D[l, 1, 2] - shift[1, 2]) * t1 + (D[l, 2, 2] - shift[2, 2]) * t2
+            l += 1
+        out[c] = (0.0 + a0 * lever[c, 0] + a1 * lever[c, 1] + a2 * lever[c, 2]
+                  - b0 * normal[c, 0] - b1 * normal[c, 1] - b2 * normal[c, 2])
+    return out
+
+
+@kernel
+def rotation(C, D, metric, mu, node, normal):
+    """Formula (410): omega (n, r) from the multipliers mu_c, by suffix sums of mu C n and mu n
+    over the constraints at nodes j > l (``node`` sorted); O(n + m).  The sums are numbers, three
+    in the plane and six in space (not arrays: the compiled loop keeps them in registers)."""
+    k, _, decay, c1, c2, _, _ = metric
+    n, m, (r, dd) = len(decay), len(node), C.shape[1:]
+    w1, w2 = 1 / c1, 1 / c2
+    shift = node_shift(C, node)
+    lever = levers(C, shift, node, normal)
+    omega = np.empty((n, r))
+    at = 0
+    if r == 1:
+        s1 = s20 = s21 = 0.0
+        for l in range(n - 1, -1, -1):
+            while at < m and node[m - 1 - at] > l:
+                c = m - 1 - at
+                s1 += mu[c] * lever[c, 0]
+                s20 += mu[c] * normal[c, 0]
+                s21 += mu[c] * normal[c, 1]
+                at += 1
+            total = (D[l, 0, 0] - shift[0, 0]) * s20 + (D[l, 0, 1] - shift[0, 1]) * s21
+            omega[l, 0] = (s1 - total) * decay[l] * w2
+        return omega
+    a0 = a1 = a2 = b0 = b1 = b2 = 0.0  # in space: the sums of mu C n and of mu n
+    for l in range(n - 1, -1, -1):
+        while at < m and node[m - 1 - at] > l:
+            c = m - 1 - at
+            a0, a1, a2 = a0 + mu[c] * lever[c, 0], a1 + mu[c] * lever[c, 1], a2 + mu[c] * lever[c, 2]
+            b0, b1, b2 = b0 + mu[c] * normal[c, 0], b1 + mu[c] * normal[c, 1], b2 + mu[c] * normal[c, 2]
+            at += 1
+        x0 = (a0 - (0.0 + (D[l, 0, 0] - shift[0, 0]) * b0 + (D[l, 0, 1] - shift[0, 1]) * b1
+                    + (D[l, 0, 2] - shift[0, 2]) * b2)) * decay[l]
+        x1 = (a1 - (0.0 + (D[l, 1, 0] - shift[1, 0]) * b0 + (D[l, 1, 1] - shift[1, 1]) * b1
+                    + (D[l, 1, 2] - shift[1, 2]) * b2)) * decay[l]
+        x2 = (a2 - (0.0 + (D[l, 2, 0] - shift[2, 0]) * b0 + (D[l, 2, 1] - shift[2, 1]) * b1
+                    + (D[l, 2, 2] - shift[2, 2]) * b2)) * decay[l]
+        omega[l, 0], omega[l, 1], omega[l, 2] = twist_bend(x0, x1, x2, k[l, 0], k[l, 1], k[l, 2], w1, w2)
+    return omega
+
+
+@kernel
+def energy(omega, metric, lengths, age, beta):
+    """J(omega) of (E3)/(E33), computed with e^{+beta (t - s)} only on omega (stiff weights stay
+    representable)."""
+    k, _, _, c1, c2, _, _ = metric
+    w1, w2 = math.sqrt(c1), math.sqrt(c2)
+    total = 0.0
+    for l in range(len(lengths)):
+        if omega.shape[1] == 1:
+            square = (omega[l, 0] * w2) ** 2
+        else:
+            x0, x1, x2 = twist_bend(omega[l, 0], omega[l, 1], omega[l, 2], k[l, 0], k[l, 1], k[l, 2], w1, w2)
+            square = x0 ** 2 + x1 ** 2 + x2 ** 2
+        total += lengths[l] * math.exp(beta * age[l]) * square
+    return 0.5 * total
+
+
+@kernel
+def linearise(k, ell, Omega):
+    """The rows C, D at the iterate with tangents k and cumulative rotation Omega: planar for
+    Omega of shape (n,), spatial (the left Jacobian) for (n, 3).  The branch is decided when the
+    caller is compiled, so a planar caller never compiles the spatial kernel."""
+    if Omega.ndim == 1:
+        return rows_plane(k, ell)
+    return rows_space(k, ell, Omega)
+
+
+@kernel
+def whitened_columns(k, scale, c1, c2):
+    """In space, X (n, 9): the columns x, y, z = scale_l W_l^{-1/2} e_1, e_2, e_3 of each segment, and
+    S (n + 1, 6): the prefix sums sum_{l<j} of x.x, x.y, x.z, y.y, y.z, z.z (:func:`prefix_metric`);
+    empty in the plane."""
+    n, d = k.shape
+    if d == 2:
+        return np.empty((0, 9)), np.empty((0, 6))
+    w1, w2 = c1 ** -0.5, c2 ** -0.5
+    X, S = np.empty((n, 9)), np.empty((n + 1, 6))
+    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+    for l in range(n):
+        s, k0, k1, k2 = scale[l], k[l, 0], k[l, 1], k[l, 2]
+        S[l, 0], S[l, 1], S[l, 2], S[l, 3], S[l, 4], S[l, 5] = a00, a01, a02, a11, a12, a22
+        x0, x1, x2 = twist_bend(s, 0.0, 0.0, k0, k1, k2, w1, w2)
+        y0, y1, y2 = twist_bend(0.0, s, 0.0, k0, k1, k2, w1, w2)
+        z0, z1, z2 = twist_bend(0.0, 0.0, s, k0, k1, k2, w1, w2)
+        X[l, 0], X[l, 1], X[l, 2], X[l, 3], X[l, 4], X[l, 5] = x0, x1, x2, y0, y1, y2
+        X[l, 6], X[l, 7], X[l, 8] = z0, z1, z2
+        a00 += x0 * x0 + x1 * x1 + x2 * x2
+        a01 += x0 * y0 + x1 * y1 + x2 * y2
+        a02 += x0 * z0 + x1 * z1 + x2 * z2
+        a11 += y0 * y0 + y1 * y1 + y2 * y2
+        a12 += y0 * z0 + y1 * z1 + y2 * z2
+        a22 += z0 * z0 + z1 * z1 + z2 * z2
+    S[n, 0], S[n, 1], S[n, 2], S[n, 3], S[n, 4], S[n, 5] = a00, a01, a02, a11, a12, a22
+    return X, S
+
+
+@kernel(inline=True)
+def metric_of(k, ell, decay, c1, c2):
+    """The metric of the energy (E3)/(E33)/(E35) at the tangents k of P(t_k-), segment lengths
+    ell and decay = e^{-beta (t - sigma)}: (k, scale, decay, c1, c2, X, S), scale = (ell
+    decay)^{1/2}, X and S the whitened columns and their sums in space (:func:`whitened_columns`).
+    The callers compute decay with numpy's exp, whose last bit differs from the C library's
+    (a kernel's) on some arguments: the push-out's numbers stay those of numpy's exp."""
+    scale = np.sqrt(ell * decay)
+    X, S = whitened_columns(k, scale, c1, c2)
+    return k, scale, decay, c1, c2, X, S
+
+
+def energy_metric(stem: Stem, lengths: np.ndarray, model: Model) -> tuple:
+    """The metric of the energy (E3)/(E33)/(E35) at P(t_k-) with segment lengths ``lengths``
+    (:func:`metric_of`)."""
+    return metric_of(np.ascontiguousarray(stem.k, dtype=float), np.ascontiguousarray(lengths, dtype=float),
+                     np.exp(-model.beta * stem.age), float(model.c1), float(model.c2))
+
+
+INFEASIBLE = 1e10  # |u|^2 of a program over that of its most demanding constraint alone: infeasible
+
+
+@kernel
+def passive_solve(A, h, passive):
+    """z with A_PP z_P = h_P on the passive set P (z = 0 off it), by Cholesky; ok is False when
+    A_PP is singular to rounding (a passive column dependent on the others)."""
+    at = np.flatnonzero(passive)
+    p = len(at)
+    L = np.zeros((p, p))
+    z = np.zeros(len(h))
+    for i in range(p):
+        for j in range(i + 1):
+            total = A[at[i], at[j]]
+            for q in range(j):
+                total -= L[i, q] * L[j, q]
+            if i == j:
+                if total <= 1e-13 * A[at[i], at[i]]:
+                    return z, False
+                L[i, i] = math.sqrt(total)
+            else:
+                L[i, j] = total / L[j, j]
+    y = np.empty(p)
+    for i in range(p):
+        total = h[at[i]]
+        for q in range(i):
+            total -= L[i, q] * y[q]
+        y[i] = total / L[i, i]
+    for i in range(p - 1, -1, -1):
+        total = y[i]
+        for q in range(i + 1, p):
+            total -= L[q, i] * z[at[q]]
+        z[at[i]] = total / L[i, i]
+    return z, True
+
+
+@kernel
+def least_distance(G, h):
+    """Multipliers mu >= 0 of  min |u|^2/2  s.t.  B u >= h, given G = B B^T; ok False if the
+    constraints are infeasible.
+
+    Lawson-Hanson's LDP reduction: with E = [B^T; h^T] and f = e_{last}, the NNLS
+    min |E w - f| over w >= 0 gives mu = w / (1 - h . w), and the program is
+    infeasible when 1 - h . w vanishes.  E^T E = G + h h^T and E^T f = h, so the
+    NNLS is solved by Lawson-Hanson's active-set method on these normal equations
+    (B never formed): the column of largest gradient h - (G + h h^T) w enters the
+    passive set, the least squares on the passive set by Cholesky, and a passive
+    variable that would turn negative leaves it.  A column dependent on the passive
+    ones to rounding (a duplicated or collinear row) never enters.  The program is
+    infeasible to rounding when its |u|^2 ~ 1 / (1 - h . w) exceeds INFEASIBLE times
+    that of its most demanding constraint alone (rows that cancel: a straight stem
+    whose tip is in the concave corner of two shapes with normals on either side
+    of it), or 1e12.
+    """
+    m = len(h)
+    A = np.empty((m, m))
+    size = np.empty(m)
+    for i in range(m):
+        for j in range(m):
+            A[i, j] = G[i, j] + h[i] * h[j]
+        size[i] = math.sqrt(max(A[i, i], 0.0))
+    w = np.zeros(m)
+    passive = np.zeros(m, dtype=np.bool_)
+    barred = np.zeros(m, dtype=np.bool_)
+    tol = 10 * max(m, 1) * 2.2e-16
+    for _ in range(3 * m + 10):
+        gradient = h - A @ w
+        enter, best = -1, 0.0
+        for j in range(m):
+            if not passive[j] and not barred[j] and gradient[j] > tol * size[j] and gradient[j] / size[j] > best:
+                enter, best = j, gradient[j] / size[j]
+        if enter < 0:
+            break
+        passive[enter] = True
+        while True:
+            z, ok = passive_solve(A, h, passive)
+            if not ok:  # the entering column depends on the passive ones
+                passive[enter], barred[enter], w[enter] = False, True, 0.0
+                break
+            if not (passive & (z <= 0)).any():
+                w = z
+                barred[:] = False
+                break
+            alpha, leave = np.inf, -1  # the longest step towards z that keeps w >= 0
+            for j in np.flatnonzero(passive & (z <= 0)):
+                step = w[j] / (w[j] - z[j]) if w[j] > z[j] else 0.0
+                if step < alpha:
+                    alpha, leave = step, j
+            w += alpha * (z - w)
+            w[leave] = 0.0
+            for j in range(m):
+                passive[j] = passive[j] and w[j] > 0
+            if not passive[enter]:  # the entering column left at once: rounding, not progress
+                barred[enter] = True
+                break
+    denom = 1.0 - h @ w  # = |E w - f|^2 at the NNLS solution, and 1 / denom ~ |u|^2
+    alone = 0.0  # the largest |u|^2 of one violated constraint on its own, h_c^2 / G_cc
+    for c in range(m):
+        if h[c] > 0:
+            alone = max(alone, h[c] ** 2 / G[c, c] if G[c, c] > 0 else np.inf)
+    if denom <= 1e-12 or (1 - denom) > INFEASIBLE * alone * denom:
+        return w, False
+    return w / denom, True
+
+
+@kernel(inline=True)
+def working_set(C, D, metric, ell, node, normal, b, warm):
+    """The QP  min J(omega)  s.t.  a_c . omega >= b_c  on all constraints, solved on a working set.
+
+    Starting from the constraints that omega = 0 violates (b_c > 0) and the warm
+    start ``warm`` (a flag per constraint: active before), solve the LDP on the
+    working set, add every constraint its solution violates, and repeat.  The
+    result satisfies every constraint with mu = 0 off the working set, so it is
+    the QP's solution on all of them (KKT), at the cost of the few rows that matter.
+    Returns the working set, its Gram matrix, mu on all constraints, omega of mu by
+    (410) and whether the working set is feasible (if not, the rows vanish or
+    cancel: (B)).
+    """
+    chosen = (b > 0) | warm
+    work = np.flatnonzero(chosen)
+    mu = np.zeros(len(b))
+    G = np.zeros((0, 0))
+    omega = np.zeros((len(ell), C.shape[1]))
+    while len(work):
+        G = gram(C, D, metric, node[work], normal[work])
+        mu_work, feasible = least_distance(G, b[work])
+        if not feasible:
+            return work, G, mu, omega, False
+        mu[:] = 0.0
+        for c in range(len(work)):
+            mu[work[c]] = mu_work[c]
+        omega = rotation(C, D, metric, mu_work, node[work], normal[work])
+        violated = (displacement(C, D, ell, omega, node, normal) < b) & ~chosen
+        if not violated.any():
+            break
+        chosen |= violated
+        work = np.flatnonzero(chosen)
+    return work, G, mu, omega, True

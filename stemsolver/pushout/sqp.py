@@ -1,0 +1,498 @@
+"""The push-out operator (pig): the minimiser of (mino)-(const3), by SQP on the total rotation.
+
+At time t_k the grown part [0, t_k] of P(t_k-) may penetrate an obstacle.  The
+push-out is the rotation field omega_k of least energy (E3)/(E33) whose exact
+rotation (pig), (k+) leaves every node outside (module :mod:`stemsolver.pushout.dual`).
+Each round of the SQP:
+
+1. *constraints*: the pairs (node, obstacle) within the contact margin of the
+   iterate P(omega^m), with Phi and the outer normal;
+2. *solve*: the QP for the total omega -- the energy of the whole omega, the
+   constraints linearised exactly about omega^m -- through its dual; its
+   multipliers are mu_k;
+3. *limit*: a trust region on the change of the cumulative rotation;
+4. *rotate*: P(omega^{m+1}) by (pig) from the tangents of P(t_k-).
+
+It stops on the KKT conditions of the nonlinear discrete problem: feasibility
+Phi >= -tol at every node, complementarity |Phi_c| <= tol wherever mu_c > 0,
+mu >= 0 (by construction) and a step that moves no node by more than tol, with
+tol = pushout_tol * ds^2; stationarity holds at the last linearisation by (410).
+omega_k and mu_k are those of the last solve.  Each linearised round squares the
+depth, (pen1), (ol3).
+
+Breakdown (B): when the rows of the penetrating nodes collapse (Remark 5: the
+tip meets the boundary perpendicularly with a straight free part) the LDP is
+infeasible, or its rotation is out of proportion to the depth it removes.
+Lemma 3 bounds the push-out by the penetration, ||omega|| <= 2 C0 E (omes),
+(ol2), with C0 finite away from (B); the discrete test is the same ratio: a
+solve whose largest cumulative rotation |int_0^s omega| exceeds
+breakdown_rate * E (E the depth before the push-out) is a breakdown.  The ratio
+depends on the configuration only (for one contact it is the inverse of the
+integral in (kap) times a lever), not on ds or on how deep the grid happened to
+step into the obstacle, so the threshold between a bounded push-out and a
+breakdown is the same at every ds.  A push-out that does not reach the KKT
+conditions in ``pushout_max_iter`` rounds is a breakdown too, with its residuals.
+
+Trust region: the rows are exact derivatives at omega^m, but a step larger than
+``TRUST_TURN`` (a coarse step near (B): its E is O(dt) while its rows are small)
+leaves their range.  Such a step is scaled down to ``TRUST_TURN`` and further,
+by bisection, to where the stem reaches the boundary, so no round turns the stem
+by more than the obstacle asks; the next round re-linearises from there.
+
+Compiled: the whole push-out is one kernel, :func:`rounds`, whose loop reads
+``constraints``, ``solve``, ``limit`` and ``iterate`` (the rotation (pig)) and stops on
+:func:`kkt`; the thin ones are inlined into it (:mod:`stemsolver.compiled.jit`).  One pass,
+:func:`proposal`, makes the round's whole step and the largest turns of the target
+and of the step, so ``limit`` runs only for a step beyond the trust region.  ``iterate``
+makes in one pass over the segments everything a round reads off the new iterate:
+the turned tangents, the nodes, the step of the round, the rows of the next
+linearisation and the bounding boxes of the broad phase, so the candidate query
+only evaluates the distances of the blocks near an obstacle.  The obstacles are
+packed into arrays (:class:`~stemsolver.obstacles.ShapeArrays`: a shape code and a
+row of parameters per primitive, a union the list of its primitives), so every
+shape is evaluated inside the loop.  :class:`PushOut` calls ``rounds`` once per
+push-out and keeps the warm start of the working set, the active pairs (node,
+obstacle) of its last push-out.  The plane and space differ only in the shape of
+the rotation ((n,) or (n, 3)), which picks the kernels when ``rounds`` is compiled.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..contact import DistanceField, near_bounds, near_pairs
+from .dual import displacement, energy, metric_of, segment_rows_plane, segment_rows_space, working_set
+from ..geometry.vectors import rodrigues, turned_plane, turned_space
+from ..obstacles import BLOCK
+from ..compiled.jit import kernel
+from ..problem.model import Model, SolverOptions
+from ..problem.stem import Stem
+
+TRUST_TURN = 0.25  # rad: the largest change of the cumulative rotation in one round
+PAIRS = 4096  # key of a pair (node, obstacle): node * PAIRS + obstacle
+SOLVED, ROWS_VANISH, TOO_LARGE, NOT_REACHED = range(4)  # how the rounds end
+
+
+@dataclass
+class Breakdown:
+    """Why no small push-out exists, and where."""
+
+    message: str
+    node: int
+    s: float
+    point: np.ndarray
+    row_norm: float
+    depth: float
+
+
+@dataclass
+class PushOutStep:
+    """Result of one push-out: omega_k, mu_k and the diagnostics of the step."""
+
+    omega: np.ndarray          # rotation density per segment (n,) or (n, 3)
+    mu: np.ndarray             # point masses of mu_k at the nodes 0..n
+    phi: np.ndarray            # Phi at the nodes 1..n after the push-out (inf if far)
+    iterations: int
+    E_before: float
+    E_after: float
+    energy: float
+    breakdown: Breakdown | None = None
+
+
+@dataclass
+class Program:
+    """The last linearised program of a push-out: min J(omega) s.t. a_c . omega >= b_c on the
+    candidates (node, normal) with the rows at the iterate of tangents k, solved by mu on the
+    working set ``work`` (mu = 0 off it)."""
+
+    k: np.ndarray
+    node: np.ndarray
+    normal: np.ndarray
+    b: np.ndarray
+    work: np.ndarray
+    mu: np.ndarray
+
+
+def penetration(phi: np.ndarray) -> float:
+    """The penetration depth E (Ego): max depth of the nodes inside an obstacle."""
+    return float(depth(phi))
+
+
+@kernel
+def depth(phi):
+    """The penetration depth E (Ego) of Phi at the nodes: max(0, -min Phi)."""
+    return max(0.0, -phi.min()) if len(phi) else 0.0
+
+
+@kernel(inline=True)
+def members(keys, table):
+    """keys in table, for a sorted table (constraint keys are sorted by node, then obstacle)."""
+    found = np.zeros(len(keys), dtype=np.bool_)
+    if len(table):
+        at = np.minimum(np.searchsorted(table, keys), len(table) - 1)
+        found = table[at] == keys
+    return found
+
+
+@kernel(inline=True)
+def running_turn(total, most, u):
+    """One segment of :func:`largest_turn` in the plane: the running sum of ell omega with the
+    segment's u = ell_l omega_l, and the largest squared |Omega| at a middle so far."""
+    total += u
+    return total, max(most, (total - u / 2) ** 2)
+
+
+@kernel(inline=True)
+def running_turn_space(t0, t1, t2, most, u0, u1, u2):
+    """:func:`running_turn` in space, the sum and u as three numbers."""
+    t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
+    return t0, t1, t2, max(most, 0.0 + (t0 - u0 / 2) ** 2 + (t1 - u1 / 2) ** 2 + (t2 - u2 / 2) ** 2)
+
+
+@kernel
+def largest_turn(omega, ell):
+    """The largest |int_0^s omega| over the grown part: the most any tangent turns."""
+    n, r = omega.shape
+    most = 0.0
+    if r == 1:  # in the plane the running sum is a number
+        total = 0.0
+        for l in range(n):
+            total, most = running_turn(total, most, omega[l, 0] * ell[l])
+        return np.sqrt(max(most, total ** 2))
+    t0 = t1 = t2 = 0.0  # in space
+    for l in range(n):
+        t0, t1, t2, most = running_turn_space(t0, t1, t2, most, omega[l, 0] * ell[l], omega[l, 1] * ell[l],
+                                              omega[l, 2] * ell[l])
+    return np.sqrt(max(most, 0.0 + t0 ** 2 + t1 ** 2 + t2 ** 2))
+
+
+@kernel
+def proposal(omega, target, ell):
+    """A round's whole step in one pass: omega + (target - omega), and the largest turns
+    (:func:`largest_turn`) of the target (the breakdown test) and of the step target - omega
+    (the trust region of :func:`limit`)."""
+    n, r = omega.shape
+    out = np.empty((n, r))
+    most, most_step = 0.0, 0.0
+    if r == 1:
+        total = total_step = 0.0
+        for l in range(n):
+            step = target[l, 0] - omega[l, 0]
+            out[l, 0] = omega[l, 0] + step
+            total, most = running_turn(total, most, target[l, 0] * ell[l])
+            total_step, most_step = running_turn(total_step, most_step, step * ell[l])
+        return out, np.sqrt(max(most, total ** 2)), np.sqrt(max(most_step, total_step ** 2))
+    t0 = t1 = t2 = s0 = s1 = s2 = 0.0
+    for l in range(n):
+        d0, d1, d2 = target[l, 0] - omega[l, 0], target[l, 1] - omega[l, 1], target[l, 2] - omega[l, 2]
+        out[l, 0], out[l, 1], out[l, 2] = omega[l, 0] + d0, omega[l, 1] + d1, omega[l, 2] + d2
+        t0, t1, t2, most = running_turn_space(t0, t1, t2, most, target[l, 0] * ell[l], target[l, 1] * ell[l],
+                                              target[l, 2] * ell[l])
+        s0, s1, s2, most_step = running_turn_space(s0, s1, s2, most_step, d0 * ell[l], d1 * ell[l], d2 * ell[l])
+    return (out, np.sqrt(max(most, 0.0 + t0 ** 2 + t1 ** 2 + t2 ** 2)),
+            np.sqrt(max(most_step, 0.0 + s0 ** 2 + s1 ** 2 + s2 ** 2)))
+
+
+@kernel
+def iterate(k0, k_ext0, ell, omega, like, last, start):
+    """The iterate P(omega) and everything a round reads off it, in one pass over the segments.
+
+    - (pig), (k+): the tangents k of P(t_k-) (k0) and the extension turned by the
+      cumulative rotation Omega = int_0^s omega at the segment middles and at the tip;
+    - the nodes P, and the largest |P - last| and |P - start| over all entries: the
+      step of a round and how far the iterate is from P(t_k-);
+    - the rows C, D of the linearisation at the iterate (:mod:`stemsolver.pushout.dual`);
+    - the bounding box [lo, hi] of each block of BLOCK nodes 1..n (the broad phase of
+      :mod:`stemsolver.contact`).
+
+    ``like`` has the shape of a rotation field, (n,) in the plane and (n, 3) in space:
+    the branch is decided when the kernel is compiled, so a planar caller compiles no
+    3D code.  Returns (k, k_ext, P, C, D, lo, hi, step, reach).
+    """
+    if like.ndim == 1:
+        return iterate_plane(k0, k_ext0, ell, omega, last, start)
+    return iterate_space(k0, k_ext0, ell, omega, last, start)
+
+
+@kernel(inline=True)
+def iterate_arrays(n, d, r):
+    """The arrays an iterate of n segments fills: k (n, d), P (n + 1, d) with P_0 = 0, the rows
+    C (n + 1, r, d) with C_0 = 0 and D (n, r, d), and the boxes lo, hi of its blocks (nb, d)."""
+    nb = -(-n // BLOCK)
+    P, C = np.empty((n + 1, d)), np.empty((n + 1, r, d))  # only the first rows need zeros: the loop fills the rest
+    for q in range(d):
+        P[0, q] = 0.0
+        for e in range(r):
+            C[0, e, q] = 0.0
+    return np.empty((n, d)), P, C, np.empty((n, r, d)), np.empty((nb, d)), np.empty((nb, d))
+
+
+@kernel
+def iterate_plane(k0, k_ext0, ell, omega, last, start):
+    """:func:`iterate` in the plane, on running sums."""
+    n = len(k0)
+    k, P, C, D, lo, hi = iterate_arrays(n, 2, 1)
+    step = max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1]))
+    reach = max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1]))
+    total = x = y = x_lo = y_lo = x_hi = y_hi = 0.0
+    for l in range(n):
+        turn = omega[l, 0] * ell[l]
+        total += turn
+        k[l, 0], k[l, 1] = turned_plane(total - turn / 2, k0[l, 0], k0[l, 1])
+        segment_rows_plane(C, D, l, k, ell)
+        x, y = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1]
+        P[l + 1, 0], P[l + 1, 1] = x, y
+        step = max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1]))
+        reach = max(max(reach, abs(x - start[l + 1, 0])), abs(y - start[l + 1, 1]))
+        if l % BLOCK == 0:
+            x_lo = x_hi = x
+            y_lo = y_hi = y
+        else:
+            x_lo, x_hi, y_lo, y_hi = min(x_lo, x), max(x_hi, x), min(y_lo, y), max(y_hi, y)
+        if l % BLOCK == BLOCK - 1 or l == n - 1:
+            lo[l // BLOCK, 0], lo[l // BLOCK, 1], hi[l // BLOCK, 0], hi[l // BLOCK, 1] = x_lo, y_lo, x_hi, y_hi
+    k_ext = np.empty(2)
+    k_ext[0], k_ext[1] = turned_plane(total, k_ext0[0], k_ext0[1])
+    return k, k_ext, P, C, D, lo, hi, step, reach
+
+
+@kernel
+def iterate_space(k0, k_ext0, ell, omega, last, start):
+    """:func:`iterate` in space, on running sums."""
+    n = len(k0)
+    k, P, C, D, lo, hi = iterate_arrays(n, 3, 3)
+    step = max(max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1])), abs(0.0 - last[0, 2]))
+    reach = max(max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1])), abs(0.0 - start[0, 2]))
+    t0 = t1 = t2 = x = y = z = 0.0
+    x_lo = y_lo = z_lo = x_hi = y_hi = z_hi = 0.0
+    for l in range(n):
+        u0, u1, u2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
+        t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
+        m0, m1, m2 = t0 - u0 / 2, t1 - u1 / 2, t2 - u2 / 2
+        theta = math.sqrt(m0 ** 2 + m1 ** 2 + m2 ** 2)
+        c, s = math.cos(theta), math.sin(theta)  # once for the rotation and its Jacobian
+        k[l, 0], k[l, 1], k[l, 2] = rodrigues(m0, m1, m2, theta, c, s, k0[l, 0], k0[l, 1], k0[l, 2])
+        segment_rows_space(C, D, l, k, ell, m0, m1, m2, c, s)
+        x, y, z = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1], z + ell[l] * k[l, 2]
+        P[l + 1, 0], P[l + 1, 1], P[l + 1, 2] = x, y, z
+        step = max(max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1])), abs(z - last[l + 1, 2]))
+        reach = max(max(max(reach, abs(x - start[l + 1, 0])), abs(y - start[l + 1, 1])), abs(z - start[l + 1, 2]))
+        if l % BLOCK == 0:
+            x_lo = x_hi = x
+            y_lo = y_hi = y
+            z_lo = z_hi = z
+        else:
+            x_lo, x_hi, y_lo, y_hi = min(x_lo, x), max(x_hi, x), min(y_lo, y), max(y_hi, y)
+            z_lo, z_hi = min(z_lo, z), max(z_hi, z)
+        if l % BLOCK == BLOCK - 1 or l == n - 1:
+            b = l // BLOCK
+            lo[b, 0], lo[b, 1], lo[b, 2], hi[b, 0], hi[b, 1], hi[b, 2] = x_lo, y_lo, z_lo, x_hi, y_hi, z_hi
+    k_ext = np.empty(3)
+    k_ext[0], k_ext[1], k_ext[2] = turned_space(t0, t1, t2, k_ext0[0], k_ext0[1], k_ext0[2])
+    return k, k_ext, P, C, D, lo, hi, step, reach
+
+
+@kernel(inline=True)
+def constraints(nodes, lo, hi, margin, shapes):
+    """The candidate constraints Phi_c >= 0 at an iterate: every pair (node j, obstacle i) with
+    Phi_i(P_j) < margin at the nodes 1..n, sorted by node, then obstacle: (j, i, Phi, n); [lo, hi]
+    bound the blocks of the nodes 1..n (:func:`iterate`)."""
+    offsets, kinds, params, broad, evaluations = shapes
+    near = near_bounds(lo, hi, margin, offsets, kinds, params, broad)
+    at, obstacle, phi, normal = near_pairs(nodes[1:], near, margin, offsets, kinds, params, evaluations)
+    return at + 1, obstacle, phi, normal
+
+
+@kernel(inline=True)
+def solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm):
+    """The QP of one round for the total omega, rows linearised at the iterate: a_c . omega >= b_c
+    with b_c = a_c . omega^m - Phi_c, warm-started from the pairs in ``warm`` (sorted keys).
+    Returns b and the result of :func:`~stemsolver.pushout.dual.working_set` (its omega is the target
+    of the round)."""
+    b = displacement(C, D, ell, omega, node, normal) - phi
+    return (b,) + working_set(C, D, metric, ell, node, normal, b, members(node * PAIRS + obstacle, warm))
+
+
+@kernel(inline=True)
+def limit(k0, k_ext0, ell, omega, step, like, depth_now, shapes, margin, tol):
+    """The trust region: ``step`` if its cumulative rotation is at most TRUST_TURN; else scaled
+    down to it and, if the iterate penetrates (``depth_now`` > tol) and the whole scaled step
+    carries it out of the obstacles, by bisection (to 2^-30) to the least fraction whose stem
+    is outside up to tol."""
+    turn = largest_turn(step, ell)
+    if turn <= TRUST_TURN:
+        return step
+    step = step * (TRUST_TURN / turn)
+    if depth_now <= tol or trial_depth(k0, k_ext0, ell, omega + step, like, shapes, margin) > tol:
+        return step
+    inside, outside = 0.0, 1.0
+    for _ in range(30):
+        f = 0.5 * (inside + outside)
+        if trial_depth(k0, k_ext0, ell, omega + f * step, like, shapes, margin) > tol:
+            inside = f
+        else:
+            outside = f
+    return outside * step
+
+
+@kernel(inline=True)
+def trial_depth(k0, k_ext0, ell, omega, like, shapes, margin):
+    """The penetration depth E of the stem turned by omega (a trial of the trust region)."""
+    n, d = k0.shape
+    zero = np.zeros((n + 1, d))
+    _, _, nodes, _, _, lo, hi, _, _ = iterate(k0, k_ext0, ell, omega, like, zero, zero)
+    return depth(constraints(nodes, lo, hi, margin, shapes)[2])
+
+
+@kernel(inline=True)
+def kkt(phi, key, active, moved):
+    """Residuals of the nonlinear KKT conditions at the new iterate: infeasibility (the depth E),
+    complementarity (the largest |Phi_c| where mu_c > 0; inf if an active pair left the margin)
+    and the last step (node displacement).  ``key`` of the candidates, ``active`` the sorted keys
+    of the pairs with mu_c > 0."""
+    where = members(key, active)
+    gap = 0.0
+    for c in np.flatnonzero(where):
+        gap = max(gap, abs(phi[c]))
+    if np.count_nonzero(where) < len(active):
+        gap = np.inf
+    return depth(phi), gap, moved
+
+
+@kernel
+def per_node(n, node, phi, solved, mu):
+    """Phi at the nodes 1..n (the nearest obstacle; inf off the candidates) and the point masses
+    of mu_k at the nodes 0..n."""
+    nearest = np.full(n, np.inf)
+    for c in range(len(node)):
+        nearest[node[c] - 1] = min(nearest[node[c] - 1], phi[c])
+    mass = np.zeros(n + 1)
+    for c in range(len(solved)):
+        mass[solved[c]] += mu[c]
+    return nearest, mass
+
+
+@kernel
+def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm):
+    """The SQP of the push-out from P(t_k-) (tangents k0, extension k_ext0): constraints, solve,
+    limit, iterate, until the KKT conditions hold to tol.
+
+    ``decay`` = e^{-beta (t - sigma)} and ``age`` = t - sigma at the segment middles, ``weights``
+    = (beta, c1, c2) of the energy (E3)/(E33)/(E35); ``controls`` = (tol, margin, max_iter,
+    breakdown_rate, always); ``warm`` the sorted keys of the pairs active before.  Returns
+    (status, rounds, E (Ego) before and after, the energy J(omega_k), omega (n, r), k, k_ext,
+    Phi at the nodes 1..n and the masses of mu_k at the nodes 0..n, the keys of the pairs with
+    mu_c > 0 (the next warm start), the last program (its iterate's tangents, the pairs' nodes
+    and normals, b, the working set, mu) and the diagnostics (largest turn, row norm, the node
+    and depth of a breakdown: the deepest working constraint, or the deepest candidate when the
+    KKT conditions were not reached; the KKT residuals)).
+    """
+    tol, margin, max_iter, rate, always = controls
+    beta, c1, c2 = weights
+    metric = metric_of(k0, ell, decay, c1, c2)
+    n, r = len(ell), 1 if like.ndim == 1 else 3
+    omega = np.zeros((n, r))
+    origin = np.zeros((n + 1, k0.shape[1]))
+    k, k_ext, nodes, C, D, lo, hi, _, _ = iterate(k0, k_ext0, ell, omega, like, origin, origin)
+    start_nodes = nodes
+    node, obstacle, phi, normal = constraints(nodes, lo, hi, margin, shapes)
+    E_before = depth(phi)
+    s_node, s_obstacle, s_normal, b = node, obstacle, normal, np.zeros(len(phi))
+    mu, work, lin_k = np.zeros(len(phi)), np.zeros(0, dtype=np.int64), k0.copy()
+    diagnosis = np.zeros(7)  # turn, row norm, node and depth of a breakdown, KKT residuals
+    status, iterations = SOLVED, 0
+    if E_before > tol or always:
+        status = NOT_REACHED
+        for iterations in range(1, max_iter + 1):
+            lin_k = k
+            b, work, G, mu, target, feasible = solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm)
+            s_node, s_obstacle, s_normal = node, obstacle, normal
+            proposed, diagnosis[0], turn = proposal(omega, target, ell)
+            if not feasible or diagnosis[0] > rate * E_before:
+                status = ROWS_VANISH if not feasible else TOO_LARGE
+                deepest = np.argmin(phi[work])
+                diagnosis[1] = np.sqrt(max(G[deepest, deepest], 0.0)) if G.size else 0.0
+                diagnosis[2], diagnosis[3] = node[work[deepest]], -phi[work[deepest]]
+                mu = np.zeros(len(phi))
+                break
+            if turn > TRUST_TURN:
+                proposed = omega + limit(k0, k_ext0, ell, omega, target - omega, like, depth(phi), shapes, margin, tol)
+            omega = proposed
+            k, k_ext, nodes, C, D, lo, hi, moved, reach = iterate(k0, k_ext0, ell, omega, like, nodes, start_nodes)
+            # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
+            node, obstacle, phi, normal = constraints(nodes, lo, hi, margin + reach, shapes)
+            warm = (s_node * PAIRS + s_obstacle)[mu > 0]  # the next round starts from this round's active set
+            residual = kkt(phi, node * PAIRS + obstacle, warm, moved)
+            diagnosis[4], diagnosis[5], diagnosis[6] = residual
+            if max(residual) <= tol:
+                status = SOLVED
+                break
+        if status == NOT_REACHED:
+            diagnosis[2], diagnosis[3] = node[np.argmin(phi)] if len(phi) else n, depth(phi)
+    nearest, mass = per_node(n, node, phi, s_node, mu)
+    return (status, iterations, E_before, depth(phi), energy(omega, metric, ell, age, beta), omega, k, k_ext,
+            nearest, mass, (s_node * PAIRS + s_obstacle)[mu > 0], lin_k, s_node, s_normal, b, work, mu, diagnosis)
+
+
+class PushOut:
+    """The push-out operator of a simulation: ``push_out(stem)`` rotates ``stem`` in place.
+
+    It keeps the active constraints of the last push-out to warm-start the
+    working set of the next, and that push-out's last linearised program
+    (``program``).  ``always``: run the rounds even when nothing penetrates
+    (tests compare it with the skipped computation).
+    """
+
+    def __init__(self, field: DistanceField, model: Model, options: SolverOptions, always: bool = False):
+        self.field, self.model = field, model
+        self.tol = options.pushout_tol * options.ds ** 2
+        self.margin = options.contact_margin * options.ds
+        self.max_iter = options.pushout_max_iter
+        self.breakdown_rate = options.breakdown_rate
+        self.always = always
+        self.warm = np.zeros(0, dtype=np.int64)
+        self.program: Program | None = None
+
+    def arguments(self, stem: Stem) -> tuple:
+        """The arguments of :func:`rounds` for a push-out of ``stem``."""
+        s, model = self.field.shapes, self.model
+        like = np.zeros(stem.n) if stem.dim == 2 else np.zeros((stem.n, 3))
+        return (np.ascontiguousarray(stem.k, dtype=float), np.ascontiguousarray(stem.k_ext, dtype=float),
+                np.ascontiguousarray(stem.lengths, dtype=float), np.exp(-model.beta * stem.age), stem.age,
+                (float(model.beta), float(model.c1), float(model.c2)), like,
+                (s.offsets, s.kinds, s.params, self.field.broad_phase, self.field.evaluations),
+                (float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate), bool(self.always)),
+                self.warm)
+
+    def __call__(self, stem: Stem) -> PushOutStep:
+        (status, iterations, E_before, E_after, J, omega, stem.k, stem.k_ext, nearest, mass, self.warm,
+         *program, diagnosis) = rounds(*self.arguments(stem))
+        self.program = Program(*program)
+        out = PushOutStep(omega.reshape(stem.n) if stem.dim == 2 else omega, mass, nearest, iterations, E_before, E_after, J)
+        if status != SOLVED:
+            out.breakdown = self._breakdown(stem, status, iterations, E_before, diagnosis)
+        return out
+
+    def _breakdown(self, stem: Stem, status: int, iterations: int, E_before: float, diagnosis: np.ndarray) -> Breakdown:
+        """The breakdown at the deepest constraint of the working set (or, when the KKT conditions
+        were not reached, the deepest candidate), at the current iterate."""
+        nodes = stem.nodes()
+        turn, row_norm, node, depth_j = diagnosis[:4]
+        j = int(node)
+        s = float(stem.start[j - 1] + stem.h[j - 1])
+        if status == NOT_REACHED:
+            text = ", ".join(f"{name} {value:.3g}" for name, value in
+                             zip(("infeasibility", "complementarity", "step"), diagnosis[4:]))
+            return Breakdown(f"push-out did not reach the KKT conditions to {self.tol:.3g} in {iterations} rounds "
+                             f"({text})", j, s, nodes[j].copy(), float("nan"), float(depth_j))
+        if status == ROWS_VANISH:
+            message = "the constraint rows vanish or cancel: no rotation moves the penetrating nodes out (B)"
+        else:
+            message = (f"the push-out needs a rotation of {turn:.3g} rad to remove a depth E = {E_before:.3g}, "
+                       f"{turn / E_before:.3g} rad per unit depth, beyond breakdown_rate = {self.breakdown_rate:.3g}: "
+                       f"no small push-out (B)")
+        depth_j = float(depth_j)
+        return Breakdown(f"{message}; deepest node s = {s:.4g} at depth {depth_j:.3g}, row norm {row_norm:.3g}",
+                         j, s, nodes[j].copy(), float(row_norm), depth_j)

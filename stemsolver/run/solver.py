@@ -1,0 +1,200 @@
+"""The operator-splitting scheme of Section 5 (step 2 of the proof of Theorem 1).
+
+One step from t_{k-1} to t_k = t_{k-1} + dt:
+
+1. regular operator (41): k(s) <- R[dt int_0^{s ^ t_{k-1}} Psi d sigma] k(s), with
+   Psi of (PSD)/(PSD2) (module :mod:`stemsolver.regular.forces`), by the scheme's step
+   (module :mod:`stemsolver.regular.schemes`: Lie, forward Euler, exponential midpoint
+   or Strang half steps), which also
+2. grows the tip to t_k, new cells continuing the tip direction (Pex);
+3. push-out operator (pig), (pig2): module :mod:`stemsolver.pushout.sqp`.
+
+``Simulation.step()`` makes one step and returns its
+:class:`~stemsolver.run.records.StepRecord`; ``Simulation.steps()`` loops over it and
+yields the records (step 0 is the initial stem), so a caller can stream them;
+``summary`` is set when the generator ends.  ``simulate`` runs to the end and
+keeps the records.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, Iterator
+
+import numpy as np
+
+from ..contact import DistanceField
+from ..errors import ConfigError
+from ..regular.forces import GrowthField
+from ..compiled.jit import kernel
+from ..problem.model import EFFECTS, Model, Scene, SolverOptions, active_effects
+from ..pushout.sqp import PushOut, PushOutStep
+from .records import RunSummary, Status, StepRecord
+from ..regular.schemes import make_scheme
+from ..problem.stem import Stem
+from ..work import Work
+
+
+@kernel
+def figures(k, lengths, omega, phi, mass, tol):
+    """The numbers of a step's record from the tangents k, omega_k (n, r), Phi at the nodes 1..n
+    and the masses of mu_k at the nodes 0..n (both empty when no push-out ran), in one pass:
+    the nodes P, the contact set chi (the nodes with Phi <= tol or a mass) and mu on it,
+    ||omega|| in L2 (with the lengths ell) and in Linf, sum mu, max | |k| - 1 |, the length
+    of the polygon P, and whether every entry of k is finite."""
+    n, d = k.shape
+    P = np.zeros((n + 1, d))
+    in_chi = np.zeros(n + 1, dtype=np.bool_)
+    square = most = drift = length = 0.0
+    finite = True
+    for l in range(n):
+        norm = step = 0.0
+        for q in range(d):
+            finite = finite and np.isfinite(k[l, q])
+            norm += k[l, q] ** 2
+            P[l + 1, q] = P[l, q] + lengths[l] * k[l, q]
+            step += (P[l + 1, q] - P[l, q]) ** 2
+        drift = max(drift, abs(np.sqrt(norm) - 1))
+        length += np.sqrt(step)
+        size = 0.0
+        for q in range(omega.shape[1]):
+            size += omega[l, q] ** 2
+        square += size * lengths[l]
+        most = max(most, size)  # the largest |omega_l|^2: sqrt is monotone, so its root is the largest |omega_l|
+        in_chi[l + 1] = len(phi) > 0 and phi[l] <= tol
+    for j in range(len(mass)):
+        in_chi[j] = in_chi[j] or mass[j] > 0
+    chi = np.flatnonzero(in_chi)
+    mu = mass[chi] if len(mass) else np.zeros(len(chi))
+    return P, chi, mu, np.sqrt(square), np.sqrt(most), mu.sum(), drift, length, finite
+
+
+class Simulation:
+    """A validated run of the model: ``step()`` makes one step, ``steps()`` all of them to T.
+
+    Its parts are operator objects on the stem: the scheme (regular step (41) and
+    growth (Pex)), the growth field Psi (``growth``), the distance field
+    (``field``) and the push-out (pig) (``push_out``); they all count their work
+    into ``work``.  ``effects``: the effects evaluated, by default those the
+    scene and model call for (:func:`~stemsolver.problem.model.active_effects`); a test
+    adds one that the scene or model makes vanish to compare it with the skipped
+    computation.  ``start``: the state at the first time, by default the scene's
+    initial stem on the grid of ``options`` (checked to be outside the obstacles).
+    """
+
+    def __init__(self, scene: Scene, model: Model, options: SolverOptions,
+                 effects: frozenset[str] | None = None, start: Stem | None = None):
+        scene.validate()
+        model.validate()
+        self.t0 = scene.stem.birth_time(model.alpha) if start is None else start.t
+        options.validate(self.t0)
+        self.effects = active_effects(scene, model) if effects is None else frozenset(effects)
+        if not self.effects <= set(EFFECTS):
+            raise ConfigError("effects", f"unknown effects {sorted(self.effects - set(EFFECTS))}",
+                              f"choose from {EFFECTS}")
+        if "clinging" in self.effects and model.clinging is None:
+            raise ConfigError("effects", "asks for clinging but the model has none",
+                              "give model.clinging (gamma = 0 for zero strength)")
+        self.scene, self.model, self.options = scene, model, options
+        self.scheme = make_scheme(options.scheme)
+        self.dt = options.step
+        self.work = Work(self.effects, len(scene.obstacles))
+        self.field = DistanceField(scene.obstacles, evaluations=self.work.distance_evaluations)
+        self.growth = GrowthField(model, self.effects, self.field, scene.dim, self.work)
+        self.push_out = PushOut(self.field, model, options)
+        if start is None:
+            k, h = scene.stem.discretize(options.ds, model.alpha)
+            start = Stem(k, h, options.ds, model.alpha)
+            scene.check_outside(start.nodes())
+        self.stem = start
+        self.n_steps = int(np.ceil((options.T - self.t0) / self.dt - 1e-9))
+        self.steps_made = 0  # k of the last state: step k reaches t_k
+        self.ending: tuple[Status, str, dict | None] | None = None  # set by the step that ends the run early
+        self.summary: RunSummary | None = None
+
+    def record(self, out: PushOutStep | None = None, seconds: dict[str, float] | None = None) -> StepRecord:
+        """The record of the current state, after the push-out ``out`` (None: no push-out ran)."""
+        return self._recorded(out, seconds)[0]
+
+    def _recorded(self, out: PushOutStep | None, seconds: dict[str, float] | None) -> tuple[StepRecord, bool]:
+        """``record(out, seconds)`` and whether every tangent is finite (from the same pass)."""
+        stem = self.stem
+        if out is None:
+            omega, phi, mass = np.zeros(stem.n) if stem.dim == 2 else np.zeros((stem.n, 3)), np.zeros(0), np.zeros(0)
+            E_before = E_after = energy = 0.0
+            iterations = 0
+        else:
+            omega, phi, mass = out.omega, out.phi, out.mu
+            E_before, E_after, energy, iterations = out.E_before, out.E_after, out.energy, out.iterations
+        nodes, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, finite = figures(
+            stem.k, stem.lengths, omega.reshape(stem.n, -1), phi, mass, float(self.push_out.tol))
+        return StepRecord(
+            step=self.steps_made, t=stem.t, P=nodes, chi=chi, mu=mu, omega=omega,
+            E_before=E_before, E_after=E_after, omega_L2=omega_L2, omega_Linf=omega_Linf, mu_mass=mu_mass,
+            energy=energy, pushout_iterations=iterations, k_drift=k_drift, length=length,
+            seconds=seconds or {}), finite
+
+    def step(self) -> StepRecord:
+        """Step k from t_{k-1} to t_k: the scheme's regular step (41) with growth (Pex), then the
+        push-out (pig) if contact is an effect; returns the record of the state at t_k.
+
+        A step after which the run cannot go on sets ``ending``: a breakdown (B) of the push-out
+        (its record is the state the push-out reached), or a non-finite tangent (``failed``).
+        """
+        self.steps_made += 1
+        t_new = min(self.t0 + self.steps_made * self.dt, self.options.T)
+        clock = time.perf_counter()
+        self.scheme.advance(self.stem, self.growth, t_new)
+        seconds = {"regular": time.perf_counter() - clock}
+        out = None
+        if "contact" in self.effects:
+            clock = time.perf_counter()
+            out = self.push_out(self.stem)
+            seconds["pushout"] = time.perf_counter() - clock
+            self.work.qp_solves += out.iterations
+        for phase, sec in seconds.items():
+            self.work.seconds[phase] += sec
+        record, finite = self._recorded(out, seconds)
+        if not finite:
+            self.ending = Status.FAILED, f"non-finite tangent at t = {t_new:.6g}", None
+        elif out is not None and out.breakdown is not None:
+            b = out.breakdown
+            self.ending = Status.BREAKDOWN, f"t = {t_new:.6g}: {b.message}", {
+                "t": t_new, "s": b.s, "node": b.node, "point": b.point.tolist(), "row_norm": b.row_norm,
+                "depth": b.depth, "diagnostic": b.message}
+        return record
+
+    def steps(self) -> Iterator[StepRecord]:
+        """Advance to T, yielding one record per step, step 0 (the initial stem) first, and the
+        record of a breakdown step (not that of a failed one); sets ``summary`` at the end."""
+        yield self.record()
+        while self.ending is None and self.steps_made < self.n_steps:
+            record = self.step()
+            if self.ending is None or self.ending[0] is Status.BREAKDOWN:
+                yield record
+        status, message, breakdown = self.ending or (Status.COMPLETED, "", None)
+        self.summary = RunSummary(status, message, self.steps_made, self.stem.t, tuple(sorted(self.effects)),
+                                  self.work.phase_seconds(), self.work.counters(), breakdown)
+
+    def run(self, callback: Callable[[StepRecord], None] | None = None) -> Run:
+        """All the steps, kept; ``callback`` sees each record as it is made."""
+        records = []
+        for record in self.steps():
+            records.append(record)
+            if callback is not None:
+                callback(record)
+        return Run(self.summary, records)
+
+
+@dataclass
+class Run:
+    """A finished run: its summary and every step's record."""
+
+    summary: RunSummary
+    records: list[StepRecord]
+
+
+def simulate(scene: Scene, model: Model, options: SolverOptions,
+             callback: Callable[[StepRecord], None] | None = None) -> Run:
+    """Run the model to the final time; ``callback`` sees each record as it is made."""
+    return Simulation(scene, model, options).run(callback)
