@@ -13,7 +13,7 @@ time, not the CPU time), seconds per cell of Simulation 2 at ds 0.02:
 - *error estimate*: the paper's three cases of Simulation 2 at ds 0.01 with and without
   ``solver.error_estimate=true``, the ratio of the CPU times.
 
-Appends one row to the ``## Phase maps`` section of ``benchmarks/RESULTS.md``.
+Appends one row to the ``## Phase maps`` section of ``benchmarks/ARCHIVE.md``.
 
     .venv/bin/python benchmarks/phase_costs.py [--repeat 3] [--cells 8]
 """

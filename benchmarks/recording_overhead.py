@@ -13,7 +13,7 @@ machine load.  For each level the table gives the median wall time of the
 process, its overhead over ``recording=off`` as a share of the solve (the
 summary's ``seconds_regular + seconds_pushout``) and in microseconds per step,
 and the size of the recording; the rows go into the ``## Recording overhead,
-whole processes`` section of ``benchmarks/RESULTS.md``.
+whole processes`` section of ``benchmarks/ARCHIVE.md``.
 """
 from __future__ import annotations
 

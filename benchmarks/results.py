@@ -1,12 +1,12 @@
-"""Shared by the benchmark scripts: the machine line and adding a row to a table
-of ``benchmarks/RESULTS.md``."""
+"""Shared by the benchmark scripts: the machine line and adding a dated row to a table
+of ``benchmarks/ARCHIVE.md`` (the current figure of ``benchmarks/RESULTS.md`` is updated by hand)."""
 from __future__ import annotations
 
 import os
 import platform
 from pathlib import Path
 
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
+RESULTS = Path(__file__).resolve().parent / "ARCHIVE.md"
 
 
 def machine() -> str:
@@ -19,7 +19,7 @@ def machine() -> str:
 
 
 def append_row(section: str, preamble: str, row: str) -> None:
-    """Add ``row`` after the last table row of ``section`` (a ``## `` heading) of RESULTS.md.
+    """Add ``row`` after the last table row of ``section`` (a ``## `` heading) of ARCHIVE.md.
 
     A missing file or section is created with ``preamble`` (its text and the table header).
     """

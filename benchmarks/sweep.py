@@ -5,7 +5,7 @@ recording=off`` (the paper's three cases of Simulation 2) with
 ``hydra/launcher=joblib`` and with Hydra's serial ``basic`` launcher, each
 ``--repeat`` times (median of the wall times of the whole command, start-up
 included, as a user sees it), and appends one row to the ``## Sweep`` section
-of ``benchmarks/RESULTS.md``.
+of ``benchmarks/ARCHIVE.md``.
 
     .venv/bin/python benchmarks/sweep.py [--repeat 3] [extra overrides, e.g. solver.ds=0.02]
 """
