@@ -55,11 +55,11 @@ study: install
 	$(BIN)/python -m pipeline.study accuracy
 
 # Mutation testing (on demand, not in CI): mutmut plants one change at a time in a copy under
-# mutants/<module>/ and runs the tests that exercise that module (benchmarks/mutation.py, MODULES
+# mutants/<module>/ and runs the tests that exercise that module (tools/mutation.py, MODULES
 # there; [tool.mutmut] in pyproject.toml for the rest), one module after the other, one worker; a
 # module with compiled kernels runs with NUMBA_DISABLE_JIT=1 (its kernels are mutated as plain Python).
 # `make mutants MODULES=stemsolver/forces.py` restricts it to some modules; the score table is
-# `$(BIN)/python benchmarks/mutation.py results` and, committed, in benchmarks/RESULTS.md.
+# `$(BIN)/python tools/mutation.py results` and, committed, in docs/mutation.md.
 MODULES ?=
 mutants: install
-	$(BIN)/python benchmarks/mutation.py run $(MODULES)
+	$(BIN)/python tools/mutation.py run $(MODULES)

@@ -1,10 +1,10 @@
 """Mutation testing one module at a time, each against the tests that exercise it.
 
-    python benchmarks/mutation.py run [MODULE ...]      # mutmut on each module (default: MODULES, in order)
-    python benchmarks/mutation.py sample [MODULE ...]   # the same on every fifth mutant of each function
-    python benchmarks/mutation.py results [MODULE ...]  # per module: killed / survived / equivalent / timeout
-    python benchmarks/mutation.py show MODULE [MUTANT ...]  # the diffs of these mutants (default: those not killed)
-    python benchmarks/mutation.py why MODULE [MUTANT ...]   # the failure that killed each (default: every killed one)
+    python tools/mutation.py run [MODULE ...]      # mutmut on each module (default: MODULES, in order)
+    python tools/mutation.py sample [MODULE ...]   # the same on every fifth mutant of each function
+    python tools/mutation.py results [MODULE ...]  # per module: killed / survived / equivalent / timeout
+    python tools/mutation.py show MODULE [MUTANT ...]  # the diffs of these mutants (default: those not killed)
+    python tools/mutation.py why MODULE [MUTANT ...]   # the failure that killed each (default: every killed one)
 
 mutmut 3.10 reads a single configuration (``[tool.mutmut]`` in pyproject.toml),
 whose test selection would be the whole fast tier for every module: a mutant
