@@ -21,7 +21,7 @@ hydra:
     dir: multirun/${experiment}/${now:%Y-%m-%d_%H-%M-%S}_${run_id:}
     subdir: ${hydra.job.num}
   # -m runs the jobs one after the other; hydra/launcher=joblib runs them in parallel
-  # (worth it for jobs much longer than its ~3 s start-up: benchmarks/RESULTS.md)
+  # (worth it for jobs much longer than its start-up: benchmarks/RESULTS.md, Sweeps)
   callbacks:          # the only _target_s a config may name (pipeline.config)
     check:             # a single run's config checked before anything is written (first: before the others)
       _target_: pipeline.callbacks.CheckRun

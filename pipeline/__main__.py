@@ -63,7 +63,7 @@ def resume_collector() -> None:
 
     The imports (numba, pandas, Hydra) make a few hundred thousand objects that
     live as long as the process, and little garbage; the collector would
-    traverse them again and again, about a quarter of a second of the command's
+    traverse them again and again, a part (``benchmarks/ARCHIVE.md``, *Start-up of a warm run*) of the command's
     start.  :func:`gc.freeze` keeps them out of every later collection (Hydra's
     compositions, the run, a sweep's jobs).
     """

@@ -1,7 +1,7 @@
 """Many runs in one process: ``python -m pipeline.batch spec=SPEC.json [part=I parts=K]``.
 
 A phase map has thousands of short runs; a Hydra job per run would pay the
-process start-up, the imports and the composition every time (about 2-3 s,
+process start-up, the imports and the composition every time (``benchmarks/phase_costs.py``;
 ``benchmarks/RESULTS.md``, *Phase maps*).  A batch job runs a share of the
 cells of a spec one after the other in one process instead.  The spec, a JSON
 file written by :mod:`pipeline.phase`, holds

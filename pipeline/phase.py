@@ -77,7 +77,7 @@ from .build import build
 from .study import markdown
 from .tables import read_json, write_json, write_table
 
-#: CPU seconds per solver step of a Simulation 2 cell with the compiled push-out (``benchmarks/RESULTS.md``,
+#: CPU seconds per solver step of a Simulation 2 cell with the compiled push-out (``benchmarks/ARCHIVE.md``,
 #: *Phase maps*): the estimate the ``--max-minutes`` check uses.
 SECONDS_PER_STEP = 0.5e-3
 #: The share of a map's cells assumed next to a boundary when a plan's cost is estimated.

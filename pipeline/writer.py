@@ -3,7 +3,7 @@
 A run does not write its recording itself: :class:`pipeline.recording.RunRecording`
 starts this module as a child process, which imports Rerun, owns the
 ``RecordingStream`` and writes the file (and streams to a live viewer) on the
-other core while the solve goes on.  Importing Rerun (0.5 s or more), opening
+other core while the solve goes on.  Importing Rerun, opening
 the stream, the blueprint, the digest and the closing flush are then off the
 run's critical path; the run only pickles the steps' numbers into a pipe.
 
@@ -179,7 +179,7 @@ def time_columns(steps, t_ns) -> list[rr.TimeColumn]:
 def tensor_column(vectors: list[np.ndarray]) -> rr.components.TensorDataBatch:
     """One 1-D float64 tensor per step, as a single Arrow batch.
 
-    Rerun's Python converter takes one tensor at a time (about 0.2 ms each:
+    Rerun's Python converter takes one tensor at a time (a Python call each:
     "Tensors do not support batches"); this builds the same Arrow array, the
     struct (shape, names, buffer) with the buffer a dense union whose ``F64``
     member holds the values, for all steps at once.
@@ -411,7 +411,7 @@ def main() -> None:
     """Serve stdin; the answer goes to the original stdout, and anything else printed to stderr.
 
     Once the file is finished and the answer sent, the process ends at once: the
-    interpreter's own teardown of Rerun would keep the run waiting 0.5 s or more.
+    interpreter's own teardown of Rerun would keep the run waiting for it.
     """
     replies = os.fdopen(os.dup(sys.stdout.fileno()), "w")
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())

@@ -1,6 +1,6 @@
 """The writer process (:mod:`pipeline.writer`), started as early as a run can tell that it will record.
 
-The writer needs 1-2 s to start (the interpreter, numpy, pyarrow and Rerun).
+The writer takes a while to start (the interpreter, numpy, pyarrow and Rerun; ``benchmarks/recording_overhead.py``).
 Started when the run opens its recording, after Hydra has composed the config
 and the scene is built, it would still be starting when a short solve ends, and
 the run would wait for it at its close.  So ``python -m pipeline`` calls

@@ -49,7 +49,7 @@ def birth_time(length: float, alpha: float) -> float:
     L(t0) = t0 - (1 - e^{-alpha t0}) / alpha (L); t0 = length when alpha = inf."""
     if math.isinf(alpha):
         return length
-    from scipy.optimize import brentq  # only for finite alpha: scipy.optimize takes a large part of a second to import
+    from scipy.optimize import brentq  # only for finite alpha: scipy.optimize is slow to import (benchmarks/ARCHIVE.md, *Start-up of a warm run*)
 
     return brentq(lambda t: t + math.expm1(-alpha * t) / alpha - length, length, length + 1 / alpha,
                   xtol=1e-15, rtol=4 * np.finfo(float).eps)
