@@ -174,8 +174,8 @@ class RunRecording:
         """Queue one message for the writer (pickled here, written to its pipe by the sender thread).
 
         ``body`` holds only builtins and numpy: an object of :mod:`stemsolver` (a
-        ``Status``) would make the writer import the solver to unpickle it, which delays
-        its start (``benchmarks/ARCHIVE.md``, *Recording overhead, whole processes*).
+        ``Status``) would make the writer import the solver to unpickle it, which a short
+        run waits for at its close (``benchmarks/ARCHIVE.md``, *Recording overhead, whole processes*).
         """
         self._outbox.put(pickle.dumps((kind, body), protocol=pickle.HIGHEST_PROTOCOL))
 
