@@ -10,7 +10,7 @@ of the finer one.  The companion doubles ds and dt (dt = ds stays dt = ds).
 The order p is the scheme's design order in dt (``Scheme.order``) on free
 growth, and 1 with obstacles: the push-out (pig) is a projection, and
 splitting it off the regular step (41) is first order in dt whatever the
-regular step (README, *Accuracy against cost*).  Two quantities at the final
+regular step (docs/accuracy.md).  Two quantities at the final
 time: the curve, max over arc length of |P_h - P_2h| at equal arc length
 (:func:`stemsolver.curves.curve_distance`), and the tip.
 

@@ -6,4 +6,4 @@ defaults:
   - override /model: vine
 experiment: two_obstacles
 solver:
-  T: 9.0       # the outcomes of Section 7 are plain by t = 9 (README, Simulation 2)
+  T: 9.0       # the outcomes of Section 7 are plain by t = 9 (docs/simulations.md, Simulation 2)

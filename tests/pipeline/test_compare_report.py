@@ -1,6 +1,6 @@
 """What ``python -m pipeline.compare`` reports: which rows and columns, what moved and by how much.
 
-README, *Sweeps, tables and CI*: it "compares two tables row by row with the
+docs/sweeps-and-tables.md: it "compares two tables row by row with the
 per-column tolerances of TOLERANCES, prints what moved and by how much, and exits
 non-zero on drift, a missing row or a missing column (and 2, with one line, on a
 NaN in a key column)".  The numbers of the drift table are checked against

@@ -1,6 +1,6 @@
 """The outputs of a run are renamed into place in the promised order: the metrics tables,
 then ``summary.json`` last, so that a summary on disk means its tables are complete --
-after a normal end and after a crash mid-run alike (README, *What a run writes*)."""
+after a normal end and after a crash mid-run alike (docs/outputs.md)."""
 from __future__ import annotations
 
 import os

@@ -1,4 +1,4 @@
-"""The summary row (``pipeline.summary``) against what README, *What a run writes*, promises.
+"""The summary row (``pipeline.summary``) against what docs/outputs.md promises.
 
 Each value is checked against an independent computation from its inputs: the
 extremes against numpy's max and sum of the named metrics column, the final state
