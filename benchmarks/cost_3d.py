@@ -10,7 +10,7 @@ and per node update (seconds over the sum of the nodes of every step): a
 constant column is O(N) per step.  Table 2: the paper's Simulation 2
 (``two_obstacles``, gamma = 7, T = 8) in 2D and lifted to the vertical plane
 (x, z) of space, which the solver runs as a 3D problem with the same curve
-(tests/spatial/test_planar.py); the ratio is the price of the third dimension.
+(tests/stemsolver/run/test_planar.py); the ratio is the price of the third dimension.
 Times are medians over the repeats; the first line names the machine and its
 1-minute load average before and after (the machine may be shared).
 """

@@ -40,7 +40,7 @@ of the harness, and that a test written for a survivor kills it.
 the score when a full run would take hours; the mutants it leaves are counted as
 not run and left out of the score.
 
-Tests that start the command line in a subprocess (``tests/pipeline/test_cli.py``,
+Tests that start the command line in a subprocess (``tests/pipeline/run/test_cli.py``,
 ``test_faults.py``, the recording tests) are left out of every selection: the
 subprocess imports the unmutated package, so they can never kill a mutant.
 
@@ -60,37 +60,37 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
-_KKT = "tests/solver/test_kkt.py::"
+_KKT = "tests/stemsolver/pushout/test_kkt.py::"
 _BREAKDOWN = "tests/hard/test_near_breakdown.py::"
 _CATALOGUE = "tests/hard/test_catalogue.py::"
 _PROPERTIES = "tests/hard/test_properties.py::"
-_DEPTH = "tests/solver/test_pushout_depth.py::test_no_node_deeper_than_the_tolerance_after_any_push_out["
+_DEPTH = "tests/stemsolver/pushout/test_pushout_depth.py::test_no_node_deeper_than_the_tolerance_after_any_push_out["
 
 #: module: the test files whose tests exercise it (the rest of the fast tier adds minutes per survivor)
 MODULES = {
-    "pipeline/tables/compare.py": ["tests/pipeline/test_compare_report.py", "tests/pipeline/test_compare_columns.py",
-                            "tests/pipeline/test_tables.py"],
-    "pipeline/tables/io.py": ["tests/pipeline/test_growing_table.py", "tests/pipeline/test_tables.py",
-                           "tests/pipeline/test_output_order.py", "tests/pipeline/test_app.py"],
-    "pipeline/run/summary.py": ["tests/pipeline/test_summary.py"],
-    "stemsolver/problem/stem.py": ["tests/solver/test_stem.py", "tests/solver/test_stem_invariants.py",
-                           "tests/solver/test_free_growth.py"],
-    "stemsolver/run/outcomes.py": ["tests/solver/test_outcome_definitions.py", "tests/solver/test_outcomes.py",
-                               "tests/solver/test_section7.py"],
-    "stemsolver/regular/schemes.py": ["tests/schemes/test_scheme_quadrature.py", "tests/schemes/test_scheme_order.py",
-                              "tests/solver/test_free_growth.py", "tests/solver/test_stem_invariants.py",
-                              "tests/spatial/test_regular_3d.py"],
-    "stemsolver/regular/forces.py": ["tests/solver/test_growth_field.py", "tests/solver/test_clinging_law.py",
-                             "tests/solver/test_psi_effects.py",
-                             "tests/solver/test_effects.py", "tests/solver/test_free_growth.py",
-                             "tests/spatial/test_regular_3d.py"],
-    "stemsolver/geometry/vectors.py": ["tests/solver/test_geometry.py", "tests/schemes/test_scheme_quadrature.py",
-                               "tests/solver/test_stem.py"],
-    "stemsolver/obstacles.py": ["tests/solver/test_obstacle_validation.py", "tests/solver/test_distances.py",
-                                "tests/solver/test_validation.py"],
-    "stemsolver/contact.py": ["tests/solver/test_distances.py", "tests/solver/test_growth_field.py"],
-    "stemsolver/pushout/dual.py": ["tests/solver/test_energy.py", "tests/solver/test_linearisation.py",
-                           "tests/solver/test_least_distance.py", "tests/solver/test_dual_kernels.py",
+    "pipeline/tables/compare.py": ["tests/pipeline/tables/test_compare_report.py", "tests/pipeline/tables/test_compare_columns.py",
+                            "tests/pipeline/tables/test_tables.py"],
+    "pipeline/tables/io.py": ["tests/pipeline/tables/test_growing_table.py", "tests/pipeline/tables/test_tables.py",
+                           "tests/pipeline/run/test_output_order.py", "tests/pipeline/run/test_app.py"],
+    "pipeline/run/summary.py": ["tests/pipeline/run/test_summary.py"],
+    "stemsolver/problem/stem.py": ["tests/stemsolver/problem/test_stem.py", "tests/stemsolver/problem/test_stem_invariants.py",
+                           "tests/stemsolver/regular/test_free_growth.py"],
+    "stemsolver/run/outcomes.py": ["tests/stemsolver/run/test_outcome_definitions.py", "tests/stemsolver/run/test_outcomes.py",
+                               "tests/stemsolver/run/test_section7.py"],
+    "stemsolver/regular/schemes.py": ["tests/stemsolver/regular/test_scheme_quadrature.py", "tests/stemsolver/regular/test_scheme_order.py",
+                              "tests/stemsolver/regular/test_free_growth.py", "tests/stemsolver/problem/test_stem_invariants.py",
+                              "tests/stemsolver/regular/test_regular_3d.py"],
+    "stemsolver/regular/forces.py": ["tests/stemsolver/regular/test_growth_field.py", "tests/stemsolver/regular/test_clinging_law.py",
+                             "tests/stemsolver/regular/test_psi_effects.py",
+                             "tests/stemsolver/run/test_effects.py", "tests/stemsolver/regular/test_free_growth.py",
+                             "tests/stemsolver/regular/test_regular_3d.py"],
+    "stemsolver/geometry/vectors.py": ["tests/stemsolver/geometry/test_geometry.py", "tests/stemsolver/regular/test_scheme_quadrature.py",
+                               "tests/stemsolver/problem/test_stem.py"],
+    "stemsolver/obstacles.py": ["tests/stemsolver/shapes/test_obstacle_validation.py", "tests/stemsolver/shapes/test_distances.py",
+                                "tests/stemsolver/problem/test_validation.py"],
+    "stemsolver/contact.py": ["tests/stemsolver/shapes/test_distances.py", "tests/stemsolver/regular/test_growth_field.py"],
+    "stemsolver/pushout/dual.py": ["tests/stemsolver/pushout/test_energy.py", "tests/stemsolver/pushout/test_linearisation.py",
+                           "tests/stemsolver/pushout/test_least_distance.py", "tests/stemsolver/pushout/test_dual_kernels.py",
                            _KKT + "test_one_linearised_round_squares_the_depth_ol3"],
     # the push-out's runs at the coarser resolutions of these tests: with the JIT off a finer one costs minutes
     "stemsolver/pushout/sqp.py": [_KKT + "test_push_out_is_the_exact_minimiser_in_the_plane",
@@ -100,7 +100,7 @@ MODULES = {
                               _BREAKDOWN + "test_threshold_is_the_same_at_every_ds[0.02-contact-between-nodes]",
                               _BREAKDOWN + "test_rotation_per_depth_is_the_first_order_push_out[0.01-1.5]",
                               # the parts of a round; in space; the breakdowns (B) of the catalogue, with the KKT spy
-                              "tests/solver/test_pushout_rounds.py", "tests/spatial/test_pushout_3d.py",
+                              "tests/stemsolver/pushout/test_pushout_rounds.py", "tests/stemsolver/pushout/test_pushout_3d.py",
                               *(_DEPTH + name for name in ("simulation1]", "wall]", "corner_and_branch]", "union]")),
                               _CATALOGUE + "test_breakdown_on_the_axis_stops_at_the_contact_before_any_rotation[0.02]",
                               _CATALOGUE + "test_breakdown_already_at_the_initial_time_stops_at_the_first_step",
@@ -141,7 +141,7 @@ _EXACT_ZERO = ("a passive z of exactly 0.0: the entering variable's z is positiv
                "program met gives another an exact zero")
 _DEPENDENT = ("the singular branch takes a column whose gradient is rounding-sized (one dependent on the passive "
               "ones has none left once they are solved), so what enters after it is rounding too; "
-              "tests/solver/test_dual_kernels.py reaches the branch on programs with rows dependent to "
+              "tests/stemsolver/pushout/test_dual_kernels.py reaches the branch on programs with rows dependent to "
               "rounding, with the NNLS solution either way")
 
 #: mutant: why it cannot or need not be killed (equivalent: no result changes; harmless: only a
@@ -356,7 +356,7 @@ EQUIVALENT: dict[str, str] = {
                                                  "solution is added too; the solution already satisfies it"),
     "stemsolver.pushout.dual.x_gram__mutmut_49": "the lower triangle computed as well: G_dc = y_near . z_far is the same "
                                          "number as G_cd",
-    "stemsolver.pushout.dual.x_gram__mutmut_53": "gram takes its constraints sorted by node (tests/solver/test_dual_kernels.py "
+    "stemsolver.pushout.dual.x_gram__mutmut_53": "gram takes its constraints sorted by node (tests/stemsolver/pushout/test_dual_kernels.py "
                                          "checks that the push-out hands them so): node[c] <= node[d] for d >= c",
     "stemsolver.pushout.dual.x_gram__mutmut_54": "two constraints at the same node j: Q_j is symmetric, so z_c . Q_j z_d "
                                          "= z_d . Q_j z_c (to rounding)",

@@ -6,7 +6,7 @@ the scalar ``a1 b2 - a2 b1``.  With these conventions every formula of the paper
 reads the same in 2D and 3D; only the functions below know the dimension.  The
 plane is the vertical plane (x, z) of space: the point (x, y) is (x, 0, y) and the
 rotation w is the vector (0, -w, 0), so a planar scene run in 3D gives the 2D
-curve to rounding (tests/spatial/test_planar.py).
+curve to rounding (tests/stemsolver/run/test_planar.py).
 
 The rotations (R) and the arc-length sums (cumulative integrals at segment
 middles, the nodes P from the tangents) are compiled kernels; the planar and the

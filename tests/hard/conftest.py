@@ -14,7 +14,7 @@ from stemsolver import simulate
 from stemsolver.contact import DistanceField
 from stemsolver.run.records import SOLVER_STATUSES
 
-from tests.linearised import cancelling_rows, dense_rows, kkt_residual, least_turn
+from tests.stemsolver.pushout.linearised import cancelling_rows, dense_rows, kkt_residual, least_turn
 
 
 CONF = Path(__file__).resolve().parents[2] / "conf"

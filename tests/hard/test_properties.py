@@ -26,7 +26,7 @@ from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem
 from stemsolver.problem.stem import Stem
 
 from tests.hard.conftest import DualSpy, check_run
-from tests.linearised import cancelling_rows, inverse_energy_weights, least_turn
+from tests.stemsolver.pushout.linearised import cancelling_rows, inverse_energy_weights, least_turn
 
 FAST = settings(max_examples=25, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])

@@ -26,8 +26,8 @@ from stemsolver import Simulation, SolverOptions
 from stemsolver.problem.paper import simulation1, simulation2
 from stemsolver.pushout.sqp import PushOut
 
-from tests.pushout_oracle import slsqp_exact
-from tests.solver.paper_scenes import run_simulation1, run_simulation2
+from tests.stemsolver.pushout.pushout_oracle import slsqp_exact
+from tests.stemsolver.paper_scenes import run_simulation1, run_simulation2
 
 
 SUPPORT = 0.02  # mass of mu_k only within SUPPORT * ds^2 of the boundary

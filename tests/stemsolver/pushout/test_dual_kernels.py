@@ -16,7 +16,7 @@ from stemsolver.pushout.dual import (INFEASIBLE, energy_metric, gram, least_dist
 from stemsolver.problem.model import Model
 from stemsolver.problem.stem import Stem
 
-from tests.solver.test_least_distance import check
+from tests.stemsolver.pushout.test_least_distance import check
 
 
 def hat(v: np.ndarray) -> np.ndarray:

@@ -9,7 +9,7 @@ import pytest
 
 from stemsolver import Disc, Scene, simulate
 
-from tests.spatial.spatial_scenes import axis_winding
+from tests.stemsolver.spatial_scenes import axis_winding
 
 
 def twist_share(run) -> float:

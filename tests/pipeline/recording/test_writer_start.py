@@ -14,7 +14,7 @@ from pipeline.recording import writer_start
 from pipeline.recording.recording import RunRecording
 from pipeline.recording.replay import metrics_table
 
-from tests.recording.recording_runs import TWO_DISCS
+from tests.pipeline.recording.recording_runs import TWO_DISCS
 
 
 @pytest.fixture

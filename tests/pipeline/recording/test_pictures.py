@@ -7,7 +7,7 @@ import pytest
 from pipeline.studies import pictures
 from pipeline.recording.recording import RunRecording
 
-from tests.recording.recording_runs import TWO_DISCS
+from tests.pipeline.recording.recording_runs import TWO_DISCS
 
 needs_vulkan = pytest.mark.skipif(
     pictures.vulkan_driver() is None,

@@ -16,7 +16,7 @@ import pytest
 from stemsolver import Box, Capsule, Disc, HalfPlane, Model, Scene, SolverOptions, StraightStem, Union, simulate
 from stemsolver.problem.paper import SIM1_LEFT, simulation1
 
-from tests.solver.paper_scenes import SIM2_DISCS, run_simulation1, run_simulation2
+from tests.stemsolver.paper_scenes import SIM2_DISCS, run_simulation1, run_simulation2
 
 DS = 0.02
 SQUARE = Box((0.55, 1.1), (0.25, 0.25))

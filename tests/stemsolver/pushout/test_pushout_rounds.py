@@ -12,12 +12,12 @@
   exactly TRUST_TURN; when the iterate penetrates and the scaled step carries it out,
   it is cut further, by bisection, to where the stem reaches the boundary: outside up
   to tol, and inside for any smaller fraction.  The stems turned by a step are built
-  here by (pig) (``tests/pushout_oracle.py``) and measured with the obstacle's own sdist.
+  here by (pig) (``tests/stemsolver/pushout/pushout_oracle.py``) and measured with the obstacle's own sdist.
 - A push-out stopped before the KKT conditions (pushout_max_iter) is a breakdown that
   names the deepest node of its last iterate, its arc length, its point P(omega) by
   (pig) and its depth (Ego), all computed here; one whose rotation is out of proportion
   to the depth (Lemma 3) names the deepest node of P(t_k-) and the norm of its row, from
-  the dense rows of ``tests/linearised.py``.
+  the dense rows of ``tests/stemsolver/pushout/linearised.py``.
 - The tolerance of (Ego) is pushout_tol * ds^2, at two resolutions; the push-out's Phi
   at the nodes is each node's nearest obstacle's sdist (inf off the candidates); a
   push-out with nothing inside runs no round and hands out no program.
@@ -40,8 +40,8 @@ from stemsolver.obstacles import BLOCK
 from stemsolver.pushout.sqp import TRUST_TURN, PushOut, iterate, kkt, largest_turn, limit, proposal
 from stemsolver.problem.stem import Stem
 
-from tests.linearised import dense_rows, inverse_energy_weights, least_turn
-from tests.pushout_oracle import exact_nodes
+from tests.stemsolver.pushout.linearised import dense_rows, inverse_energy_weights, least_turn
+from tests.stemsolver.pushout.pushout_oracle import exact_nodes
 
 DS = 0.02
 TOL = 1e-3 * DS ** 2  # the default pushout_tol * ds^2
@@ -334,7 +334,7 @@ def test_a_push_out_out_of_proportion_is_a_breakdown_at_the_tip():
     """breakdown_rate = 0.1: the tip, on a short last segment, 0.01 deep in a disc beside it, needs more than
     0.1 rad per unit depth.  The breakdown names the tip (the deepest node of the working set), its arc
     length t, its point, its depth and the norm of its row in the energy's metric, |a|_{D^-1} with the
-    dense row of (disp) (``tests/linearised.py``), all at P(t_k-): no rotation is applied."""
+    dense row of (disp) (``tests/stemsolver/pushout/linearised.py``), all at P(t_k-): no rotation is applied."""
     stem = Stem(np.tile([0.0, 1.0], (50, 1)), np.append(np.full(49, DS), 0.5 * DS), DS)
     tip = stem.nodes()[-1]
     disc = Disc((0.3, tip[1]), 0.3 + 0.01)

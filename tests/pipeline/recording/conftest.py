@@ -5,7 +5,7 @@ import pytest
 
 from stemsolver import Model, SolverOptions, simulate
 
-from tests.recording.recording_runs import COARSE, CONFIG, FREE, TWO_DISCS, VINE, write_recording
+from tests.pipeline.recording.recording_runs import COARSE, CONFIG, FREE, TWO_DISCS, VINE, write_recording
 
 
 @pytest.fixture(autouse=True)

@@ -20,7 +20,7 @@ from pipeline.recording.replay import metrics_table
 from pipeline.tables.io import read_table
 from stemsolver import ConfigError
 
-from tests.recording.browser import BrowserUnavailable, screenshot_when
+from tests.pipeline.recording.browser import BrowserUnavailable, screenshot_when
 
 SMALL = ["+experiment=two_obstacles", "solver.ds=0.05", "solver.T=2"]
 

@@ -16,7 +16,7 @@ from stemsolver import Clinging, Model, SolverOptions, simulate
 from stemsolver.problem.model import SCHEMES
 from stemsolver.problem.paper import simulation2
 
-from tests.spatial.spatial_scenes import lift_scene
+from tests.stemsolver.spatial_scenes import lift_scene
 
 TOL = 1e-10
 

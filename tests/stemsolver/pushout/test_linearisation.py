@@ -25,7 +25,7 @@ from stemsolver.geometry.vectors import columns, midpoint_sums
 from stemsolver.problem.model import Model
 from stemsolver.problem.stem import Stem
 
-from tests.pushout_oracle import exact_nodes
+from tests.stemsolver.pushout.pushout_oracle import exact_nodes
 
 MODEL = Model(beta=2.0, c1=0.3, c2=1.7)
 

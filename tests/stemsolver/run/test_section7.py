@@ -18,7 +18,7 @@ import pytest
 from stemsolver.run.outcomes import outcome_measures
 from stemsolver.problem.paper import SIM1_LEFT as LEFT_CENTRE, SIM1_RIGHT as RIGHT_CENTRE, simulation1
 
-from tests.solver.paper_scenes import SIM2_DISCS, run_simulation1, run_simulation2
+from tests.stemsolver.paper_scenes import SIM2_DISCS, run_simulation1, run_simulation2
 
 SWITCH_WIDTH = 5e-4
 

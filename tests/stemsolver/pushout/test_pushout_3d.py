@@ -20,7 +20,7 @@ from stemsolver.contact import DistanceField
 from stemsolver.pushout.sqp import PushOut, penetration
 from stemsolver.problem.stem import Stem
 
-from tests.pushout_oracle import slsqp_exact
+from tests.stemsolver.pushout.pushout_oracle import slsqp_exact
 
 DS = 0.02
 

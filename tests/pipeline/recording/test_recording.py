@@ -16,7 +16,7 @@ from pipeline.recording.writer import contact_radii
 from stemsolver import (Box, Capsule, Clinging, ConfigError, Disc, HalfPlane, Model, Scene, SolverOptions,
                         StraightStem, Union, simulate)
 
-from tests.recording.recording_runs import FREE, TWO_DISCS, write_recording
+from tests.pipeline.recording.recording_runs import FREE, TWO_DISCS, write_recording
 
 T_RESOLUTION = 1e-9  # the t timeline is a duration in integer nanoseconds
 

@@ -25,7 +25,7 @@ import pytest
 
 from stemsolver import SolverOptions
 
-from tests.solver.paper_scenes import SIM2_T, run_simulation1, run_simulation2
+from tests.stemsolver.paper_scenes import SIM2_T, run_simulation1, run_simulation2
 
 RESOLUTIONS = (0.02, 0.01, 0.005)
 FACTOR = 2.0

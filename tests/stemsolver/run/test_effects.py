@@ -18,7 +18,7 @@ from stemsolver.regular.forces import GrowthField
 from stemsolver.problem.paper import SIM1_LEFT, simulation1
 from stemsolver.pushout.sqp import PushOut
 
-from tests.solver.paper_scenes import SIM2_DISCS
+from tests.stemsolver.paper_scenes import SIM2_DISCS
 
 DS = 0.02
 TILTED = StraightStem(0.3, (1.0, 1.0))

@@ -16,7 +16,7 @@ from pipeline.recording import writer_start
 from pipeline.recording.recording import BATCH, RecordingFailed, RunRecording
 from pipeline.recording.replay import RecordingError, metrics_table, properties
 
-from tests.recording.recording_runs import TWO_DISCS
+from tests.pipeline.recording.recording_runs import TWO_DISCS
 
 LONG = ["+experiment=two_obstacles", "solver.ds=0.005"]  # ~1780 steps: seconds of work to kill
 
