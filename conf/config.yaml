@@ -1,11 +1,13 @@
 # Primary config.  `experiment` is deliberately NOT in the defaults list, so that
-# `python -m pipeline +experiment=NAME` works (see conf/experiment/).
+# `python -m pipeline +experiment=NAME` works (see conf/experiment/); the command line
+# also takes `experiment=NAME`, which pipeline.config.checks turns into `+experiment=NAME`.
 defaults:
   - pipeline_schema
   - scene: free_stem
   - model: tree
   - solver: default
   - recording: full
+  - override hydra/help: stemgrowth
   - _self_
 
 experiment: default
@@ -22,7 +24,7 @@ hydra:
     subdir: ${hydra.job.num}
   # -m runs the jobs one after the other; hydra/launcher=joblib runs them in parallel
   # (worth it for jobs much longer than its start-up: benchmarks/RESULTS.md, Sweeps)
-  callbacks:          # the only _target_s a config may name (pipeline.config.schema)
+  callbacks:          # the only _target_s a config may name, and the only file that sets callbacks (pipeline.config.checks)
     check:             # a single run's config checked before anything is written (first: before the others)
       _target_: pipeline.config.callbacks.CheckRun
     aggregate:         # runs.parquet / runs.csv in the sweep dir at the end of a -m sweep (or when stopped)

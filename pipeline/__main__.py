@@ -1,12 +1,15 @@
-"""``python -m pipeline +experiment=NAME [overrides]``: run one experiment (or a ``-m`` sweep).
+"""``python -m pipeline experiment=NAME [overrides]`` (or ``stemgrowth run ...``): run one experiment (or a ``-m`` sweep).
 
 The run directory is Hydra's (``outputs/...``, or ``multirun/.../N`` per job);
 see :mod:`pipeline.run.experiment` for what goes into it.  Before anything is written, the
-command line is checked (:func:`pipeline.config.schema.check_command_line` before
-Hydra starts, and a single run's composed config by the callback
+configuration is checked (:mod:`pipeline.config.checks`: the command line
+before Hydra starts, a single run's composed config by the callback
 :class:`pipeline.config.callbacks.CheckRun`): an unknown experiment or key, a
-``_target_``, outputs moved out of the run directory or a used run directory
-stop with one line and exit 2.  A run that fails or is interrupted prints one
+config Hydra cannot compose, a ``_target_``, a Hydra setting that reaches
+beyond the run, outputs moved out of the run directory or a used or
+unwritable run directory stop with one line and exit 2.  Hydra's own files
+that cannot be written (a full disk) stop with one line and exit 1, and the
+run directory is taken away.  A run that fails or is interrupted prints one
 line and exits non-zero (128 + the signal's number when a signal stopped it).
 In a sweep each job writes its own summary and a failed job does not stop the
 others; Ctrl-C, SIGTERM or SIGHUP stops the whole sweep, whose table
@@ -23,8 +26,12 @@ if __name__ == "__main__":
     gc.disable()  # until Hydra starts (resume_collector)
     writer_start.early(sys.argv[1:])  # before the heavy imports below: the writer starts beside them
 
+import logging
 import os
+import shutil
 import signal
+from contextlib import contextmanager
+from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -32,30 +39,15 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from .config import callbacks
+from .config.checks import composition_error, refuse
+from .config.compose import COMPOSITION_ERRORS, check_command_line
+from .config import help as help_page
+from .config.schema import register
 from .run.experiment import Interrupted, exit_code, run_experiment, stop_on_signals
-from .config.schema import check_command_line, experiment_names, refuse, register
 from stemsolver import ConfigError, Status
 
 register()
-
-
-def check_experiments(argv: list[str]) -> None:
-    """Exit with one line listing the available experiments if ``argv`` names an unknown one.
-
-    Hydra's own message lists only the top folder of ``conf/experiment/``; this
-    one lists the subfolders' experiments too.  Sweep functions such as
-    ``choice(...)`` are left to Hydra.
-    """
-    names = experiment_names()
-    for arg in argv:
-        key, given, value = arg.partition("=")
-        if key.lstrip("+~") != "experiment" or not given or "(" in value:
-            continue
-        unknown = [v for v in value.split(",") if v not in names]
-        if unknown:
-            print(f"experiment: unknown experiment {unknown[0]!r}; choose one of {', '.join(names)}",
-                  file=sys.stderr)
-            sys.exit(2)
+help_page.register()
 
 
 def resume_collector() -> None:
@@ -71,7 +63,7 @@ def resume_collector() -> None:
     gc.enable()
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+@hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> dict:
     hydra_cfg = HydraConfig.get()
     sweep = hydra_cfg.mode == RunMode.MULTIRUN
@@ -92,22 +84,62 @@ def main(cfg: DictConfig) -> dict:
     return row
 
 
+@contextmanager
+def hydra_errors_raised():
+    """Hydra's errors raised to the caller in this block, not printed as tracebacks (``HYDRA_FULL_ERROR``)."""
+    previous = os.environ.get("HYDRA_FULL_ERROR")
+    os.environ["HYDRA_FULL_ERROR"] = "1"
+    try:
+        yield
+    finally:
+        if previous is None:
+            del os.environ["HYDRA_FULL_ERROR"]
+        else:
+            os.environ["HYDRA_FULL_ERROR"] = previous
+
+
+def take_away_hydra_files() -> None:
+    """Remove what Hydra wrote into a single run's directory (``.hydra/``, the log) before it failed, and the
+    directory itself if the run made it; a directory holding anything else is left as it is."""
+    if not callbacks.RUN_DIR:
+        return
+    run_dir, existed = callbacks.RUN_DIR.pop()
+    if not run_dir.is_dir():
+        return
+    contents = list(run_dir.iterdir())
+    if all(p.name == ".hydra" or p.suffix == ".log" for p in contents):
+        logging.shutdown()
+        for path in contents:
+            shutil.rmtree(path) if path.is_dir() else path.unlink()
+        if not existed:
+            run_dir.rmdir()
+
+
 def cli(argv: list[str]) -> None:
     """The command: checks, then Hydra, with stop signals raising :class:`pipeline.run.experiment.Interrupted`."""
-    check_experiments(argv)
     try:
-        check_command_line(argv)
+        argv = check_command_line(argv)
     except ConfigError as error:
         refuse(error)
+    sys.argv[1:] = argv  # Hydra reads its command line from sys.argv
     resume_collector()
     with stop_on_signals():
         try:
-            main()
+            with hydra_errors_raised():
+                main()
         except KeyboardInterrupt as interrupt:
             name = getattr(interrupt, "signal", "SIGINT")
             if not callbacks.stop_sweep(name):
                 print(f"interrupted: by {name}", file=sys.stderr)
             sys.exit(128 + signal.Signals[name])
+        except COMPOSITION_ERRORS as error:  # a config Hydra cannot compose: refused before anything is written
+            refuse(composition_error(error))
+        except OSError as error:  # Hydra's own files (the run directory, .hydra/, the log) cannot be written
+            take_away_hydra_files()
+            where = Path(error.filename).name if error.filename else "the run directory"
+            print(f"failed: Hydra could not write {where} ({error.strerror or error}); nothing was run; "
+                  "free some space, or give a writable hydra.run.dir", file=sys.stderr)
+            sys.exit(1)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ CLI_ENV = {**os.environ, "CI": "1"}  # Rerun analytics off, no progress bar
 @pytest.fixture(scope="session")
 def compose_experiment():
     """``compose_experiment(overrides, output_dir)``: the config ``python -m pipeline OVERRIDES`` runs."""
-    from pipeline.studies.reference import compose_config
+    from pipeline.config.compose import compose as compose_config
 
     return compose_config
 

@@ -2,11 +2,12 @@
 
 Shapes and initial stems are looked up by registered name; every domain check
 raises :class:`stemsolver.ConfigError` with the dotted field name of the config,
-so a bad config stops with one line that says what to fix.  Before that, a key
-the schema lacks (added with ``+``) is refused (:func:`pipeline.config.schema.check_keys`),
-and so is a parameter the model would ignore (gamma or delta0 on a tree stem,
-the twist weight c1 in a planar scene); after it, the grid and the constants are
-checked against the scene (:func:`stemsolver.problem.model.check_resolution`).
+so a bad config stops with one line that says what to fix.  The config's keys
+and reach are checked before (:mod:`pipeline.config.checks`); here, the values:
+a parameter the model would ignore is refused (gamma or delta0 on a tree stem,
+the twist weight c1 in a planar scene), every object is validated, and the
+grid and the constants are checked against the scene
+(:func:`stemsolver.problem.model.check_resolution`).
 """
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from stemsolver.problem.model import check_resolution
 
-from .schema import ModelConf, check_keys
+from .schema import ModelConf
 
 from stemsolver import (Box, Capsule, Clinging, ConfigError, CurveStem, Disc, HalfPlane, Model, Scene,
                         SolverOptions, StraightStem)
@@ -106,8 +107,7 @@ def build_options(conf) -> SolverOptions:
 
 
 def build(cfg: DictConfig) -> tuple[Scene, Model, SolverOptions]:
-    """Scene, model and solver options of a composed config; validated."""
-    check_keys(cfg)
+    """Scene, model and solver options of a checked config (:func:`pipeline.config.checks.check`); validated."""
     scene = build_scene(cfg.scene)
     scene.validate()
     model, options = build_model(cfg.model, scene.dim), build_options(cfg.solver)

@@ -4,9 +4,11 @@ sweep when it ends, or when a signal stops it.
 Both are registered in ``conf/config.yaml`` under ``hydra.callbacks``.
 
 :class:`CheckRun` checks the config of a single run
-(:func:`pipeline.config.schema.check_composed`) on Hydra's own composition of it,
+(:func:`pipeline.config.checks.check`) on Hydra's own composition of it,
 before Hydra writes anything, and refuses it as a command line is refused
-before Hydra starts: one line, exit status 2.
+before Hydra starts: one line, exit status 2.  It notes the run directory
+(:data:`RUN_DIR`), so that what Hydra leaves there when it cannot write its
+own files (a full disk) can be taken away.
 
 :class:`AggregateSweep`, after the last job (with any launcher:
 ``on_multirun_end`` runs in the parent process), writes ``runs.parquet`` and
@@ -33,7 +35,7 @@ from omegaconf import DictConfig, OmegaConf
 from stemsolver import ConfigError, Status
 
 from ..tables.aggregate import TABLE, aggregate
-from .schema import check_composed, refuse
+from .checks import check, refuse
 
 log = logging.getLogger(__name__)
 
@@ -50,6 +52,8 @@ class Sweep:
 
 #: The sweep running in this process, if any (set by ``on_multirun_start``).
 ACTIVE: list[Sweep] = []
+#: The single run's directory and whether it was there before the run (set by ``on_run_start``).
+RUN_DIR: list[tuple[Path, bool]] = []
 
 
 def planned_jobs(config: DictConfig) -> list[str]:
@@ -92,9 +96,11 @@ class CheckRun(Callback):
         """Exit 2 with one line if the run's config is refused; nothing is written yet."""
         overrides = OverridesParser.create().parse_overrides(list(config.hydra.overrides.hydra))
         try:
-            check_composed(config, overrides, "hydra.run.dir")
+            check(config, overrides, "hydra.run.dir")
         except ConfigError as error:
             refuse(error)
+        run_dir = Path(str(config.hydra.run.dir)).absolute()
+        RUN_DIR[:] = [(run_dir, run_dir.exists())]
 
 
 class AggregateSweep(Callback):

@@ -39,7 +39,8 @@ from tqdm.contrib.logging import logging_redirect_tqdm
 from stemsolver import ConfigError, RunSummary, Simulation, Status, StepRecord
 
 from ..config.build import build
-from ..config.schema import check_writable
+from ..config.checks import check_writable
+from ..config.schema import PARAMETER_GROUPS
 from .estimate import error_estimate
 from ..recording.writer_start import STOP_SIGNALS
 from .summary import EXTREMES, flatten, summary_row
@@ -48,7 +49,6 @@ from ..tables.io import GrowingTable, strict, write_json
 log = logging.getLogger(__name__)
 
 VERSION = version("stemgrowth")
-PARAMETER_GROUPS = ("scene", "model", "solver", "recording")
 EXIT_CODES = {Status.COMPLETED: 0, Status.BREAKDOWN: 0, Status.FAILED: 1}
 #: Files a run writes; a directory holding one of them belongs to another run.
 RUN_FILES = ("summary.json", "metrics.parquet", "metrics.csv", "metrics.partial.csv", "recording.rrd")

@@ -49,7 +49,7 @@ from stemsolver.geometry.curves import curve_distance
 from stemsolver.regular.schemes import SCHEME_CLASSES
 
 from ..config.build import build
-from ..config.schema import CONF_DIR, register
+from ..config.compose import compose
 from ..tables.format import markdown
 from .cpu import pin_one_core
 
@@ -67,13 +67,8 @@ METRICS = ("tip", "curve", "E")
 
 def load_scene(name: str):
     """Scene, model and options of a study scene, composed from its experiment config."""
-    from hydra import compose, initialize_config_dir
-
     overrides, T = SCENES[name]
-    register()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="pipeline"):
-        cfg = compose("config", overrides=[*overrides, "output_dir=.", "recording=off", f"solver.T={T}"])
-    return build(cfg)
+    return build(compose([*overrides, "recording=off", f"solver.T={T}"], "."))
 
 
 def variant_label(scheme: str, m: int) -> str:

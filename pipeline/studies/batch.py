@@ -38,12 +38,11 @@ from pathlib import Path
 from typing import Sequence
 
 import hydra
-from hydra import compose, initialize_config_dir
-from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
 from ..run.experiment import Interrupted, run_experiment
-from ..config.schema import CONF_DIR, register
+from ..config.compose import compose
+from ..config.schema import register
 from ..tables.io import read_json, write_json
 
 #: A cell with one of these statuses is done; any other (``interrupted``) is run again.
@@ -54,11 +53,7 @@ register()
 
 def compose_base(overrides: Sequence[str]) -> DictConfig:
     """The config of ``python -m pipeline OVERRIDES`` with the recording off (inside a Hydra app or not)."""
-    overrides = [*overrides, "recording=off", "progress=false", "output_dir=."]
-    if GlobalHydra.instance().is_initialized():
-        return compose("config", overrides=overrides)
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="pipeline"):
-        return compose("config", overrides=overrides)
+    return compose([*overrides, "recording=off", "progress=false"], ".")
 
 
 def cell_overrides(values: dict) -> list[str]:
@@ -102,7 +97,7 @@ def run_cells(overrides: Sequence[str], cells: Sequence[dict], store: Path, part
     return len(todo)
 
 
-@hydra.main(version_base="1.3", config_path="../../conf", config_name="batch")
+@hydra.main(version_base="1.3", config_path="../conf", config_name="batch")
 def main(cfg: DictConfig) -> int:
     spec = read_json(Path(cfg.spec))
     return run_cells(spec["overrides"], spec["cells"], Path(spec["store"]), cfg.part, cfg.parts)

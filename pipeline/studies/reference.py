@@ -19,12 +19,12 @@ import tempfile
 from pathlib import Path
 
 import pandas as pd
-from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
 from ..tables.aggregate import aggregate
 from ..run.experiment import run_experiment
-from ..config.schema import CONF_DIR, register
+from ..config.compose import compose
+from ..config.schema import CONF_DIR
 from ..tables.io import write_table
 
 SUITE = (
@@ -41,9 +41,7 @@ REFERENCE = CONF_DIR.parent / "tests" / "reference" / "suite.csv"
 
 def compose_config(overrides: list[str], output_dir: Path) -> DictConfig:
     """The config ``python -m pipeline OVERRIDES`` would run, writing into ``output_dir``."""
-    register()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="pipeline"):
-        return compose("config", overrides=[*overrides, f"output_dir={output_dir}"])
+    return compose(overrides, output_dir)
 
 
 def run_suite(root: Path) -> pd.DataFrame:

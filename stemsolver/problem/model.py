@@ -29,6 +29,9 @@ class Clinging:
 
     eta(d) = gamma (1 - e^{-d}) for 0 <= d < delta0, and gamma (1 - e^{-delta0})
     for d >= delta0, so grad psi = gamma e^{-d} n below delta0 and 0 above.
+
+    gamma: strength of the vine's response to an obstacle (F2) [1/time];
+    delta0: the distance within which the vine feels an obstacle [length].
     """
 
     gamma: float = 0.0
@@ -51,11 +54,13 @@ class Clinging:
 class Model:
     """Constants of the growth model.
 
-    beta: stiffness exponent, older cells bend as e^{-beta (t - sigma)};
-    kappa: strength of the response to gravity (F1);
+    beta: stiffness exponent, older cells bend as e^{-beta (t - sigma)} [1/time];
+    kappa: strength of the response to gravity (F1) [1/time];
     clinging: the vine's response (F2), None for a tree stem;
-    alpha: elongation rate of (dL), (PP); inf means d ell = d sigma;
-    c1, c2: twist and bend weights of the push-out energy (E33)/(E35).
+    alpha: elongation rate of (dL), (PP), inf: a cell keeps the length it is born with [1/time];
+    c1, c2: twist and bend weights of the push-out energy (E33)/(E35) [-].
+
+    Lengths and times share one unit: the tip grows at speed 1, so t is the length grown.
     """
 
     beta: float = 0.5
@@ -138,18 +143,19 @@ MIN_STEPS = 10
 class SolverOptions:
     """Discretisation and push-out controls.
 
-    ds: arc-length step; dt: time step (None means dt = ds, as in the paper);
-    T: final time; scheme: see :mod:`stemsolver.regular.schemes`;
+    ds: arc-length step [length]; dt: time step, None: dt = ds, as in the paper [time];
+    T: final time [time]; scheme: the regular step (41): rotation, euler, midpoint or strang
+    (:mod:`stemsolver.regular.schemes`);
     pushout_tol: the push-out stops when the penetration depth E (Ego) of the
-    grown part is <= pushout_tol * ds**2; pushout_max_iter: cap on
-    linearise-solve-rotate rounds; contact_margin: nodes with Phi below
-    contact_margin * ds are candidate constraints; breakdown_rate: a push-out
-    round that needs a rotation larger than breakdown_rate * E (rad, E the
+    grown part is <= pushout_tol * ds**2 [-]; pushout_max_iter: cap on
+    linearise-solve-rotate rounds [rounds]; contact_margin: nodes with Phi below
+    contact_margin * ds are candidate constraints [-]; breakdown_rate: a push-out
+    round that needs a rotation larger than breakdown_rate * E (E the
     penetration depth (Ego) it removes) anywhere means no small push-out exists,
-    breakdown (B): the constant of (omes), (ol2) has blown up;
+    breakdown (B): the constant of (omes), (ol2) has blown up [rad/length];
     force: run even past the size limits of :meth:`size` (MAX_STEPS, MAX_STATE_BYTES);
     error_estimate: the pipeline also runs a companion at 2 ds (and 2 dt) and reports the
-    Richardson estimate of the error of the final curve and tip (:mod:`pipeline.run.estimate`);
+    Richardson estimate of the error of the final curve and tip (:mod:`pipeline.run.estimate`),
     the solver itself ignores it.
     """
 

@@ -2,14 +2,12 @@
 from __future__ import annotations
 
 import copy
-from pathlib import Path
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
 
 from pipeline.config.build import build
-from pipeline.config.schema import register
+from pipeline.config.compose import compose
 from stemsolver import simulate
 from stemsolver.contact import DistanceField
 from stemsolver.run.records import SOLVER_STATUSES
@@ -17,14 +15,11 @@ from stemsolver.run.records import SOLVER_STATUSES
 from tests.stemsolver.pushout.linearised import cancelling_rows, dense_rows, kkt_residual, least_turn
 
 
-CONF = Path(__file__).resolve().parents[2] / "conf"
 
 
 def hard_config(name: str, *overrides: str):
     """The composed config of ``+experiment=hard/NAME OVERRIDES``."""
-    register()
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3", job_name="pipeline"):
-        return compose("config", overrides=[f"+experiment=hard/{name}", *overrides])
+    return compose([f"+experiment=hard/{name}", *overrides])
 
 
 def hard_case(name: str, *overrides: str):

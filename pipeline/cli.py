@@ -1,0 +1,63 @@
+"""``stemgrowth VERB [ARGS]``: the command of an installed package, one verb per tool.
+
+``stemgrowth run ...`` is ``python -m pipeline ...`` (the Hydra app: one
+experiment, or a ``-m`` sweep); every other verb is the ``main`` of its
+module, imported only when it is asked for.  An unknown verb is one line and
+exit status 2.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+from typing import Sequence
+
+#: verb: (the module whose ``main(argv)`` it runs, what it does)
+VERBS = {
+    "run": ("pipeline.__main__", "run an experiment: run experiment=NAME [KEY=VALUE ...], -m for a sweep; "
+                                 "run --help lists the experiments and the parameters"),
+    "view": ("pipeline.recording.view", "open a finished run's recording in the viewer (--web: in a browser)"),
+    "replay": ("pipeline.recording.replay", "a recording's metrics table, read back from the .rrd"),
+    "compare": ("pipeline.tables.compare", "compare two runs' or sweeps' tables"),
+    "aggregate": ("pipeline.tables.aggregate", "one table of the runs under a folder (runs.parquet, runs.csv)"),
+    "study": ("pipeline.studies.__main__", "a study: study accuracy | study phase"),
+    "reference": ("pipeline.studies.reference", "write the reference suite's table"),
+    "pictures": ("pipeline.studies.pictures", "draw the pictures of the paper's simulations"),
+}
+
+
+def usage() -> str:
+    width = max(map(len, VERBS))
+    return "usage: stemgrowth VERB [ARGS]  (stemgrowth VERB --help for a verb's own)\n\n" + \
+        "\n".join(f"  {verb:<{width}}  {text}" for verb, (_, text) in VERBS.items())
+
+
+def run(args: list[str]) -> None:
+    """``python -m pipeline ARGS``: the writer process is started before the heavy imports, as there."""
+    import gc
+
+    from .recording import writer_start
+
+    gc.disable()  # until Hydra starts (pipeline.__main__.resume_collector)
+    writer_start.early(args)
+    from .__main__ import cli
+
+    cli(args)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(usage(), file=sys.stdout if argv else sys.stderr)
+        return 0 if argv else 2
+    verb, args = argv[0], argv[1:]
+    if verb not in VERBS:
+        print(f"stemgrowth: unknown command {verb!r}; choose one of {', '.join(VERBS)}", file=sys.stderr)
+        return 2
+    if verb == "run":
+        run(args)
+        return 0
+    return importlib.import_module(VERBS[verb][0]).main(args) or 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
