@@ -12,7 +12,8 @@ $(BIN)/.installed: pyproject.toml requirements.lock
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -r requirements.lock
-	$(BIN)/pip install -q --no-deps -e .
+	# (the filter keeps setuptools' boxed notice that an install is editable off the screen)
+	PYTHONWARNINGS=ignore::UserWarning $(BIN)/pip install -q --no-deps -e .
 	$(BIN)/python -m stemsolver.compiled.warm
 	touch $@
 
@@ -34,7 +35,10 @@ browser:
 	    echo "note: chromium not installed: the browser test of the web viewer will be skipped"; }
 
 run: install
-	$(BIN)/python -m pipeline +experiment=two_obstacles
+	$(BIN)/stemgrowth run experiment=two_obstacles
+	@run=$$(ls -td outputs/two_obstacles/*/ | head -1); \
+	  echo "wrote $${run}: summary.json, metrics.csv, recording.rrd"; \
+	  echo "look at it: $(BIN)/stemgrowth view $$run   (--web: in a browser, for a machine without a display)"
 
 test: install viewer-driver browser
 	CI=1 $(BIN)/python -m pytest -q -n 2

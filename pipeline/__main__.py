@@ -42,7 +42,7 @@ from .config import callbacks
 from .config.checks import composition_error, refuse
 from .config.compose import COMPOSITION_ERRORS, check_command_line
 from .config import help as help_page
-from .config.schema import register
+from .config.schema import CONF_DIR, register
 from .run.experiment import Interrupted, exit_code, run_experiment, stop_on_signals
 from stemsolver import ConfigError, Status
 
@@ -63,7 +63,7 @@ def resume_collector() -> None:
     gc.enable()
 
 
-@hydra.main(version_base="1.3", config_path="conf", config_name="config")
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def main(cfg: DictConfig) -> dict:
     hydra_cfg = HydraConfig.get()
     sweep = hydra_cfg.mode == RunMode.MULTIRUN
@@ -100,19 +100,23 @@ def hydra_errors_raised():
 
 def take_away_hydra_files() -> None:
     """Remove what Hydra wrote into a single run's directory (``.hydra/``, the log) before it failed, and the
-    directory itself if the run made it; a directory holding anything else is left as it is."""
+    folders the run made; a directory holding anything else is left as it is."""
     if not callbacks.RUN_DIR:
         return
-    run_dir, existed = callbacks.RUN_DIR.pop()
-    if not run_dir.is_dir():
+    run_dir, top = callbacks.RUN_DIR.pop()
+    contents = list(run_dir.iterdir()) if run_dir.is_dir() else []
+    if not all(p.name == ".hydra" or p.suffix == ".log" for p in contents):
         return
-    contents = list(run_dir.iterdir())
-    if all(p.name == ".hydra" or p.suffix == ".log" for p in contents):
-        logging.shutdown()
-        for path in contents:
-            shutil.rmtree(path) if path.is_dir() else path.unlink()
-        if not existed:
-            run_dir.rmdir()
+    logging.shutdown()
+    for path in contents:
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
+    if top is not None:
+        for folder in (run_dir, *run_dir.parents):
+            if not folder.is_dir() or any(folder.iterdir()):
+                break  # another run's folder beside it
+            folder.rmdir()
+            if folder == top:
+                break
 
 
 def cli(argv: list[str]) -> None:

@@ -3,11 +3,13 @@
 ``stemgrowth run ...`` is ``python -m pipeline ...`` (the Hydra app: one
 experiment, or a ``-m`` sweep); every other verb is the ``main`` of its
 module, imported only when it is asked for.  An unknown verb is one line and
-exit status 2.
+exit status 2.  ``eval "$(stemgrowth -sc install=bash)"`` installs Hydra's
+shell completion for the command (:func:`complete`).
 """
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 from typing import Sequence
 
@@ -44,8 +46,26 @@ def run(args: list[str]) -> None:
     cli(args)
 
 
+def complete(args: list[str]) -> None:
+    """Hydra's shell completion (``-sc install=bash``, and the queries of the installed script): the verbs, then
+    for ``stemgrowth run`` Hydra's own completion of the overrides, on the command line without the verb."""
+    line = os.environ.get("COMP_LINE", "")
+    words = line.split()
+    if args[-1].startswith("install=") or words[1:2] == ["run"] and (len(words) > 2 or line.endswith(" ")):
+        if words[1:2] == ["run"]:
+            os.environ["COMP_LINE"] = line.replace(" run", "", 1)
+            os.environ["COMP_POINT"] = str(int(os.environ.get("COMP_POINT", len(line))) - len(" run"))
+        run(args)
+    else:
+        typed = words[1] if len(words) > 1 and not line.endswith(" ") else ""
+        print(" ".join(verb for verb in VERBS if verb.startswith(typed)))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] in (["-sc"], ["--shell-completion"]):
+        complete(argv)
+        return 0
     if not argv or argv[0] in ("-h", "--help"):
         print(usage(), file=sys.stdout if argv else sys.stderr)
         return 0 if argv else 2

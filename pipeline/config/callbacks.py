@@ -52,8 +52,9 @@ class Sweep:
 
 #: The sweep running in this process, if any (set by ``on_multirun_start``).
 ACTIVE: list[Sweep] = []
-#: The single run's directory and whether it was there before the run (set by ``on_run_start``).
-RUN_DIR: list[tuple[Path, bool]] = []
+#: The single run's directory and the highest folder of its path that the run makes, None when the directory
+#: was there before (set by ``on_run_start``).
+RUN_DIR: list[tuple[Path, Path | None]] = []
 
 
 def planned_jobs(config: DictConfig) -> list[str]:
@@ -100,7 +101,8 @@ class CheckRun(Callback):
         except ConfigError as error:
             refuse(error)
         run_dir = Path(str(config.hydra.run.dir)).absolute()
-        RUN_DIR[:] = [(run_dir, run_dir.exists())]
+        missing = [p for p in (run_dir, *run_dir.parents) if not p.exists()]
+        RUN_DIR[:] = [(run_dir, missing[-1] if missing else None)]
 
 
 class AggregateSweep(Callback):

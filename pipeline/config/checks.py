@@ -131,7 +131,7 @@ def _check_override_key(override) -> None:
     schema, in_list, where = PipelineConf, False, ""
     for part in parts:
         if in_list and part.isdigit():
-            in_list, where = False, f"{where}.{part}"
+            in_list, where = False, f"{where}[{part}]"
             continue
         if schema is None or in_list:
             return
@@ -214,12 +214,12 @@ def check_config_files(conf_dir: Path = CONF_DIR) -> None:
                                   "a config file cannot change Hydra's logging or callbacks; remove it")
 
 
-def composed_as_given(args: Sequence[str], parsed) -> bool:
+def composed_as_given(args: Sequence[str]) -> bool:
     """Whether Hydra composes the run of ``args`` as given before it calls the run's callbacks: a single run
-    without sweep values.  Then the callback :class:`pipeline.config.callbacks.CheckRun` checks Hydra's own
+    (:func:`check_arguments` refuses sweep values in one).  Then the callback :class:`pipeline.config.callbacks.CheckRun` checks Hydra's own
     composition (one composition less per run); a sweep is composed, its first job, and checked first
     (:func:`pipeline.config.compose.check_command_line`)."""
-    return not any(arg in MULTIRUN for arg in args) and not any(o.is_sweep_override() for o in parsed)
+    return not any(arg in MULTIRUN for arg in args)
 
 
 def first_job(override) -> str:
@@ -243,6 +243,10 @@ def check_arguments(args: Sequence[str]):
     overrides = [a for a in args if a not in MULTIRUN]
     check_experiments(overrides)
     parsed = check_overrides(overrides)
+    swept = next((o for o in parsed if o.is_sweep_override()), None)
+    if swept is not None and not any(a in MULTIRUN for a in args):
+        raise ConfigError(swept.key_or_group, f"has several values ({swept.input_line.partition('=')[2]}) in a single run",
+                          "add -m for a sweep, or give one value")
     check_config_files()
     return args, parsed
 

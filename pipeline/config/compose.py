@@ -71,7 +71,7 @@ def check_command_line(args: Sequence[str]) -> list[str]:
     a flag) is then composed, its first job, and checked.  Raises :class:`stemsolver.ConfigError`.
     """
     args, parsed = check_arguments(args)
-    if parsed is not None and not composed_as_given(args, parsed):
+    if parsed is not None and not composed_as_given(args):
         multirun = any(arg in MULTIRUN for arg in args)
         compose([first_job(o) for o in parsed], hydra=True, run_dir_key="hydra.sweep.dir" if multirun else "hydra.run.dir")
     return args

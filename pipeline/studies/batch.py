@@ -42,7 +42,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ..run.experiment import Interrupted, run_experiment
 from ..config.compose import compose
-from ..config.schema import register
+from ..config.schema import CONF_DIR, register
 from ..tables.io import read_json, write_json
 
 #: A cell with one of these statuses is done; any other (``interrupted``) is run again.
@@ -97,7 +97,7 @@ def run_cells(overrides: Sequence[str], cells: Sequence[dict], store: Path, part
     return len(todo)
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="batch")
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="batch")
 def main(cfg: DictConfig) -> int:
     spec = read_json(Path(cfg.spec))
     return run_cells(spec["overrides"], spec["cells"], Path(spec["store"]), cfg.part, cfg.parts)

@@ -48,17 +48,15 @@ def test_experiment_composes_and_builds(name, compose_experiment, tmp_path):
 
 
 @pytest.mark.parametrize("name", [None, *experiment_names()])
-def test_an_experiment_calls_no_python_but_the_project_callbacks(name):
+def test_every_experiment_passes_the_checks_with_its_hydra_node(name):
     """A single run is checked by a callback (pipeline.config.callbacks.CheckRun) after Hydra has instantiated the
-    callbacks of its config files: the project's files name no ``_target_`` but the project's callbacks."""
-    from hydra import compose, initialize_config_dir
+    callbacks of its config files: the project's files name no ``_target_`` but the project's callbacks, set
+    Hydra's logging and callbacks only in conf/config.yaml, and pass every check with the hydra node."""
+    from pipeline.config.checks import check_config_files
+    from pipeline.config.compose import compose
 
-    from pipeline.config.schema import check_targets, register
-
-    register()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="pipeline"):
-        cfg = compose("config", overrides=[] if name is None else [f"+experiment={name}"], return_hydra_config=True)
-    check_targets(cfg)
+    check_config_files()
+    cfg = compose([] if name is None else [f"experiment={name}"], hydra=True, run_dir_key="hydra.run.dir")
     assert list(cfg.hydra.callbacks) == ["check", "aggregate"], "the check comes first"
 
 
@@ -71,9 +69,8 @@ TYPOS = {"scene": "+scene.stem.lenght=1", "model": "+model.gama=3", "solver": "+
 def test_every_experiment_refuses_an_injected_typo(name, group, compose_experiment, tmp_path):
     from stemsolver import ConfigError
 
-    cfg = compose_experiment([f"+experiment={name}", TYPOS[group]], tmp_path)  # Hydra lets a + key through
-    with pytest.raises(ConfigError) as error:
-        build(cfg)
+    with pytest.raises(ConfigError) as error:  # Hydra lets a + key through; the check at composition does not
+        compose_experiment([f"+experiment={name}", TYPOS[group]], tmp_path)
     assert error.value.field == TYPOS[group].lstrip("+").partition("=")[0]
     assert "valid keys:" in str(error.value)
 

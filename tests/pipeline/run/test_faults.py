@@ -125,9 +125,9 @@ REFUSED = {  # case: (arguments, what the one line must name)
     "log out of the run dir": (("hydra.job.name=../../x",), "hydra.job.name"),
     "interpolation to itself": (("solver.T=${solver.T}",), "solver.T"),
     "unset environment variable": (("solver.T=${oc.env:STEMGROWTH_NOPE}",), "solver.T"),
-    # composed before Hydra starts, not on Hydra's composition of the run (pipeline.config.schema.checked_on_hydra_composition)
+    # a sweep is composed before Hydra starts (pipeline.config.checks.composed_as_given)
     "interpolation to itself, in a sweep": (("-m", "solver.T=${solver.T},2"), "solver.T"),
-    "interpolation to itself, the check removed": (("~hydra.callbacks.check", "solver.T=${solver.T}"), "solver.T"),
+    "the check removed": (("~hydra.callbacks.check", "solver.T=${solver.T}"), "hydra.callbacks.check"),
     "gamma on a tree stem": (("model.gamma=5", "solver.ds=0.05"), "model.gamma"),
 }
 
