@@ -1,6 +1,6 @@
 """The package as a user installs it: a wheel, in a fresh venv outside the checkout, run from another folder.
 
-The wheel is built from the checkout (``pip wheel``) and installed with
+The wheel is built from a copy of the checkout (``pip wheel``) and installed with
 ``--no-index --no-deps``; the new venv reaches the pinned dependencies through
 a ``.pth`` line naming this venv's site-packages, so nothing is downloaded and
 the only copy of ``pipeline`` and ``stemsolver`` it imports is the installed one.
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -31,7 +32,10 @@ def installed(tmp_path_factory):
     """(the new venv's bin folder, a folder outside the checkout, the environment to run in)."""
     root = tmp_path_factory.mktemp("installed")
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")} | {"CI": "1"}
-    built = run(sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", root / "dist", REPO, cwd=root, env=env)
+    source = root / "source"  # a copy: setuptools builds in the source tree (build/), which must start empty
+    shutil.copytree(REPO, source, symlinks=True, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "outputs", "multirun", "build", "mutants", "__pycache__", "*.egg-info", ".hypothesis"))
+    built = run(sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", root / "dist", source, cwd=root, env=env)
     assert built.returncode == 0, built.stderr
     wheel = next((root / "dist").glob("stemgrowth-*.whl"))
     venv = root / "venv"
@@ -79,3 +83,40 @@ def test_an_experiment_a_sweep_and_compare_from_another_folder(installed, verify
                cwd=cwd, env=env)
     assert same.returncode == 0, same.stdout + same.stderr
     assert not (cwd / "outputs").exists() and not (cwd / "multirun").exists(), "every output went where it was told"
+
+
+#: name: (a user's experiment file, the start of the one line that refuses it); issue 23, cases 7, 8 and 14
+USER_FILES = {
+    "not_yaml": ("# @package _global_\nsolver: {T: [1,\n", "conf_dir/experiment/not_yaml.yaml, line"),
+    "log_handler": ("# @package _global_\nexperiment: log_handler\nhydra:\n  job_logging:\n    handlers:\n"
+                    "      x: {class: logging.FileHandler, filename: FILE, mode: w}\n", "hydra.job_logging.handlers.x:"),
+    "environment": ("# @package _global_\nexperiment: environment\nhydra:\n  job:\n    env_set:\n      PYTHONPATH: .\n",
+                    "hydra.job.env_set.PYTHONPATH:"),
+    "callback": ("# @package _global_\nexperiment: callback\nhydra:\n  callbacks:\n    x:\n      _target_: builtins.print\n",
+                 "hydra.callbacks:"),
+    "hydra_logging": ("# @package _global_\nexperiment: hydra_logging\nhydra:\n  hydra_logging:\n    root:\n      level: DEBUG\n",
+                      "hydra.hydra_logging:"),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sweep", [False, True], ids=["run", "sweep"])
+def test_a_users_experiment_file_that_reaches_beyond_the_run_or_does_not_parse_is_one_line(installed, sweep):
+    bin_, cwd, env = installed
+    conf = Path(run(bin_ / "python", "-c", "from pipeline.config.schema import CONF_DIR; print(CONF_DIR)",
+                    cwd=cwd, env=env).stdout.strip())
+    victim = cwd / "FILE"
+    victim.write_text("keep me\n")
+    for name, (text, start) in USER_FILES.items():
+        path = conf / "experiment" / f"{name}.yaml"
+        path.write_text(text.replace("FILE", str(victim)))
+        try:
+            args = ["-m", f"experiment={name}", "model.kappa=1,2"] if sweep else [f"experiment={name}"]
+            proc = run(bin_ / "stemgrowth", "run", *args, "solver.ds=0.05", cwd=cwd, env=env)
+        finally:
+            path.unlink()
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 2 and len(lines) == 1, (name, proc.stderr)
+        assert lines[0].startswith(start.replace("conf_dir", str(conf))), (name, lines[0])
+        assert victim.read_text() == "keep me\n"
+        assert not (cwd / "outputs").exists() and not (cwd / "multirun").exists(), name
