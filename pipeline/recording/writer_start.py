@@ -28,6 +28,9 @@ from pathlib import Path
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: The folder that holds the ``pipeline`` package: the writer runs from there.
 ROOT = Path(__file__).resolve().parents[2]
+#: The writer's interpreter ignores the run's ``PYTHON*`` environment and the user's site folder: a config
+#: cannot make it import code (``hydra.job.env_set`` is refused too, :mod:`pipeline.config.checks`).
+CLEAN = ("-E", "-s")
 #: Overrides that switch the recording off.
 OFF = ("recording=off", "recording.level=off")
 
@@ -35,14 +38,15 @@ _early: subprocess.Popen | None = None
 
 
 def start() -> subprocess.Popen:
-    """Start ``python -m pipeline.recording.writer`` with the stop signals blocked (the child inherits the mask).
+    """Start ``python -E -s -m pipeline.recording.writer`` (:data:`CLEAN`) with the stop signals blocked (the child
+    inherits the mask).
 
     Ctrl-C at a terminal and a batch system's SIGTERM reach every process of the
     job: the run stops, then closes the recording itself.
     """
     blocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
     try:
-        return subprocess.Popen([sys.executable, "-m", "pipeline.recording.writer"], cwd=ROOT,
+        return subprocess.Popen([sys.executable, *CLEAN, "-m", "pipeline.recording.writer"], cwd=ROOT,
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE)
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)

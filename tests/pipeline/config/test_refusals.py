@@ -131,3 +131,19 @@ def test_a_typo_in_a_study_is_one_line(tmp_path):
     assert proc.returncode == 2 and len(lines) == 1, proc.stderr
     assert lines[0].startswith("phase: solver.dss:") and "did you mean solver.ds?" in lines[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_writer_process_does_not_import_code_from_the_run_s_environment(tmp_path, monkeypatch):
+    """Issue 23, item 5: a ``PYTHONPATH`` in the run's environment (what ``hydra.job.env_set`` did) reaches no
+    ``sitecustomize`` in the writer process; the same environment does reach a plain interpreter."""
+    from pipeline.recording import writer_start
+
+    (tmp_path / "sitecustomize.py").write_text(f"open({str(tmp_path / 'imported')!r}, 'w').close()\n")
+    monkeypatch.setenv("PYTHONPATH", str(tmp_path))
+    subprocess.run([sys.executable, "-c", "pass"], check=True, timeout=120)
+    assert (tmp_path / "imported").exists(), "the control: an interpreter with this environment imports it"
+    (tmp_path / "imported").unlink()
+    writer = writer_start.start()
+    writer.stdin.close()  # the end of its input: it ends without writing anything
+    assert writer.wait(timeout=120) == 0
+    assert not (tmp_path / "imported").exists()
