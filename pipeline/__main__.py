@@ -32,7 +32,8 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from .config import callbacks
-from .run.experiment import Interrupted, exit_code, run_experiment, stop_on_signals
+from .run.experiment import run_experiment
+from .run.signals import Interrupted, exit_code, stop_on_signals
 from .config.schema import check_command_line, experiment_names, refuse, register
 from stemsolver import ConfigError, Status
 

@@ -33,6 +33,7 @@ from omegaconf import DictConfig, OmegaConf
 from stemsolver import ConfigError, Status
 
 from ..tables.aggregate import TABLE, aggregate
+from .run_dir import claim
 from .schema import check_composed, refuse
 
 log = logging.getLogger(__name__)
@@ -89,10 +90,12 @@ def stop_sweep(signal_name: str) -> bool:
 
 class CheckRun(Callback):
     def on_run_start(self, config: DictConfig, **kwargs) -> None:
-        """Exit 2 with one line if the run's config is refused; nothing is written yet."""
+        """Exit 2 with one line if the run's config is refused, or if another run claimed its
+        directory first (:func:`pipeline.config.run_dir.claim`); nothing is written yet."""
         overrides = OverridesParser.create().parse_overrides(list(config.hydra.overrides.hydra))
         try:
             check_composed(config, overrides, "hydra.run.dir")
+            claim(Path(config.hydra.run.dir))
         except ConfigError as error:
             refuse(error)
 

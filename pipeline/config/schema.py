@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import os
 import re
 import secrets
 import sys
@@ -41,6 +40,8 @@ from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from stemsolver import Clinging, ConfigError, Model, SolverOptions
+
+from .run_dir import ANOTHER, RUN_FILES, check_writable, used_by
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 PARAMETER_GROUPS = ("scene", "model", "solver", "recording")
@@ -365,10 +366,9 @@ def check_composed(cfg: DictConfig, overrides, run_dir_key: str) -> None:
     if not any(o.key_or_group == run_dir_key for o in overrides):  # the default is unique (${run_id:})
         return
     run_dir = Path(str(OmegaConf.select(cfg, run_dir_key, throw_on_resolution_failure=False)))
-    taken = [p.name for p in (run_dir / name for name in ("summary.json", "runs.csv", ".hydra")) if p.exists()]
+    taken = used_by(run_dir, (*RUN_FILES, "runs.csv", ".hydra"))
     if taken:
-        raise ConfigError(run_dir_key, f"{run_dir} already holds a run ({taken[0]})",
-                          "give a new directory or leave the default")
+        raise ConfigError(run_dir_key, f"{run_dir} already holds a run ({taken})", ANOTHER)
     check_writable(run_dir, run_dir_key)
 
 
@@ -378,10 +378,3 @@ def refuse(error: ConfigError) -> NoReturn:
     sys.exit(2)
 
 
-def check_writable(path: Path, key: str) -> None:
-    """Refuse ``path`` (the value of ``key``) if it cannot become a writable directory; nothing is created."""
-    existing = next(p for p in (path, *path.parents) if p.exists())
-    problem = ("is not a directory" if not existing.is_dir() else
-               "is not writable" if not os.access(existing, os.W_OK | os.X_OK) else None)
-    if problem:
-        raise ConfigError(key, f"{path} cannot be written ({existing} {problem})", "give a writable directory")

@@ -18,7 +18,7 @@ which receives the same stream while the run goes.
 
 The writer is started with the run's stop signals blocked (:func:`pipeline.recording.writer_start.start`), so Ctrl-C or a
 SIGTERM sent to the whole job stops the run, which then closes the recording:
-:meth:`RunRecording.close` sends the rest, waits for the file to be finished
+:meth:`RunRecording.on_close` sends the rest, waits for the file to be finished
 and raises :class:`RecordingFailed` with the writer's error (a full disk) if it
 could not be.  A run killed outright (SIGKILL) closes the writer's input, and
 the writer finishes the file with the steps it has received.
@@ -118,7 +118,8 @@ def _obstacle_entities(obstacle, path: str, extent: float):
 
 
 class RunRecording:
-    """A run's Rerun recording, written to ``path`` by a writer process as the solver streams its steps.
+    """A run's Rerun recording, written to ``path`` by a writer process as the solver streams its steps:
+    a sink of the run (:class:`pipeline.run.sinks.Sink`).
 
     Parameters
     ----------
@@ -140,6 +141,8 @@ class RunRecording:
         A live viewer (:class:`pipeline.recording.viewer.LiveViewer`) that receives the stream as
         well as the file, or None.
     """
+
+    output = "recording.rrd"
 
     def __init__(self, path: Path, *, scene: Scene, effects: tuple[str, ...], config: dict,
                  version: str, level: str = "full", every: int = 1, viewer=None):
@@ -181,7 +184,7 @@ class RunRecording:
 
     def _send_all(self) -> None:
         """The sender thread: write the queued messages into the writer's stdin until None; a broken pipe
-        (the writer died) is kept for :meth:`close` and the rest is dropped."""
+        (the writer died) is kept for :meth:`on_close` and the rest is dropped."""
         pipe = self._process.stdin
         while (message := self._outbox.get()) is not None:
             if self._failure is None:
@@ -205,7 +208,7 @@ class RunRecording:
         self._shapes.append((record.step, record.t, record.P, record.chi, record.mu))
         self._last_drawn = record.step
 
-    def log_step(self, record: StepRecord, row: dict[str, float] | None = None) -> None:
+    def on_step(self, record: StepRecord, row: dict[str, float] | None = None) -> None:
         """Buffer one step: its series always, its curve when the level and ``every`` ask for it.
 
         ``row`` is ``record.scalars()`` when the caller has it already (the app's metrics table).
@@ -219,7 +222,7 @@ class RunRecording:
         if len(self._rows) >= BATCH:
             self._send_batch()
 
-    def close(self, summary: RunSummary) -> None:
+    def on_close(self, summary: RunSummary) -> None:
         """Send what is buffered, the last step's curve if it was skipped and the summary; wait until
         the writer has finished the file (its footer written: ``rerun rrd verify`` passes).
 

@@ -75,7 +75,7 @@ import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ..tables.metrics import CONTACT_ONLY, INDEX, METRICS, PLOTS
+from ..tables.metrics import CONTACT_ONLY, INDEX, METRICS, PLOT_ORDER, PLOTS
 
 APPLICATION_ID = "stemgrowth"
 #: The longest wait of the closing flush for a live viewer (a dead one must not hold the run).
@@ -87,8 +87,6 @@ STEM_RADIUS = 0.015
 #: Line colours of the series of one plot, in the order of ``PLOTS``.
 SERIES_COLORS = ((38, 139, 210), (203, 75, 22), (133, 153, 0))
 
-#: The plots in the blueprint's grid, row by row (two columns); a plot not named here comes last.
-PLOT_ORDER = ("penetration", "seconds", "omega", "nodes", "mu_mass", "energy", "counts", "k_drift", "length", "tip")
 
 
 def series_path(name: str) -> str:

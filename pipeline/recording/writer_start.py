@@ -23,9 +23,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-#: Signals that stop a run as Ctrl-C does: what ``timeout``, SLURM time limits and a dropped ssh session send.
-#: The writer is started with them blocked.
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+from ..run.signals import STOP_SIGNALS  # the writer is started with them blocked
+
 #: The folder that holds the ``pipeline`` package: the writer runs from there.
 ROOT = Path(__file__).resolve().parents[2]
 #: Overrides that switch the recording off.

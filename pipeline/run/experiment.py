@@ -1,116 +1,49 @@
-"""Run one experiment: composed config -> solver objects -> run -> outputs.
+"""Run one experiment: composed config -> solver objects -> steps streamed to sinks -> summary.
 
 Everything goes into the run directory ``cfg.output_dir`` (under ``@hydra.main``
-it is Hydra's run directory; under the compose API the caller sets it):
-
-``recording.rrd``
-    the Rerun recording (:class:`pipeline.recording.recording.RunRecording`), unless
-    ``recording.level`` is ``off``;
-``metrics.parquet``, ``metrics.csv``
-    one row per step, ``StepRecord.scalars()``, written as the run goes
-    (:class:`pipeline.tables.io.GrowingTable`: ``metrics.partial.csv`` until the end);
-``summary.json``
-    one row, :func:`pipeline.run.summary.summary_row`; written last.
+it is Hydra's run directory; under the compose API the caller sets it), which
+the run claims first (:func:`pipeline.config.run_dir.claim`).  The steps of the
+simulation are streamed to the run's sinks (:mod:`pipeline.run.sinks`): the
+metrics table ``metrics.parquet`` / ``metrics.csv``, the Rerun recording
+``recording.rrd`` unless ``recording.level`` is ``off``, the progress bar, and
+the extremes the summary reports.  ``summary.json`` (:func:`pipeline.run.summary.summary_row`)
+is written last, from the records in memory.
 
 A failure never raises out of :func:`run_experiment`: a config error, an
-exception, Ctrl-C, SIGTERM or SIGHUP mid-run still writes the steps made so far
-and a summary whose status says what happened (``failed`` or ``interrupted``,
-with the reason or the signal in ``message``), and closes the recording so that
-it stays readable.  A recording that cannot be written (a full disk) is given up
-and named in the summary's ``output_errors``; the tables and the summary are
-still written.  A signal that arrives while the outputs are written is held
-until they are complete.  The caller decides the exit code (:func:`exit_code`).
+exception, Ctrl-C, SIGTERM or SIGHUP mid-run still closes every sink with the
+steps made so far and writes a summary whose status says what happened
+(``failed`` or ``interrupted``, with the reason or the signal in ``message``).
+A sink that cannot write (a full disk) is given up and named in the summary's
+``output_errors``; the others and the summary are still written.  Stop signals
+are taken between steps (raised inside a compiled kernel one would be a
+SystemError) and held while the outputs are written (:mod:`pipeline.run.signals`).
+The caller decides the exit code (:func:`pipeline.run.signals.exit_code`).
 """
 from __future__ import annotations
 
 import logging
 import signal
-import threading
 import time
-from contextlib import contextmanager
 from importlib.metadata import version
 from pathlib import Path
 from typing import Sequence
 
 from omegaconf import DictConfig, OmegaConf
-from tqdm import tqdm
-from tqdm.contrib.logging import logging_redirect_tqdm
 
-from stemsolver import ConfigError, RunSummary, Simulation, Status, StepRecord
+from stemsolver import ConfigError, RunSummary, Simulation, Status
 
 from ..config.build import build
-from ..config.schema import check_writable
+from ..config.run_dir import claim
+from ..config.schema import PARAMETER_GROUPS
 from .estimate import error_estimate
-from ..recording.writer_start import STOP_SIGNALS
-from .summary import EXTREMES, flatten, summary_row
-from ..tables.io import GrowingTable, strict, write_json
+from .signals import Interrupted, held_signals, signal_name, stop_on_signals
+from .sinks import Extremes, MetricsTable, ProgressBar, Sink
+from .summary import flatten, summary_row
+from ..tables.io import strict, write_json
 
 log = logging.getLogger(__name__)
 
 VERSION = version("stemgrowth")
-PARAMETER_GROUPS = ("scene", "model", "solver", "recording")
-EXIT_CODES = {Status.COMPLETED: 0, Status.BREAKDOWN: 0, Status.FAILED: 1}
-#: Files a run writes; a directory holding one of them belongs to another run.
-RUN_FILES = ("summary.json", "metrics.parquet", "metrics.csv", "metrics.partial.csv", "recording.rrd")
-
-
-class Interrupted(KeyboardInterrupt):
-    """Raised by a stop signal; ``signal`` is its name (``SIGTERM``)."""
-
-    def __init__(self, signum: int):
-        self.signal = signal.Signals(signum).name
-        super().__init__(self.signal)
-
-
-def _raise_interrupted(signum, frame):
-    raise Interrupted(signum)
-
-
-@contextmanager
-def handled_signals(handler):
-    """Install ``handler`` for :data:`STOP_SIGNALS` in this block (main thread only), then restore."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
-    try:
-        yield
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-
-
-def stop_on_signals():
-    """SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` naming the signal."""
-    return handled_signals(_raise_interrupted)
-
-
-@contextmanager
-def held_signals():
-    """Stop signals are held while the outputs are written; yields the list of those that came."""
-    caught: list[int] = []
-    with handled_signals(lambda signum, frame: caught.append(signum)):
-        yield caught
-
-
-def exit_code(row: dict) -> int:
-    """0 for a finished run, 1 for a failed one or a missing output, 128 + signal number when interrupted."""
-    if row["status"] == Status.INTERRUPTED:
-        return 128 + signal.Signals[row["signal"]]
-    return max(EXIT_CODES[row["status"]], 1 if row.get("output_errors") else 0)
-
-
-def check_run_dir(out: Path) -> None:
-    """Refuse a run directory that holds another run's outputs, or that cannot be written."""
-    used = [name for name in RUN_FILES if (out / name).exists()]
-    if used:
-        raise ConfigError("hydra.run.dir", f"{out} already holds a run ({used[0]})",
-                          "give a new directory (hydra.run.dir=...) or leave the default")
-    check_writable(out, "hydra.run.dir")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise ConfigError("hydra.run.dir", f"{out} cannot be written ({error.strerror})", "give a writable directory") from None
 
 
 def parameters(cfg: DictConfig) -> dict:
@@ -119,7 +52,7 @@ def parameters(cfg: DictConfig) -> dict:
 
 
 def open_recording(out: Path, cfg: DictConfig, sim: Simulation):
-    """The run's Rerun recording, or None when ``recording.level`` is ``off``."""
+    """The run's Rerun recording (a sink), or None when ``recording.level`` is ``off``."""
     rec = cfg.recording
     if rec.level == "off":
         if rec.live is not None:
@@ -134,78 +67,60 @@ def open_recording(out: Path, cfg: DictConfig, sim: Simulation):
                         level=rec.level, every=rec.every, viewer=viewer)
 
 
-class Growth:
-    """The steps of a simulation as they are made: the growing metrics table, first and last record,
-    the recording, and what could not be written."""
+class Outputs:
+    """The sinks of a run, each given up on its first error (kept in :attr:`errors`), and the
+    wall time spent in each sink that writes an output (:attr:`seconds`)."""
 
-    def __init__(self, out: Path):
-        self.sim: Simulation | None = None
-        self.metrics = GrowingTable(out / "metrics")
-        self.recording = None
-        self.initial: StepRecord | None = None
-        self.final: StepRecord | None = None
-        self.seconds_recording = 0.0
-        self.output_errors: dict[str, str] = {}
+    def __init__(self):
+        self.sinks: list[Sink] = []
+        self.errors: dict[str, str] = {}
+        self.seconds: dict[str, float] = {}
 
-    def _record(self, action, *args) -> None:
-        """``action(*args)`` on the recording; on an error the recording is given up and the error kept."""
-        if self.recording is None:
-            return
+    def add(self, sink: Sink | None) -> None:
+        if sink is not None:
+            self.sinks.append(sink)
+
+    def _deliver(self, sink: Sink, method: str, *args) -> None:
         clock = time.perf_counter()
         try:
-            action(*args)
-        except Exception as error:
-            log.error("recording.rrd could not be written, the run goes on without it: %s", error)
-            self.output_errors["recording.rrd"] = f"{type(error).__name__}: {error}"
-            self.recording = None
-        self.seconds_recording += time.perf_counter() - clock
+            getattr(sink, method)(*args)
+        except Exception as error:  # a full disk, a dead writer: this output is lost, the run goes on
+            log.error("%s could not be written, the run goes on without it: %s", sink.output or type(sink).__name__, error)
+            self.errors[sink.output or type(sink).__name__] = f"{type(error).__name__}: {error}"
+            self.sinks.remove(sink)
+        if sink.output is not None:
+            name = f"seconds_{sink.output.split('.')[0]}"
+            self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - clock
 
-    def advance(self, progress: bool | None, label: str) -> RunSummary:
-        """Run to the final time, logging each step; ``progress`` None: a bar on a terminal only."""
-        bar = tqdm(total=self.sim.n_steps + 1, desc=label, unit="step", disable=None if progress is None else not progress)
-        # a stop signal is taken between steps: raised inside a compiled kernel it would be a SystemError
-        with logging_redirect_tqdm(), bar, held_signals() as held:
-            for record in self.sim.steps():
-                row = record.scalars()
-                self.metrics.append(row)
-                self.initial = self.initial or record
-                self.final = record  # before the table is flushed: a signal during the write keeps them in step
-                if self.metrics.full:
-                    self.flush()
-                if self.recording is not None:
-                    self._record(self.recording.log_step, record, row)
-                bar.update()
-                if held:
-                    raise Interrupted(held[0])
-        return self.sim.summary
+    def step(self, record) -> None:
+        row = record.scalars()
+        for sink in list(self.sinks):
+            self._deliver(sink, "on_step", record, row)
 
-    def flush(self) -> None:
-        """Append the buffered rows to both files of the table, a stop signal held until both are written."""
-        with held_signals() as held:
-            self.metrics.flush()
-        if held:
-            raise Interrupted(held[0])
+    def close(self, summary: RunSummary) -> None:
+        for sink in list(self.sinks):
+            self._deliver(sink, "on_close", summary)
 
-    def stopped(self, status: Status, reason: str) -> RunSummary:
-        """The summary of a run stopped before its end, ``reason`` naming the cause."""
-        sim, final = self.sim, self.final
-        if sim is None:
-            return RunSummary(status, reason, 0, float("nan"), (), {}, {})
-        where = f" after step {final.step} (t = {final.t:.6g})" if final is not None else " before step 0"
-        return RunSummary(status, reason + where, 0 if final is None else final.step,
-                          float("nan") if final is None else final.t, tuple(sorted(sim.effects)),
-                          sim.work.phase_seconds(), sim.work.counters())
 
-    def finish(self, summary: RunSummary):
-        """Close the recording and the metrics table; the extremes' columns of the table as written."""
-        if self.recording is not None:
-            self._record(self.recording.close, summary)
-        try:
-            self.metrics.finish()
-        except OSError as error:
-            self.metrics.abandon()
-            self.output_errors["metrics"] = f"{type(error).__name__}: {error}"
-        return self.metrics.read(sorted({column for column, _ in EXTREMES.values()}))
+def stream(sim: Simulation, outputs: Outputs) -> RunSummary:
+    """Run ``sim`` to its final time, each step to every sink; a stop signal is raised between steps."""
+    with held_signals() as held:
+        for record in sim.steps():
+            outputs.step(record)
+            if held:
+                raise Interrupted(held[0])
+    return sim.summary
+
+
+def stopped(sim: Simulation | None, extremes: Extremes, status: Status, reason: str) -> RunSummary:
+    """The summary of a run stopped before its end, ``reason`` naming the cause."""
+    if sim is None:
+        return RunSummary(status, reason, 0, float("nan"), (), {}, {})
+    final = extremes.final
+    where = f" after step {final.step} (t = {final.t:.6g})" if final is not None else " before step 0"
+    return RunSummary(status, reason + where, 0 if final is None else final.step,
+                      float("nan") if final is None else final.t, tuple(sorted(sim.effects)),
+                      sim.work.phase_seconds(), sim.work.counters())
 
 
 def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: bool | None = None) -> dict:
@@ -222,42 +137,48 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
     """
     clock = time.perf_counter()
     out = Path(cfg.output_dir)
-    check_run_dir(out)
+    claim(out)
     head = {"experiment": cfg.experiment, "overrides": " ".join(overrides), "version": VERSION}
-    growth = Growth(out)
-    stop, estimate = None, {}
+    outputs, extremes = Outputs(), Extremes()
+    sim, recording, stop, estimate = None, None, None, {}
     with stop_on_signals():
         try:
+            outputs.add(MetricsTable(out))
+            outputs.add(extremes)
             scene, model, options = build(cfg)
-            growth.sim = Simulation(scene, model, options)
-            log.info("%s: %d steps, effects %s, into %s", cfg.experiment, growth.sim.n_steps,
-                     ", ".join(sorted(growth.sim.effects)), out)
-            growth.recording = open_recording(out, cfg, growth.sim)
-            summary = growth.advance(progress, cfg.experiment)
+            sim = Simulation(scene, model, options)
+            log.info("%s: %d steps, effects %s, into %s", cfg.experiment, sim.n_steps,
+                     ", ".join(sorted(sim.effects)), out)
+            recording = open_recording(out, cfg, sim)
+            outputs.add(recording)
+            outputs.add(ProgressBar(sim.n_steps + 1, cfg.experiment, progress))
+            summary = stream(sim, outputs)
             if options.error_estimate and summary.status == "completed":
-                estimate = error_estimate(scene, model, options, growth.final.P, growth.sim.effects)
+                estimate = error_estimate(scene, model, options, extremes.final.P, sim.effects)
         except ConfigError as error:
-            summary = growth.stopped(Status.FAILED, str(error))
+            summary = stopped(sim, extremes, Status.FAILED, str(error))
         except KeyboardInterrupt as interrupt:  # Interrupted, or a KeyboardInterrupt raised by a library
-            stop = getattr(interrupt, "signal", "SIGINT")
-            summary = growth.stopped(Status.INTERRUPTED, f"interrupted by {stop}")
+            stop = signal_name(interrupt)
+            summary = stopped(sim, extremes, Status.INTERRUPTED, f"interrupted by {stop}")
         except Exception as error:  # a crash mid-run still leaves its partial outputs
             log.exception("run failed")
-            summary = growth.stopped(Status.FAILED, f"{type(error).__name__}: {error}")
+            summary = stopped(sim, extremes, Status.FAILED, f"{type(error).__name__}: {error}")
     with held_signals() as held:
-        metrics = growth.finish(summary)
-        seconds = {"recording": growth.seconds_recording, "total": time.perf_counter() - clock}
-        obstacles = growth.sim.scene.obstacles if growth.sim is not None else ()
+        outputs.close(summary)
         head.update({"signal": stop} if stop else {})
-        head.update({"output_errors": "; ".join(f"{k}: {v}" for k, v in growth.output_errors.items())}
-                    if growth.output_errors else {})
-        row = summary_row(head, metrics, summary, growth.initial, growth.final, obstacles, seconds, parameters(cfg))
+        head.update({"output_errors": "; ".join(f"{k}: {v}" for k, v in outputs.errors.items())}
+                    if outputs.errors else {})
+        seconds = {**{k.removeprefix("seconds_"): v for k, v in outputs.seconds.items()},
+                   "total": time.perf_counter() - clock}
+        obstacles = sim.scene.obstacles if sim is not None else ()
+        row = summary_row(head, extremes.reductions(), summary, extremes.initial, extremes.final, obstacles,
+                          seconds, parameters(cfg))
         row.update(strict(estimate))
         write_json(row, out / "summary.json")
     log.info("%s: %s after %d steps; summary in %s", cfg.experiment, summary.status, summary.steps,
              out / "summary.json")
     if held and stop is None:  # a stop asked for while the outputs were written: honoured now
         signal.raise_signal(held[0])
-    if growth.recording is not None:
-        growth.recording.linger()  # a served viewer: until Ctrl-C
+    if recording in outputs.sinks:
+        recording.linger()  # a served viewer: until Ctrl-C
     return row

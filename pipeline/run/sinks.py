@@ -11,10 +11,18 @@ a read-only folder) is given up by the run and named in the summary's
 """
 from __future__ import annotations
 
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Protocol
 
+import pandas as pd
+from tqdm import tqdm
+from tqdm.contrib.logging import logging_redirect_tqdm
+
 from stemsolver import RunSummary, StepRecord
+
+from ..tables.io import GrowingTable
+from ..tables.metrics import EXTREMES
 
 
 class Sink(Protocol):
@@ -32,3 +40,69 @@ class Sink(Protocol):
     def on_step(self, record: StepRecord, row: dict) -> None: ...
 
     def on_close(self, summary: RunSummary) -> None: ...
+
+
+class MetricsTable:
+    """The per-step metrics table ``metrics.parquet`` / ``metrics.csv`` (:class:`pipeline.tables.io.GrowingTable`):
+    rows reach ``metrics.partial.csv`` every ``FLUSH_ROWS`` steps, and are renamed into place at the close."""
+
+    output = "metrics"
+
+    def __init__(self, out: Path):
+        self.table = GrowingTable(Path(out) / "metrics")
+
+    def on_step(self, record: StepRecord, row: dict) -> None:
+        self.table.append(row)
+        if self.table.full:
+            self.table.flush()
+
+    def on_close(self, summary: RunSummary) -> None:
+        try:
+            self.table.finish()
+        except OSError:
+            self.table.abandon()
+            raise
+
+
+class ProgressBar:
+    """A progress bar over the steps (``progress`` None: on a terminal only), with the log lines above it."""
+
+    output = None
+
+    def __init__(self, total: int, label: str, progress: bool | None):
+        self._stack = ExitStack()
+        self._stack.enter_context(logging_redirect_tqdm())
+        self.bar = self._stack.enter_context(
+            tqdm(total=total, desc=label, unit="step", disable=None if progress is None else not progress))
+
+    def on_step(self, record: StepRecord, row: dict) -> None:
+        self.bar.update()
+
+    def on_close(self, summary: RunSummary) -> None:
+        self._stack.close()
+
+
+class Extremes:
+    """The first and last record of a run and the summary's reductions over its steps
+    (:data:`pipeline.tables.metrics.EXTREMES`), kept in memory as the steps arrive."""
+
+    output = None
+
+    def __init__(self):
+        self.initial: StepRecord | None = None
+        self.final: StepRecord | None = None
+        self._columns: dict[str, list] = {column: [] for column, _ in EXTREMES.values()}
+
+    def on_step(self, record: StepRecord, row: dict) -> None:
+        self.initial = self.initial or record
+        self.final = record
+        for column, values in self._columns.items():
+            values.append(row[column])
+
+    def on_close(self, summary: RunSummary) -> None:
+        pass
+
+    def reductions(self) -> dict:
+        """``{summary column: max or sum over the steps}``, NaN for a run without steps."""
+        return {name: getattr(pd.Series(self._columns[column]), how)() if self.final is not None else float("nan")
+                for name, (column, how) in EXTREMES.items()}

@@ -14,12 +14,10 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pandas as pd
 
 from stemsolver import RunSummary, StepRecord
 from stemsolver.run.outcomes import outcome_measures
 
-from ..tables.metrics import EXTREMES  # summary column: (metrics column, reduction over the steps)
 from ..tables.io import strict
 
 
@@ -43,12 +41,6 @@ def flatten(node, prefix: str = "") -> dict:
     return row
 
 
-def extremes(metrics: pd.DataFrame) -> dict:
-    """The ``EXTREMES`` of the per-step metrics table."""
-    return {name: getattr(metrics[column], how)() if len(metrics) else float("nan")
-            for name, (column, how) in EXTREMES.items()}
-
-
 def final_state(initial: StepRecord, final: StepRecord, obstacles: tuple) -> dict:
     """Tip, length and the outcome measures of the last recorded stem."""
     row = {"t_end": final.t, "final_length": final.length}
@@ -57,16 +49,17 @@ def final_state(initial: StepRecord, final: StepRecord, obstacles: tuple) -> dic
     return row
 
 
-def summary_row(head: dict, metrics: pd.DataFrame, run: RunSummary, initial: StepRecord | None,
+def summary_row(head: dict, extremes: dict, run: RunSummary, initial: StepRecord | None,
                 final: StepRecord | None, obstacles: tuple, seconds: dict[str, float],
                 parameters: dict) -> dict:
     """The summary of a run, in column order: ``head`` (experiment, overrides), status,
-    extremes, final state, effects, counters, wall times, parameters.  Values that are
+    ``extremes`` (the reductions of :data:`pipeline.tables.metrics.EXTREMES` over the steps,
+    :class:`pipeline.run.sinks.Extremes`), final state, effects, counters, wall times, parameters.  Values that are
     undefined or infinite (an outcome measure of a stem that never reached the obstacle,
     ``model.alpha`` = inf) are None, JSON null."""
     row = dict(head)
     row.update(status=str(run.status), message=run.message, steps=run.steps)
-    row.update(extremes(metrics))
+    row.update(extremes)
     if final is not None:
         row.update(final_state(initial, final, obstacles))
     row["effects"] = ",".join(run.effects)

@@ -42,7 +42,8 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
-from ..run.experiment import Interrupted, run_experiment
+from ..run.experiment import run_experiment
+from ..run.signals import Interrupted
 from ..config.schema import CONF_DIR, register
 from ..tables.io import read_json, write_json
 

@@ -71,7 +71,7 @@ from tqdm import tqdm
 from stemsolver import ConfigError
 from stemsolver.run.outcomes import NEAR
 
-from ..run.experiment import stop_on_signals
+from ..run.signals import stop_on_signals
 from .batch import cell_overrides, compose_base, done, run_cells
 from ..config.build import build
 from ..tables.format import markdown

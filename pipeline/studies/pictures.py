@@ -204,8 +204,8 @@ def record(picture: Picture, path: Path) -> str:
     recording = RunRecording(path, scene=scene, effects=tuple(sorted(sim.effects)), config=config,
                              version=version("stemgrowth"), level=PICTURE_LEVEL)
     for step in sim.steps():
-        recording.log_step(step)
-    recording.close(sim.summary)
+        recording.on_step(step)
+    recording.on_close(sim.summary)
     return sim.summary.status
 
 

@@ -11,6 +11,8 @@ from enum import StrEnum
 
 import numpy as np
 
+from .metrics import METRICS
+
 
 class Status(StrEnum):
     """How a run ended, as its summary says it (``summary.json`` holds the value).
@@ -67,17 +69,13 @@ class StepRecord:
         return self.P[-1]
 
     def scalars(self) -> dict[str, float]:
-        """The row of the per-step metrics table."""
-        row = {
-            "step": self.step, "t": self.t, "nodes": len(self.P),
-            "E_before": self.E_before, "E_after": self.E_after,
-            "omega_L2": self.omega_L2, "omega_Linf": self.omega_Linf,
-            "mu_mass": self.mu_mass, "energy": self.energy,
-            "pushout_iterations": self.pushout_iterations, "contacts": len(self.chi),
-            "k_drift": self.k_drift, "length": self.length,
-        }
-        row.update({f"tip_{c}": float(v) for c, v in zip("xyz", self.tip)})
-        row.update({f"seconds_{k}": v for k, v in self.seconds.items()})
+        """The row of the per-step metrics table: the timelines, then every metric of
+        :data:`stemsolver.run.metrics.METRICS` that this record has."""
+        row = {"step": self.step, "t": self.t}
+        for metric in METRICS:
+            value = metric.value(self)
+            if value is not None:
+                row[metric.name] = value
         return row
 
 

@@ -7,7 +7,6 @@ import pytest
 from pipeline.tables import compare
 from pipeline.tables import metrics
 from pipeline.recording import replay
-from pipeline.run import summary
 from pipeline.recording import writer
 from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem, simulate
 
@@ -31,7 +30,7 @@ def test_an_undeclared_column_is_found():
 
 def test_the_tables_of_the_pipeline_are_the_declarations():
     assert writer.PLOTS is metrics.PLOTS and replay.INTEGER_COLUMNS is metrics.INTEGER_COLUMNS
-    assert summary.EXTREMES is metrics.EXTREMES and compare.TOLERANCES is metrics.TOLERANCES
+    assert compare.TOLERANCES is metrics.TOLERANCES
     assert set(metrics.INTEGER_COLUMNS) == {"nodes", "pushout_iterations", "contacts"}
     assert metrics.EXTREMES["total_mu_mass"] == ("mu_mass", "sum")
     assert metrics.EXTREMES["max_E_after"] == ("E_after", "max")

@@ -32,12 +32,12 @@ def test_the_run_s_stop_signals_do_not_reach_the_writer(tmp_path, contact_run):
     (writer,) = writers()
     half = len(contact_run.records) // 2
     for record in contact_run.records[:half]:
-        recording.log_step(record)
+        recording.on_step(record)
     for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # what Ctrl-C or a batch system sends a job
         writer.send_signal(signum)
     for record in contact_run.records[half:]:
-        recording.log_step(record)
-    recording.close(contact_run.summary)
+        recording.on_step(record)
+    recording.on_close(contact_run.summary)
     assert metrics_table(tmp_path / "r.rrd")["step"].tolist() == [r.step for r in contact_run.records]
 
 
@@ -47,9 +47,9 @@ def test_a_writer_that_died_is_reported_at_close(tmp_path, contact_run):
     (writer,) = writers()
     writer.kill()  # not waited for here: close() reaps it
     for record in contact_run.records:
-        recording.log_step(record)
+        recording.on_step(record)
     with pytest.raises(RecordingFailed, match="writer exited with status -9"):
-        recording.close(contact_run.summary)
+        recording.on_close(contact_run.summary)
     assert not writers()
 
 
@@ -98,8 +98,8 @@ def test_the_writer_reads_the_run_s_messages_without_importing_the_solver(tmp_pa
     recording = RunRecording(tmp_path / "r.rrd", scene=TWO_DISCS, effects=contact_run.summary.effects, config={},
                              version="0.1.0")
     for record in contact_run.records:
-        recording.log_step(record)
-    recording.close(contact_run.summary)
+        recording.on_step(record)
+    recording.on_close(contact_run.summary)
     served = subprocess.run([sys.executable, "-c", SERVE, str(messages)], cwd=tmp_path, text=True,
                             capture_output=True, timeout=300)
     assert served.returncode == 0, served.stderr

@@ -50,8 +50,8 @@ def test_a_recording_takes_the_writer_started_early(tmp_path, monkeypatch, conta
                              version="0.1.0")
     assert recording._process is early and writer_start._early is None
     for record in contact_run.records:
-        recording.log_step(record)
-    recording.close(contact_run.summary)
+        recording.on_step(record)
+    recording.on_close(contact_run.summary)
     assert metrics_table(tmp_path / "r.rrd")["step"].tolist() == [r.step for r in contact_run.records]
 
 

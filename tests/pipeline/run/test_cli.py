@@ -60,7 +60,7 @@ def test_a_run_writes_its_files(runs, name):
 
 
 def test_the_summary_extremes_are_those_of_the_metrics_table(runs):
-    from pipeline.run.summary import EXTREMES
+    from pipeline.tables.metrics import EXTREMES
 
     run = runs["two_obstacles"][0]
     metrics, summary = read_table(run / "metrics.parquet"), read_json(run / "summary.json")

@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 from pipeline.tables.aggregate import aggregate
-from pipeline.run.experiment import exit_code
+from pipeline.run.signals import exit_code
 from pipeline.tables.io import FLUSH_ROWS, read_json, read_table
 
 def poll(ready, timeout: float = 120, every: float = 0.05) -> None:
@@ -167,6 +167,27 @@ def test_runs_started_together_get_their_own_directories_and_a_used_one_is_refus
     code, _, err = wait(start_cli("pipeline", *args, f"hydra.run.dir={runs[0]}", cwd=tmp_path))
     assert code == 2 and err.strip().startswith("hydra.run.dir") and "already holds a run" in err
     assert {p: p.read_bytes() for p in runs[0].rglob("*") if p.is_file()} == before, "the old run is untouched"
+
+
+def test_runs_started_at_once_on_one_run_dir_leave_it_to_exactly_one(start_cli, tmp_path):
+    """The run directory is claimed by an exclusive create before Hydra writes ``.hydra``: of four
+    runs started together on one folder, one runs and three exit 2 with one line, and the folder
+    holds the one run's config, summary and readable tables."""
+    run = tmp_path / "shared"
+    gammas = (3.0, 4.0, 5.0, 6.0)
+    procs = [start_cli("pipeline", "+experiment=two_obstacles", "solver.ds=0.05", "solver.T=1", "recording=off",
+                       f"model.gamma={g}", f"hydra.run.dir={run}", cwd=tmp_path) for g in gammas]
+    results = [wait(p) for p in procs]
+    codes = sorted(code for code, _, _ in results)
+    assert codes == [0, 2, 2, 2], [err for _, _, err in results]
+    for code, _, err in results:
+        if code == 2:
+            assert len(err.strip().splitlines()) == 1 and err.startswith("hydra.run.dir") and "already holds a run" in err
+    winner = gammas[[code for code, _, _ in results].index(0)]
+    summary = read_json(run / "summary.json")
+    assert summary["status"] == "completed" and summary["model.gamma"] == winner
+    assert f"gamma: {winner}" in (run / ".hydra" / "config.yaml").read_text()
+    assert len(read_table(run / "metrics.parquet")) == summary["steps"] + 1
 
 
 def test_a_run_dir_that_cannot_be_written_is_one_line(start_cli, compose_experiment, tmp_path):

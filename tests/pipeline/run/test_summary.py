@@ -1,7 +1,8 @@
 """The summary row (``pipeline.run.summary``) against what docs/outputs.md promises.
 
 Each value is checked against an independent computation from its inputs: the
-extremes against numpy's max and sum of the named metrics column, the final state
+extremes (kept in memory by the run's sink ``pipeline.run.sinks.Extremes``) against
+numpy's max and sum of the named metrics column, the final state
 against the last record and :func:`stemsolver.run.outcomes.outcome_measures`, the
 dotted columns against the nesting they flatten.
 """
@@ -15,7 +16,8 @@ import pandas as pd
 import pytest
 
 from pipeline.tables.metrics import METRICS
-from pipeline.run.summary import extremes, final_state, flatten, summary_row
+from pipeline.run.sinks import Extremes
+from pipeline.run.summary import final_state, flatten, summary_row
 from stemsolver import Disc, RunSummary, StepRecord
 from stemsolver.run.outcomes import outcome_measures
 
@@ -32,6 +34,14 @@ def record(step: int, P, t: float) -> StepRecord:
 def metrics_table(rows: int, seed: int = 0) -> pd.DataFrame:
     rng = np.random.default_rng(seed)
     return pd.DataFrame({m.name: rng.uniform(-1.0, 3.0, rows) for m in METRICS})
+
+
+def extremes(metrics: pd.DataFrame) -> dict:
+    """The summary's reductions of the rows of ``metrics``, streamed step by step into the run's sink."""
+    sink = Extremes()
+    for step, row in enumerate(metrics.to_dict("records")):
+        sink.on_step(record(step, [[0.0, 0.0], [0.0, 0.1]], 0.1 * step), row)
+    return sink.reductions()
 
 
 def test_flatten_gives_dotted_keys_drops_none_and_keeps_number_lists_as_json():
@@ -116,7 +126,7 @@ def test_the_summary_row_in_its_column_order_with_plain_finite_values_or_null():
     initial, final = record(0, np.column_stack((0 * s[:5], s[:5])), 0.2), record(12, np.column_stack((0 * s, s)), 2.0)
     head = {"experiment": "x", "overrides": "model.gamma=4"}
     parameters = {"model.gamma": np.float64(4.0), "model.alpha": math.inf, "solver.ds": 0.05}
-    row = summary_row(head, metrics, run_summary(), initial, final, OBSTACLES, {"total": 3.0, "pushout": 2.0},
+    row = summary_row(head, extremes(metrics), run_summary(), initial, final, OBSTACLES, {"total": 3.0, "pushout": 2.0},
                       parameters)
     ext, fin = extremes(metrics), final_state(initial, final, OBSTACLES)
     order = [*head, "status", "message", "steps", *ext, *fin, "effects", "qp_solves", "psi_evaluations",
@@ -136,7 +146,7 @@ def test_the_summary_row_in_its_column_order_with_plain_finite_values_or_null():
 
 def test_a_breakdown_is_flattened_into_the_row_and_a_run_without_a_stem_has_no_final_state():
     breakdown = {"t": 1.25, "s": 0.5, "node": 25, "point": [0.1, 1.2], "message": "no small push-out"}
-    row = summary_row({}, metrics_table(0), run_summary(status="breakdown", message="t = 1.25: no small push-out",
+    row = summary_row({}, extremes(metrics_table(0)), run_summary(status="breakdown", message="t = 1.25: no small push-out",
                                                             breakdown=breakdown), None, None, (),
                       {}, {})
     assert {k: v for k, v in row.items() if k.startswith("breakdown.")} == {
