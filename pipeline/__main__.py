@@ -42,8 +42,10 @@ from .config import callbacks
 from .config.checks import composition_error, refuse
 from .config.compose import COMPOSITION_ERRORS, check_command_line
 from .config import help as help_page
+from .config.run_dir import CLAIM
 from .config.schema import CONF_DIR, register
-from .run.experiment import Interrupted, exit_code, run_experiment, stop_on_signals
+from .run.experiment import run_experiment
+from .run.signals import Interrupted, exit_code, stop_on_signals
 from stemsolver import ConfigError, Status
 
 register()
@@ -99,13 +101,14 @@ def hydra_errors_raised():
 
 
 def take_away_hydra_files() -> None:
-    """Remove what Hydra wrote into a single run's directory (``.hydra/``, the log) before it failed, and the
+    """Remove what Hydra wrote into a single run's directory (``.hydra/``, the log, the run's claim) before it failed,
+    and the
     folders the run made; a directory holding anything else is left as it is."""
     if not callbacks.RUN_DIR:
         return
     run_dir, top = callbacks.RUN_DIR.pop()
     contents = list(run_dir.iterdir()) if run_dir.is_dir() else []
-    if not all(p.name == ".hydra" or p.suffix == ".log" for p in contents):
+    if not all(p.name in (".hydra", CLAIM) or p.suffix == ".log" for p in contents):
         return
     logging.shutdown()
     for path in contents:

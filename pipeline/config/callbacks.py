@@ -36,6 +36,7 @@ from stemsolver import ConfigError, Status
 
 from ..tables.aggregate import TABLE, aggregate
 from .checks import check, refuse
+from .run_dir import claim
 
 log = logging.getLogger(__name__)
 
@@ -94,14 +95,16 @@ def stop_sweep(signal_name: str) -> bool:
 
 class CheckRun(Callback):
     def on_run_start(self, config: DictConfig, **kwargs) -> None:
-        """Exit 2 with one line if the run's config is refused; nothing is written yet."""
+        """Exit 2 with one line if the run's config is refused, or if another run claimed its
+        directory first (:func:`pipeline.config.run_dir.claim`); nothing is written yet."""
         overrides = OverridesParser.create().parse_overrides(list(config.hydra.overrides.hydra))
-        try:
-            check(config, overrides, "hydra.run.dir")
-        except ConfigError as error:
-            refuse(error)
         run_dir = Path(str(config.hydra.run.dir)).absolute()
         missing = [p for p in (run_dir, *run_dir.parents) if not p.exists()]
+        try:
+            check(config, overrides, "hydra.run.dir")
+            claim(run_dir)
+        except ConfigError as error:
+            refuse(error)
         RUN_DIR[:] = [(run_dir, missing[-1] if missing else None)]
 
 

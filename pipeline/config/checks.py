@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import os
 import re
 import sys
 import typing
@@ -46,6 +45,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from stemsolver import ConfigError
 
+from .run_dir import ANOTHER, RUN_FILES, check_writable, used_by
 from .schema import CONF_DIR, PARAMETER_GROUPS, PipelineConf, experiment_names
 
 #: The only ``_target_`` a config may name: the project's own callbacks; launchers and sweepers are Hydra's plugins.
@@ -359,23 +359,14 @@ def check_resolves(cfg: DictConfig) -> None:
             raise ConfigError(key, f"cannot be resolved ({message})", "give a value, not an interpolation that fails") from None
 
 
-def check_writable(path: Path, key: str) -> None:
-    """Refuse ``path`` (the value of ``key``) if it cannot become a writable directory; nothing is created."""
-    existing = next(p for p in (path, *path.parents) if p.exists())
-    problem = ("is not a directory" if not existing.is_dir() else
-               "is not writable" if not os.access(existing, os.W_OK | os.X_OK) else None)
-    if problem:
-        raise ConfigError(key, f"{path} cannot be written ({existing} {problem})", "give a writable directory")
-
-
 def check_run_dir(cfg: DictConfig, key: str, given: bool) -> None:
     """Refuse the run directory at ``key`` if it cannot be written, or, ``given`` on the command line, if it
-    holds a run (the default is new: ``${run_id:}``)."""
+    holds a run (the default is new: ``${run_id:}``); the run claims it later (:mod:`pipeline.config.run_dir`)."""
     run_dir = Path(str(OmegaConf.select(cfg, key, throw_on_resolution_failure=False)))
     if given:
-        taken = [p.name for p in (run_dir / name for name in ("summary.json", "runs.csv", ".hydra")) if p.exists()]
+        taken = used_by(run_dir, (*RUN_FILES, "runs.csv", ".hydra"))
         if taken:
-            raise ConfigError(key, f"{run_dir} already holds a run ({taken[0]})", "give a new directory or leave the default")
+            raise ConfigError(key, f"{run_dir} already holds a run ({taken})", ANOTHER)
     check_writable(run_dir, key)
 
 

@@ -40,7 +40,8 @@ from typing import Sequence
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from ..run.experiment import Interrupted, run_experiment
+from ..run.experiment import run_experiment
+from ..run.signals import Interrupted
 from ..config.compose import compose
 from ..config.schema import CONF_DIR, register
 from ..tables.io import read_json, write_json
