@@ -8,9 +8,10 @@ entry:
     ``scene.obstacles[0].radius`` as ``scene.obstacles.0.radius``), parses it,
     refuses an unknown experiment and the overrides :func:`check_overrides`
     refuses, and the config files that would act before Hydra calls the run's
-    callbacks (:func:`check_config_files`).  A command line whose configs Hydra
-    would not compose as given (a sweep, a flag such as ``--config-dir``) is
-    composed there, its first job, and checked with :func:`check`.
+    callbacks (:func:`check_config_files`).  A sweep is composed there, its
+    first job, and checked with :func:`check`; a flag that reads configs from
+    elsewhere (``--config-dir``) is refused, one that runs nothing (``--help``,
+    ``--cfg``, ``-sc``) is left to Hydra.
 :func:`check` (a composed config)
     refuses any ``_target_`` but the project's callbacks and Hydra's launcher
     and sweeper plugins, a ``hydra`` setting the product did not write
