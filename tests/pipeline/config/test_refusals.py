@@ -12,7 +12,6 @@ import shutil
 import signal
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -147,3 +146,23 @@ def test_the_writer_process_does_not_import_code_from_the_run_s_environment(tmp_
     writer.stdin.close()  # the end of its input: it ends without writing anything
     assert writer.wait(timeout=120) == 0
     assert not (tmp_path / "imported").exists()
+
+
+def test_an_unknown_verb_is_one_line_and_each_verb_reaches_its_tool(tmp_path):
+    from pipeline.cli import VERBS
+
+    def stemgrowth(*args):
+        return subprocess.run([sys.executable, "-m", "pipeline.cli", *args], cwd=tmp_path, env=CLI_ENV, text=True,
+                              capture_output=True, timeout=300)
+
+    unknown = stemgrowth("grow", "experiment=two_obstacles")
+    assert unknown.returncode == 2 and unknown.stderr.strip().splitlines() == [
+        f"stemgrowth: unknown command 'grow'; choose one of {', '.join(VERBS)}"]
+    bare = stemgrowth()
+    assert bare.returncode == 2 and all(verb in bare.stderr for verb in VERBS)
+    for verb, prog in (("aggregate", "pipeline.tables.aggregate"), ("compare", "pipeline.tables.compare")):
+        shown = stemgrowth(verb, "--help")
+        assert shown.returncode == 0 and shown.stdout.startswith(f"usage: python -m {prog}"), shown.stderr
+    studies = stemgrowth("study")  # the studies' own usage line: which study
+    assert studies.returncode == 2 and "{accuracy,phase}" in studies.stderr
+    assert list(tmp_path.iterdir()) == []
