@@ -16,7 +16,7 @@ $(BIN)/.installed: pyproject.toml requirements.lock
 	$(BIN)/python -m stemsolver.compiled.warm
 	touch $@
 
-.PHONY: install viewer-driver browser run test test-slow test-all reference pictures study mutants
+.PHONY: install viewer-driver browser run test test-slow test-all reference pictures figures study mutants
 install: $(BIN)/.installed
 
 # The software Vulkan driver lets the Rerun viewer run headless (pictures and their test).
@@ -47,6 +47,9 @@ test-all: install viewer-driver browser
 
 reference: install
 	$(BIN)/python -m pipeline.studies.reference
+
+figures: install
+	$(BIN)/python -m pipeline.studies.figures
 
 pictures: install viewer-driver
 	$(BIN)/python -m pipeline.studies.pictures

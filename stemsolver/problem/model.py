@@ -150,7 +150,10 @@ class SolverOptions:
     force: run even past the size limits of :meth:`size` (MAX_STEPS, MAX_STATE_BYTES);
     error_estimate: the pipeline also runs a companion at 2 ds (and 2 dt) and reports the
     Richardson estimate of the error of the final curve and tip (:mod:`pipeline.run.estimate`);
-    the solver itself ignores it.
+    the solver itself ignores it;
+    keep_every: :meth:`stemsolver.run.solver.Simulation.run` keeps the record (the curve, chi,
+    mu, omega) of every keep_every-th step and of the last, and the metrics of every step
+    (``Run.frame()``); a stream of the records (``Simulation.steps()``, the pipeline) gets every step.
     """
 
     ds: float = 0.01
@@ -163,6 +166,7 @@ class SolverOptions:
     breakdown_rate: float = 1000.0
     force: bool = False
     error_estimate: bool = False
+    keep_every: int = 1
 
     @property
     def step(self) -> float:
@@ -192,6 +196,8 @@ class SolverOptions:
             raise ConfigError(f"{prefix}.pushout_max_iter", f"{self.pushout_max_iter} < 1", "allow at least one round")
         require_positive(f"{prefix}.contact_margin", self.contact_margin)
         require_positive(f"{prefix}.breakdown_rate", self.breakdown_rate)
+        if self.keep_every < 1:
+            raise ConfigError(f"{prefix}.keep_every", f"{self.keep_every} < 1", "keep at least every step's record (keep_every >= 1)")
         steps, nodes, state = self.size(t0)
         if not self.force and state > MAX_STATE_BYTES:
             raise ConfigError(f"{prefix}.ds", f"{self.ds:g} makes {nodes:.3g} nodes, about {state / 1e9:.3g} GB of "

@@ -17,14 +17,15 @@ from .metrics import METRICS
 class Status(StrEnum):
     """How a run ended, as its summary says it (``summary.json`` holds the value).
 
-    The solver ends a run ``completed``, ``breakdown`` (no small push-out exists (B))
-    or ``failed``; the app adds ``interrupted`` (a stop signal) and ``failed`` for a
+    The solver ends a run ``completed``, ``breakdown`` (no small push-out exists (B)),
+    ``stopped`` (its stop condition held before the final time) or ``failed``; the app adds ``interrupted`` (a stop signal) and ``failed`` for a
     config error or a crash; a sweep's table adds ``missing`` (no summary),
     ``unreadable`` (a summary that is not one JSON object) and ``not_started``.
     """
 
     COMPLETED = "completed"
     BREAKDOWN = "breakdown"
+    STOPPED = "stopped"
     FAILED = "failed"
     INTERRUPTED = "interrupted"
     MISSING = "missing"
@@ -33,7 +34,7 @@ class Status(StrEnum):
 
 
 #: The statuses a run of the solver ends with.
-SOLVER_STATUSES = (Status.COMPLETED, Status.BREAKDOWN, Status.FAILED)
+SOLVER_STATUSES = (Status.COMPLETED, Status.BREAKDOWN, Status.STOPPED, Status.FAILED)
 
 
 @dataclass

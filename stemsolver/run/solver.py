@@ -13,7 +13,10 @@ One step from t_{k-1} to t_k = t_{k-1} + dt:
 :class:`~stemsolver.run.records.StepRecord`; ``Simulation.steps()`` loops over it and
 yields the records (step 0 is the initial stem), so a caller can stream them;
 ``summary`` is set when the generator ends.  ``simulate`` runs to the end and
-keeps the records.
+returns a :class:`Run`: the metrics of every step (``Run.frame()``) and the
+records of every ``SolverOptions.keep_every``-th step (``Run.curves()``).  A stop
+condition ``until`` (a callable on the record, e.g. "the tip reached height h")
+ends a run early with status ``stopped``.
 """
 from __future__ import annotations
 
@@ -164,11 +167,18 @@ class Simulation:
                 "depth": b.depth, "diagnostic": b.message}
         return record
 
-    def steps(self) -> Iterator[StepRecord]:
+    def steps(self, until: Callable[[StepRecord], bool] | None = None) -> Iterator[StepRecord]:
         """Advance to T, yielding one record per step, step 0 (the initial stem) first, and the
-        record of a breakdown step (not that of a failed one); sets ``summary`` at the end."""
-        yield self.record()
+        record of a breakdown step (not that of a failed one); sets ``summary`` at the end.
+
+        ``until``: a stop condition; the run ends with status ``stopped`` after the first record
+        for which it is true, before the final time."""
+        record = self.record()
+        yield record
         while self.ending is None and self.steps_made < self.n_steps:
+            if until is not None and until(record):
+                self.ending = Status.STOPPED, f"the stop condition held at t = {record.t:.6g}", None
+                break
             record = self.step()
             if self.ending is None or self.ending[0] is Status.BREAKDOWN:
                 yield record
@@ -176,25 +186,46 @@ class Simulation:
         self.summary = RunSummary(status, message, self.steps_made, self.stem.t, tuple(sorted(self.effects)),
                                   self.work.phase_seconds(), self.work.counters(), breakdown)
 
-    def run(self, callback: Callable[[StepRecord], None] | None = None) -> Run:
-        """All the steps, kept; ``callback`` sees each record as it is made."""
-        records = []
-        for record in self.steps():
-            records.append(record)
+    def run(self, callback: Callable[[StepRecord], None] | None = None,
+            until: Callable[[StepRecord], bool] | None = None) -> Run:
+        """All the steps: the metrics of each, the record of every ``keep_every``-th and of the
+        last; ``callback`` sees each record as it is made, ``until`` is a stop condition (:meth:`steps`)."""
+        rows, records, every = [], [], self.options.keep_every
+        for record in self.steps(until):
+            rows.append(record.scalars())
+            if record.step % every == 0:
+                records.append(record)
             if callback is not None:
                 callback(record)
-        return Run(self.summary, records)
+        if record.step % every:
+            records.append(record)
+        return Run(self.summary, records, rows)
 
 
 @dataclass
 class Run:
-    """A finished run: its summary and every step's record."""
+    """A finished run: its summary, the records kept (every ``keep_every``-th step and the last,
+    :class:`~stemsolver.run.records.StepRecord`) and the metrics row of every step."""
 
     summary: RunSummary
     records: list[StepRecord]
+    rows: list[dict[str, float]]
+
+    def frame(self):
+        """The metrics of every step as a pandas DataFrame indexed by ``step`` (columns ``t`` and
+        :data:`stemsolver.run.metrics.METRICS`); pandas is imported here only, for a notebook."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows).set_index("step")
+
+    def curves(self) -> list[tuple[float, np.ndarray]]:
+        """(t, P) of the records kept: the time and the nodes of the grown part, (n + 1, d)."""
+        return [(record.t, record.P) for record in self.records]
 
 
 def simulate(scene: Scene, model: Model, options: SolverOptions,
-             callback: Callable[[StepRecord], None] | None = None) -> Run:
-    """Run the model to the final time; ``callback`` sees each record as it is made."""
-    return Simulation(scene, model, options).run(callback)
+             callback: Callable[[StepRecord], None] | None = None,
+             until: Callable[[StepRecord], bool] | None = None) -> Run:
+    """Run the model to the final time, or until ``until(record)`` holds (status ``stopped``);
+    ``callback`` sees each record as it is made."""
+    return Simulation(scene, model, options).run(callback, until)
