@@ -100,3 +100,21 @@ def test_twist_stiffness_sets_the_pitch_of_the_helix(experiment):
     (turns_soft, advance_soft), (turns_stiff, advance_stiff) = coils
     assert min(abs(turns_soft), abs(turns_stiff)) >= 1.0
     assert advance_stiff / abs(turns_stiff) >= 2 * advance_soft / abs(turns_soft)
+
+
+def test_the_turns_the_docs_quote_are_those_of_the_experiments_summary(experiment):
+    """docs/3d.md quotes the vine's turns about the branch: they are ``winding_0`` of the summary of
+    ``+experiment=vine_branch_3d`` at its own resolution, to the digits quoted."""
+    import math
+    import re
+    from pathlib import Path
+
+    from stemsolver.run.outcomes import outcome_measures
+
+    page = (Path(__file__).resolve().parents[3] / "docs" / "3d.md").read_text()
+    turns, radians = re.search(r"([\d.]+) turns about the branch axis at T = 5 \(`winding_0` = (-?[\d.]+) rad", page).groups()
+    scene, model, options = experiment("vine_branch_3d")
+    run = simulate(scene, model, options)
+    winding = outcome_measures(run.records[-1].P, scene.obstacles, initial=run.records[0].P)["winding_0"]
+    assert run.summary.status == "completed" and options.ds == 0.01 and options.T == 5.0
+    assert f"{abs(winding) / (2 * math.pi):.2f}" == turns and f"{winding:.1f}" == radians
