@@ -1,6 +1,7 @@
 """Turn a composed config into the solver's plain dataclasses.
 
-Shapes and initial stems are looked up by registered name; every domain check
+Shapes (:data:`stemsolver.shapes.SHAPES`, the configurable ones in
+:data:`pipeline.config.SHAPES`) and initial stems are looked up by registered name; every domain check
 raises :class:`stemsolver.ConfigError` with the dotted field name of the config,
 so a bad config stops with one line that says what to fix.  Before that, a key
 the schema lacks (added with ``+``) is refused (:func:`pipeline.config.check_keys`),
@@ -17,30 +18,26 @@ from omegaconf import DictConfig, OmegaConf
 
 from stemsolver.model import check_resolution
 
-from .config import ModelConf, check_keys
+from .config import OBSTACLE_FIELDS, SHAPES, ModelConf, check_keys
 
-from stemsolver import (Box, Capsule, Clinging, ConfigError, CurveStem, Disc, HalfPlane, Model, Scene,
-                        SolverOptions, StraightStem)
-
-SHAPES = {
-    "disc": (Disc, ("center", "radius")),
-    "ball": (Disc, ("center", "radius")),
-    "half_plane": (HalfPlane, ("point", "normal")),
-    "half_space": (HalfPlane, ("point", "normal")),
-    "capsule": (Capsule, ("a", "b", "radius")),
-    "box": (Box, ("center", "half_size")),
-}
-OBSTACLE_FIELDS = ("center", "radius", "point", "normal", "a", "b", "half_size")
+from stemsolver import Clinging, ConfigError, CurveStem, Model, Scene, SolverOptions, StraightStem
 
 
 def _value(v):
-    return tuple(float(x) for x in v) if hasattr(v, "__len__") else float(v)
+    """A config value as numbers: a number, a point (a tuple of numbers) or a tuple of points."""
+    return tuple(_value(x) for x in v) if hasattr(v, "__len__") else float(v)
+
+
+def _is_point(value) -> bool:
+    return isinstance(value, tuple) and all(isinstance(x, float) for x in value)
 
 
 def build_obstacle(conf, where: str):
+    """The shape ``conf.shape`` of the given fields: those of the shape's class, all of them and no other."""
     if conf.shape not in SHAPES:
         raise ConfigError(f"{where}.shape", f"unknown shape {conf.shape!r}", f"choose one of {', '.join(SHAPES)}")
-    cls, needed = SHAPES[conf.shape]
+    cls = SHAPES[conf.shape]
+    needed = cls.config_fields()
     for name in OBSTACLE_FIELDS:
         given = conf[name] is not None
         if name in needed and not given:
@@ -48,7 +45,7 @@ def build_obstacle(conf, where: str):
         if name not in needed and given:
             raise ConfigError(f"{where}.{name}", f"is not a field of a {conf.shape}", f"a {conf.shape} takes {', '.join(needed)}")
     values = {name: _value(conf[name]) for name in needed}
-    points = [name for name in needed if isinstance(values[name], tuple)]
+    points = [name for name in needed if _is_point(values[name])]
     for name in points:
         if len(values[name]) not in (2, 3) or len(values[name]) != len(values[points[0]]):
             raise ConfigError(f"{where}.{name}", f"has {len(values[name])} coordinates, {points[0]} has "

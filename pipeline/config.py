@@ -6,7 +6,9 @@ schemas are derived from the solver's own option types
 (:class:`stemsolver.Model` with :class:`stemsolver.Clinging` flattened into
 ``clinging: bool, gamma, delta0``; :class:`stemsolver.SolverOptions`), so every
 default is written once, in :mod:`stemsolver.model`; the YAML files set only
-what differs from it.  Shapes, initial stems and schemes are chosen by
+what differs from it.  The obstacle schema is derived from the registered
+shapes (:data:`stemsolver.shapes.SHAPES`): its fields are those of every
+configurable shape.  Shapes, initial stems and schemes are chosen by
 registered names (no ``_target_``).
 
 :func:`check_keys` refuses a key the schema does not have, also one added with
@@ -41,6 +43,7 @@ from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from stemsolver import Clinging, ConfigError, Model, SolverOptions
+from stemsolver import shapes
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 PARAMETER_GROUPS = ("scene", "model", "solver", "recording")
@@ -66,22 +69,42 @@ def _derived(name: str, fields_: list[tuple], doc: str):
     return cls
 
 
-@dataclass
-class ObstacleConf:
-    """One obstacle; ``shape`` is a name from ``pipeline.build.SHAPES``.
+#: The shapes a config can give, by name (aliases included).
+SHAPES = {name: cls for name, cls in shapes.SHAPES.items() if cls.configurable}
 
-    disc/ball: center, radius; half_plane/half_space: point, normal (outer);
-    capsule: a, b, radius; box: center, half_size.
-    """
 
-    shape: str = MISSING
-    center: Optional[list[float]] = None
-    radius: Optional[float] = None
-    point: Optional[list[float]] = None
-    normal: Optional[list[float]] = None
-    a: Optional[list[float]] = None
-    b: Optional[list[float]] = None
-    half_size: Optional[list[float]] = None
+def _config_type(kind):
+    """The config's type of a shape field's type: a tuple of X is a list of X."""
+    if typing.get_origin(kind) is tuple:
+        return list[_config_type(typing.get_args(kind)[0])]
+    return kind
+
+
+def _obstacle_fields() -> dict[str, type]:
+    """Every field of the configurable shapes with its config type; a name means one type in every shape."""
+    out: dict[str, type] = {}
+    for cls in SHAPES.values():
+        hints = typing.get_type_hints(cls)
+        for name in cls.config_fields():
+            kind = _config_type(hints[name])
+            if out.setdefault(name, kind) != kind:
+                raise TypeError(f"the field {name!r} of {cls.__name__} is a {kind}, of another shape a {out[name]}")
+    return out
+
+
+def _obstacle_doc() -> str:
+    names: dict[type, list[str]] = {}
+    for name, cls in SHAPES.items():
+        names.setdefault(cls, []).append(name)
+    return ("One obstacle; ``shape`` is a name of :data:`SHAPES`, given with exactly that shape's fields:\n\n"
+            + "\n".join(f"- {'/'.join(aliases)}: {', '.join(cls.config_fields())}" for cls, aliases in names.items()))
+
+
+ObstacleConf = _derived(
+    "ObstacleConf", [("shape", str, field(default=MISSING)),
+                     *((name, Optional[kind], field(default=None)) for name, kind in _obstacle_fields().items())],
+    _obstacle_doc())
+OBSTACLE_FIELDS = tuple(f.name for f in dataclasses.fields(ObstacleConf) if f.name != "shape")
 
 
 @dataclass

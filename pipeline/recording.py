@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stemsolver import Box, Capsule, ConfigError, Disc, HalfPlane, RunSummary, Scene, StepRecord, Union
+from stemsolver import ConfigError, RunSummary, Scene, StepRecord
 
 from . import writer_start
 from .summary import flatten
@@ -48,73 +48,11 @@ class RecordingFailed(Exception):
     """The writer could not finish the recording: the message says why."""
 
 
-def _quaternion_from_z(u: np.ndarray) -> list[float]:
-    """The unit quaternion (x, y, z, w) turning e3 into the unit vector u (about the axis e3 x u)."""
-    axis = np.array([-u[1], u[0], 0.0])
-    sin = float(np.linalg.norm(axis))
-    angle = np.arctan2(sin, u[2])  # accurate near both poles, unlike arccos
-    direction = axis / sin if sin > 0 else np.array([1.0, 0.0, 0.0])
-    return [*(np.sin(angle / 2) * direction).tolist(), float(np.cos(angle / 2))]
-
-
-def _capsule_outline(a: np.ndarray, b: np.ndarray, r: float, samples: int = 32) -> np.ndarray:
-    """Closed outline of the planar capsule around [a, b]: two half circles joined by sides."""
-    u = (b - a) / np.linalg.norm(b - a)
-    angle = np.arctan2(u[1], u[0])
-    cap = np.linspace(-np.pi / 2, np.pi / 2, samples)
-    front = b + r * np.stack((np.cos(angle + cap), np.sin(angle + cap)), axis=1)
-    back = a + r * np.stack((np.cos(angle + np.pi + cap), np.sin(angle + np.pi + cap)), axis=1)
-    return np.vstack((front, back, front[:1]))
-
-
 def _half_plane_extent(scene: Scene) -> float:
     """Half-length of the drawn piece of an unbounded boundary: a margin around the bounded shapes."""
     corners = [np.abs(np.stack(o.bounds())) for o in scene.obstacles if np.all(np.isfinite(o.bounds()))]
     reach = max([float(np.max(c)) for c in corners] + [scene.stem.arc_length()])
     return reach + 1.0
-
-
-def obstacle_drawing(obstacle, extent: float) -> tuple[str, dict]:
-    """How one (non-union) obstacle of dimension 2 or 3 is drawn: a Rerun archetype's name and its fields."""
-    dim, color = obstacle.dim, OBSTACLE_COLOR
-    if isinstance(obstacle, Disc):
-        half = [[obstacle.radius] * dim]
-        if dim == 2:
-            return "Ellipses2D", dict(centers=[obstacle.center], half_sizes=half, colors=color)
-        return "Ellipsoids3D", dict(centers=[obstacle.center], half_sizes=half, colors=color, fill_mode="solid")
-    if isinstance(obstacle, Box):
-        if dim == 2:
-            return "Boxes2D", dict(centers=[obstacle.center], half_sizes=[obstacle.half_size], colors=color)
-        return "Boxes3D", dict(centers=[obstacle.center], half_sizes=[obstacle.half_size], colors=color,
-                               fill_mode="solid")
-    if isinstance(obstacle, Capsule):
-        a, b = np.asarray(obstacle.a, dtype=float), np.asarray(obstacle.b, dtype=float)
-        if dim == 2:
-            return "LineStrips2D", dict(strips=[_capsule_outline(a, b, obstacle.radius)], colors=color)
-        length = float(np.linalg.norm(b - a))
-        return "Capsules3D", dict(lengths=[length], radii=[obstacle.radius], translations=[a],
-                                  quaternions=[_quaternion_from_z((b - a) / length)], colors=color, fill_mode="solid")
-    if isinstance(obstacle, HalfPlane):
-        p = np.asarray(obstacle.point, dtype=float)
-        n = np.asarray(obstacle.normal, dtype=float) / np.linalg.norm(obstacle.normal)
-        if dim == 2:
-            tangent = np.array([-n[1], n[0]])
-            return "LineStrips2D", dict(strips=[[p - extent * tangent, p + extent * tangent]], colors=color)
-        e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
-        e1 /= np.linalg.norm(e1)
-        e2 = np.cross(n, e1)
-        quad = p + extent * np.array([e1 + e2, e1 - e2, -e1 - e2, -e1 + e2])
-        return "Mesh3D", dict(vertex_positions=quad, triangle_indices=[[0, 1, 2], [0, 2, 3]], albedo_factor=color)
-    raise TypeError(f"no drawing for obstacle {type(obstacle).__name__}")
-
-
-def _obstacle_entities(obstacle, path: str, extent: float):
-    """(entity path, archetype name, fields) of an obstacle; a union is drawn part by part."""
-    if isinstance(obstacle, Union):
-        for j, part in enumerate(obstacle.parts):
-            yield from _obstacle_entities(part, f"{path}/{j}", extent)
-    else:
-        yield path, *obstacle_drawing(obstacle, extent)
 
 
 class RunRecording:
@@ -160,8 +98,8 @@ class RunRecording:
         self._sender = threading.Thread(target=self._send_all, name="recording", daemon=True)
         self._sender.start()
         extent = _half_plane_extent(scene)
-        obstacles = [entity for i, obstacle in enumerate(scene.obstacles)
-                     for entity in _obstacle_entities(obstacle, f"/world/obstacles/{i}", extent)]
+        obstacles = [(f"/world/obstacles/{i}{path}", archetype, fields) for i, obstacle in enumerate(scene.obstacles)
+                     for path, archetype, fields in obstacle.drawing(extent, OBSTACLE_COLOR)]
         # a planar view is framed on the stem and the bounded obstacles (Simulation 2: both discs)
         boxes = [np.stack(o.bounds()) for o in scene.obstacles if scene.dim == 2 and np.all(np.isfinite(o.bounds()))]
         bounds = (np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)) if boxes else None

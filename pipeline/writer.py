@@ -10,10 +10,11 @@ run's critical path; the run only pickles the steps' numbers into a pipe.
 Layout of the recording (entity paths), for a planar (2D) or spatial (3D) scene:
 
 ``/world/obstacles/<i>``
-    The obstacles Omega, logged once as static (drawn by
-    :func:`pipeline.recording.obstacle_drawing`): discs (balls) as ellipses
-    (ellipsoids), boxes as boxes, capsules as an outline (a capsule), a
-    half-plane (half-space) as a stretch of its boundary line (a large quad).
+    The obstacles Omega, logged once as static, each as its shape draws itself
+    (:meth:`stemsolver.shapes.base.Obstacle.drawing`; a union part by part at
+    ``<i>/<j>``): discs (balls) as ellipses (ellipsoids), boxes as boxes,
+    capsules as an outline (a capsule), a half-plane (half-space) as a stretch
+    of its boundary line (a large quad), a polygon as its closed outline.
 ``/world/stem``
     The grown part P(t, [0, t]) as a line strip.
 ``/world/contact``

@@ -10,7 +10,11 @@ Three lines from a notebook::
 from .errors import ConfigError
 from .initial import CurveStem, StraightStem
 from .model import Clinging, Model, Scene, SolverOptions, active_effects
-from .obstacles import Box, Capsule, Disc, HalfPlane, Union
+from .shapes.box import Box
+from .shapes.capsule import Capsule
+from .shapes.disc import Disc
+from .shapes.half_plane import HalfPlane
+from .shapes.union import Union
 from .records import RunSummary, Status, StepRecord
 from .solver import Run, Simulation, simulate
 

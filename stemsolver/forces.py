@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .contact import DistanceField
+from .shapes.field import DistanceField
 from .jit import kernel
 from .stem import Stem
 from .work import Work

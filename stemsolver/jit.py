@@ -57,10 +57,13 @@ KERNEL = dict(nopython=True, cache=True, nogil=True)
 
 @functools.cache
 def package_digest(folder: Path) -> str:
-    """SHA-256 of the Python sources in ``folder`` (a kernel's package), in name order."""
+    """SHA-256 of the Python sources of the top-level package that ``folder`` (a kernel's) belongs to,
+    its subpackages included (a kernel may call kernels of another subpackage), in path order."""
+    while (folder.parent / "__init__.py").exists():
+        folder = folder.parent
     digest = hashlib.sha256()
-    for source in sorted(folder.glob("*.py")):
-        digest.update(source.name.encode() + b"\0" + source.read_bytes() + b"\0")
+    for source in sorted(folder.rglob("*.py")):
+        digest.update(source.relative_to(folder).as_posix().encode() + b"\0" + source.read_bytes() + b"\0")
     return digest.hexdigest()
 
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import ConfigError, require_finite, require_positive
 from .initial import CurveStem, StraightStem
-from .obstacles import Obstacle
+from .shapes.base import Obstacle
 from .schemes import SCHEME_CLASSES
 
 EFFECTS = ("gravity", "clinging", "elongation", "contact")
@@ -218,21 +218,10 @@ def active_effects(scene: Scene, model: Model) -> frozenset[str]:
     return frozenset(on)
 
 
-def obstacle_size(obstacle) -> float:
-    """The length scale an obstacle's boundary bends on: its radius, its smallest half side, inf if flat."""
-    if hasattr(obstacle, "radius"):
-        return float(obstacle.radius)
-    if hasattr(obstacle, "half_size"):
-        return float(min(obstacle.half_size))
-    if hasattr(obstacle, "parts"):
-        return min((obstacle_size(p) for p in obstacle.parts), default=math.inf)
-    return math.inf
-
-
 def check_resolution(scene: Scene, model: Model, options: SolverOptions) -> None:
     """Refuse a grid too coarse for the scene, and constants that overflow, before the first step.
 
-    - ds <= OBSTACLE_FRACTION * the smallest obstacle size (radius, half side): the
+    - ds <= OBSTACLE_FRACTION * the smallest obstacle size (:meth:`Obstacle.size`: radius, half side): the
       polygon must follow the boundary it is pushed out of (pig);
     - ds <= DELTA0_FRACTION * delta0 for a vine: clinging acts within delta0 (Section 7);
     - at least MIN_STEPS steps from t0 to T;
@@ -241,7 +230,7 @@ def check_resolution(scene: Scene, model: Model, options: SolverOptions) -> None
       (|Psi| <= (kappa + gamma) e^{-beta (t - sigma)}, (PSD2)); that must be <= MAX_STEP_ROTATION.
     """
     t0 = scene.stem.birth_time(model.alpha)
-    limits = [(OBSTACLE_FRACTION * obstacle_size(o), f"{OBSTACLE_FRACTION:g} x the size of scene.obstacles[{i}]")
+    limits = [(OBSTACLE_FRACTION * o.size(), f"{OBSTACLE_FRACTION:g} x the size of scene.obstacles[{i}]")
               for i, o in enumerate(scene.obstacles)]
     if model.clinging is not None and scene.obstacles:
         limits.append((DELTA0_FRACTION * model.clinging.delta0, f"{DELTA0_FRACTION:g} x model.delta0"))

@@ -14,8 +14,8 @@ obstacles of the scene.  Obstacle i contributes the flat keys
     the signed angle, in radians, swept by P_j - c_i over the band segments:
     the sum over those segments of the angle from P_j - c_i to P_{j+1} - c_i,
     each in (-pi, pi], counter-clockwise positive.  c_i is the obstacle's
-    centre (disc/ball: its centre; box: its centre; capsule: the midpoint of
-    its axis).  The stem wraps once around a disc when |winding_i| = 2 pi.
+    centre, :meth:`~stemsolver.shapes.base.Obstacle.winding_center` (disc/ball:
+    its centre; box: its centre; capsule: the midpoint of its axis).  The stem wraps once around a disc when |winding_i| = 2 pi.
 ``clings_i``
     the tip is within ``near`` of obstacle i at the final time:
     tip_distance_i <= near.
@@ -39,7 +39,7 @@ The band width ``near`` defaults to NEAR = 0.2: behind its tip a vine wound
 around a disc is released by the push-out and lies up to about 0.15 off the
 boundary (Simulation 2, gamma = 4), still plainly wound around it.
 
-A half-plane or a union has no centre: its ``winding_i`` and ``pass_turn_i``
+A shape without a centre (a half-plane, a union) has: its ``winding_i`` and ``pass_turn_i``
 are NaN, its ``pass_side_i`` is ``"none"`` and its ``curls_i`` is False; the distance-based
 keys are computed as for any shape.
 
@@ -52,34 +52,16 @@ gives more than pi), provided the root tangent itself turned by less than pi.
 In 3D the plane of the paper's (x, y) is the vertical plane (x, z), and signed
 angles are taken about the horizontal ``axis`` (default -e_y, so that a planar
 run embedded in (x, z) gives the same numbers as in 2D), after projecting the
-vectors onto the plane orthogonal to it; the winding about a capsule (a branch)
-is taken about the capsule's own axis b - a.
+vectors onto the plane orthogonal to it; the winding about a shape with an axis of its
+own (:meth:`~stemsolver.shapes.base.Obstacle.winding_axis`: a capsule, a branch) is
+taken about it, b - a.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .obstacles import Box, Capsule, Disc, Obstacle
-
 NEAR = 0.2
 AXIS_3D = (0.0, -1.0, 0.0)
-
-
-def center(obstacle: Obstacle) -> np.ndarray | None:
-    """The centre c_i the winding and pass side refer to, or None (half-plane, union)."""
-    if isinstance(obstacle, (Disc, Box)):
-        return np.asarray(obstacle.center, dtype=float)
-    if isinstance(obstacle, Capsule):
-        return 0.5 * (np.asarray(obstacle.a, dtype=float) + np.asarray(obstacle.b, dtype=float))
-    return None
-
-
-def winding_axis(obstacle: Obstacle, axis=AXIS_3D) -> np.ndarray:
-    """The axis of the winding about obstacle i in 3D: a capsule's own axis b - a
-    (a vine twines around a branch), else ``axis``."""
-    if isinstance(obstacle, Capsule):
-        return np.asarray(obstacle.b, dtype=float) - np.asarray(obstacle.a, dtype=float)
-    return np.asarray(axis, dtype=float)
 
 
 def signed_angles(u: np.ndarray, v: np.ndarray, axis=AXIS_3D) -> np.ndarray:
@@ -155,12 +137,12 @@ def outcome_measures(P: np.ndarray, obstacles: tuple, near: float = NEAR,
         band = (phi[:-1] <= near) & (phi[1:] <= near)
         tip = float(phi[-1])
         clings = tip <= near
-        c = center(obstacle)
+        c = obstacle.winding_center()
         if c is None:
             winding, side, turn = float("nan"), "none", float("nan")
         else:
             r = P - c
-            winding = float(signed_angles(r[:-1][band], r[1:][band], winding_axis(obstacle, axis)).sum())
+            winding = float(signed_angles(r[:-1][band], r[1:][band], obstacle.winding_axis(axis)).sum())
             side = pass_side(P, c)
             turn = pass_turn(P, c, float(obstacle.bounds()[1][-1]), axis)
         out[f"winding_{i}"] = winding

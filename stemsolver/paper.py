@@ -21,7 +21,7 @@ import numpy as np
 
 from .initial import CurveStem, StraightStem
 from .model import Clinging, Model, Scene
-from .obstacles import Disc
+from .shapes.disc import Disc
 
 SIM1_LEFT, SIM1_RIGHT = 1.2, 1.25  # the disc's centre x of the left and right plots
 SIM1_RADIUS, SIM1_HEIGHT = 0.5, 1.5

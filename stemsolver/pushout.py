@@ -62,10 +62,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import DistanceField, near_bounds, near_pairs
+from .shapes.field import DistanceField, near_bounds, near_pairs
 from .dual import displacement, energy, metric_of, segment_rows_plane, segment_rows_space, working_set
 from .geometry import rodrigues, turned_plane, turned_space
-from .obstacles import BLOCK
+from .shapes.kernels import BLOCK
 from .jit import kernel
 from .model import Model, SolverOptions
 from .stem import Stem

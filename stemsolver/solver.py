@@ -23,7 +23,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from .contact import DistanceField
+from .shapes.field import DistanceField
 from .errors import ConfigError
 from .forces import GrowthField
 from .jit import kernel

@@ -11,7 +11,7 @@ from hydra import compose, initialize_config_dir
 from pipeline.build import build
 from pipeline.config import register
 from stemsolver import simulate
-from stemsolver.contact import DistanceField
+from stemsolver.shapes.field import DistanceField
 from stemsolver.records import SOLVER_STATUSES
 
 from tests.linearised import cancelling_rows, dense_rows, kkt_residual, least_turn

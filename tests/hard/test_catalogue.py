@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from stemsolver import Run, Simulation, simulate
-from stemsolver.contact import DistanceField
+from stemsolver.shapes.field import DistanceField
 from stemsolver.outcomes import outcome_measures
 
 from tests.hard.conftest import check_run, hard_case, turns

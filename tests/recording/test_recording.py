@@ -10,11 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.metrics import CONTACT_ONLY
-from pipeline.recording import RunRecording, _capsule_outline, _quaternion_from_z, obstacle_drawing
+from pipeline.recording import OBSTACLE_COLOR, RunRecording
 from pipeline.replay import dataset, final_curve, metrics_table, properties
 from pipeline.writer import contact_radii
 from stemsolver import (Box, Capsule, Clinging, ConfigError, Disc, HalfPlane, Model, Scene, SolverOptions,
                         StraightStem, Union, simulate)
+from stemsolver.shapes.capsule import outline, quaternion_from_z
 
 from tests.recording.recording_runs import FREE, TWO_DISCS, write_recording
 
@@ -177,14 +178,14 @@ def rotate(q, v):
 @settings(max_examples=50, deadline=None)
 @given(unit_vectors)
 def test_capsule_axis_quaternion_turns_e3_onto_the_axis(u):
-    q = _quaternion_from_z(u)
+    q = quaternion_from_z(u)
     assert np.isclose(np.linalg.norm(q), 1.0)
     np.testing.assert_allclose(rotate(q, np.array([0.0, 0.0, 1.0])), u, atol=1e-12)
 
 
 @pytest.mark.parametrize("u", [(0.0, 0.0, 1.0), (0.0, 0.0, -1.0)])
 def test_capsule_axis_quaternion_along_the_pole(u):
-    np.testing.assert_allclose(rotate(_quaternion_from_z(np.array(u)), np.array([0.0, 0.0, 1.0])), u, atol=1e-12)
+    np.testing.assert_allclose(rotate(quaternion_from_z(np.array(u)), np.array([0.0, 0.0, 1.0])), u, atol=1e-12)
 
 
 @settings(max_examples=30, deadline=None)
@@ -193,15 +194,16 @@ def test_planar_capsule_outline_is_its_boundary(ends, radius):
     a, b = np.array(ends[:2]), np.array(ends[2:])
     if np.linalg.norm(b - a) < 1e-3:
         return
-    outline = _capsule_outline(a, b, radius)
-    phi, _ = Capsule(tuple(a), tuple(b), radius).sdist(outline)
+    strip = outline(a, b, radius)
+    phi, _ = Capsule(tuple(a), tuple(b), radius).sdist(strip)
     np.testing.assert_allclose(phi, 0.0, atol=1e-12)
-    np.testing.assert_array_equal(outline[0], outline[-1])  # closed
+    np.testing.assert_array_equal(strip[0], strip[-1])  # closed
 
 
 def test_half_space_quad_lies_in_its_boundary_plane():
     ground = HalfPlane((0.3, -0.2, 0.5), (1.0, 2.0, 2.0))
-    archetype, fields = obstacle_drawing(ground, extent=3.0)
+    [(path, archetype, fields)] = ground.drawing(3.0, OBSTACLE_COLOR)
+    assert path == ""
     assert archetype == "Mesh3D"
     vertices = fields["vertex_positions"]
     n = np.array(ground.normal) / 3.0

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from stemsolver import Clinging, Disc, Model, StraightStem
-from stemsolver.contact import DistanceField
+from stemsolver.shapes.field import DistanceField
 from stemsolver.forces import GrowthField
 from stemsolver.stem import Stem
 

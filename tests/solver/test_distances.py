@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from stemsolver import Capsule, Disc, HalfPlane
-from stemsolver.contact import BLOCK, DistanceField
-from stemsolver.obstacles import Box, ShapeArrays, Union, lower_bounds
+from stemsolver.shapes.field import BLOCK, DistanceField
+from stemsolver import Box, Union
+from stemsolver.shapes import ShapeArrays, lower_bounds
 
 def segment_distance(x: np.ndarray, a, b) -> np.ndarray:
     """Distance from each x to the segment [a, b]: to the line (area of the parallelogram over the

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from stemsolver import Clinging, Disc, Model, Scene, Simulation, SolverOptions, StraightStem, active_effects, simulate
-from stemsolver.contact import DistanceField
+from stemsolver.shapes.field import DistanceField
 from stemsolver.forces import GrowthField
 from stemsolver.paper import SIM1_LEFT, simulation1
 from stemsolver.pushout import PushOut

@@ -10,7 +10,7 @@ import pytest
 
 from stemsolver import Clinging, Disc, Model
 from stemsolver import forces
-from stemsolver.contact import DistanceField
+from stemsolver.shapes.field import DistanceField
 from stemsolver.forces import GrowthField
 from stemsolver.stem import Stem
 

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from stemsolver import Capsule, ConfigError, Disc, HalfPlane
-from stemsolver.obstacles import Box, Union
+from stemsolver import Box, Union
 
 PREFIX = "scene.obstacles[2]"
 

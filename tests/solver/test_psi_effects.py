@@ -7,10 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stemsolver import Clinging, CurveStem, Disc, Model
-from stemsolver.contact import DistanceField
+from stemsolver import Clinging, CurveStem, Disc, Model, Union
+from stemsolver.shapes.field import DistanceField
 from stemsolver.forces import GrowthField
-from stemsolver.obstacles import Union
 from stemsolver.stem import Stem
 
 LAW = Clinging(gamma=6.0, delta0=0.08)

@@ -33,10 +33,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from stemsolver import Disc, HalfPlane, Model, SolverOptions
-from stemsolver.contact import DistanceField
-from stemsolver.contact import near_bounds, near_pairs
+from stemsolver.shapes.field import DistanceField
+from stemsolver.shapes.field import near_bounds, near_pairs
 from stemsolver.dual import linearise
-from stemsolver.obstacles import BLOCK
+from stemsolver.shapes import BLOCK
 from stemsolver.pushout import TRUST_TURN, PushOut, iterate, kkt, largest_turn, limit, proposal
 from stemsolver.stem import Stem
 

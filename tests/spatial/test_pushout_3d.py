@@ -16,7 +16,7 @@ import pytest
 from scipy.optimize import minimize
 
 from stemsolver import Capsule, CurveStem, Disc, Model, Scene, SolverOptions, StraightStem, simulate
-from stemsolver.contact import DistanceField
+from stemsolver.shapes.field import DistanceField
 from stemsolver.pushout import PushOut, penetration
 from stemsolver.stem import Stem
 

@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from stemsolver import (Capsule, Clinging, CurveStem, Disc, HalfPlane, Model, Scene, SolverOptions, StraightStem,
                         simulate)
-from stemsolver.contact import DistanceField
+from stemsolver.shapes.field import DistanceField
 from stemsolver.forces import GrowthField
 from stemsolver.geometry import rotate
 from stemsolver.model import SCHEMES

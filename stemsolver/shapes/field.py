@@ -7,15 +7,16 @@ over a block's bounding box exceeds the margin is not evaluated for that block.
 ``evaluations`` counts the exact distance evaluations per obstacle (a run's
 counter, :attr:`stemsolver.work.Work.distance_evaluations`, when it is given), so
 tests can show that far obstacles cost nothing.  Both queries are one kernel each over
-the obstacles' :class:`~stemsolver.obstacles.ShapeArrays`.
+the obstacles' :class:`~stemsolver.shapes.kernels.ShapeArrays`.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .geometry import segment_middles
-from .jit import kernel
-from .obstacles import BLOCK, Obstacle, ShapeArrays, evaluate, lower_bounds
+from ..geometry import segment_middles
+from ..jit import kernel
+from .base import Obstacle
+from .kernels import BLOCK, ShapeArrays, evaluate, lower_bounds
 
 
 @kernel

@@ -1,0 +1,155 @@
+"""A polygon: the inside of a closed simple polygon in the plane, convex or not (a wall with a step).
+
+Its rows in the distance kernels are a frame (its bounding box, for the broad
+phase) and one row per edge, counter-clockwise; Phi (sdist) is the signed
+distance of the edge of least distance.  An edge [a, b) holds its start vertex
+a and not b (that is the next edge's), so each point of the boundary belongs
+to one edge.  The sign is the side of the edge's line where the nearest point
+is inside the edge, and the side of the vertex's pseudo-normal (the sum of the
+outer normals of the two edges that meet there) where it is the vertex: at a
+convex corner the points nearest to it are outside, at a concave corner inside.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError, require_finite
+from ..jit import kernel
+from .base import Obstacle, primitive_kind, row
+from .box import bound as box_bound
+
+
+@kernel(inline=True)
+def frame_distance(d, x, row):
+    """The frame is no piece of the boundary: no Phi, and the part goes on."""
+    return np.inf, 0.0, 0.0, 0.0, False
+
+
+@kernel(inline=True)
+def edge_distance(d, x, row):
+    """Phi = +-r and n = grad Phi of the edge [a, b) of outer normal (e1, -e0) / |e| (e = b - a, the
+    polygon counter-clockwise), r the distance from x to the edge; m is the pseudo-normal at a and
+    ``last`` closes the polygon.  The sign is the side of the line through the edge, or at a the
+    side of m; a point whose nearest point of [a, b] is b gives no Phi (b is the next edge's); a
+    point on the edge gets its outer normal."""
+    x0, x1, _ = x
+    a0, a1, m0, b0, b1, m1, last = row
+    e0, e1 = b0 - a0, b1 - a1
+    along, length2 = (x0 - a0) * e0 + (x1 - a1) * e1, e0 * e0 + e1 * e1
+    if along >= length2:
+        return np.inf, 0.0, 0.0, 0.0, last != 0.0
+    tau = max(along / length2, 0.0)
+    v0, v1 = x0 - (a0 + tau * e0), x1 - (a1 + tau * e1)
+    side = (x0 - a0) * e1 - (x1 - a1) * e0 if tau > 0 else v0 * m0 + v1 * m1
+    sign = 1.0 if side >= 0 else -1.0
+    r = math.sqrt(v0 * v0 + v1 * v1)
+    if r > 0:
+        return sign * r, sign * v0 / r, sign * v1 / r, 0.0, last != 0.0
+    length = math.sqrt(length2)
+    return 0.0, e1 / length, -e0 / length, 0.0, last != 0.0
+
+
+@kernel(inline=True)
+def edge_bound(d, box, row):
+    """No bound of its own: the frame's bounds the polygon."""
+    return np.inf
+
+
+FRAME = primitive_kind(frame_distance, box_bound)  # the frame's row is a box's: centre and half sides
+EDGE = primitive_kind(edge_distance, edge_bound)
+
+
+def _cross(o, a, b) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def _on(p, q, r) -> bool:
+    """Whether r, on the line through p and q, lies on the closed segment [p, q]."""
+    return min(p[0], q[0]) <= r[0] <= max(p[0], q[0]) and min(p[1], q[1]) <= r[1] <= max(p[1], q[1])
+
+
+def segments_meet(p, q, r, s) -> bool:
+    """Whether the closed segments [p, q] and [r, s] have a point in common."""
+    d1, d2, d3, d4 = _cross(r, s, p), _cross(r, s, q), _cross(p, q, r), _cross(p, q, s)
+    if d1 * d2 < 0 and d3 * d4 < 0:
+        return True
+    return ((d1 == 0 and _on(r, s, p)) or (d2 == 0 and _on(r, s, q)) or
+            (d3 == 0 and _on(p, q, r)) or (d4 == 0 and _on(p, q, s)))
+
+
+@dataclass(frozen=True)
+class Polygon(Obstacle):
+    """The open inside of the closed simple polygon through ``vertices`` (x, y) in order, either way
+    round: concave corners are allowed, edges that cross or touch are not."""
+
+    vertices: tuple[tuple[float, ...], ...]
+    name = "polygon"
+
+    @property
+    def dim(self) -> int:
+        return len(self.vertices[0])
+
+    def validate(self, prefix):
+        n = len(self.vertices)
+        if n < 3:
+            raise ConfigError(f"{prefix}.vertices", f"has {n} vertices", "give at least 3 corners of a closed polygon")
+        for i, vertex in enumerate(self.vertices):
+            if len(vertex) != 2:
+                raise ConfigError(f"{prefix}.vertices[{i}]", f"has {len(vertex)} coordinates",
+                                  "give each corner as [x, y]: a polygon is planar")
+            require_finite(f"{prefix}.vertices[{i}]", vertex)
+        v = np.asarray(self.vertices, dtype=float)
+        for i in range(n):
+            if np.array_equal(v[i], v[(i + 1) % n]):
+                raise ConfigError(f"{prefix}.vertices[{(i + 1) % n}]", f"repeats vertices[{i}]", "give each corner once")
+        for i in range(n):
+            for j in range(i + 1, n):
+                p, q, r, s = v[i], v[(i + 1) % n], v[j], v[(j + 1) % n]
+                if j == i + 1 or (i == 0 and j == n - 1):  # neighbours meet at their common corner only
+                    shared, u, w = (q, p, s) if j == i + 1 else (p, q, r)
+                    meet = _cross(shared, u, w) == 0 and np.dot(u - shared, w - shared) > 0
+                else:
+                    meet = segments_meet(p, q, r, s)
+                if meet:
+                    raise ConfigError(f"{prefix}.vertices", f"is not a simple polygon: edges {i} and {j} meet",
+                                      "give the corners in order around the polygon, with no edges crossing")
+
+    def counter_clockwise(self) -> np.ndarray:
+        """The vertices (n, 2), counter-clockwise (positive signed area)."""
+        v = np.asarray(self.vertices, dtype=float)
+        following = np.roll(v, -1, axis=0)
+        area = np.sum(v[:, 0] * following[:, 1] - following[:, 0] * v[:, 1])
+        return v if area > 0 else v[::-1]
+
+    def primitives(self):
+        v = self.counter_clockwise()
+        e = np.roll(v, -1, axis=0) - v
+        outer = np.stack((e[:, 1], -e[:, 0]), axis=1) / np.linalg.norm(e, axis=1, keepdims=True)
+        pseudo = outer + np.roll(outer, 1, axis=0)  # at vertex i: the edges i - 1 and i
+        lo, hi = self.bounds()
+        edges = [(EDGE, row((*v[i], pseudo[i, 0]), (*v[(i + 1) % len(v)], pseudo[i, 1]), float(i == len(v) - 1)))
+                 for i in range(len(v))]
+        return [(FRAME, row((lo + hi) / 2, (hi - lo) / 2)), *edges]
+
+    def bounds(self):
+        v = np.asarray(self.vertices, dtype=float)
+        return v.min(axis=0), v.max(axis=0)
+
+    def size(self):
+        """Half the shortest edge."""
+        v = np.asarray(self.vertices, dtype=float)
+        return float(np.linalg.norm(np.roll(v, -1, axis=0) - v, axis=1).min() / 2)
+
+    def winding_center(self):
+        """The centroid of the polygon's area."""
+        v = self.counter_clockwise()
+        following = np.roll(v, -1, axis=0)
+        cross = v[:, 0] * following[:, 1] - following[:, 0] * v[:, 1]
+        return ((v + following) * cross[:, None]).sum(axis=0) / (3 * cross.sum())
+
+    def drawing(self, extent, color):
+        v = np.asarray(self.vertices, dtype=float)
+        return [("", "LineStrips2D", dict(strips=[np.vstack((v, v[:1]))], colors=color))]
