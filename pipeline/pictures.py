@@ -5,9 +5,10 @@ Usage::
     python -m pipeline.pictures [--out docs/images] [--recordings DIR] [NAME ...]
 
 For each picture (Simulation 1 left and right, Simulation 2 with gamma = 7, 4
-and 3, the 3D vine on a branch) the experiment's config is composed from
-``conf/`` with Hydra's compose API, the solver is run directly at ds = 0.01
-(T = 4 for Simulation 1, T = 9 for Simulation 2, the experiment's T in 3D) into a :class:`~pipeline.recording.RunRecording`, and the viewer
+and 3, the 3D vine on a branch, the stem past a step-shaped wall) the
+experiment's config is composed from ``conf/`` with Hydra's compose API, the
+solver is run directly at ds = 0.01 (T = 4 for Simulation 1, T = 9 for
+Simulation 2, the experiment's T otherwise) into a :class:`~pipeline.recording.RunRecording`, and the viewer
 renders the recording headless with a software Vulkan driver, listening on
 127.0.0.1 only, and saves the screenshot once the recording has loaded and the
 viewer's start-up notice is gone (:func:`render`).
@@ -79,6 +80,7 @@ PICTURES = (
     Picture("simulation2_gamma4", "two_obstacles", ("solver.ds=0.01", "solver.T=9", "model.gamma=4")),
     Picture("simulation2_gamma3", "two_obstacles", ("solver.ds=0.01", "solver.T=9", "model.gamma=3")),
     Picture("vine_branch_3d", "vine_branch_3d", ("solver.ds=0.01",)),
+    Picture("step_wall", "step_wall", ("solver.ds=0.01",)),
 )
 
 

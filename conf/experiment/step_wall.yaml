@@ -3,7 +3,8 @@
 # back: its lower face x = 0.3 rises to the step's convex corner (0.3, 0.9), its
 # tread y = 0.9 runs back to the concave corner (0.6, 0.9) at the foot of its
 # upper face x = 0.6.  A straight stem tilted 30 degrees towards it, without
-# gravity, meets the lower face, slides up it and grows on past the step's edge.
+# gravity, meets the lower face, is turned over the step's edge and grows on
+# past it until its tip leans on the upper face.
 defaults:
   - override /scene: free_stem
   - override /model: tree

@@ -30,26 +30,26 @@ def frame_distance(d, x, row):
 
 @kernel(inline=True)
 def edge_distance(d, x, row):
-    """Phi = +-r and n = grad Phi of the edge [a, b) of outer normal (e1, -e0) / |e| (e = b - a, the
-    polygon counter-clockwise), r the distance from x to the edge; m is the pseudo-normal at a and
-    ``last`` closes the polygon.  The sign is the side of the line through the edge, or at a the
-    side of m; a point whose nearest point of [a, b] is b gives no Phi (b is the next edge's); a
-    point on the edge gets its outer normal."""
+    """Phi and n = grad Phi of the edge [a, b) of outer unit normal (e1, -e0) / |e| (e = b - a, the
+    polygon counter-clockwise), m the pseudo-normal at a and ``last`` whether the edge closes the
+    polygon: where the nearest point of the edge is inside it, the signed distance to its line and
+    that normal; where it is a, +-|x - a| on the side of m and (x - a) / Phi (the edge's normal at a
+    itself); where it is b, no Phi (b is the next edge's)."""
     x0, x1, _ = x
     a0, a1, m0, b0, b1, m1, last = row
     e0, e1 = b0 - a0, b1 - a1
     along, length2 = (x0 - a0) * e0 + (x1 - a1) * e1, e0 * e0 + e1 * e1
     if along >= length2:
         return np.inf, 0.0, 0.0, 0.0, last != 0.0
-    tau = max(along / length2, 0.0)
-    v0, v1 = x0 - (a0 + tau * e0), x1 - (a1 + tau * e1)
-    side = (x0 - a0) * e1 - (x1 - a1) * e0 if tau > 0 else v0 * m0 + v1 * m1
-    sign = 1.0 if side >= 0 else -1.0
-    r = math.sqrt(v0 * v0 + v1 * v1)
-    if r > 0:
-        return sign * r, sign * v0 / r, sign * v1 / r, 0.0, last != 0.0
     length = math.sqrt(length2)
-    return 0.0, e1 / length, -e0 / length, 0.0, last != 0.0
+    if along > 0:
+        return ((x0 - a0) * e1 - (x1 - a1) * e0) / length, e1 / length, -e0 / length, 0.0, last != 0.0
+    v0, v1 = x0 - a0, x1 - a1
+    r = math.sqrt(v0 * v0 + v1 * v1)
+    if r == 0:
+        return 0.0, e1 / length, -e0 / length, 0.0, last != 0.0
+    sign = 1.0 if v0 * m0 + v1 * m1 >= 0 else -1.0
+    return sign * r, sign * v0 / r, sign * v1 / r, 0.0, last != 0.0
 
 
 @kernel(inline=True)

@@ -1,4 +1,4 @@
-"""Signed distances, normals, bounds and the broad phase (stemsolver.obstacles, stemsolver.contact)
+"""Signed distances, normals, bounds and the broad phase (stemsolver.shapes, stemsolver.shapes.field)
 against computations of their own.
 
 Phi of each shape against its distance computed another way (the projection onto a box by
