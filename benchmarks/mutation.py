@@ -86,9 +86,10 @@ MODULES = {
                              "tests/spatial/test_regular_3d.py"],
     "stemsolver/geometry.py": ["tests/solver/test_geometry.py", "tests/schemes/test_scheme_quadrature.py",
                                "tests/solver/test_stem.py"],
-    "stemsolver/obstacles.py": ["tests/solver/test_obstacle_validation.py", "tests/solver/test_distances.py",
-                                "tests/solver/test_validation.py"],
-    "stemsolver/contact.py": ["tests/solver/test_distances.py", "tests/solver/test_growth_field.py"],
+    **{f"stemsolver/shapes/{module}.py": ["tests/solver/test_obstacle_validation.py", "tests/solver/test_distances.py",
+                                          "tests/solver/test_validation.py", "tests/solver/test_polygon.py"]
+       for module in ("base", "kernels", "box", "capsule", "disc", "half_plane", "polygon", "union")},
+    "stemsolver/shapes/field.py": ["tests/solver/test_distances.py", "tests/solver/test_growth_field.py"],
     "stemsolver/dual.py": ["tests/solver/test_energy.py", "tests/solver/test_linearisation.py",
                            "tests/solver/test_least_distance.py", "tests/solver/test_dual_kernels.py",
                            _KKT + "test_one_linearised_round_squares_the_depth_ol3"],
