@@ -15,9 +15,9 @@ What a shape owns:
 
 - config fields (the dataclass fields) and :meth:`Obstacle.validate`;
 - :meth:`Obstacle.size`, the length scale its boundary bends on (the grid
-  check of :func:`stemsolver.model.check_resolution`);
+  check of :func:`stemsolver.problem.model.check_resolution`);
 - :meth:`Obstacle.winding_center` and :meth:`Obstacle.winding_axis`, the geometry of
-  the outcomes (:mod:`stemsolver.outcomes`);
+  the outcomes (:mod:`stemsolver.run.outcomes`);
 - :meth:`Obstacle.drawing`, its picture in the recording as plain data;
 - :meth:`Obstacle.primitives`, its rows of the distance kernels.
 
@@ -39,7 +39,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..jit import kernel
+from ..compiled.jit import kernel
 
 WIDTH = 7  # parameters of a primitive: two points of up to 3 coordinates and a radius
 

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..compiled.jit import kernel
 from ..errors import ConfigError, require_finite, require_positive
-from ..jit import kernel
 from .base import Obstacle, box_gap, primitive_kind, row
 
 

@@ -5,8 +5,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..compiled.jit import kernel
 from ..errors import require_finite, require_positive
-from ..jit import kernel
 from .base import Obstacle, box_gap, primitive_kind, row
 from .capsule import round_distance
 

@@ -5,8 +5,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..compiled.jit import kernel
 from ..errors import ConfigError, require_finite
-from ..jit import kernel
 from .base import Obstacle, primitive_kind, row, unit
 
 

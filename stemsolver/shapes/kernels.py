@@ -13,7 +13,7 @@ The compiled dispatch over the primitive kinds is generated from the registry
 kind (``if kind == code: its formula, else the rest of the chain``), which numba
 inlines into the loops as the if-elif over the kinds; the loops are kernels
 (``cache=True``) and load from the on-disk cache like every other.  The package's
-digest in the cache's stamp (:func:`stemsolver.jit.package_digest`) makes a new or
+digest in the cache's stamp (:func:`stemsolver.compiled.jit.package_digest`) makes a new or
 edited shape module recompile them.
 """
 from __future__ import annotations
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..jit import kernel
+from ..compiled.jit import kernel
 from .base import KINDS, WIDTH
 
 BLOCK = 32  # consecutive points per block of the broad phase (module field), passed to every ``evaluate``

@@ -1,14 +1,14 @@
 """The outputs of a run are renamed into place in the promised order: the metrics tables,
 then ``summary.json`` last, so that a summary on disk means its tables are complete --
-after a normal end and after a crash mid-run alike (README, *What a run writes*)."""
+after a normal end and after a crash mid-run alike (docs/outputs.md)."""
 from __future__ import annotations
 
 import os
 
 import pytest
 
-from pipeline.app import run_experiment
-from pipeline.tables import read_table
+from pipeline.run.experiment import run_experiment
+from pipeline.tables.io import read_table
 from stemsolver import Simulation
 
 OVERRIDES = ["+experiment=free_stem", "solver.ds=0.05", "solver.T=1.5", "recording=off"]

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.build import build
+from pipeline.config.build import build
 from stemsolver import ConfigError, Disc, Model, Scene, SolverOptions, Status, StraightStem, Union, simulate
 from stemsolver.shapes import SHAPES, ShapeArrays, lower_bounds
 from stemsolver.shapes.field import DistanceField

@@ -9,8 +9,8 @@ import pytest
 
 from stemsolver import Clinging, CurveStem, Disc, Model, Union
 from stemsolver.shapes.field import DistanceField
-from stemsolver.forces import GrowthField
-from stemsolver.stem import Stem
+from stemsolver.regular.forces import GrowthField
+from stemsolver.problem.stem import Stem
 
 LAW = Clinging(gamma=6.0, delta0=0.08)
 MODEL = Model(beta=1.2, kappa=0.9, clinging=LAW)
