@@ -22,14 +22,15 @@ What a shape owns:
 - :meth:`Obstacle.primitives`, its rows of the distance kernels.
 
 A primitive kind is two inline kernels of the same arguments: ``distance(d, x,
-row)`` gives ``(Phi, n0, n1, n2, closes)`` at the point ``x = (x0, x1, x2)`` and
-``bound(d, box, row)`` a lower bound of max(Phi, 0) over the box ``(lo0, lo1,
-lo2, hi0, hi1, hi2)``, ``row`` being the primitive's WIDTH parameters (a tuple:
-numbers, so the compiled loops hold them in registers) and ``d`` the dimension
-(the third coordinates are read only when d = 3).  An obstacle is the union of
-its parts, Phi = min over the parts (exact outside); a part is one row, or
-several rows that end with one that ``closes`` (a polygon's edges), with the
-Phi of its row of least |Phi|.
+row, params, p)`` gives ``(Phi, n0, n1, n2)`` at the point ``x = (x0, x1, x2)``
+and ``bound(d, box, row, params, p)`` a lower bound of max(Phi, 0) over the box
+``(lo0, lo1, lo2, hi0, hi1, hi2)``, ``row`` being the primitive's WIDTH
+parameters, row p of ``params`` (a tuple: numbers, so the compiled loops hold
+them in registers) and ``d`` the dimension (the third coordinates are read only
+when d = 3).  A primitive with more parameters than a row (a polygon's edges)
+reads them from the rows after p, whose own kind gives Phi = inf and bound inf.
+An obstacle is the union of its primitives: Phi = min over them (exact
+outside), its bound the least of theirs.
 """
 from __future__ import annotations
 

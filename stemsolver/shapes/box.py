@@ -23,7 +23,7 @@ def box_axis(q, rel, half, inside, face, out2, is_out):
 
 
 @kernel(inline=True)
-def distance(d, x, row):
+def distance(d, x, row, params, p):
     """Phi and n of the axis-aligned box centre c +- h: outside, the distance to the nearest boundary
     point and its gradient; inside, minus the depth below the nearest face and that face's normal."""
     x0, x1, x2 = x
@@ -41,11 +41,11 @@ def distance(d, x, row):
         rel = r0 if face == 0 else (r1 if face == 1 else r2)
         sign = 1.0 if rel >= 0 else -1.0
         v0, v1, v2 = (sign if face == 0 else 0.0), (sign if face == 1 else 0.0), (sign if face == 2 else 0.0)
-    return outside + min(inside, 0.0), v0, v1, v2, True
+    return outside + min(inside, 0.0), v0, v1, v2
 
 
 @kernel(inline=True)
-def bound(d, box, row):
+def bound(d, box, row, params, p):
     """The gap between the box of points and this box c +- h (0 where they overlap)."""
     c0, c1, c2, h0, h1, h2, _ = row
     return box_gap(d, box, c0 - h0, c1 - h1, c2 - h2, c0 + h0, c1 + h1, c2 + h2)

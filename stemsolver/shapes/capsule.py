@@ -36,14 +36,13 @@ def round_distance(d, x, row, segment):
 
 
 @kernel(inline=True)
-def distance(d, x, row):
+def distance(d, x, row, params, p):
     """Phi and n of the capsule around [a, b] (:func:`round_distance`)."""
-    value, n0, n1, n2 = round_distance(d, x, row, True)
-    return value, n0, n1, n2, True
+    return round_distance(d, x, row, True)
 
 
 @kernel(inline=True)
-def bound(d, box, row):
+def bound(d, box, row, params, p):
     """The gap between the box and the capsule's bounding box."""
     a0, a1, a2, b0, b1, b2, radius = row
     return box_gap(d, box, min(a0, b0) - radius, min(a1, b1) - radius, min(a2, b2) - radius,

@@ -12,14 +12,13 @@ from .capsule import round_distance
 
 
 @kernel(inline=True)
-def distance(d, x, row):
+def distance(d, x, row, params, p):
     """Phi = |x - c| - radius and its gradient (the capsule of the point c)."""
-    value, n0, n1, n2 = round_distance(d, x, row, False)
-    return value, n0, n1, n2, True
+    return round_distance(d, x, row, False)
 
 
 @kernel(inline=True)
-def bound(d, box, row):
+def bound(d, box, row, params, p):
     """The distance from the box to the centre, minus the radius: the least Phi over the box."""
     c0, c1, c2, _, _, _, radius = row
     return box_gap(d, box, c0, c1, c2, c0, c1, c2) - radius

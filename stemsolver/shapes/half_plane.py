@@ -11,7 +11,7 @@ from .base import Obstacle, primitive_kind, row, unit
 
 
 @kernel(inline=True)
-def distance(d, x, row):
+def distance(d, x, row, params, p):
     """Phi = (x - a) . n and its gradient n for the half-plane (half-space) through a with outer unit
     normal n."""
     x0, x1, x2 = x
@@ -19,11 +19,11 @@ def distance(d, x, row):
     value = 0.0 + (x0 - a0) * n0 + (x1 - a1) * n1
     if d == 3:
         value += (x2 - a2) * n2
-    return value, n0, n1, n2, True
+    return value, n0, n1, n2
 
 
 @kernel(inline=True)
-def bound(d, box, row):
+def bound(d, box, row, params, p):
     """Phi at the corner of the box deepest along -n: the least Phi over the box."""
     l0, l1, l2, h0, h1, h2 = box
     a0, a1, a2, n0, n1, n2, _ = row

@@ -31,21 +31,21 @@ BLOCK = 32  # consecutive points per block of the broad phase (module field), pa
 def _link(code, formula, rest):
     """The inline kernel that applies ``formula`` to a primitive of kind ``code``, ``rest`` to the others."""
     @kernel(inline=True)
-    def link(kind, d, at, row):
+    def link(kind, d, at, row, params, p):
         if kind == code:
-            return formula(d, at, row)
-        return rest(kind, d, at, row)
+            return formula(d, at, row, params, p)
+        return rest(kind, d, at, row, params, p)
     return link
 
 
 def dispatch(formulas):
-    """One inline kernel ``(kind, d, at, row)`` that applies ``formulas[kind]`` to ``(d, at, row)``
-    (the last formula to every kind past the others)."""
+    """One inline kernel ``(kind, d, at, row, params, p)`` that applies ``formulas[kind]`` to the rest of
+    its arguments (the last formula to every kind past the others)."""
     last = formulas[-1]
 
     @kernel(inline=True)
-    def chain(kind, d, at, row):
-        return last(d, at, row)
+    def chain(kind, d, at, row, params, p):
+        return last(d, at, row, params, p)
     for code in range(len(formulas) - 2, -1, -1):
         chain = _link(code, formulas[code], chain)
     return chain
@@ -66,7 +66,7 @@ def lower_bounds(lo, hi, offsets, kinds, params):
         for o in range(n_obs):
             for p in range(offsets[o], offsets[o + 1]):
                 row = (params[p, 0], params[p, 1], params[p, 2], params[p, 3], params[p, 4], params[p, 5], params[p, 6])
-                out[b, o] = min(out[b, o], bound(kinds[p], d, box, row))
+                out[b, o] = min(out[b, o], bound(kinds[p], d, box, row, params, p))
     return out
 
 
@@ -75,10 +75,10 @@ def evaluate(x, wanted, block, offsets, kinds, params, evaluations, merged):
     """Phi_o and n_o (sdist) of every obstacle o at every point x_j with wanted[j // block, o]
     (inf and 0 elsewhere), counted in evaluations[o]: (m, n_obs) and (m, n_obs, d), or with
     ``merged`` those of the nearest obstacle, (m, 1) and (m, 1, d), what :func:`nearest` makes of
-    the first.  Obstacle o is the union of its parts, Phi = min (exact outside), ties to the first
-    part and, merged, to the first obstacle; a part's Phi is that of its row of least |Phi| (see
-    :mod:`stemsolver.shapes.base`).  The kinds' formulas take and return numbers, so the compiled
-    loop has no call per point and holds a point's coordinates in registers."""
+    the first.  Obstacle o is the union of its primitives, Phi = min (exact outside), ties to the
+    first primitive and, merged, to the first obstacle.  The kinds' formulas take and return
+    numbers (see :mod:`stemsolver.shapes.base`), so the compiled loop has no call per point and
+    holds a point's coordinates in registers."""
     m, d = x.shape
     n_obs = len(offsets) - 1
     phi = np.full((m, 1 if merged else n_obs), np.inf)
@@ -92,17 +92,10 @@ def evaluate(x, wanted, block, offsets, kinds, params, evaluations, merged):
             for j in range(b * block, min((b + 1) * block, m)):
                 count += 1
                 at = (x[j, 0], x[j, 1], x[j, 2] if d == 3 else 0.0)
-                part, n0, n1, n2 = np.inf, 0.0, 0.0, 0.0
                 for p in range(offsets[o], offsets[o + 1]):
                     row = (params[p, 0], params[p, 1], params[p, 2], params[p, 3], params[p, 4], params[p, 5],
                            params[p, 6])
-                    value, v0, v1, v2, closes = distance(kinds[p], d, at, row)
-                    if not closes or part != np.inf:  # a row of a part of several rows: keep its least |Phi|
-                        if abs(value) < abs(part):
-                            part, n0, n1, n2 = value, v0, v1, v2
-                        if not closes:
-                            continue
-                        value, v0, v1, v2, part = part, n0, n1, n2, np.inf
+                    value, v0, v1, v2 = distance(kinds[p], d, at, row, params, p)
                     if value < phi[j, col]:
                         phi[j, col] = value
                         normal[j, col, 0], normal[j, col, 1] = v0, v1

@@ -1,13 +1,15 @@
 """A polygon: the inside of a closed simple polygon in the plane, convex or not (a wall with a step).
 
-Its rows in the distance kernels are a frame (its bounding box, for the broad
-phase) and one row per edge, counter-clockwise; Phi (sdist) is the signed
-distance of the edge of least distance.  An edge [a, b) holds its start vertex
-a and not b (that is the next edge's), so each point of the boundary belongs
-to one edge.  The sign is the side of the edge's line where the nearest point
-is inside the edge, and the side of the vertex's pseudo-normal (the sum of the
-outer normals of the two edges that meet there) where it is the vertex: at a
-convex corner the points nearest to it are outside, at a concave corner inside.
+Its rows in the distance kernels are a head and one row per edge after it,
+counter-clockwise.  The head's formula reads the edge rows (the edge rows give
+no Phi of their own) and its row holds the bounding box, the bound of the
+broad phase.  Phi (sdist) is the signed distance of the edge of least
+distance.  An edge [a, b) holds its start vertex a and not b (that is the next
+edge's), so each point of the boundary belongs to one edge.  The sign is the
+side of the edge's line where the nearest point is inside the edge, and the
+side of the vertex's pseudo-normal (the sum of the outer normals of the two
+edges that meet there) where it is the vertex: at a convex corner the points
+nearest to it are outside, at a concave corner inside.
 """
 from __future__ import annotations
 
@@ -23,43 +25,53 @@ from .box import bound as box_bound
 
 
 @kernel(inline=True)
-def frame_distance(d, x, row):
-    """The frame is no piece of the boundary: no Phi, and the part goes on."""
-    return np.inf, 0.0, 0.0, 0.0, False
-
-
-@kernel(inline=True)
-def edge_distance(d, x, row):
+def edge(x0, x1, a0, a1, m0, m1, b0, b1):
     """Phi and n = grad Phi of the edge [a, b) of outer unit normal (e1, -e0) / |e| (e = b - a, the
-    polygon counter-clockwise), m the pseudo-normal at a and ``last`` whether the edge closes the
-    polygon: where the nearest point of the edge is inside it, the signed distance to its line and
-    that normal; where it is a, +-|x - a| on the side of m and (x - a) / Phi (the edge's normal at a
-    itself); where it is b, no Phi (b is the next edge's)."""
-    x0, x1, _ = x
-    a0, a1, m0, b0, b1, m1, last = row
+    polygon counter-clockwise), m the pseudo-normal at a: where the nearest point of the edge is
+    inside it, the signed distance to its line and that normal; where it is a, +-|x - a| on the side
+    of m and (x - a) / Phi (the edge's normal at a itself); where it is b, no Phi (inf: b is the
+    next edge's)."""
     e0, e1 = b0 - a0, b1 - a1
     along, length2 = (x0 - a0) * e0 + (x1 - a1) * e1, e0 * e0 + e1 * e1
     if along >= length2:
-        return np.inf, 0.0, 0.0, 0.0, last != 0.0
+        return np.inf, 0.0, 0.0
     length = math.sqrt(length2)
     if along > 0:
-        return ((x0 - a0) * e1 - (x1 - a1) * e0) / length, e1 / length, -e0 / length, 0.0, last != 0.0
+        return ((x0 - a0) * e1 - (x1 - a1) * e0) / length, e1 / length, -e0 / length
     v0, v1 = x0 - a0, x1 - a1
     r = math.sqrt(v0 * v0 + v1 * v1)
     if r == 0:
-        return 0.0, e1 / length, -e0 / length, 0.0, last != 0.0
+        return 0.0, e1 / length, -e0 / length
     sign = 1.0 if v0 * m0 + v1 * m1 >= 0 else -1.0
-    return sign * r, sign * v0 / r, sign * v1 / r, 0.0, last != 0.0
+    return sign * r, sign * v0 / r, sign * v1 / r
 
 
 @kernel(inline=True)
-def edge_bound(d, box, row):
-    """No bound of its own: the frame's bounds the polygon."""
+def distance(d, x, row, params, p):
+    """Phi and n of the polygon whose row[6] edges are the rows after p: those of the edge of least |Phi|."""
+    x0, x1, _ = x
+    best, n0, n1 = np.inf, 0.0, 0.0
+    for q in range(p + 1, p + 1 + int(row[6])):
+        value, v0, v1 = edge(x0, x1, params[q, 0], params[q, 1], params[q, 2], params[q, 5], params[q, 3], params[q, 4])
+        if abs(value) < abs(best):
+            best, n0, n1 = value, v0, v1
+    return best, n0, n1, 0.0
+
+
+@kernel(inline=True)
+def no_distance(d, x, row, params, p):
+    """An edge row gives no Phi of its own: the head's formula reads it."""
+    return np.inf, 0.0, 0.0, 0.0
+
+
+@kernel(inline=True)
+def no_bound(d, box, row, params, p):
+    """An edge row gives no bound of its own: the head's bounding box bounds the polygon."""
     return np.inf
 
 
-FRAME = primitive_kind(frame_distance, box_bound)  # the frame's row is a box's: centre and half sides
-EDGE = primitive_kind(edge_distance, edge_bound)
+POLYGON = primitive_kind(distance, box_bound)  # the head's row is a box's, centre and half sides, and the edges
+EDGE = primitive_kind(no_distance, no_bound)
 
 
 def _cross(o, a, b) -> float:
@@ -130,9 +142,8 @@ class Polygon(Obstacle):
         outer = np.stack((e[:, 1], -e[:, 0]), axis=1) / np.linalg.norm(e, axis=1, keepdims=True)
         pseudo = outer + np.roll(outer, 1, axis=0)  # at vertex i: the edges i - 1 and i
         lo, hi = self.bounds()
-        edges = [(EDGE, row((*v[i], pseudo[i, 0]), (*v[(i + 1) % len(v)], pseudo[i, 1]), float(i == len(v) - 1)))
-                 for i in range(len(v))]
-        return [(FRAME, row((lo + hi) / 2, (hi - lo) / 2)), *edges]
+        edges = [(EDGE, row((*v[i], pseudo[i, 0]), (*v[(i + 1) % len(v)], pseudo[i, 1]))) for i in range(len(v))]
+        return [(POLYGON, row((lo + hi) / 2, (hi - lo) / 2, len(v))), *edges]
 
     def bounds(self):
         v = np.asarray(self.vertices, dtype=float)
