@@ -17,7 +17,7 @@ from stemsolver import (Box, Capsule, Clinging, ConfigError, Disc, HalfPlane, Mo
                         StraightStem, Union, simulate)
 from stemsolver.shapes.capsule import outline, quaternion_from_z
 
-from tests.recording.recording_runs import FREE, TWO_DISCS, write_recording
+from tests.pipeline.recording.recording_runs import FREE, TWO_DISCS, write_recording
 
 T_RESOLUTION = 1e-9  # the t timeline is a duration in integer nanoseconds
 
