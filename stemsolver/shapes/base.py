@@ -65,11 +65,6 @@ def row(first, second=(), radius: float = 0.0) -> np.ndarray:
     return out
 
 
-def unit(v: np.ndarray) -> np.ndarray:
-    norm = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v / np.where(norm > 0, norm, 1.0)
-
-
 @kernel(inline=True)
 def box_gap(d, box, s0, s1, s2, t0, t1, t2):
     """The distance between the box ``(lo, hi)`` and the axis-aligned box [s, t]: 0 where they meet."""

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..compiled.jit import kernel
 from ..errors import ConfigError, require_finite
-from .base import Obstacle, primitive_kind, row, unit
+from .base import Obstacle, primitive_kind, row
 
 
 @kernel(inline=True)
@@ -36,6 +36,11 @@ def bound(d, box, row, params, p):
 HALF_PLANE = primitive_kind(distance, bound)
 
 
+def _unit(v: np.ndarray) -> np.ndarray:
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(norm > 0, norm, 1.0)
+
+
 @dataclass(frozen=True)
 class HalfPlane(Obstacle):
     """The open half-plane (half-space) behind a boundary point, facing ``normal``.
@@ -62,7 +67,7 @@ class HalfPlane(Obstacle):
             raise ConfigError(f"{prefix}.normal", "is the zero vector", "give a nonzero outer normal")
 
     def primitives(self):
-        return [(HALF_PLANE, row(self.point, unit(np.asarray(self.normal, dtype=float))))]
+        return [(HALF_PLANE, row(self.point, _unit(np.asarray(self.normal, dtype=float))))]
 
     def bounds(self):
         inf = np.full(self.dim, np.inf)
