@@ -26,7 +26,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from ..contact import DistanceField
+from ..shapes.field import DistanceField
 from ..errors import ConfigError
 from ..regular.forces import GrowthField
 from ..compiled.jit import kernel
