@@ -9,7 +9,7 @@ import pytest
 from pipeline.config.build import build
 from pipeline.config.compose import compose
 from stemsolver import simulate
-from stemsolver.contact import DistanceField
+from stemsolver.shapes.field import DistanceField
 from stemsolver.run.records import SOLVER_STATUSES
 
 from tests.stemsolver.pushout.linearised import cancelling_rows, dense_rows, kkt_residual, least_turn

@@ -10,7 +10,7 @@ import pytest
 
 from stemsolver import Clinging, Disc, Model
 from stemsolver.regular import forces
-from stemsolver.contact import DistanceField
+from stemsolver.shapes.field import DistanceField
 from stemsolver.regular.forces import GrowthField
 from stemsolver.problem.stem import Stem
 

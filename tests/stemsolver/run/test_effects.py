@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from stemsolver import Clinging, Disc, Model, Scene, Simulation, SolverOptions, StraightStem, active_effects, simulate
-from stemsolver.contact import DistanceField
+from stemsolver.shapes.field import DistanceField
 from stemsolver.regular.forces import GrowthField
 from stemsolver.problem.paper import SIM1_LEFT, simulation1
 from stemsolver.pushout.sqp import PushOut
