@@ -139,7 +139,7 @@ def help_text() -> str:
               "",
               "== Commands ==", *_table([(f"stemgrowth {verb}", text) for verb, (_, text) in VERBS.items()]),
               "",
-              "Shell completion (bash): eval \"$(stemgrowth run -sc install=bash)\"; more in docs/running.md.",
+              "Shell completion (bash): eval \"$(stemgrowth -sc install=bash)\"; more in docs/running.md.",
               "--cfg job prints the composed config; --hydra-help lists Hydra's own flags."]
     return "\n".join(lines).replace("$", "$$") + "\n"  # the template is a string.Template
 
