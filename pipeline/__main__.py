@@ -17,11 +17,8 @@ from __future__ import annotations
 import gc
 import sys
 
-from .recording import writer_start
-
 if __name__ == "__main__":
     gc.disable()  # until Hydra starts (resume_collector)
-    writer_start.early(sys.argv[1:])  # before the heavy imports below: the writer starts beside them
 
 import os
 import signal

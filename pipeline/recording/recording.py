@@ -1,13 +1,11 @@
 """A run's Rerun recording (``recording.rrd``), from the run's side: what is recorded, and when.
 
-:class:`RunRecording` starts the writer process (:mod:`pipeline.recording.writer`, which
-imports Rerun and writes the file on the other core: its docstring has the
-layout of the recording) and feeds it the steps as plain numbers: the metrics
-row of every step, and the curve, contact set and mu_k of the steps whose curve
-is drawn.  The run's process never imports Rerun; what it pays per step is a
-row appended to a buffer, and every ``BATCH`` steps one pickle of the batch
-handed to a thread that writes it into the writer's pipe (so a writer still
-importing Rerun never holds the solve up).
+:class:`RunRecording` is a sink of the run (:mod:`pipeline.run.sinks`): it gets
+every step's record and metrics row, and the summary at the end.  It keeps the
+rows, and the curve, contact set and mu_k of the steps whose curve is drawn, and
+every ``BATCH`` steps hands them to the Rerun stream
+(:class:`pipeline.recording.writer.StreamWriter`) as columns; Rerun encodes and
+writes them from its own native threads while the solve goes on.
 
 Levels: ``full`` records the series every step and the curve, contact set and
 mu every ``every``-th step (and always at the last step); ``series`` records the
@@ -16,36 +14,41 @@ series every step and the curve only at the last step.
 Sinks: the file always; with ``live`` also a viewer (:mod:`pipeline.recording.viewer`),
 which receives the same stream while the run goes.
 
-The writer is started with the run's stop signals blocked (:func:`pipeline.recording.writer_start.start`), so Ctrl-C or a
-SIGTERM sent to the whole job stops the run, which then closes the recording:
-:meth:`RunRecording.close` sends the rest, waits for the file to be finished
-and raises :class:`RecordingFailed` with the writer's error (a full disk) if it
-could not be.  A run killed outright (SIGKILL) closes the writer's input, and
-the writer finishes the file with the steps it has received.
+Stops: :meth:`RunRecording.on_close` sends the rest, the summary and the
+description's outcome, and finishes the file: after Ctrl-C or SIGTERM the
+recording holds the same steps as the tables.  It raises
+:class:`RecordingFailed` naming the output that failed (``recording.rrd``: a
+full disk, a folder that cannot be written; ``recording.live``: the viewer went
+away, the file is complete).  A run killed outright (SIGKILL) leaves a file
+without its footer whose steps up to the last batch are readable and verified
+by the digest (:mod:`pipeline.recording.writer`).
 """
 from __future__ import annotations
 
-import json
-import pickle
-import queue
-import threading
 from pathlib import Path
 
 import numpy as np
 
 from stemsolver import Box, Capsule, ConfigError, Disc, HalfPlane, RunSummary, Scene, StepRecord, Union
+from stemsolver.run.outcomes import outcome_measures
 
-from . import writer_start
 from ..run.summary import flatten
 
 LEVELS = ("full", "series")
 OBSTACLE_COLOR = (140, 110, 80)
-#: Steps buffered before they are sent to the writer (a run killed outright loses at most these).
+#: Steps buffered before they are sent to the stream (a run killed outright loses at most these).
 BATCH = 100
+#: The parameters named in the recording's description, with the config key each is read from.
+DESCRIBED = (("scene", "scene"), ("model", "model"), ("solver", "solver"))
 
 
-class RecordingFailed(Exception):
-    """The writer could not finish the recording: the message says why."""
+class RecordingFailed(OSError):
+    """An output of the recording could not be written: ``output`` names it (``recording.rrd`` or
+    ``recording.live``), the message says why."""
+
+    def __init__(self, output: str, message: str):
+        self.output = output
+        super().__init__(message)
 
 
 def _quaternion_from_z(u: np.ndarray) -> list[float]:
@@ -117,8 +120,29 @@ def _obstacle_entities(obstacle, path: str, extent: float):
         yield path, *obstacle_drawing(obstacle, extent)
 
 
+def description(name: str, config: dict) -> str:
+    """The markdown that opens the recording's ``/description``: the experiment and its parameters."""
+    lines = [f"# {name}", ""]
+    for title, key in DESCRIBED:
+        values = flatten(config.get(key) or {})
+        if values:
+            lines += [f"**{title}**", "", *(f"- `{k}` = {v}" for k, v in values.items()), ""]
+    return "\n".join(lines) + "\n"
+
+
+def outcome(summary: RunSummary, measures: dict) -> str:
+    """The markdown that ends the description: how the run ended and its outcome measures (Section 7)."""
+    lines = ["**status**", "", f"{summary.status}: {summary.message}" if summary.message else str(summary.status),
+             "", f"{summary.steps} steps, t = {summary.t_end:.6g}", ""]
+    shown = {k: f"{v:.6g}" if isinstance(v, (float, np.floating)) else str(v) for k, v in measures.items()
+             if v is not None and not (isinstance(v, (float, np.floating)) and not np.isfinite(v))}
+    if shown:
+        lines += ["**outcome**", "", *(f"- `{k}` = {v}" for k, v in shown.items()), ""]
+    return "\n".join(lines)
+
+
 class RunRecording:
-    """A run's Rerun recording, written to ``path`` by a writer process as the solver streams its steps.
+    """A run's Rerun recording, written to ``path`` as the solver streams its steps: a sink of the run.
 
     Parameters
     ----------
@@ -129,7 +153,7 @@ class RunRecording:
     effects
         The effects that ran (``RunSummary.effects``); contact streams only with ``contact``.
     config
-        The run's config (nested dict), stored as recording properties.
+        The run's config (nested dict), stored as recording properties and described in ``/description``.
     version
         The package version, stored as a recording property.
     level
@@ -139,111 +163,94 @@ class RunRecording:
     viewer
         A live viewer (:class:`pipeline.recording.viewer.LiveViewer`) that receives the stream as
         well as the file, or None.
+    bare
+        Lay the viewer out without its top panel (menu and driver warnings): for pictures.
     """
 
+    output = "recording.rrd"
+
     def __init__(self, path: Path, *, scene: Scene, effects: tuple[str, ...], config: dict,
-                 version: str, level: str = "full", every: int = 1, viewer=None):
+                 version: str, level: str = "full", every: int = 1, viewer=None, bare: bool = False):
         if level not in LEVELS:
             raise ConfigError("recording.level", f"unknown level {level!r}",
                               f"choose one of {', '.join(LEVELS)} or off")
         if every < 1:
             raise ConfigError("recording.every", f"{every} < 1", "log the curve at least every step (every >= 1)")
+        from .writer import StreamWriter  # imports rerun
+
         self.path, self.level, self.every, self.viewer = Path(path), level, int(every), viewer
+        self.scene = scene
         self._rows: list[dict[str, float]] = []  # steps not sent yet
         self._shapes: list[tuple] = []           # (step, t, P, chi, mu) of their curves to draw
+        self._first: StepRecord | None = None
         self._last: StepRecord | None = None
         self._last_drawn = -1
         self._closed = False
-        self._failure: OSError | None = None      # the pipe broke: the writer is gone
-        self._process = writer_start.take()  # started early by ``python -m pipeline``, or now
-        self._outbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
-        self._sender = threading.Thread(target=self._send_all, name="recording", daemon=True)
-        self._sender.start()
         extent = _half_plane_extent(scene)
         obstacles = [entity for i, obstacle in enumerate(scene.obstacles)
                      for entity in _obstacle_entities(obstacle, f"/world/obstacles/{i}", extent)]
         # a planar view is framed on the stem and the bounded obstacles (Simulation 2: both discs)
         boxes = [np.stack(o.bounds()) for o in scene.obstacles if scene.dim == 2 and np.all(np.isfinite(o.bounds()))]
         bounds = (np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)) if boxes else None
-        self._post("open", dict(path=str(self.path.resolve()), url=viewer.url if viewer is not None else None,
-                                name=str(config.get("experiment", self.path.stem)), config=flatten(config),
-                                version=version, dim=scene.dim, effects=tuple(effects), obstacles=obstacles,
-                                bounds=bounds))
-
-    def _post(self, kind: str, body) -> None:
-        """Queue one message for the writer (pickled here, written to its pipe by the sender thread).
-
-        ``body`` holds only builtins and numpy: an object of :mod:`stemsolver` (a
-        ``Status``) would make the writer import the solver to unpickle it, which a short
-        run waits for at its close (``benchmarks/ARCHIVE.md``, *Recording overhead, whole processes*).
-        """
-        self._outbox.put(pickle.dumps((kind, body), protocol=pickle.HIGHEST_PROTOCOL))
-
-    def _send_all(self) -> None:
-        """The sender thread: write the queued messages into the writer's stdin until None; a broken pipe
-        (the writer died) is kept for :meth:`close` and the rest is dropped."""
-        pipe = self._process.stdin
-        while (message := self._outbox.get()) is not None:
-            if self._failure is None:
-                try:
-                    pipe.write(message)
-                    pipe.flush()
-                except OSError as error:
-                    self._failure = error
+        name = str(config.get("experiment", self.path.stem))
         try:
-            pipe.close()
-        except OSError:
-            pass
+            self._stream = StreamWriter(str(self.path.resolve()), url=viewer.url if viewer is not None else None,
+                                        name=name, config=flatten(config), version=version, dim=scene.dim,
+                                        effects=tuple(effects), obstacles=obstacles, bounds=bounds,
+                                        description=description(name, config), bare=bare)
+        except RuntimeError as error:  # Rerun could not create the file
+            raise RecordingFailed(self.output, str(error)) from None
 
     def _send_batch(self) -> None:
-        """Hand the buffered steps to the writer."""
+        """Hand the buffered steps to the stream."""
         if self._rows or self._shapes:
-            self._post("steps", (self._rows, self._shapes))
-            self._rows, self._shapes = [], []
+            rows, shapes, self._rows, self._shapes = self._rows, self._shapes, [], []
+            self._stream.steps(rows, shapes)
 
     def _draw(self, record: StepRecord) -> None:
         self._shapes.append((record.step, record.t, record.P, record.chi, record.mu))
         self._last_drawn = record.step
 
-    def log_step(self, record: StepRecord, row: dict[str, float] | None = None) -> None:
+    def on_step(self, record: StepRecord, row: dict[str, float] | None = None) -> None:
         """Buffer one step: its series always, its curve when the level and ``every`` ask for it.
 
-        ``row`` is ``record.scalars()`` when the caller has it already (the app's metrics table).
+        ``row`` is ``record.scalars()`` when the caller has it already (the run makes it once for all sinks).
         """
         if self._closed:
             raise RuntimeError(f"{self.path} is closed")
         self._rows.append(record.scalars() if row is None else row)
         if self.level == "full" and record.step % self.every == 0:
             self._draw(record)
+        self._first = self._first or record
         self._last = record
         if len(self._rows) >= BATCH:
             self._send_batch()
 
-    def close(self, summary: RunSummary) -> None:
-        """Send what is buffered, the last step's curve if it was skipped and the summary; wait until
-        the writer has finished the file (its footer written: ``rerun rrd verify`` passes).
+    def on_close(self, summary: RunSummary) -> None:
+        """Send what is buffered, the last step's curve if it was skipped, the summary and the outcome;
+        finish the file (its footer written: ``rerun rrd verify`` passes).
 
-        Idempotent: later calls do nothing.  Raises :class:`RecordingFailed` when the
-        writer could not write the file (a full disk) or died.
+        Idempotent: later calls do nothing.  Raises :class:`RecordingFailed` naming the output that
+        could not be written: the file (a full disk) or the live viewer (gone; the file is complete).
         """
+        from .writer import LiveViewerLost
+
         if self._closed:
             return
         self._closed = True
         if self._last is not None and self._last_drawn != self._last.step:
             self._draw(self._last)
         self._send_batch()
-        self._post("close", dict(status=str(summary.status), message=summary.message, steps=summary.steps,
-                                 t_end=summary.t_end, effects=", ".join(summary.effects)))
-        self._outbox.put(None)
-        self._sender.join()
-        answer = self._process.stdout.readline()
-        self._process.stdout.close()
-        code = self._process.wait()
-        if self._failure is not None or not answer:
-            raise RecordingFailed(f"the recording writer exited with status {code}")
-        error = json.loads(answer)["error"]
-        if error:
-            raise RecordingFailed(error)
+        measures = (outcome_measures(self._last.P, self.scene.obstacles, initial=self._first.P)
+                    if self._last is not None else {})
+        try:
+            self._stream.close(dict(status=str(summary.status), message=summary.message, steps=summary.steps,
+                                    t_end=summary.t_end, effects=", ".join(summary.effects)),
+                               outcome(summary, measures))
+        except LiveViewerLost as error:
+            raise RecordingFailed("recording.live", f"{error}; {self.output} is complete") from None
+        except RuntimeError as error:
+            raise RecordingFailed(self.output, str(error)) from None
 
     def linger(self) -> None:
         """Keep a served viewer up until Ctrl-C (:meth:`pipeline.recording.viewer.LiveViewer.linger`); else return."""

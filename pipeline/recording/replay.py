@@ -2,19 +2,23 @@
 
 Usage::
 
-    python -m pipeline.recording.replay <run>/recording.rrd
+    python -m pipeline.recording.replay <run>/recording.rrd [--all] [--rows N]
 
-prints the per-step metrics table held by the recording (the series of
-:mod:`pipeline.recording.recording`, one row per step).  The recording is read with
-Rerun's dataframe API through a local server bound to 127.0.0.1.
+prints the first and last rows of the per-step metrics table held by the
+recording (the series of :mod:`pipeline.recording.recording`, one row per
+step) and a summary (how the run ended, the steps, the range of each column);
+``--all`` prints every row.  The recording is read with Rerun's dataframe API
+through a local server bound to 127.0.0.1.
 
 The numbers are never wrong: the table read back must have the SHA-256 digest
-that the writer stored at close (:func:`pipeline.recording.writer.metrics_digest`,
-property ``digest``), so a damaged payload cannot pass as data.  A file that is
-missing, empty, truncated (no RRD footer: the writer never finished), not an
-RRD at all, damaged (unreadable, or its numbers do not match the digest) or
-written by another program (no digest) stops with one line on stderr and exit
-status 2 (Rerun's own log lines on it are kept off stderr while the file is read).
+that the run stored (:class:`pipeline.recording.writer.MetricsDigest`, property
+``digest``, with the number of rows it covers), so a damaged payload cannot pass
+as data.  A recording without its RRD footer (its run was killed outright) is
+read up to the rows its last digest covers, and says so.  A file that is
+missing, empty, not an RRD at all, damaged (unreadable, or its numbers do not
+match the digest) or written by another program (no digest) stops with one
+line on stderr and exit status 2 (Rerun's own log lines on it are kept off
+stderr while the file is read).
 """
 from __future__ import annotations
 
@@ -22,6 +26,7 @@ import argparse
 import os
 import sys
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
@@ -36,23 +41,28 @@ from .writer import metrics_digest
 SCALARS = ":Scalars:scalars"
 STEM = "/world/stem"
 DIGEST = "property:digest:metrics_sha256"
+DIGEST_ROWS = "property:digest:rows"
 
 
 class RecordingError(Exception):
     """A recording that cannot be read: the message is one line saying why."""
 
 
-def check(path: Path) -> None:
-    """Raise :class:`RecordingError` unless ``path`` is a finished RRD file (it has its footer)."""
+#: How a recording without its footer is named: the steps it holds are those of a killed run.
+INCOMPLETE = "has no RRD footer (its run was killed, or the file was cut)"
+
+
+def check(path: Path) -> bool:
+    """Whether ``path`` is a finished RRD file (it has its footer); raise :class:`RecordingError` if it is
+    missing, empty or its footer is damaged."""
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
+    if path.stat().st_size == 0:
+        raise RecordingError(f"{path}: an empty file, not a recording")
     try:
-        complete = rerun_bindings.check_for_rrd_footer(str(path))
+        return bool(rerun_bindings.check_for_rrd_footer(str(path)))
     except Exception as error:  # a damaged footer fails its checksum
         raise RecordingError(f"{path}: damaged recording: {_one_line(error)}") from None
-    if not complete:
-        raise RecordingError(f"{path}: not a complete recording (no RRD footer: truncated, corrupt "
-                             "or still being written)")
 
 
 def _one_line(error: Exception) -> str:
@@ -64,11 +74,12 @@ def _one_line(error: Exception) -> str:
 def dataset(path: Path) -> Iterator:
     """The recording as a one-segment catalog dataset, served on 127.0.0.1 while in use."""
     path = Path(path)
-    check(path)
+    complete = check(path)
     try:
         server = rr.server.Server(host="127.0.0.1", datasets={"run": [str(path)]})
     except Exception as error:  # whatever Rerun raises on a file it cannot load
-        raise RecordingError(f"{path}: unreadable recording: {_one_line(error)}") from None
+        raise RecordingError(f"{path}: unreadable recording{'' if complete else ' (' + INCOMPLETE + ')'}: "
+                             f"{_one_line(error)}") from None
     with server:
         try:
             data = server.client().get_dataset("run")
@@ -109,26 +120,59 @@ def _table(raw: pd.DataFrame) -> pd.DataFrame:
     return table.sort_values("step", ignore_index=True)
 
 
-def metrics_table(path: Path) -> pd.DataFrame:
-    """The per-step metrics table held by the recording.
+@dataclass
+class Replay:
+    """What a recording holds: its metrics ``table``, its ``properties`` and whether it is ``complete``
+    (it has its RRD footer)."""
 
-    Columns: ``step``, ``t`` (model time, float) and one column per recorded
-    series, named as in ``StepRecord.scalars()``; a step without a value
-    (``seconds_*`` at step 0) holds NaN.
+    table: pd.DataFrame
+    properties: dict[str, dict]
+    complete: bool
+
+
+def _properties(segment: pd.Series) -> dict[str, dict]:
+    groups: dict[str, dict] = {}
+    for col, cell in segment.items():
+        if str(col).startswith("property:"):
+            _, group, key = str(col).split(":", 2)
+            values = np.asarray(cell).tolist()
+            groups.setdefault(group, {})[key] = values[0] if len(values) == 1 else values
+    return groups
+
+
+def read(path: Path) -> Replay:
+    """The recording at ``path``, its numbers checked against its digest.
+
+    The table's columns: ``step``, ``t`` (model time, float) and one column per
+    recorded series, named as in ``StepRecord.scalars()``; a step without a value
+    (``seconds_*`` at step 0) holds NaN.  Of a recording without its footer
+    (:data:`INCOMPLETE`), the rows its digest covers.
     """
+    path = Path(path)
     with dataset(path) as data:
-        expected = _segment(data).get(DIGEST)
+        segment = _segment(data)
+        expected, rows = segment.get(DIGEST), segment.get(DIGEST_ROWS)
         if expected is None:
             raise RecordingError(f"{path}: not a stemgrowth recording (no metrics digest): written by another "
                                  "program, or by a stemgrowth older than the digest")
         table = _table(_read(data, ["/series/**"]))
+        complete = bool(rerun_bindings.check_for_rrd_footer(str(path)))
+    if rows is not None and int(np.asarray(rows).ravel()[0]) < len(table):
+        # a killed run: the rows after its last digest may be partly there
+        table = table.iloc[:int(np.asarray(rows).ravel()[0])]
+        table = table.loc[:, table.notna().any() | table.columns.isin(["step", "t"])]
     if metrics_digest(table) != str(np.asarray(expected).ravel()[0]):
         raise RecordingError(f"{path}: damaged recording: its metrics do not match the digest stored when it "
                              "was written")
     for name in INTEGER_COLUMNS:
         if name in table and table[name].notna().all():
             table[name] = table[name].astype(np.int64)
-    return table
+    return Replay(table, _properties(segment), complete)
+
+
+def metrics_table(path: Path) -> pd.DataFrame:
+    """The per-step metrics table held by the recording (:func:`read`)."""
+    return read(path).table
 
 
 def final_curve(path: Path) -> np.ndarray:
@@ -141,16 +185,9 @@ def final_curve(path: Path) -> np.ndarray:
 
 
 def properties(path: Path) -> dict[str, dict]:
-    """The recording's properties, ``{group: {key: value}}`` (``config``, ``version``, ``summary``)."""
+    """The recording's properties, ``{group: {key: value}}`` (``config``, ``version``, ``summary``, ``digest``)."""
     with dataset(path) as data:
-        row = _segment(data)
-    groups: dict[str, dict] = {}
-    for col, cell in row.items():
-        if str(col).startswith("property:"):
-            _, group, key = str(col).split(":", 2)
-            values = np.asarray(cell).tolist()
-            groups.setdefault(group, {})[key] = values[0] if len(values) == 1 else values
-    return groups
+        return _properties(_segment(data))
 
 
 @contextmanager
@@ -169,18 +206,49 @@ def quiet_stderr() -> Iterator[None]:
         os.close(saved)
 
 
+def summary_lines(replay: Replay, path: Path) -> list[str]:
+    """How the run ended, how many steps the recording holds, and the range of each column."""
+    table, summary = replay.table, replay.properties.get("summary", {})
+    lines = [f"{path}: {summary.get('status', 'no status')}"
+             + (f" ({summary['message']})" if summary.get("message") else "")
+             + ("" if replay.complete else f"; the file {INCOMPLETE}")]
+    if len(table):
+        lines.append(f"{len(table)} steps, step {table['step'].iloc[0]} to {table['step'].iloc[-1]}, "
+                     f"t {table['t'].iloc[0]:.6g} to {table['t'].iloc[-1]:.6g}")
+        ranges = pd.DataFrame({"min": table.min(), "max": table.max()}).drop(index=["step", "t"])
+        lines += ["", ranges.to_string(float_format=lambda v: f"{v:.6g}")]
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m pipeline.recording.replay", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m pipeline.recording.replay",
+                                     description="Print the per-step metrics held by a run's recording: its first "
+                                                 "and last rows and a summary, or every row.",
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("recording", type=Path, help="a run's recording.rrd")
+    parser.add_argument("--all", action="store_true", help="print every row, and no summary")
+    parser.add_argument("--rows", type=int, default=5, metavar="N", help="rows printed from each end")
     args = parser.parse_args(argv)
+    if args.rows < 1:
+        parser.error(f"--rows: {args.rows} < 1; give at least 1")
     try:
         with quiet_stderr():
-            table = metrics_table(args.recording)
+            replay = read(args.recording)
     except RecordingError as error:
         print(f"replay: {error}", file=sys.stderr)
         return 2
+    table = replay.table
     try:
-        print(table.to_string(index=False))
+        if args.all or len(table) <= 2 * args.rows:
+            print(table.to_string(index=False))
+        else:
+            head, tail = table.head(args.rows), table.tail(args.rows)
+            text = pd.concat([head, tail]).to_string(index=False).splitlines()
+            print("\n".join([*text[:1 + args.rows], f"... {len(table) - 2 * args.rows} rows ...", *text[1 + args.rows:]]))
+        if not args.all:
+            print("\n".join(["", *summary_lines(replay, args.recording)]))
+        if not replay.complete:
+            print(f"replay: note: {args.recording} {INCOMPLETE}: {len(table)} steps read", file=sys.stderr)
     except BrokenPipeError:  # the reader stopped early (| head): not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0

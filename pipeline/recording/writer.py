@@ -1,11 +1,9 @@
-"""The process that writes a run's Rerun recording (``recording.rrd``): ``python -m pipeline.recording.writer``.
+"""A run's Rerun stream: the file ``recording.rrd`` (and a live viewer), written from the run's process.
 
-A run does not write its recording itself: :class:`pipeline.recording.recording.RunRecording`
-starts this module as a child process, which imports Rerun, owns the
-``RecordingStream`` and writes the file (and streams to a live viewer) on the
-other core while the solve goes on.  Importing Rerun, opening
-the stream, the blueprint, the digest and the closing flush are then off the
-run's critical path; the run only pickles the steps' numbers into a pipe.
+:class:`StreamWriter` owns the ``RecordingStream``; :class:`pipeline.recording.recording.RunRecording`
+feeds it batches of steps.  Rerun encodes and writes from its own native
+threads, so what the run's thread pays per batch is the conversion of the
+numbers into Arrow columns and one ``send_columns`` call per entity.
 
 Layout of the recording (entity paths), for a planar (2D) or spatial (3D) scene:
 
@@ -19,6 +17,8 @@ Layout of the recording (entity paths), for a planar (2D) or spatial (3D) scene:
 ``/world/contact``
     The contact set chi(t) (nodes touching Omega after the push-out (pig)) as
     points on the curve, of area proportional to their mass of mu_k.
+``/world/scale``
+    A scale bar: a segment of a round length, labelled with it, below the stem.
 ``/mu``
     The measure mu_k of (410) along arc length: a bar chart of the point masses
     at the contact nodes' arc lengths s_j (with empty bars at the root and the
@@ -29,6 +29,9 @@ Layout of the recording (entity paths), for a planar (2D) or spatial (3D) scene:
     energy (E33), push-out iterations, |k| drift, length, tip, seconds per
     phase; declared in :mod:`pipeline.tables.metrics`), styled once with static
     ``SeriesLines``.
+``/description``
+    A markdown ``TextDocument``: the experiment, its parameters, the run's
+    status and outcome (:mod:`pipeline.recording.blueprint` lays the views out).
 
 Each batch of steps is sent with Rerun's columnar ``send_columns``: one call per
 entity for the whole batch, instead of one ``log`` per entity and step.
@@ -41,54 +44,45 @@ Timelines: ``step`` (sequence) and ``t`` (model time, one unit of t logged as
 one second).  Streams of effects that did not run are absent: without
 ``contact`` there is no contact set, no mu and no push-out series.  The run's
 config (flattened to dotted keys, which Rerun stores with underscores:
-``model_gamma``) and version are recording properties, the summary is added as
-a property at close; the default blueprint opens on the stem view beside the
-plots.  At close the SHA-256 digest of the metrics table (:func:`metrics_digest`)
-becomes the property ``digest``: :mod:`pipeline.recording.replay` recomputes it from what
-it read and refuses a recording whose numbers do not match it.
+``model_gamma``) and version are recording properties, and so is the summary.
 
-Protocol.  The run writes pickled messages to this process's stdin:
-``("open", fields)`` (the :class:`StreamWriter` arguments), then
-``("steps", (rows, shapes))`` per batch (metrics rows, and
-``(step, t, P, chi, mu)`` of the steps whose curve is drawn), then
-``("close", summary)``.  The writer answers with one JSON line on stdout,
-``{"error": null}`` or the error that stopped it (a full disk): after an error
-it keeps reading, so the run never blocks on a writer that gave up.  Input that
-ends without ``close`` (the run was killed) still closes the file, with the
-summary status ``interrupted``: the steps received so far stay readable.  The
-run starts this process with its stop signals blocked (Ctrl-C at a terminal and
-a batch system's SIGTERM reach every process of the job): the run stops, then
-closes the recording itself.
+After every batch the recording gets the SHA-256 digest of the metrics table
+sent so far (:class:`MetricsDigest`, property ``digest``, with the number of
+rows it covers) and a provisional summary (status ``interrupted``): a run killed
+outright leaves a file whose steps up to its last batch are readable and
+verified (:mod:`pipeline.recording.replay` recomputes the digest from what it read
+and refuses a recording whose numbers do not match it).  At close the summary
+and the digest of the whole table replace them, and the file gets its footer.
 """
 from __future__ import annotations
 
 import hashlib
-import json
-import os
-import pickle
-import sys
 import uuid
-from typing import BinaryIO, TextIO
 
 import numpy as np
 import pyarrow as pa
 import rerun as rr
-import rerun.blueprint as rrb
 
-from ..tables.metrics import CONTACT_ONLY, INDEX, METRICS, PLOTS
+from stemsolver.geometry.curves import arc_length
+
+from ..tables.metrics import INDEX, METRICS, PLOTS
+from .blueprint import STEM_COLOR, blueprint, scale_length
 
 APPLICATION_ID = "stemgrowth"
 #: The longest wait of the closing flush for a live viewer (a dead one must not hold the run).
 LIVE_FLUSH_SECONDS = 30.0
+#: The longest wait of the closing flush for the file (a disk that hangs must not hold the run).
+FILE_FLUSH_SECONDS = 60.0
 
-STEM_COLOR = (46, 160, 67)
 CONTACT_COLOR = (220, 50, 47)
+SCALE_COLOR = (200, 200, 200)
 STEM_RADIUS = 0.015
 #: Line colours of the series of one plot, in the order of ``PLOTS``.
 SERIES_COLORS = ((38, 139, 210), (203, 75, 22), (133, 153, 0))
 
-#: The plots in the blueprint's grid, row by row (two columns); a plot not named here comes last.
-PLOT_ORDER = ("penetration", "seconds", "omega", "nodes", "mu_mass", "energy", "counts", "k_drift", "length", "tip")
+
+class LiveViewerLost(Exception):
+    """The live viewer went away before the closing flush reached it (the file is complete)."""
 
 
 def series_path(name: str) -> str:
@@ -102,67 +96,9 @@ def series_color(name: str) -> tuple[int, int, int]:
     return SERIES_COLORS[siblings.index(name) % len(SERIES_COLORS)]
 
 
-def arc_lengths(P: np.ndarray) -> np.ndarray:
-    """Arc length s_i of every node of the polygon P (``stemsolver.geometry.curves.arc_length``, which the
-    writer does not import: it would load the solver and its compiled kernels)."""
-    return np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))))
-
-
 def contact_radii(mu: np.ndarray) -> np.ndarray:
     """Point radii for the contact set: area proportional to the mass of mu_k (plus a visible floor)."""
     return 0.02 + 0.1 * np.sqrt(np.maximum(mu, 0.0))
-
-
-def plots(effects: tuple[str, ...], dim: int) -> list[str]:
-    """The plots (``/series/<plot>``) a run with these effects fills, in display order."""
-    names = [name for name in PLOTS if "contact" in effects or name not in CONTACT_ONLY]
-    if dim == 2:
-        names.remove("tip_z")
-    filled = dict.fromkeys(PLOTS[name] for name in names)
-    return sorted(filled, key=lambda plot: PLOT_ORDER.index(plot) if plot in PLOT_ORDER else len(PLOT_ORDER))
-
-
-def blueprint(effects: tuple[str, ...], dim: int, bounds: tuple[np.ndarray, np.ndarray] | None = None,
-              ranges: dict[str, tuple[float, float]] | None = None) -> rrb.Blueprint:
-    """The stem view (with mu below it when contact ran) beside a grid of the time series.
-
-    With ``bounds`` (the model-space box of the stem over the run) the stem view
-    opens framed on it (a planar view on that box, a spatial one looking at it), and with ``ranges`` each plot opens on its data's range:
-    :meth:`StreamWriter.close` sends that blueprint once the run is known, so the
-    viewer (and a screenshot) does not wait for its own fitting.
-    """
-    view = rrb.Spatial2DView if dim == 2 else rrb.Spatial3DView
-    framing = {}
-    if bounds is not None and dim == 2:
-        lo, hi = bounds
-        pad = 0.05 * float(np.max(hi - lo))
-        # the view's y axis points down: the y flip of /world maps y to -y
-        framing["visual_bounds"] = rrb.VisualBounds2D(x_range=(lo[0] - pad, hi[0] + pad), y_range=(-hi[1] - pad, -lo[1] + pad))
-    elif bounds is not None:
-        lo, hi = bounds
-        centre, size = (lo + hi) / 2, max(float(np.max(hi - lo)), 1e-3)
-        # look at the stem from the front, a little from the side and above, z up
-        framing["eye_controls"] = rrb.EyeControls3D(position=centre + 1.8 * size * np.array([0.45, -0.8, 0.4]),
-                                                    look_target=centre, eye_up=(0.0, 0.0, 1.0))
-    # The origin is the root, so that the static transform of /world (the y flip of a
-    # planar scene) applies: a view ignores the transform of its own origin.
-    left = [view(origin="/", contents="/world/**", name="stem", **framing)]
-    if "contact" in effects:
-        left.append(rrb.BarChartView(origin="/mu", name="mu along arc length"))
-    ranges = ranges or {}
-    series = [rrb.TimeSeriesView(origin=f"/series/{plot}", name=plot,
-                                 **({"axis_y": rrb.ScalarAxis(range=padded(*ranges[plot]))} if plot in ranges else {}))
-              for plot in plots(effects, dim)]
-    return rrb.Blueprint(
-        rrb.Horizontal(rrb.Vertical(*left, row_shares=[3, 1][:len(left)]), rrb.Grid(*series, grid_columns=2),
-                       column_shares=[1, 1]),
-        rrb.TimePanel(timeline="step", play_state="following", state="collapsed"), collapse_panels=True)
-
-
-def padded(lo: float, hi: float) -> tuple[float, float]:
-    """The range [lo, hi] with 5% room on both sides (a unit range around a constant)."""
-    pad = 0.05 * (hi - lo) if hi > lo else max(abs(lo), 1.0)
-    return lo - pad, hi + pad
 
 
 def nanoseconds(t) -> np.ndarray:
@@ -176,16 +112,20 @@ def time_columns(steps, t_ns) -> list[rr.TimeColumn]:
             rr.TimeColumn("t", duration=np.asarray(t_ns, dtype=np.int64).astype("timedelta64[ns]"))]
 
 
+#: The Arrow type of Rerun's ``TensorData`` component, as its own converter makes it.
+TENSOR_TYPE = rr.components.TensorDataBatch(np.zeros(1)).as_arrow_array().type
+
+
 def tensor_column(vectors: list[np.ndarray]) -> rr.components.TensorDataBatch:
     """One 1-D float64 tensor per step, as a single Arrow batch.
 
     Rerun's Python converter takes one tensor at a time (a Python call each:
-    "Tensors do not support batches"); this builds the same Arrow array, the
-    struct (shape, names, buffer) with the buffer a dense union whose ``F64``
-    member holds the values, for all steps at once.
+    "Tensors do not support batches"); this builds the same Arrow array, of the
+    type Rerun's converter gives (:data:`TENSOR_TYPE`): the struct (shape, names,
+    buffer) with the buffer a dense union whose ``F64`` member holds the values,
+    for all steps at once.
     """
-    kind = rr.components.TensorDataBatch._ARROW_DATATYPE
-    shape_field, names_field, buffer_field = kind
+    shape_field, names_field, buffer_field = TENSOR_TYPE
     union = buffer_field.type
     n = len(vectors)
     lengths = np.array([len(v) for v in vectors], dtype=np.uint64)
@@ -200,25 +140,58 @@ def tensor_column(vectors: list[np.ndarray]) -> rr.components.TensorDataBatch:
     shape = pa.ListArray.from_arrays(pa.array(np.arange(n + 1, dtype=np.int32)), pa.array(lengths),
                                      type=shape_field.type)
     names = pa.nulls(n, type=names_field.type)
-    return rr.components.TensorDataBatch(pa.StructArray.from_arrays([shape, names, buffer], fields=list(kind)))
+    return rr.components.TensorDataBatch(pa.StructArray.from_arrays([shape, names, buffer], fields=list(TENSOR_TYPE)))
+
+
+def _column_bytes(name: str, values) -> bytes:
+    """The bytes of a metrics column as the digest reads them: ``step`` as int64, ``t`` in integer
+    nanoseconds, a series as float64 with one bit pattern for every NaN; little-endian."""
+    if name == "step":
+        values = np.asarray(values, dtype=np.int64)
+    elif name == "t":
+        values = nanoseconds(values)
+    else:
+        values = np.asarray(values, dtype=np.float64)
+        values = np.where(np.isnan(values), np.nan, values)
+    return values.astype(values.dtype.newbyteorder("<")).tobytes()
+
+
+class MetricsDigest:
+    """SHA-256 of a metrics table as the recording holds it, fed row batch by row batch.
+
+    Each column (``step``, ``t`` and the series, NaN where a row has no value)
+    has a SHA-256 of its bytes (:func:`_column_bytes`); the digest is the SHA-256
+    of the columns' names and digests in the order of ``order``.  Fed the whole
+    table at once or in batches, it is the same.
+    """
+
+    def __init__(self, order: list[str]):
+        self.order = list(order)
+        self.rows = 0
+        self._columns: dict[str, "hashlib._Hash"] = {}
+
+    def update(self, table) -> None:
+        """Add the rows of ``table`` (column name -> values, every column of the same length)."""
+        n = len(next(iter(table.values()))) if len(table) else 0
+        for name, values in table.items():
+            if name not in self._columns:  # a series that starts later: NaN on the rows before
+                self._columns[name] = hashlib.sha256(_column_bytes(name, np.full(self.rows, np.nan)))
+            self._columns[name].update(_column_bytes(name, values))
+        for name in set(self._columns) - set(table):
+            self._columns[name].update(_column_bytes(name, np.full(n, np.nan)))
+        self.rows += n
+
+    def hexdigest(self) -> str:
+        digest = hashlib.sha256()
+        for name in sorted(self._columns, key=self.order.index):
+            digest.update(name.encode() + b"\0" + self._columns[name].digest())
+        return digest.hexdigest()
 
 
 def metrics_digest(table) -> str:
-    """SHA-256 of a metrics table as the recording holds it: ``step``, ``t`` in integer
-    nanoseconds, then each series as float64 (NaN where a step has no value), column by column.
-
-    ``table`` maps column names to values, in order: a DataFrame or a dict of arrays.
-    """
-    digest = hashlib.sha256()
-    for name in table:
-        if name == "step":
-            values = np.asarray(table[name], dtype=np.int64)
-        elif name == "t":
-            values = nanoseconds(table[name])
-        else:
-            values = np.asarray(table[name], dtype=np.float64)
-            values = np.where(np.isnan(values), np.nan, values)  # one bit pattern for every NaN
-        digest.update(name.encode() + b"\0" + values.astype(values.dtype.newbyteorder("<")).tobytes())
+    """The :class:`MetricsDigest` of a whole metrics table (a DataFrame or a dict of arrays)."""
+    digest = MetricsDigest([*INDEX, *(metric.name for metric in METRICS)])
+    digest.update({name: np.asarray(table[name]) for name in table})
     return digest.hexdigest()
 
 
@@ -244,17 +217,21 @@ class StreamWriter:
     bounds
         The box ``(lo, hi)`` of the bounded obstacles of a planar scene, or None: the stem view's frame
         grows from it with every curve drawn.
+    description
+        The markdown of ``/description`` before the run (its end is added at close).
+    bare
+        Lay the viewer out without its top panel (:func:`pipeline.recording.blueprint.blueprint`).
     """
 
     def __init__(self, path: str, *, url: str | None, name: str, config: dict, version: str, dim: int,
                  effects: tuple[str, ...], obstacles: list[tuple[str, str, dict]],
-                 bounds: tuple[np.ndarray, np.ndarray] | None):
-        self.dim, self.effects, self.contact = dim, tuple(effects), "contact" in effects
-        self.live = url is not None
+                 bounds: tuple[np.ndarray, np.ndarray] | None, description: str = "", bare: bool = False):
+        self.dim, self.effects, self.contact, self.bare = dim, tuple(effects), "contact" in effects, bare
+        self.url = url
         self._strips, self._points = (rr.LineStrips2D, rr.Points2D) if dim == 2 else (rr.LineStrips3D, rr.Points3D)
         self.stream = rr.RecordingStream(application_id=APPLICATION_ID, recording_id=str(uuid.uuid4()))
         sinks = [rr.FileSink(str(path))] + ([rr.GrpcSink(url)] if url else [])
-        self.stream.set_sinks(*sinks, default_blueprint=blueprint(self.effects, dim))
+        self.stream.set_sinks(*sinks, default_blueprint=blueprint(self.effects, dim, bare=bare))
         self.stream.send_recording_name(name)
         if config:
             self.stream.send_property("config", rr.AnyValues(**config))
@@ -264,8 +241,14 @@ class StreamWriter:
         for entity, archetype, fields in obstacles:
             self.stream.log(entity, getattr(rr, archetype)(**fields), static=True)
         self._style()
-        self._rows: list[dict[str, float]] = []  # every step's metrics row (for the ranges and the digest)
+        self._description = description
+        self.stream.log("/description", rr.TextDocument(description, media_type=rr.MediaType.MARKDOWN), static=True)
+        self.digest = MetricsDigest([*INDEX, *self._series_names()])
+        self._last: dict | None = None  # the last row sent
+        self._ranges: dict[str, tuple[float, float]] = {}
         self._lo, self._hi = bounds if bounds is not None else (None, None)
+        if bounds is not None:
+            self._scale()
         self._drawn = False
 
     def _series_names(self) -> list[str]:
@@ -282,21 +265,48 @@ class StreamWriter:
             self.stream.log("/mu", [rr.components.ColorBatch(CONTACT_COLOR).described(rr.BarChart.descriptor_color())],
                             static=True)
 
+    def _scale(self) -> None:
+        """The scale bar below the box of the stem and the obstacles, logged static (replaced as the box grows)."""
+        lo, hi = np.asarray(self._lo, dtype=float), np.asarray(self._hi, dtype=float)
+        length = scale_length(lo, hi)
+        start = lo.copy()
+        start[1] -= 0.1 * float(np.max(hi - lo)) if self.dim == 2 else 0.0
+        bar = np.stack((start, start + np.eye(self.dim)[0] * length))
+        self.stream.log("/world/scale", self._strips([bar], colors=SCALE_COLOR, radii=STEM_RADIUS / 2,
+                                                     labels=[f"{length:g}"], show_labels=True), static=True)
+
     def steps(self, rows: list[dict[str, float]], shapes: list[tuple]) -> None:
-        """Send a batch: the series of ``rows``, and the curves, contact sets and mu_k of ``shapes``."""
-        self._rows.extend(rows)
-        self._send_series(rows)
+        """Send a batch: the series of ``rows``, and the curves, contact sets and mu_k of ``shapes``; then the
+        digest of every row sent so far and a provisional summary (what a killed run leaves)."""
         if shapes:
             self._send_shapes(shapes)
+        if rows:
+            table = self._send_series(rows)
+            self.digest.update(table)
+            self._last = rows[-1]
+            self.stream.send_property("digest", rr.AnyValues(metrics_sha256=self.digest.hexdigest(),
+                                                             rows=self.digest.rows))
+            self.stream.send_property("summary", rr.AnyValues(**self.lost()))
 
-    def _send_series(self, rows: list[dict[str, float]]) -> None:
-        """One ``send_columns`` per series for a batch of rows (a series absent from a row is skipped there)."""
+    def _send_series(self, rows: list[dict[str, float]]) -> dict[str, np.ndarray]:
+        """One ``send_columns`` per series for a batch of rows (a series absent from a row is skipped there);
+        returns the batch as columns (``step``, ``t``, the series present, NaN where a row lacks one)."""
+        table = {"step": np.array([row["step"] for row in rows], dtype=np.int64),
+                 "t": np.array([row["t"] for row in rows], dtype=float)}
         for name in self._series_names():
-            present = [row for row in rows if name in row]
-            if present:
-                self.stream.send_columns(series_path(name),
-                                         indexes=time_columns([r["step"] for r in present], nanoseconds([r["t"] for r in present])),
-                                         columns=rr.Scalars.columns(scalars=np.array([r[name] for r in present], dtype=float)))
+            present = [name in row for row in rows]
+            if not any(present):
+                continue
+            values = np.array([row.get(name, np.nan) for row in rows], dtype=float)
+            table[name] = values
+            at = np.flatnonzero(present)
+            self.stream.send_columns(series_path(name), indexes=time_columns(table["step"][at], nanoseconds(table["t"][at])),
+                                     columns=rr.Scalars.columns(scalars=values[at]))
+            finite = values[np.isfinite(values)]
+            if finite.size:
+                lo, hi = self._ranges.get(PLOTS[name], (np.inf, -np.inf))
+                self._ranges[PLOTS[name]] = (min(lo, float(finite.min())), max(hi, float(finite.max())))
+        return table
 
     def _send_shapes(self, shapes: list[tuple]) -> None:
         """The curves, contact sets and mu_k of a batch of ``(step, t, P, chi, mu)``: one ``send_columns`` per entity.
@@ -317,7 +327,7 @@ class StreamWriter:
             self.stream.send_columns("/world/contact", indexes=index, columns=self._points.columns(
                 positions=np.concatenate([P[chi] for P, chi in zip(curves, chis)]).reshape(-1, self.dim),
                 radii=contact_radii(np.concatenate(mus)).astype(np.float32)).partition([len(chi) for chi in chis]))
-            s = [arc_lengths(P) for P in curves]
+            s = [arc_length(P) for P in curves]
             at = [np.concatenate(([0.0], si[chi], [si[-1]])) for si, chi in zip(s, chis)]
             masses = [np.concatenate(([0.0], mu, [0.0])) for mu in mus]
             widths = np.array([si[-1] / (len(si) - 1) for si in s], dtype=np.float32)
@@ -327,98 +337,35 @@ class StreamWriter:
                 rr.ComponentColumn(rr.BarChart.descriptor_widths(), rr.components.LengthBatch(widths))])
         self._drawn = True
 
-    def metrics(self) -> dict[str, np.ndarray]:
-        """The metrics table the recording holds, as columns: ``step``, ``t`` and the recorded series
-        (NaN where a step has no value)."""
-        rows = self._rows
-        table = {"step": np.array([row["step"] for row in rows], dtype=np.int64),
-                 "t": np.array([row["t"] for row in rows], dtype=float)}
-        for name in self._series_names():
-            if any(name in row for row in rows):
-                table[name] = np.array([row.get(name, np.nan) for row in rows], dtype=float)
-        return table
+    def close(self, summary: dict, outcome: str = "") -> None:
+        """The framed blueprint with its scale bar, the description's end (``outcome``, markdown), the
+        ``summary`` property (status, message, steps, t_end, effects) and the digest of the metrics; then
+        flush and finish the file (it gets its footer: ``rerun rrd verify`` passes).
 
-    @staticmethod
-    def _ranges(table: dict[str, np.ndarray]) -> dict[str, tuple[float, float]]:
-        """The range of each plot's finite values."""
-        ranges = {}
-        for name in [name for name in table if name not in INDEX]:
-            finite = table[name][np.isfinite(table[name])]
-            if finite.size:
-                lo, hi = ranges.get(PLOTS[name], (np.inf, -np.inf))
-                ranges[PLOTS[name]] = (min(lo, float(finite.min())), max(hi, float(finite.max())))
-        return ranges
-
-    def close(self, summary: dict) -> None:
-        """The framed blueprint, the ``summary`` property (status, message, steps, t_end, effects) and the
-        digest of the metrics; then flush and finish the file (it gets its footer: ``rerun rrd verify`` passes).
-
-        With a live viewer the flush waits at most ``LIVE_FLUSH_SECONDS``: a viewer that went away
-        mid-run makes it raise (the file is complete all the same), never wait for ever with the
-        run's stop signals held."""
-        table = self.metrics()
+        Every wait is bounded: the flush waits at most ``FILE_FLUSH_SECONDS``, or with a live
+        viewer ``LIVE_FLUSH_SECONDS``.  Raises ``RuntimeError`` when the file could not be written
+        (Rerun's file writer stopped: a full disk), :class:`LiveViewerLost` when only the live viewer
+        went away (the file is complete)."""
         if self._drawn:
-            self.stream.send_blueprint(blueprint(self.effects, self.dim, (self._lo, self._hi), self._ranges(table)))
+            self._scale()
+            self.stream.send_blueprint(blueprint(self.effects, self.dim, (self._lo, self._hi), self._ranges,
+                                                 bare=self.bare))
+        if outcome:
+            self.stream.log("/description", rr.TextDocument(self._description + outcome,
+                                                            media_type=rr.MediaType.MARKDOWN), static=True)
         self.stream.send_property("summary", rr.AnyValues(**summary))
-        self.stream.send_property("digest", rr.AnyValues(metrics_sha256=metrics_digest(table)))
+        self.stream.send_property("digest", rr.AnyValues(metrics_sha256=self.digest.hexdigest(), rows=self.digest.rows))
         try:
-            self.stream.flush(timeout_sec=LIVE_FLUSH_SECONDS if self.live else 1e38)
+            self.stream.flush(timeout_sec=LIVE_FLUSH_SECONDS if self.url else FILE_FLUSH_SECONDS)
+        except RuntimeError as error:
+            if self.url is None or "file" in str(error).lower():
+                raise
+            raise LiveViewerLost(f"the live viewer at {self.url} went away: {error}") from None
         finally:  # the file gets its footer even when the live sink failed
             self.stream.disconnect()
 
     def lost(self) -> dict:
         """The summary of a run whose process ended without closing the recording (killed)."""
-        last = self._rows[-1] if self._rows else {"step": 0, "t": float("nan")}
+        last = self._last or {"step": 0, "t": float("nan")}
         return {"status": "interrupted", "message": "the run's process ended before it closed the recording",
                 "steps": int(last["step"]), "t_end": float(last["t"]), "effects": ", ".join(self.effects)}
-
-
-def _error(error: Exception) -> str:
-    return f"{type(error).__name__}: {error}"
-
-
-def serve(messages: BinaryIO, replies: TextIO) -> None:
-    """Write the recording the ``messages`` describe (see the module docstring); answer on ``replies``."""
-    writer, error, summary = None, None, None
-    while summary is None:
-        try:
-            kind, body = pickle.load(messages)
-        except (EOFError, pickle.UnpicklingError):  # the run's process is gone
-            break
-        if kind == "close":
-            summary = body
-        elif error is None:  # after an error: read on, write nothing
-            try:
-                if kind == "open":
-                    writer = StreamWriter(**body)
-                else:
-                    writer.steps(*body)
-            except Exception as failure:  # whatever Rerun or the file system raises
-                error = _error(failure)
-    if writer is not None and error is None:
-        try:
-            writer.close(summary if summary is not None else writer.lost())
-        except Exception as failure:  # a full disk shows here: the file writer stopped
-            error = _error(failure)
-    try:
-        replies.write(json.dumps({"error": error}) + "\n")
-        replies.flush()
-    except OSError:  # nobody is listening any more
-        pass
-
-
-def main() -> None:
-    """Serve stdin; the answer goes to the original stdout, and anything else printed to stderr.
-
-    Once the file is finished and the answer sent, the process ends at once: the
-    interpreter's own teardown of Rerun would keep the run waiting for it.
-    """
-    replies = os.fdopen(os.dup(sys.stdout.fileno()), "w")
-    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
-    serve(sys.stdin.buffer, replies)
-    sys.stderr.flush()
-    os._exit(0)
-
-
-if __name__ == "__main__":
-    main()

@@ -41,7 +41,6 @@ from stemsolver import ConfigError, RunSummary, Simulation, Status, StepRecord
 from ..config.build import build
 from ..config.schema import check_writable
 from .estimate import error_estimate
-from ..recording.writer_start import STOP_SIGNALS
 from .summary import EXTREMES, flatten, summary_row
 from ..tables.io import GrowingTable, strict, write_json
 
@@ -51,6 +50,8 @@ VERSION = version("stemgrowth")
 PARAMETER_GROUPS = ("scene", "model", "solver", "recording")
 EXIT_CODES = {Status.COMPLETED: 0, Status.BREAKDOWN: 0, Status.FAILED: 1}
 #: Files a run writes; a directory holding one of them belongs to another run.
+#: Signals that stop a run as Ctrl-C does: what ``timeout``, SLURM time limits and a dropped ssh session send.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 RUN_FILES = ("summary.json", "metrics.parquet", "metrics.csv", "metrics.partial.csv", "recording.rrd")
 
 
@@ -125,7 +126,7 @@ def open_recording(out: Path, cfg: DictConfig, sim: Simulation):
         if rec.live is not None:
             raise ConfigError("recording.live", "nothing to watch with recording.level=off", "record at level full or series")
         return None
-    from ..recording.recording import RunRecording  # starts the writer process, which imports rerun
+    from ..recording.recording import RunRecording
     from ..recording.viewer import open_live
 
     viewer = open_live(rec.live, url=rec.url, port=rec.port, web_port=rec.web_port)
@@ -155,10 +156,15 @@ class Growth:
         try:
             action(*args)
         except Exception as error:
-            log.error("recording.rrd could not be written, the run goes on without it: %s", error)
-            self.output_errors["recording.rrd"] = f"{type(error).__name__}: {error}"
-            self.recording = None
+            self.give_up(error)
         self.seconds_recording += time.perf_counter() - clock
+
+    def give_up(self, error: Exception) -> None:
+        """The recording failed: log and keep which output (``error.output``), go on without it."""
+        output = getattr(error, "output", "recording.rrd")
+        log.error("%s could not be written, the run goes on without it: %s", output, error)
+        self.output_errors[output] = f"{type(error).__name__}: {error}"
+        self.recording = None
 
     def advance(self, progress: bool | None, label: str) -> RunSummary:
         """Run to the final time, logging each step; ``progress`` None: a bar on a terminal only."""
@@ -173,7 +179,7 @@ class Growth:
                 if self.metrics.full:
                     self.flush()
                 if self.recording is not None:
-                    self._record(self.recording.log_step, record, row)
+                    self._record(self.recording.on_step, record, row)
                 bar.update()
                 if held:
                     raise Interrupted(held[0])
@@ -199,7 +205,7 @@ class Growth:
     def finish(self, summary: RunSummary):
         """Close the recording and the metrics table; the extremes' columns of the table as written."""
         if self.recording is not None:
-            self._record(self.recording.close, summary)
+            self._record(self.recording.on_close, summary)
         try:
             self.metrics.finish()
         except OSError as error:
@@ -232,7 +238,10 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
             growth.sim = Simulation(scene, model, options)
             log.info("%s: %d steps, effects %s, into %s", cfg.experiment, growth.sim.n_steps,
                      ", ".join(sorted(growth.sim.effects)), out)
-            growth.recording = open_recording(out, cfg, growth.sim)
+            try:
+                growth.recording = open_recording(out, cfg, growth.sim)
+            except OSError as error:  # the recording's file cannot be made: the run goes on without it
+                growth.give_up(error)
             summary = growth.advance(progress, cfg.experiment)
             if options.error_estimate and summary.status == "completed":
                 estimate = error_estimate(scene, model, options, growth.final.P, growth.sim.effects)

@@ -23,6 +23,6 @@ def write_recording(path: Path, scene: Scene, run, *, config=None, **options) ->
     recording = RunRecording(path, scene=scene, effects=run.summary.effects, config=config or {},
                              version="0.1.0", **options)
     for record in run.records:
-        recording.log_step(record)
-    recording.close(run.summary)
+        recording.on_step(record)
+    recording.on_close(run.summary)
     return path

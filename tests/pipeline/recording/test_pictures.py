@@ -18,7 +18,7 @@ needs_vulkan = pytest.mark.skipif(
 def test_picture_shows_the_stem_and_a_blank_frame_does_not(contact_rrd, contact_run, tmp_path):
     blank = RunRecording(tmp_path / "blank.rrd", scene=TWO_DISCS, effects=contact_run.summary.effects,
                          config={}, version="0.1.0")
-    blank.close(contact_run.summary)  # the obstacles and no step: the same views without a stem
+    blank.on_close(contact_run.summary)  # the obstacles and no step: the same views without a stem
     frame = pictures.render(tmp_path / "blank.rrd", tmp_path / "blank.png")
     assert pictures.stem_pixels(frame) == 0
     picture = pictures.screenshot(contact_rrd, tmp_path / "stem.png")
