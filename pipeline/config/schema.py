@@ -42,6 +42,8 @@ from omegaconf.errors import OmegaConfBaseException
 
 from stemsolver import Clinging, ConfigError, Model, SolverOptions
 
+from .ports import HOST, listening
+
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 PARAMETER_GROUPS = ("scene", "model", "solver", "recording")
 
@@ -362,6 +364,7 @@ def check_composed(cfg: DictConfig, overrides, run_dir_key: str) -> None:
     check_outputs_stay_in_run_dir(cfg)
     check_keys(cfg)
     check_resolves(cfg)
+    check_live_ports(cfg)
     if not any(o.key_or_group == run_dir_key for o in overrides):  # the default is unique (${run_id:})
         return
     run_dir = Path(str(OmegaConf.select(cfg, run_dir_key, throw_on_resolution_failure=False)))
@@ -370,6 +373,18 @@ def check_composed(cfg: DictConfig, overrides, run_dir_key: str) -> None:
         raise ConfigError(run_dir_key, f"{run_dir} already holds a run ({taken[0]})",
                           "give a new directory or leave the default")
     check_writable(run_dir, run_dir_key)
+
+
+def check_live_ports(cfg: DictConfig) -> None:
+    """Refuse a live viewer to be started (``recording.live`` spawn or serve) on a given port that is taken."""
+    rec = cfg.get("recording")
+    if rec is None or rec.get("live") not in ("spawn", "serve") or rec.get("level") == "off":
+        return
+    fields = ("recording.port", "recording.web_port") if rec.live == "serve" else ("recording.port",)
+    for field in fields:
+        port = OmegaConf.select(cfg, field)
+        if port and listening(HOST, int(port)):
+            raise ConfigError(field, f"port {port} on {HOST} is in use", f"pick another {field}, or 0 for a free one")
 
 
 def refuse(error: ConfigError) -> NoReturn:

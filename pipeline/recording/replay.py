@@ -103,9 +103,12 @@ def _column_order(name: str) -> tuple[int, str]:
 def _segment(data) -> pd.Series:
     """The recording's row of the segment table (its properties)."""
     try:
-        return data.segment_table().to_pandas().iloc[0]
+        segments = data.segment_table().to_pandas()
     except Exception as error:
         raise RecordingError(f"unreadable recording: {_one_line(error)}") from None
+    if segments.empty:
+        raise RecordingError("unreadable recording: it holds no recording")
+    return segments.iloc[0]
 
 
 def _table(raw: pd.DataFrame) -> pd.DataFrame:
@@ -150,13 +153,18 @@ def read(path: Path) -> Replay:
     """
     path = Path(path)
     with dataset(path) as data:
-        segment = _segment(data)
+        complete = bool(rerun_bindings.check_for_rrd_footer(str(path)))
+        try:
+            segment = _segment(data)
+        except RecordingError as error:
+            raise RecordingError(f"{path}: {error}{'' if complete else ' (the file ' + INCOMPLETE + ')'}") from None
         expected, rows = segment.get(DIGEST), segment.get(DIGEST_ROWS)
+        if expected is None and not complete:
+            raise RecordingError(f"{path}: {INCOMPLETE} and holds no verified steps")
         if expected is None:
             raise RecordingError(f"{path}: not a stemgrowth recording (no metrics digest): written by another "
                                  "program, or by a stemgrowth older than the digest")
         table = _table(_read(data, ["/series/**"]))
-        complete = bool(rerun_bindings.check_for_rrd_footer(str(path)))
     if rows is not None and int(np.asarray(rows).ravel()[0]) < len(table):
         # a killed run: the rows after its last digest may be partly there
         table = table.iloc[:int(np.asarray(rows).ravel()[0])]

@@ -22,7 +22,6 @@ from __future__ import annotations
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -32,7 +31,8 @@ from urllib.parse import quote, urlsplit
 
 from stemsolver import ConfigError
 
-HOST = "127.0.0.1"
+from ..config.ports import HOST, free_port, listening
+
 LIVE = ("spawn", "serve", "connect")
 #: How long a started viewer may take to listen on its port.
 START_TIMEOUT = 30.0
@@ -49,20 +49,17 @@ def rerun_command() -> str:
     return found
 
 
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that nothing listens on now."""
-    with socket.socket() as probe:
-        probe.bind((HOST, 0))
-        return probe.getsockname()[1]
+def rerun_binary() -> str:
+    """The viewer binary that the ``rerun`` command runs (package ``rerun_cli``), else the ``rerun`` command.
 
-
-def listening(host: str, port: int, timeout: float = 0.5) -> bool:
-    """Whether something accepts TCP connections at host:port."""
+    Started directly, the binary is the one process to stop, and it can be told to end with its parent.
+    """
     try:
-        with socket.create_connection((host, port), timeout=timeout):
-            return True
-    except OSError:
-        return False
+        import rerun_cli
+    except ImportError:
+        return rerun_command()
+    binary = Path(rerun_cli.__file__).parent / "rerun"
+    return str(binary) if binary.exists() else rerun_command()
 
 
 def grpc_url(port: int, host: str = HOST) -> str:
@@ -75,10 +72,27 @@ def web_url(web_port: int, port: int) -> str:
     return f"http://{HOST}:{web_port}/?url={quote(grpc_url(port), safe='')}"
 
 
-def start(command: list[str], ports: tuple[int, ...], *, what: str, timeout: float = START_TIMEOUT) -> subprocess.Popen:
-    """Start a viewer process in its own session and wait until it listens on 127.0.0.1 at ``ports``."""
+def check_port(field: str, port: int) -> int:
+    """``port`` (0: a free one) on 127.0.0.1, refused as ``field`` when something listens there."""
+    port = port or free_port()
+    if listening(HOST, port):
+        raise ConfigError(field, f"port {port} on {HOST} is in use", f"pick another {field}, or 0 for a free one")
+    return port
+
+
+def check_display(field: str, alternative: str) -> None:
+    """Refuse a native viewer (asked for by ``field``) on Linux without a display, pointing to ``alternative``."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError(field, "a native viewer needs a display (neither DISPLAY nor WAYLAND_DISPLAY is set)",
+                          f"use {alternative} and open its URL (through an ssh tunnel from another machine)")
+
+
+def start(command: list[str], ports: tuple[int, ...], *, what: str, timeout: float = START_TIMEOUT,
+          preexec_fn=None) -> subprocess.Popen:
+    """Start a viewer process in its own session (process group) and wait until it listens on 127.0.0.1
+    at ``ports``; ``preexec_fn`` runs in the child before the viewer."""
     process = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                               stderr=subprocess.PIPE, text=True, start_new_session=True,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=preexec_fn,
                                env={**os.environ, "RERUN_APP_ONLY": "true"})
     deadline = time.monotonic() + timeout
     while not all(listening(HOST, port) for port in ports):
@@ -151,18 +165,13 @@ def open_live(live: str | None, *, url: str | None = None, port: int = 0, web_po
             raise ConfigError("recording.url", f"no viewer listening at {url}",
                               "start one (`rerun --bind 127.0.0.1`) or use recording.live=spawn")
         return LiveViewer("connect", url)
-    port = port or free_port()
-    web_port = web_port or free_port()
-    for field, taken in (("recording.port", port), ("recording.web_port", web_port)):
-        if (live == "serve" or field == "recording.port") and listening(HOST, taken):
-            raise ConfigError(field, f"port {taken} on {HOST} is in use", f"pick another {field}, or 0 for a free one")
+    port = check_port("recording.port", port)
+    web_port = check_port("recording.web_port", web_port) if live == "serve" else 0
     if live == "spawn":
-        if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            raise ConfigError("recording.live", "spawn needs a display (neither DISPLAY nor WAYLAND_DISPLAY is set)",
-                              "use recording.live=serve and open its URL (through an ssh tunnel from another machine)")
-        command = [rerun_command(), "--bind", HOST, "--port", str(port), "--expect-data-soon"]
+        check_display("recording.live", "recording.live=serve")
+        command = [rerun_binary(), "--bind", HOST, "--port", str(port), "--expect-data-soon"]
         return LiveViewer("spawn", grpc_url(port), start(command, (port,), what="viewer"))
-    command = [rerun_command(), "--serve-web", "--bind", HOST, "--port", str(port), "--web-viewer-port", str(web_port)]
+    command = [rerun_binary(), "--serve-web", "--bind", HOST, "--port", str(port), "--web-viewer-port", str(web_port)]
     viewer = LiveViewer("serve", grpc_url(port), start(command, (port, web_port), what="web viewer server"), web_url(web_port, port))
     print(f"watch the run at {viewer.web}", flush=True)
     return viewer

@@ -38,7 +38,7 @@ from ..recording import viewer
 
 from ..config.build import build
 from ..recording.recording import RunRecording
-from ..recording.writer import STEM_COLOR
+from ..recording.blueprint import STEM_COLOR
 from .reference import compose_config
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -202,10 +202,10 @@ def record(picture: Picture, path: Path) -> str:
     config = OmegaConf.to_container(cfg, resolve=True)
     config["experiment"] = picture.name
     recording = RunRecording(path, scene=scene, effects=tuple(sorted(sim.effects)), config=config,
-                             version=version("stemgrowth"), level=PICTURE_LEVEL)
+                             version=version("stemgrowth"), level=PICTURE_LEVEL, bare=True)
     for step in sim.steps():
-        recording.log_step(step)
-    recording.close(sim.summary)
+        recording.on_step(step)
+    recording.on_close(sim.summary)
     return sim.summary.status
 
 

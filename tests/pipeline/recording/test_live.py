@@ -15,12 +15,13 @@ import pytest
 from pipeline.recording import viewer
 from pipeline.run.experiment import run_experiment
 from pipeline.studies.pictures import COLOR_TOLERANCE
-from pipeline.recording.writer import STEM_COLOR
+from pipeline.recording.blueprint import STEM_COLOR
 from pipeline.recording.replay import metrics_table
 from pipeline.tables.io import read_table
 from stemsolver import ConfigError
 
 from tests.pipeline.recording.browser import BrowserUnavailable, screenshot_when
+from tests.pipeline.recording.recording_runs import TWO_DISCS
 
 SMALL = ["+experiment=two_obstacles", "solver.ds=0.05", "solver.T=2"]
 
@@ -141,29 +142,30 @@ def test_served_web_viewer_draws_the_stem_in_a_real_browser(tmp_path):
     assert len(metrics_table(tmp_path / "recording.rrd")) == len(read_table(tmp_path / "metrics.parquet"))
 
 
-def test_a_viewer_gone_mid_run_neither_holds_the_close_nor_spoils_the_file(tmp_path):
-    """The closing flush of a stream whose live viewer died returns (here with the severed
-    connection as its error) within LIVE_FLUSH_SECONDS, and the .rrd file is complete."""
+def test_a_viewer_gone_mid_run_neither_holds_the_close_nor_spoils_the_file(tmp_path, contact_run):
+    """The closing flush of a stream whose live viewer died returns within LIVE_FLUSH_SECONDS, names
+    the viewer (``recording.live``) as the output that failed, and the .rrd file is complete."""
     from pipeline.recording import writer
+    from pipeline.recording.recording import RecordingFailed, RunRecording
 
     port = viewer.free_port()
     server = viewer.start([viewer.rerun_command(), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)],
                           (port,), what="gRPC server")
     path = tmp_path / "gone.rrd"
-    stream = writer.StreamWriter(str(path), url=viewer.grpc_url(port), name="gone", config={}, version="0",
-                                 dim=2, effects=("gravity",), obstacles=[], bounds=None)
-    curve = np.cumsum(np.full((50, 2), 0.01), axis=0)
-    send = lambda step: stream.steps([{"step": step, "t": 0.01 * step}], [(step, 0.01 * step, curve, np.zeros(0, int), np.zeros(0))])
-    send(0)
-    stream.stream.flush()
+    recording = RunRecording(path, scene=TWO_DISCS, effects=contact_run.summary.effects, config={}, version="0",
+                             viewer=viewer.LiveViewer("connect", viewer.grpc_url(port)))
+    half = len(contact_run.records) // 2
+    for record in contact_run.records[:half]:
+        recording.on_step(record)
     viewer.stop(server)
-    for step in range(1, 100):
-        send(step)
+    for record in contact_run.records[half:]:
+        recording.on_step(record)
     clock = time.monotonic()
-    try:
-        stream.close({"status": "completed"})
-    except RuntimeError as severed:
-        assert "grpc" in str(severed).lower()
+    with pytest.raises(RecordingFailed) as failed:
+        recording.on_close(contact_run.summary)
     assert time.monotonic() - clock < writer.LIVE_FLUSH_SECONDS + 5
+    assert failed.value.output == "recording.live"
+    assert "recording.rrd is complete" in str(failed.value)
     verified = subprocess.run([viewer.rerun_command(), "rrd", "verify", str(path)], capture_output=True, text=True)
     assert verified.returncode == 0, verified.stderr
+    assert metrics_table(path)["step"].tolist() == [r.step for r in contact_run.records]

@@ -12,8 +12,8 @@ import pytest
 from pipeline.recording.replay import RecordingError, main, metrics_table
 
 
-def replay(path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "pipeline.recording.replay", str(path)], text=True,
+def replay(path, *args) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "pipeline.recording.replay", str(path), *args], text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
@@ -23,8 +23,11 @@ def truncated(source, target):
     return target
 
 
-def test_command_prints_the_table_and_fails_on_a_truncated_file(contact_rrd, contact_run, tmp_path):
-    good, bad = replay(contact_rrd), replay(truncated(contact_rrd, tmp_path / "cut.rrd"))
+def test_command_prints_every_row_with_all_and_refuses_a_cut_file_without_verified_steps(contact_rrd, contact_run,
+                                                                                         tmp_path):
+    """The recording of 59 steps holds one batch, so its only digest is at the end: cut in half, it has
+    no verified step."""
+    good, bad = replay(contact_rrd, "--all"), replay(truncated(contact_rrd, tmp_path / "cut.rrd"))
     out, err = good.communicate(timeout=120)
     assert good.returncode == 0, err
     lines = out.splitlines()
@@ -33,12 +36,33 @@ def test_command_prints_the_table_and_fails_on_a_truncated_file(contact_rrd, con
     assert [int(line.split()[0]) for line in lines[1:]] == [r.step for r in contact_run.records]
     out, err = bad.communicate(timeout=120)
     assert bad.returncode == 2 and out == ""
-    assert err.count("\n") == 1 and "no RRD footer" in err
+    assert err.count("\n") == 1 and "no RRD footer" in err and "no verified steps" in err
+
+
+def test_command_prints_the_first_and_last_rows_and_a_summary(contact_rrd, contact_run, capsys):
+    assert main([str(contact_rrd), "--rows", "3"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    steps = [r.step for r in contact_run.records]
+    assert out[0].split() == list(contact_run.records[-1].scalars())
+    assert [int(line.split()[0]) for line in out[1:4] + out[5:8]] == steps[:3] + steps[-3:]
+    assert out[4] == f"... {len(steps) - 6} rows ..."
+    assert out[9] == f"{contact_rrd}: {contact_run.summary.status}"
+    assert out[10] == f"{len(steps)} steps, step 0 to {steps[-1]}, t 0.1 to {contact_run.records[-1].t:.6g}"
+    ranges = {line.split()[0]: line.split()[1:] for line in out[13:]}
+    energy = max(r.energy for r in contact_run.records)
+    assert float(ranges["energy"][1]) == pytest.approx(energy, rel=1e-5)  # printed to 6 digits
+
+
+def test_help_is_plain_text_with_the_defaults(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    text = capsys.readouterr().out
+    assert "(default: 5)" in text and "``" not in text and ":class:" not in text
 
 
 @pytest.mark.parametrize("content, problem", [
     (None, "no such file"),
-    (b"", "no RRD footer"),
+    (b"", "an empty file"),
     (b"this is not a recording\n" * 100, "no RRD footer"),
 ])
 def test_unreadable_files_give_one_line(tmp_path, capsys, content, problem):
@@ -75,7 +99,7 @@ def damaged(source, target, offset: int, junk: bytes = b"\xa5" * 8):
 def read_back_or_refused(path, capfd):
     """Replay ``path``: either exit 0 and the table, or exit 2 and one line (on file descriptor 2,
     where Rerun's own logs would go too); never anything else."""
-    code = main([str(path)])
+    code = main([str(path), "--all"])
     captured = capfd.readouterr()
     assert code in (0, 2), captured.err
     if code == 2:
@@ -102,7 +126,7 @@ def test_rerun_s_own_log_lines_stay_off_the_one_line(contact_rrd, monkeypatch, c
         os.write(2, b"ERROR re_datafusion::segment_table: GetSegmentTableSchema failed\n- trace-id: abba\n")
         raise RecordingError(f"{path}: unreadable recording: GetSegmentTableSchema failed")
 
-    monkeypatch.setattr(pipeline.recording.replay, "metrics_table", noisy)
+    monkeypatch.setattr(pipeline.recording.replay, "read", noisy)
     assert main([str(contact_rrd)]) == 2
     captured = capfd.readouterr()
     assert captured.out == "" and captured.err.count("\n") == 1 and captured.err.startswith("replay: ")

@@ -1,0 +1,164 @@
+"""Faults of the recording, each on a real child process of ``python -m pipeline``: a stop signal at any
+moment (the recording and the tables hold the same steps), a kill (the steps up to the last batch stay
+readable and verified), a full disk (a real file-size limit) and a read-only run folder (a real read-only
+bind mount), each ending within a bound with the documented exit code."""
+from __future__ import annotations
+
+import os
+import resource
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline.recording.recording import BATCH
+from pipeline.recording.replay import INCOMPLETE, main as replay_main, read
+from pipeline.run.experiment import exit_code
+from pipeline.tables.io import FLUSH_ROWS, read_json, read_table
+
+from tests.conftest import CLI_ENV
+
+LONG = ("+experiment=two_obstacles", "solver.ds=0.005")  # ~1580 steps: seconds of work to stop
+#: The longest a run may take to end after its fault (a run that hangs fails the test).
+BOUND = 120
+
+
+def start(*args: str, cwd: Path, preexec_fn=None) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "pipeline", *args], cwd=cwd, env=CLI_ENV, text=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, preexec_fn=preexec_fn)
+
+
+def rows_in(path: Path) -> int:
+    """Data rows of a CSV being written (0 while it does not exist)."""
+    try:
+        return max(len(path.read_text().splitlines()) - 1, 0)
+    except FileNotFoundError:
+        return 0
+
+
+def wait_for_rows(proc: subprocess.Popen, partial: Path, rows: int) -> None:
+    end = time.monotonic() + 300
+    while rows_in(partial) < rows:
+        assert proc.poll() is None, proc.stderr.read()
+        assert time.monotonic() < end, "the run made no progress"
+        time.sleep(0.005)
+
+
+def ended(proc: subprocess.Popen) -> tuple[int, str]:
+    """The exit code and stderr of ``proc``, which must end within ``BOUND`` seconds."""
+    try:
+        _, err = proc.communicate(timeout=BOUND)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise AssertionError(f"the run did not end within {BOUND} s") from None
+    return proc.returncode, err
+
+
+@pytest.mark.parametrize("signum, rows", [(signal.SIGTERM, FLUSH_ROWS), (signal.SIGTERM, 2 * FLUSH_ROWS),
+                                          (signal.SIGINT, 3 * FLUSH_ROWS)], ids=["SIGTERM-1", "SIGTERM-2", "SIGINT"])
+def test_a_stop_at_a_table_flush_leaves_the_recording_and_the_tables_with_the_same_steps(tmp_path, signum, rows):
+    """The signal is sent the moment the partial table reaches a flush's rows, where the old
+    writer process lost the step in flight."""
+    run = tmp_path / "run"
+    proc = start(*LONG, f"hydra.run.dir={run}", cwd=tmp_path)
+    wait_for_rows(proc, run / "metrics.partial.csv", rows)
+    proc.send_signal(signum)
+    code, err = ended(proc)
+    assert code == 128 + signum, err
+    summary = read_json(run / "summary.json")
+    assert summary["status"] == "interrupted" and "output_errors" not in summary
+    replay = read(run / "recording.rrd")
+    assert replay.complete
+    metrics = read_table(run / "metrics.parquet")
+    assert replay.table["step"].tolist() == metrics["step"].tolist() == list(range(summary["steps"] + 1))
+    np.testing.assert_array_equal(replay.table["E_before"], metrics["E_before"])
+    assert replay.properties["summary"]["status"] == "interrupted"
+
+
+def test_a_killed_run_leaves_its_steps_up_to_the_last_batch_readable_and_verified(tmp_path, capfd):
+    run = tmp_path / "run"
+    proc = start(*LONG, f"hydra.run.dir={run}", cwd=tmp_path)
+    wait_for_rows(proc, run / "metrics.partial.csv", 2 * FLUSH_ROWS)
+    proc.kill()
+    ended(proc)
+    replay = read(run / "recording.rrd")
+    assert not replay.complete
+    table = replay.table
+    assert len(table) % BATCH == 0 and len(table) >= BATCH  # whole batches, each verified by its digest
+    assert table["step"].tolist() == list(range(len(table)))
+    kept = pd.read_csv(run / "metrics.partial.csv")  # the metrics table's own flushes
+    n = min(len(kept), len(table))
+    np.testing.assert_array_equal(table["E_before"][:n], kept["E_before"][:n])
+    summary = replay.properties["summary"]
+    assert summary["status"] == "interrupted" and summary["steps"] == table["step"].iloc[-1]
+    capfd.readouterr()
+    assert replay_main([str(run / "recording.rrd")]) == 0
+    err = capfd.readouterr().err
+    assert err.count("\n") == 1 and INCOMPLETE in err
+
+
+def limit_file_size():
+    """A full disk in miniature: files stop growing at 200 kB (SIGXFSZ ignored: writes fail instead)."""
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
+
+
+def test_a_full_disk_under_the_recording_ends_the_run_in_bound_with_the_tables_and_the_summary(tmp_path):
+    """The recording outgrows the limit first (the tables of ds 0.02 stay below it)."""
+    run = tmp_path / "run"
+    proc = start("+experiment=two_obstacles", "solver.ds=0.02", "recording.every=1", f"hydra.run.dir={run}",
+                 cwd=tmp_path, preexec_fn=limit_file_size)
+    code, err = ended(proc)
+    summary = read_json(run / "summary.json")
+    assert (run / "recording.rrd").stat().st_size >= 200_000, "the limit must have been hit"
+    assert summary["status"] == "completed" and list(summary["output_errors"].split(":"))[0] == "recording.rrd"
+    assert code == exit_code(summary) == 1
+    assert err.strip().splitlines()[-1].startswith("completed: ") and "recording.rrd" in err.strip().splitlines()[-1]
+    assert "recording.rrd could not be written" in err
+    metrics = read_table(run / "metrics.parquet")
+    assert len(metrics) == summary["steps"] + 1 == 446
+
+
+def test_sigterm_while_the_recording_fails_on_a_full_disk_is_honoured(tmp_path):
+    run = tmp_path / "run"
+    proc = start(*LONG, "recording.every=1", f"hydra.run.dir={run}", cwd=tmp_path, preexec_fn=limit_file_size)
+    end = time.monotonic() + 300
+    while not ((run / "recording.rrd").exists() and (run / "recording.rrd").stat().st_size >= 200_000):
+        assert proc.poll() is None and time.monotonic() < end, proc.stderr.read()
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGTERM)
+    code, err = ended(proc)
+    assert code == 128 + signal.SIGTERM, err
+    summary = read_json(run / "summary.json")
+    assert summary["status"] == "interrupted" and "recording.rrd" in summary["output_errors"]
+
+
+def read_only_bind_mount(source: Path, target: Path) -> None:
+    """Mount ``source`` read-only at ``target``, or skip saying why none can be made here."""
+    target.mkdir()
+    if os.geteuid() != 0:  # permissions hold for a user: a folder without write permission
+        target.chmod(0o555)
+        return
+    made = subprocess.run(["mount", "--bind", "-o", "ro", str(source), str(target)], capture_output=True, text=True)
+    if made.returncode != 0:
+        pytest.skip(f"root ignores permissions and no read-only bind mount can be made: {made.stderr.strip()}")
+
+
+def test_a_read_only_run_folder_is_refused_in_one_line_with_nothing_written(tmp_path):
+    source, run = tmp_path / "source", tmp_path / "run"
+    source.mkdir()
+    read_only_bind_mount(source, run)
+    try:
+        proc = start("+experiment=two_obstacles", "solver.ds=0.05", f"hydra.run.dir={run}", cwd=tmp_path)
+        code, err = ended(proc)
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+        assert err.startswith("hydra.run.dir: ") and "cannot be written" in err
+        assert list(source.iterdir()) == []
+    finally:
+        if os.geteuid() == 0:
+            subprocess.run(["umount", str(run)], check=True)
