@@ -250,7 +250,7 @@ class RunRecording:
         except LiveViewerLost as error:
             raise RecordingFailed("recording.live", f"{error}; {self.output} is complete") from None
         except RuntimeError as error:
-            raise RecordingFailed(self.output, str(error)) from None
+            raise RecordingFailed(self.output, f"the file could not be written to its end (Rerun: {error})") from None
 
     def linger(self) -> None:
         """Keep a served viewer up until Ctrl-C (:meth:`pipeline.recording.viewer.LiveViewer.linger`); else return."""

@@ -176,21 +176,14 @@ class Growth:
                 self.metrics.append(row)
                 self.initial = self.initial or record
                 self.final = record  # before the table is flushed: a signal during the write keeps them in step
-                if self.metrics.full:
-                    self.flush()
+                if self.metrics.full:  # a stop signal during the write is held (``held``) until the step is in every sink
+                    self.metrics.flush()
                 if self.recording is not None:
                     self._record(self.recording.on_step, record, row)
                 bar.update()
                 if held:
                     raise Interrupted(held[0])
         return self.sim.summary
-
-    def flush(self) -> None:
-        """Append the buffered rows to both files of the table, a stop signal held until both are written."""
-        with held_signals() as held:
-            self.metrics.flush()
-        if held:
-            raise Interrupted(held[0])
 
     def stopped(self, status: Status, reason: str) -> RunSummary:
         """The summary of a run stopped before its end, ``reason`` naming the cause."""

@@ -119,7 +119,7 @@ def test_a_full_disk_under_the_recording_ends_the_run_in_bound_with_the_tables_a
     assert summary["status"] == "completed" and list(summary["output_errors"].split(":"))[0] == "recording.rrd"
     assert code == exit_code(summary) == 1
     assert err.strip().splitlines()[-1].startswith("completed: ") and "recording.rrd" in err.strip().splitlines()[-1]
-    assert "recording.rrd could not be written" in err
+    assert "recording.rrd could not be written" in (run / "pipeline.log").read_text()
     metrics = read_table(run / "metrics.parquet")
     assert len(metrics) == summary["steps"] + 1 == 446
 
