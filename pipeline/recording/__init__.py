@@ -1,1 +1,1 @@
-"""The Rerun recording of a run: what is recorded, the writer process, the viewers, and reading a recording back."""
+"""The Rerun recording of a run: what is recorded and how it is laid out, the viewers, opening a run, and reading a recording back."""

@@ -162,7 +162,7 @@ class Growth:
     def give_up(self, error: Exception) -> None:
         """The recording failed: log and keep which output (``error.output``), go on without it."""
         output = getattr(error, "output", "recording.rrd")
-        log.error("%s could not be written, the run goes on without it: %s", output, error)
+        log.error("%s failed, the run goes on without it: %s", output, error)
         self.output_errors[output] = f"{type(error).__name__}: {error}"
         self.recording = None
 

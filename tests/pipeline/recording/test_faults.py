@@ -62,8 +62,8 @@ def ended(proc: subprocess.Popen) -> tuple[int, str]:
 @pytest.mark.parametrize("signum, rows", [(signal.SIGTERM, FLUSH_ROWS), (signal.SIGTERM, 2 * FLUSH_ROWS),
                                           (signal.SIGINT, 3 * FLUSH_ROWS)], ids=["SIGTERM-1", "SIGTERM-2", "SIGINT"])
 def test_a_stop_at_a_table_flush_leaves_the_recording_and_the_tables_with_the_same_steps(tmp_path, signum, rows):
-    """The signal is sent the moment the partial table reaches a flush's rows, where the old
-    writer process lost the step in flight."""
+    """The signal is sent the moment the partial table reaches a flush's rows: a signal held during
+    the table's write used to stop the run before the step reached the recording."""
     run = tmp_path / "run"
     proc = start(*LONG, f"hydra.run.dir={run}", cwd=tmp_path)
     wait_for_rows(proc, run / "metrics.partial.csv", rows)
@@ -119,7 +119,7 @@ def test_a_full_disk_under_the_recording_ends_the_run_in_bound_with_the_tables_a
     assert summary["status"] == "completed" and list(summary["output_errors"].split(":"))[0] == "recording.rrd"
     assert code == exit_code(summary) == 1
     assert err.strip().splitlines()[-1].startswith("completed: ") and "recording.rrd" in err.strip().splitlines()[-1]
-    assert "recording.rrd could not be written" in (run / "pipeline.log").read_text()
+    assert "recording.rrd failed, the run goes on without it" in (run / "pipeline.log").read_text()
     metrics = read_table(run / "metrics.parquet")
     assert len(metrics) == summary["steps"] + 1 == 446
 
@@ -162,3 +162,27 @@ def test_a_read_only_run_folder_is_refused_in_one_line_with_nothing_written(tmp_
     finally:
         if os.geteuid() == 0:
             subprocess.run(["umount", str(run)], check=True)
+
+
+def test_a_live_viewer_that_dies_mid_run_is_named_and_the_file_is_complete(tmp_path, verify_recording):
+    from pipeline.recording import viewer
+
+    port = viewer.free_port()
+    server = viewer.start([viewer.rerun_binary(), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)],
+                          (port,), what="gRPC server")
+    run = tmp_path / "run"
+    try:
+        proc = start(*LONG, "recording.live=connect", f"recording.url={viewer.grpc_url(port)}",
+                     f"hydra.run.dir={run}", cwd=tmp_path)
+        wait_for_rows(proc, run / "metrics.partial.csv", FLUSH_ROWS)
+    finally:
+        viewer.stop(server)
+    code, err = ended(proc)
+    summary = read_json(run / "summary.json")
+    assert summary["status"] == "completed" and code == exit_code(summary) == 1, err
+    assert summary["output_errors"].startswith("recording.live: ") and "recording.rrd:" not in summary["output_errors"]
+    log = (run / "pipeline.log").read_text()
+    assert "recording.live failed" in log and "recording.rrd is complete" in log
+    assert "recording.rrd failed" not in log
+    verify_recording(run / "recording.rrd")
+    assert len(read(run / "recording.rrd").table) == len(read_table(run / "metrics.parquet"))

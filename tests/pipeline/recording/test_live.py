@@ -169,3 +169,18 @@ def test_a_viewer_gone_mid_run_neither_holds_the_close_nor_spoils_the_file(tmp_p
     verified = subprocess.run([viewer.rerun_command(), "rrd", "verify", str(path)], capture_output=True, text=True)
     assert verified.returncode == 0, verified.stderr
     assert metrics_table(path)["step"].tolist() == [r.step for r in contact_run.records]
+
+
+@pytest.mark.parametrize("field", ["recording.port", "recording.web_port"])
+def test_a_live_serve_on_a_taken_port_fails_in_one_line_before_anything_is_written(tmp_path, field):
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        run = tmp_path / "run"
+        done = subprocess.run([sys.executable, "-m", "pipeline", *SMALL, "recording.live=serve",
+                               f"{field}={taken.getsockname()[1]}", f"hydra.run.dir={run}"],
+                              capture_output=True, text=True, timeout=300, env={**os.environ, "CI": "1"})
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"{field}: port ") and "in use" in lines[0]
+    assert not run.exists()

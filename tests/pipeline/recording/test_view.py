@@ -12,7 +12,7 @@ import numpy as np
 import psutil
 import pytest
 
-from pipeline.recording import view, viewer
+from pipeline.recording import view
 from pipeline.recording.blueprint import STEM_COLOR
 from pipeline.studies.pictures import COLOR_TOLERANCE
 
