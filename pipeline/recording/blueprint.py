@@ -6,7 +6,8 @@ chi(t) and a scale bar) with the measure mu_k of (410) along arc length below
 it.  Beside them, a tab *energies and norms* plots, on the ``t`` timeline, the
 quantities the paper bounds: the penetration depth E before and after the
 push-out (Ego), (ol3), ||omega_k|| (57), (59), the mass of mu_k (mubo), the
-energy (E33) and the tip.  A second tab holds the *description* (experiment,
+energy (E33) and the tip: the plots of the metrics not declared a ``diagnostic``
+(:mod:`stemsolver.run.metrics`).  A second tab holds the *description* (experiment,
 parameters, status, outcome) and a third the *solver diagnostics* (wall times,
 counts, nodes, |k| drift, length); only the first is open.  The time panel is
 on ``t`` and follows the data, so a finished recording opens on its final state.
@@ -16,26 +17,24 @@ from __future__ import annotations
 import numpy as np
 import rerun.blueprint as rrb
 
-from ..tables.metrics import CONTACT_ONLY, PLOTS
+from ..tables.metrics import CONTACT_ONLY, METRICS, PLOT_ORDER, PLOTS
 
 STEM_COLOR = (46, 160, 67)
-#: Plots of the quantities of the model, in display order (the tab shown first).
-SCIENCE = ("penetration", "omega", "mu_mass", "energy", "tip")
-#: Plots of how the solver worked, in display order (a tab closed by default).
-DIAGNOSTICS = ("seconds", "counts", "nodes", "k_drift", "length")
 #: Names of the tabs beside the stem view, in order.
 TABS = ("energies and norms", "description", "solver diagnostics")
 DESCRIPTION = "/description"
+#: The plots of the model's quantities; the others (every series a ``diagnostic`` of the solver's work) are
+#: the solver diagnostics.
+SCIENCE = tuple(dict.fromkeys(metric.plot for metric in METRICS if not metric.diagnostic))
 
 
 def plots(effects: tuple[str, ...], dim: int) -> list[str]:
-    """The plots (``/series/<plot>``) a run with these effects fills, science first, then diagnostics."""
+    """The plots (``/series/<plot>``) a run with these effects fills, in the order of ``PLOT_ORDER``."""
     names = [name for name in PLOTS if "contact" in effects or name not in CONTACT_ONLY]
     if dim == 2:
         names.remove("tip_z")
     filled = set(PLOTS[name] for name in names)
-    order = SCIENCE + DIAGNOSTICS
-    return sorted(filled, key=lambda plot: order.index(plot) if plot in order else len(order))
+    return sorted(filled, key=lambda plot: PLOT_ORDER.index(plot) if plot in PLOT_ORDER else len(PLOT_ORDER))
 
 
 def scale_length(lo: np.ndarray, hi: np.ndarray) -> float:

@@ -8,9 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.recording.blueprint import DIAGNOSTICS, SCIENCE, TABS, blueprint, scale_length
+from pipeline.recording.blueprint import SCIENCE, TABS, blueprint, scale_length
 from pipeline.recording.replay import dataset
-from pipeline.tables.metrics import PLOTS
+from pipeline.tables.metrics import METRICS, PLOT_ORDER, PLOTS
 
 CONTACT = ("clinging", "contact", "gravity")
 
@@ -35,8 +35,13 @@ def test_the_energies_and_norms_are_the_open_tab_and_the_diagnostics_a_closed_on
     _, _, tabs = layout(CONTACT, 2)
     assert [tab.name for tab in tabs.contents] == list(TABS) and tabs.active_tab == 0
     science, description, diagnostics = tabs.contents
-    assert [view.origin for view in science.contents] == [f"/series/{plot}" for plot in SCIENCE]
-    assert {view.origin for view in diagnostics.contents} == {f"/series/{plot}" for plot in DIAGNOSTICS}
+    assert [view.origin for view in science.contents] == [f"/series/{plot}" for plot in PLOT_ORDER if plot in SCIENCE]
+    assert {"/series/penetration", "/series/omega", "/series/mu_mass", "/series/energy"} <= {
+        view.origin for view in science.contents}
+    diagnostic = {metric.plot for metric in METRICS if metric.diagnostic}
+    assert {view.origin for view in diagnostics.contents} == {f"/series/{plot}" for plot in diagnostic}
+    assert {"/series/seconds", "/series/counts", "/series/nodes", "/series/k_drift", "/series/length"} == {
+        view.origin for view in diagnostics.contents}
     assert description.origin == "/description"
     every_plot = {view.origin for tab in (science, diagnostics) for view in tab.contents}
     assert every_plot == {f"/series/{plot}" for plot in set(PLOTS.values())}  # every plot has a home

@@ -18,7 +18,7 @@ import pytest
 
 from pipeline.recording.recording import BATCH
 from pipeline.recording.replay import INCOMPLETE, main as replay_main, read
-from pipeline.run.experiment import exit_code
+from pipeline.run.signals import exit_code
 from pipeline.tables.io import FLUSH_ROWS, read_json, read_table
 
 from tests.conftest import CLI_ENV
