@@ -45,7 +45,7 @@ def screenshot_when(url: str, drawn, *, timeout: float = 120.0, size=(1280, 800)
             page = browser.new_page(viewport={"width": size[0], "height": size[1]})
             page.goto(url)
             while True:
-                rgb = np.rint(imread(io.BytesIO(page.screenshot()))[..., :3] * 255)
+                rgb = np.rint(imread(io.BytesIO(page.screenshot(timeout=timeout * 1000)))[..., :3] * 255)
                 if drawn(rgb) or time.monotonic() - start > timeout:
                     return rgb, time.monotonic() - start
                 time.sleep(0.5)

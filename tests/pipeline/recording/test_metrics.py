@@ -9,6 +9,7 @@ from pipeline.tables import metrics
 from pipeline.recording import replay
 from pipeline.recording import writer
 from stemsolver import Clinging, Disc, Model, Scene, SolverOptions, StraightStem, simulate
+from stemsolver.run.metrics import REDUCTION_PREFIX
 
 
 @pytest.fixture(scope="module")
@@ -44,6 +45,6 @@ def test_each_declaration_is_complete():
     assert len(names) == len(set(names)) and not set(names) & set(metrics.INDEX)
     for metric in metrics.METRICS:
         assert metric.meaning and metric.unit and metric.plot
-        assert set(metric.reductions) <= set(metrics.REDUCTION_PREFIX)
+        assert set(metric.reductions) <= set(REDUCTION_PREFIX)
         rtol, atol = metric.tolerance
         assert rtol >= 0 and atol >= 0
