@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import ConfigError, require_finite, require_positive
 from .initial import CurveStem, StraightStem
-from ..obstacles import Obstacle
+from ..shapes.base import Obstacle
 
 EFFECTS = ("gravity", "clinging", "elongation", "contact")
 BOUNDARY_TOL = 1e-12  # an initial stem this deep in an obstacle touches it: rounding of a boundary point
@@ -150,7 +150,10 @@ class SolverOptions:
     force: run even past the size limits of :meth:`size` (MAX_STEPS, MAX_STATE_BYTES);
     error_estimate: the pipeline also runs a companion at 2 ds (and 2 dt) and reports the
     Richardson estimate of the error of the final curve and tip (:mod:`pipeline.run.estimate`);
-    the solver itself ignores it.
+    the solver itself ignores it;
+    keep_every: :meth:`stemsolver.run.solver.Simulation.run` keeps the record (the curve, chi,
+    mu, omega) of every keep_every-th step and of the last, and the metrics of every step
+    (``Run.frame()``); a stream of the records (``Simulation.steps()``, the pipeline) gets every step.
     """
 
     ds: float = 0.01
@@ -163,6 +166,7 @@ class SolverOptions:
     breakdown_rate: float = 1000.0
     force: bool = False
     error_estimate: bool = False
+    keep_every: int = 1
 
     @property
     def step(self) -> float:
@@ -192,6 +196,8 @@ class SolverOptions:
             raise ConfigError(f"{prefix}.pushout_max_iter", f"{self.pushout_max_iter} < 1", "allow at least one round")
         require_positive(f"{prefix}.contact_margin", self.contact_margin)
         require_positive(f"{prefix}.breakdown_rate", self.breakdown_rate)
+        if self.keep_every < 1:
+            raise ConfigError(f"{prefix}.keep_every", f"{self.keep_every} < 1", "keep at least every step's record (keep_every >= 1)")
         steps, nodes, state = self.size(t0)
         if not self.force and state > MAX_STATE_BYTES:
             raise ConfigError(f"{prefix}.ds", f"{self.ds:g} makes {nodes:.3g} nodes, about {state / 1e9:.3g} GB of "
@@ -218,21 +224,10 @@ def active_effects(scene: Scene, model: Model) -> frozenset[str]:
     return frozenset(on)
 
 
-def obstacle_size(obstacle) -> float:
-    """The length scale an obstacle's boundary bends on: its radius, its smallest half side, inf if flat."""
-    if hasattr(obstacle, "radius"):
-        return float(obstacle.radius)
-    if hasattr(obstacle, "half_size"):
-        return float(min(obstacle.half_size))
-    if hasattr(obstacle, "parts"):
-        return min((obstacle_size(p) for p in obstacle.parts), default=math.inf)
-    return math.inf
-
-
 def check_resolution(scene: Scene, model: Model, options: SolverOptions) -> None:
     """Refuse a grid too coarse for the scene, and constants that overflow, before the first step.
 
-    - ds <= OBSTACLE_FRACTION * the smallest obstacle size (radius, half side): the
+    - ds <= OBSTACLE_FRACTION * the smallest obstacle size (:meth:`Obstacle.size`: radius, half side): the
       polygon must follow the boundary it is pushed out of (pig);
     - ds <= DELTA0_FRACTION * delta0 for a vine: clinging acts within delta0 (Section 7);
     - at least MIN_STEPS steps from t0 to T;
@@ -241,7 +236,7 @@ def check_resolution(scene: Scene, model: Model, options: SolverOptions) -> None
       (|Psi| <= (kappa + gamma) e^{-beta (t - sigma)}, (PSD2)); that must be <= MAX_STEP_ROTATION.
     """
     t0 = scene.stem.birth_time(model.alpha)
-    limits = [(OBSTACLE_FRACTION * obstacle_size(o), f"{OBSTACLE_FRACTION:g} x the size of scene.obstacles[{i}]")
+    limits = [(OBSTACLE_FRACTION * o.size(), f"{OBSTACLE_FRACTION:g} x the size of scene.obstacles[{i}]")
               for i, o in enumerate(scene.obstacles)]
     if model.clinging is not None and scene.obstacles:
         limits.append((DELTA0_FRACTION * model.clinging.delta0, f"{DELTA0_FRACTION:g} x model.delta0"))
