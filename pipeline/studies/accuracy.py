@@ -1,12 +1,14 @@
 """Accuracy against cost: ``python -m pipeline.studies accuracy [--out DIR] [--repeats R]``.
 
 Every scheme of :mod:`stemsolver.regular.schemes` (and ``rotation`` with dt = ds/2,
-ds/4) runs on three scenes, taken from the committed experiments so that the
-study measures exactly what ``python -m pipeline +experiment=NAME`` runs:
+ds/4) runs on three scenes, each an experiment of ``conf/experiment/`` (:data:`SCENES`),
+so that the study measures exactly what ``python -m pipeline +experiment=NAME`` runs,
+scene and final time included:
 
-- ``free``: ``free_stem`` (a tilted tree stem, no obstacle), T = 3;
-- ``simulation1``: ``simulation1_left`` (one disc, centre (1.2, 1.5)), T = 4;
-- ``simulation2``: ``two_obstacles`` with gamma = 7 (two discs, clinging), T = 5.
+- ``free``: ``free_stem`` (a tilted tree stem, no obstacle);
+- ``simulation1``: ``simulation1_left`` (one disc, centre (1.2, 1.5));
+- ``simulation2``: ``study/simulation2_t5``, the paper's Simulation 2 (``two_obstacles``,
+  gamma = 7) stopped at T = 5.
 
 Each runs on the ladder ds = 0.04 ... 0.0025 (dt = ds / m).  The reference is
 the finest run: ``REFERENCE_SCHEME`` at ds = ``REFERENCE_DS``, dt = ds / ``REFERENCE_M``
@@ -53,11 +55,8 @@ from ..config.schema import CONF_DIR, register
 from ..tables.format import markdown
 from .cpu import pin_one_core
 
-SCENES = {
-    "free": (("+experiment=free_stem",), 3.0),
-    "simulation1": (("+experiment=simulation1_left",), 4.0),
-    "simulation2": (("+experiment=two_obstacles", "model.gamma=7"), 5.0),
-}
+#: The study's scenes (the ``scene`` column of its tables) and the experiment each one runs.
+SCENES = {"free": "free_stem", "simulation1": "simulation1_left", "simulation2": "study/simulation2_t5"}
 LADDER = (0.04, 0.02, 0.01, 0.005, 0.0025)
 VARIANTS = (("euler", 1), ("rotation", 1), ("rotation", 2), ("rotation", 4), ("midpoint", 1), ("strang", 1))
 REFERENCE_SCHEME, REFERENCE_M, REFERENCE_DS = "midpoint", 2, 0.000625
@@ -69,10 +68,10 @@ def load_scene(name: str):
     """Scene, model and options of a study scene, composed from its experiment config."""
     from hydra import compose, initialize_config_dir
 
-    overrides, T = SCENES[name]
+    overrides = (f"+experiment={SCENES[name]}",)
     register()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="pipeline"):
-        cfg = compose("config", overrides=[*overrides, "output_dir=.", "recording=off", f"solver.T={T}"])
+        cfg = compose("config", overrides=[*overrides, "output_dir=.", "recording=off"])
     return build(cfg)
 
 

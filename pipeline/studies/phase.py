@@ -4,11 +4,11 @@ A phase map runs one experiment over a grid of two parameters and classifies
 each cell's outcome with the measures of :mod:`stemsolver.run.outcomes`:
 
 ``gamma_delta0``, ``gamma_beta``
-    Simulation 2 (``two_obstacles``, T = 9) over gamma and delta0 (clinging
+    Simulation 2 (the experiment ``two_obstacles``) over gamma and delta0 (clinging
     distance) or beta (stiffness exponent).  Outcome ``curls_0`` (the vine curls
     around the small disc), ``curls_1`` (the large one) or ``neither``.
 ``simulation1_centre``
-    Simulation 1 (``simulation1_left``, T = 4) over the disc centre (cx, cy).
+    Simulation 1 (the experiment ``simulation1_left``) over the disc centre (cx, cy).
     Outcome ``<side>_<turn>``: the side on which the stem passes the disc
     (``pass_side_0``) and the direction of its turn (the sign of ``pass_turn_0``);
     the paper's centres give ``right_ccw`` (1.2, 1.5) and ``left_cw`` (1.25, 1.5).

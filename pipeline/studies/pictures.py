@@ -6,8 +6,8 @@ Usage::
 
 For each picture (Simulation 1 left and right, Simulation 2 with gamma = 7, 4
 and 3, the 3D vine on a branch) the experiment's config is composed from
-``conf/`` with Hydra's compose API, the solver is run directly at ds = 0.01
-(T = 4 for Simulation 1, T = 9 for Simulation 2, the experiment's T in 3D) into a :class:`~pipeline.recording.recording.RunRecording`, and the viewer
+``conf/`` with Hydra's compose API, the solver is run directly at ds = 0.01 to the
+experiment's final time into a :class:`~pipeline.recording.recording.RunRecording`, and the viewer
 renders the recording headless with a software Vulkan driver, listening on
 127.0.0.1 only, and saves the screenshot once the recording has loaded and the
 viewer's start-up notice is gone (:func:`render`).
@@ -65,7 +65,7 @@ DRIVER_HINT = ("no software Vulkan driver (lavapipe) found; install it with "
 
 @dataclass(frozen=True)
 class Picture:
-    """One picture: an experiment config and the overrides that make the paper's case."""
+    """One picture: an experiment of ``conf/experiment/``, its resolution and the parameters of the paper's case."""
 
     name: str
     experiment: str
@@ -73,11 +73,11 @@ class Picture:
 
 
 PICTURES = (
-    Picture("simulation1_left", "simulation1_left", ("solver.ds=0.01", "solver.T=4")),
-    Picture("simulation1_right", "simulation1_right", ("solver.ds=0.01", "solver.T=4")),
-    Picture("simulation2_gamma7", "two_obstacles", ("solver.ds=0.01", "solver.T=9", "model.gamma=7")),
-    Picture("simulation2_gamma4", "two_obstacles", ("solver.ds=0.01", "solver.T=9", "model.gamma=4")),
-    Picture("simulation2_gamma3", "two_obstacles", ("solver.ds=0.01", "solver.T=9", "model.gamma=3")),
+    Picture("simulation1_left", "simulation1_left", ("solver.ds=0.01",)),
+    Picture("simulation1_right", "simulation1_right", ("solver.ds=0.01",)),
+    Picture("simulation2_gamma7", "two_obstacles", ("solver.ds=0.01", "model.gamma=7")),
+    Picture("simulation2_gamma4", "two_obstacles", ("solver.ds=0.01", "model.gamma=4")),
+    Picture("simulation2_gamma3", "two_obstacles", ("solver.ds=0.01", "model.gamma=3")),
     Picture("vine_branch_3d", "vine_branch_3d", ("solver.ds=0.01",)),
 )
 

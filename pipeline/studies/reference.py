@@ -2,7 +2,8 @@
 
 ``python -m pipeline.studies.reference`` runs :data:`SUITE` (the paper's Simulation 1,
 left and right; Simulation 2 with the paper's three clinging strengths
-gamma = 7, 4, 3; and the free stem) at the coarse resolution :data:`COARSE`,
+gamma = 7, 4, 3; and the free stem; each an experiment of ``conf/experiment/`` with its
+own scene and final time) at the coarse resolution :data:`COARSE`,
 aggregates the summaries and writes them to ``tests/reference/suite.csv``.  Run
 it on purpose, when a change of the results is intended, and commit the new
 table with the change that explains it.  The test suite runs the same
