@@ -9,7 +9,8 @@ file written by :mod:`pipeline.studies.phase`, holds
 ``overrides``
     the overrides common to every cell (``+experiment=two_obstacles``, ``solver.ds=0.01``, ...);
 ``cells``
-    a list of ``{"id": ..., "values": {config key: value}}``;
+    a list of ``{"id": ..., "values": {config key: value}}``, the id the digest of the
+    cell's composed config (:func:`config_digest`);
 ``store``
     the folder of the cells' summaries, ``<store>/<id>.json``.
 
@@ -18,9 +19,12 @@ gets cells from all over the map).  The config is composed once; each cell sets
 its values on a copy (``OmegaConf.update``) and runs through
 :func:`pipeline.run.experiment.run_experiment` with the recording off in a scratch run
 directory, so its summary is the row ``python -m pipeline OVERRIDES`` writes,
-plus ``cell`` (the id) and ``cpu_seconds`` (the process CPU time of the run).
-Only the summary is kept.  A cell whose summary is in the store is skipped: a
-job started again after an interruption resumes where it stopped.  A stop
+plus ``cell`` (the id), ``cpu_seconds`` (the process CPU time of the run),
+``config_digest`` (the digest of the config it ran) and ``entry_digest`` (of the
+entry itself).  Only the summary is kept.  A cell whose entry in the store is
+verified (:func:`verified`: its config digest is the cell's, its content matches
+its digest, its status is final) is skipped: a job started again after an
+interruption resumes where it stopped; any other entry is run again.  A stop
 signal ends the job after the running cell, whose summary is not kept.
 
 As a Hydra app it runs under any launcher: ``-m part=0,1 parts=2
@@ -31,6 +35,8 @@ that here.
 from __future__ import annotations
 
 import copy
+import hashlib
+import json
 import signal
 import tempfile
 import time
@@ -44,7 +50,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ..run.experiment import Interrupted, run_experiment
 from ..config.schema import CONF_DIR, register
-from ..tables.io import read_json, write_json
+from ..tables.io import read_json, strict, write_json
 
 #: A cell with one of these statuses is done; any other (``interrupted``) is run again.
 FINAL = ("completed", "breakdown", "failed")
@@ -66,35 +72,64 @@ def cell_overrides(values: dict) -> list[str]:
     return [f"{key}={value!r}" for key, value in values.items()]
 
 
-def done(path: Path) -> bool:
-    """Whether a cell's summary is in the store with a final status."""
+def _digest(data) -> str:
+    return hashlib.sha1(json.dumps(strict(data), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def config_digest(cfg: DictConfig, values: dict) -> str:
+    """The digest of the config a cell runs: ``cfg`` with the cell's ``values`` set (on ``cfg`` itself),
+    resolved, without its run directory."""
+    for key, value in values.items():
+        OmegaConf.update(cfg, key, value)
+    config = OmegaConf.to_container(cfg, resolve=True)
+    config.pop("output_dir", None)
+    return _digest(config)
+
+
+def cell_ids(overrides: Sequence[str], values: Sequence[dict]) -> list[str]:
+    """The store ids of cells of ``python -m pipeline OVERRIDES``: the digests of their composed configs."""
+    probe = compose_base(overrides)
+    return [config_digest(probe, v) for v in values]
+
+
+def entry_digest(row: dict) -> str:
+    """The digest of a store entry's content (every field but ``entry_digest``)."""
+    return _digest({k: v for k, v in row.items() if k != "entry_digest"})
+
+
+def verified(path: Path) -> bool:
+    """Whether the store entry ``path`` (``<id>.json``) is a finished cell of the config its name digests:
+    its ``config_digest`` is the id, its content matches its ``entry_digest``, its status is final."""
     try:
-        return read_json(path).get("status") in FINAL
+        row = read_json(path)
     except (OSError, ValueError):
         return False
+    return (isinstance(row, dict) and row.get("status") in FINAL and row.get("config_digest") == path.stem
+            and row.get("entry_digest") == entry_digest(row))
 
 
 def run_cell(base: DictConfig, overrides: Sequence[str], cell: dict, store: Path) -> dict:
     """Run one cell of ``base`` and keep its summary as ``store/<id>.json``; the summary row."""
     cfg = copy.deepcopy(base)
-    for key, value in cell["values"].items():
-        OmegaConf.update(cfg, key, value)
+    digest = config_digest(cfg, cell["values"])
     with tempfile.TemporaryDirectory(dir=store, prefix=".run-") as scratch:
         cfg.output_dir = str(Path(scratch) / "run")
         clock = time.process_time()
         row = run_experiment(cfg, [*overrides, *cell_overrides(cell["values"])], progress=False)
-        row.update(cell=cell["id"], cpu_seconds=time.process_time() - clock)
+        row.update(cell=cell["id"], cpu_seconds=time.process_time() - clock, config_digest=digest)
     if row["status"] == "interrupted":
         raise Interrupted(signal.Signals[row["signal"]])
+    row = strict(row)
+    row["entry_digest"] = entry_digest(row)
     write_json(row, store / f"{cell['id']}.json")
     return row
 
 
 def run_cells(overrides: Sequence[str], cells: Sequence[dict], store: Path, part: int = 0, parts: int = 1) -> int:
-    """Run this job's share of ``cells`` (those not yet in ``store``); the number run."""
+    """Run this job's share of ``cells`` (those without a verified entry in ``store``); the number run."""
     store = Path(store)
     store.mkdir(parents=True, exist_ok=True)
-    todo = [cell for cell in cells[part::parts] if not done(store / f"{cell['id']}.json")]
+    todo = [cell for cell in cells[part::parts] if not verified(store / f"{cell['id']}.json")]
     if todo:
         base = compose_base(overrides)
         for cell in todo:

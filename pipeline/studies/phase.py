@@ -52,7 +52,6 @@ resolution's own table), ``<map>.png``, ``windows.csv`` (the bisected edges),
 from __future__ import annotations
 
 import argparse
-import hashlib
 import math
 import os
 import signal
@@ -71,17 +70,29 @@ from tqdm import tqdm
 from stemsolver import ConfigError
 from stemsolver.run.outcomes import NEAR
 
-from ..run.experiment import stop_on_signals
-from .batch import cell_overrides, compose_base, done, run_cells
+from ..run.experiment import Interrupted, stop_on_signals
+from .batch import cell_ids, compose_base, run_cells, verified
 from ..config.build import build
 from ..tables.format import markdown
 from ..tables.io import read_json, write_json, write_table
 
-#: CPU seconds per solver step of a Simulation 2 cell with the compiled push-out (``benchmarks/ARCHIVE.md``,
-#: *Phase maps*): the estimate the ``--max-minutes`` check uses.
-SECONDS_PER_STEP = 0.5e-3
 #: The share of a map's cells assumed next to a boundary when a plan's cost is estimated.
 BOUNDARY_SHARE = 0.3
+#: The CPU time of a cell with the error estimate against one without (``benchmarks/phase_costs.py``).
+ESTIMATE_FACTOR = 1.35
+#: CPU seconds a batch job pays before its first cell: a process, the imports, the numba cache, the
+#: composition (``benchmarks/phase_costs.py``, *process*).
+JOB_SECONDS = 2.7
+#: Bisection runs a plan's estimate assumes per level of a map with a paper line: three window edges.
+EDGES = 3
+#: Memory a cell of a plan takes (its values and id, its store entry read back, its rows in the map's
+#: tables); a plan is refused when its cells would take more than MEMORY_SHARE of the machine's memory.
+CELL_BYTES = 16 * 1024
+MEMORY_SHARE = 0.5
+#: Seconds between two progress lines when no progress bar is drawn (the output is not a terminal).
+PROGRESS_SECONDS = 10.0
+#: Seconds the batch jobs get to stop after a stop signal before they are killed.
+STOP_SECONDS = 30.0
 OUTCOME_COLUMNS = ("status", "winding_0", "tip_distance_0", "winding_1", "tip_distance_1", "pass_side_0",
                    "pass_turn_0", "error_curve", "error_tip", "error_companion", "steps", "cpu_seconds")
 
@@ -104,6 +115,7 @@ class Axis:
         return v.round(12)
 
     def check(self) -> None:
+        """Refuse an empty range, before any value is made."""
         if not (self.n >= 2 and self.hi > self.lo or self.n == 1 and self.hi == self.lo):
             raise ConfigError(self.key, f"the range {self.lo:g}:{self.hi:g}:{self.n} is empty",
                               "give LO:HI:N with HI > LO and N >= 2, or V:V:1 for a line")
@@ -130,7 +142,9 @@ def clinging_margin(table: pd.DataFrame) -> pd.Series:
 
 @dataclass(frozen=True)
 class PhaseMap:
-    """A map: the experiment, its two axes (x, y), the paper's cases, how a cell's outcome is read."""
+    """A map: the experiment, its two axes (x, y), the paper's cases, how a cell's outcome is read, and
+    the measured CPU seconds per solver step of its cells at some ds (``step_seconds``: (ds, seconds),
+    ``benchmarks/phase/cost.csv``: cpu_s / (cells x steps), without the error estimate)."""
 
     name: str
     overrides: tuple[str, ...]
@@ -139,6 +153,21 @@ class PhaseMap:
     outcome: Callable[[pd.DataFrame], pd.Series]
     margin: Callable[[pd.DataFrame], pd.Series] | None = None
     line: float | None = None  # the y of the paper's line, bisected in x
+    step_seconds: tuple[tuple[float, float], ...] = ()
+
+    def size(self) -> int:
+        """The number of cells, from the axes alone."""
+        return self.axes[0].n * self.axes[1].n
+
+    def seconds_per_step(self, ds: float) -> float:
+        """CPU seconds per step of a cell at ``ds``: the measured figures interpolated (and extrapolated)
+        linearly in log ds - log seconds."""
+        d, s = (np.log([point[i] for point in sorted(self.step_seconds)]) for i in (0, 1))
+        if len(d) == 1:
+            return float(np.exp(s[0]))
+        i = int(np.clip(np.searchsorted(d, np.log(ds)), 1, len(d) - 1))
+        slope = (s[i] - s[i - 1]) / (d[i] - d[i - 1])
+        return float(np.exp(s[i - 1] + slope * (np.log(ds) - d[i - 1])))
 
     def cells(self) -> list[dict]:
         """Every cell as {key: value}, y slowest."""
@@ -151,14 +180,17 @@ PAPER_GAMMA = (("gamma 3", 3.0), ("gamma 4", 4.0), ("gamma 7", 7.0))
 MAPS = {m.name: m for m in (
     PhaseMap("gamma_delta0", ("+experiment=two_obstacles",),
              (GAMMA, Axis("model.delta0", 0.01, 0.2, 25, (0.05,), "delta0 (clinging distance)")),
-             tuple((label, g, 0.05) for label, g in PAPER_GAMMA), s2_outcome, clinging_margin, 0.05),
+             tuple((label, g, 0.05) for label, g in PAPER_GAMMA), s2_outcome, clinging_margin, 0.05,
+             ((0.02, 3.1e-4), (0.01, 3.6e-4), (0.005, 4.8e-4))),
     PhaseMap("gamma_beta", ("+experiment=two_obstacles",),
              (GAMMA, Axis("model.beta", 0.5, 4.0, 25, (2.0,), "beta (stiffness exponent)")),
-             tuple((label, g, 2.0) for label, g in PAPER_GAMMA), s2_outcome, clinging_margin, 2.0),
+             tuple((label, g, 2.0) for label, g in PAPER_GAMMA), s2_outcome, clinging_margin, 2.0,
+             ((0.02, 6.9e-4), (0.01, 1.6e-3), (0.005, 2.0e-3))),
     PhaseMap("simulation1_centre", ("+experiment=simulation1_left",),
              (Axis("scene.obstacles.0.center.0", 1.0, 1.5, 21, (1.2, 1.25), "disc centre x"),
               Axis("scene.obstacles.0.center.1", 1.4, 1.9, 21, (1.5,), "disc centre y")),
-             (("(1.2, 1.5)", 1.2, 1.5), ("(1.25, 1.5)", 1.25, 1.5)), s1_outcome),
+             (("(1.2, 1.5)", 1.2, 1.5), ("(1.25, 1.5)", 1.25, 1.5)), s1_outcome,
+             step_seconds=((0.02, 3.2e-4), (0.01, 2.6e-4), (0.005, 3.1e-4))),
 )}
 
 
@@ -206,30 +238,45 @@ class Plan:
         return [*self.phase_map.overrides, f"solver.ds={ds!r}", f"solver.error_estimate={str(estimate).lower()}",
                 *self.extra]
 
-    def check(self) -> None:
-        """Refuse an empty axis or a key the config does not have, before any run."""
-        cfg = compose_base(self.overrides(min(self.ds)))
+    def check_size(self, memory: float) -> None:
+        """Refuse an empty axis, or more cells than ``memory`` bytes hold, from the axes alone (no list)."""
         for axis in self.phase_map.axes:
             axis.check()
+        cells = self.phase_map.size()
+        if cells * CELL_BYTES > memory:
+            raise ConfigError("--axis", f"the plan has {cells} cells, {cells * CELL_BYTES / 2 ** 30:.3g} GiB at "
+                              f"{CELL_BYTES // 1024} KiB a cell, above the memory bound of {memory / 2 ** 30:.3g} GiB "
+                              f"({MEMORY_SHARE:.0%} of this machine's memory)", "give fewer cells (a smaller N)")
+
+    def check(self) -> None:
+        """Refuse a key the config does not have, before any run."""
+        cfg = compose_base(self.overrides(min(self.ds)))
+        for axis in self.phase_map.axes:
             if OmegaConf.select(cfg, axis.key, default="<missing>") == "<missing>":
                 raise ConfigError(axis.key, "is not a parameter of this experiment",
                                   "give a config key such as model.gamma, model.beta, solver.T")
         scene, model, options = build(cfg)
         self.base = {"t0": scene.stem.birth_time(model.alpha), "T": options.T}
 
-    def cpu_estimate(self) -> float:
-        """Estimated CPU seconds of the whole plan: cells x steps x SECONDS_PER_STEP (x 1.25 with the estimate)."""
-        n = len(self.phase_map.cells())
-        levels = [(ds, n * (1.25 if self.estimate and ds == min(self.ds) else 1.0)) for ds in self.ds]
+    def bisecting(self, tolerance: float) -> bool:
+        """Whether the window edges of the paper's line are bisected: with refinement only."""
+        return bool(self.refine and tolerance and self.phase_map.line is not None)
+
+    def cpu_estimate(self, jobs: Callable[[int], int], tolerance: float) -> float:
+        """Estimated CPU seconds of the whole plan, from the measured costs of its map's cells: per level,
+        cells x steps x seconds per step (x ESTIMATE_FACTOR with the estimate) + jobs x JOB_SECONDS; the
+        boundary cells a share BOUNDARY_SHARE of the map; EDGES bisections per level on a paper line."""
+        n, x = self.phase_map.size(), self.phase_map.axes[0]
+        levels = [(ds, n, ESTIMATE_FACTOR if self.estimate and ds == min(self.ds) else 1.0, jobs(n)) for ds in self.ds]
         if self.refine:
-            levels.append((self.refine, n * BOUNDARY_SHARE))
-        return sum(cells * (self.base["T"] - self.base["t0"]) / ds * SECONDS_PER_STEP for ds, cells in levels)
-
-
-def cell_id(overrides: Sequence[str], values: dict) -> str:
-    """The key of a cell's summary in the store: a digest of its overrides."""
-    text = " ".join([*overrides, *cell_overrides(values)])
-    return hashlib.sha1(text.encode()).hexdigest()[:16]
+            boundary = math.ceil(n * BOUNDARY_SHARE)
+            levels.append((self.refine, boundary, 1.0, jobs(boundary)))
+        if self.bisecting(tolerance):
+            runs = EDGES * max(1, math.ceil(math.log2((x.hi - x.lo) / max(x.n - 1, 1) / tolerance)))
+            levels += [(ds, runs, 1.0, 0) for ds in (*self.ds, self.refine)]
+        span = self.base["T"] - self.base["t0"]
+        return sum(cells * math.ceil(span / ds) * self.phase_map.seconds_per_step(ds) * factor + count * JOB_SECONDS
+                   for ds, cells, factor, count in levels)
 
 
 @dataclass
@@ -243,6 +290,7 @@ class Runner:
     hydra: tuple[str, ...] = ()
     fresh: bool = False
     inline: int = 4  # fewer cells than this run in this process (the bisection): no job start-up
+    recomputed: int = 0  # entries of the store that did not match their cell, run again
 
     def job_count(self, cells: int) -> int:
         if self.parts:
@@ -254,13 +302,18 @@ class Runner:
         return max(1, math.ceil(cells / self.cells_per_job))
 
     def __call__(self, overrides: Sequence[str], values: Sequence[dict], label: str) -> pd.DataFrame:
-        """The summaries of the cells ``values`` under ``overrides`` (running those not in the store)."""
-        cells = [{"id": cell_id(overrides, v), "values": v} for v in values]
+        """The summaries of the cells ``values`` under ``overrides``, running those without a verified
+        entry in the store (:func:`pipeline.studies.batch.verified`); an entry that does not match its
+        cell is run again and counted in :attr:`recomputed`."""
+        cells = [{"id": i, "values": v} for i, v in zip(cell_ids(overrides, values), values)]
         paths = [self.store / f"{c['id']}.json" for c in cells]
-        if self.fresh:
-            for path in paths:
+        todo = []
+        for cell, path in zip(cells, paths):
+            if self.fresh or not verified(path):
+                if path.exists() and not self.fresh:
+                    self.recomputed += 1
                 path.unlink(missing_ok=True)
-        todo = [c for c, path in zip(cells, paths) if not done(path)]
+                todo.append(cell)
         if len(todo) >= self.inline:
             self.launch(list(overrides), todo, label)
         elif todo:
@@ -278,20 +331,47 @@ class Runner:
                                                            if self.launcher == "joblib" else []), *self.hydra]
         paths = [self.store / f"{c['id']}.json" for c in todo]
         bar = tqdm(total=len(todo), desc=label, unit="cell", disable=True if os.environ.get("CI") else None)
+        progress = Progress(label, len(todo), jobs, shown=not bar.disable)
         with open(stage / "batch.out", "w") as out, bar:
             proc = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT,
                                     env={**os.environ, "CI": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
             try:
                 while proc.poll() is None:
                     time.sleep(0.5)
-                    bar.update(sum(p.exists() for p in paths) - bar.n)
+                    finished = sum(p.exists() for p in paths)
+                    bar.update(finished - bar.n)
+                    progress(finished)
             except KeyboardInterrupt:
                 proc.send_signal(signal.SIGINT)
-                proc.wait()
+                try:
+                    proc.wait(timeout=STOP_SECONDS)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
                 raise
             bar.update(sum(p.exists() for p in paths) - bar.n)
         if proc.returncode:
             raise RuntimeError(f"{label}: the batch jobs exited with {proc.returncode} (log: {stage / 'batch.out'})")
+
+
+class Progress:
+    """A line on stderr at the start of a stage and every :data:`PROGRESS_SECONDS` after it, when no
+    progress bar is drawn (``shown`` false: the output is not a terminal, or ``CI`` is set)."""
+
+    def __init__(self, label: str, total: int, jobs: int, shown: bool):
+        self.label, self.total, self.shown = label, total, shown
+        self.start = self.last = time.monotonic()
+        self.say(f"{total} cells in {jobs} job{'s' * (jobs != 1)}")
+
+    def say(self, text: str) -> None:
+        if not self.shown:
+            print(f"phase: {self.label}: {text}", file=sys.stderr, flush=True)
+
+    def __call__(self, finished: int) -> None:
+        now = time.monotonic()
+        if now - self.last >= PROGRESS_SECONDS:
+            self.last = now
+            self.say(f"{finished}/{self.total} cells, {now - self.start:.0f} s")
 
 
 def map_table(phase_map: PhaseMap, summaries: pd.DataFrame, values: Sequence[dict]) -> pd.DataFrame:
@@ -415,12 +495,13 @@ def study_map(plan: Plan, run: Runner, out: Path, tolerance: float, log=print) -
     """Compute one map at every resolution, refine its boundary cells, bisect its paper line; write its files."""
     phase_map, values = plan.phase_map, plan.phase_map.cells()
     tables, costs, windows = {}, [], []
+    recomputed = run.recomputed
     for ds in sorted(plan.ds, reverse=True):
         summaries = run(plan.overrides(ds), values, f"{phase_map.name} ds={ds:g}")
         tables[ds] = map_table(phase_map, summaries, values)
         costs.append({"map": phase_map.name, "ds": ds, "cells": len(values), "error_estimate": plan.estimate and ds == min(plan.ds),
                       "cpu_s": tables[ds].cpu_seconds.sum()})
-        log(f"{phase_map.name} ds={ds:g}: {shares(tables[ds])}; {costs[-1]['cpu_s']:.0f} CPU s")
+        log(f"{phase_map.name} ds={ds:g}: {shares(tables[ds])}; {costs[-1]['cpu_s']:.0f} CPU s", flush=True)
     finest_full = min(plan.ds)
     edge = boundary_cells(phase_map, tables[finest_full])
     changed = resolution_table(phase_map, tables, edge).changed.to_numpy()
@@ -435,17 +516,22 @@ def study_map(plan: Plan, run: Runner, out: Path, tolerance: float, log=print) -
         write_table(table, out / f"{phase_map.name}_ds{ds:g}".replace(".", "_"))
     write_table(final, out / phase_map.name)
     plot(phase_map, tables, final, out / f"{phase_map.name}.png")
-    if phase_map.line is not None and tolerance:
+    if plan.bisecting(tolerance):
         ky = phase_map.axes[1].key
         for ds, table in sorted(tables.items(), reverse=True):
             row = table[np.isclose(table[ky], phase_map.line)]
             for e in bisect_edges(phase_map, row, run, plan.overrides(ds), tolerance):
                 windows.append({"map": phase_map.name, "ds": ds, **e})
-    return final, costs, windows
+    if run.recomputed > recomputed:
+        log(f"{phase_map.name}: {run.recomputed - recomputed} entries of the cell store did not match their cell "
+            "(config digest or content) and were recomputed", flush=True)
+    return final, costs, windows, run.recomputed - recomputed
 
 
-def report(finals: dict[str, pd.DataFrame], costs: pd.DataFrame, windows: pd.DataFrame) -> str:
-    """The page ``phase.md``: per map the outcome shares, the share changing with ds, costs; the windows."""
+def report(finals: dict[str, pd.DataFrame], costs: pd.DataFrame, windows: pd.DataFrame,
+           recomputed: dict[str, int]) -> str:
+    """The page ``phase.md``: per map the outcome shares, the share changing with ds, the store entries
+    recomputed, costs; the windows."""
     lines = ["# Phase maps\n"]
     for name, final in finals.items():
         ds_columns = [c for c in final if c.startswith("outcome_ds")]
@@ -455,7 +541,8 @@ def report(finals: dict[str, pd.DataFrame], costs: pd.DataFrame, windows: pd.Dat
             lines.append(f"- {c[8:]}: {len(computed)} cells; " + ", ".join(
                 f"{k} {v:.1%}" for k, v in computed.value_counts(normalize=True).items()))
         lines.append(f"- boundary cells {final.boundary.mean():.1%}; outcome changes with ds in "
-                     f"{final.changed.mean():.1%} of all cells; unresolved {final.unresolved.mean():.1%}\n")
+                     f"{final.changed.mean():.1%} of all cells; unresolved {final.unresolved.mean():.1%}")
+        lines.append(f"- entries of the cell store that did not match their cell, recomputed: {recomputed[name]}\n")
     lines.append("## Cost (process CPU time of the runs)\n\n" + markdown(costs))
     if len(windows):
         digits = {c: windows[c].map("{:.3f}".format) for c in ("lo", "hi", "edge")}
@@ -464,61 +551,90 @@ def report(finals: dict[str, pd.DataFrame], costs: pd.DataFrame, windows: pd.Dat
     return "\n".join(lines)
 
 
+def estimate_text(seconds: float, cores: int) -> str:
+    """``about 5.2 CPU minutes (2.6 min on 2 cores)``; seconds below a minute."""
+    def span(x: float, unit: str) -> str:
+        return f"{x / 60:.1f} {unit}minutes" if x >= 60 else f"{x:.0f} {unit}s"
+    return f"about {span(seconds, 'CPU ')} ({span(seconds / cores, '')} on {cores} core{'s' * (cores != 1)})"
+
+
+def machine_memory() -> float:
+    """The machine's physical memory in bytes."""
+    return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m pipeline.studies phase", description=__doc__.splitlines()[0])
-    parser.add_argument("--map", nargs="+", choices=list(MAPS), default=list(MAPS), dest="maps")
-    parser.add_argument("--ds", nargs="+", type=float, default=[0.02, 0.01], help="resolutions of the whole grid")
-    parser.add_argument("--refine", type=float, default=0.005, help="resolution of the boundary cells (0: none)")
+    parser = argparse.ArgumentParser(prog="python -m pipeline.studies phase", description=(
+        "Phase maps: an experiment over a grid of two parameters, each cell classified by its outcome, at "
+        "several resolutions; the boundary cells refined, the window edges of the paper's line bisected."))
+    parser.add_argument("--map", nargs="+", choices=list(MAPS), default=list(MAPS), dest="maps",
+                        help="the maps (default: all)")
+    parser.add_argument("--ds", nargs="+", type=float, default=[0.02, 0.01],
+                        help="resolutions of the whole grid (default: 0.02 0.01)")
+    parser.add_argument("--refine", type=float, default=0.005, help="resolution of the boundary cells; 0: none, "
+                                                                    "and no bisection (default: %(default)s)")
     parser.add_argument("--axis", action="append", default=[], metavar="KEY=LO:HI:N", help="replace an axis")
-    parser.add_argument("--tolerance", type=float, default=0.01, help="bisection width of the window edges (0: none)")
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/phase"))
-    parser.add_argument("--runs", type=Path, default=Path("outputs/phase/cells"), help="the store of cell summaries")
-    parser.add_argument("--launcher", default="joblib", help="joblib, basic, submitit_local, slurm")
+    parser.add_argument("--tolerance", type=float, default=0.01,
+                        help="bisection width of the window edges; 0: none (default: %(default)s)")
+    parser.add_argument("--out", type=Path, default=None, help="where the tables go (default: benchmarks/phase)")
+    parser.add_argument("--runs", type=Path, default=None,
+                        help="the store of cell summaries (default: OUT/cells with --out, else outputs/phase/cells)")
+    parser.add_argument("--launcher", default="joblib", help="joblib, basic, submitit_local, slurm (default: %(default)s)")
     parser.add_argument("--parts", type=int, help="jobs per stage (default: one per core; slurm: cells / --cells-per-job)")
-    parser.add_argument("--cells-per-job", type=int, default=50)
+    parser.add_argument("--cells-per-job", type=int, default=50,
+                        help="cells per job of a cluster launcher (default: %(default)s)")
     parser.add_argument("--estimate", action=argparse.BooleanOptionalAction, default=True,
-                        help="solver.error_estimate=true at the finest full resolution")
-    parser.add_argument("--max-minutes", type=float, default=60.0, help="CPU minutes a plan may take without --force")
+                        help="solver.error_estimate=true at the finest full resolution (default: on)")
+    parser.add_argument("--max-minutes", type=float, default=60.0,
+                        help="CPU minutes a plan may take without --force (default: %(default)s)")
     parser.add_argument("--force", action="store_true", help="run a plan above --max-minutes")
     parser.add_argument("--fresh", action="store_true", help="recompute cells already in the store")
     parser.add_argument("overrides", nargs="*", help="config overrides for every cell (solver.T=5) and launcher "
                                                      "settings (hydra.launcher.partition=NAME)")
     args = parser.parse_args(argv)
+    out = args.out or Path("benchmarks/phase")
+    store = args.runs or (args.out / "cells" if args.out else Path("outputs/phase/cells"))
     hydra = tuple(o for o in args.overrides if o.lstrip("+~").startswith("hydra."))
     extra = tuple(o for o in args.overrides if o not in hydra)
+    run = Runner(store, args.launcher, args.parts, args.cells_per_job, hydra, args.fresh)
     try:
-        plans = [Plan(with_axes(MAPS[name], args.axis), tuple(args.ds), args.refine or None, args.runs, extra, args.estimate)
+        plans = [Plan(with_axes(MAPS[name], args.axis), tuple(args.ds), args.refine or None, store, extra, args.estimate)
                  for name in args.maps]
         for plan in plans:
+            plan.check_size(MEMORY_SHARE * machine_memory())
+        for plan in plans:
             plan.check()
-        minutes = sum(plan.cpu_estimate() for plan in plans) / 60
-        if minutes > args.max_minutes and not args.force:
-            raise ConfigError("--max-minutes", f"the plan takes about {minutes:.0f} CPU minutes (limit "
-                              f"{args.max_minutes:g})", "give --force, a coarser grid or a larger --max-minutes")
+        seconds = sum(plan.cpu_estimate(run.job_count, args.tolerance) for plan in plans)
+        cores = run.job_count(max(plan.phase_map.size() for plan in plans))
+        if seconds > 60 * args.max_minutes and not args.force:
+            raise ConfigError("--max-minutes", f"the plan takes {estimate_text(seconds, cores)}, "
+                              f"above the limit of {args.max_minutes:g} CPU minutes",
+                              "give --force, a coarser grid or a larger --max-minutes")
     except ConfigError as error:
         print(f"phase: {error}", file=sys.stderr)
         return 2
-    print(f"phase: {', '.join(args.maps)}, about {minutes:.0f} CPU minutes; cell summaries in {args.runs}")
-    args.out.mkdir(parents=True, exist_ok=True)
-    run = Runner(args.runs, args.launcher, args.parts, args.cells_per_job, hydra, args.fresh)
-    finals, costs, windows = {}, [], []
+    print(f"phase: {', '.join(args.maps)}, {estimate_text(seconds, cores)}; "
+          f"cell summaries in {store}", flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    finals, costs, windows, recomputed = {}, [], [], {}
     try:
         with stop_on_signals():  # SIGTERM and SIGHUP too: the batch jobs are stopped, not orphaned
             for plan in plans:
-                finals[plan.phase_map.name], c, w = study_map(plan, run, args.out, args.tolerance)
+                name = plan.phase_map.name
+                finals[name], c, w, recomputed[name] = study_map(plan, run, out, args.tolerance)
                 costs += c
                 windows += w
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
         print("phase: interrupted; run the same command again to resume", file=sys.stderr)
-        return 130
+        return 128 + (signal.Signals[stop.signal] if isinstance(stop, Interrupted) else signal.SIGINT)
     except RuntimeError as error:
         print(f"phase: {error}", file=sys.stderr)
         return 1
     costs, windows = pd.DataFrame(costs), pd.DataFrame(windows)
-    write_table(costs, args.out / "cost", formats=(".csv",))
+    write_table(costs, out / "cost", formats=(".csv",))
     if len(windows):
-        write_table(windows, args.out / "windows", formats=(".csv",))
-    page = report(finals, costs, windows)
-    (args.out / "phase.md").write_text(page)
+        write_table(windows, out / "windows", formats=(".csv",))
+    page = report(finals, costs, windows, recomputed)
+    (out / "phase.md").write_text(page)
     print(page)
     return 0

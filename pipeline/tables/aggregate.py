@@ -25,6 +25,8 @@ from stemsolver import Status
 from .io import read_json, write_table
 
 TABLE = "runs"
+DESCRIPTION = ("One table of every run under a directory: a row per run directory (summary.json, or a Hydra job "
+               "whose run died: status missing), with the parameters and the overrides as columns.")
 
 
 def _natural(path: Path) -> list:
@@ -82,8 +84,9 @@ def aggregate(root: Path, planned: Sequence[str] = (), reason: str = "the sweep 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m pipeline.tables.aggregate", description=__doc__.splitlines()[0])
-    parser.add_argument("root", type=Path, help="a multirun (sweep) directory, or any directory of runs")
+    parser = argparse.ArgumentParser(prog="python -m pipeline.tables.aggregate", description=DESCRIPTION)
+    parser.add_argument("root", type=Path, help="a multirun (sweep) directory, or any directory of runs; the table "
+                                                f"goes to ROOT/{TABLE}.parquet and ROOT/{TABLE}.csv")
     args = parser.parse_args(argv)
     try:
         table = aggregate(args.root)

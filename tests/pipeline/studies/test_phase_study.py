@@ -1,13 +1,21 @@
 """python -m pipeline.studies phase: the grids, bad input before any run, resuming, launchers."""
 from __future__ import annotations
 
+import json
+import math
+import os
+import shutil
 import signal
 import time
+from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.studies.phase import MAPS, Axis, PhaseMap, boundary_cells, main
+from pipeline.studies.batch import cell_ids
+from pipeline.studies.phase import (JOB_SECONDS, MAPS, PROGRESS_SECONDS, Axis, PhaseMap, Plan, boundary_cells,
+                                    estimate_text, main, with_axes)
 from pipeline.tables.io import read_table
 
 TINY = ["phase", "--map", "gamma_delta0", "--axis", "model.gamma=3:7:3", "--axis", "model.delta0=0.05:0.1:3",
@@ -38,8 +46,9 @@ def test_boundary_cells_are_those_with_a_neighbour_of_another_outcome():
     (["--axis", "model.gamma=3:2:5"], "is empty"),
     (["--axis", "model.gama=2:10:5"], "model.gama: is not a parameter of this experiment"),
     (["--axis", "model.gamma=two"], "is not KEY=LO:HI:N"),
-    (["--max-minutes", "5"], "CPU minutes (limit 5)"),
-    (["--max-minutes", "1", "--ds", "0.01"], "limit 1)"),
+    (["--max-minutes", "5"], "above the limit of 5 CPU minutes"),
+    (["--max-minutes", "1", "--ds", "0.01"], "above the limit of 1 CPU minutes"),
+    (["--axis", "model.gamma=3:7:1000000"], "--max-minutes: the plan takes about"),
 ])
 def test_bad_input_stops_with_one_line_before_any_run(tmp_path, capsys, args, says):
     store = tmp_path / "cells"
@@ -83,3 +92,90 @@ def test_the_same_command_runs_through_the_submitit_launcher(start_cli, tmp_path
     a, b = (read_table(tmp_path / f"out-{s}" / "gamma_delta0.parquet").drop(columns="cpu_seconds")
             for s in ("basic", "local"))
     pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+def test_a_huge_axis_is_refused_from_its_size_naming_the_memory_bound(start_cli, tmp_path):
+    """2.5e9 cells: refused from the axes alone, before any list of cells is made (the process stays
+    small: a list of that many cells would not fit in memory), with one line naming the bound."""
+    proc = start_cli("pipeline.studies", "phase", "--map", "gamma_beta", "--axis", "model.gamma=3:7:100000000",
+                     "--out", str(tmp_path / "out"), cwd=tmp_path)
+    _, status, usage = os.wait4(proc.pid, 0)
+    err = proc.stderr.read()
+    assert os.waitstatus_to_exitcode(status) == 2, err
+    assert err.startswith("phase: --axis: the plan has 2500000000 cells") and "memory bound" in err
+    assert err.count("\n") == 1 and not (tmp_path / "out").exists()
+    assert usage.ru_maxrss < 1024 ** 2, f"the refusal took {usage.ru_maxrss / 1024:.0f} MB"
+
+
+def test_a_small_plan_is_estimated_from_the_measured_cost_of_its_cells(capsys):
+    """The estimate is cells x steps x the map's measured seconds per step plus the jobs' start-up,
+    and a plan of a few seconds says seconds, not "about 0 CPU minutes"."""
+    phase_map = with_axes(MAPS["gamma_delta0"], ["model.gamma=3:7:3", "model.delta0=0.05:0.1:3"])
+    plan = Plan(phase_map, (0.05,), None, Path("unused"), estimate=False)
+    plan.check()
+    steps = math.ceil((plan.base["T"] - plan.base["t0"]) / 0.05)
+    expected = 9 * steps * phase_map.seconds_per_step(0.05) + JOB_SECONDS
+    assert plan.cpu_estimate(lambda cells: 1, tolerance=0.01) == pytest.approx(expected)
+    assert estimate_text(expected, 1).startswith("about ") and "CPU s" in estimate_text(expected, 1)
+    measured = dict(MAPS["gamma_delta0"].step_seconds)
+    assert all(MAPS["gamma_delta0"].seconds_per_step(ds) == pytest.approx(s) for ds, s in measured.items())
+
+
+def test_no_window_edge_is_bisected_without_refinement():
+    plan = Plan(MAPS["gamma_beta"], (0.02,), None, Path("unused"))
+    assert not plan.bisecting(0.01)
+    assert Plan(MAPS["gamma_beta"], (0.02,), 0.01, Path("unused")).bisecting(0.01)
+
+
+def test_sigterm_stops_the_map_with_exit_143_and_it_resumes(start_cli, tmp_path):
+    first = study(start_cli, tmp_path, "stopped")
+    store = tmp_path / "stopped"
+    while first.poll() is None and len(list(store.glob("*.json"))) < 1:
+        time.sleep(0.02)
+    first.send_signal(signal.SIGTERM)
+    assert first.wait(timeout=120) == 128 + signal.SIGTERM, first.stderr.read()
+    assert "interrupted" in first.stderr.read()
+
+
+def test_the_cell_store_is_under_out_and_a_progress_line_comes_every_10_s(start_cli, tmp_path):
+    """With --out and no --runs the cells go to OUT/cells; off a terminal a line says how far each
+    stage is, at its start and then at most PROGRESS_SECONDS apart."""
+    proc = start_cli("pipeline.studies", *TINY, "--launcher", "basic", "--out", str(tmp_path / "out"), cwd=tmp_path)
+    arrivals = []
+    for line in proc.stderr:
+        arrivals.append((time.monotonic(), line))
+    assert proc.wait(timeout=60) == 0
+    progress = [(t, line) for t, line in arrivals if line.startswith("phase: gamma_delta0 ds=0.05: ")]
+    assert progress and progress[0][1].strip().endswith("9 cells in 1 job"), arrivals
+    gaps = np.diff([t for t, _ in progress] + [arrivals[-1][0]])
+    assert (gaps <= PROGRESS_SECONDS + 5).all(), gaps
+    assert len(list((tmp_path / "out" / "cells").glob("*.json"))) == 9
+    assert not (tmp_path / "outputs").exists()
+
+
+def entry_of(store: Path, phase_map: PhaseMap, values: dict, ds: float) -> Path:
+    [digest] = cell_ids(Plan(phase_map, (ds,), None, store, estimate=False).overrides(ds), [values])
+    return store / f"{digest}.json"
+
+
+def test_a_store_entry_that_does_not_match_its_cell_is_recomputed_and_counted(start_cli, tmp_path):
+    """The entry of cell (gamma 7, delta0 0.1) copied over that of (gamma 3, delta0 0.05), and another
+    entry's outcome edited: both are recomputed, the map is the one of a clean store, and it says 2."""
+    clean = study(start_cli, tmp_path, "clean")
+    assert clean.wait(timeout=300) == 0, clean.stderr.read()
+    store = tmp_path / "clean"
+    phase_map = with_axes(MAPS["gamma_delta0"], TINY[4:7:2])
+    copied = entry_of(store, phase_map, {"model.gamma": 3.0, "model.delta0": 0.05}, 0.05)
+    edited = entry_of(store, phase_map, {"model.gamma": 5.0, "model.delta0": 0.075}, 0.05)
+    reference = read_table(tmp_path / "out-clean" / "gamma_delta0.parquet").drop(columns="cpu_seconds")
+    shutil.copy(entry_of(store, phase_map, {"model.gamma": 7.0, "model.delta0": 0.1}, 0.05), copied)
+    row = json.loads(edited.read_text())
+    edited.write_text(json.dumps({**row, "winding_0": -13.9, "curls_0": not row["curls_0"]}))
+    again = start_cli("pipeline.studies", *TINY, "--launcher", "basic", "--runs", str(store),
+                      "--out", str(tmp_path / "out-again"), cwd=tmp_path)
+    out, err = again.communicate(timeout=300)
+    assert again.returncode == 0, err
+    assert "gamma_delta0: 2 entries of the cell store did not match their cell" in out
+    assert "recomputed: 2" in (tmp_path / "out-again" / "phase.md").read_text()
+    table = read_table(tmp_path / "out-again" / "gamma_delta0.parquet").drop(columns="cpu_seconds")
+    pd.testing.assert_frame_equal(table, reference, check_exact=True)

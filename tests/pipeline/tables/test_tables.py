@@ -52,7 +52,7 @@ def test_aggregate_keeps_every_run_as_a_row(tmp_path):
 def test_equal_tables_agree_and_timings_are_not_compared():
     new = table().assign(seconds_total=[9.0, 9.0, 9.0]).iloc[::-1]
     result = compare.compare(table(), new, ["overrides"])
-    assert not result.failed and result.report() == "tables agree"
+    assert not result.failed and result.report().splitlines() == ["3 rows matched on overrides", "tables agree"]
 
 
 def test_a_changed_label_or_count_is_drift():
@@ -78,6 +78,9 @@ def test_the_command_exits_non_zero_on_drift_and_names_a_missing_key(tmp_path, c
     assert "missing columns: steps" in capsys.readouterr().out
     write_table(table().drop(columns="overrides"), tmp_path / "nokey")
     assert compare.main([str(tmp_path / "ref.csv"), str(tmp_path / "nokey.csv")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "give --key" in err[0]
+    assert compare.main([str(tmp_path / "ref.csv"), str(tmp_path / "nokey.csv"), "--key", "overrides"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no key column overrides" in err[0]
 
@@ -110,7 +113,7 @@ def test_aggregate_keeps_an_unreadable_summary_as_a_row(tmp_path):
 def test_a_nan_key_is_reported_as_such(tmp_path, capsys):
     ref = table().assign(job=[0.0, 1.0, 2.0])
     new = ref.assign(job=[0.0, np.nan, 2.0])
-    with pytest.raises(compare.KeyColumnError, match=r"new: key job is NaN in 1 of 3 rows \(rows 1\)"):
+    with pytest.raises(compare.KeyColumnError, match=r"new: key job is empty \(NaN or blank\) in 1 of 3 rows \(rows 1\)"):
         compare.compare(ref, new, ["job"])
     # an int key in one table and a float key in the other name the same rows
     assert not compare.compare(ref.assign(job=[0, 1, 2]), ref, ["job"]).failed
