@@ -48,7 +48,7 @@ def test_boundary_cells_are_those_with_a_neighbour_of_another_outcome():
     (["--axis", "model.gamma=two"], "is not KEY=LO:HI:N"),
     (["--max-minutes", "5"], "above the limit of 5 CPU minutes"),
     (["--max-minutes", "1", "--ds", "0.01"], "above the limit of 1 CPU minutes"),
-    (["--axis", "model.gamma=3:7:1000000"], "--max-minutes: the plan takes about"),
+    (["--axis", "model.gamma=3:7:10000"], "--max-minutes: the plan takes about"),
 ])
 def test_bad_input_stops_with_one_line_before_any_run(tmp_path, capsys, args, says):
     store = tmp_path / "cells"
@@ -153,22 +153,20 @@ def test_the_cell_store_is_under_out_and_a_progress_line_comes_every_10_s(start_
     assert not (tmp_path / "outputs").exists()
 
 
-def entry_of(store: Path, phase_map: PhaseMap, values: dict, ds: float) -> Path:
-    [digest] = cell_ids(Plan(phase_map, (ds,), None, store, estimate=False).overrides(ds), [values])
-    return store / f"{digest}.json"
-
-
 def test_a_store_entry_that_does_not_match_its_cell_is_recomputed_and_counted(start_cli, tmp_path):
-    """The entry of cell (gamma 7, delta0 0.1) copied over that of (gamma 3, delta0 0.05), and another
-    entry's outcome edited: both are recomputed, the map is the one of a clean store, and it says 2."""
+    """The entry of the last cell (largest gamma and delta0) copied over that of the first, and the
+    middle cell's outcome edited: both are recomputed, the map is the one of a clean store, and it says 2."""
     clean = study(start_cli, tmp_path, "clean")
     assert clean.wait(timeout=300) == 0, clean.stderr.read()
     store = tmp_path / "clean"
     phase_map = with_axes(MAPS["gamma_delta0"], TINY[4:7:2])
-    copied = entry_of(store, phase_map, {"model.gamma": 3.0, "model.delta0": 0.05}, 0.05)
-    edited = entry_of(store, phase_map, {"model.gamma": 5.0, "model.delta0": 0.075}, 0.05)
+    cells = phase_map.cells()
+    ids = cell_ids(Plan(phase_map, (0.05,), None, store).overrides(0.05), cells)  # the estimate is on
+    first, middle, last = (store / f"{ids[i]}.json" for i in (0, 4, 8))
+    assert all(p.exists() for p in (first, middle, last)) and len(list(store.glob("*.json"))) == 9
     reference = read_table(tmp_path / "out-clean" / "gamma_delta0.parquet").drop(columns="cpu_seconds")
-    shutil.copy(entry_of(store, phase_map, {"model.gamma": 7.0, "model.delta0": 0.1}, 0.05), copied)
+    shutil.copy(last, first)
+    edited = middle
     row = json.loads(edited.read_text())
     edited.write_text(json.dumps({**row, "winding_0": -13.9, "curls_0": not row["curls_0"]}))
     again = start_cli("pipeline.studies", *TINY, "--launcher", "basic", "--runs", str(store),
