@@ -24,8 +24,8 @@ The study, per map:
    ``solver.error_estimate=true`` (:mod:`pipeline.run.estimate`; ``--no-estimate``: without);
 2. at ``--refine`` (0.005) the *boundary cells*: those of the finest map with a
    4-neighbour of another outcome, or whose outcome changed with ds;
-3. on the paper's line of the Simulation 2 maps, each edge of an outcome window
-   in gamma bisected to ``--tolerance`` (0.01) at every resolution.
+3. with refinement, on the paper's line of the Simulation 2 maps, each edge of an
+   outcome window in gamma bisected to ``--tolerance`` (0.01) at every resolution.
 
 A cell is *unresolved* when its outcome changes between the resolutions it was
 computed at, or when the estimated tip error exceeds the margin of its
@@ -33,14 +33,19 @@ clinging decision (|tip_distance_i - near|, :data:`stemsolver.run.outcomes.NEAR`
 
 The runs go through :mod:`pipeline.studies.batch` as a Hydra multirun of ``--parts``
 jobs under ``--launcher`` (``joblib``: one job per core here; ``slurm`` or
-``submitit_local``: one job per ``--cells-per-job`` cells).  Every cell's
-summary is kept in ``--runs`` (``outputs/phase/cells/``) under a digest of its
-overrides, so an interrupted study started again computes only the missing
-cells (``--fresh`` recomputes them), and maps that share cells (the paper's line
-is in both Simulation 2 maps) compute them once.  Before any run, the command
-is checked: an empty axis, a parameter the config does not have, or a plan
-estimated above ``--max-minutes`` of CPU time without ``--force`` stops with
-one line and exit status 2.
+``submitit_local``: one job per ``--cells-per-job`` cells); off a terminal a
+progress line comes every :data:`PROGRESS_SECONDS`.  Every cell's summary is
+kept in ``--runs`` (``OUT/cells`` with ``--out``, else ``outputs/phase/cells/``)
+under the digest of its composed config, and verified when it is read back
+(:func:`pipeline.studies.batch.verified`): an interrupted study started again
+computes only the missing cells, an entry that does not match its cell is
+recomputed and counted (``--fresh`` recomputes all), and maps that share cells
+(the paper's line is in both Simulation 2 maps) compute them once.  A stop
+signal ends the study with exit status 128 + its number.  Before any run, the
+command is checked: an empty axis or more cells than a memory bound (from the
+axes alone, before any list), a parameter the config does not have, or a plan
+estimated above ``--max-minutes`` of CPU time (:meth:`Plan.cpu_estimate`)
+without ``--force`` stops with one line and exit status 2.
 
 Outputs in ``--out`` (``benchmarks/phase/``): ``<map>.csv``/``.parquet`` (one
 row per cell: the parameters, ``outcome`` at the finest full resolution, the
