@@ -241,10 +241,15 @@ def record(frame: pd.DataFrame, page: str, path: Path) -> None:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m pipeline.studies accuracy", description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/accuracy"))
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--scenes", nargs="+", choices=list(SCENES), default=list(SCENES))
+    parser = argparse.ArgumentParser(prog="python -m pipeline.studies accuracy", description=(
+        "Accuracy against cost: every scheme on a ladder of resolutions, errors against a converged reference, "
+        "CPU time on one core."))
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/accuracy"),
+                        help="where the tables and pictures go (default: %(default)s)")
+    parser.add_argument("--repeats", type=int, default=3, help="runs timed per resolution, the median kept "
+                                                               "(default: %(default)s)")
+    parser.add_argument("--scenes", nargs="+", choices=list(SCENES), default=list(SCENES),
+                        help="the scenes, each an experiment of conf/experiment/ (default: all)")
     args = parser.parse_args(argv)
     pin_one_core()
     args.out.mkdir(parents=True, exist_ok=True)

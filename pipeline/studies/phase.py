@@ -276,8 +276,9 @@ class Plan:
         if self.refine:
             boundary = math.ceil(n * BOUNDARY_SHARE)
             levels.append((self.refine, boundary, 1.0, jobs(boundary)))
-        if self.bisecting(tolerance):
-            runs = EDGES * max(1, math.ceil(math.log2((x.hi - x.lo) / max(x.n - 1, 1) / tolerance)))
+        width = (x.hi - x.lo) / max(x.n - 1, 1)  # the bracket of an edge before its bisection
+        if self.bisecting(tolerance) and width > tolerance:
+            runs = EDGES * math.ceil(math.log2(width / tolerance))
             levels += [(ds, runs, 1.0, 0) for ds in (*self.ds, self.refine)]
         span = self.base["T"] - self.base["t0"]
         return sum(cells * math.ceil(span / ds) * self.phase_map.seconds_per_step(ds) * factor + count * JOB_SECONDS

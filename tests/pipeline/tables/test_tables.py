@@ -117,3 +117,15 @@ def test_a_nan_key_is_reported_as_such(tmp_path, capsys):
         compare.compare(ref, new, ["job"])
     # an int key in one table and a float key in the other name the same rows
     assert not compare.compare(ref.assign(job=[0, 1, 2]), ref, ["job"]).failed
+
+
+def test_the_aggregate_help_is_plain_text_naming_where_the_table_goes(capsys):
+    from pipeline.tables import aggregate as command
+
+    with pytest.raises(SystemExit) as done:
+        command.main(["--help"])
+    assert done.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert text.startswith("usage: python -m pipeline.tables.aggregate ")
+    assert command.DESCRIPTION in text and "``" not in text and ":mod:" not in text
+    assert "ROOT/runs.parquet and ROOT/runs.csv" in text
