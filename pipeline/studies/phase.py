@@ -323,6 +323,7 @@ class Runner:
         if len(todo) >= self.inline:
             self.launch(list(overrides), todo, label)
         elif todo:
+            Progress(label, len(todo), 0, shown=os.isatty(sys.stderr.fileno()) and not os.environ.get("CI"))
             run_cells(overrides, todo, self.store)
         return pd.DataFrame([read_json(path) for path in paths])
 
@@ -361,13 +362,14 @@ class Runner:
 
 
 class Progress:
-    """A line on stderr at the start of a stage and every :data:`PROGRESS_SECONDS` after it, when no
-    progress bar is drawn (``shown`` false: the output is not a terminal, or ``CI`` is set)."""
+    """A line on stderr at the start of a stage (``jobs`` batch jobs, or 0: in this process) and every
+    :data:`PROGRESS_SECONDS` after it, when no progress bar is drawn (``shown`` false: the output is not
+    a terminal, or ``CI`` is set)."""
 
     def __init__(self, label: str, total: int, jobs: int, shown: bool):
         self.label, self.total, self.shown = label, total, shown
         self.start = self.last = time.monotonic()
-        self.say(f"{total} cells in {jobs} job{'s' * (jobs != 1)}")
+        self.say(f"{total} cells in {jobs} job{'s' * (jobs != 1)}" if jobs else f"{total} cells in this process")
 
     def say(self, text: str) -> None:
         if not self.shown:

@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 from pipeline.run.experiment import run_experiment
-from pipeline.studies.batch import cell_ids, cell_overrides, run_cells
+from pipeline.studies.batch import cell_ids, cell_overrides, compose_base, config_digest, run_cells
 from pipeline.tables.compare import ignored
 from pipeline.studies.phase import MAPS
 from pipeline.tables.io import read_json
@@ -63,3 +63,16 @@ def test_the_papers_simulation1_centres_pass_on_the_side_and_turn_the_readme_sta
     [cell] = cells([{"scene.obstacles.0.center.0": cx, "scene.obstacles.0.center.1": 1.5}], s1_overrides)
     run_cells(s1_overrides, [cell], tmp_path)
     assert s1.outcome(pd.DataFrame([read_json(tmp_path / f"{cell['id']}.json")])).iloc[0] == outcome
+
+
+def test_a_cells_id_is_the_digest_of_the_config_hydra_composes_for_it():
+    """The id from the composed base and the values set on it equals the digest of the config that
+    Hydra composes with the values as overrides; the paper's line is one cell in both Simulation 2
+    maps; any other value is another cell."""
+    values = [{"model.gamma": 4.0, "model.delta0": 0.05}, {"model.gamma": 4.0, "model.delta0": 0.06}]
+    composed = [config_digest(compose_base([*S2, *cell_overrides(v)]), {}) for v in values]
+    assert cell_ids(S2, values) == composed and len(set(composed)) == 2
+    assert cell_ids(S2, [{"model.gamma": 4.0, "model.beta": 2.0}]) == composed[:1], "the same composed config"
+    s1 = ["+experiment=simulation1_left", "solver.ds=0.01"]
+    centre = {"scene.obstacles.0.center.0": 1.25, "scene.obstacles.0.center.1": 1.5}
+    assert cell_ids(s1, [centre]) == [config_digest(compose_base([*s1, *cell_overrides(centre)]), {})]
