@@ -323,7 +323,7 @@ class Runner:
         if len(todo) >= self.inline:
             self.launch(list(overrides), todo, label)
         elif todo:
-            Progress(label, len(todo), 0, shown=os.isatty(sys.stderr.fileno()) and not os.environ.get("CI"))
+            Progress(label, len(todo), 0, shown=bar_drawn())
             run_cells(overrides, todo, self.store)
         return pd.DataFrame([read_json(path) for path in paths])
 
@@ -337,8 +337,8 @@ class Runner:
                    f"hydra.sweep.dir={stage.resolve()}", *(["hydra.launcher.n_jobs=" + str(jobs)]
                                                            if self.launcher == "joblib" else []), *self.hydra]
         paths = [self.store / f"{c['id']}.json" for c in todo]
-        bar = tqdm(total=len(todo), desc=label, unit="cell", disable=True if os.environ.get("CI") else None)
-        progress = Progress(label, len(todo), jobs, shown=not bar.disable)
+        bar = tqdm(total=len(todo), desc=label, unit="cell", disable=not bar_drawn())
+        progress = Progress(label, len(todo), jobs, shown=bar_drawn())
         with open(stage / "batch.out", "w") as out, bar:
             proc = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT,
                                     env={**os.environ, "CI": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
@@ -359,6 +359,11 @@ class Runner:
             bar.update(sum(p.exists() for p in paths) - bar.n)
         if proc.returncode:
             raise RuntimeError(f"{label}: the batch jobs exited with {proc.returncode} (log: {stage / 'batch.out'})")
+
+
+def bar_drawn() -> bool:
+    """Whether a progress bar is drawn: on a terminal, unless ``CI`` is set."""
+    return sys.stderr.isatty() and not os.environ.get("CI")
 
 
 class Progress:
