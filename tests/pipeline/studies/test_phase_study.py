@@ -135,6 +135,20 @@ def test_sigterm_stops_the_map_with_exit_143_and_it_resumes(start_cli, tmp_path)
     first.send_signal(signal.SIGTERM)
     assert first.wait(timeout=120) == 128 + signal.SIGTERM, first.stderr.read()
     assert "interrupted" in first.stderr.read()
+    assert not batch_jobs(tmp_path), "the batch job was stopped with the study"
+
+
+def batch_jobs(root: Path) -> list[str]:
+    """The command lines of running processes whose spec lies under ``root``."""
+    found = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            text = cmdline.read_bytes().replace(b"\0", b" ").decode()
+        except OSError:
+            continue
+        if f"spec={root}" in text:
+            found.append(text)
+    return found
 
 
 def test_the_cell_store_is_under_out_and_a_progress_line_comes_every_10_s(start_cli, tmp_path):
