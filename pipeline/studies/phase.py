@@ -75,7 +75,7 @@ from tqdm import tqdm
 from stemsolver import ConfigError
 from stemsolver.run.outcomes import NEAR
 
-from ..run.experiment import Interrupted, stop_on_signals
+from ..run.signals import signal_name, stop_on_signals
 from .batch import cell_ids, compose_base, run_cells, verified
 from ..config.build import build
 from ..tables.format import markdown
@@ -639,7 +639,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 windows += w
     except KeyboardInterrupt as stop:
         print("phase: interrupted; run the same command again to resume", file=sys.stderr)
-        return 128 + (signal.Signals[stop.signal] if isinstance(stop, Interrupted) else signal.SIGINT)
+        return 128 + signal.Signals[signal_name(stop)]
     except RuntimeError as error:
         print(f"phase: {error}", file=sys.stderr)
         return 1
