@@ -1,14 +1,14 @@
 """Every experiment config composes against the schema and builds into solver objects."""
 from __future__ import annotations
 
+import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
 from pipeline.config.build import build
 from pipeline.config.schema import CONF_DIR, experiment_names
 from stemsolver import Simulation
 
-CLASSES = {"disc": "Disc", "ball": "Disc", "half_plane": "HalfPlane", "half_space": "HalfPlane",
-           "capsule": "Capsule", "box": "Box"}
 BASE = ("free_stem", "simulation1_left", "simulation1_right", "two_obstacles")
 
 
@@ -35,7 +35,9 @@ def test_experiment_composes_and_builds(name, compose_experiment, tmp_path):
     # the solver objects hold the composed values, each read back from the config
     assert len(scene.obstacles) == len(cfg.scene.obstacles)
     for obstacle, conf in zip(scene.obstacles, cfg.scene.obstacles):
-        assert type(obstacle).__name__ == CLASSES[conf.shape]
+        assert conf.shape in (obstacle.name, *obstacle.aliases)
+        for key in obstacle.config_fields():
+            assert np.array_equal(getattr(obstacle, key), OmegaConf.to_container(conf)[key])
     assert (model.beta, model.kappa, model.alpha) == (cfg.model.beta, cfg.model.kappa, cfg.model.alpha)
     assert (model.clinging is None) != bool(cfg.model.clinging)
     if model.clinging is not None:

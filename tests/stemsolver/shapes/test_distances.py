@@ -1,4 +1,4 @@
-"""Signed distances, normals, bounds and the broad phase (stemsolver.obstacles, stemsolver.contact)
+"""Signed distances, normals, bounds and the broad phase (stemsolver.shapes, stemsolver.shapes.field)
 against computations of their own.
 
 Phi of each shape against its distance computed another way (the projection onto a box by
@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from stemsolver import Capsule, Disc, HalfPlane
-from stemsolver.contact import BLOCK, DistanceField
-from stemsolver.obstacles import Box, ShapeArrays, Union, lower_bounds
+from stemsolver.shapes.field import BLOCK, DistanceField
+from stemsolver import Box, Union
+from stemsolver.shapes import ShapeArrays, lower_bounds
 
 def segment_distance(x: np.ndarray, a, b) -> np.ndarray:
     """Distance from each x to the segment [a, b]: to the line (area of the parallelogram over the
