@@ -34,13 +34,10 @@ def usage() -> str:
 
 
 def run(args: list[str]) -> None:
-    """``python -m pipeline ARGS``: the writer process is started before the heavy imports, as there."""
+    """``python -m pipeline ARGS``, with the garbage collector off for the imports, as there."""
     import gc
 
-    from .recording import writer_start
-
     gc.disable()  # until Hydra starts (pipeline.__main__.resume_collector)
-    writer_start.early(args)
     from .__main__ import cli
 
     cli(args)

@@ -17,7 +17,8 @@ entry:
     and sweeper plugins, a ``hydra`` setting the product did not write
     (:func:`check_hydra`), outputs moved out of the run directory, a key the
     schema lacks (also one added with ``+``), an interpolation that does not
-    resolve, and a run directory that holds a run or cannot be written.  A
+    resolve, a live viewer's port that is taken, and a run directory that holds a run or cannot be
+    written.  A
     single run is checked on Hydra's own composition of it, by the callback
     :class:`pipeline.config.callbacks.CheckRun` before Hydra writes anything; a
     config of the compose API (:func:`pipeline.config.compose.compose`) when it
@@ -46,6 +47,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from stemsolver import ConfigError
 
+from .ports import HOST, listening
 from .run_dir import ANOTHER, RUN_FILES, check_writable, used_by
 from .schema import CONF_DIR, PARAMETER_GROUPS, PipelineConf, experiment_names
 
@@ -371,6 +373,18 @@ def check_run_dir(cfg: DictConfig, key: str, given: bool) -> None:
     check_writable(run_dir, key)
 
 
+def check_live_ports(cfg: DictConfig) -> None:
+    """Refuse a live viewer to be started (``recording.live`` spawn or serve) on a given port that is taken."""
+    rec = cfg.get("recording")
+    if rec is None or rec.get("live") not in ("spawn", "serve") or rec.get("level") == "off":
+        return
+    fields = ("recording.port", "recording.web_port") if rec.live == "serve" else ("recording.port",)
+    for field in fields:
+        port = OmegaConf.select(cfg, field)
+        if port and listening(HOST, int(port)):
+            raise ConfigError(field, f"port {port} on {HOST} is in use", f"pick another {field}, or 0 for a free one")
+
+
 def check(cfg: DictConfig, overrides=(), run_dir_key: str | None = None) -> None:
     """The check of a composed config (see the module docstring); its ``hydra`` node, if it has one, too.
 
@@ -388,6 +402,7 @@ def check(cfg: DictConfig, overrides=(), run_dir_key: str | None = None) -> None
                           "(hydra.sweep.dir=... for -m)")
     check_keys(cfg)
     check_resolves(cfg)
+    check_live_ports(cfg)
     if run_dir_key is not None:
         check_run_dir(cfg, run_dir_key, any(o.key_or_group == run_dir_key for o in overrides))
 

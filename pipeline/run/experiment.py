@@ -58,7 +58,7 @@ def open_recording(out: Path, cfg: DictConfig, sim: Simulation):
         if rec.live is not None:
             raise ConfigError("recording.live", "nothing to watch with recording.level=off", "record at level full or series")
         return None
-    from ..recording.recording import RunRecording  # starts the writer process, which imports rerun
+    from ..recording.recording import RunRecording
     from ..recording.viewer import open_live
 
     viewer = open_live(rec.live, url=rec.url, port=rec.port, web_port=rec.web_port)
@@ -80,13 +80,18 @@ class Outputs:
         if sink is not None:
             self.sinks.append(sink)
 
+    def give_up(self, output: str, error: Exception) -> None:
+        """Log and keep that ``output`` failed (``error.output`` when the error names the output itself)."""
+        output = getattr(error, "output", output)
+        log.error("%s failed, the run goes on without it: %s", output, error)
+        self.errors[output] = f"{type(error).__name__}: {error}"
+
     def _deliver(self, sink: Sink, method: str, *args) -> None:
         clock = time.perf_counter()
         try:
             getattr(sink, method)(*args)
-        except Exception as error:  # a full disk, a dead writer: this output is lost, the run goes on
-            log.error("%s could not be written, the run goes on without it: %s", sink.output or type(sink).__name__, error)
-            self.errors[sink.output or type(sink).__name__] = f"{type(error).__name__}: {error}"
+        except Exception as error:  # a full disk, a viewer gone: this output is lost, the run goes on
+            self.give_up(sink.output or type(sink).__name__, error)
             self.sinks.remove(sink)
         if sink.output is not None:
             name = f"seconds_{sink.output.split('.')[0]}"
@@ -149,7 +154,10 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
             sim = Simulation(scene, model, options)
             log.info("%s: %d steps, effects %s, into %s", cfg.experiment, sim.n_steps,
                      ", ".join(sorted(sim.effects)), out)
-            recording = open_recording(out, cfg, sim)
+            try:
+                recording = open_recording(out, cfg, sim)
+            except OSError as error:  # the recording's file cannot be made: the run goes on without it
+                outputs.give_up("recording.rrd", error)
             outputs.add(recording)
             outputs.add(ProgressBar(sim.n_steps + 1, cfg.experiment, progress))
             summary = stream(sim, outputs)
