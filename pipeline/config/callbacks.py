@@ -27,7 +27,6 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
@@ -36,6 +35,7 @@ from stemsolver import ConfigError, Status
 
 from ..tables.aggregate import TABLE, aggregate
 from .checks import check, refuse
+from .hydra_internals import sweep_jobs
 from .run_dir import claim
 
 log = logging.getLogger(__name__)
@@ -64,8 +64,7 @@ def planned_jobs(config: DictConfig) -> list[str]:
     params = config.hydra.sweeper.get("params")
     params = OmegaConf.to_container(params, resolve=True) if params else {}
     arguments = [f"{k}={v}" for k, v in params.items()] + list(config.hydra.overrides.task)
-    batches = BasicSweeper.split_arguments(OverridesParser.create().parse_overrides(arguments), None)
-    return [" ".join(job) for batch in batches for job in batch]
+    return sweep_jobs(arguments)
 
 
 def report(table, root: Path, stopped: str | None = None) -> bool:

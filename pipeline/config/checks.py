@@ -257,17 +257,20 @@ def check_arguments(args: Sequence[str]):
 # --- a composed config --------------------------------------------------------------------------------------
 
 def _targets(node, where: str = ""):
-    """(dotted key, value) of every ``_target_`` and logging factory ``()`` below ``node``, unresolved."""
+    """(dotted key, value) of every ``_target_`` and logging factory ``()`` below ``node`` (a DictConfig,
+    or the plain container of one), unresolved."""
     if isinstance(node, DictConfig):
-        items = ((str(k), node._get_node(k)) for k in node.keys())
-    elif isinstance(node, ListConfig):
-        items = ((str(i), node._get_node(i)) for i in range(len(node)))
+        node = OmegaConf.to_container(node, resolve=False)
+    if isinstance(node, dict):
+        items = ((str(k), v) for k, v in node.items())
+    elif isinstance(node, list):
+        items = ((str(i), v) for i, v in enumerate(node))
     else:
         return
     for key, child in items:
         path = f"{where}.{key}" if where else key
         if key in ("_target_", "()"):
-            yield path, child._value()
+            yield path, child
         else:
             yield from _targets(child, path)
 
@@ -331,13 +334,13 @@ def check_keys(node, schema=PipelineConf, where: str = "") -> None:
     Hydra's ``+key=value`` adds a key even to a structured config; here it is refused,
     with the list of valid keys (and the nearest one).  The ``hydra`` node is Hydra's own.
     """
-    if isinstance(node, (DictConfig, ListConfig)) and node._is_none():
-        return
-    if isinstance(node, ListConfig):
+    if isinstance(node, (DictConfig, ListConfig)):
+        node = OmegaConf.to_container(node, resolve=False)  # the keys as composed, interpolations unresolved
+    if isinstance(node, list):
         for i, item in enumerate(node):
             check_keys(item, schema, f"{where}[{i}]")
         return
-    if not isinstance(node, DictConfig) or schema is None:
+    if not isinstance(node, dict) or schema is None:
         return
     valid = [f.name for f in dataclasses.fields(schema)]
     for key in node.keys():
@@ -345,7 +348,7 @@ def check_keys(node, schema=PipelineConf, where: str = "") -> None:
             continue
         if key not in valid:
             raise _unknown(str(key), where, schema)
-        check_keys(node._get_node(key), _child_schema(schema, key)[0], f"{where}.{key}" if where else str(key))
+        check_keys(node[key], _child_schema(schema, key)[0], f"{where}.{key}" if where else str(key))
 
 
 def check_resolves(cfg: DictConfig) -> None:
@@ -354,8 +357,9 @@ def check_resolves(cfg: DictConfig) -> None:
         if group in ("hydra", "output_dir"):
             continue
         try:
-            node = cfg._get_node(group)
-            OmegaConf.to_container(node, resolve=True) if isinstance(node, (DictConfig, ListConfig)) else cfg[group]
+            node = cfg[group]
+            if isinstance(node, (DictConfig, ListConfig)):
+                OmegaConf.to_container(node, resolve=True)
         except OmegaConfBaseException as error:
             key = getattr(error, "full_key", None) or str(group)
             message = str(error).splitlines()[0]
@@ -397,7 +401,7 @@ def check(cfg: DictConfig, overrides=(), run_dir_key: str | None = None) -> None
     check_targets(cfg)
     if "hydra" in cfg:
         check_hydra(cfg)
-    if cfg._get_node("output_dir")._value() != "${hydra:runtime.output_dir}" and "hydra" in cfg:
+    if "hydra" in cfg and OmegaConf.to_container(cfg, resolve=False)["output_dir"] != "${hydra:runtime.output_dir}":
         raise ConfigError("output_dir", "is set by the run directory", "choose the directory with hydra.run.dir=... "
                           "(hydra.sweep.dir=... for -m)")
     check_keys(cfg)
