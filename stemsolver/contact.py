@@ -35,36 +35,33 @@ def block_bounds(x):
 
 
 @kernel
-def near_bounds(lo, hi, margin, offsets, kinds, params, broad):
-    """near[b, o]: obstacle o cannot be ruled out for the block b with bounding box [lo_b, hi_b]
-    (every pair when ``broad`` is off)."""
-    if not broad:
-        return np.ones((len(lo), len(offsets) - 1), dtype=np.bool_)
+def near_bounds(lo, hi, margin, offsets, kinds, params):
+    """near[b, o]: obstacle o cannot be ruled out for the block b with bounding box [lo_b, hi_b]."""
     return lower_bounds(lo, hi, offsets, kinds, params) < margin
 
 
 @kernel
-def near_blocks(x, margin, offsets, kinds, params, broad):
-    """near[b, o]: obstacle o cannot be ruled out for block b of x (every pair when ``broad`` is off)."""
+def near_blocks(x, margin, offsets, kinds, params):
+    """near[b, o]: obstacle o cannot be ruled out for block b of x."""
     lo, hi = block_bounds(x)
-    return near_bounds(lo, hi, margin, offsets, kinds, params, broad)
+    return near_bounds(lo, hi, margin, offsets, kinds, params)
 
 
 @kernel
-def nearest_kernel(x, margin, offsets, kinds, params, broad, evaluations):
+def nearest_kernel(x, margin, offsets, kinds, params, evaluations):
     """Phi and n of the nearest obstacle among those evaluated at each point (inf, 0 elsewhere),
     evaluated on the blocks that some obstacle is near."""
     m, d = x.shape
-    phi, normal = evaluate(x, near_blocks(x, margin, offsets, kinds, params, broad), BLOCK, offsets, kinds, params,
+    phi, normal = evaluate(x, near_blocks(x, margin, offsets, kinds, params), BLOCK, offsets, kinds, params,
                            evaluations, True)
     return phi.reshape(m), normal.reshape(m, d)
 
 
 @kernel
-def middles_nearest(k, ell, margin, offsets, kinds, params, broad, evaluations):
+def middles_nearest(k, ell, margin, offsets, kinds, params, evaluations):
     """``nearest_kernel`` at the segment middles P_l + ell_l k_l / 2 of the polygon with tangents k
     (n, d) and lengths ell (n,), P_0 = 0."""
-    return nearest_kernel(segment_middles(k, ell), margin, offsets, kinds, params, broad, evaluations)
+    return nearest_kernel(segment_middles(k, ell), margin, offsets, kinds, params, evaluations)
 
 
 @kernel
@@ -106,26 +103,22 @@ def near_pairs(x, near, margin, offsets, kinds, params, evaluations):
 
 
 @kernel
-def pairs_kernel(x, margin, offsets, kinds, params, broad, evaluations):
+def pairs_kernel(x, margin, offsets, kinds, params, evaluations):
     """Every pair (point j, obstacle o) with Phi_o(x_j) < margin, ordered by j, then o."""
-    return near_pairs(x, near_blocks(x, margin, offsets, kinds, params, broad), margin, offsets, kinds, params,
-                      evaluations)
+    return near_pairs(x, near_blocks(x, margin, offsets, kinds, params), margin, offsets, kinds, params, evaluations)
 
 
 class DistanceField:
     """Signed distance to the union of the scene's obstacles, queried near them."""
 
-    def __init__(self, obstacles: tuple[Obstacle, ...], broad_phase: bool = True,
-                 evaluations: np.ndarray | None = None):
+    def __init__(self, obstacles: tuple[Obstacle, ...], evaluations: np.ndarray | None = None):
         self.obstacles = tuple(obstacles)
         self.shapes = ShapeArrays.of(self.obstacles)
-        self.broad_phase = broad_phase
         self.evaluations = np.zeros(len(self.obstacles), dtype=np.int64) if evaluations is None else evaluations
 
     def _args(self, x: np.ndarray, margin: float):
         s = self.shapes
-        return (np.ascontiguousarray(x, dtype=float), float(margin), s.offsets, s.kinds, s.params,
-                self.broad_phase, self.evaluations)
+        return np.ascontiguousarray(x, dtype=float), float(margin), s.offsets, s.kinds, s.params, self.evaluations
 
     def query(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
         """Phi of the nearest obstacle and its gradient n at each point of x.
@@ -141,8 +134,7 @@ class DistanceField:
         """``query`` at the segment middles of the polygon with tangents k and lengths ell from the
         root P_0 = 0: the points where clinging (PSD2) is evaluated."""
         s = self.shapes
-        return middles_nearest(k, ell, float(margin), s.offsets, s.kinds, s.params, self.broad_phase,
-                               self.evaluations)
+        return middles_nearest(k, ell, float(margin), s.offsets, s.kinds, s.params, self.evaluations)
 
     def near(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every pair (point, obstacle) with Phi_i(x_j) < margin: point index j, obstacle i, Phi_i, n_i.

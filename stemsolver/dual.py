@@ -73,6 +73,7 @@ import math
 
 import numpy as np
 
+from .geometry import cos_sin_near
 from .jit import kernel
 from .model import Model
 from .stem import Stem
@@ -154,7 +155,8 @@ def rows_space(k, ell, Omega):
     D = np.empty((n, 3, 3))
     for l in range(n):
         theta = math.sqrt(Omega[l, 0] ** 2 + Omega[l, 1] ** 2 + Omega[l, 2] ** 2)
-        segment_rows_space(C, D, l, k, ell, Omega[l, 0], Omega[l, 1], Omega[l, 2], math.cos(theta), math.sin(theta))
+        c, s = cos_sin_near(theta, 0.0, 1.0, 0.0)  # as the rotation (pig) takes them
+        segment_rows_space(C, D, l, k, ell, Omega[l, 0], Omega[l, 1], Omega[l, 2], c, s)
     return C, D
 
 

@@ -40,14 +40,29 @@ def spin(w: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.cross(w, v)
 
 
+SMALL_TURN = 0.05  # rad: below it the sine and cosine of an angle's change are Taylor polynomials
+
+
+@kernel
+def cos_sin_near(angle, ref, ref_cos, ref_sin):
+    """cos and sin of ``angle`` by angle addition from a reference angle whose cosine and sine are
+    known: with d = angle - ref, cos d and sin d are their Taylor polynomials to d^8 and d^7 when
+    |d| < SMALL_TURN (truncation below 1e-17), the library's cos and sin of ``angle`` otherwise.
+    Scalars in and out, so the compiled callers inline it; d = 0 gives the reference exactly."""
+    d = angle - ref
+    if abs(d) >= SMALL_TURN:
+        return math.cos(angle), math.sin(angle)
+    d2 = d * d
+    cd = 1.0 - d2 / 2 * (1.0 - d2 / 12 * (1.0 - d2 / 30 * (1.0 - d2 / 56)))
+    sd = d * (1.0 - d2 / 6 * (1.0 - d2 / 20 * (1.0 - d2 / 42)))
+    return ref_cos * cd - ref_sin * sd, ref_sin * cd + ref_cos * sd
+
+
 @kernel
 def turned_plane(w, v0, v1):
     """R[w] v in the plane for one vector (v0, v1) and the angle w (scalars in and out, so the
-    compiled callers inline it); R[0] v = v without the trigonometry (the push-out's first
-    iterate turns nothing)."""
-    if w == 0.0:
-        return v0, v1
-    c, s = math.cos(w), math.sin(w)
+    compiled callers inline it), the cosine and sine by :func:`cos_sin_near` from the angle 0."""
+    c, s = cos_sin_near(w, 0.0, 1.0, 0.0)
     return c * v0 - s * v1, s * v0 + c * v1
 
 
@@ -67,9 +82,10 @@ def rodrigues(w0, w1, w2, theta, c, s, v0, v1, v2):
 @kernel
 def turned_space(w0, w1, w2, v0, v1, v2):
     """R[w] v in space by Rodrigues' formula (R) for one vector v and rotation vector w (scalars in
-    and out)."""
+    and out), the cosine and sine of |w| by :func:`cos_sin_near` from the angle 0."""
     theta = math.sqrt(w0 ** 2 + w1 ** 2 + w2 ** 2)
-    return rodrigues(w0, w1, w2, theta, math.cos(theta), math.sin(theta), v0, v1, v2)
+    c, s = cos_sin_near(theta, 0.0, 1.0, 0.0)
+    return rodrigues(w0, w1, w2, theta, c, s, v0, v1, v2)
 
 
 @kernel

@@ -58,13 +58,14 @@ the rotation ((n,) or (n, 3)), which picks the kernels when ``rounds`` is compil
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
 
 from .contact import DistanceField, near_bounds, near_pairs
 from .dual import displacement, energy, metric_of, segment_rows_plane, segment_rows_space, working_set
-from .geometry import rodrigues, turned_plane, turned_space
+from .geometry import cos_sin_near, rodrigues
 from .obstacles import BLOCK
 from .jit import kernel
 from .model import Model, SolverOptions
@@ -101,18 +102,29 @@ class PushOutStep:
     breakdown: Breakdown | None = None
 
 
-@dataclass
-class Program:
-    """The last linearised program of a push-out: min J(omega) s.t. a_c . omega >= b_c on the
-    candidates (node, normal) with the rows at the iterate of tangents k, solved by mu on the
-    working set ``work`` (mu = 0 off it)."""
+#: The last linearised program of a push-out: min J(omega) s.t. a_c . omega >= b_c on the candidates
+#: (node, normal) with the rows at the iterate of tangents k, solved by mu on the working set ``work``
+#: (mu = 0 off it).
+Program = namedtuple("Program", ("k", "node", "normal", "b", "work", "mu"))
 
-    k: np.ndarray
-    node: np.ndarray
-    normal: np.ndarray
-    b: np.ndarray
-    work: np.ndarray
-    mu: np.ndarray
+#: The diagnostics of a push-out: the largest turn of the last target (the (B) test), and where the
+#: rounds ended badly, the row norm, node and depth of the deepest working constraint (or, when the KKT
+#: conditions were not reached, of the deepest candidate); the KKT residuals of the last round.
+Diagnosis = namedtuple("Diagnosis", ("turn", "row_norm", "node", "depth", "infeasibility", "complementarity",
+                                     "step"))
+
+#: What :func:`rounds` returns: how the rounds ended (SOLVED, ROWS_VANISH, TOO_LARGE, NOT_REACHED), their
+#: number and whether they started warm, E (Ego) before and after, J(omega_k), omega_k (n, r), the
+#: turned tangents k and extension k_ext, Phi at the nodes 1..n and the masses of mu_k at the nodes
+#: 0..n, the keys of the pairs with mu_c > 0 (the next warm start), the last :data:`Program` and the
+#: :data:`Diagnosis`.
+Rounds = namedtuple("Rounds", ("status", "rounds", "warm", "E_before", "E_after", "energy", "omega", "k", "k_ext",
+                               "phi", "mass", "active", "program", "diagnosis"))
+
+#: What :func:`iterate` returns: the turned tangents k and extension k_ext, the nodes P, the rows C, D,
+#: the blocks' boxes lo, hi, the step (largest |P - last|) and reach (largest |P - start|), and
+#: ``turns``: the angles of the iterate with their cosines and sines, the reference of the next.
+Iterate = namedtuple("Iterate", ("k", "k_ext", "P", "C", "D", "lo", "hi", "step", "reach", "turns"))
 
 
 def penetration(phi: np.ndarray) -> float:
@@ -196,11 +208,24 @@ def proposal(omega, target, ell):
 
 
 @kernel
-def iterate(k0, k_ext0, ell, omega, like, last, start):
+def no_turns(n):
+    """The reference of an iterate that starts from P(t_k-): every angle 0, its cosine 1 and sine 0
+    (n segments and the tip, (n + 1, 3))."""
+    turns = np.empty((n + 1, 3))
+    for l in range(n + 1):
+        turns[l, 0], turns[l, 1], turns[l, 2] = 0.0, 1.0, 0.0
+    return turns
+
+
+@kernel
+def iterate(k0, k_ext0, ell, omega, like, last, start, ref):
     """The iterate P(omega) and everything a round reads off it, in one pass over the segments.
 
     - (pig), (k+): the tangents k of P(t_k-) (k0) and the extension turned by the
-      cumulative rotation Omega = int_0^s omega at the segment middles and at the tip;
+      cumulative rotation Omega = int_0^s omega at the segment middles and at the tip,
+      the cosine and sine of each angle (|Omega| in space) by angle addition from those of
+      the reference iterate ``ref`` (:func:`~stemsolver.geometry.cos_sin_near`; a round
+      changes every angle a little), so the pass needs no trigonometry;
     - the nodes P, and the largest |P - last| and |P - start| over all entries: the
       step of a round and how far the iterate is from P(t_k-);
     - the rows C, D of the linearisation at the iterate (:mod:`stemsolver.dual`);
@@ -209,38 +234,44 @@ def iterate(k0, k_ext0, ell, omega, like, last, start):
 
     ``like`` has the shape of a rotation field, (n,) in the plane and (n, 3) in space:
     the branch is decided when the kernel is compiled, so a planar caller compiles no
-    3D code.  Returns (k, k_ext, P, C, D, lo, hi, step, reach).
+    3D code.  ``ref`` and the returned ``turns``: (n + 1, 3), per segment and for the tip the
+    angle, its cosine and sine (:func:`no_turns` for P(t_k-)).  Returns an :data:`Iterate`.
     """
     if like.ndim == 1:
-        return iterate_plane(k0, k_ext0, ell, omega, last, start)
-    return iterate_space(k0, k_ext0, ell, omega, last, start)
+        return iterate_plane(k0, k_ext0, ell, omega, last, start, ref)
+    return iterate_space(k0, k_ext0, ell, omega, last, start, ref)
 
 
 @kernel(inline=True)
 def iterate_arrays(n, d, r):
     """The arrays an iterate of n segments fills: k (n, d), P (n + 1, d) with P_0 = 0, the rows
-    C (n + 1, r, d) with C_0 = 0 and D (n, r, d), and the boxes lo, hi of its blocks (nb, d)."""
+    C (n + 1, r, d) with C_0 = 0 and D (n, r, d), the boxes lo, hi of its blocks (nb, d) and its
+    turns (n + 1, 3)."""
     nb = -(-n // BLOCK)
     P, C = np.empty((n + 1, d)), np.empty((n + 1, r, d))  # only the first rows need zeros: the loop fills the rest
     for q in range(d):
         P[0, q] = 0.0
         for e in range(r):
             C[0, e, q] = 0.0
-    return np.empty((n, d)), P, C, np.empty((n, r, d)), np.empty((nb, d)), np.empty((nb, d))
+    return (np.empty((n, d)), P, C, np.empty((n, r, d)), np.empty((nb, d)), np.empty((nb, d)),
+            np.empty((n + 1, 3)))
 
 
 @kernel
-def iterate_plane(k0, k_ext0, ell, omega, last, start):
+def iterate_plane(k0, k_ext0, ell, omega, last, start, ref):
     """:func:`iterate` in the plane, on running sums."""
     n = len(k0)
-    k, P, C, D, lo, hi = iterate_arrays(n, 2, 1)
+    k, P, C, D, lo, hi, turns = iterate_arrays(n, 2, 1)
     step = max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1]))
     reach = max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1]))
     total = x = y = x_lo = y_lo = x_hi = y_hi = 0.0
     for l in range(n):
         turn = omega[l, 0] * ell[l]
         total += turn
-        k[l, 0], k[l, 1] = turned_plane(total - turn / 2, k0[l, 0], k0[l, 1])
+        angle = total - turn / 2
+        c, s = cos_sin_near(angle, ref[l, 0], ref[l, 1], ref[l, 2])
+        turns[l, 0], turns[l, 1], turns[l, 2] = angle, c, s
+        k[l, 0], k[l, 1] = c * k0[l, 0] - s * k0[l, 1], s * k0[l, 0] + c * k0[l, 1]
         segment_rows_plane(C, D, l, k, ell)
         x, y = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1]
         P[l + 1, 0], P[l + 1, 1] = x, y
@@ -253,16 +284,18 @@ def iterate_plane(k0, k_ext0, ell, omega, last, start):
             x_lo, x_hi, y_lo, y_hi = min(x_lo, x), max(x_hi, x), min(y_lo, y), max(y_hi, y)
         if l % BLOCK == BLOCK - 1 or l == n - 1:
             lo[l // BLOCK, 0], lo[l // BLOCK, 1], hi[l // BLOCK, 0], hi[l // BLOCK, 1] = x_lo, y_lo, x_hi, y_hi
+    c, s = cos_sin_near(total, ref[n, 0], ref[n, 1], ref[n, 2])
+    turns[n, 0], turns[n, 1], turns[n, 2] = total, c, s
     k_ext = np.empty(2)
-    k_ext[0], k_ext[1] = turned_plane(total, k_ext0[0], k_ext0[1])
-    return k, k_ext, P, C, D, lo, hi, step, reach
+    k_ext[0], k_ext[1] = c * k_ext0[0] - s * k_ext0[1], s * k_ext0[0] + c * k_ext0[1]
+    return Iterate(k, k_ext, P, C, D, lo, hi, step, reach, turns)
 
 
 @kernel
-def iterate_space(k0, k_ext0, ell, omega, last, start):
-    """:func:`iterate` in space, on running sums."""
+def iterate_space(k0, k_ext0, ell, omega, last, start, ref):
+    """:func:`iterate` in space, on running sums; the angle of a segment is theta = |Omega_l|."""
     n = len(k0)
-    k, P, C, D, lo, hi = iterate_arrays(n, 3, 3)
+    k, P, C, D, lo, hi, turns = iterate_arrays(n, 3, 3)
     step = max(max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1])), abs(0.0 - last[0, 2]))
     reach = max(max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1])), abs(0.0 - start[0, 2]))
     t0 = t1 = t2 = x = y = z = 0.0
@@ -272,7 +305,8 @@ def iterate_space(k0, k_ext0, ell, omega, last, start):
         t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
         m0, m1, m2 = t0 - u0 / 2, t1 - u1 / 2, t2 - u2 / 2
         theta = math.sqrt(m0 ** 2 + m1 ** 2 + m2 ** 2)
-        c, s = math.cos(theta), math.sin(theta)  # once for the rotation and its Jacobian
+        c, s = cos_sin_near(theta, ref[l, 0], ref[l, 1], ref[l, 2])  # for the rotation and its Jacobian
+        turns[l, 0], turns[l, 1], turns[l, 2] = theta, c, s
         k[l, 0], k[l, 1], k[l, 2] = rodrigues(m0, m1, m2, theta, c, s, k0[l, 0], k0[l, 1], k0[l, 2])
         segment_rows_space(C, D, l, k, ell, m0, m1, m2, c, s)
         x, y, z = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1], z + ell[l] * k[l, 2]
@@ -289,9 +323,12 @@ def iterate_space(k0, k_ext0, ell, omega, last, start):
         if l % BLOCK == BLOCK - 1 or l == n - 1:
             b = l // BLOCK
             lo[b, 0], lo[b, 1], lo[b, 2], hi[b, 0], hi[b, 1], hi[b, 2] = x_lo, y_lo, z_lo, x_hi, y_hi, z_hi
+    theta = math.sqrt(t0 ** 2 + t1 ** 2 + t2 ** 2)
+    c, s = cos_sin_near(theta, ref[n, 0], ref[n, 1], ref[n, 2])
+    turns[n, 0], turns[n, 1], turns[n, 2] = theta, c, s
     k_ext = np.empty(3)
-    k_ext[0], k_ext[1], k_ext[2] = turned_space(t0, t1, t2, k_ext0[0], k_ext0[1], k_ext0[2])
-    return k, k_ext, P, C, D, lo, hi, step, reach
+    k_ext[0], k_ext[1], k_ext[2] = rodrigues(t0, t1, t2, theta, c, s, k_ext0[0], k_ext0[1], k_ext0[2])
+    return Iterate(k, k_ext, P, C, D, lo, hi, step, reach, turns)
 
 
 @kernel(inline=True)
@@ -299,8 +336,8 @@ def constraints(nodes, lo, hi, margin, shapes):
     """The candidate constraints Phi_c >= 0 at an iterate: every pair (node j, obstacle i) with
     Phi_i(P_j) < margin at the nodes 1..n, sorted by node, then obstacle: (j, i, Phi, n); [lo, hi]
     bound the blocks of the nodes 1..n (:func:`iterate`)."""
-    offsets, kinds, params, broad, evaluations = shapes
-    near = near_bounds(lo, hi, margin, offsets, kinds, params, broad)
+    offsets, kinds, params, evaluations = shapes
+    near = near_bounds(lo, hi, margin, offsets, kinds, params)
     at, obstacle, phi, normal = near_pairs(nodes[1:], near, margin, offsets, kinds, params, evaluations)
     return at + 1, obstacle, phi, normal
 
@@ -316,21 +353,21 @@ def solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm):
 
 
 @kernel(inline=True)
-def limit(k0, k_ext0, ell, omega, step, like, depth_now, shapes, margin, tol):
+def limit(k0, k_ext0, ell, omega, step, like, depth_now, shapes, margin, tol, ref):
     """The trust region: ``step`` if its cumulative rotation is at most TRUST_TURN; else scaled
     down to it and, if the iterate penetrates (``depth_now`` > tol) and the whole scaled step
     carries it out of the obstacles, by bisection (to 2^-30) to the least fraction whose stem
-    is outside up to tol."""
+    is outside up to tol (``ref``: the turns of the iterate omega)."""
     turn = largest_turn(step, ell)
     if turn <= TRUST_TURN:
         return step
     step = step * (TRUST_TURN / turn)
-    if depth_now <= tol or trial_depth(k0, k_ext0, ell, omega + step, like, shapes, margin) > tol:
+    if depth_now <= tol or trial_depth(k0, k_ext0, ell, omega + step, like, shapes, margin, ref) > tol:
         return step
     inside, outside = 0.0, 1.0
     for _ in range(30):
         f = 0.5 * (inside + outside)
-        if trial_depth(k0, k_ext0, ell, omega + f * step, like, shapes, margin) > tol:
+        if trial_depth(k0, k_ext0, ell, omega + f * step, like, shapes, margin, ref) > tol:
             inside = f
         else:
             outside = f
@@ -338,12 +375,12 @@ def limit(k0, k_ext0, ell, omega, step, like, depth_now, shapes, margin, tol):
 
 
 @kernel(inline=True)
-def trial_depth(k0, k_ext0, ell, omega, like, shapes, margin):
+def trial_depth(k0, k_ext0, ell, omega, like, shapes, margin, ref):
     """The penetration depth E of the stem turned by omega (a trial of the trust region)."""
     n, d = k0.shape
     zero = np.zeros((n + 1, d))
-    _, _, nodes, _, _, lo, hi, _, _ = iterate(k0, k_ext0, ell, omega, like, zero, zero)
-    return depth(constraints(nodes, lo, hi, margin, shapes)[2])
+    trial = iterate(k0, k_ext0, ell, omega, like, zero, zero, ref)
+    return depth(constraints(trial.P, trial.lo, trial.hi, margin, shapes)[2])
 
 
 @kernel(inline=True)
@@ -374,86 +411,115 @@ def per_node(n, node, phi, solved, mu):
     return nearest, mass
 
 
+@kernel(inline=True)
+def warm_start(start, ell, key, warm):
+    """Whether the push-out starts from ``start`` (the previous push-out's omega_k scaled by
+    e^{-beta dt}): it has a row per segment, its largest turn is inside the trust region
+    (TRUST_TURN) and the contact set has not changed since (every pair active at the previous
+    push-out, ``warm``, is a candidate at P(t_k-): ``key`` of the candidates, sorted)."""
+    if len(start) != len(ell) or len(warm) == 0 or largest_turn(start, ell) > TRUST_TURN:
+        return False
+    return np.count_nonzero(members(warm, key)) == len(warm)
+
+
 @kernel
-def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm):
+def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, start):
     """The SQP of the push-out from P(t_k-) (tangents k0, extension k_ext0): constraints, solve,
     limit, iterate, until the KKT conditions hold to tol.
 
     ``decay`` = e^{-beta (t - sigma)} and ``age`` = t - sigma at the segment middles, ``weights``
-    = (beta, c1, c2) of the energy (E3)/(E33)/(E35); ``controls`` = (tol, margin, max_iter,
-    breakdown_rate, always); ``warm`` the sorted keys of the pairs active before.  Returns
-    (status, rounds, E (Ego) before and after, the energy J(omega_k), omega (n, r), k, k_ext,
-    Phi at the nodes 1..n and the masses of mu_k at the nodes 0..n, the keys of the pairs with
-    mu_c > 0 (the next warm start), the last program (its iterate's tangents, the pairs' nodes
-    and normals, b, the working set, mu) and the diagnostics (largest turn, row norm, the node
-    and depth of a breakdown: the deepest working constraint, or the deepest candidate when the
-    KKT conditions were not reached; the KKT residuals)).
+    = (beta, c1, c2) of the energy (E3)/(E33)/(E35); ``shapes`` = (offsets, kinds, params,
+    evaluations) of the obstacles; ``controls`` = (tol, margin, max_iter, breakdown_rate);
+    ``warm`` the sorted keys of the pairs active before, which seed the working set; ``start``
+    the first iterate, (n, r) or empty: the rounds start from it when :func:`warm_start` allows,
+    from omega = 0 otherwise (the same problem and the same stop, a better first iterate).
+    Returns :data:`Rounds`; the breakdown test of each round is that of the QP's target, the
+    total omega, whichever the first iterate.
     """
-    tol, margin, max_iter, rate, always = controls
+    tol, margin, max_iter, rate = controls
     beta, c1, c2 = weights
     metric = metric_of(k0, ell, decay, c1, c2)
     n, r = len(ell), 1 if like.ndim == 1 else 3
     omega = np.zeros((n, r))
     origin = np.zeros((n + 1, k0.shape[1]))
-    k, k_ext, nodes, C, D, lo, hi, _, _ = iterate(k0, k_ext0, ell, omega, like, origin, origin)
-    start_nodes = nodes
-    node, obstacle, phi, normal = constraints(nodes, lo, hi, margin, shapes)
+    it = iterate(k0, k_ext0, ell, omega, like, origin, origin, no_turns(n))
+    start_nodes = it.P
+    node, obstacle, phi, normal = constraints(it.P, it.lo, it.hi, margin, shapes)
     E_before = depth(phi)
     s_node, s_obstacle, s_normal, b = node, obstacle, normal, np.zeros(len(phi))
     mu, work, lin_k = np.zeros(len(phi)), np.zeros(0, dtype=np.int64), k0.copy()
-    diagnosis = np.zeros(7)  # turn, row norm, node and depth of a breakdown, KKT residuals
-    status, iterations = SOLVED, 0
-    if E_before > tol or always:
+    turn_target = row_norm = bad_depth = infeasibility = complementarity = moved = 0.0
+    bad_node = 0
+    status, iterations, warmed = SOLVED, 0, False
+    if E_before > tol:
         status = NOT_REACHED
+        if warm_start(start, ell, node * PAIRS + obstacle, warm):
+            omega, warmed = start.copy(), True
+            it = iterate(k0, k_ext0, ell, omega, like, start_nodes, start_nodes, it.turns)
+            # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
+            node, obstacle, phi, normal = constraints(it.P, it.lo, it.hi, margin + it.reach, shapes)
         for iterations in range(1, max_iter + 1):
-            lin_k = k
-            b, work, G, mu, target, feasible = solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm)
+            lin_k = it.k
+            b, work, G, mu, target, feasible = solve(it.C, it.D, metric, ell, omega, node, obstacle, phi, normal, warm)
             s_node, s_obstacle, s_normal = node, obstacle, normal
-            proposed, diagnosis[0], turn = proposal(omega, target, ell)
-            if not feasible or diagnosis[0] > rate * E_before:
+            proposed, turn_target, turn = proposal(omega, target, ell)
+            if not feasible or turn_target > rate * E_before:
                 status = ROWS_VANISH if not feasible else TOO_LARGE
                 deepest = np.argmin(phi[work])
-                diagnosis[1] = np.sqrt(max(G[deepest, deepest], 0.0)) if G.size else 0.0
-                diagnosis[2], diagnosis[3] = node[work[deepest]], -phi[work[deepest]]
+                row_norm = np.sqrt(max(G[deepest, deepest], 0.0)) if G.size else 0.0
+                bad_node, bad_depth = node[work[deepest]], -phi[work[deepest]]
                 mu = np.zeros(len(phi))
                 break
             if turn > TRUST_TURN:
-                proposed = omega + limit(k0, k_ext0, ell, omega, target - omega, like, depth(phi), shapes, margin, tol)
+                proposed = omega + limit(k0, k_ext0, ell, omega, target - omega, like, depth(phi), shapes, margin, tol,
+                                         it.turns)
             omega = proposed
-            k, k_ext, nodes, C, D, lo, hi, moved, reach = iterate(k0, k_ext0, ell, omega, like, nodes, start_nodes)
-            # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
-            node, obstacle, phi, normal = constraints(nodes, lo, hi, margin + reach, shapes)
+            it = iterate(k0, k_ext0, ell, omega, like, it.P, start_nodes, it.turns)
+            node, obstacle, phi, normal = constraints(it.P, it.lo, it.hi, margin + it.reach, shapes)
             warm = (s_node * PAIRS + s_obstacle)[mu > 0]  # the next round starts from this round's active set
-            residual = kkt(phi, node * PAIRS + obstacle, warm, moved)
-            diagnosis[4], diagnosis[5], diagnosis[6] = residual
-            if max(residual) <= tol:
+            infeasibility, complementarity, moved = kkt(phi, node * PAIRS + obstacle, warm, it.step)
+            if max(max(infeasibility, complementarity), moved) <= tol:
                 status = SOLVED
                 break
         if status == NOT_REACHED:
-            diagnosis[2], diagnosis[3] = node[np.argmin(phi)] if len(phi) else n, depth(phi)
+            bad_node, bad_depth = node[np.argmin(phi)] if len(phi) else n, depth(phi)
     nearest, mass = per_node(n, node, phi, s_node, mu)
-    return (status, iterations, E_before, depth(phi), energy(omega, metric, ell, age, beta), omega, k, k_ext,
-            nearest, mass, (s_node * PAIRS + s_obstacle)[mu > 0], lin_k, s_node, s_normal, b, work, mu, diagnosis)
+    program = Program(lin_k, s_node, s_normal, b, work, mu)
+    diagnosis = Diagnosis(turn_target, row_norm, bad_node, bad_depth, infeasibility, complementarity, moved)
+    return Rounds(status, iterations, warmed, E_before, depth(phi), energy(omega, metric, ell, age, beta), omega,
+                  it.k, it.k_ext, nearest, mass, (s_node * PAIRS + s_obstacle)[mu > 0], program, diagnosis)
 
 
 class PushOut:
     """The push-out operator of a simulation: ``push_out(stem)`` rotates ``stem`` in place.
 
-    It keeps the active constraints of the last push-out to warm-start the
-    working set of the next, and that push-out's last linearised program
-    (``program``).  ``always``: run the rounds even when nothing penetrates
-    (tests compare it with the skipped computation).
+    It keeps, from its last push-out, the active constraints (to warm-start the
+    working set of the next), omega_k and its time (the next push-out's first
+    iterate is e^{-beta dt} omega_k: the weights e^{beta (t - s)} of (E3) grow by
+    e^{beta dt} over the step dt between them) and the last linearised program
+    (``program``).
     """
 
-    def __init__(self, field: DistanceField, model: Model, options: SolverOptions, always: bool = False):
+    def __init__(self, field: DistanceField, model: Model, options: SolverOptions):
         self.field, self.model = field, model
         self.tol = options.pushout_tol * options.ds ** 2
         self.margin = options.contact_margin * options.ds
         self.max_iter = options.pushout_max_iter
         self.breakdown_rate = options.breakdown_rate
-        self.always = always
         self.warm = np.zeros(0, dtype=np.int64)
+        self.last: tuple[float, np.ndarray] | None = None  # (t, omega_k) of the last push-out that moved the stem
         self.program: Program | None = None
+
+    def start(self, stem: Stem) -> np.ndarray:
+        """The first iterate of a push-out of ``stem``: the last omega_k times e^{-beta dt}, with
+        zeros on the segments grown since; empty (a cold start) when there is none."""
+        r = 1 if stem.dim == 2 else 3
+        if self.last is None:
+            return np.zeros((0, r))
+        t, omega = self.last
+        start = np.zeros((stem.n, r))
+        start[:len(omega)] = math.exp(-self.model.beta * (stem.t - t)) * omega[:stem.n]
+        return start
 
     def arguments(self, stem: Stem) -> tuple:
         """The arguments of :func:`rounds` for a push-out of ``stem``."""
@@ -462,37 +528,37 @@ class PushOut:
         return (np.ascontiguousarray(stem.k, dtype=float), np.ascontiguousarray(stem.k_ext, dtype=float),
                 np.ascontiguousarray(stem.lengths, dtype=float), np.exp(-model.beta * stem.age), stem.age,
                 (float(model.beta), float(model.c1), float(model.c2)), like,
-                (s.offsets, s.kinds, s.params, self.field.broad_phase, self.field.evaluations),
-                (float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate), bool(self.always)),
-                self.warm)
+                (s.offsets, s.kinds, s.params, self.field.evaluations),
+                (float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate)),
+                self.warm, self.start(stem))
 
     def __call__(self, stem: Stem) -> PushOutStep:
-        (status, iterations, E_before, E_after, J, omega, stem.k, stem.k_ext, nearest, mass, self.warm,
-         *program, diagnosis) = rounds(*self.arguments(stem))
-        self.program = Program(*program)
-        out = PushOutStep(omega.reshape(stem.n) if stem.dim == 2 else omega, mass, nearest, iterations, E_before, E_after, J)
-        if status != SOLVED:
-            out.breakdown = self._breakdown(stem, status, iterations, E_before, diagnosis)
+        done = rounds(*self.arguments(stem))
+        stem.k, stem.k_ext, self.warm, self.program = done.k, done.k_ext, done.active, done.program
+        self.last = (stem.t, done.omega) if done.status == SOLVED and done.rounds else None
+        omega = done.omega.reshape(stem.n) if stem.dim == 2 else done.omega
+        out = PushOutStep(omega, done.mass, done.phi, done.rounds, done.E_before, done.E_after, done.energy)
+        if done.status != SOLVED:
+            out.breakdown = self._breakdown(stem, done)
         return out
 
-    def _breakdown(self, stem: Stem, status: int, iterations: int, E_before: float, diagnosis: np.ndarray) -> Breakdown:
+    def _breakdown(self, stem: Stem, done: Rounds) -> Breakdown:
         """The breakdown at the deepest constraint of the working set (or, when the KKT conditions
         were not reached, the deepest candidate), at the current iterate."""
-        nodes = stem.nodes()
-        turn, row_norm, node, depth_j = diagnosis[:4]
-        j = int(node)
+        nodes, why = stem.nodes(), done.diagnosis
+        j = int(why.node)
         s = float(stem.start[j - 1] + stem.h[j - 1])
-        if status == NOT_REACHED:
-            text = ", ".join(f"{name} {value:.3g}" for name, value in
-                             zip(("infeasibility", "complementarity", "step"), diagnosis[4:]))
-            return Breakdown(f"push-out did not reach the KKT conditions to {self.tol:.3g} in {iterations} rounds "
-                             f"({text})", j, s, nodes[j].copy(), float("nan"), float(depth_j))
-        if status == ROWS_VANISH:
+        if done.status == NOT_REACHED:
+            text = (f"infeasibility {why.infeasibility:.3g}, complementarity {why.complementarity:.3g}, "
+                    f"step {why.step:.3g}")
+            return Breakdown(f"push-out did not reach the KKT conditions to {self.tol:.3g} in {done.rounds} rounds "
+                             f"({text})", j, s, nodes[j].copy(), float("nan"), float(why.depth))
+        if done.status == ROWS_VANISH:
             message = "the constraint rows vanish or cancel: no rotation moves the penetrating nodes out (B)"
         else:
-            message = (f"the push-out needs a rotation of {turn:.3g} rad to remove a depth E = {E_before:.3g}, "
-                       f"{turn / E_before:.3g} rad per unit depth, beyond breakdown_rate = {self.breakdown_rate:.3g}: "
-                       f"no small push-out (B)")
-        depth_j = float(depth_j)
-        return Breakdown(f"{message}; deepest node s = {s:.4g} at depth {depth_j:.3g}, row norm {row_norm:.3g}",
-                         j, s, nodes[j].copy(), float(row_norm), depth_j)
+            message = (f"the push-out needs a rotation of {why.turn:.3g} rad to remove a depth E = {done.E_before:.3g}, "
+                       f"{why.turn / done.E_before:.3g} rad per unit depth, beyond breakdown_rate = "
+                       f"{self.breakdown_rate:.3g}: no small push-out (B)")
+        depth_j = float(why.depth)
+        return Breakdown(f"{message}; deepest node s = {s:.4g} at depth {depth_j:.3g}, row norm {why.row_norm:.3g}",
+                         j, s, nodes[j].copy(), float(why.row_norm), depth_j)

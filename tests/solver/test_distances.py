@@ -14,7 +14,7 @@ import pytest
 
 from stemsolver import Capsule, Disc, HalfPlane
 from stemsolver.contact import BLOCK, DistanceField
-from stemsolver.obstacles import Box, ShapeArrays, Union, lower_bounds
+from stemsolver.obstacles import Box, ShapeArrays, Union, evaluate, lower_bounds
 
 def segment_distance(x: np.ndarray, a, b) -> np.ndarray:
     """Distance from each x to the segment [a, b]: to the line (area of the parallelogram over the
@@ -241,11 +241,10 @@ def brute_force(x: np.ndarray):
     return each
 
 
-@pytest.mark.parametrize("broad", [True, False])
 @pytest.mark.parametrize("margin", [0.05, 0.3])
-def test_query_is_the_nearest_obstacle_wherever_it_is_within_the_margin(broad, margin):
+def test_query_is_the_nearest_obstacle_wherever_it_is_within_the_margin(margin):
     x = line()
-    field = DistanceField(SCENE, broad_phase=broad)
+    field = DistanceField(SCENE)
     phi, normal = field.query(x, margin)
     each = brute_force(x)
     close = each.min(axis=0) < margin
@@ -258,11 +257,27 @@ def test_query_is_the_nearest_obstacle_wherever_it_is_within_the_margin(broad, m
 
 
 def test_without_the_broad_phase_every_point_is_evaluated_for_every_obstacle():
+    """``evaluate`` with every block wanted (the computation the broad phase prunes) evaluates every
+    point for every obstacle, merged or not, and the broad phase's query and pairs are its values
+    wherever they are within the margin."""
     x = line()
-    field = DistanceField(SCENE, broad_phase=False)
-    field.query(x, 0.05)
-    field.near(x, 0.05)
-    np.testing.assert_array_equal(field.evaluations, [2 * len(x)] * len(SCENE))
+    s = ShapeArrays.of(SCENE)
+    counts = np.zeros(len(SCENE), dtype=np.int64)
+    every = np.ones((-(-len(x) // BLOCK), len(SCENE)), dtype=np.bool_)
+    nearest_phi, nearest_normal = evaluate(x, every, BLOCK, s.offsets, s.kinds, s.params, counts, True)
+    each_phi, each_normal = evaluate(x, every, BLOCK, s.offsets, s.kinds, s.params, counts, False)
+    np.testing.assert_array_equal(counts, [2 * len(x)] * len(SCENE))
+    margin = 0.05
+    phi, normal = DistanceField(SCENE).query(x, margin)
+    close = nearest_phi[:, 0] < margin
+    np.testing.assert_array_equal(phi[close], nearest_phi[close, 0])
+    np.testing.assert_array_equal(normal[close], nearest_normal[close, 0])
+    at, which, phi, normal = DistanceField(SCENE).near(x, margin)
+    j, o = np.nonzero(each_phi < margin)
+    np.testing.assert_array_equal(at, j)
+    np.testing.assert_array_equal(which, o)
+    np.testing.assert_array_equal(phi, each_phi[j, o])
+    np.testing.assert_array_equal(normal, each_normal[j, o])
 
 
 def test_the_broad_phase_skips_exactly_the_blocks_it_can_rule_out():
@@ -295,12 +310,11 @@ def test_the_broad_phase_skips_exactly_the_blocks_it_can_rule_out():
     assert field.evaluations[2] == 0
 
 
-@pytest.mark.parametrize("broad", [True, False])
-def test_near_lists_every_pair_within_the_margin_by_point_then_obstacle(broad):
+def test_near_lists_every_pair_within_the_margin_by_point_then_obstacle():
     x = line()
     x[40] = (0.55, 1.0)  # a point near both the disc and the capsule
     margin = 0.3
-    at, which, phi, normal = DistanceField(SCENE, broad_phase=broad).near(x, margin)
+    at, which, phi, normal = DistanceField(SCENE).near(x, margin)
     each = brute_force(x)
     j, o = np.nonzero(each.T < margin)
     np.testing.assert_array_equal(at, j)

@@ -4,19 +4,20 @@ Shown with the run's counters (``summary.counters``: ``distance_evaluations_i``,
 ``psi_evaluations``, ``qp_solves``) and, for gravity, a spy on the growth field:
 each skipped effect costs nothing, and the run that skips it grows the same
 curve as the run forced to compute it at zero strength (a ``Simulation`` given
-the effect, and for contact a push-out that runs its rounds at every step over a
-distance field without broad phase).
+the effect; for contact, a push-out at every step, counted by a spy, with a candidate
+margin that reaches every obstacle: it evaluates every distance there is and leaves the stem
+where nothing penetrates).
 """
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from stemsolver import Clinging, Disc, Model, Scene, Simulation, SolverOptions, StraightStem, active_effects, simulate
-from stemsolver.contact import DistanceField
 from stemsolver.forces import GrowthField
 from stemsolver.paper import SIM1_LEFT, simulation1
-from stemsolver.pushout import PushOut
 
 from tests.solver.paper_scenes import SIM2_DISCS
 
@@ -29,13 +30,30 @@ def options(T: float = 2.0) -> SolverOptions:
     return SolverOptions(ds=DS, T=T)
 
 
+class Counted:
+    """A push-out operator that counts its calls (its other attributes are the operator's)."""
+
+    def __init__(self, push_out):
+        self.push_out, self.calls = push_out, 0
+
+    def __call__(self, stem):
+        self.calls += 1
+        return self.push_out(stem)
+
+    def __getattr__(self, name):
+        return getattr(self.push_out, name)
+
+
 def run_forced(scene: Scene, model: Model, force: tuple[str, ...], T: float = 2.0):
-    """The run that evaluates the effects ``force`` even where the scene and model make them vanish."""
-    sim = Simulation(scene, model, options(T), effects=active_effects(scene, model) | set(force))
-    if "contact" in force:
-        field = DistanceField(scene.obstacles, broad_phase=False, evaluations=sim.work.distance_evaluations)
-        sim.push_out = PushOut(field, model, options(T), always=True)
-    return sim.run()
+    """The run that evaluates the effects ``force`` even where the scene and model make them vanish;
+    a forced contact has a candidate margin (contact_margin = 300: 6 here) that reaches every obstacle,
+    so the broad phase rules none out, and a push-out that counts its calls (``run.push_outs``)."""
+    opts = replace(options(T), contact_margin=300.0) if "contact" in force else options(T)
+    sim = Simulation(scene, model, opts, effects=active_effects(scene, model) | set(force))
+    sim.push_out = Counted(sim.push_out)
+    run = sim.run()
+    run.push_outs = sim.push_out.calls
+    return run
 
 
 def final_curve(run) -> np.ndarray:
@@ -52,7 +70,7 @@ def test_no_obstacles_no_distance_and_no_qp():
 
 
 def test_skipped_contact_equals_contact_at_zero_strength():
-    """No obstacle in reach: the forced run queries every node and solves a QP every step, to no effect."""
+    """No obstacle in reach: the forced run queries every node at every step's push-out, to no effect."""
     tree = Model(beta=0.5, kappa=1.0)
     free = simulate(Scene(TILTED), tree, options())
     far = simulate(Scene(TILTED, (FAR,)), tree, options())
@@ -60,7 +78,7 @@ def test_skipped_contact_equals_contact_at_zero_strength():
     assert far.summary.counters["distance_evaluations_0"] == 0
     assert far.summary.counters["qp_solves"] == 0
     assert forced.summary.counters["distance_evaluations_0"] > 0
-    assert forced.summary.counters["qp_solves"] == forced.summary.steps
+    assert forced.push_outs == forced.summary.steps and forced.summary.counters["qp_solves"] == 0
     np.testing.assert_array_equal(final_curve(far), final_curve(free))
     np.testing.assert_array_equal(final_curve(forced), final_curve(free))
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from stemsolver.geometry import columns, cross, midpoint_sums, node_sums, rotate, spin, up
+from stemsolver.geometry import SMALL_TURN, columns, cos_sin_near, cross, midpoint_sums, node_sums, rotate, spin, up
 
 RNG = np.random.default_rng(12)
 
@@ -110,3 +110,17 @@ def test_columns():
     w2, w3 = RNG.normal(size=4), RNG.normal(size=(4, 3))
     assert columns(w2).shape == (4, 1) and columns(w3).shape == (4, 3)
     np.testing.assert_array_equal(columns(w2)[:, 0], w2)
+
+
+def test_cosine_and_sine_by_angle_addition_are_the_library_s_to_rounding():
+    """cos and sin of an angle from a reference's by angle addition, the change's by its Taylor
+    polynomials below SMALL_TURN: within 2 ulp of the library's; the library beyond; exactly the
+    reference at the reference."""
+    rng = np.random.default_rng(3)
+    for ref in rng.uniform(-7.0, 7.0, 50):
+        c_ref, s_ref = np.cos(ref), np.sin(ref)
+        assert cos_sin_near(ref, ref, c_ref, s_ref) == (c_ref, s_ref)
+        for d in np.concatenate((rng.uniform(-SMALL_TURN, SMALL_TURN, 40), [SMALL_TURN * (1 - 1e-16), 0.3, -2.0])):
+            c, s = cos_sin_near(ref + d, ref, c_ref, s_ref)
+            assert abs(c - np.cos(ref + d)) <= 4.5e-16 and abs(s - np.sin(ref + d)) <= 4.5e-16
+    assert cos_sin_near(0.0, 0.0, 1.0, 0.0) == (1.0, 0.0)

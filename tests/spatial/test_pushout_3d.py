@@ -17,7 +17,7 @@ from scipy.optimize import minimize
 
 from stemsolver import Capsule, CurveStem, Disc, Model, Scene, SolverOptions, StraightStem, simulate
 from stemsolver.contact import DistanceField
-from stemsolver.pushout import PushOut, penetration
+from stemsolver.pushout import NOT_REACHED, PushOut, PushOutStep, penetration, rounds
 from stemsolver.stem import Stem
 
 from tests.pushout_oracle import slsqp_exact
@@ -57,12 +57,16 @@ def contact_problem(c1: float, c2: float, depth: float = 0.6 * DS):
 
 
 def one_round(stem, obstacles, model):
-    """One linearise-solve-rotate round of the push-out on a copy of ``stem``."""
-    options = SolverOptions(ds=DS, pushout_tol=1e9)
+    """One linearise-solve-rotate round of the push-out on a copy of ``stem``: the push-out's rounds
+    (:func:`~stemsolver.pushout.rounds`, from its own arguments) allowed one round, with tol 0 so that
+    the round runs whatever the depth and the rounds stop after it."""
     moved = copy.deepcopy(stem)
-    out = PushOut(DistanceField(obstacles), model, options, always=True)(moved)
-    assert out.iterations == 1
-    return moved, out
+    *args, (_, margin, _, rate), warm, start = PushOut(DistanceField(obstacles), model,
+                                                       SolverOptions(ds=DS)).arguments(moved)
+    done = rounds(*args, (0.0, margin, 1, rate), warm, start)
+    assert done.rounds == 1 and done.status == NOT_REACHED and not done.warm
+    moved.k, moved.k_ext = done.k, done.k_ext
+    return moved, PushOutStep(done.omega, done.mass, done.phi, done.rounds, done.E_before, done.E_after, done.energy)
 
 
 def dense_constraints(stem: Stem, obstacles, margin: float, mu: np.ndarray):
