@@ -7,13 +7,16 @@ solve.  A kernel compiles on its first call with a new signature, so a scene
 compiles only the kernels it calls (a planar scene never compiles the 3D
 rotations).  A cache entry that is missing, stale, foreign, damaged or
 unwritable costs a recompilation, never a failure: an entry is checked against
-its source file's time stamp and size and a digest of every source of its
-package (numba alone checks only the first two, and would keep the cached code
-of a kernel whose callees in other modules were edited), a directory that
-cannot be written is skipped, and :class:`TolerantCache` turns an entry that cannot be read back into a
-miss (its index is replaced by an empty one, so the recompiled kernel is saved
-anew).  numba writes every entry to a temporary file and renames it into place,
-so parallel processes compiling at once do not corrupt the cache.
+the sources of the modules its kernel calls (:func:`called_sources`: its own
+module, the modules of the kernels it calls, transitively, and of the constants
+and classes it reads; numba alone checks only the kernel's own file, and would
+keep the cached code of a kernel whose callees in other modules were edited),
+so an edit recompiles the kernels that depend on the edited module and no
+other; a directory that cannot be written is skipped, and an entry that cannot
+be read back is a miss (:mod:`stemsolver.compiled.numba_cache`, the one module
+that touches numba's private caching API).  numba writes every entry to a
+temporary file and renames it into place, so parallel processes compiling at
+once do not corrupt the cache.
 
 Compile time.  numba compiles each kernel into a library of its own and links
 the libraries of the kernels it calls into it, then optimises and generates
@@ -46,47 +49,63 @@ import functools
 import hashlib
 import inspect
 import sys
+import types
 from pathlib import Path
 
 import numba
 from numba.core import event
-from numba.core.caching import FunctionCache
+
+from .compiled.numba_cache import install
 
 KERNEL = dict(nopython=True, cache=True, nogil=True)
 
 
+def global_names(code: types.CodeType) -> set[str]:
+    """The names a function's code (and the code of the functions defined in it) reads."""
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if isinstance(const, types.CodeType):
+            names |= global_names(const)
+    return names
+
+
+def called_sources(py_func) -> list[Path]:
+    """The source files a kernel's compiled code depends on, sorted: its own module's, those of
+    the kernels it calls (numba dispatchers among its globals), transitively, and of every module
+    of its package that binds one of its other globals (a constant, a named tuple) under that name."""
+    package = py_func.__module__.partition(".")[0]
+    modules = [m for name, m in list(sys.modules.items()) if (name == package or name.startswith(package + "."))
+               and getattr(m, "__file__", None)]
+    files, seen, stack = set(), set(), [py_func]
+    while stack:
+        func = stack.pop()
+        if func in seen:
+            continue
+        seen.add(func)
+        files.add(Path(inspect.getfile(func)).resolve())
+        for name in global_names(func.__code__):
+            if name not in func.__globals__:
+                continue  # a builtin
+            value = func.__globals__[name]
+            if hasattr(value, "py_func"):  # a kernel
+                stack.append(value.py_func)
+            elif isinstance(value, types.ModuleType):
+                if value in modules:
+                    files.add(Path(value.__file__).resolve())
+            else:
+                files.update(Path(m.__file__).resolve() for m in modules if m.__dict__.get(name) is value)
+    return sorted(files)
+
+
 @functools.cache
-def package_digest(folder: Path) -> str:
-    """SHA-256 of the Python sources in ``folder`` (a kernel's package), in name order."""
-    digest = hashlib.sha256()
-    for source in sorted(folder.glob("*.py")):
-        digest.update(source.name.encode() + b"\0" + source.read_bytes() + b"\0")
-    return digest.hexdigest()
+def source_digest(path: Path) -> str:
+    """SHA-256 of one source file."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-class TolerantCache(FunctionCache):
-    """numba's on-disk cache of a kernel, where an entry that cannot be read back is a miss, and
-    an entry compiled from other sources of the kernel's package is stale.
-
-    numba stamps an entry with its own file's time stamp and size only, so a kernel
-    would keep the cached code of the kernels it calls from other modules after
-    these were edited; the stamp here also holds :func:`package_digest`.
-    """
-
-    def __init__(self, py_func):
-        super().__init__(py_func)
-        stamp = self._cache_file._source_stamp  # numba 0.68: compared with the index's at load
-        self._cache_file._source_stamp = (stamp, package_digest(Path(inspect.getfile(py_func)).resolve().parent))
-
-    def load_overload(self, sig, target_context):
-        try:
-            return super().load_overload(sig, target_context)
-        except Exception:  # a damaged or foreign index or data file (pickle, EOF, ...)
-            try:
-                self._cache_file._save_index({})  # numba 0.68: the index of IndexDataCacheFile
-            except OSError:
-                pass  # an unwritable cache: the kernel is compiled and used without saving
-            return None
+def sources_stamp(py_func) -> tuple[tuple[str, str], ...]:
+    """The stamp of a kernel's cache entries: (file name, digest) of each of :func:`called_sources`."""
+    return tuple((path.name, source_digest(path)) for path in called_sources(py_func))
 
 
 def kernel(func=None, *, inline=False):
@@ -94,9 +113,8 @@ def kernel(func=None, *, inline=False):
     into the kernels that call it (see the module's note on compile time)."""
     if func is None:
         return lambda f: kernel(f, inline=inline)
-    dispatcher = numba.jit(**KERNEL, inline="always" if inline else "never")(func)
-    dispatcher._cache = TolerantCache(func)  # in place of the FunctionCache of cache=True
-    return dispatcher
+    return install(numba.jit(**KERNEL, inline="always" if inline else "never")(func),
+                   functools.partial(sources_stamp, func))
 
 
 class _CompileNotice(event.Listener):

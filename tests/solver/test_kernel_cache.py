@@ -78,3 +78,45 @@ def test_a_cached_kernel_is_recompiled_when_a_kernel_it_calls_from_another_modul
         assert done.returncode == 0, done.stderr
         answers.append((float(done.stdout), "compiling" in done.stderr))
     assert answers == [(2.0, True), (2.0, False), (6.0, True)]
+
+
+LEAF = "from stemsolver.jit import kernel\n\n\n@kernel\ndef leaf():\n    return {value}.0\n"
+USER = ("from stemsolver.jit import kernel\n\nfrom .leaf import leaf\n\n\n@kernel\ndef uses(x):\n"
+        "    return leaf() * x\n")
+OTHER = ("from stemsolver.jit import kernel\n\nfrom .leaf import leaf  # imported, not called\n\nSCALE = 3.0\n\n\n"
+         "@kernel\ndef unrelated(x):\n    return SCALE * x\n")
+WHICH = ("from kernels.other import unrelated\nfrom kernels.user import uses\n"
+         "print(uses(1.0), unrelated(1.0), bool(uses.stats.cache_hits), bool(unrelated.stats.cache_hits))")
+
+
+def test_editing_a_leaf_module_recompiles_its_callers_and_no_unrelated_kernel(tmp_path):
+    """Each cache entry is keyed on the sources of the modules its kernel calls: after an edit of
+    leaf.py the kernel that calls it recompiles, the kernel of a module that only imports it
+    loads from the cache."""
+    package = tmp_path / "kernels"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "user.py").write_text(USER)
+    (package / "other.py").write_text(OTHER)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]),
+           "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    answers = []
+    for value in (1, 1, 5):
+        (package / "leaf.py").write_text(LEAF.format(value=value))
+        done = subprocess.run([sys.executable, "-c", WHICH], env=env, text=True, capture_output=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        answers.append(done.stdout.split())
+    assert answers == [["1.0", "3.0", "False", "False"], ["1.0", "3.0", "True", "True"],
+                       ["5.0", "3.0", "False", "True"]]
+
+
+def test_the_solver_s_kernels_depend_on_the_modules_they_call():
+    """The sources a kernel's cache entry is keyed on: the push-out's rounds read the shapes, the
+    dual and the rotations; the stem's births read none of them."""
+    from stemsolver import pushout, stem
+    from stemsolver.jit import called_sources
+
+    rounds = {path.name for path in called_sources(pushout.rounds.py_func)}
+    assert {"pushout.py", "dual.py", "geometry.py", "contact.py", "obstacles.py"} <= rounds
+    assert "solver.py" not in rounds and "stem.py" not in rounds
+    assert {path.name for path in called_sources(stem.births.py_func)} == {"stem.py"}
