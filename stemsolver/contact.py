@@ -85,21 +85,80 @@ def near_points(m, wanted):
     return index, wanted[keep]
 
 
+@kernel(inline=True)
+def picked(index, phi, normal, margin, d):
+    """The pairs (index[c], o) with phi[c, o] < margin of an evaluation at the points index, ordered
+    by point, then obstacle: (j, o, Phi, n)."""
+    at, which = np.nonzero(phi < margin)  # row-major: by point, then by obstacle
+    size = len(at)
+    picked_phi = np.empty(size)
+    picked_normal = np.empty((size, d))
+    for c in range(size):
+        picked_phi[c] = phi[at[c], which[c]]
+        for q in range(d):
+            picked_normal[c, q] = normal[at[c], which[c], q]
+    return index[at], which, picked_phi, picked_normal
+
+
 @kernel
 def near_pairs(x, near, margin, offsets, kinds, params, evaluations):
     """Every pair (point j, obstacle o) with near[j // BLOCK, o] and Phi_o(x_j) < margin, ordered
     by j, then o: (j, o, Phi, n)."""
     index, wanted = near_points(len(x), near)
     phi, normal = evaluate(x[index], wanted, BLOCK, offsets, kinds, params, evaluations, False)
-    at, which = np.nonzero(phi < margin)  # row-major: by point, then by obstacle
-    size = len(at)
-    picked_phi = np.empty(size)
-    picked_normal = np.empty((size, x.shape[1]))
-    for c in range(size):
-        picked_phi[c] = phi[at[c], which[c]]
-        for q in range(x.shape[1]):
-            picked_normal[c, q] = normal[at[c], which[c], q]
-    return index[at], which, picked_phi, picked_normal
+    return picked(index, phi, normal, margin, x.shape[1])
+
+
+@kernel
+def bounded_pairs(x, lo, hi, margin, offsets, kinds, params, evaluations):
+    """``near_pairs`` of the broad phase (the blocks with bounding boxes [lo, hi]), and ``seen``
+    (m, n_obs): a lower bound of Phi_o(x_j) for every pair, Phi itself where it was evaluated, the
+    bound over the block's box elsewhere (what :func:`pairs_below` starts from)."""
+    m, n_obs = len(x), len(offsets) - 1
+    bound = lower_bounds(lo, hi, offsets, kinds, params)
+    index, wanted = near_points(m, bound < margin)
+    phi, normal = evaluate(x[index], wanted, BLOCK, offsets, kinds, params, evaluations, False)
+    seen = np.empty((m, n_obs))
+    for j in range(m):
+        for o in range(n_obs):
+            seen[j, o] = bound[j // BLOCK, o]
+    for c in range(len(index)):
+        for o in range(n_obs):
+            if wanted[c // BLOCK, o]:
+                seen[index[c], o] = phi[c, o]
+    return picked(index, phi, normal, margin, x.shape[1]) + (seen,)
+
+
+@kernel
+def pairs_below(x, seen, margin, offsets, kinds, params, evaluations):
+    """Every pair (point j, obstacle o) with Phi_o(x_j) < margin, ordered by j, then o, evaluating
+    only the pairs whose lower bound seen[j, o] of Phi_o(x_j) is below the margin (Phi is
+    1-Lipschitz: Phi at a point seen before, less the distance moved since, is such a bound);
+    ``seen`` becomes Phi where it was evaluated."""
+    m, n_obs = seen.shape
+    rows = 0
+    for j in range(m):
+        for o in range(n_obs):
+            if seen[j, o] < margin:
+                rows += 1
+                break
+    index = np.empty(rows, dtype=np.int64)
+    wanted = np.zeros((rows, n_obs), dtype=np.bool_)
+    at = 0
+    for j in range(m):
+        hit = False
+        for o in range(n_obs):
+            if seen[j, o] < margin:
+                wanted[at, o] = hit = True
+        if hit:
+            index[at] = j
+            at += 1
+    phi, normal = evaluate(x[index], wanted, 1, offsets, kinds, params, evaluations, False)
+    for c in range(rows):
+        for o in range(n_obs):
+            if wanted[c, o]:
+                seen[index[c], o] = phi[c, o]
+    return picked(index, phi, normal, margin, x.shape[1])
 
 
 @kernel

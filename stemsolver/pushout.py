@@ -63,7 +63,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import DistanceField, near_bounds, near_pairs
+from .contact import DistanceField, bounded_pairs, near_bounds, near_pairs, pairs_below
 from .dual import displacement, energy, metric_of, segment_rows_plane, segment_rows_space, working_set
 from .geometry import cos_sin_near, rodrigues
 from .obstacles import BLOCK
@@ -343,6 +343,30 @@ def constraints(nodes, lo, hi, margin, shapes):
 
 
 @kernel(inline=True)
+def first_constraints(nodes, lo, hi, margin, shapes):
+    """:func:`constraints` at P(t_k-), with ``seen`` (n, n_obs): a lower bound of Phi_i(P_j) at the
+    nodes 1..n for every obstacle (Phi where it was evaluated, the broad phase's bound elsewhere)."""
+    offsets, kinds, params, evaluations = shapes
+    at, obstacle, phi, normal, seen = bounded_pairs(nodes[1:], lo, hi, margin, offsets, kinds, params, evaluations)
+    return at + 1, obstacle, phi, normal, seen
+
+
+@kernel(inline=True)
+def next_constraints(nodes, step, seen, margin, shapes):
+    """:func:`constraints` at an iterate whose nodes moved by at most ``step`` in each coordinate
+    since ``seen`` bounded Phi: the bounds less the distance moved, sqrt(d) step, and Phi evaluated
+    only where that bound is below the margin (Phi is 1-Lipschitz), so the depth and every
+    candidate are exact.  ``seen`` is updated in place."""
+    offsets, kinds, params, evaluations = shapes
+    moved = math.sqrt(nodes.shape[1]) * step
+    for j in range(seen.shape[0]):
+        for o in range(seen.shape[1]):
+            seen[j, o] -= moved
+    at, obstacle, phi, normal = pairs_below(nodes[1:], seen, margin, offsets, kinds, params, evaluations)
+    return at + 1, obstacle, phi, normal
+
+
+@kernel(inline=True)
 def solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm):
     """The QP of one round for the total omega, rows linearised at the iterate: a_c . omega >= b_c
     with b_c = a_c . omega^m - Phi_c, warm-started from the pairs in ``warm`` (sorted keys).
@@ -444,7 +468,7 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, s
     origin = np.zeros((n + 1, k0.shape[1]))
     it = iterate(k0, k_ext0, ell, omega, like, origin, origin, no_turns(n))
     start_nodes = it.P
-    node, obstacle, phi, normal = constraints(it.P, it.lo, it.hi, margin, shapes)
+    node, obstacle, phi, normal, seen = first_constraints(it.P, it.lo, it.hi, margin, shapes)
     E_before = depth(phi)
     s_node, s_obstacle, s_normal, b = node, obstacle, normal, np.zeros(len(phi))
     mu, work, lin_k = np.zeros(len(phi)), np.zeros(0, dtype=np.int64), k0.copy()
@@ -457,7 +481,7 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, s
             omega, warmed = start.copy(), True
             it = iterate(k0, k_ext0, ell, omega, like, start_nodes, start_nodes, it.turns)
             # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
-            node, obstacle, phi, normal = constraints(it.P, it.lo, it.hi, margin + it.reach, shapes)
+            node, obstacle, phi, normal = next_constraints(it.P, it.step, seen, margin + it.reach, shapes)
         for iterations in range(1, max_iter + 1):
             lin_k = it.k
             b, work, G, mu, target, feasible = solve(it.C, it.D, metric, ell, omega, node, obstacle, phi, normal, warm)
@@ -475,7 +499,7 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, s
                                          it.turns)
             omega = proposed
             it = iterate(k0, k_ext0, ell, omega, like, it.P, start_nodes, it.turns)
-            node, obstacle, phi, normal = constraints(it.P, it.lo, it.hi, margin + it.reach, shapes)
+            node, obstacle, phi, normal = next_constraints(it.P, it.step, seen, margin + it.reach, shapes)
             warm = (s_node * PAIRS + s_obstacle)[mu > 0]  # the next round starts from this round's active set
             infeasibility, complementarity, moved = kkt(phi, node * PAIRS + obstacle, warm, it.step)
             if max(max(infeasibility, complementarity), moved) <= tol:

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from stemsolver import Capsule, Disc, HalfPlane
-from stemsolver.contact import BLOCK, DistanceField
+from stemsolver.contact import BLOCK, DistanceField, block_bounds, bounded_pairs, pairs_below
 from stemsolver.obstacles import Box, ShapeArrays, Union, evaluate, lower_bounds
 
 def segment_distance(x: np.ndarray, a, b) -> np.ndarray:
@@ -400,3 +400,31 @@ def test_a_pair_at_exactly_the_margin_is_not_near():
     x = np.array([[0.75, 0.0], [0.625, 0.0]])  # Phi = 0.25 and 0.125, binary fractions
     at, which, phi, normal = DistanceField((disc,)).near(x, 0.25)
     assert at.tolist() == [1] and phi.tolist() == [0.125]
+
+
+def test_pairs_from_lower_bounds_are_the_pairs_of_the_broad_phase_at_the_cost_of_the_bounds_below_the_margin():
+    """``bounded_pairs`` gives the broad phase's pairs and a lower bound of every Phi_o(x_j); after the
+    points move by at most delta per coordinate, those bounds less sqrt(2) delta (Phi is 1-Lipschitz)
+    let ``pairs_below`` find exactly the pairs of the moved points, evaluating only the pairs whose
+    bound is below the margin (fewer than the broad phase)."""
+    rng = np.random.default_rng(5)
+    x = line()
+    s = ShapeArrays.of(SCENE)
+    margin = 0.05
+    lo, hi = block_bounds(x)
+    counts = np.zeros(len(SCENE), dtype=np.int64)
+    *pairs, seen = bounded_pairs(x, lo, hi, margin, s.offsets, s.kinds, s.params, counts)
+    for got, expected in zip(pairs, DistanceField(SCENE).near(x, margin)):
+        np.testing.assert_array_equal(got, expected)
+    assert np.all(seen <= brute_force(x).T + 1e-12)
+    delta = 0.01
+    moved = x + rng.uniform(-delta, delta, x.shape)
+    seen -= np.sqrt(2) * delta
+    evaluated = int((seen < margin).sum())
+    counts[:] = 0
+    got = pairs_below(moved, seen, margin, s.offsets, s.kinds, s.params, counts)
+    broad = DistanceField(SCENE)
+    for a, b in zip(got, broad.near(moved, margin)):
+        np.testing.assert_array_equal(a, b)
+    assert counts.sum() == evaluated < broad.evaluations.sum()
+    assert np.all(seen <= brute_force(moved).T + 1e-12)
