@@ -121,10 +121,11 @@ Diagnosis = namedtuple("Diagnosis", ("turn", "row_norm", "node", "depth", "infea
 Rounds = namedtuple("Rounds", ("status", "rounds", "warm", "E_before", "E_after", "energy", "omega", "k", "k_ext",
                                "phi", "mass", "active", "program", "diagnosis"))
 
-#: What :func:`iterate` returns: the turned tangents k and extension k_ext, the nodes P, the rows C, D,
-#: the blocks' boxes lo, hi, the step (largest |P - last|) and reach (largest |P - start|), and
-#: ``turns``: the angles of the iterate with their cosines and sines, the reference of the next.
-Iterate = namedtuple("Iterate", ("k", "k_ext", "P", "C", "D", "lo", "hi", "step", "reach", "turns"))
+#: What :func:`iterate` returns: the turned tangents k and extension k_ext, the nodes P, the blocks'
+#: boxes lo, hi, the step (largest |P - last|) and reach (largest |P - start|), and ``turns``: the
+#: angles of the iterate with their cosines and sines, the reference of the next iterate and what
+#: :func:`rows` reads.
+Iterate = namedtuple("Iterate", ("k", "k_ext", "P", "lo", "hi", "step", "reach", "turns"))
 
 
 def penetration(phi: np.ndarray) -> float:
@@ -228,14 +229,14 @@ def iterate(k0, k_ext0, ell, omega, like, last, start, ref):
       changes every angle a little), so the pass needs no trigonometry;
     - the nodes P, and the largest |P - last| and |P - start| over all entries: the
       step of a round and how far the iterate is from P(t_k-);
-    - the rows C, D of the linearisation at the iterate (:mod:`stemsolver.dual`);
     - the bounding box [lo, hi] of each block of BLOCK nodes 1..n (the broad phase of
       :mod:`stemsolver.contact`).
 
     ``like`` has the shape of a rotation field, (n,) in the plane and (n, 3) in space:
     the branch is decided when the kernel is compiled, so a planar caller compiles no
     3D code.  ``ref`` and the returned ``turns``: (n + 1, 3), per segment and for the tip the
-    angle, its cosine and sine (:func:`no_turns` for P(t_k-)).  Returns an :data:`Iterate`.
+    angle, its cosine and sine (:func:`no_turns` for P(t_k-)).  Returns an :data:`Iterate`; the rows
+    of the linearisation at the iterate are :func:`rows`, made only for an iterate that is solved at.
     """
     if like.ndim == 1:
         return iterate_plane(k0, k_ext0, ell, omega, last, start, ref)
@@ -243,25 +244,21 @@ def iterate(k0, k_ext0, ell, omega, like, last, start, ref):
 
 
 @kernel(inline=True)
-def iterate_arrays(n, d, r):
-    """The arrays an iterate of n segments fills: k (n, d), P (n + 1, d) with P_0 = 0, the rows
-    C (n + 1, r, d) with C_0 = 0 and D (n, r, d), the boxes lo, hi of its blocks (nb, d) and its
-    turns (n + 1, 3)."""
+def iterate_arrays(n, d):
+    """The arrays an iterate of n segments fills: k (n, d), P (n + 1, d) with P_0 = 0, the boxes
+    lo, hi of its blocks (nb, d) and its turns (n + 1, 3)."""
     nb = -(-n // BLOCK)
-    P, C = np.empty((n + 1, d)), np.empty((n + 1, r, d))  # only the first rows need zeros: the loop fills the rest
+    P = np.empty((n + 1, d))  # only the first row needs zeros: the loop fills the rest
     for q in range(d):
         P[0, q] = 0.0
-        for e in range(r):
-            C[0, e, q] = 0.0
-    return (np.empty((n, d)), P, C, np.empty((n, r, d)), np.empty((nb, d)), np.empty((nb, d)),
-            np.empty((n + 1, 3)))
+    return np.empty((n, d)), P, np.empty((nb, d)), np.empty((nb, d)), np.empty((n + 1, 3))
 
 
 @kernel
 def iterate_plane(k0, k_ext0, ell, omega, last, start, ref):
     """:func:`iterate` in the plane, on running sums."""
     n = len(k0)
-    k, P, C, D, lo, hi, turns = iterate_arrays(n, 2, 1)
+    k, P, lo, hi, turns = iterate_arrays(n, 2)
     step = max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1]))
     reach = max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1]))
     total = x = y = x_lo = y_lo = x_hi = y_hi = 0.0
@@ -272,7 +269,6 @@ def iterate_plane(k0, k_ext0, ell, omega, last, start, ref):
         c, s = cos_sin_near(angle, ref[l, 0], ref[l, 1], ref[l, 2])
         turns[l, 0], turns[l, 1], turns[l, 2] = angle, c, s
         k[l, 0], k[l, 1] = c * k0[l, 0] - s * k0[l, 1], s * k0[l, 0] + c * k0[l, 1]
-        segment_rows_plane(C, D, l, k, ell)
         x, y = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1]
         P[l + 1, 0], P[l + 1, 1] = x, y
         step = max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1]))
@@ -288,14 +284,14 @@ def iterate_plane(k0, k_ext0, ell, omega, last, start, ref):
     turns[n, 0], turns[n, 1], turns[n, 2] = total, c, s
     k_ext = np.empty(2)
     k_ext[0], k_ext[1] = c * k_ext0[0] - s * k_ext0[1], s * k_ext0[0] + c * k_ext0[1]
-    return Iterate(k, k_ext, P, C, D, lo, hi, step, reach, turns)
+    return Iterate(k, k_ext, P, lo, hi, step, reach, turns)
 
 
 @kernel
 def iterate_space(k0, k_ext0, ell, omega, last, start, ref):
     """:func:`iterate` in space, on running sums; the angle of a segment is theta = |Omega_l|."""
     n = len(k0)
-    k, P, C, D, lo, hi, turns = iterate_arrays(n, 3, 3)
+    k, P, lo, hi, turns = iterate_arrays(n, 3)
     step = max(max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1])), abs(0.0 - last[0, 2]))
     reach = max(max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1])), abs(0.0 - start[0, 2]))
     t0 = t1 = t2 = x = y = z = 0.0
@@ -308,7 +304,6 @@ def iterate_space(k0, k_ext0, ell, omega, last, start, ref):
         c, s = cos_sin_near(theta, ref[l, 0], ref[l, 1], ref[l, 2])  # for the rotation and its Jacobian
         turns[l, 0], turns[l, 1], turns[l, 2] = theta, c, s
         k[l, 0], k[l, 1], k[l, 2] = rodrigues(m0, m1, m2, theta, c, s, k0[l, 0], k0[l, 1], k0[l, 2])
-        segment_rows_space(C, D, l, k, ell, m0, m1, m2, c, s)
         x, y, z = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1], z + ell[l] * k[l, 2]
         P[l + 1, 0], P[l + 1, 1], P[l + 1, 2] = x, y, z
         step = max(max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1])), abs(z - last[l + 1, 2]))
@@ -328,7 +323,29 @@ def iterate_space(k0, k_ext0, ell, omega, last, start, ref):
     turns[n, 0], turns[n, 1], turns[n, 2] = theta, c, s
     k_ext = np.empty(3)
     k_ext[0], k_ext[1], k_ext[2] = rodrigues(t0, t1, t2, theta, c, s, k_ext0[0], k_ext0[1], k_ext0[2])
-    return Iterate(k, k_ext, P, C, D, lo, hi, step, reach, turns)
+    return Iterate(k, k_ext, P, lo, hi, step, reach, turns)
+
+
+@kernel
+def rows(it, ell, omega):
+    """The rows C (n + 1, r, d) and D (n, r, d) of the linearisation at the iterate ``it`` of omega
+    (:mod:`stemsolver.dual`): in the plane from its tangents, in space also from Omega at the
+    segment middles and the cosine and sine of |Omega| the iterate took for (pig)."""
+    k = it.k
+    (n, d), r = k.shape, omega.shape[1]
+    C, D = np.empty((n + 1, r, d)), np.empty((n, r, d))
+    for e in range(r):
+        for q in range(d):
+            C[0, e, q] = 0.0
+    t0 = t1 = t2 = 0.0
+    for l in range(n):
+        if r == 1:
+            segment_rows_plane(C, D, l, k, ell)
+        else:
+            u0, u1, u2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
+            t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
+            segment_rows_space(C, D, l, k, ell, t0 - u0 / 2, t1 - u1 / 2, t2 - u2 / 2, it.turns[l, 1], it.turns[l, 2])
+    return C, D
 
 
 @kernel(inline=True)
@@ -484,7 +501,8 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, s
             node, obstacle, phi, normal = next_constraints(it.P, it.step, seen, margin + it.reach, shapes)
         for iterations in range(1, max_iter + 1):
             lin_k = it.k
-            b, work, G, mu, target, feasible = solve(it.C, it.D, metric, ell, omega, node, obstacle, phi, normal, warm)
+            C, D = rows(it, ell, omega)
+            b, work, G, mu, target, feasible = solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm)
             s_node, s_obstacle, s_normal = node, obstacle, normal
             proposed, turn_target, turn = proposal(omega, target, ell)
             if not feasible or turn_target > rate * E_before:

@@ -1,7 +1,7 @@
 """The parts of a push-out round, each against its definition, and the breakdown it reports.
 
 - The iterate of a round (``iterate``: one pass for the turned tangents, the nodes, the
-  step and reach, the rows of the linearisation and the blocks' bounding boxes) against
+  step and reach and the blocks' bounding boxes; ``rows``: the rows of the linearisation) against
   (pig) by numpy and scipy's rotations, the rows at the iterate by ``linearise`` and by
   the planar identity C_j n = P_j x n, the boxes by numpy's min and max over the blocks,
   and the pairs read off those boxes against the distance field's own query.
@@ -37,7 +37,7 @@ from stemsolver.contact import DistanceField
 from stemsolver.contact import near_bounds, near_pairs
 from stemsolver.dual import linearise
 from stemsolver.obstacles import BLOCK
-from stemsolver.pushout import TRUST_TURN, PushOut, iterate, kkt, largest_turn, limit, no_turns, proposal
+from stemsolver.pushout import TRUST_TURN, PushOut, iterate, kkt, largest_turn, limit, no_turns, proposal, rows
 from stemsolver.stem import Stem
 
 from tests.linearised import dense_rows, inverse_energy_weights, least_turn
@@ -108,8 +108,9 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_boxes_and_step(dim,
     omega = rng.normal(0, 3.0, (n, r))
     like = np.zeros(n) if dim == 2 else np.zeros((n, 3))
     last, start = rng.normal(0, 0.1, (n + 1, dim)), rng.normal(0, 0.1, (n + 1, dim))
-    k, k_ext, P, C, D, lo, hi, step, reach, turns = iterate(k0, k0[-1].copy(), ell, omega, like, last, start,
-                                                            no_turns(n))
+    it = iterate(k0, k0[-1].copy(), ell, omega, like, last, start, no_turns(n))
+    k, k_ext, P, lo, hi, step, reach, _ = it
+    C, D = rows(it, ell, omega)
     expected = exact_nodes(k0, ell, omega[:, 0] if dim == 2 else omega)
     np.testing.assert_allclose(P, expected, rtol=0, atol=1e-14)
     np.testing.assert_allclose(np.linalg.norm(k, axis=1), 1.0, rtol=0, atol=1e-15)
@@ -140,8 +141,8 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_boxes_and_step(dim,
     np.testing.assert_array_equal(hi, [block.max(axis=0) for block in blocks])
     # a straight stem rising along every axis: each block's last node is its box's upper corner
     straight = np.tile(np.full(dim, dim ** -0.5), (n, 1))
-    *_, P, _, _, lo, hi, _, _, _ = iterate(straight, straight[-1].copy(), ell, np.zeros((n, r)), like, last, start,
-                                           no_turns(n))
+    _, _, P, lo, hi, _, _, _ = iterate(straight, straight[-1].copy(), ell, np.zeros((n, r)), like, last, start,
+                                       no_turns(n))
     np.testing.assert_array_equal(hi, [P[min(b + BLOCK, n)] for b in range(0, n, BLOCK)])
     np.testing.assert_array_equal(lo, [P[b + 1] for b in range(0, n, BLOCK)])
 
@@ -168,8 +169,10 @@ def test_an_iterate_from_a_reference_is_the_iterate_from_p_t_k_minus(dim):
         np.testing.assert_array_equal(warm.turns[:, 0], cold.turns[:, 0])
         np.testing.assert_allclose(warm.turns[:, 1], np.cos(cold.turns[:, 0]), rtol=0, atol=4e-16)
         np.testing.assert_allclose(warm.turns[:, 2], np.sin(cold.turns[:, 0]), rtol=0, atol=4e-16)
-        for name in ("k", "k_ext", "P", "C", "D"):
+        for name in ("k", "k_ext", "P"):
             np.testing.assert_allclose(getattr(warm, name), getattr(cold, name), rtol=0, atol=2e-15)
+        for a, b in zip(rows(warm, ell, moved), rows(cold, ell, moved)):
+            np.testing.assert_allclose(a, b, rtol=0, atol=2e-15)
 
 
 def test_the_pairs_read_off_the_iterate_s_boxes_are_those_of_the_distance_field():
