@@ -1,1 +1,1 @@
-"""The compiled kernels' machinery: the kernel decorator, its on-disk cache and the warm-up."""
+"""Compiled kernels: the numba decorator, its on-disk cache and the warm-up of every kernel."""

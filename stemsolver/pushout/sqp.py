@@ -1,0 +1,606 @@
+"""The push-out operator (pig): the minimiser of (mino)-(const3), by SQP on the total rotation.
+
+At time t_k the grown part [0, t_k] of P(t_k-) may penetrate an obstacle.  The
+push-out is the rotation field omega_k of least energy (E3)/(E33) whose exact
+rotation (pig), (k+) leaves every node outside (module :mod:`stemsolver.pushout.dual`).
+Each round of the SQP:
+
+1. *constraints*: the pairs (node, obstacle) within the contact margin of the
+   iterate P(omega^m), with Phi and the outer normal;
+2. *solve*: the QP for the total omega -- the energy of the whole omega, the
+   constraints linearised exactly about omega^m -- through its dual; its
+   multipliers are mu_k;
+3. *limit*: a trust region on the change of the cumulative rotation;
+4. *rotate*: P(omega^{m+1}) by (pig) from the tangents of P(t_k-).
+
+It stops on the KKT conditions of the nonlinear discrete problem: feasibility
+Phi >= -tol at every node, complementarity |Phi_c| <= tol wherever mu_c > 0,
+mu >= 0 (by construction) and a step that moves no node by more than tol, with
+tol = pushout_tol * ds^2; stationarity holds at the last linearisation by (410).
+omega_k and mu_k are those of the last solve.  Each linearised round squares the
+depth, (pen1), (ol3).
+
+Breakdown (B): when the rows of the penetrating nodes collapse (Remark 5: the
+tip meets the boundary perpendicularly with a straight free part) the LDP is
+infeasible, or its rotation is out of proportion to the depth it removes.
+Lemma 3 bounds the push-out by the penetration, ||omega|| <= 2 C0 E (omes),
+(ol2), with C0 finite away from (B); the discrete test is the same ratio: a
+solve whose largest cumulative rotation |int_0^s omega| exceeds
+breakdown_rate * E (E the depth before the push-out) is a breakdown.  The ratio
+depends on the configuration only (for one contact it is the inverse of the
+integral in (kap) times a lever), not on ds or on how deep the grid happened to
+step into the obstacle, so the threshold between a bounded push-out and a
+breakdown is the same at every ds.  A push-out that does not reach the KKT
+conditions in ``pushout_max_iter`` rounds is a breakdown too, with its residuals.
+
+Trust region: the rows are exact derivatives at omega^m, but a step larger than
+``TRUST_TURN`` (a coarse step near (B): its E is O(dt) while its rows are small)
+leaves their range.  Such a step is scaled down to ``TRUST_TURN`` and further,
+by bisection, to where the stem reaches the boundary, so no round turns the stem
+by more than the obstacle asks; the next round re-linearises from there.
+
+Compiled: the whole push-out is one kernel, :func:`rounds`, whose loop reads
+``constraints``, ``solve``, ``limit`` and ``iterate`` (the rotation (pig)) and stops on
+:func:`kkt`; the thin ones are inlined into it (:mod:`stemsolver.compiled.jit`).  One pass,
+:func:`proposal`, makes the round's whole step and the largest turns of the target
+and of the step, so ``limit`` runs only for a step beyond the trust region.  ``iterate``
+makes in one pass over the segments everything a round reads off the new iterate:
+the turned tangents, the nodes, the step of the round, the rows of the next
+linearisation and the bounding boxes of the broad phase, so the candidate query
+only evaluates the distances of the blocks near an obstacle.  The obstacles are
+packed into arrays (:class:`~stemsolver.obstacles.ShapeArrays`: a shape code and a
+row of parameters per primitive, a union the list of its primitives), so every
+shape is evaluated inside the loop.  :class:`PushOut` calls ``rounds`` once per
+push-out and keeps the warm start of the working set, the active pairs (node,
+obstacle) of its last push-out.  The plane and space differ only in the shape of
+the rotation ((n,) or (n, 3)), which picks the kernels when ``rounds`` is compiled.
+"""
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..compiled.jit import kernel
+from ..contact import DistanceField, bounded_pairs, near_bounds, near_pairs, pairs_below
+from ..geometry.vectors import cos_sin_near, rodrigues
+from ..obstacles import BLOCK
+from ..problem.model import Model, SolverOptions
+from ..problem.stem import Stem
+from .dual import displacement, energy, metric_of, segment_rows_plane, segment_rows_space, working_set
+
+TRUST_TURN = 0.25  # rad: the largest change of the cumulative rotation in one round
+PAIRS = 4096  # key of a pair (node, obstacle): node * PAIRS + obstacle
+SOLVED, ROWS_VANISH, TOO_LARGE, NOT_REACHED = range(4)  # how the rounds end
+
+
+@dataclass
+class Breakdown:
+    """Why no small push-out exists, and where."""
+
+    message: str
+    node: int
+    s: float
+    point: np.ndarray
+    row_norm: float
+    depth: float
+
+
+@dataclass
+class PushOutStep:
+    """Result of one push-out: omega_k, mu_k and the diagnostics of the step."""
+
+    omega: np.ndarray          # rotation density per segment (n,) or (n, 3)
+    mu: np.ndarray             # point masses of mu_k at the nodes 0..n
+    phi: np.ndarray            # Phi at the nodes 1..n after the push-out (inf if far)
+    iterations: int
+    E_before: float
+    E_after: float
+    energy: float
+    breakdown: Breakdown | None = None
+
+
+#: The last linearised program of a push-out: min J(omega) s.t. a_c . omega >= b_c on the candidates
+#: (node, normal) with the rows at the iterate of tangents k, solved by mu on the working set ``work``
+#: (mu = 0 off it).
+Program = namedtuple("Program", ("k", "node", "normal", "b", "work", "mu"))
+
+#: The diagnostics of a push-out: the largest turn of the last target (the (B) test), and where the
+#: rounds ended badly, the row norm, node and depth of the deepest working constraint (or, when the KKT
+#: conditions were not reached, of the deepest candidate); the KKT residuals of the last round.
+Diagnosis = namedtuple("Diagnosis", ("turn", "row_norm", "node", "depth", "infeasibility", "complementarity",
+                                     "step"))
+
+#: What :func:`rounds` returns: how the rounds ended (SOLVED, ROWS_VANISH, TOO_LARGE, NOT_REACHED), their
+#: number and whether they started warm, E (Ego) before and after, J(omega_k), omega_k (n, r), the
+#: turned tangents k and extension k_ext, Phi at the nodes 1..n and the masses of mu_k at the nodes
+#: 0..n, the keys of the pairs with mu_c > 0 (the next warm start), the last :data:`Program` and the
+#: :data:`Diagnosis`.
+Rounds = namedtuple("Rounds", ("status", "rounds", "warm", "E_before", "E_after", "energy", "omega", "k", "k_ext",
+                               "phi", "mass", "active", "program", "diagnosis"))
+
+#: What :func:`iterate` returns: the turned tangents k and extension k_ext, the nodes P, the blocks'
+#: boxes lo, hi, the step (largest |P - last|) and reach (largest |P - start|), and ``turns``: the
+#: angles of the iterate with their cosines and sines, the reference of the next iterate and what
+#: :func:`rows` reads.
+Iterate = namedtuple("Iterate", ("k", "k_ext", "P", "lo", "hi", "step", "reach", "turns"))
+
+
+def penetration(phi: np.ndarray) -> float:
+    """The penetration depth E (Ego): max depth of the nodes inside an obstacle."""
+    return float(depth(phi))
+
+
+@kernel
+def depth(phi):
+    """The penetration depth E (Ego) of Phi at the nodes: max(0, -min Phi)."""
+    return max(0.0, -phi.min()) if len(phi) else 0.0
+
+
+@kernel(inline=True)
+def members(keys, table):
+    """keys in table, for a sorted table (constraint keys are sorted by node, then obstacle)."""
+    found = np.zeros(len(keys), dtype=np.bool_)
+    if len(table):
+        at = np.minimum(np.searchsorted(table, keys), len(table) - 1)
+        found = table[at] == keys
+    return found
+
+
+@kernel(inline=True)
+def running_turn(total, most, u):
+    """One segment of :func:`largest_turn` in the plane: the running sum of ell omega with the
+    segment's u = ell_l omega_l, and the largest squared |Omega| at a middle so far."""
+    total += u
+    return total, max(most, (total - u / 2) ** 2)
+
+
+@kernel(inline=True)
+def running_turn_space(t0, t1, t2, most, u0, u1, u2):
+    """:func:`running_turn` in space, the sum and u as three numbers."""
+    t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
+    return t0, t1, t2, max(most, 0.0 + (t0 - u0 / 2) ** 2 + (t1 - u1 / 2) ** 2 + (t2 - u2 / 2) ** 2)
+
+
+@kernel
+def largest_turn(omega, ell):
+    """The largest |int_0^s omega| over the grown part: the most any tangent turns."""
+    n, r = omega.shape
+    most = 0.0
+    if r == 1:  # in the plane the running sum is a number
+        total = 0.0
+        for l in range(n):
+            total, most = running_turn(total, most, omega[l, 0] * ell[l])
+        return np.sqrt(max(most, total ** 2))
+    t0 = t1 = t2 = 0.0  # in space
+    for l in range(n):
+        t0, t1, t2, most = running_turn_space(t0, t1, t2, most, omega[l, 0] * ell[l], omega[l, 1] * ell[l],
+                                              omega[l, 2] * ell[l])
+    return np.sqrt(max(most, 0.0 + t0 ** 2 + t1 ** 2 + t2 ** 2))
+
+
+@kernel
+def proposal(omega, target, ell):
+    """A round's whole step in one pass: omega + (target - omega), and the largest turns
+    (:func:`largest_turn`) of the target (the breakdown test) and of the step target - omega
+    (the trust region of :func:`limit`)."""
+    n, r = omega.shape
+    out = np.empty((n, r))
+    most, most_step = 0.0, 0.0
+    if r == 1:
+        total = total_step = 0.0
+        for l in range(n):
+            step = target[l, 0] - omega[l, 0]
+            out[l, 0] = omega[l, 0] + step
+            total, most = running_turn(total, most, target[l, 0] * ell[l])
+            total_step, most_step = running_turn(total_step, most_step, step * ell[l])
+        return out, np.sqrt(max(most, total ** 2)), np.sqrt(max(most_step, total_step ** 2))
+    t0 = t1 = t2 = s0 = s1 = s2 = 0.0
+    for l in range(n):
+        d0, d1, d2 = target[l, 0] - omega[l, 0], target[l, 1] - omega[l, 1], target[l, 2] - omega[l, 2]
+        out[l, 0], out[l, 1], out[l, 2] = omega[l, 0] + d0, omega[l, 1] + d1, omega[l, 2] + d2
+        t0, t1, t2, most = running_turn_space(t0, t1, t2, most, target[l, 0] * ell[l], target[l, 1] * ell[l],
+                                              target[l, 2] * ell[l])
+        s0, s1, s2, most_step = running_turn_space(s0, s1, s2, most_step, d0 * ell[l], d1 * ell[l], d2 * ell[l])
+    return (out, np.sqrt(max(most, 0.0 + t0 ** 2 + t1 ** 2 + t2 ** 2)),
+            np.sqrt(max(most_step, 0.0 + s0 ** 2 + s1 ** 2 + s2 ** 2)))
+
+
+@kernel
+def no_turns(n):
+    """The reference of an iterate that starts from P(t_k-): every angle 0, its cosine 1 and sine 0
+    (n segments and the tip, (n + 1, 3))."""
+    turns = np.empty((n + 1, 3))
+    for l in range(n + 1):
+        turns[l, 0], turns[l, 1], turns[l, 2] = 0.0, 1.0, 0.0
+    return turns
+
+
+@kernel
+def iterate(k0, k_ext0, ell, omega, like, last, start, ref):
+    """The iterate P(omega) and everything a round reads off it, in one pass over the segments.
+
+    - (pig), (k+): the tangents k of P(t_k-) (k0) and the extension turned by the
+      cumulative rotation Omega = int_0^s omega at the segment middles and at the tip,
+      the cosine and sine of each angle (|Omega| in space) by angle addition from those of
+      the reference iterate ``ref`` (:func:`~stemsolver.geometry.vectors.cos_sin_near`; a round
+      changes every angle a little), so the pass needs no trigonometry;
+    - the nodes P, and the largest |P - last| and |P - start| over all entries: the
+      step of a round and how far the iterate is from P(t_k-);
+    - the bounding box [lo, hi] of each block of BLOCK nodes 1..n (the broad phase of
+      :mod:`stemsolver.contact`).
+
+    ``like`` has the shape of a rotation field, (n,) in the plane and (n, 3) in space:
+    the branch is decided when the kernel is compiled, so a planar caller compiles no
+    3D code.  ``ref`` and the returned ``turns``: (n + 1, 3), per segment and for the tip the
+    angle, its cosine and sine (:func:`no_turns` for P(t_k-)).  Returns an :data:`Iterate`; the rows
+    of the linearisation at the iterate are :func:`rows`, made only for an iterate that is solved at.
+    """
+    if like.ndim == 1:
+        return iterate_plane(k0, k_ext0, ell, omega, last, start, ref)
+    return iterate_space(k0, k_ext0, ell, omega, last, start, ref)
+
+
+@kernel(inline=True)
+def iterate_arrays(n, d):
+    """The arrays an iterate of n segments fills: k (n, d), P (n + 1, d) with P_0 = 0, the boxes
+    lo, hi of its blocks (nb, d) and its turns (n + 1, 3)."""
+    nb = -(-n // BLOCK)
+    P = np.empty((n + 1, d))  # only the first row needs zeros: the loop fills the rest
+    for q in range(d):
+        P[0, q] = 0.0
+    return np.empty((n, d)), P, np.empty((nb, d)), np.empty((nb, d)), np.empty((n + 1, 3))
+
+
+@kernel
+def iterate_plane(k0, k_ext0, ell, omega, last, start, ref):
+    """:func:`iterate` in the plane, on running sums."""
+    n = len(k0)
+    k, P, lo, hi, turns = iterate_arrays(n, 2)
+    step = max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1]))
+    reach = max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1]))
+    total = x = y = x_lo = y_lo = x_hi = y_hi = 0.0
+    for l in range(n):
+        turn = omega[l, 0] * ell[l]
+        total += turn
+        angle = total - turn / 2
+        c, s = cos_sin_near(angle, ref[l, 0], ref[l, 1], ref[l, 2])
+        turns[l, 0], turns[l, 1], turns[l, 2] = angle, c, s
+        k[l, 0], k[l, 1] = c * k0[l, 0] - s * k0[l, 1], s * k0[l, 0] + c * k0[l, 1]
+        x, y = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1]
+        P[l + 1, 0], P[l + 1, 1] = x, y
+        step = max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1]))
+        reach = max(max(reach, abs(x - start[l + 1, 0])), abs(y - start[l + 1, 1]))
+        if l % BLOCK == 0:
+            x_lo = x_hi = x
+            y_lo = y_hi = y
+        else:
+            x_lo, x_hi, y_lo, y_hi = min(x_lo, x), max(x_hi, x), min(y_lo, y), max(y_hi, y)
+        if l % BLOCK == BLOCK - 1 or l == n - 1:
+            lo[l // BLOCK, 0], lo[l // BLOCK, 1], hi[l // BLOCK, 0], hi[l // BLOCK, 1] = x_lo, y_lo, x_hi, y_hi
+    c, s = cos_sin_near(total, ref[n, 0], ref[n, 1], ref[n, 2])
+    turns[n, 0], turns[n, 1], turns[n, 2] = total, c, s
+    k_ext = np.empty(2)
+    k_ext[0], k_ext[1] = c * k_ext0[0] - s * k_ext0[1], s * k_ext0[0] + c * k_ext0[1]
+    return Iterate(k, k_ext, P, lo, hi, step, reach, turns)
+
+
+@kernel
+def iterate_space(k0, k_ext0, ell, omega, last, start, ref):
+    """:func:`iterate` in space, on running sums; the angle of a segment is theta = |Omega_l|."""
+    n = len(k0)
+    k, P, lo, hi, turns = iterate_arrays(n, 3)
+    step = max(max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1])), abs(0.0 - last[0, 2]))
+    reach = max(max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1])), abs(0.0 - start[0, 2]))
+    t0 = t1 = t2 = x = y = z = 0.0
+    x_lo = y_lo = z_lo = x_hi = y_hi = z_hi = 0.0
+    for l in range(n):
+        u0, u1, u2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
+        t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
+        m0, m1, m2 = t0 - u0 / 2, t1 - u1 / 2, t2 - u2 / 2
+        theta = math.sqrt(m0 ** 2 + m1 ** 2 + m2 ** 2)
+        c, s = cos_sin_near(theta, ref[l, 0], ref[l, 1], ref[l, 2])  # for the rotation and its Jacobian
+        turns[l, 0], turns[l, 1], turns[l, 2] = theta, c, s
+        k[l, 0], k[l, 1], k[l, 2] = rodrigues(m0, m1, m2, theta, c, s, k0[l, 0], k0[l, 1], k0[l, 2])
+        x, y, z = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1], z + ell[l] * k[l, 2]
+        P[l + 1, 0], P[l + 1, 1], P[l + 1, 2] = x, y, z
+        step = max(max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1])), abs(z - last[l + 1, 2]))
+        reach = max(max(max(reach, abs(x - start[l + 1, 0])), abs(y - start[l + 1, 1])), abs(z - start[l + 1, 2]))
+        if l % BLOCK == 0:
+            x_lo = x_hi = x
+            y_lo = y_hi = y
+            z_lo = z_hi = z
+        else:
+            x_lo, x_hi, y_lo, y_hi = min(x_lo, x), max(x_hi, x), min(y_lo, y), max(y_hi, y)
+            z_lo, z_hi = min(z_lo, z), max(z_hi, z)
+        if l % BLOCK == BLOCK - 1 or l == n - 1:
+            b = l // BLOCK
+            lo[b, 0], lo[b, 1], lo[b, 2], hi[b, 0], hi[b, 1], hi[b, 2] = x_lo, y_lo, z_lo, x_hi, y_hi, z_hi
+    theta = math.sqrt(t0 ** 2 + t1 ** 2 + t2 ** 2)
+    c, s = cos_sin_near(theta, ref[n, 0], ref[n, 1], ref[n, 2])
+    turns[n, 0], turns[n, 1], turns[n, 2] = theta, c, s
+    k_ext = np.empty(3)
+    k_ext[0], k_ext[1], k_ext[2] = rodrigues(t0, t1, t2, theta, c, s, k_ext0[0], k_ext0[1], k_ext0[2])
+    return Iterate(k, k_ext, P, lo, hi, step, reach, turns)
+
+
+@kernel
+def rows(it, ell, omega):
+    """The rows C (n + 1, r, d) and D (n, r, d) of the linearisation at the iterate ``it`` of omega
+    (:mod:`stemsolver.pushout.dual`): in the plane from its tangents, in space also from Omega at the
+    segment middles and the cosine and sine of |Omega| the iterate took for (pig)."""
+    k = it.k
+    (n, d), r = k.shape, omega.shape[1]
+    C, D = np.empty((n + 1, r, d)), np.empty((n, r, d))
+    for e in range(r):
+        for q in range(d):
+            C[0, e, q] = 0.0
+    t0 = t1 = t2 = 0.0
+    for l in range(n):
+        if r == 1:
+            segment_rows_plane(C, D, l, k, ell)
+        else:
+            u0, u1, u2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
+            t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
+            segment_rows_space(C, D, l, k, ell, t0 - u0 / 2, t1 - u1 / 2, t2 - u2 / 2, it.turns[l, 1], it.turns[l, 2])
+    return C, D
+
+
+@kernel(inline=True)
+def constraints(nodes, lo, hi, margin, shapes):
+    """The candidate constraints Phi_c >= 0 at an iterate: every pair (node j, obstacle i) with
+    Phi_i(P_j) < margin at the nodes 1..n, sorted by node, then obstacle: (j, i, Phi, n); [lo, hi]
+    bound the blocks of the nodes 1..n (:func:`iterate`)."""
+    offsets, kinds, params, evaluations = shapes
+    near = near_bounds(lo, hi, margin, offsets, kinds, params)
+    at, obstacle, phi, normal = near_pairs(nodes[1:], near, margin, offsets, kinds, params, evaluations)
+    return at + 1, obstacle, phi, normal
+
+
+@kernel(inline=True)
+def first_constraints(nodes, lo, hi, margin, shapes):
+    """:func:`constraints` at P(t_k-), with ``seen`` (n, n_obs): a lower bound of Phi_i(P_j) at the
+    nodes 1..n for every obstacle (Phi where it was evaluated, the broad phase's bound elsewhere)."""
+    offsets, kinds, params, evaluations = shapes
+    at, obstacle, phi, normal, seen = bounded_pairs(nodes[1:], lo, hi, margin, offsets, kinds, params, evaluations)
+    return at + 1, obstacle, phi, normal, seen
+
+
+@kernel(inline=True)
+def next_constraints(nodes, step, seen, margin, shapes):
+    """:func:`constraints` at an iterate whose nodes moved by at most ``step`` in each coordinate
+    since ``seen`` bounded Phi: the bounds less the distance moved, sqrt(d) step, and Phi evaluated
+    only where that bound is below the margin (Phi is 1-Lipschitz), so the depth and every
+    candidate are exact.  ``seen`` is updated in place."""
+    offsets, kinds, params, evaluations = shapes
+    moved = math.sqrt(nodes.shape[1]) * step
+    for j in range(seen.shape[0]):
+        for o in range(seen.shape[1]):
+            seen[j, o] -= moved
+    at, obstacle, phi, normal = pairs_below(nodes[1:], seen, margin, offsets, kinds, params, evaluations)
+    return at + 1, obstacle, phi, normal
+
+
+@kernel(inline=True)
+def solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm):
+    """The QP of one round for the total omega, rows linearised at the iterate: a_c . omega >= b_c
+    with b_c = a_c . omega^m - Phi_c, warm-started from the pairs in ``warm`` (sorted keys).
+    Returns b and the result of :func:`~stemsolver.pushout.dual.working_set` (its omega is the target
+    of the round)."""
+    b = displacement(C, D, ell, omega, node, normal) - phi
+    return (b,) + working_set(C, D, metric, ell, node, normal, b, members(node * PAIRS + obstacle, warm))
+
+
+@kernel(inline=True)
+def limit(k0, k_ext0, ell, omega, step, like, depth_now, shapes, margin, tol, ref):
+    """The trust region: ``step`` if its cumulative rotation is at most TRUST_TURN; else scaled
+    down to it and, if the iterate penetrates (``depth_now`` > tol) and the whole scaled step
+    carries it out of the obstacles, by bisection (to 2^-30) to the least fraction whose stem
+    is outside up to tol (``ref``: the turns of the iterate omega)."""
+    turn = largest_turn(step, ell)
+    if turn <= TRUST_TURN:
+        return step
+    step = step * (TRUST_TURN / turn)
+    if depth_now <= tol or trial_depth(k0, k_ext0, ell, omega + step, like, shapes, margin, ref) > tol:
+        return step
+    inside, outside = 0.0, 1.0
+    for _ in range(30):
+        f = 0.5 * (inside + outside)
+        if trial_depth(k0, k_ext0, ell, omega + f * step, like, shapes, margin, ref) > tol:
+            inside = f
+        else:
+            outside = f
+    return outside * step
+
+
+@kernel(inline=True)
+def trial_depth(k0, k_ext0, ell, omega, like, shapes, margin, ref):
+    """The penetration depth E of the stem turned by omega (a trial of the trust region)."""
+    n, d = k0.shape
+    zero = np.zeros((n + 1, d))
+    trial = iterate(k0, k_ext0, ell, omega, like, zero, zero, ref)
+    return depth(constraints(trial.P, trial.lo, trial.hi, margin, shapes)[2])
+
+
+@kernel(inline=True)
+def kkt(phi, key, active, moved):
+    """Residuals of the nonlinear KKT conditions at the new iterate: infeasibility (the depth E),
+    complementarity (the largest |Phi_c| where mu_c > 0; inf if an active pair left the margin)
+    and the last step (node displacement).  ``key`` of the candidates, ``active`` the sorted keys
+    of the pairs with mu_c > 0."""
+    where = members(key, active)
+    gap = 0.0
+    for c in np.flatnonzero(where):
+        gap = max(gap, abs(phi[c]))
+    if np.count_nonzero(where) < len(active):
+        gap = np.inf
+    return depth(phi), gap, moved
+
+
+@kernel
+def per_node(n, node, phi, solved, mu):
+    """Phi at the nodes 1..n (the nearest obstacle; inf off the candidates) and the point masses
+    of mu_k at the nodes 0..n."""
+    nearest = np.full(n, np.inf)
+    for c in range(len(node)):
+        nearest[node[c] - 1] = min(nearest[node[c] - 1], phi[c])
+    mass = np.zeros(n + 1)
+    for c in range(len(solved)):
+        mass[solved[c]] += mu[c]
+    return nearest, mass
+
+
+@kernel(inline=True)
+def warm_start(start, ell, key, warm):
+    """Whether the push-out starts from ``start`` (the previous push-out's omega_k scaled by
+    e^{-beta dt}): it has a row per segment, its largest turn is inside the trust region
+    (TRUST_TURN) and the contact set has not changed since (every pair active at the previous
+    push-out, ``warm``, is a candidate at P(t_k-): ``key`` of the candidates, sorted)."""
+    if len(start) != len(ell) or len(warm) == 0 or largest_turn(start, ell) > TRUST_TURN:
+        return False
+    return np.count_nonzero(members(warm, key)) == len(warm)
+
+
+@kernel
+def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, start):
+    """The SQP of the push-out from P(t_k-) (tangents k0, extension k_ext0): constraints, solve,
+    limit, iterate, until the KKT conditions hold to tol.
+
+    ``decay`` = e^{-beta (t - sigma)} and ``age`` = t - sigma at the segment middles, ``weights``
+    = (beta, c1, c2) of the energy (E3)/(E33)/(E35); ``shapes`` = (offsets, kinds, params,
+    evaluations) of the obstacles; ``controls`` = (tol, margin, max_iter, breakdown_rate);
+    ``warm`` the sorted keys of the pairs active before, which seed the working set; ``start``
+    the first iterate, (n, r) or empty: the rounds start from it when :func:`warm_start` allows,
+    from omega = 0 otherwise (the same problem and the same stop, a better first iterate).
+    Returns :data:`Rounds`; the breakdown test of each round is that of the QP's target, the
+    total omega, whichever the first iterate.
+    """
+    tol, margin, max_iter, rate = controls
+    beta, c1, c2 = weights
+    metric = metric_of(k0, ell, decay, c1, c2)
+    n, r = len(ell), 1 if like.ndim == 1 else 3
+    omega = np.zeros((n, r))
+    origin = np.zeros((n + 1, k0.shape[1]))
+    it = iterate(k0, k_ext0, ell, omega, like, origin, origin, no_turns(n))
+    start_nodes = it.P
+    node, obstacle, phi, normal, seen = first_constraints(it.P, it.lo, it.hi, margin, shapes)
+    E_before = depth(phi)
+    s_node, s_obstacle, s_normal, b = node, obstacle, normal, np.zeros(len(phi))
+    mu, work, lin_k = np.zeros(len(phi)), np.zeros(0, dtype=np.int64), k0.copy()
+    turn_target = row_norm = bad_depth = infeasibility = complementarity = moved = 0.0
+    bad_node = 0
+    status, iterations, warmed = SOLVED, 0, False
+    if E_before > tol:
+        status = NOT_REACHED
+        if warm_start(start, ell, node * PAIRS + obstacle, warm):
+            omega, warmed = start.copy(), True
+            it = iterate(k0, k_ext0, ell, omega, like, start_nodes, start_nodes, it.turns)
+            # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
+            node, obstacle, phi, normal = next_constraints(it.P, it.step, seen, margin + it.reach, shapes)
+        for iterations in range(1, max_iter + 1):
+            lin_k = it.k
+            C, D = rows(it, ell, omega)
+            b, work, G, mu, target, feasible = solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm)
+            s_node, s_obstacle, s_normal = node, obstacle, normal
+            proposed, turn_target, turn = proposal(omega, target, ell)
+            if not feasible or turn_target > rate * E_before:
+                status = ROWS_VANISH if not feasible else TOO_LARGE
+                deepest = np.argmin(phi[work])
+                row_norm = np.sqrt(max(G[deepest, deepest], 0.0)) if G.size else 0.0
+                bad_node, bad_depth = node[work[deepest]], -phi[work[deepest]]
+                mu = np.zeros(len(phi))
+                break
+            if turn > TRUST_TURN:
+                proposed = omega + limit(k0, k_ext0, ell, omega, target - omega, like, depth(phi), shapes, margin, tol,
+                                         it.turns)
+            omega = proposed
+            it = iterate(k0, k_ext0, ell, omega, like, it.P, start_nodes, it.turns)
+            node, obstacle, phi, normal = next_constraints(it.P, it.step, seen, margin + it.reach, shapes)
+            warm = (s_node * PAIRS + s_obstacle)[mu > 0]  # the next round starts from this round's active set
+            infeasibility, complementarity, moved = kkt(phi, node * PAIRS + obstacle, warm, it.step)
+            if max(max(infeasibility, complementarity), moved) <= tol:
+                status = SOLVED
+                break
+        if status == NOT_REACHED:
+            bad_node, bad_depth = node[np.argmin(phi)] if len(phi) else n, depth(phi)
+    nearest, mass = per_node(n, node, phi, s_node, mu)
+    program = Program(lin_k, s_node, s_normal, b, work, mu)
+    diagnosis = Diagnosis(turn_target, row_norm, bad_node, bad_depth, infeasibility, complementarity, moved)
+    return Rounds(status, iterations, warmed, E_before, depth(phi), energy(omega, metric, ell, age, beta), omega,
+                  it.k, it.k_ext, nearest, mass, (s_node * PAIRS + s_obstacle)[mu > 0], program, diagnosis)
+
+
+class PushOut:
+    """The push-out operator of a simulation: ``push_out(stem)`` rotates ``stem`` in place.
+
+    It keeps, from its last push-out, the active constraints (to warm-start the
+    working set of the next), omega_k and its time (the next push-out's first
+    iterate is e^{-beta dt} omega_k: the weights e^{beta (t - s)} of (E3) grow by
+    e^{beta dt} over the step dt between them) and the last linearised program
+    (``program``).
+    """
+
+    def __init__(self, field: DistanceField, model: Model, options: SolverOptions):
+        self.field, self.model = field, model
+        self.tol = options.pushout_tol * options.ds ** 2
+        self.margin = options.contact_margin * options.ds
+        self.max_iter = options.pushout_max_iter
+        self.breakdown_rate = options.breakdown_rate
+        self.warm = np.zeros(0, dtype=np.int64)
+        self.last: tuple[float, np.ndarray] | None = None  # (t, omega_k) of the last push-out that moved the stem
+        self.program: Program | None = None
+
+    def start(self, stem: Stem) -> np.ndarray:
+        """The first iterate of a push-out of ``stem``: the last omega_k times e^{-beta dt}, with
+        zeros on the segments grown since; empty (a cold start) when there is none."""
+        r = 1 if stem.dim == 2 else 3
+        if self.last is None:
+            return np.zeros((0, r))
+        t, omega = self.last
+        start = np.zeros((stem.n, r))
+        start[:len(omega)] = math.exp(-self.model.beta * (stem.t - t)) * omega[:stem.n]
+        return start
+
+    def arguments(self, stem: Stem) -> tuple:
+        """The arguments of :func:`rounds` for a push-out of ``stem``."""
+        s, model = self.field.shapes, self.model
+        like = np.zeros(stem.n) if stem.dim == 2 else np.zeros((stem.n, 3))
+        return (np.ascontiguousarray(stem.k, dtype=float), np.ascontiguousarray(stem.k_ext, dtype=float),
+                np.ascontiguousarray(stem.lengths, dtype=float), np.exp(-model.beta * stem.age), stem.age,
+                (float(model.beta), float(model.c1), float(model.c2)), like,
+                (s.offsets, s.kinds, s.params, self.field.evaluations),
+                (float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate)),
+                self.warm, self.start(stem))
+
+    def __call__(self, stem: Stem) -> PushOutStep:
+        done = rounds(*self.arguments(stem))
+        stem.k, stem.k_ext, self.warm, self.program = done.k, done.k_ext, done.active, done.program
+        self.last = (stem.t, done.omega) if done.status == SOLVED and done.rounds else None
+        omega = done.omega.reshape(stem.n) if stem.dim == 2 else done.omega
+        out = PushOutStep(omega, done.mass, done.phi, done.rounds, done.E_before, done.E_after, done.energy)
+        if done.status != SOLVED:
+            out.breakdown = self._breakdown(stem, done)
+        return out
+
+    def _breakdown(self, stem: Stem, done: Rounds) -> Breakdown:
+        """The breakdown at the deepest constraint of the working set (or, when the KKT conditions
+        were not reached, the deepest candidate), at the current iterate."""
+        nodes, why = stem.nodes(), done.diagnosis
+        j = int(why.node)
+        s = float(stem.start[j - 1] + stem.h[j - 1])
+        if done.status == NOT_REACHED:
+            text = (f"infeasibility {why.infeasibility:.3g}, complementarity {why.complementarity:.3g}, "
+                    f"step {why.step:.3g}")
+            return Breakdown(f"push-out did not reach the KKT conditions to {self.tol:.3g} in {done.rounds} rounds "
+                             f"({text})", j, s, nodes[j].copy(), float("nan"), float(why.depth))
+        if done.status == ROWS_VANISH:
+            message = "the constraint rows vanish or cancel: no rotation moves the penetrating nodes out (B)"
+        else:
+            message = (f"the push-out needs a rotation of {why.turn:.3g} rad to remove a depth E = {done.E_before:.3g}, "
+                       f"{why.turn / done.E_before:.3g} rad per unit depth, beyond breakdown_rate = "
+                       f"{self.breakdown_rate:.3g}: no small push-out (B)")
+        depth_j = float(why.depth)
+        return Breakdown(f"{message}; deepest node s = {s:.4g} at depth {depth_j:.3g}, row norm {why.row_norm:.3g}",
+                         j, s, nodes[j].copy(), float(why.row_norm), depth_j)
