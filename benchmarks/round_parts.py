@@ -7,8 +7,9 @@ last one is watched (a wrapper of the simulation's push-out operator keeps the s
 P(t_k-) it starts from).  Each part is then called from Python on that state:
 
 - the push-out's kernels (:mod:`stemsolver.pushout.sqp`, :mod:`stemsolver.pushout.dual`) at the
-  push-out's result omega_k: ``iterate`` (the rotation (pig) with the rows and the
-  boxes), ``constraints`` (broad phase and distances), ``displacement``, ``gram``,
+  push-out's result omega_k: ``iterate`` (the rotation (pig) and the boxes, from the
+  turns of the same iterate), ``rows`` (the linearisation), ``constraints`` (the distances
+  below the nodes' lower bounds, :func:`~stemsolver.pushout.sqp.next_constraints`), ``displacement``, ``gram``,
   ``least_distance`` and ``rotation`` (410) on the last working set, ``proposal``;
   a round calls each once, ``displacement`` twice (the QP's right side and the
   working set's check), when its working set is found at the first try;
@@ -35,7 +36,7 @@ from pipeline.studies.cpu import pin_one_core
 from stemsolver import Simulation, SolverOptions
 from stemsolver.problem import paper
 from stemsolver.pushout.dual import displacement, gram, least_distance, metric_of, rotation
-from stemsolver.pushout.sqp import constraints, iterate, proposal, rounds
+from stemsolver.pushout.sqp import first_constraints, iterate, next_constraints, no_turns, proposal, rounds, rows
 from stemsolver.regular.schemes import NO_ROTATION, rotation_step
 from stemsolver.run.solver import figures
 
@@ -83,20 +84,25 @@ def main() -> None:
         record = sim.step()
     push_out, program = watched.push_out, watched.push_out.program
     call = push_out.arguments(watched.stem)
-    k0, k_ext0, ell, decay, age, (beta, c1, c2), like, shapes, (tol, margin, *_), warm = call
+    k0, k_ext0, ell, decay, age, (beta, c1, c2), like, shapes, (tol, margin, *_), warm, start = call
     n = len(ell)
     omega = record.omega.reshape(n, -1)
     nodes = record.P
-    _, _, _, C, D, lo, hi, _, reach = iterate(k0, k_ext0, ell, omega, like, nodes, nodes)
-    node, obstacle, phi, normal = constraints(nodes, lo, hi, margin + reach, shapes)
+    cold = iterate(k0, k_ext0, ell, np.zeros_like(omega), like, nodes, nodes, no_turns(n))
+    *_, seen = first_constraints(cold.P, cold.lo, cold.hi, margin, shapes)
+    ref = iterate(k0, k_ext0, ell, omega, like, nodes, nodes, no_turns(n)).turns
+    it = iterate(k0, k_ext0, ell, omega, like, nodes, nodes, ref)
+    C, D = rows(it, ell, omega)
+    node, obstacle, phi, normal = next_constraints(nodes, 0.0, seen.copy(), margin + it.reach, shapes)
     metric = metric_of(k0, ell, decay, c1, c2)
     work = program.work
     G = gram(C, D, metric, node[work], normal[work])
     b = displacement(C, D, ell, omega, node, normal) - phi
     mu, _ = least_distance(G, b[work])
     round_parts = {
-        "iterate": (iterate, (k0, k_ext0, ell, omega, like, nodes, nodes)),
-        "constraints": (constraints, (nodes, lo, hi, margin + reach, shapes)),
+        "iterate": (iterate, (k0, k_ext0, ell, omega, like, nodes, nodes, ref)),
+        "rows": (rows, (it, ell, omega)),
+        "constraints": (next_constraints, (nodes, 0.0, seen, margin + it.reach, shapes)),
         "displacement": (displacement, (C, D, ell, omega, node, normal)),
         "gram": (gram, (C, D, metric, node[work], normal[work])),
         "least_distance": (least_distance, (G, b[work])),
@@ -117,7 +123,7 @@ def main() -> None:
         "record (figures)": (figures, (stem.k, stem.lengths, omega, np.ones(n), np.zeros(n + 1), float(tol))),
     }
     seconds = timed(round_parts | other_parts)
-    count = rounds(*call)[1]
+    count = rounds(*call).rounds
     print(f"Simulation 2, {args.scheme}, step {args.step}: n = {n} segments, {len(node)} candidates, "
           f"{len(work)} in the working set, {count} rounds in this push-out\n")
     print("| part | us per call | ns per segment | calls per round | us per round |")

@@ -12,16 +12,20 @@ one step from the parts every version has (the scheme and the push-out).
 
 - ``rotation``, ``midpoint``: Simulation 2 (gamma 7, T 12, ds 0.005), seconds of
   the solve (``Simulation.steps()``), median of R runs, with the push-out's
-  ``pushout_tol`` of ``--pushout-tol`` (by default the solver's); ``rounds / step``:
-  the push-out rounds per step of the ``rotation`` run (the KKT stop of
-  :mod:`stemsolver.pushout.sqp` needs a round whose step is below tol, so a smaller
-  tol costs rounds);
+  ``pushout_tol`` of ``--pushout-tol`` (by default the solver's); ``rounds / contact
+  step``: the push-out rounds per step that ran a push-out round, of the ``rotation``
+  run and of the ``ds 0.01`` run (the KKT stop of :mod:`stemsolver.pushout.sqp` needs
+  a round whose step is below tol, so a smaller tol costs rounds);
+- ``ds 0.01``, ``ds 0.0025``: the ``rotation`` run at ds 0.01 (median of R) and at
+  ds 0.0025 (one run);
 - ``fine``: Simulation 2 (gamma 7, T 9, ds 0.001, ``rotation``), one run;
 - ``N=2000``, ``N=4000``: one step (regular step and push-out) from the
   Simulation 2 state at t = 5 resampled onto N segments, median of 21, and the
   ratio of the two;
 - ``planar``, ``3D``: Simulation 2 (T 9, ds 0.01, ``rotation``) in the plane and
-  lifted to the vertical plane (x, z) of space, and the ratio of the two.
+  lifted to the vertical plane (x, z) of space, and the ratio of the two;
+- ``vine_branch_3d``: the experiment of that name (conf/experiment) at its own
+  resolution, median of R runs of the solve.
 
 Every timed row is measured twice, as wall time and as the CPU time of the
 process (``time.process_time``), which a loaded machine inflates much less.
@@ -43,7 +47,8 @@ import numpy as np
 from cost_per_step import resampled  # this file's folder is on sys.path when it runs
 
 HERE = Path(__file__).resolve().parents[1]
-ROWS = ("rotation", "midpoint", "rounds / step", "fine", "N=2000", "N=4000", "N=4000 / N=2000", "planar", "3D", "3D / planar")
+ROWS = ("rotation", "midpoint", "rounds / contact step", "ds 0.01", "rounds / contact step, ds 0.01", "ds 0.0025", "fine",
+        "N=2000", "N=4000", "N=4000 / N=2000", "planar", "3D", "3D / planar", "vine_branch_3d")
 
 
 def paper():
@@ -66,17 +71,34 @@ def clocks() -> np.ndarray:
     return np.array([time.perf_counter(), time.process_time()])
 
 
-def solve(ds: float, T: float, scheme: str, dim: int = 2, tol: dict | None = None) -> np.ndarray:
-    """Seconds (wall, CPU) of one whole solve of Simulation 2, and its push-out rounds per step
-    (``tol``: the ``pushout_tol`` option, if given)."""
-    from stemsolver import Simulation, SolverOptions
-    sim = Simulation(*scene_2(dim), SolverOptions(ds=ds, T=T, scheme=scheme, **(tol or {})))
+def timed(sim) -> np.ndarray:
+    """Seconds (wall, CPU) of the whole solve of the simulation ``sim``, and its push-out rounds per
+    step that ran a round."""
     clock = clocks()
-    for _ in sim.steps():
-        pass
+    contact = sum(record.pushout_iterations > 0 for record in sim.steps())
     seconds = clocks() - clock
     assert sim.summary.status == "completed", sim.summary.message
-    return np.append(seconds, sim.work.qp_solves / sim.steps_made)
+    return np.append(seconds, sim.work.qp_solves / max(contact, 1))
+
+
+def solve(ds: float, T: float, scheme: str, dim: int = 2, tol: dict | None = None) -> np.ndarray:
+    """``timed`` of one whole solve of Simulation 2 (``tol``: the ``pushout_tol`` option, if given)."""
+    from stemsolver import Simulation, SolverOptions
+    return timed(Simulation(*scene_2(dim), SolverOptions(ds=ds, T=T, scheme=scheme, **(tol or {}))))
+
+
+def vine_branch_3d() -> tuple:
+    """(scene, model, options) of the experiment ``vine_branch_3d``, composed by the pipeline of the tree
+    under measurement (``pipeline.build`` and ``pipeline.reference`` in a baseline of the flat layout)."""
+    import tempfile
+    try:
+        from pipeline.config.build import build
+        from pipeline.studies.reference import compose_config
+    except ImportError:
+        from pipeline.build import build
+        from pipeline.reference import compose_config
+    with tempfile.TemporaryDirectory() as out:
+        return build(compose_config(["+experiment=vine_branch_3d", "recording=off"], out))
 
 
 def step_at(curve: np.ndarray, n: int, repeats: int = 21) -> np.ndarray:
@@ -104,7 +126,7 @@ def step_at(curve: np.ndarray, n: int, repeats: int = 21) -> np.ndarray:
 
 def measure(repeats: int, fine: bool, pushout_tol: float | None) -> dict[str, list[float]]:
     """Every row, as (wall, CPU) seconds or their ratios, for the stemsolver on sys.path."""
-    from stemsolver import simulate, SolverOptions
+    from stemsolver import Simulation, SolverOptions, simulate
     os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     for scheme in ("rotation", "midpoint"):  # warm-up: compile or load the kernels
         solve(0.05, 3.0, scheme)
@@ -112,7 +134,10 @@ def measure(repeats: int, fine: bool, pushout_tol: float | None) -> dict[str, li
     tol = None if pushout_tol is None else {"pushout_tol": pushout_tol}
     out = {scheme: np.median([solve(0.005, 12.0, scheme, tol=tol) for _ in range(repeats)], axis=0)
            for scheme in ("rotation", "midpoint")}
-    out["rounds / step"] = np.full(2, out["rotation"][2])
+    out["rounds / contact step"] = np.full(2, out["rotation"][2])
+    out["ds 0.01"] = np.median([solve(0.01, 12.0, "rotation", tol=tol) for _ in range(repeats)], axis=0)
+    out["rounds / contact step, ds 0.01"] = np.full(2, out["ds 0.01"][2])
+    out["ds 0.0025"] = solve(0.0025, 12.0, "rotation", tol=tol)
     out["fine"] = solve(0.001, 9.0, "rotation") if fine else np.full(3, np.nan)
     curve = simulate(*scene_2(), SolverOptions(ds=0.005, T=5.0, scheme="rotation")).records[-1].P
     for n in (2000, 4000):
@@ -122,6 +147,9 @@ def measure(repeats: int, fine: bool, pushout_tol: float | None) -> dict[str, li
     out["planar"] = np.median([solve(0.01, 9.0, "rotation") for _ in range(repeats)], axis=0)
     out["3D"] = np.median([solve(0.01, 9.0, "rotation", dim=3) for _ in range(repeats)], axis=0)
     out["3D / planar"] = out["3D"] / out["planar"]
+    vine = vine_branch_3d()
+    timed(Simulation(*vine))  # warm-up: the kernels of its shapes in space
+    out["vine_branch_3d"] = np.median([timed(Simulation(*vine)) for _ in range(repeats)], axis=0)
     return {row: [float(v) for v in value[:2]] for row, value in out.items()}
 
 

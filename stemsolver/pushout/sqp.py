@@ -20,13 +20,24 @@ tol = pushout_tol * ds^2; stationarity holds at the last linearisation by (410).
 omega_k and mu_k are those of the last solve.  Each linearised round squares the
 depth, (pen1), (ol3).
 
+First iterate.  The QP's Hessian is the energy alone (no curvature of the
+constraints), so from omega = 0 the rounds converge linearly.  The push-out
+starts instead from the previous push-out's omega_k times e^{-beta dt}: the
+weights e^{beta (t - s)} of (E3)/(E33) grow by e^{beta dt} over the step dt, and
+by (410) omega_k carries their inverse.  It is the same problem and the same
+stop, from a better first iterate; it starts from omega = 0 (cold) when that
+iterate turns a tangent by more than ``TRUST_TURN`` or the contact set has
+changed (a pair active at the previous push-out is no candidate now).
+
 Breakdown (B): when the rows of the penetrating nodes collapse (Remark 5: the
 tip meets the boundary perpendicularly with a straight free part) the LDP is
 infeasible, or its rotation is out of proportion to the depth it removes.
 Lemma 3 bounds the push-out by the penetration, ||omega|| <= 2 C0 E (omes),
 (ol2), with C0 finite away from (B); the discrete test is the same ratio: a
 solve whose largest cumulative rotation |int_0^s omega| exceeds
-breakdown_rate * E (E the depth before the push-out) is a breakdown.  The ratio
+breakdown_rate * E (E the depth before the push-out) is a breakdown; the
+rotation tested is the round's target, the total omega of the QP, whichever the
+first iterate (warm or cold).  The ratio
 depends on the configuration only (for one contact it is the inverse of the
 integral in (kap) times a lever), not on ds or on how deep the grid happened to
 step into the obstacle, so the threshold between a bounded push-out and a
@@ -45,14 +56,24 @@ Compiled: the whole push-out is one kernel, :func:`rounds`, whose loop reads
 :func:`proposal`, makes the round's whole step and the largest turns of the target
 and of the step, so ``limit`` runs only for a step beyond the trust region.  ``iterate``
 makes in one pass over the segments everything a round reads off the new iterate:
-the turned tangents, the nodes, the step of the round, the rows of the next
-linearisation and the bounding boxes of the broad phase, so the candidate query
-only evaluates the distances of the blocks near an obstacle.  The obstacles are
+the turned tangents, the nodes, the step of the round and the bounding boxes of
+the broad phase; the cosine and sine of each angle come by angle addition from
+those of the last iterate, whose angles differ little
+(:func:`~stemsolver.geometry.vectors.cos_sin_near`), so the pass has no
+trigonometry.  The rows of the linearisation (:func:`rows`) are made only at an
+iterate that is solved at.  The distances: at P(t_k-) those of the blocks the
+broad phase keeps, each with a lower bound of Phi per node and obstacle (Phi
+where it was evaluated, the bound over the block's box elsewhere); at a later
+iterate Phi is evaluated only where that bound, less the distance the nodes
+moved since (Phi is 1-Lipschitz), is below the margin, so the depth and every
+candidate are exact and the far nodes cost nothing (:func:`next_constraints`).
+The obstacles are
 packed into arrays (:class:`~stemsolver.obstacles.ShapeArrays`: a shape code and a
 row of parameters per primitive, a union the list of its primitives), so every
 shape is evaluated inside the loop.  :class:`PushOut` calls ``rounds`` once per
 push-out and keeps the warm start of the working set, the active pairs (node,
-obstacle) of its last push-out.  The plane and space differ only in the shape of
+obstacle) of its last push-out, and that push-out's omega_k, the next first
+iterate.  The plane and space differ only in the shape of
 the rotation ((n,) or (n, 3)), which picks the kernels when ``rounds`` is compiled.
 """
 from __future__ import annotations
