@@ -26,10 +26,6 @@ import time
 
 import numpy as np
 
-from pipeline.config.build import build
-from pipeline.studies.reference import compose_config
-from pipeline.studies.accuracy import load_scene, run
-from pipeline.studies.cpu import pin_one_core
 from stemsolver import Simulation
 from stemsolver.geometry.curves import arc_length
 from stemsolver.problem.stem import Stem
@@ -62,6 +58,9 @@ def time_step(scene, model, options, k: np.ndarray, h: np.ndarray, repeats: int)
 
 def fine_grid() -> str:
     """The table row of the fine-grid run: per-node medians over 1000 < N <= 4000 and N > 4000."""
+    from pipeline.config.build import build  # the pipeline where it is used: targets.py imports resampled alone
+    from pipeline.studies.reference import compose_config
+
     with tempfile.TemporaryDirectory() as out:
         scene, model, options = build(compose_config(["+experiment=hard/fine_grid", "recording=off"], out))
     sim = Simulation(scene, model, options)
@@ -85,6 +84,9 @@ def main() -> None:
     parser.add_argument("--scheme", default="rotation")
     parser.add_argument("--no-fine", action="store_true", help="skip the fine-grid run")
     args = parser.parse_args()
+    from pipeline.studies.accuracy import load_scene, run
+    from pipeline.studies.cpu import pin_one_core
+
     pin_one_core()
     scene, model, base = load_scene("simulation2")
     curve = run(scene, model, dataclasses.replace(base, ds=0.005, scheme=args.scheme)).last.P
