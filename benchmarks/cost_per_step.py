@@ -27,8 +27,13 @@ import time
 import numpy as np
 
 from stemsolver import Simulation
-from stemsolver.geometry.curves import arc_length
-from stemsolver.problem.stem import Stem
+
+try:
+    from stemsolver.geometry.curves import arc_length
+    from stemsolver.problem.stem import Stem
+except ImportError:  # a baseline of the flat layout, measured by benchmarks/targets.py
+    from stemsolver.curves import arc_length
+    from stemsolver.stem import Stem
 
 SIZES = (250, 500, 1000, 2000, 4000, 8000)
 SHARE_DS = (0.01, 0.005, 0.0025)

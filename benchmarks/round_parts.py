@@ -89,11 +89,11 @@ def main() -> None:
     omega = record.omega.reshape(n, -1)
     nodes = record.P
     cold = iterate(k0, k_ext0, ell, np.zeros_like(omega), like, nodes, nodes, no_turns(n))
-    *_, seen = first_constraints(cold.P, cold.lo, cold.hi, margin, shapes)
+    *_, seen, least = first_constraints(cold.P, cold.lo, cold.hi, margin, shapes)
     ref = iterate(k0, k_ext0, ell, omega, like, nodes, nodes, no_turns(n)).turns
     it = iterate(k0, k_ext0, ell, omega, like, nodes, nodes, ref)
     C, D = rows(it, ell, omega)
-    node, obstacle, phi, normal = next_constraints(nodes, 0.0, seen.copy(), margin + it.reach, shapes)
+    node, obstacle, phi, normal = next_constraints(nodes, 0.0, seen.copy(), least.copy(), margin + it.reach, shapes)
     metric = metric_of(k0, ell, decay, c1, c2)
     work = program.work
     G = gram(C, D, metric, node[work], normal[work])
@@ -102,7 +102,7 @@ def main() -> None:
     round_parts = {
         "iterate": (iterate, (k0, k_ext0, ell, omega, like, nodes, nodes, ref)),
         "rows": (rows, (it, ell, omega)),
-        "constraints": (next_constraints, (nodes, 0.0, seen, margin + it.reach, shapes)),
+        "constraints": (next_constraints, (nodes, 0.0, seen, least, margin + it.reach, shapes)),
         "displacement": (displacement, (C, D, ell, omega, node, normal)),
         "gram": (gram, (C, D, metric, node[work], normal[work])),
         "least_distance": (least_distance, (G, b[work])),

@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cost_per_step import resampled  # this file's folder is on sys.path when it runs
+from cost_per_step import Stem, resampled  # this file's folder is on sys.path when it runs
 
 HERE = Path(__file__).resolve().parents[1]
 ROWS = ("rotation", "midpoint", "rounds / contact step", "ds 0.01", "rounds / contact step, ds 0.01", "ds 0.0025", "fine",
@@ -104,7 +104,6 @@ def vine_branch_3d() -> tuple:
 def step_at(curve: np.ndarray, n: int, repeats: int = 21) -> np.ndarray:
     """Median seconds (wall, CPU) of one step (regular step with growth, then the push-out) at N = n."""
     from stemsolver import Simulation, SolverOptions
-    from stemsolver.problem.stem import Stem
     scene, model = scene_2()
     k, h = resampled(curve, n)
     options = SolverOptions(ds=h[0], T=float(h.sum()) + 2 * h[0], scheme="rotation")

@@ -111,9 +111,10 @@ def near_pairs(x, near, margin, offsets, kinds, params, evaluations):
 
 @kernel
 def bounded_pairs(x, lo, hi, margin, offsets, kinds, params, evaluations):
-    """``near_pairs`` of the broad phase (the blocks with bounding boxes [lo, hi]), and ``seen``
+    """``near_pairs`` of the broad phase (the blocks with bounding boxes [lo, hi]), with ``seen``
     (m, n_obs): a lower bound of Phi_o(x_j) for every pair, Phi itself where it was evaluated, the
-    bound over the block's box elsewhere (what :func:`pairs_below` starts from)."""
+    bound over the block's box elsewhere, and its least value over each block (nb, n_obs) (what
+    :func:`pairs_below` starts from)."""
     m, n_obs = len(x), len(offsets) - 1
     bound = lower_bounds(lo, hi, offsets, kinds, params)
     index, wanted = near_points(m, bound < margin)
@@ -126,38 +127,69 @@ def bounded_pairs(x, lo, hi, margin, offsets, kinds, params, evaluations):
         for o in range(n_obs):
             if wanted[c // BLOCK, o]:
                 seen[index[c], o] = phi[c, o]
-    return picked(index, phi, normal, margin, x.shape[1]) + (seen,)
+    return picked(index, phi, normal, margin, x.shape[1]) + (seen, block_least(seen))
+
+
+@kernel(inline=True)
+def block_least(seen):
+    """The least of ``seen`` over each block of BLOCK points, (nb, n_obs)."""
+    m, n_obs = seen.shape
+    least = np.full((-(-m // BLOCK), n_obs), np.inf)
+    for j in range(m):
+        for o in range(n_obs):
+            least[j // BLOCK, o] = min(least[j // BLOCK, o], seen[j, o])
+    return least
 
 
 @kernel
-def pairs_below(x, seen, margin, offsets, kinds, params, evaluations):
+def pairs_below(x, seen, least, travel, margin, offsets, kinds, params, evaluations):
     """Every pair (point j, obstacle o) with Phi_o(x_j) < margin, ordered by j, then o, evaluating
-    only the pairs whose lower bound seen[j, o] of Phi_o(x_j) is below the margin (Phi is
-    1-Lipschitz: Phi at a point seen before, less the distance moved since, is such a bound);
-    ``seen`` becomes Phi where it was evaluated."""
+    only the pairs that can be below the margin: Phi is 1-Lipschitz, so Phi at a point seen before,
+    less the distance moved since, bounds it from below.  ``seen`` holds that Phi plus the distance
+    ``travel`` the points had moved (at most) when it was seen, so seen[j, o] - travel bounds
+    Phi_o(x_j) now; ``least`` is its least value over each block, so a block whose bound clears the
+    margin costs nothing.  Both are updated in place where Phi is evaluated."""
     m, n_obs = seen.shape
+    reach = margin + travel
     rows = 0
-    for j in range(m):
+    for b in range(least.shape[0]):
+        near = False
         for o in range(n_obs):
-            if seen[j, o] < margin:
-                rows += 1
-                break
+            near = near or least[b, o] < reach
+        if near:
+            for j in range(b * BLOCK, min((b + 1) * BLOCK, m)):
+                for o in range(n_obs):
+                    if seen[j, o] < reach:
+                        rows += 1
+                        break
     index = np.empty(rows, dtype=np.int64)
     wanted = np.zeros((rows, n_obs), dtype=np.bool_)
     at = 0
-    for j in range(m):
-        hit = False
+    for b in range(least.shape[0]):
+        near = False
         for o in range(n_obs):
-            if seen[j, o] < margin:
-                wanted[at, o] = hit = True
-        if hit:
-            index[at] = j
-            at += 1
+            near = near or least[b, o] < reach
+        if near:
+            for j in range(b * BLOCK, min((b + 1) * BLOCK, m)):
+                hit = False
+                for o in range(n_obs):
+                    if seen[j, o] < reach:
+                        wanted[at, o] = hit = True
+                if hit:
+                    index[at] = j
+                    at += 1
     phi, normal = evaluate(x[index], wanted, 1, offsets, kinds, params, evaluations, False)
     for c in range(rows):
         for o in range(n_obs):
             if wanted[c, o]:
-                seen[index[c], o] = phi[c, o]
+                seen[index[c], o] = phi[c, o] + travel
+                least[index[c] // BLOCK, o] = np.inf  # recomputed below from the block's points
+    for c in range(rows):
+        b = index[c] // BLOCK
+        for o in range(n_obs):
+            if least[b, o] == np.inf:
+                for j in range(b * BLOCK, min((b + 1) * BLOCK, m)):
+                    least[b, o] = min(least[b, o], seen[j, o])
     return picked(index, phi, normal, margin, x.shape[1])
 
 

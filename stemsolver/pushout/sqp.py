@@ -383,24 +383,23 @@ def constraints(nodes, lo, hi, margin, shapes):
 @kernel(inline=True)
 def first_constraints(nodes, lo, hi, margin, shapes):
     """:func:`constraints` at P(t_k-), with ``seen`` (n, n_obs): a lower bound of Phi_i(P_j) at the
-    nodes 1..n for every obstacle (Phi where it was evaluated, the broad phase's bound elsewhere)."""
+    nodes 1..n for every obstacle (Phi where it was evaluated, the broad phase's bound elsewhere),
+    and its least value over each block."""
     offsets, kinds, params, evaluations = shapes
-    at, obstacle, phi, normal, seen = bounded_pairs(nodes[1:], lo, hi, margin, offsets, kinds, params, evaluations)
-    return at + 1, obstacle, phi, normal, seen
+    at, obstacle, phi, normal, seen, least = bounded_pairs(nodes[1:], lo, hi, margin, offsets, kinds, params,
+                                                           evaluations)
+    return at + 1, obstacle, phi, normal, seen, least
 
 
 @kernel(inline=True)
-def next_constraints(nodes, step, seen, margin, shapes):
-    """:func:`constraints` at an iterate whose nodes moved by at most ``step`` in each coordinate
-    since ``seen`` bounded Phi: the bounds less the distance moved, sqrt(d) step, and Phi evaluated
-    only where that bound is below the margin (Phi is 1-Lipschitz), so the depth and every
-    candidate are exact.  ``seen`` is updated in place."""
+def next_constraints(nodes, travel, seen, least, margin, shapes):
+    """:func:`constraints` at an iterate whose nodes moved by at most ``travel`` since P(t_k-) (the
+    sum of sqrt(d) times each round's step): Phi evaluated only where the bound of ``seen`` less the
+    distance moved since is below the margin (Phi is 1-Lipschitz, :func:`~stemsolver.contact.pairs_below`),
+    so the depth and every candidate are exact."""
     offsets, kinds, params, evaluations = shapes
-    moved = math.sqrt(nodes.shape[1]) * step
-    for j in range(seen.shape[0]):
-        for o in range(seen.shape[1]):
-            seen[j, o] -= moved
-    at, obstacle, phi, normal = pairs_below(nodes[1:], seen, margin, offsets, kinds, params, evaluations)
+    at, obstacle, phi, normal = pairs_below(nodes[1:], seen, least, travel, margin, offsets, kinds, params,
+                                            evaluations)
     return at + 1, obstacle, phi, normal
 
 
@@ -506,8 +505,9 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, s
     origin = np.zeros((n + 1, k0.shape[1]))
     it = iterate(k0, k_ext0, ell, omega, like, origin, origin, no_turns(n))
     start_nodes = it.P
-    node, obstacle, phi, normal, seen = first_constraints(it.P, it.lo, it.hi, margin, shapes)
+    node, obstacle, phi, normal, seen, least = first_constraints(it.P, it.lo, it.hi, margin, shapes)
     E_before = depth(phi)
+    travel, root_d = 0.0, math.sqrt(k0.shape[1])  # the distance the nodes moved, at most, since P(t_k-)
     s_node, s_obstacle, s_normal, b = node, obstacle, normal, np.zeros(len(phi))
     mu, work, lin_k = np.zeros(len(phi)), np.zeros(0, dtype=np.int64), k0.copy()
     turn_target = row_norm = bad_depth = infeasibility = complementarity = moved = 0.0
@@ -518,8 +518,9 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, s
         if warm_start(start, ell, node * PAIRS + obstacle, warm):
             omega, warmed = start.copy(), True
             it = iterate(k0, k_ext0, ell, omega, like, start_nodes, start_nodes, it.turns)
+            travel += root_d * it.step
             # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
-            node, obstacle, phi, normal = next_constraints(it.P, it.step, seen, margin + it.reach, shapes)
+            node, obstacle, phi, normal = next_constraints(it.P, travel, seen, least, margin + it.reach, shapes)
         for iterations in range(1, max_iter + 1):
             lin_k = it.k
             C, D = rows(it, ell, omega)
@@ -538,7 +539,8 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, s
                                          it.turns)
             omega = proposed
             it = iterate(k0, k_ext0, ell, omega, like, it.P, start_nodes, it.turns)
-            node, obstacle, phi, normal = next_constraints(it.P, it.step, seen, margin + it.reach, shapes)
+            travel += root_d * it.step
+            node, obstacle, phi, normal = next_constraints(it.P, travel, seen, least, margin + it.reach, shapes)
             warm = (s_node * PAIRS + s_obstacle)[mu > 0]  # the next round starts from this round's active set
             infeasibility, complementarity, moved = kkt(phi, node * PAIRS + obstacle, warm, it.step)
             if max(max(infeasibility, complementarity), moved) <= tol:

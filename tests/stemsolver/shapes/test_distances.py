@@ -403,28 +403,30 @@ def test_a_pair_at_exactly_the_margin_is_not_near():
 
 
 def test_pairs_from_lower_bounds_are_the_pairs_of_the_broad_phase_at_the_cost_of_the_bounds_below_the_margin():
-    """``bounded_pairs`` gives the broad phase's pairs and a lower bound of every Phi_o(x_j); after the
-    points move by at most delta per coordinate, those bounds less sqrt(2) delta (Phi is 1-Lipschitz)
-    let ``pairs_below`` find exactly the pairs of the moved points, evaluating only the pairs whose
-    bound is below the margin (fewer than the broad phase)."""
+    """``bounded_pairs`` gives the broad phase's pairs, a lower bound of every Phi_o(x_j) and its least
+    value per block; after the points move by at most delta per coordinate (travel sqrt(2) delta:
+    Phi is 1-Lipschitz), ``pairs_below`` finds exactly the pairs of the moved points, evaluating
+    only the pairs whose bound less the travel is below the margin (fewer than the broad phase),
+    and keeps the bounds and their least values per block."""
     rng = np.random.default_rng(5)
     x = line()
     s = ShapeArrays.of(SCENE)
     margin = 0.05
     lo, hi = block_bounds(x)
     counts = np.zeros(len(SCENE), dtype=np.int64)
-    *pairs, seen = bounded_pairs(x, lo, hi, margin, s.offsets, s.kinds, s.params, counts)
+    *pairs, seen, least = bounded_pairs(x, lo, hi, margin, s.offsets, s.kinds, s.params, counts)
     for got, expected in zip(pairs, DistanceField(SCENE).near(x, margin)):
         np.testing.assert_array_equal(got, expected)
     assert np.all(seen <= brute_force(x).T + 1e-12)
     delta = 0.01
+    travel = np.sqrt(2) * delta
     moved = x + rng.uniform(-delta, delta, x.shape)
-    seen -= np.sqrt(2) * delta
-    evaluated = int((seen < margin).sum())
+    evaluated = int((seen - travel < margin).sum())
     counts[:] = 0
-    got = pairs_below(moved, seen, margin, s.offsets, s.kinds, s.params, counts)
+    got = pairs_below(moved, seen, least, travel, margin, s.offsets, s.kinds, s.params, counts)
     broad = DistanceField(SCENE)
     for a, b in zip(got, broad.near(moved, margin)):
         np.testing.assert_array_equal(a, b)
     assert counts.sum() == evaluated < broad.evaluations.sum()
-    assert np.all(seen <= brute_force(moved).T + 1e-12)
+    assert np.all(seen - travel <= brute_force(moved).T + 1e-12)
+    np.testing.assert_array_equal(least, [seen[b:b + BLOCK].min(axis=0) for b in range(0, len(x), BLOCK)])
