@@ -4,17 +4,10 @@ Runs a few steps of tiny scenes that together call every kernel with the
 signatures a run uses: each scheme, the plane and space, every obstacle shape
 (a union included), clinging and gravity.  ``make install`` runs it, so a later
 run loads the kernels from the cache instead of compiling them.
-
-numba compiles one kernel at a time in a process, so the plane and space are
-compiled in two processes at once, then checked by one pass over both in this
-process: two processes that save entries of the same kernel at once may each
-keep only its own in the kernel's index, and the pass compiles what is missing.
 """
 from __future__ import annotations
 
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 
 from .. import (Box, Capsule, Clinging, Disc, HalfPlane, Model, Scene, SolverOptions, StraightStem, Union,
                simulate)
@@ -34,19 +27,12 @@ def scenes() -> list[Scene]:
     return out
 
 
-def run(scene: Scene) -> None:
-    """A few steps of ``scene`` with every scheme, for a vine with gravity."""
-    model = Model(beta=2, kappa=1, clinging=Clinging(7, 0.05))
-    for scheme in SCHEMES:
-        simulate(scene, model, SolverOptions(ds=0.02, T=0.3, scheme=scheme))
-
-
 def main() -> None:
     clock = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=2, mp_context=get_context("spawn")) as pool:
-        list(pool.map(run, scenes()))
+    model = Model(beta=2, kappa=1, clinging=Clinging(7, 0.05))
     for scene in scenes():
-        run(scene)
+        for scheme in SCHEMES:
+            simulate(scene, model, SolverOptions(ds=0.02, T=0.3, scheme=scheme))
     print(f"stemsolver: kernels ready in the cache ({time.perf_counter() - clock:.1f} s)")
 
 
