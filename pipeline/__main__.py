@@ -17,11 +17,8 @@ from __future__ import annotations
 import gc
 import sys
 
-from .recording import writer_start
-
 if __name__ == "__main__":
     gc.disable()  # until Hydra starts (resume_collector)
-    writer_start.early(sys.argv[1:])  # before the heavy imports below: the writer starts beside them
 
 import os
 import signal
@@ -32,7 +29,8 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from .config import callbacks
-from .run.experiment import Interrupted, exit_code, run_experiment, stop_on_signals
+from .run.experiment import run_experiment
+from .run.signals import Interrupted, exit_code, stop_on_signals
 from .config.schema import check_command_line, experiment_names, refuse, register
 from stemsolver import ConfigError, Status
 

@@ -6,7 +6,9 @@ schemas are derived from the solver's own option types
 (:class:`stemsolver.Model` with :class:`stemsolver.Clinging` flattened into
 ``clinging: bool, gamma, delta0``; :class:`stemsolver.SolverOptions`), so every
 default is written once, in :mod:`stemsolver.problem.model`; the YAML files set only
-what differs from it.  Shapes, initial stems and schemes are chosen by
+what differs from it.  The obstacle schema is derived from the registered
+shapes (:data:`stemsolver.shapes.SHAPES`): its fields are those of every
+configurable shape.  Shapes, initial stems and schemes are chosen by
 registered names (no ``_target_``).
 
 :func:`check_keys` refuses a key the schema does not have, also one added with
@@ -27,7 +29,6 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import os
 import re
 import secrets
 import sys
@@ -41,6 +42,10 @@ from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from stemsolver import Clinging, ConfigError, Model, SolverOptions
+from stemsolver import shapes
+
+from .ports import HOST, listening
+from .run_dir import ANOTHER, RUN_FILES, check_writable, used_by
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 PARAMETER_GROUPS = ("scene", "model", "solver", "recording")
@@ -66,22 +71,42 @@ def _derived(name: str, fields_: list[tuple], doc: str):
     return cls
 
 
-@dataclass
-class ObstacleConf:
-    """One obstacle; ``shape`` is a name from ``pipeline.config.build.SHAPES``.
+#: The shapes a config can give, by name (aliases included).
+SHAPES = {name: cls for name, cls in shapes.SHAPES.items() if cls.configurable}
 
-    disc/ball: center, radius; half_plane/half_space: point, normal (outer);
-    capsule: a, b, radius; box: center, half_size.
-    """
 
-    shape: str = MISSING
-    center: Optional[list[float]] = None
-    radius: Optional[float] = None
-    point: Optional[list[float]] = None
-    normal: Optional[list[float]] = None
-    a: Optional[list[float]] = None
-    b: Optional[list[float]] = None
-    half_size: Optional[list[float]] = None
+def _config_type(kind):
+    """The config's type of a shape field's type: a tuple of X is a list of X."""
+    if typing.get_origin(kind) is tuple:
+        return list[_config_type(typing.get_args(kind)[0])]
+    return kind
+
+
+def _obstacle_fields() -> dict[str, type]:
+    """Every field of the configurable shapes with its config type; a name means one type in every shape."""
+    out: dict[str, type] = {}
+    for cls in SHAPES.values():
+        hints = typing.get_type_hints(cls)
+        for name in cls.config_fields():
+            kind = _config_type(hints[name])
+            if out.setdefault(name, kind) != kind:
+                raise TypeError(f"the field {name!r} of {cls.__name__} is a {kind}, of another shape a {out[name]}")
+    return out
+
+
+def _obstacle_doc() -> str:
+    names: dict[type, list[str]] = {}
+    for name, cls in SHAPES.items():
+        names.setdefault(cls, []).append(name)
+    return ("One obstacle; ``shape`` is a name of :data:`SHAPES`, given with exactly that shape's fields:\n\n"
+            + "\n".join(f"- {'/'.join(aliases)}: {', '.join(cls.config_fields())}" for cls, aliases in names.items()))
+
+
+ObstacleConf = _derived(
+    "ObstacleConf", [("shape", str, field(default=MISSING)),
+                     *((name, Optional[kind], field(default=None)) for name, kind in _obstacle_fields().items())],
+    _obstacle_doc())
+OBSTACLE_FIELDS = tuple(f.name for f in dataclasses.fields(ObstacleConf) if f.name != "shape")
 
 
 @dataclass
@@ -362,14 +387,26 @@ def check_composed(cfg: DictConfig, overrides, run_dir_key: str) -> None:
     check_outputs_stay_in_run_dir(cfg)
     check_keys(cfg)
     check_resolves(cfg)
+    check_live_ports(cfg)
     if not any(o.key_or_group == run_dir_key for o in overrides):  # the default is unique (${run_id:})
         return
     run_dir = Path(str(OmegaConf.select(cfg, run_dir_key, throw_on_resolution_failure=False)))
-    taken = [p.name for p in (run_dir / name for name in ("summary.json", "runs.csv", ".hydra")) if p.exists()]
+    taken = used_by(run_dir, (*RUN_FILES, "runs.csv", ".hydra"))
     if taken:
-        raise ConfigError(run_dir_key, f"{run_dir} already holds a run ({taken[0]})",
-                          "give a new directory or leave the default")
+        raise ConfigError(run_dir_key, f"{run_dir} already holds a run ({taken})", ANOTHER)
     check_writable(run_dir, run_dir_key)
+
+
+def check_live_ports(cfg: DictConfig) -> None:
+    """Refuse a live viewer to be started (``recording.live`` spawn or serve) on a given port that is taken."""
+    rec = cfg.get("recording")
+    if rec is None or rec.get("live") not in ("spawn", "serve") or rec.get("level") == "off":
+        return
+    fields = ("recording.port", "recording.web_port") if rec.live == "serve" else ("recording.port",)
+    for field in fields:
+        port = OmegaConf.select(cfg, field)
+        if port and listening(HOST, int(port)):
+            raise ConfigError(field, f"port {port} on {HOST} is in use", f"pick another {field}, or 0 for a free one")
 
 
 def refuse(error: ConfigError) -> NoReturn:
@@ -378,10 +415,3 @@ def refuse(error: ConfigError) -> NoReturn:
     sys.exit(2)
 
 
-def check_writable(path: Path, key: str) -> None:
-    """Refuse ``path`` (the value of ``key``) if it cannot become a writable directory; nothing is created."""
-    existing = next(p for p in (path, *path.parents) if p.exists())
-    problem = ("is not a directory" if not existing.is_dir() else
-               "is not writable" if not os.access(existing, os.W_OK | os.X_OK) else None)
-    if problem:
-        raise ConfigError(key, f"{path} cannot be written ({existing} {problem})", "give a writable directory")

@@ -5,9 +5,10 @@ Usage::
     python -m pipeline.studies.pictures [--out docs/images] [--recordings DIR] [NAME ...]
 
 For each picture (Simulation 1 left and right, Simulation 2 with gamma = 7, 4
-and 3, the 3D vine on a branch) the experiment's config is composed from
-``conf/`` with Hydra's compose API, the solver is run directly at ds = 0.01
-(T = 4 for Simulation 1, T = 9 for Simulation 2, the experiment's T in 3D) into a :class:`~pipeline.recording.recording.RunRecording`, and the viewer
+and 3, the 3D vine on a branch, the stem past a step-shaped wall) the
+experiment's config is composed from ``conf/`` with Hydra's compose API, the
+solver is run directly at ds = 0.01 to the experiment's final time into a
+:class:`~pipeline.recording.recording.RunRecording`, and the viewer
 renders the recording headless with a software Vulkan driver, listening on
 127.0.0.1 only, and saves the screenshot once the recording has loaded and the
 viewer's start-up notice is gone (:func:`render`).
@@ -38,7 +39,7 @@ from ..recording import viewer
 
 from ..config.build import build
 from ..recording.recording import RunRecording
-from ..recording.writer import STEM_COLOR
+from ..recording.blueprint import STEM_COLOR
 from .reference import compose_config
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -65,7 +66,7 @@ DRIVER_HINT = ("no software Vulkan driver (lavapipe) found; install it with "
 
 @dataclass(frozen=True)
 class Picture:
-    """One picture: an experiment config and the overrides that make the paper's case."""
+    """One picture: an experiment of ``conf/experiment/``, its resolution and the parameters of the paper's case."""
 
     name: str
     experiment: str
@@ -73,12 +74,13 @@ class Picture:
 
 
 PICTURES = (
-    Picture("simulation1_left", "simulation1_left", ("solver.ds=0.01", "solver.T=4")),
-    Picture("simulation1_right", "simulation1_right", ("solver.ds=0.01", "solver.T=4")),
-    Picture("simulation2_gamma7", "two_obstacles", ("solver.ds=0.01", "solver.T=9", "model.gamma=7")),
-    Picture("simulation2_gamma4", "two_obstacles", ("solver.ds=0.01", "solver.T=9", "model.gamma=4")),
-    Picture("simulation2_gamma3", "two_obstacles", ("solver.ds=0.01", "solver.T=9", "model.gamma=3")),
+    Picture("simulation1_left", "simulation1_left", ("solver.ds=0.01",)),
+    Picture("simulation1_right", "simulation1_right", ("solver.ds=0.01",)),
+    Picture("simulation2_gamma7", "two_obstacles", ("solver.ds=0.01", "model.gamma=7")),
+    Picture("simulation2_gamma4", "two_obstacles", ("solver.ds=0.01", "model.gamma=4")),
+    Picture("simulation2_gamma3", "two_obstacles", ("solver.ds=0.01", "model.gamma=3")),
     Picture("vine_branch_3d", "vine_branch_3d", ("solver.ds=0.01",)),
+    Picture("step_wall", "step_wall", ("solver.ds=0.01",)),
 )
 
 
@@ -202,10 +204,10 @@ def record(picture: Picture, path: Path) -> str:
     config = OmegaConf.to_container(cfg, resolve=True)
     config["experiment"] = picture.name
     recording = RunRecording(path, scene=scene, effects=tuple(sorted(sim.effects)), config=config,
-                             version=version("stemgrowth"), level=PICTURE_LEVEL)
+                             version=version("stemgrowth"), level=PICTURE_LEVEL, bare=True)
     for step in sim.steps():
-        recording.log_step(step)
-    recording.close(sim.summary)
+        recording.on_step(step)
+    recording.on_close(sim.summary)
     return sim.summary.status
 
 

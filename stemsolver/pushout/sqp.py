@@ -68,7 +68,7 @@ iterate Phi is evaluated only where that bound, less the distance the nodes
 moved since (Phi is 1-Lipschitz), is below the margin, so the depth and every
 candidate are exact and the far nodes cost nothing (:func:`next_constraints`).
 The obstacles are
-packed into arrays (:class:`~stemsolver.obstacles.ShapeArrays`: a shape code and a
+packed into arrays (:class:`~stemsolver.shapes.ShapeArrays`: a shape code and a
 row of parameters per primitive, a union the list of its primitives), so every
 shape is evaluated inside the loop.  :class:`PushOut` calls ``rounds`` once per
 push-out and keeps the warm start of the working set, the active pairs (node,
@@ -85,9 +85,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..compiled.jit import kernel
-from ..contact import DistanceField, bounded_pairs, near_bounds, near_pairs, pairs_below
 from ..geometry.vectors import cos_sin_near, rodrigues
-from ..obstacles import BLOCK
+from ..shapes import BLOCK
+from ..shapes.field import DistanceField, bounded_pairs, near_bounds, near_pairs, pairs_below
 from ..problem.model import Model, SolverOptions
 from ..problem.stem import Stem
 from .dual import displacement, energy, metric_of, segment_rows_plane, segment_rows_space, working_set
@@ -251,7 +251,7 @@ def iterate(k0, k_ext0, ell, omega, like, last, start, ref):
     - the nodes P, and the largest |P - last| and |P - start| over all entries: the
       step of a round and how far the iterate is from P(t_k-);
     - the bounding box [lo, hi] of each block of BLOCK nodes 1..n (the broad phase of
-      :mod:`stemsolver.contact`).
+      :mod:`stemsolver.shapes.field`).
 
     ``like`` has the shape of a rotation field, (n,) in the plane and (n, 3) in space:
     the branch is decided when the kernel is compiled, so a planar caller compiles no
@@ -395,7 +395,7 @@ def first_constraints(nodes, lo, hi, margin, shapes):
 def next_constraints(nodes, travel, seen, least, margin, shapes):
     """:func:`constraints` at an iterate whose nodes moved by at most ``travel`` since P(t_k-) (the
     sum of sqrt(d) times each round's step): Phi evaluated only where the bound of ``seen`` less the
-    distance moved since is below the margin (Phi is 1-Lipschitz, :func:`~stemsolver.contact.pairs_below`),
+    distance moved since is below the margin (Phi is 1-Lipschitz, :func:`~stemsolver.shapes.field.pairs_below`),
     so the depth and every candidate are exact."""
     offsets, kinds, params, evaluations = shapes
     at, obstacle, phi, normal = pairs_below(nodes[1:], seen, least, travel, margin, offsets, kinds, params,

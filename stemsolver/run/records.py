@@ -11,18 +11,21 @@ from enum import StrEnum
 
 import numpy as np
 
+from .metrics import METRICS
+
 
 class Status(StrEnum):
     """How a run ended, as its summary says it (``summary.json`` holds the value).
 
-    The solver ends a run ``completed``, ``breakdown`` (no small push-out exists (B))
-    or ``failed``; the app adds ``interrupted`` (a stop signal) and ``failed`` for a
+    The solver ends a run ``completed``, ``breakdown`` (no small push-out exists (B)),
+    ``stopped`` (its stop condition held before the final time) or ``failed``; the app adds ``interrupted`` (a stop signal) and ``failed`` for a
     config error or a crash; a sweep's table adds ``missing`` (no summary),
     ``unreadable`` (a summary that is not one JSON object) and ``not_started``.
     """
 
     COMPLETED = "completed"
     BREAKDOWN = "breakdown"
+    STOPPED = "stopped"
     FAILED = "failed"
     INTERRUPTED = "interrupted"
     MISSING = "missing"
@@ -31,7 +34,7 @@ class Status(StrEnum):
 
 
 #: The statuses a run of the solver ends with.
-SOLVER_STATUSES = (Status.COMPLETED, Status.BREAKDOWN, Status.FAILED)
+SOLVER_STATUSES = (Status.COMPLETED, Status.BREAKDOWN, Status.STOPPED, Status.FAILED)
 
 
 @dataclass
@@ -67,17 +70,13 @@ class StepRecord:
         return self.P[-1]
 
     def scalars(self) -> dict[str, float]:
-        """The row of the per-step metrics table."""
-        row = {
-            "step": self.step, "t": self.t, "nodes": len(self.P),
-            "E_before": self.E_before, "E_after": self.E_after,
-            "omega_L2": self.omega_L2, "omega_Linf": self.omega_Linf,
-            "mu_mass": self.mu_mass, "energy": self.energy,
-            "pushout_iterations": self.pushout_iterations, "contacts": len(self.chi),
-            "k_drift": self.k_drift, "length": self.length,
-        }
-        row.update({f"tip_{c}": float(v) for c, v in zip("xyz", self.tip)})
-        row.update({f"seconds_{k}": v for k, v in self.seconds.items()})
+        """The row of the per-step metrics table: the timelines, then every metric of
+        :data:`stemsolver.run.metrics.METRICS` that this record has."""
+        row = {"step": self.step, "t": self.t}
+        for metric in METRICS:
+            value = metric.value(self)
+            if value is not None:
+                row[metric.name] = value
         return row
 
 

@@ -10,11 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.tables.metrics import CONTACT_ONLY
-from pipeline.recording.recording import RunRecording, _capsule_outline, _quaternion_from_z, obstacle_drawing
+from pipeline.recording.recording import OBSTACLE_COLOR, RunRecording
 from pipeline.recording.replay import dataset, final_curve, metrics_table, properties
 from pipeline.recording.writer import contact_radii
 from stemsolver import (Box, Capsule, Clinging, ConfigError, Disc, HalfPlane, Model, Scene, SolverOptions,
                         StraightStem, Union, simulate)
+from stemsolver.shapes.capsule import outline, quaternion_from_z
 
 from tests.pipeline.recording.recording_runs import FREE, TWO_DISCS, write_recording
 
@@ -110,12 +111,12 @@ def test_runs_in_one_process_do_not_mix(tmp_path, contact_run, free_run):
                                version="0.1.0") for name, scene, run in
                   (("contact", TWO_DISCS, contact_run), ("free", FREE, free_run))]
     for a, b in zip(contact_run.records, free_run.records):  # interleaved, step by step
-        recordings[0].log_step(a)
-        recordings[1].log_step(b)
+        recordings[0].on_step(a)
+        recordings[1].on_step(b)
     for record in contact_run.records[len(free_run.records):]:
-        recordings[0].log_step(record)
-    recordings[0].close(contact_run.summary)
-    recordings[1].close(free_run.summary)
+        recordings[0].on_step(record)
+    recordings[0].on_close(contact_run.summary)
+    recordings[1].on_close(free_run.summary)
     assert_table_holds(metrics_table(tmp_path / "contact.rrd"), contact_run)
     assert_table_holds(metrics_table(tmp_path / "free.rrd"), free_run)
 
@@ -123,13 +124,13 @@ def test_runs_in_one_process_do_not_mix(tmp_path, contact_run, free_run):
 def test_close_is_idempotent_and_ends_logging(tmp_path, free_run):
     recording = RunRecording(tmp_path / "r.rrd", scene=FREE, effects=free_run.summary.effects, config={},
                              version="0.1.0")
-    recording.log_step(free_run.records[0])
-    recording.close(free_run.summary)
+    recording.on_step(free_run.records[0])
+    recording.on_close(free_run.summary)
     size = (tmp_path / "r.rrd").stat().st_size
-    recording.close(free_run.summary)
+    recording.on_close(free_run.summary)
     assert (tmp_path / "r.rrd").stat().st_size == size
     with pytest.raises(RuntimeError, match="closed"):
-        recording.log_step(free_run.records[1])
+        recording.on_step(free_run.records[1])
     assert stem_steps(tmp_path / "r.rrd") == [0]
 
 
@@ -177,14 +178,14 @@ def rotate(q, v):
 @settings(max_examples=50, deadline=None)
 @given(unit_vectors)
 def test_capsule_axis_quaternion_turns_e3_onto_the_axis(u):
-    q = _quaternion_from_z(u)
+    q = quaternion_from_z(u)
     assert np.isclose(np.linalg.norm(q), 1.0)
     np.testing.assert_allclose(rotate(q, np.array([0.0, 0.0, 1.0])), u, atol=1e-12)
 
 
 @pytest.mark.parametrize("u", [(0.0, 0.0, 1.0), (0.0, 0.0, -1.0)])
 def test_capsule_axis_quaternion_along_the_pole(u):
-    np.testing.assert_allclose(rotate(_quaternion_from_z(np.array(u)), np.array([0.0, 0.0, 1.0])), u, atol=1e-12)
+    np.testing.assert_allclose(rotate(quaternion_from_z(np.array(u)), np.array([0.0, 0.0, 1.0])), u, atol=1e-12)
 
 
 @settings(max_examples=30, deadline=None)
@@ -193,15 +194,16 @@ def test_planar_capsule_outline_is_its_boundary(ends, radius):
     a, b = np.array(ends[:2]), np.array(ends[2:])
     if np.linalg.norm(b - a) < 1e-3:
         return
-    outline = _capsule_outline(a, b, radius)
-    phi, _ = Capsule(tuple(a), tuple(b), radius).sdist(outline)
+    strip = outline(a, b, radius)
+    phi, _ = Capsule(tuple(a), tuple(b), radius).sdist(strip)
     np.testing.assert_allclose(phi, 0.0, atol=1e-12)
-    np.testing.assert_array_equal(outline[0], outline[-1])  # closed
+    np.testing.assert_array_equal(strip[0], strip[-1])  # closed
 
 
 def test_half_space_quad_lies_in_its_boundary_plane():
     ground = HalfPlane((0.3, -0.2, 0.5), (1.0, 2.0, 2.0))
-    archetype, fields = obstacle_drawing(ground, extent=3.0)
+    [(path, archetype, fields)] = ground.drawing(3.0, OBSTACLE_COLOR)
+    assert path == ""
     assert archetype == "Mesh3D"
     vertices = fields["vertex_positions"]
     n = np.array(ground.normal) / 3.0
