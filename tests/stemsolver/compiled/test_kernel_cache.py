@@ -120,6 +120,6 @@ def test_the_solver_s_kernels_depend_on_the_modules_they_call():
     from stemsolver.pushout import sqp
 
     rounds = {path.name for path in called_sources(sqp.rounds.py_func)}
-    assert {"sqp.py", "dual.py", "vectors.py", "contact.py", "obstacles.py"} <= rounds
+    assert {"sqp.py", "dual.py", "vectors.py", "field.py", "kernels.py"} <= rounds
     assert "solver.py" not in rounds and "stem.py" not in rounds
     assert {path.name for path in called_sources(stem.births.py_func)} == {"stem.py"}
