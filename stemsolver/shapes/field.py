@@ -36,36 +36,33 @@ def block_bounds(x):
 
 
 @kernel
-def near_bounds(lo, hi, margin, offsets, kinds, params, broad):
-    """near[b, o]: obstacle o cannot be ruled out for the block b with bounding box [lo_b, hi_b]
-    (every pair when ``broad`` is off)."""
-    if not broad:
-        return np.ones((len(lo), len(offsets) - 1), dtype=np.bool_)
+def near_bounds(lo, hi, margin, offsets, kinds, params):
+    """near[b, o]: obstacle o cannot be ruled out for the block b with bounding box [lo_b, hi_b]."""
     return lower_bounds(lo, hi, offsets, kinds, params) < margin
 
 
 @kernel
-def near_blocks(x, margin, offsets, kinds, params, broad):
-    """near[b, o]: obstacle o cannot be ruled out for block b of x (every pair when ``broad`` is off)."""
+def near_blocks(x, margin, offsets, kinds, params):
+    """near[b, o]: obstacle o cannot be ruled out for block b of x."""
     lo, hi = block_bounds(x)
-    return near_bounds(lo, hi, margin, offsets, kinds, params, broad)
+    return near_bounds(lo, hi, margin, offsets, kinds, params)
 
 
 @kernel
-def nearest_kernel(x, margin, offsets, kinds, params, broad, evaluations):
+def nearest_kernel(x, margin, offsets, kinds, params, evaluations):
     """Phi and n of the nearest obstacle among those evaluated at each point (inf, 0 elsewhere),
     evaluated on the blocks that some obstacle is near."""
     m, d = x.shape
-    phi, normal = evaluate(x, near_blocks(x, margin, offsets, kinds, params, broad), BLOCK, offsets, kinds, params,
+    phi, normal = evaluate(x, near_blocks(x, margin, offsets, kinds, params), BLOCK, offsets, kinds, params,
                            evaluations, True)
     return phi.reshape(m), normal.reshape(m, d)
 
 
 @kernel
-def middles_nearest(k, ell, margin, offsets, kinds, params, broad, evaluations):
+def middles_nearest(k, ell, margin, offsets, kinds, params, evaluations):
     """``nearest_kernel`` at the segment middles P_l + ell_l k_l / 2 of the polygon with tangents k
     (n, d) and lengths ell (n,), P_0 = 0."""
-    return nearest_kernel(segment_middles(k, ell), margin, offsets, kinds, params, broad, evaluations)
+    return nearest_kernel(segment_middles(k, ell), margin, offsets, kinds, params, evaluations)
 
 
 @kernel
@@ -89,44 +86,131 @@ def near_points(m, wanted):
     return index, wanted[keep]
 
 
+@kernel(inline=True)
+def picked(index, phi, normal, margin, d):
+    """The pairs (index[c], o) with phi[c, o] < margin of an evaluation at the points index, ordered
+    by point, then obstacle: (j, o, Phi, n)."""
+    at, which = np.nonzero(phi < margin)  # row-major: by point, then by obstacle
+    size = len(at)
+    picked_phi = np.empty(size)
+    picked_normal = np.empty((size, d))
+    for c in range(size):
+        picked_phi[c] = phi[at[c], which[c]]
+        for q in range(d):
+            picked_normal[c, q] = normal[at[c], which[c], q]
+    return index[at], which, picked_phi, picked_normal
+
+
 @kernel
 def near_pairs(x, near, margin, offsets, kinds, params, evaluations):
     """Every pair (point j, obstacle o) with near[j // BLOCK, o] and Phi_o(x_j) < margin, ordered
     by j, then o: (j, o, Phi, n)."""
     index, wanted = near_points(len(x), near)
     phi, normal = evaluate(x[index], wanted, BLOCK, offsets, kinds, params, evaluations, False)
-    at, which = np.nonzero(phi < margin)  # row-major: by point, then by obstacle
-    size = len(at)
-    picked_phi = np.empty(size)
-    picked_normal = np.empty((size, x.shape[1]))
-    for c in range(size):
-        picked_phi[c] = phi[at[c], which[c]]
-        for q in range(x.shape[1]):
-            picked_normal[c, q] = normal[at[c], which[c], q]
-    return index[at], which, picked_phi, picked_normal
+    return picked(index, phi, normal, margin, x.shape[1])
 
 
 @kernel
-def pairs_kernel(x, margin, offsets, kinds, params, broad, evaluations):
+def bounded_pairs(x, lo, hi, margin, offsets, kinds, params, evaluations):
+    """``near_pairs`` of the broad phase (the blocks with bounding boxes [lo, hi]), with ``seen``
+    (m, n_obs): a lower bound of Phi_o(x_j) for every pair, Phi itself where it was evaluated, the
+    bound over the block's box elsewhere, and its least value over each block (nb, n_obs) (what
+    :func:`pairs_below` starts from)."""
+    m, n_obs = len(x), len(offsets) - 1
+    bound = lower_bounds(lo, hi, offsets, kinds, params)
+    index, wanted = near_points(m, bound < margin)
+    phi, normal = evaluate(x[index], wanted, BLOCK, offsets, kinds, params, evaluations, False)
+    seen = np.empty((m, n_obs))
+    for j in range(m):
+        for o in range(n_obs):
+            seen[j, o] = bound[j // BLOCK, o]
+    for c in range(len(index)):
+        for o in range(n_obs):
+            if wanted[c // BLOCK, o]:
+                seen[index[c], o] = phi[c, o]
+    return picked(index, phi, normal, margin, x.shape[1]) + (seen, block_least(seen))
+
+
+@kernel(inline=True)
+def block_least(seen):
+    """The least of ``seen`` over each block of BLOCK points, (nb, n_obs)."""
+    m, n_obs = seen.shape
+    least = np.full((-(-m // BLOCK), n_obs), np.inf)
+    for j in range(m):
+        for o in range(n_obs):
+            least[j // BLOCK, o] = min(least[j // BLOCK, o], seen[j, o])
+    return least
+
+
+@kernel
+def pairs_below(x, seen, least, travel, margin, offsets, kinds, params, evaluations):
+    """Every pair (point j, obstacle o) with Phi_o(x_j) < margin, ordered by j, then o, evaluating
+    only the pairs that can be below the margin: Phi is 1-Lipschitz, so Phi at a point seen before,
+    less the distance moved since, bounds it from below.  ``seen`` holds that Phi plus the distance
+    ``travel`` the points had moved (at most) when it was seen, so seen[j, o] - travel bounds
+    Phi_o(x_j) now; ``least`` is its least value over each block, so a block whose bound clears the
+    margin costs nothing.  Both are updated in place where Phi is evaluated."""
+    m, n_obs = seen.shape
+    reach = margin + travel
+    rows = 0
+    for b in range(least.shape[0]):
+        near = False
+        for o in range(n_obs):
+            near = near or least[b, o] < reach
+        if near:
+            for j in range(b * BLOCK, min((b + 1) * BLOCK, m)):
+                for o in range(n_obs):
+                    if seen[j, o] < reach:
+                        rows += 1
+                        break
+    index = np.empty(rows, dtype=np.int64)
+    wanted = np.zeros((rows, n_obs), dtype=np.bool_)
+    at = 0
+    for b in range(least.shape[0]):
+        near = False
+        for o in range(n_obs):
+            near = near or least[b, o] < reach
+        if near:
+            for j in range(b * BLOCK, min((b + 1) * BLOCK, m)):
+                hit = False
+                for o in range(n_obs):
+                    if seen[j, o] < reach:
+                        wanted[at, o] = hit = True
+                if hit:
+                    index[at] = j
+                    at += 1
+    phi, normal = evaluate(x[index], wanted, 1, offsets, kinds, params, evaluations, False)
+    for c in range(rows):
+        for o in range(n_obs):
+            if wanted[c, o]:
+                seen[index[c], o] = phi[c, o] + travel
+                least[index[c] // BLOCK, o] = np.inf  # recomputed below from the block's points
+    for c in range(rows):
+        b = index[c] // BLOCK
+        for o in range(n_obs):
+            if least[b, o] == np.inf:
+                for j in range(b * BLOCK, min((b + 1) * BLOCK, m)):
+                    least[b, o] = min(least[b, o], seen[j, o])
+    return picked(index, phi, normal, margin, x.shape[1])
+
+
+@kernel
+def pairs_kernel(x, margin, offsets, kinds, params, evaluations):
     """Every pair (point j, obstacle o) with Phi_o(x_j) < margin, ordered by j, then o."""
-    return near_pairs(x, near_blocks(x, margin, offsets, kinds, params, broad), margin, offsets, kinds, params,
-                      evaluations)
+    return near_pairs(x, near_blocks(x, margin, offsets, kinds, params), margin, offsets, kinds, params, evaluations)
 
 
 class DistanceField:
     """Signed distance to the union of the scene's obstacles, queried near them."""
 
-    def __init__(self, obstacles: tuple[Obstacle, ...], broad_phase: bool = True,
-                 evaluations: np.ndarray | None = None):
+    def __init__(self, obstacles: tuple[Obstacle, ...], evaluations: np.ndarray | None = None):
         self.obstacles = tuple(obstacles)
         self.shapes = ShapeArrays.of(self.obstacles)
-        self.broad_phase = broad_phase
         self.evaluations = np.zeros(len(self.obstacles), dtype=np.int64) if evaluations is None else evaluations
 
     def _args(self, x: np.ndarray, margin: float):
         s = self.shapes
-        return (np.ascontiguousarray(x, dtype=float), float(margin), s.offsets, s.kinds, s.params,
-                self.broad_phase, self.evaluations)
+        return np.ascontiguousarray(x, dtype=float), float(margin), s.offsets, s.kinds, s.params, self.evaluations
 
     def query(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
         """Phi of the nearest obstacle and its gradient n at each point of x.
@@ -142,8 +226,7 @@ class DistanceField:
         """``query`` at the segment middles of the polygon with tangents k and lengths ell from the
         root P_0 = 0: the points where clinging (PSD2) is evaluated."""
         s = self.shapes
-        return middles_nearest(k, ell, float(margin), s.offsets, s.kinds, s.params, self.broad_phase,
-                               self.evaluations)
+        return middles_nearest(k, ell, float(margin), s.offsets, s.kinds, s.params, self.evaluations)
 
     def near(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every pair (point, obstacle) with Phi_i(x_j) < margin: point index j, obstacle i, Phi_i, n_i.

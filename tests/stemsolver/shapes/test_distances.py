@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from stemsolver import Capsule, Disc, HalfPlane
-from stemsolver.shapes.field import BLOCK, DistanceField
 from stemsolver import Box, Union
-from stemsolver.shapes import ShapeArrays, lower_bounds
+from stemsolver.shapes import ShapeArrays, evaluate, lower_bounds
+from stemsolver.shapes.field import BLOCK, DistanceField, block_bounds, bounded_pairs, pairs_below
 
 def segment_distance(x: np.ndarray, a, b) -> np.ndarray:
     """Distance from each x to the segment [a, b]: to the line (area of the parallelogram over the
@@ -242,11 +242,10 @@ def brute_force(x: np.ndarray):
     return each
 
 
-@pytest.mark.parametrize("broad", [True, False])
 @pytest.mark.parametrize("margin", [0.05, 0.3])
-def test_query_is_the_nearest_obstacle_wherever_it_is_within_the_margin(broad, margin):
+def test_query_is_the_nearest_obstacle_wherever_it_is_within_the_margin(margin):
     x = line()
-    field = DistanceField(SCENE, broad_phase=broad)
+    field = DistanceField(SCENE)
     phi, normal = field.query(x, margin)
     each = brute_force(x)
     close = each.min(axis=0) < margin
@@ -259,11 +258,27 @@ def test_query_is_the_nearest_obstacle_wherever_it_is_within_the_margin(broad, m
 
 
 def test_without_the_broad_phase_every_point_is_evaluated_for_every_obstacle():
+    """``evaluate`` with every block wanted (the computation the broad phase prunes) evaluates every
+    point for every obstacle, merged or not, and the broad phase's query and pairs are its values
+    wherever they are within the margin."""
     x = line()
-    field = DistanceField(SCENE, broad_phase=False)
-    field.query(x, 0.05)
-    field.near(x, 0.05)
-    np.testing.assert_array_equal(field.evaluations, [2 * len(x)] * len(SCENE))
+    s = ShapeArrays.of(SCENE)
+    counts = np.zeros(len(SCENE), dtype=np.int64)
+    every = np.ones((-(-len(x) // BLOCK), len(SCENE)), dtype=np.bool_)
+    nearest_phi, nearest_normal = evaluate(x, every, BLOCK, s.offsets, s.kinds, s.params, counts, True)
+    each_phi, each_normal = evaluate(x, every, BLOCK, s.offsets, s.kinds, s.params, counts, False)
+    np.testing.assert_array_equal(counts, [2 * len(x)] * len(SCENE))
+    margin = 0.05
+    phi, normal = DistanceField(SCENE).query(x, margin)
+    close = nearest_phi[:, 0] < margin
+    np.testing.assert_array_equal(phi[close], nearest_phi[close, 0])
+    np.testing.assert_array_equal(normal[close], nearest_normal[close, 0])
+    at, which, phi, normal = DistanceField(SCENE).near(x, margin)
+    j, o = np.nonzero(each_phi < margin)
+    np.testing.assert_array_equal(at, j)
+    np.testing.assert_array_equal(which, o)
+    np.testing.assert_array_equal(phi, each_phi[j, o])
+    np.testing.assert_array_equal(normal, each_normal[j, o])
 
 
 def test_the_broad_phase_skips_exactly_the_blocks_it_can_rule_out():
@@ -296,12 +311,11 @@ def test_the_broad_phase_skips_exactly_the_blocks_it_can_rule_out():
     assert field.evaluations[2] == 0
 
 
-@pytest.mark.parametrize("broad", [True, False])
-def test_near_lists_every_pair_within_the_margin_by_point_then_obstacle(broad):
+def test_near_lists_every_pair_within_the_margin_by_point_then_obstacle():
     x = line()
     x[40] = (0.55, 1.0)  # a point near both the disc and the capsule
     margin = 0.3
-    at, which, phi, normal = DistanceField(SCENE, broad_phase=broad).near(x, margin)
+    at, which, phi, normal = DistanceField(SCENE).near(x, margin)
     each = brute_force(x)
     j, o = np.nonzero(each.T < margin)
     np.testing.assert_array_equal(at, j)
@@ -387,3 +401,33 @@ def test_a_pair_at_exactly_the_margin_is_not_near():
     x = np.array([[0.75, 0.0], [0.625, 0.0]])  # Phi = 0.25 and 0.125, binary fractions
     at, which, phi, normal = DistanceField((disc,)).near(x, 0.25)
     assert at.tolist() == [1] and phi.tolist() == [0.125]
+
+
+def test_pairs_from_lower_bounds_are_the_pairs_of_the_broad_phase_at_the_cost_of_the_bounds_below_the_margin():
+    """``bounded_pairs`` gives the broad phase's pairs, a lower bound of every Phi_o(x_j) and its least
+    value per block; after the points move by at most delta per coordinate (travel sqrt(2) delta:
+    Phi is 1-Lipschitz), ``pairs_below`` finds exactly the pairs of the moved points, evaluating
+    only the pairs whose bound less the travel is below the margin (fewer than the broad phase),
+    and keeps the bounds and their least values per block."""
+    rng = np.random.default_rng(5)
+    x = line()
+    s = ShapeArrays.of(SCENE)
+    margin = 0.05
+    lo, hi = block_bounds(x)
+    counts = np.zeros(len(SCENE), dtype=np.int64)
+    *pairs, seen, least = bounded_pairs(x, lo, hi, margin, s.offsets, s.kinds, s.params, counts)
+    for got, expected in zip(pairs, DistanceField(SCENE).near(x, margin)):
+        np.testing.assert_array_equal(got, expected)
+    assert np.all(seen <= brute_force(x).T + 1e-12)
+    delta = 0.01
+    travel = np.sqrt(2) * delta
+    moved = x + rng.uniform(-delta, delta, x.shape)
+    evaluated = int((seen - travel < margin).sum())
+    counts[:] = 0
+    got = pairs_below(moved, seen, least, travel, margin, s.offsets, s.kinds, s.params, counts)
+    broad = DistanceField(SCENE)
+    for a, b in zip(got, broad.near(moved, margin)):
+        np.testing.assert_array_equal(a, b)
+    assert counts.sum() == evaluated < broad.evaluations.sum()
+    assert np.all(seen - travel <= brute_force(moved).T + 1e-12)
+    np.testing.assert_array_equal(least, [seen[b:b + BLOCK].min(axis=0) for b in range(0, len(x), BLOCK)])
