@@ -278,7 +278,8 @@ class StreamWriter:
 
     def steps(self, rows: list[dict[str, float]], shapes: list[tuple]) -> None:
         """Send a batch: the series of ``rows``, and the curves, contact sets and mu_k of ``shapes``; then the
-        digest of every row sent so far and a provisional summary (what a killed run leaves)."""
+        digest of every row sent so far and a provisional summary (what a killed run leaves), and start
+        writing them to the file (a run killed outright keeps the batches written before its last)."""
         if shapes:
             self._send_shapes(shapes)
         if rows:
@@ -288,6 +289,7 @@ class StreamWriter:
             self.stream.send_property("digest", rr.AnyValues(metrics_sha256=self.digest.hexdigest(),
                                                              rows=self.digest.rows))
             self.stream.send_property("summary", rr.AnyValues(**self.lost()))
+            self.stream.flush(timeout_sec=0)  # started, not waited for: on disk by the next batch, if killed
 
     def _send_series(self, rows: list[dict[str, float]]) -> dict[str, np.ndarray]:
         """One ``send_columns`` per series for a batch of rows (a series absent from a row is skipped there);

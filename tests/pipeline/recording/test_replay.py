@@ -17,17 +17,17 @@ def replay(path, *args) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
-def truncated(source, target):
+def truncated(source, target, keep: float = 0.5):
     data = source.read_bytes()
-    target.write_bytes(data[: len(data) // 2])
+    target.write_bytes(data[: int(len(data) * keep)])
     return target
 
 
 def test_command_prints_every_row_with_all_and_refuses_a_cut_file_without_verified_steps(contact_rrd, contact_run,
                                                                                          tmp_path):
-    """The recording of 59 steps holds one batch, so its only digest is at the end: cut in half, it has
-    no verified step."""
-    good, bad = replay(contact_rrd, "--all"), replay(truncated(contact_rrd, tmp_path / "cut.rrd"))
+    """The recording of 59 steps holds one batch, whose digest follows its curves and series: cut within
+    them (at a quarter), the file has no verified step."""
+    good, bad = replay(contact_rrd, "--all"), replay(truncated(contact_rrd, tmp_path / "cut.rrd", keep=0.25))
     out, err = good.communicate(timeout=120)
     assert good.returncode == 0, err
     lines = out.splitlines()
