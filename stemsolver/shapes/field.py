@@ -142,6 +142,15 @@ def block_least(seen):
     return least
 
 
+@kernel(inline=True)
+def block_near(least, b, reach):
+    """Whether block b's bound of Phi is below ``reach`` for some obstacle (its points need a look)."""
+    for o in range(least.shape[1]):
+        if least[b, o] < reach:
+            return True
+    return False
+
+
 @kernel
 def pairs_below(x, seen, least, travel, margin, offsets, kinds, params, evaluations):
     """Every pair (point j, obstacle o) with Phi_o(x_j) < margin, ordered by j, then o, evaluating
@@ -154,10 +163,7 @@ def pairs_below(x, seen, least, travel, margin, offsets, kinds, params, evaluati
     reach = margin + travel
     rows = 0
     for b in range(least.shape[0]):
-        near = False
-        for o in range(n_obs):
-            near = near or least[b, o] < reach
-        if near:
+        if block_near(least, b, reach):
             for j in range(b * BLOCK, min((b + 1) * BLOCK, m)):
                 for o in range(n_obs):
                     if seen[j, o] < reach:
@@ -167,10 +173,7 @@ def pairs_below(x, seen, least, travel, margin, offsets, kinds, params, evaluati
     wanted = np.zeros((rows, n_obs), dtype=np.bool_)
     at = 0
     for b in range(least.shape[0]):
-        near = False
-        for o in range(n_obs):
-            near = near or least[b, o] < reach
-        if near:
+        if block_near(least, b, reach):
             for j in range(b * BLOCK, min((b + 1) * BLOCK, m)):
                 hit = False
                 for o in range(n_obs):
