@@ -460,37 +460,64 @@ def energy_metric(stem: Stem, lengths: np.ndarray, model: Model) -> tuple:
 INFEASIBLE = 1e10  # |u|^2 of a program over that of its most demanding constraint alone: infeasible
 
 
-@kernel
-def passive_solve(A, h, passive):
-    """z with A_PP z_P = h_P on the passive set P (z = 0 off it), by Cholesky; ok is False when
-    A_PP is singular to rounding (a passive column dependent on the others)."""
-    at = np.flatnonzero(passive)
-    p = len(at)
-    L = np.zeros((p, p))
-    z = np.zeros(len(h))
+@kernel(inline=True)
+def factor_append(L, order, p, A, j):
+    """Append the column j of A to the passive set of the factor: L[:p, :p] is the Cholesky factor of
+    A[order[:p], order[:p]], the passive columns in the order they entered; its row p becomes that of
+    j (O(p^2)).  False, and the passive set unchanged, when the column depends on the passive ones to
+    rounding (its pivot is at most 1e-13 A_jj)."""
     for i in range(p):
-        for j in range(i + 1):
-            total = A[at[i], at[j]]
-            for q in range(j):
-                total -= L[i, q] * L[j, q]
-            if i == j:
-                if total <= 1e-13 * A[at[i], at[i]]:
-                    return z, False
-                L[i, i] = math.sqrt(total)
-            else:
-                L[i, j] = total / L[j, j]
+        total = A[j, order[i]]
+        for q in range(i):
+            total -= L[p, q] * L[i, q]
+        L[p, i] = total / L[i, i]
+    total = A[j, j]
+    for q in range(p):
+        total -= L[p, q] * L[p, q]
+    if total <= 1e-13 * A[j, j]:
+        return False
+    L[p, p] = math.sqrt(total)
+    order[p] = j
+    return True
+
+
+@kernel(inline=True)
+def factor_drop(L, order, p, q):
+    """Remove the passive column at position q of the factor of :func:`factor_append` (O(p^2)): the
+    rows below q keep their part left of q, and the block right of it, whose product loses the
+    removed column's share x x^T, is the factor of the same product plus x x^T (a rank-one update by
+    rotations); then the rows and columns after q move up by one."""
+    for k in range(q + 1, p):
+        r = math.hypot(L[k, k], L[k, q])
+        c, s = r / L[k, k], L[k, q] / L[k, k]
+        L[k, k] = r
+        for i in range(k + 1, p):
+            L[i, k] = (L[i, k] + s * L[i, q]) / c
+            L[i, q] = c * L[i, q] - s * L[i, k]
+    for i in range(q, p - 1):
+        order[i] = order[i + 1]
+        for e in range(q):
+            L[i, e] = L[i + 1, e]
+        for e in range(q, i + 1):
+            L[i, e] = L[i + 1, e + 1]
+
+
+@kernel(inline=True)
+def factor_solve(L, order, p, h, z):
+    """z with A_PP z_P = h_P on the passive set of the factor, z = 0 off it (``z`` is overwritten):
+    two triangular solves, O(p^2)."""
+    z[:] = 0.0
     y = np.empty(p)
     for i in range(p):
-        total = h[at[i]]
+        total = h[order[i]]
         for q in range(i):
             total -= L[i, q] * y[q]
         y[i] = total / L[i, i]
     for i in range(p - 1, -1, -1):
         total = y[i]
         for q in range(i + 1, p):
-            total -= L[q, i] * z[at[q]]
-        z[at[i]] = total / L[i, i]
-    return z, True
+            total -= L[q, i] * z[order[q]]
+        z[order[i]] = total / L[i, i]
 
 
 @kernel
@@ -503,8 +530,12 @@ def least_distance(G, h):
     infeasible when 1 - h . w vanishes.  E^T E = G + h h^T and E^T f = h, so the
     NNLS is solved by Lawson-Hanson's active-set method on these normal equations
     (B never formed): the column of largest gradient h - (G + h h^T) w enters the
-    passive set, the least squares on the passive set by Cholesky, and a passive
-    variable that would turn negative leaves it.  A column dependent on the passive
+    passive set, the least squares on the passive set by its Cholesky factor, and a
+    passive variable that would turn negative leaves it.  The factor is updated, not
+    made again: a column that enters appends a row (:func:`factor_append`), one that
+    leaves is removed by a rank-one update (:func:`factor_drop`), so a step costs
+    O(m p) (the gradient) and a program with p active constraints O(m p^2), where a
+    factor made anew at every step cost O(p^4).  A column dependent on the passive
     ones to rounding (a duplicated or collinear row) never enters.  The program is
     infeasible to rounding when its |u|^2 ~ 1 / (1 - h . w) exceeds INFEASIBLE times
     that of its most demanding constraint alone (rows that cancel: a straight stem
@@ -518,37 +549,47 @@ def least_distance(G, h):
         for j in range(m):
             A[i, j] = G[i, j] + h[i] * h[j]
         size[i] = math.sqrt(max(A[i, i], 0.0))
-    w = np.zeros(m)
+    w, z = np.zeros(m), np.zeros(m)
     passive = np.zeros(m, dtype=np.bool_)
     barred = np.zeros(m, dtype=np.bool_)
+    L, order, p = np.empty((m, m)), np.empty(m, dtype=np.int64), 0  # the factor of the passive set
     tol = 10 * max(m, 1) * 2.2e-16
     for _ in range(3 * m + 10):
-        gradient = h - A @ w
+        carried = np.flatnonzero(w)  # the gradient h - A w of a column, over the w that are not 0
         enter, best = -1, 0.0
         for j in range(m):
-            if not passive[j] and not barred[j] and gradient[j] > tol * size[j] and gradient[j] / size[j] > best:
-                enter, best = j, gradient[j] / size[j]
+            if passive[j] or barred[j]:
+                continue
+            gradient = h[j]
+            for i in carried:
+                gradient -= A[j, i] * w[i]
+            if gradient > tol * size[j] and gradient / size[j] > best:
+                enter, best = j, gradient / size[j]
         if enter < 0:
             break
-        passive[enter] = True
+        if not factor_append(L, order, p, A, enter):  # the entering column depends on the passive ones
+            barred[enter], w[enter] = True, 0.0
+            continue
+        passive[enter], p = True, p + 1
         while True:
-            z, ok = passive_solve(A, h, passive)
-            if not ok:  # the entering column depends on the passive ones
-                passive[enter], barred[enter], w[enter] = False, True, 0.0
-                break
-            if not (passive & (z <= 0)).any():
-                w = z
+            factor_solve(L, order, p, h, z)
+            alpha, leave = np.inf, -1  # the longest step towards z that keeps w >= 0
+            for j in range(m):
+                if passive[j] and z[j] <= 0:
+                    step = w[j] / (w[j] - z[j]) if w[j] > z[j] else 0.0
+                    if step < alpha:
+                        alpha, leave = step, j
+            if leave < 0:
+                w[:] = z
                 barred[:] = False
                 break
-            alpha, leave = np.inf, -1  # the longest step towards z that keeps w >= 0
-            for j in np.flatnonzero(passive & (z <= 0)):
-                step = w[j] / (w[j] - z[j]) if w[j] > z[j] else 0.0
-                if step < alpha:
-                    alpha, leave = step, j
             w += alpha * (z - w)
             w[leave] = 0.0
-            for j in range(m):
-                passive[j] = passive[j] and w[j] > 0
+            for i in range(p - 1, -1, -1):
+                if w[order[i]] <= 0:
+                    passive[order[i]] = False
+                    factor_drop(L, order, p, i)
+                    p -= 1
             if not passive[enter]:  # the entering column left at once: rounding, not progress
                 barred[enter] = True
                 break

@@ -1,18 +1,19 @@
 """The dual's kernels where the tests of whole programs do not reach: the left Jacobian below
 the norm of Omega where its Taylor series is used, the Gram matrix of constraints far from the
-root and in any order, the Cholesky of the passive set at every scale, and the least-distance
+root and in any order, the Cholesky factor of the passive set at every scale as columns enter
+and leave it, and the least-distance
 program's verdict on feasibility at every scale of h and on rows that vanish.
 
 Each is checked against an independent computation: the series J(phi) = sum_k [phi]_x^k / (k+1)!
 of the left Jacobian of SO(3), the whitened rows B formed densely from the stem's segments,
-numpy's solve, and the closed form of a two-row program."""
+numpy's Cholesky and solve, and the closed form of a two-row program."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from stemsolver.pushout.dual import (INFEASIBLE, energy_metric, gram, least_distance, linearise, metric_of, passive_solve,
-                             rows_plane, rows_space, working_set)
+from stemsolver.pushout.dual import (INFEASIBLE, energy_metric, factor_append, factor_drop, factor_solve, gram,
+                                     least_distance, linearise, metric_of, rows_plane, rows_space, working_set)
 from stemsolver.problem.model import Model
 from stemsolver.problem.stem import Stem
 
@@ -104,22 +105,39 @@ def test_the_push_out_hands_gram_its_constraints_sorted_by_node():
 
 
 @pytest.mark.parametrize("size", [1e-10, 1.0, 1e10])
-def test_passive_solve_is_a_solve_on_the_passive_set_at_every_scale(size):
-    """A_PP z_P = h_P and z = 0 off P, for a well-conditioned A of any size; a rank-deficient A_PP
-    (passive columns dependent on each other) is reported singular at any size."""
+def test_the_factor_of_the_passive_set_follows_columns_that_enter_and_leave_at_every_scale(size):
+    """Columns entering and leaving the passive set in any order: after each change the factor is
+    numpy's Cholesky factor of A on the passive columns in their order, and its solve is numpy's
+    solve there (z = 0 off them); a column dependent on the passive ones (A of rank 2, a third column)
+    does not enter and leaves the factor as it was."""
     rng = np.random.default_rng(9)
-    V = rng.normal(size=(6, 6))
-    A = size * (V @ V.T + 6 * np.eye(6))
-    h = size * rng.normal(size=6)
-    passive = np.array([True, False, True, True, False, True])
-    z, ok = passive_solve(A, h, passive)
-    assert ok
-    at = np.flatnonzero(passive)
-    np.testing.assert_allclose(z[at], np.linalg.solve(A[np.ix_(at, at)], h[at]), rtol=1e-10)
-    assert not z[~passive].any()
-    low = rng.normal(size=(6, 2))
-    singular = size * (low @ low.T)  # rank 2: any three passive columns are dependent
-    assert not passive_solve(singular, h, passive)[1]
+    m = 8
+    V = rng.normal(size=(m, m))
+    A = size * (V @ V.T + m * np.eye(m))
+    h = size * rng.normal(size=m)
+    L, order, passive = np.empty((m, m)), np.zeros(m, dtype=np.int64), []
+    for change in (3, 0, 6, 1, "drop 1", 5, 7, "drop 0", 2, "drop 4", 4, "drop 2"):
+        if isinstance(change, str):
+            factor_drop(L, order, len(passive), int(change.split()[1]))
+            del passive[int(change.split()[1])]
+        else:
+            assert factor_append(L, order, len(passive), A, change)
+            passive.append(change)
+        p = len(passive)
+        assert list(order[:p]) == passive
+        at = np.ix_(passive, passive)
+        np.testing.assert_allclose(np.tril(L[:p, :p]), np.linalg.cholesky(A[at]), rtol=1e-10, atol=1e-10 * np.sqrt(size))
+        z = np.full(m, np.nan)
+        factor_solve(L, order, p, h, z)
+        np.testing.assert_allclose(z[passive], np.linalg.solve(A[at], h[passive]), rtol=1e-10)
+        assert not z[np.setdiff1d(np.arange(m), passive)].any()
+    low = rng.normal(size=(m, 2))
+    singular = size * (low @ low.T)  # rank 2: a third column depends on the first two
+    assert factor_append(L, order, 0, singular, 0) and factor_append(L, order, 1, singular, 1)
+    kept = L[:2, :2].copy()
+    assert not factor_append(L, order, 2, singular, 5)
+    np.testing.assert_array_equal(L[:2, :2], kept)
+    assert list(order[:2]) == [0, 1]
 
 
 @pytest.mark.parametrize("t", [1e-3, 1.0, 5.0])
