@@ -520,10 +520,36 @@ def factor_solve(L, order, p, h, z):
         z[order[i]] = total / L[i, i]
 
 
+@kernel(inline=True)
+def passive_start(L, order, A, h, start, passive, z):
+    """A first passive set of Lawson-Hanson's method from the flagged columns ``start``: each enters
+    the factor (:func:`factor_append`; one dependent on those before does not), then every column
+    whose least squares value z is not positive leaves, until all are; returns p, with ``passive``
+    and z (the least squares on the passive set, 0 off it) set.  Any such set is a state of the
+    method (w = z > 0 on the passive set), from which its steps reach the same minimum."""
+    p = 0
+    for j in range(len(h)):
+        if start[j] and factor_append(L, order, p, A, j):
+            passive[j], p = True, p + 1
+    while True:
+        factor_solve(L, order, p, h, z)
+        kept = p
+        for i in range(p - 1, -1, -1):
+            if z[order[i]] <= 0:
+                passive[order[i]] = False
+                factor_drop(L, order, kept, i)
+                kept -= 1
+        if kept == p:
+            break
+        p = kept
+    return p
+
+
 @kernel
-def least_distance(G, h):
+def least_distance(G, h, start=None):
     """Multipliers mu >= 0 of  min |u|^2/2  s.t.  B u >= h, given G = B B^T; ok False if the
-    constraints are infeasible.
+    constraints are infeasible.  ``start`` (a flag per constraint, or None): the passive set to
+    start from (:func:`passive_start`).
 
     Lawson-Hanson's LDP reduction: with E = [B^T; h^T] and f = e_{last}, the NNLS
     min |E w - f| over w >= 0 gives mu = w / (1 - h . w), and the program is
@@ -536,7 +562,9 @@ def least_distance(G, h):
     leaves is removed by a rank-one update (:func:`factor_drop`), so a step costs
     O(m p) (the gradient) and a program with p active constraints O(m p^2), where a
     factor made anew at every step cost O(p^4).  A column dependent on the passive
-    ones to rounding (a duplicated or collinear row) never enters.  The program is
+    ones to rounding (a duplicated or collinear row) never enters.  From a ``start``
+    near the solution (the active set of the last program of the push-out), the
+    steps are the few columns that differ.  The program is
     infeasible to rounding when its |u|^2 ~ 1 / (1 - h . w) exceeds INFEASIBLE times
     that of its most demanding constraint alone (rows that cancel: a straight stem
     whose tip is in the concave corner of two shapes with normals on either side
@@ -553,6 +581,9 @@ def least_distance(G, h):
     passive = np.zeros(m, dtype=np.bool_)
     barred = np.zeros(m, dtype=np.bool_)
     L, order, p = np.empty((m, m)), np.empty(m, dtype=np.int64), 0  # the factor of the passive set
+    if start is not None:
+        p = passive_start(L, order, A, h, start, passive, z)
+        w[:] = z
     tol = 10 * max(m, 1) * 2.2e-16
     for _ in range(3 * m + 10):
         carried = np.flatnonzero(w)  # the gradient h - A w of a column, over the w that are not 0
@@ -609,7 +640,8 @@ def working_set(C, D, metric, ell, node, normal, b, warm):
 
     Starting from the constraints that omega = 0 violates (b_c > 0) and the warm
     start ``warm`` (a flag per constraint: active before), solve the LDP on the
-    working set, add every constraint its solution violates, and repeat.  The
+    working set, add every constraint its solution violates, and repeat; each LDP
+    starts from the active set before it (``warm``, then the last solution's).  The
     result satisfies every constraint with mu = 0 off the working set, so it is
     the QP's solution on all of them (KKT), at the cost of the few rows that matter.
     Returns the working set, its Gram matrix, mu on all constraints, omega of mu by
@@ -621,14 +653,16 @@ def working_set(C, D, metric, ell, node, normal, b, warm):
     mu = np.zeros(len(b))
     G = np.zeros((0, 0))
     omega = np.zeros((len(ell), C.shape[1]))
+    active = warm.copy()  # where the least-distance program starts: the pairs active before
     while len(work):
         G = gram(C, D, metric, node[work], normal[work])
-        mu_work, feasible = least_distance(G, b[work])
+        mu_work, feasible = least_distance(G, b[work], active[work])
         if not feasible:
             return work, G, mu, omega, False
         mu[:] = 0.0
         for c in range(len(work)):
             mu[work[c]] = mu_work[c]
+        active = mu > 0
         omega = rotation(C, D, metric, mu_work, node[work], normal[work])
         violated = (displacement(C, D, ell, omega, node, normal) < b) & ~chosen
         if not violated.any():

@@ -7,7 +7,9 @@ u = -r_top / r_last, and which is infeasible when r vanishes.  Compared are u
 (unique; mu need not be when rows are dependent), the KKT conditions of mu on B
 (mu >= 0, B u >= h, mu (B u - h) = 0 with u = B^T mu) and the verdict on
 feasibility, on random problems and degenerate ones: rank-deficient B, duplicated
-and collinear rows, zero rows, exact ties, infeasible programs.
+and collinear rows, zero rows, exact ties, infeasible programs; from no first
+passive set and from any (the push-out starts each program from the last one's
+active set).
 """
 from __future__ import annotations
 
@@ -32,9 +34,10 @@ def oracle(B: np.ndarray, h: np.ndarray) -> np.ndarray | None:
     return -r[:-1] / r[-1]
 
 
-def check(B: np.ndarray, h: np.ndarray, atol: float = 1e-8) -> bool:
-    """The kernel's mu against the oracle; returns whether the program was feasible."""
-    mu, feasible = least_distance(B @ B.T, h)
+def check(B: np.ndarray, h: np.ndarray, atol: float = 1e-8, start: np.ndarray | None = None) -> bool:
+    """The kernel's mu (from the first passive set ``start``, flags) against the oracle; returns whether
+    the program was feasible."""
+    mu, feasible = least_distance(B @ B.T, h) if start is None else least_distance(B @ B.T, h, start)
     expected = oracle(B, h)
     assert feasible == (expected is not None)
     if not feasible:
@@ -70,6 +73,17 @@ def problems(draw):
 @given(problems())
 def test_least_distance_is_the_nnls_of_lawson_hanson(problem):
     check(*problem)
+
+
+@settings(max_examples=400, deadline=None, database=None, derandomize=True)
+@given(problems(), st.integers(0, 2 ** 32 - 1))
+def test_from_any_first_passive_set_the_program_is_the_same(problem, seed):
+    """A start of any columns (dependent ones, ones with mu = 0 at the solution, none, all) reaches the
+    oracle's u and the same verdict."""
+    B, h = problem
+    start = np.random.default_rng(seed).random(len(h)) < 0.5
+    check(B, h, start=start)
+    check(B, h, start=np.ones(len(h), dtype=bool))
 
 
 def test_random_feasible_and_infeasible_programs():
