@@ -128,7 +128,8 @@ def stopped(sim: Simulation | None, extremes: Extremes, status: Status, reason: 
                       sim.work.phase_seconds(), sim.work.counters())
 
 
-def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: bool | None = None) -> dict:
+def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: bool | None = None,
+                   metrics: bool = True) -> dict:
     """Run the experiment ``cfg`` into ``cfg.output_dir`` and return its summary row.
 
     Parameters
@@ -136,6 +137,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
     cfg : a config composed from ``conf/config.yaml`` (schema ``pipeline_schema``).
     overrides : the command-line overrides, kept in the summary's ``overrides`` column.
     progress : show a progress bar (True/False), or None for a terminal only.
+    metrics : write the per-step metrics table (False: a caller that keeps only the summary).
 
     Raises :class:`stemsolver.ConfigError` only when the run directory holds
     another run or cannot be written (nothing is written then).
@@ -148,7 +150,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
     sim, recording, stop, estimate = None, None, None, {}
     with stop_on_signals():
         try:
-            outputs.add(MetricsTable(out))
+            outputs.add(MetricsTable(out) if metrics else None)
             outputs.add(extremes)
             scene, model, options = build(cfg)
             sim = Simulation(scene, model, options)

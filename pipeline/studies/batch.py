@@ -21,11 +21,12 @@ its values on a copy (``OmegaConf.update``) and runs through
 directory, so its summary is the row ``python -m pipeline OVERRIDES`` writes,
 plus ``cell`` (the id), ``cpu_seconds`` (the process CPU time of the run),
 ``config_digest`` (the digest of the config it ran) and ``entry_digest`` (of the
-entry itself).  Only the summary is kept.  A cell whose entry in the store is
-verified (:func:`verified`: its config digest is the cell's, its content matches
-its digest, its status is final) is skipped: a job started again after an
-interruption resumes where it stopped; any other entry is run again.  A stop
-signal ends the job after the running cell, whose summary is not kept.
+entry itself).  Only the summary is kept, so the run writes no per-step metrics
+table.  A cell whose entry in the store is verified (:func:`verified`: its config
+digest is the cell's, its content matches its digest, its status is final) is
+skipped: a job started again after an interruption resumes where it stopped; any
+other entry is run again.  A stop signal ends the job after the running cell,
+whose summary is not kept.
 
 As a Hydra app it runs under any launcher: ``-m part=0,1 parts=2
 hydra/launcher=joblib`` on this machine, ``hydra/launcher=slurm`` on a cluster
@@ -111,7 +112,7 @@ def run_cell(base: DictConfig, overrides: Sequence[str], cell: dict, store: Path
     with tempfile.TemporaryDirectory(dir=store, prefix=".run-") as scratch:
         cfg.output_dir = str(Path(scratch) / "run")
         clock = time.process_time()
-        row = run_experiment(cfg, [*overrides, *cell_overrides(cell["values"])], progress=False)
+        row = run_experiment(cfg, [*overrides, *cell_overrides(cell["values"])], progress=False, metrics=False)
         row.update(cell=cell["id"], cpu_seconds=time.process_time() - clock, config_digest=digest)
     if row["status"] == "interrupted":
         raise Interrupted(signal.Signals[row["signal"]])

@@ -8,6 +8,7 @@ import os
 import pytest
 
 from pipeline.run.experiment import run_experiment
+from pipeline.tables.compare import ignored
 from pipeline.tables.io import read_table
 from stemsolver import Simulation
 
@@ -53,3 +54,16 @@ def test_the_metrics_tables_are_in_place_before_the_summary(crash, renames, comp
     assert [name for name, _ in renames] == ["metrics.parquet", "metrics.csv", "summary.json"]
     assert renames[-1][1] == {"metrics.parquet": steps, "metrics.csv": steps}, "the summary before its tables"
     assert len(read_table(tmp_path / "metrics.csv")) == steps
+
+
+def test_a_run_without_the_metrics_table_writes_only_its_summary_and_the_same_row(renames, compose_experiment,
+                                                                                  tmp_path):
+    """``metrics=False`` (a batch cell keeps only its summary): of the outputs only ``summary.json`` is
+    written, the run folder is that of the run with its tables less the tables, and the summary row is that of the run with its tables but for the wall times."""
+    row = run_experiment(compose_experiment(OVERRIDES, tmp_path / "with"), OVERRIDES, progress=False)
+    renames.clear()
+    bare = run_experiment(compose_experiment(OVERRIDES, tmp_path / "bare"), OVERRIDES, progress=False, metrics=False)
+    assert [name for name, _ in renames] == ["summary.json"]
+    files = {run: {p.name for p in (tmp_path / run).iterdir()} for run in ("with", "bare")}
+    assert files["bare"] == files["with"] - {"metrics.parquet", "metrics.csv"} and "summary.json" in files["bare"]
+    assert {k: v for k, v in bare.items() if not ignored(k)} == {k: v for k, v in row.items() if not ignored(k)}
