@@ -149,7 +149,9 @@ def clinging_margin(table: pd.DataFrame) -> pd.Series:
 class PhaseMap:
     """A map: the experiment, its two axes (x, y), the paper's cases, how a cell's outcome is read, and
     the measured CPU seconds per solver step of its cells at some ds (``step_seconds``: (ds, seconds),
-    ``benchmarks/phase/cost.csv``: cpu_s / (cells x steps), without the error estimate)."""
+    ``benchmarks/phase/cost.csv``: cpu_s / (cells x steps), without the error estimate; (gamma, beta) at
+    ds 0.02 from the quick look's cells since the least-distance program updates its factor,
+    ``benchmarks/quick_look.py``)."""
 
     name: str
     overrides: tuple[str, ...]
@@ -190,7 +192,7 @@ MAPS = {m.name: m for m in (
     PhaseMap("gamma_beta", ("+experiment=two_obstacles",),
              (GAMMA, Axis("model.beta", 0.5, 4.0, 25, (2.0,), "beta (stiffness exponent)")),
              tuple((label, g, 2.0) for label, g in PAPER_GAMMA), s2_outcome, clinging_margin, 2.0,
-             ((0.02, 6.9e-4), (0.01, 1.6e-3), (0.005, 2.0e-3))),
+             ((0.02, 3.1e-4), (0.01, 1.6e-3), (0.005, 2.0e-3))),
     PhaseMap("simulation1_centre", ("+experiment=simulation1_left",),
              (Axis("scene.obstacles.0.center.0", 1.0, 1.5, 21, (1.2, 1.25), "disc centre x"),
               Axis("scene.obstacles.0.center.1", 1.4, 1.9, 21, (1.5,), "disc centre y")),
