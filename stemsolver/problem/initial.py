@@ -24,6 +24,7 @@ from ..errors import ConfigError, require_finite, require_positive
 from ..compiled.jit import kernel
 
 FINE_SAMPLES = 20001
+TIP_STEP = 1e-5  # du / (u1 - u0) of the tip tangent's difference: truncation ~ du^2, rounding ~ eps / du
 
 
 @kernel
@@ -65,6 +66,10 @@ class InitialStem:
         """t0 of (L) for this stem's length: the grown part is [0, t0]."""
         return birth_time(self.arc_length(), alpha)
 
+    def tip_tangent(self) -> np.ndarray:
+        """The unit tangent at the tip, the direction of the cells grown after t0 (ic4), (Pex)."""
+        raise NotImplementedError
+
 
 @dataclass(frozen=True)
 class StraightStem(InitialStem):
@@ -91,6 +96,10 @@ class StraightStem(InitialStem):
         h = segment_params(self.birth_time(alpha), ds)
         k = np.asarray(self.direction, dtype=float)
         return np.tile(k / np.linalg.norm(k), (len(h), 1)), h
+
+    def tip_tangent(self) -> np.ndarray:
+        k = np.asarray(self.direction, dtype=float)
+        return k / np.linalg.norm(k)
 
     def sample(self) -> np.ndarray:
         k = np.asarray(self.direction, dtype=float)
@@ -133,15 +142,31 @@ class CurveStem(InitialStem):
     def arc_length(self) -> float:
         return float(self._arc()[1][-1])
 
+    def tip_tangent(self) -> np.ndarray:
+        """x'(u1) / |x'(u1)| of (ic4), by the second-order one-sided difference
+        (3 x(u1) - 4 x(u1 - du) + x(u1 - 2 du)) / (2 du): the curve is not asked beyond u1."""
+        du = TIP_STEP * (self.u1 - self.u0)
+        x = self.curve(self.u1 - du * np.arange(3.0))
+        tangent = 3 * x[0] - 4 * x[1] + x[2]
+        return tangent / np.linalg.norm(tangent)
+
     def discretize(self, ds: float, alpha: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
-        """Unit tangents (n, d) at the middle of each segment's physical length (PP), and the
-        parameter lengths (n,) of the segments of [0, t0]."""
+        """Unit tangents (n, d) and parameter lengths (n,) of the segments of [0, t0].
+
+        Each tangent is taken at the middle of its segment's cells: of the physical length (PP)
+        of a whole segment, and for a last segment shorter than ds, which the growth completes,
+        at the middle of the whole segment on the curve continued along its tip tangent (ic4):
+        the cells after t0 count with their parameter length ds - h_n."""
         u, s = self._arc()
         t0 = birth_time(s[-1], alpha)
         h = segment_params(t0, ds)
         ell = cell_lengths(h, ds, t0, alpha)
-        mid = np.cumsum(ell) - ell / 2
-        um = np.interp(mid, s, u)
+        mid = np.cumsum(ell) - (ell - (ds - h)) / 2
+        inside = mid < s[-1]
+        um = np.interp(mid[inside], s, u)
         du = 1e-6 * (self.u1 - self.u0)
         tangent = self.curve(um + du) - self.curve(um - du)
-        return tangent / np.linalg.norm(tangent, axis=1, keepdims=True), h
+        k = np.empty((len(h), self.dim))
+        k[inside] = tangent / np.linalg.norm(tangent, axis=1, keepdims=True)
+        k[~inside] = self.tip_tangent()
+        return k, h

@@ -2,7 +2,9 @@
 
 Cells born during [s, s + ds] form one segment with tangent k_i.  The grown part
 [0, t] has n segments of parameter length h_i = ds (the tip segment may be
-shorter); beyond the tip the curve is continued straight along k_ext (Pex).
+shorter); beyond the tip the curve is continued straight along k_ext (Pex), the
+tangent at the tip: that of the initial curve (ic4) at the start, given by the
+initial stem or estimated from the polygon (:func:`polygon_tip`).
 Physical segment lengths follow (PP) exactly for piecewise-constant tangents:
 ell_i = int_{s_i}^{s_i + h_i} (1 - e^{-alpha (t - sigma)}) d sigma, = h_i when
 alpha = inf.  Positions are cumulative sums: P_0 = 0, P_{i+1} = P_i + ell_i k_i.
@@ -43,17 +45,30 @@ def grown(k, k_ext, t, ds):
     return out, h
 
 
-class Stem:
-    """State of the stem at time t: tangents k (n, d), extension k_ext (d,)."""
+def polygon_tip(k: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """The unit tangent at the tip of the curve whose tangents at the segment middles are k, by
+    the second-order one-sided estimate: the line through the last two middles (at physical arc
+    length L - ell_n / 2 and L - ell_n - ell_{n-1} / 2) evaluated at the tip L, normalised.  It is
+    k_n on a straight end and for a single segment."""
+    if len(k) < 2:
+        return k[-1].copy()
+    tip = k[-1] + (k[-1] - k[-2]) * lengths[-1] / (lengths[-1] + lengths[-2])
+    return tip / np.linalg.norm(tip)
 
-    def __init__(self, k: np.ndarray, h: np.ndarray, ds: float, alpha: float = math.inf):
+
+class Stem:
+    """State of the stem at time t: tangents k (n, d), extension k_ext (d,), the direction of the
+    cells grown after the tip (Pex); None: the polygon's tip tangent (:func:`polygon_tip`)."""
+
+    def __init__(self, k: np.ndarray, h: np.ndarray, ds: float, alpha: float = math.inf,
+                 k_ext: np.ndarray | None = None):
         self.k = np.array(k, dtype=float)
-        self.k_ext = self.k[-1].copy()
         self.ds = ds
         self.alpha = alpha
         self.t = float(np.sum(h))
         self.h = np.array(h, dtype=float)
         self._at = None, None, None, None
+        self.k_ext = polygon_tip(self.k, self.lengths) if k_ext is None else np.array(k_ext, dtype=float)
 
     @property
     def n(self) -> int:

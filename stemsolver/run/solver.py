@@ -107,7 +107,7 @@ class Simulation:
         self.push_out = PushOut(self.field, model, options)
         if start is None:
             k, h = scene.stem.discretize(options.ds, model.alpha)
-            start = Stem(k, h, options.ds, model.alpha)
+            start = Stem(k, h, options.ds, model.alpha, scene.stem.tip_tangent())
             scene.check_outside(start.nodes())
         self.stem = start
         self.n_steps = int(np.ceil((options.T - self.t0) / self.dt - 1e-9))

@@ -38,7 +38,7 @@ def test_the_grid_of_a_stem(dim):
     np.testing.assert_allclose(s.start, DS * np.arange(8), atol=1e-15)
     np.testing.assert_allclose(s.sigma, DS * np.arange(8) + h / 2, atol=1e-15)
     np.testing.assert_allclose(s.age, 0.75 - (DS * np.arange(8) + h / 2), atol=1e-15)
-    np.testing.assert_array_equal(s.k_ext, s.k[-1])
+    np.testing.assert_array_equal(Stem(s.k, s.h, DS, k_ext=s.k[0]).k_ext, s.k[0])  # a given extension is kept
 
 
 @pytest.mark.parametrize("alpha", [0.7, 4.0, 50.0])
