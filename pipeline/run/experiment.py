@@ -35,7 +35,7 @@ from stemsolver import ConfigError, RunSummary, Simulation, Status
 from ..config.build import build
 from ..config.run_dir import claim
 from ..config.schema import PARAMETER_GROUPS
-from .estimate import error_estimate
+from .estimate import error_estimate, write_extrapolated
 from .signals import Interrupted, held_signals, signal_name, stop_on_signals
 from .sinks import Extremes, MetricsTable, ProgressBar, Sink
 from .summary import flatten, summary_row
@@ -161,8 +161,10 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
             outputs.add(recording)
             outputs.add(ProgressBar(sim.n_steps + 1, cfg.experiment, progress))
             summary = stream(sim, outputs)
-            if options.error_estimate and summary.status == "completed":
-                estimate = error_estimate(scene, model, options, extremes.final.P, sim.effects)
+            if (options.error_estimate or options.extrapolate) and summary.status == "completed":
+                estimate, curve = error_estimate(scene, model, options, extremes.final.P, sim.effects)
+                if options.extrapolate:
+                    estimate.update(write_extrapolated(curve, out))
         except ConfigError as error:
             summary = stopped(sim, extremes, Status.FAILED, str(error))
         except KeyboardInterrupt as interrupt:  # Interrupted, or a KeyboardInterrupt raised by a library

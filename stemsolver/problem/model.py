@@ -157,6 +157,9 @@ class SolverOptions:
     error_estimate: the pipeline also runs a companion at 2 ds (and 2 dt) and reports the
     Richardson estimate of the error of the final curve and tip (:mod:`pipeline.run.estimate`),
     the solver itself ignores it;
+    extrapolate: the same companion, and the pipeline also writes the Richardson extrapolation
+    of the final curve, P + (P - P_2ds) / (2^p - 1) (2 P - P_2ds with contact), p the order of
+    the estimate; the solver itself ignores it;
     keep_every: Simulation.run keeps the record (the curve, chi, mu, omega) of every keep_every-th
     step and of the last, and the metrics of every step (Run.frame()); a stream of the records
     (Simulation.steps(), the pipeline) gets every step [steps].
@@ -172,6 +175,7 @@ class SolverOptions:
     breakdown_rate: float = 1000.0
     force: bool = False
     error_estimate: bool = False
+    extrapolate: bool = False
     keep_every: int = 1
 
     @property

@@ -37,7 +37,7 @@ def test_the_estimate_of_a_second_order_run_tracks_its_error_against_a_fine_refe
     for ds in (0.05, 0.02):
         options = dataclasses.replace(base, ds=ds)
         P = final_curve(scene, model, options)
-        estimate = error_estimate(scene, model, options, P, frozenset({"gravity"}))
+        estimate, _ = error_estimate(scene, model, options, P, frozenset({"gravity"}))
         ratios.append(estimate["error_curve"] / curve_distance(P, ref))
     assert all(0.5 < r < 2 for r in ratios), ratios
     assert ratios[0] == pytest.approx(ratios[1], rel=0.05), "the same constant at both ds: the order is right"
