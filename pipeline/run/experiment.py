@@ -160,6 +160,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
                 outputs.give_up("recording.rrd", error)
             outputs.add(recording)
             outputs.add(ProgressBar(sim.n_steps + 1, cfg.experiment, progress))
+            outputs.seconds["seconds_setup"] = time.perf_counter() - clock
             summary = stream(sim, outputs)
             if options.error_estimate and summary.status == "completed":
                 estimate = error_estimate(scene, model, options, extremes.final.P, sim.effects)

@@ -6,8 +6,12 @@ file or the complete new one, never a half-written table that reads as
 complete.  The per-step table of a run grows as the run goes
 (:class:`GrowingTable`): its rows reach ``<name>.partial.csv`` every
 :data:`FLUSH_ROWS` rows, so a run killed outright (SIGKILL, out of memory)
-loses at most that many steps.  ``summary.json`` is strict JSON
-(:func:`strict`).
+loses at most that many steps.  Its rows go from the buffer into one Arrow table
+a flush, written both as a Parquet row group and as CSV lines by pyarrow (pandas'
+CSV writer formats each float in Python and cost more than the solver's step).
+Arrow's CSV writes an integral float without its ".0", so a CSV table is read
+back with the declared type of each metric column (:func:`read_csv`).
+``summary.json`` is strict JSON (:func:`strict`).
 """
 from __future__ import annotations
 
@@ -18,7 +22,10 @@ from pathlib import Path
 
 import pandas as pd
 import pyarrow as pa
+import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
+
+from .metrics import FLOAT_COLUMNS
 
 FORMATS = (".parquet", ".csv")
 FLUSH_ROWS = 200  # rows held in memory before they are appended: the most a killed run can lose
@@ -62,7 +69,7 @@ class GrowingTable:
         self._parquet_tmp = _temporary(self.stem.with_suffix(".parquet"))
         self._rows: list[dict] = []
         self._columns: list[str] | None = None
-        self._csv = self._parquet = self._schema = None
+        self._csv_file = self._csv = self._parquet = self._schema = None
         self.finished = False
 
     def append(self, row: dict) -> None:
@@ -77,17 +84,20 @@ class GrowingTable:
         """Append the buffered rows to the partial CSV and the Parquet row groups."""
         if not self._rows:
             return
-        chunk = pd.DataFrame(self._rows)
-        if self._columns is None:
-            self._columns = list(chunk.columns)
-            self._csv = open(self.partial, "x")
-        chunk = chunk.reindex(columns=self._columns)
-        chunk.to_csv(self._csv, header=self._csv.tell() == 0, index=False)
-        self._csv.flush()
-        batch = pa.Table.from_pandas(chunk, schema=self._schema, preserve_index=False)
-        if self._parquet is None:
-            self._schema = batch.schema
+        if self._columns is None:  # the columns of the first rows, in the order they first appear
+            self._columns = list(dict.fromkeys(column for row in self._rows for column in row))
+        batch = pa.table({column: [row.get(column) for row in self._rows] for column in self._columns},
+                         schema=self._schema)
+        if self._schema is None:  # a column without a value in the first rows holds numbers
+            self._schema = pa.schema([pa.field(f.name, pa.float64()) if pa.types.is_null(f.type) else f
+                                      for f in batch.schema])
+            batch = batch.cast(self._schema)
+            self._csv_file = open(self.partial, "xb")
+            self._csv = pacsv.CSVWriter(self._csv_file, self._schema,
+                                        write_options=pacsv.WriteOptions(quoting_header="none"))
             self._parquet = pq.ParquetWriter(self._parquet_tmp, self._schema)
+        self._csv.write_table(batch)
+        self._csv_file.flush()
         self._parquet.write_table(batch)
         self._rows = []
 
@@ -103,10 +113,10 @@ class GrowingTable:
             self.finished = True
 
     def _close(self) -> None:
-        for handle in (self._csv, self._parquet):
+        for handle in (self._csv, self._csv_file, self._parquet):
             if handle is not None:
                 handle.close()
-        self._csv = self._parquet = None
+        self._csv_file = self._csv = self._parquet = None
 
     def abandon(self) -> None:
         """After a write error: close the files, keep the partial CSV, drop the temporary Parquet."""
@@ -120,7 +130,7 @@ class GrowingTable:
         if self.finished:
             return pd.read_parquet(self.stem.with_suffix(".parquet"), columns=columns)
         if self.partial.exists() and self.partial.stat().st_size:
-            return pd.read_csv(self.partial, usecols=lambda c: c in columns)
+            return read_csv(self.partial)[[c for c in self._columns if c in columns]]
         return pd.DataFrame(columns=columns, dtype=float)
 
 
@@ -129,7 +139,14 @@ def read_table(path: Path) -> pd.DataFrame:
     path = Path(path)
     if path.suffix not in FORMATS:
         raise ValueError(f"{path}: not a table (give a {' or '.join(FORMATS)} file)")
-    return pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    return pd.read_parquet(path) if path.suffix == ".parquet" else read_csv(path)
+
+
+def read_csv(path: Path) -> pd.DataFrame:
+    """A CSV table, its metric columns with their declared type: an integral float is written
+    without its ".0" (:class:`GrowingTable`), which alone would read as an integer column."""
+    header = pd.read_csv(path, nrows=0).columns
+    return pd.read_csv(path, dtype={column: float for column in header if column in FLOAT_COLUMNS})
 
 
 def strict(value):

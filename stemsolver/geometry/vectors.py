@@ -41,20 +41,25 @@ def spin(w: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 SMALL_TURN = 0.05  # rad: below it the sine and cosine of an angle's change are Taylor polynomials
+# The ratios of successive Taylor terms of cos d and sin d, d^2 times 1/((2i - 1) 2i) and 1/(2i (2i + 1)), as
+# products: a division costs several multiplications, and the kernels take a cosine and sine per segment.
+COS_RATIO = (1 / 2, 1 / 12, 1 / 30, 1 / 56)
+SIN_RATIO = (1 / 6, 1 / 20, 1 / 42)
 
 
 @kernel
 def cos_sin_near(angle, ref, ref_cos, ref_sin):
     """cos and sin of ``angle`` by angle addition from a reference angle whose cosine and sine are
     known: with d = angle - ref, cos d and sin d are their Taylor polynomials to d^8 and d^7 when
-    |d| < SMALL_TURN (truncation below 1e-17), the library's cos and sin of ``angle`` otherwise.
-    Scalars in and out, so the compiled callers inline it; d = 0 gives the reference exactly."""
+    |d| < SMALL_TURN (truncation below 1e-17), in Horner form with the ratios of :data:`COS_RATIO`
+    and :data:`SIN_RATIO`; the library's cos and sin of ``angle`` otherwise.  Scalars in and out,
+    so the compiled callers inline it; d = 0 gives the reference exactly."""
     d = angle - ref
     if abs(d) >= SMALL_TURN:
         return math.cos(angle), math.sin(angle)
     d2 = d * d
-    cd = 1.0 - d2 / 2 * (1.0 - d2 / 12 * (1.0 - d2 / 30 * (1.0 - d2 / 56)))
-    sd = d * (1.0 - d2 / 6 * (1.0 - d2 / 20 * (1.0 - d2 / 42)))
+    cd = 1.0 - d2 * COS_RATIO[0] * (1.0 - d2 * COS_RATIO[1] * (1.0 - d2 * COS_RATIO[2] * (1.0 - d2 * COS_RATIO[3])))
+    sd = d * (1.0 - d2 * SIN_RATIO[0] * (1.0 - d2 * SIN_RATIO[1] * (1.0 - d2 * SIN_RATIO[2])))
     return ref_cos * cd - ref_sin * sd, ref_sin * cd + ref_cos * sd
 
 

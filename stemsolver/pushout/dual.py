@@ -78,6 +78,7 @@ from ..geometry.vectors import cos_sin_near
 from ..problem.model import Model
 from ..problem.stem import Stem
 
+NORMAL = float(np.finfo(float).tiny)  # the least normal number: 1 / decay is finite above it
 
 @kernel(inline=True)
 def segment_rows_plane(C, D, l, k, ell):
@@ -384,9 +385,10 @@ def rotation(C, D, metric, mu, node, normal):
 
 @kernel
 def energy(omega, metric, lengths, age, beta):
-    """J(omega) of (E3)/(E33), computed with e^{+beta (t - s)} only on omega (stiff weights stay
-    representable)."""
-    k, _, _, c1, c2, _, _ = metric
+    """J(omega) of (E3)/(E33), the weight e^{+beta (t - s)} applied only to omega (stiff weights stay
+    representable): as 1 / decay of the metric where decay is a normal number, as e^{beta age} where
+    it underflows."""
+    k, _, decay, c1, c2, _, _ = metric
     w1, w2 = math.sqrt(c1), math.sqrt(c2)
     total = 0.0
     for l in range(len(lengths)):
@@ -395,7 +397,10 @@ def energy(omega, metric, lengths, age, beta):
         else:
             x0, x1, x2 = twist_bend(omega[l, 0], omega[l, 1], omega[l, 2], k[l, 0], k[l, 1], k[l, 2], w1, w2)
             square = x0 ** 2 + x1 ** 2 + x2 ** 2
-        total += lengths[l] * math.exp(beta * age[l]) * square
+        if decay[l] >= NORMAL:
+            total += lengths[l] * square / decay[l]
+        else:
+            total += lengths[l] * math.exp(beta * age[l]) * square
     return 0.5 * total
 
 

@@ -85,9 +85,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..compiled.jit import kernel
-from ..geometry.vectors import cos_sin_near, rodrigues
+from ..geometry.vectors import cos_sin_near, node_sums, rodrigues
 from ..shapes import BLOCK
-from ..shapes.field import DistanceField, bounded_pairs, near_bounds, near_pairs, pairs_below
+from ..shapes.field import DistanceField, block_bounds, bounded_pairs, near_bounds, near_pairs, pairs_below
 from ..problem.model import Model, SolverOptions
 from ..problem.stem import Stem
 from .dual import displacement, energy, metric_of, segment_rows_plane, segment_rows_space, working_set
@@ -237,6 +237,16 @@ def no_turns(n):
     for l in range(n + 1):
         turns[l, 0], turns[l, 1], turns[l, 2] = 0.0, 1.0, 0.0
     return turns
+
+
+@kernel
+def at_rest(k0, k_ext0, ell):
+    """P(t_k-) as an :data:`Iterate` (omega = 0): the tangents k0 and extension k_ext0 unturned, their
+    nodes and the blocks' boxes, step and reach 0 and the turns of :func:`no_turns` -- what
+    :func:`iterate` gives for omega = 0, without its angles."""
+    P = node_sums(k0, ell)
+    lo, hi = block_bounds(P[1:])
+    return Iterate(k0, k_ext0, P, lo, hi, 0.0, 0.0, no_turns(len(k0)))
 
 
 @kernel
@@ -502,8 +512,7 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, s
     metric = metric_of(k0, ell, decay, c1, c2)
     n, r = len(ell), 1 if like.ndim == 1 else 3
     omega = np.zeros((n, r))
-    origin = np.zeros((n + 1, k0.shape[1]))
-    it = iterate(k0, k_ext0, ell, omega, like, origin, origin, no_turns(n))
+    it = at_rest(k0, k_ext0, ell)
     start_nodes = it.P
     node, obstacle, phi, normal, seen, least = first_constraints(it.P, it.lo, it.hi, margin, shapes)
     E_before = depth(phi)

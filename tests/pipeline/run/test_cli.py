@@ -53,7 +53,8 @@ def test_a_run_writes_its_files(runs, name):
     effects = set(summary["effects"].split(","))
     assert ("contact" in effects) == (name != "free_stem") and "gravity" in effects
     assert ("clinging" in effects) == (name == "two_obstacles")
-    assert summary["seconds_total"] >= summary["seconds_regular"] + summary["seconds_pushout"] > 0
+    assert summary["seconds_total"] >= summary["seconds_setup"] + summary["seconds_regular"] + summary["seconds_pushout"]
+    assert summary["seconds_setup"] > 0 and summary["seconds_regular"] + summary["seconds_pushout"] > 0
     if name == "free_stem":
         assert summary["distance_evaluations"] == 0 and summary["qp_solves"] == 0
         assert summary["max_mu_mass"] == 0 and "winding_0" not in summary
