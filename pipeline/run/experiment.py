@@ -87,7 +87,7 @@ class Outputs:
         self.errors[output] = f"{type(error).__name__}: {error}"
 
     def _deliver(self, sink: Sink, method: str, *args) -> None:
-        clock = time.perf_counter()
+        clock = time.perf_counter() if sink.output is not None else 0.0
         try:
             getattr(sink, method)(*args)
         except Exception as error:  # a full disk, a viewer gone: this output is lost, the run goes on
