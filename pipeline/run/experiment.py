@@ -87,7 +87,7 @@ class Outputs:
         self.errors[output] = f"{type(error).__name__}: {error}"
 
     def _deliver(self, sink: Sink, method: str, *args) -> None:
-        clock = time.perf_counter()
+        clock = time.perf_counter() if sink.output is not None else 0.0
         try:
             getattr(sink, method)(*args)
         except Exception as error:  # a full disk, a viewer gone: this output is lost, the run goes on
@@ -160,6 +160,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
                 outputs.give_up("recording.rrd", error)
             outputs.add(recording)
             outputs.add(ProgressBar(sim.n_steps + 1, cfg.experiment, progress))
+            outputs.seconds["seconds_setup"] = time.perf_counter() - clock
             summary = stream(sim, outputs)
             if (options.error_estimate or options.extrapolate) and summary.status == "completed":
                 estimate, curve = error_estimate(scene, model, options, extremes.final.P, sim.effects)
