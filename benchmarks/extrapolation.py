@@ -10,7 +10,8 @@ combine into
     P_x(s) = 2 P_{ds/2}(s) - P_ds(s),
 
 both polygons taken at the same arc length s (the nodes of the finer run; the
-coarser one interpolated along its arc length), whose error is o(ds).  This
+coarser one interpolated along its arc length; :func:`pipeline.run.estimate.extrapolated`,
+what ``solver.extrapolate`` writes), whose error is o(ds).  This
 script measures it: every plain variant of the accuracy study but ``euler``, on
 a ladder of ds, and each pair (ds, ds / 2) of one variant extrapolated, the cost
 of a pair being the CPU time of its two runs.  Errors are the accuracy study's
@@ -32,25 +33,18 @@ import time
 import numpy as np
 import pandas as pd
 
+from pipeline.run.estimate import extrapolated
 from pipeline.studies.accuracy import (REFERENCE_DS, REFERENCE_M, REFERENCE_SCHEME, errors, load_scene, run,
                                        variant_label)
 from pipeline.studies.cpu import pin_one_core
 from pipeline.tables.format import markdown
-from stemsolver.geometry.curves import arc_length, curve_distance
+from stemsolver.geometry.curves import curve_distance
 
 from results import machine
 
 LADDER = (0.02, 0.01, 0.005, 0.0025, 0.00125)
 VARIANTS = (("rotation", 1), ("rotation", 2), ("rotation", 4), ("midpoint", 1), ("strang", 1))
 TOLERANCES = (1e-3, 1e-4)
-
-
-def extrapolated(coarse: np.ndarray, fine: np.ndarray) -> np.ndarray:
-    """2 P_fine - P_coarse at the arc lengths of the fine polygon's nodes."""
-    at = arc_length(fine)
-    s = arc_length(coarse)
-    Q = np.column_stack([np.interp(at, s, coarse[:, c]) for c in range(coarse.shape[1])])
-    return 2 * fine - Q
 
 
 def measure(name: str, repeats: int, log) -> pd.DataFrame:
@@ -70,7 +64,7 @@ def measure(name: str, repeats: int, log) -> pd.DataFrame:
                          "err_curve": errors(out, ref)["curve"], "err_tip": errors(out, ref)["tip"],
                          "status": out.status})
         for ds, coarse, fine in zip(LADDER, outs, outs[1:]):
-            P = extrapolated(coarse.last.P, fine.last.P)
+            P = extrapolated(fine.last.P, coarse.last.P, 1)
             rows.append({"scene": name, "method": f"{variant_label(scheme, m)} extrapolated", "ds": ds,
                          "cpu_s": coarse.cpu_seconds + fine.cpu_seconds, "err_curve": curve_distance(P, ref.last.P),
                          "err_tip": float(np.linalg.norm(P[-1] - ref.last.P[-1])),

@@ -93,10 +93,11 @@ def error_estimate(scene: Scene, model: Model, options: SolverOptions, P: np.nda
     return row, curve
 
 
-def write_extrapolated(curve: np.ndarray | None, out: Path) -> dict:
-    """``extrapolated.csv`` in the run folder (the arc length s of each node and its coordinates)
-    and the summary's ``extrapolated_tip_x``, ``_y`` (``_z``); None without a completed companion."""
-    axes = "xyz"[:2 if curve is None else curve.shape[1]]
+def write_extrapolated(curve: np.ndarray | None, dim: int, out: Path) -> dict:
+    """``extrapolated.csv`` in the run folder (the arc length s of each node and its ``dim``
+    coordinates) and the summary's ``extrapolated_tip_x``, ``_y`` (``_z``); None without a
+    completed companion."""
+    axes = "xyz"[:dim]
     if curve is None:
         return {f"extrapolated_tip_{c}": None for c in axes}
     table = pd.DataFrame(curve, columns=list(axes))

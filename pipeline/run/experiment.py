@@ -7,7 +7,9 @@ simulation are streamed to the run's sinks (:mod:`pipeline.run.sinks`): the
 metrics table ``metrics.parquet`` / ``metrics.csv``, the Rerun recording
 ``recording.rrd`` unless ``recording.level`` is ``off``, the progress bar, and
 the extremes the summary reports.  ``summary.json`` (:func:`pipeline.run.summary.summary_row`)
-is written last, from the records in memory.
+is written last, from the records in memory.  With ``solver.error_estimate`` or
+``solver.extrapolate`` a companion run at 2 ds follows the run (:mod:`pipeline.run.estimate`),
+and with ``solver.extrapolate`` the extrapolated final curve ``extrapolated.csv``.
 
 A failure never raises out of :func:`run_experiment`: a config error, an
 exception, Ctrl-C, SIGTERM or SIGHUP mid-run still closes every sink with the
@@ -165,7 +167,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
             if (options.error_estimate or options.extrapolate) and summary.status == "completed":
                 estimate, curve = error_estimate(scene, model, options, extremes.final.P, sim.effects)
                 if options.extrapolate:
-                    estimate.update(write_extrapolated(curve, out))
+                    estimate.update(write_extrapolated(curve, scene.dim, out))
         except ConfigError as error:
             summary = stopped(sim, extremes, Status.FAILED, str(error))
         except KeyboardInterrupt as interrupt:  # Interrupted, or a KeyboardInterrupt raised by a library
