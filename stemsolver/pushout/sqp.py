@@ -60,7 +60,7 @@ the turned tangents, the nodes, the step of the round and the bounding boxes of
 the broad phase; the cosine and sine of each angle come by angle addition from
 those of the last iterate, whose angles differ little
 (:func:`~stemsolver.geometry.vectors.cos_sin_near`), so the pass has no
-trigonometry.  The rows of the linearisation (:func:`rows`) are made only at an
+trigonometry; P(t_k-) itself, omega = 0, is :func:`at_rest`, without angles.  The rows of the linearisation (:func:`rows`) are made only at an
 iterate that is solved at.  The distances: at P(t_k-) those of the blocks the
 broad phase keeps, each with a lower bound of Phi per node and obstacle (Phi
 where it was evaluated, the bound over the block's box elsewhere); at a later
