@@ -14,6 +14,9 @@ line and exits non-zero (128 + the signal's number when a signal stopped it).
 In a sweep each job writes its own summary and a failed job does not stop the
 others; Ctrl-C, SIGTERM or SIGHUP stops the whole sweep, whose table
 (:mod:`pipeline.config.callbacks`) then keeps the finished jobs and marks the rest.
+With a launcher that runs the jobs in processes of their own (joblib, submitit)
+the signal is passed on to the running jobs, each of which ends ``interrupted``
+with its outputs, and a job that starts after it does not run.
 """
 from __future__ import annotations
 
@@ -39,7 +42,7 @@ from .config import callbacks
 from .config.checks import composition_error, refuse
 from .config.compose import COMPOSITION_ERRORS, check_command_line
 from .config import help as help_page
-from .config.run_dir import CLAIM
+from .config.run_dir import CLAIM, claim
 from .config.schema import CONF_DIR, register
 from .run.experiment import run_experiment
 from .run.signals import Interrupted, exit_code, stop_on_signals
@@ -69,11 +72,17 @@ def main(cfg: DictConfig) -> dict:
     progress = cfg.progress
     if progress is None and (sweep or os.environ.get("CI")):
         progress = False
+    elsewhere = sweep and callbacks.jobs_elsewhere(hydra_cfg)
     try:
+        if elsewhere:  # claimed before the sweep's mark is read (pipeline.config.callbacks: no job misses both)
+            claim(Path(cfg.output_dir))
+            if callbacks.sweep_stopped(hydra_cfg.sweep.dir):
+                take_away_hydra_files(Path(cfg.output_dir), Path(cfg.output_dir))
+                return None
         row = run_experiment(cfg, hydra_cfg.overrides.task, progress)
     except ConfigError as error:  # the run directory holds another run or cannot be written
         refuse(error)
-    if sweep and row["status"] == Status.INTERRUPTED:  # stop the sweep, not only this job
+    if sweep and not elsewhere and row["status"] == Status.INTERRUPTED:  # stop the sweep, not only this job
         raise Interrupted(signal.Signals[row["signal"]])
     code = exit_code(row)
     if code and not sweep:
@@ -97,13 +106,10 @@ def hydra_errors_raised():
             os.environ["HYDRA_FULL_ERROR"] = previous
 
 
-def take_away_hydra_files() -> None:
-    """Remove what Hydra wrote into a single run's directory (``.hydra/``, the log, the run's claim) before it failed,
-    and the
-    folders the run made; a directory holding anything else is left as it is."""
-    if not callbacks.RUN_DIR:
-        return
-    run_dir, top = callbacks.RUN_DIR.pop()
+def take_away_hydra_files(run_dir: Path, top: Path | None) -> None:
+    """Remove what Hydra wrote into ``run_dir`` (``.hydra/``, the log, the run's claim) for a run that does not
+    run, and the folders up to ``top`` that the run made (None: none); a directory holding anything else is left
+    as it is."""
     contents = list(run_dir.iterdir()) if run_dir.is_dir() else []
     if not all(p.name in (".hydra", CLAIM) or p.suffix == ".log" for p in contents):
         return
@@ -139,7 +145,8 @@ def cli(argv: list[str]) -> None:
         except COMPOSITION_ERRORS as error:  # a config Hydra cannot compose: refused before anything is written
             refuse(composition_error(error))
         except OSError as error:  # Hydra's own files (the run directory, .hydra/, the log) cannot be written
-            take_away_hydra_files()
+            if callbacks.RUN_DIR:
+                take_away_hydra_files(*callbacks.RUN_DIR.pop())
             where = Path(error.filename).name if error.filename else "the run directory"
             print(f"failed: Hydra could not write {where} ({error.strerror or error}); nothing was run; "
                   "free some space, or give a writable hydra.run.dir", file=sys.stderr)

@@ -19,10 +19,26 @@ sweep directory and the planned jobs (:data:`ACTIVE`), so that a sweep stopped
 by Ctrl-C, SIGTERM or SIGHUP (:func:`stop_sweep`, called by ``python -m
 pipeline``) still writes its table: the finished jobs as rows, the stopped one
 ``interrupted``, the ones not run ``not_started``.
+
+A sweep whose jobs run in processes of their own (any launcher but Hydra's
+basic one: joblib, submitit) is stopped through its jobs, not in its own
+process, where the launcher would kill them mid-write (joblib kills its workers
+when the call it waits in raises): a :class:`pipeline.run.signals.SignalThread`
+takes the stop signals, marks the sweep stopped (the file :data:`STOPPED` in the
+sweep directory) and passes each signal on to the running jobs, the processes
+named by the claims (:data:`pipeline.config.run_dir.CLAIM`) of the job folders
+without a summary.  Each job ends ``interrupted`` with its outputs, as in a
+serial sweep; a job that starts after the mark does not run
+(:func:`sweep_stopped`, asked after the job claimed its folder, so that no job
+misses both the mark and the signal).  When the launcher has returned, the sweep
+stops as a serial one does; if the jobs have not ended :data:`STOP_GRACE_SECONDS`
+after the signal, it stops at once (the launcher kills them).
 """
 from __future__ import annotations
 
 import logging
+import os
+import signal
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,7 +52,8 @@ from stemsolver import ConfigError, Status
 from ..tables.aggregate import TABLE, aggregate
 from .checks import check, refuse
 from .hydra_internals import sweep_jobs
-from .run_dir import claim
+from ..run.signals import Interrupted, SignalThread
+from .run_dir import CLAIM, claim
 
 log = logging.getLogger(__name__)
 
@@ -45,10 +62,20 @@ log = logging.getLogger(__name__)
 FAULTS = (Status.FAILED, Status.INTERRUPTED, Status.MISSING, Status.NOT_STARTED, Status.UNREADABLE)
 
 
+#: Hydra's launcher that runs the jobs one after the other in the sweep's own process.
+BASIC_LAUNCHER = "hydra._internal.core_plugins.basic_launcher.BasicLauncher"
+#: The mark of a sweep stopped by a signal while its jobs ran in other processes; it holds the signal's name.
+STOPPED = ".sweep-stopped"
+#: How long a stopped sweep waits for its jobs to write their outputs: twice the longest bounded wait of a
+#: run's close (the recording's flush, ``pipeline.recording.writer.FILE_FLUSH_SECONDS``).
+STOP_GRACE_SECONDS = 120.0
+
+
 @dataclass
 class Sweep:
     root: Path
     jobs: list[str]  # the overrides of each planned job, in job-number order
+    signals: SignalThread | None = None  # the jobs run in other processes: stop signals are passed on to them
 
 
 #: The sweep running in this process, if any (set by ``on_multirun_start``).
@@ -89,7 +116,39 @@ def stop_sweep(signal_name: str) -> bool:
     sweep = ACTIVE.pop()
     table = aggregate(sweep.root, planned=sweep.jobs, reason=f"the sweep was stopped by {signal_name} before this job")
     report(table, sweep.root, stopped=signal_name)
+    (sweep.root / STOPPED).unlink(missing_ok=True)
     return True
+
+
+def jobs_elsewhere(hydra: DictConfig) -> bool:
+    """Whether the sweep's launcher (of the ``hydra`` node) runs its jobs in processes other than the sweep's."""
+    return hydra.launcher._target_ != BASIC_LAUNCHER
+
+
+def sweep_stopped(root: Path) -> bool:
+    """Whether the sweep in ``root`` was stopped by a signal (:data:`STOPPED`): a job not yet started is not run."""
+    return (Path(root) / STOPPED).exists()
+
+
+def stop_jobs(root: Path, signum: int) -> None:
+    """Mark the sweep in ``root`` stopped (at the first signal), then send ``signum`` to every running job of it:
+    the process that claimed a job folder without a summary, if it is in this sweep's process group."""
+    try:
+        with open(root / STOPPED, "x") as mark:
+            mark.write(signal.Signals(signum).name + "\n")
+    except FileExistsError:
+        pass
+    except OSError as error:  # no mark: the jobs not started yet run, and are stopped by a later signal
+        log.error("the sweep could not be marked stopped: %s", error)
+    for claimed in root.glob(f"*/{CLAIM}"):
+        if (claimed.parent / "summary.json").exists():
+            continue
+        try:
+            pid = int(claimed.read_text())
+            if os.getpgid(pid) == os.getpgrp():
+                os.kill(pid, signum)
+        except (ValueError, OSError):  # a claim being written, or a job that has just ended
+            continue
 
 
 class CheckRun(Callback):
@@ -109,10 +168,21 @@ class CheckRun(Callback):
 
 class AggregateSweep(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
-        ACTIVE[:] = [Sweep(Path(config.hydra.sweep.dir), planned_jobs(config))]
+        """Note the sweep; when its jobs run in other processes, take the stop signals to pass them on."""
+        root = Path(config.hydra.sweep.dir).absolute()
+        sweep = Sweep(root, planned_jobs(config))
+        if jobs_elsewhere(config.hydra):
+            sweep.signals = SignalThread(lambda signum: stop_jobs(root, signum), STOP_GRACE_SECONDS)
+            sweep.signals.start()
+        ACTIVE[:] = [sweep]
 
     def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
-        """Write the sweep's table; exit 1 with one line if any job failed, was interrupted or is missing."""
+        """Write the sweep's table; exit 1 with one line if any job failed, was interrupted or is missing.
+        A sweep stopped by a signal (its jobs in other processes) stops now, as a serial sweep does."""
+        if ACTIVE and ACTIVE[-1].signals is not None:
+            ACTIVE[-1].signals.stop()
+            if ACTIVE[-1].signals.caught:
+                raise Interrupted(ACTIVE[-1].signals.caught[0])
         sweep = ACTIVE.pop() if ACTIVE else Sweep(Path(config.hydra.sweep.dir), [])
         table = aggregate(sweep.root, planned=sweep.jobs)
         if report(table, sweep.root):
