@@ -25,7 +25,9 @@ entry itself).  Only the summary is kept.  A cell whose entry in the store is
 verified (:func:`verified`: its config digest is the cell's, its content matches
 its digest, its status is final) is skipped: a job started again after an
 interruption resumes where it stopped; any other entry is run again.  A stop
-signal ends the job after the running cell, whose summary is not kept.
+signal ends the job after the running cell, whose summary is not kept.  The
+scratch directories of a job killed outright (``.run-<pid>-*``) are taken away
+by the next job on the store (:func:`sweep_stale_scratch`), once that process is gone.
 
 As a Hydra app it runs under any launcher: ``-m part=0,1 parts=2
 hydra/launcher=joblib`` on this machine, ``hydra/launcher=slurm`` on a cluster
@@ -37,6 +39,8 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import os
+import shutil
 import signal
 import tempfile
 import time
@@ -50,10 +54,12 @@ from ..run.experiment import run_experiment
 from ..run.signals import Interrupted
 from ..config.compose import compose
 from ..config.schema import CONF_DIR, register
-from ..tables.io import read_json, strict, write_json
+from ..tables.io import alive, read_json, strict, write_json
 
 #: A cell with one of these statuses is done; any other (``interrupted``) is run again.
 FINAL = ("completed", "breakdown", "failed")
+#: The prefix of a cell's scratch run directory in the store, followed by the batch job's process id.
+SCRATCH = ".run-"
 
 register()
 
@@ -108,7 +114,7 @@ def run_cell(base: DictConfig, overrides: Sequence[str], cell: dict, store: Path
     """Run one cell of ``base`` and keep its summary as ``store/<id>.json``; the summary row."""
     cfg = copy.deepcopy(base)
     digest = config_digest(cfg, cell["values"])
-    with tempfile.TemporaryDirectory(dir=store, prefix=".run-") as scratch:
+    with tempfile.TemporaryDirectory(dir=store, prefix=f"{SCRATCH}{os.getpid()}-") as scratch:
         cfg.output_dir = str(Path(scratch) / "run")
         clock = time.process_time()
         row = run_experiment(cfg, [*overrides, *cell_overrides(cell["values"])], progress=False)
@@ -121,10 +127,20 @@ def run_cell(base: DictConfig, overrides: Sequence[str], cell: dict, store: Path
     return row
 
 
+def sweep_stale_scratch(store: Path) -> None:
+    """Remove the scratch run directories (``.run-<pid>-*``) in ``store`` of batch jobs no longer alive
+    (killed outright in a cell: their partial tables and temporaries)."""
+    for scratch in store.glob(f"{SCRATCH}*-*"):
+        pid = scratch.name[len(SCRATCH):].split("-")[0]
+        if pid.isdigit() and not alive(int(pid)):
+            shutil.rmtree(scratch, ignore_errors=True)
+
+
 def run_cells(overrides: Sequence[str], cells: Sequence[dict], store: Path, part: int = 0, parts: int = 1) -> int:
     """Run this job's share of ``cells`` (those without a verified entry in ``store``); the number run."""
     store = Path(store)
     store.mkdir(parents=True, exist_ok=True)
+    sweep_stale_scratch(store)
     todo = [cell for cell in cells[part::parts] if not verified(store / f"{cell['id']}.json")]
     if todo:
         base = compose_base(overrides)

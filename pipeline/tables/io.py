@@ -8,9 +8,15 @@ complete.  The per-step table of a run grows as the run goes
 :data:`FLUSH_ROWS` rows, so a run killed outright (SIGKILL, out of memory)
 loses at most that many steps.  ``summary.json`` is strict JSON
 (:func:`strict`).
+
+A temporary file is named after its file and its process, ``.<name>.<pid>.tmp``.
+One that a process killed outright (SIGKILL) leaves is taken away by the next
+process that writes the same file (:func:`sweep_stale`): only one whose process
+is no longer alive, so a writer at work beside it keeps its own.
 """
 from __future__ import annotations
 
+import glob
 import json
 import math
 import os
@@ -26,6 +32,7 @@ FLUSH_ROWS = 200  # rows held in memory before they are appended: the most a kil
 
 def _atomic(path: Path, write) -> None:
     """Call ``write(tmp)`` on a temporary file next to ``path``, then rename it to ``path``."""
+    sweep_stale(path)
     tmp = _temporary(path)
     try:
         write(tmp)
@@ -37,6 +44,28 @@ def _atomic(path: Path, write) -> None:
 
 def _temporary(path: Path) -> Path:
     return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` exists (one of another user counts: it cannot be told apart from a live writer)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass
+    return True
+
+
+def sweep_stale(path: Path) -> list[Path]:
+    """Remove the temporaries of ``path`` (``.<name>.<pid>.tmp``) whose process is no longer alive; those removed."""
+    path = Path(path)
+    prefix = f".{path.name}."
+    stale = [tmp for tmp in path.parent.glob(f"{glob.escape(prefix)}*.tmp")
+             if (pid := tmp.name[len(prefix):-len(".tmp")]).isdigit() and not alive(int(pid))]
+    for tmp in stale:
+        tmp.unlink(missing_ok=True)
+    return stale
 
 
 def write_table(table: pd.DataFrame, stem: Path, formats: tuple[str, ...] = FORMATS) -> None:
@@ -59,6 +88,7 @@ class GrowingTable:
     def __init__(self, stem: Path, flush_rows: int = FLUSH_ROWS):
         self.stem, self.flush_rows = Path(stem), flush_rows
         self.partial = self.stem.with_name(f"{self.stem.name}.partial.csv")
+        sweep_stale(self.stem.with_suffix(".parquet"))
         self._parquet_tmp = _temporary(self.stem.with_suffix(".parquet"))
         self._rows: list[dict] = []
         self._columns: list[str] | None = None

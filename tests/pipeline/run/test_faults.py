@@ -115,6 +115,107 @@ def test_one_signal_stops_a_sweep_and_its_table_marks_the_jobs_not_run(start_cli
     assert not (sweep / "2").exists()
 
 
+
+PARALLEL = [  # launcher, its options, the signal, whether it goes to the process group (Ctrl-C) or the sweep alone
+    pytest.param("joblib", ("hydra.launcher.n_jobs=2",), signal.SIGTERM, False, id="joblib-SIGTERM"),
+    pytest.param("joblib", ("hydra.launcher.n_jobs=2",), signal.SIGINT, True, id="joblib-ctrl-c"),
+    pytest.param("submitit_local", (), signal.SIGTERM, False, id="submitit_local-SIGTERM", marks=pytest.mark.slow),
+    pytest.param("submitit_local", (), signal.SIGINT, True, id="submitit_local-ctrl-c", marks=pytest.mark.slow),
+]
+
+
+@pytest.mark.parametrize("launcher, options, signum, to_group", PARALLEL)
+def test_a_parallel_sweep_stopped_keeps_each_running_job_interrupted_with_its_outputs(
+        launcher, options, signum, to_group, verify_recording, tmp_path):
+    """As in a serial sweep: the jobs running when the signal comes end ``interrupted`` with their tables and a
+    readable recording, the jobs not started have no folder, the table says so and the exit is 128 + n."""
+    sweep = tmp_path / "sweep"
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline", "-m", f"hydra/launcher={launcher}", *options, *LONG,
+                             "solver.T=12,12,12,12", f"hydra.sweep.dir={sweep}"], cwd=tmp_path,
+                            env={**os.environ, "CI": "1"}, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)  # a process group of its own, as a terminal's command has
+    partials = [sweep / job / "metrics.partial.csv" for job in ("0", "1")]  # FLUSH_ROWS of their ~1580 steps made
+    poll(lambda: all(p.exists() for p in partials) or proc.poll() is not None)
+    os.killpg(proc.pid, signum) if to_group else proc.send_signal(signum)
+    code, _, err = wait(proc)
+    assert code == 128 + signum, err
+    assert "Traceback" not in err and "leaked" not in err, err
+    assert err.strip().splitlines()[-1].startswith(f"sweep: stopped by {signum.name}: 0 of 4 runs finished")
+    table = read_table(sweep / "runs.csv")
+    assert list(table["run"]) == [0, 1, 2, 3]
+    assert list(table["status"].iloc[:2]) == ["interrupted", "interrupted"]
+    for job, status in zip(table["run"], table["status"]):
+        run = sweep / str(job)
+        if status == "not_started":
+            assert not run.exists(), "a job that did not run leaves no folder"
+            continue
+        assert status == "interrupted"
+        summary = strict_json(run / "summary.json")
+        assert summary["signal"] == signum.name and summary["message"].startswith(f"interrupted by {signum.name}")
+        metrics = read_table(run / "metrics.parquet")
+        assert len(metrics) == summary["steps"] + 1 < 1580
+        assert job >= 2 or len(metrics) >= FLUSH_ROWS
+        pd.testing.assert_frame_equal(read_table(run / "metrics.csv"), metrics, check_exact=True)
+        assert not (run / "metrics.partial.csv").exists() and not list(run.glob(".*.tmp"))
+        verify_recording(run / "recording.rrd")
+    if launcher == "joblib":  # two workers, both busy: the two jobs queued do not start
+        assert list(table["status"].iloc[2:]) == ["not_started", "not_started"]
+    assert not list(sweep.glob(".sweep-stopped"))
+
+
+
+def test_a_table_written_again_takes_away_the_temporaries_of_a_killed_writer_not_of_a_live_one(tmp_path):
+    """A writer killed outright (SIGKILL) between two flushes leaves its ``.runs.parquet.<pid>.tmp``; the next
+    process that writes the same table removes it, and keeps the temporary of a writer still alive."""
+    from pipeline.tables.io import write_table
+
+    killed = subprocess.Popen([sys.executable, "-c", (
+        "import os, signal, sys; from pathlib import Path; from pipeline.tables.io import GrowingTable\n"
+        "table = GrowingTable(Path(sys.argv[1]) / 'runs', flush_rows=1); table.append({'run': 0}); table.flush()\n"
+        "os.kill(os.getpid(), signal.SIGKILL)"), str(tmp_path)], stderr=subprocess.PIPE, text=True)
+    assert wait(killed)[0] == -signal.SIGKILL
+    stale = tmp_path / f".runs.parquet.{killed.pid}.tmp"
+    assert stale.exists() and stale.stat().st_size > 0
+    with subprocess.Popen(["sleep", "600"]) as live:
+        working = tmp_path / f".runs.parquet.{live.pid}.tmp"
+        working.write_bytes(b"a writer at work")
+        try:
+            write_table(pd.DataFrame({"run": [0, 1]}), tmp_path / "runs")
+        finally:
+            live.kill()
+    assert not stale.exists() and working.exists()
+    assert list(read_table(tmp_path / "runs.parquet")["run"]) == [0, 1]
+
+
+def test_a_batch_job_killed_in_a_cell_leaves_nothing_after_the_next_job_on_its_store(tmp_path):
+    """A batch job SIGKILLed mid-cell leaves its scratch run (partial table, ``.metrics.parquet.<pid>.tmp``) in
+    the store; the next job on the store takes it away, and keeps the scratch of a job still alive."""
+    from pipeline.studies.batch import run_cells
+
+    store = tmp_path / "store"
+    spec = tmp_path / "spec.json"
+    spec.write_text(json.dumps({"overrides": list(LONG), "cells": [{"id": "long", "values": {"model.gamma": 4.0}}],
+                                "store": str(store)}))
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline.studies.batch", f"spec={spec}",
+                             f"hydra.run.dir={tmp_path / 'job'}"], cwd=tmp_path, env={**os.environ, "CI": "1"},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    poll(lambda: list(store.glob(".run-*/run/.metrics.parquet.*.tmp")) or proc.poll() is not None)  # a flush made
+    proc.kill()
+    wait(proc)
+    [scratch] = store.glob(f".run-{proc.pid}-*")
+    assert list(scratch.glob("run/.metrics.parquet.*.tmp")) and list(scratch.glob("run/metrics.partial.csv"))
+    with subprocess.Popen(["sleep", "600"]) as live:
+        working = store / f".run-{live.pid}-x"
+        working.mkdir()
+        try:
+            assert run_cells(["+experiment=two_obstacles", "solver.ds=0.05", "solver.T=1"],
+                             [{"id": "short", "values": {"model.gamma": 3.0}}], store) == 1
+        finally:
+            live.kill()
+    assert not scratch.exists() and working.exists()
+    assert sorted(p.name for p in store.iterdir()) == [working.name, "short.json"]
+
+
 REFUSED = {  # case: (arguments, what the one line must name)
     "typo with +, in a sweep": (("-m", "+experiment=two_obstacles", "+model.gama=3,4"), "model.gama"),
     "typo without +": (("+experiment=two_obstacles", "model.gama=4"), "model.gama"),
