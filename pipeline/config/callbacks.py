@@ -4,7 +4,8 @@ sweep when it ends, or when a signal stops it.
 Both are registered in ``conf/config.yaml`` under ``hydra.callbacks``.
 
 :class:`CheckRun` checks the config of a single run
-(:func:`pipeline.config.checks.check`) on Hydra's own composition of it,
+(:func:`pipeline.config.checks.check`, then its values as the run would build
+them, :func:`pipeline.config.build.build`) on Hydra's own composition of it,
 before Hydra writes anything, and refuses it as a command line is refused
 before Hydra starts: one line, exit status 2.  It notes the run directory
 (:data:`RUN_DIR`), so that what Hydra leaves there when it cannot write its
@@ -50,6 +51,7 @@ from omegaconf import DictConfig, OmegaConf
 from stemsolver import ConfigError, Status
 
 from ..tables.aggregate import TABLE, aggregate
+from .build import build
 from .checks import check, refuse
 from .hydra_internals import sweep_jobs
 from ..run.signals import Interrupted, SignalThread
@@ -153,13 +155,15 @@ def stop_jobs(root: Path, signum: int) -> None:
 
 class CheckRun(Callback):
     def on_run_start(self, config: DictConfig, **kwargs) -> None:
-        """Exit 2 with one line if the run's config is refused, or if another run claimed its
-        directory first (:func:`pipeline.config.run_dir.claim`); nothing is written yet."""
+        """Exit 2 with one line if the run's config is refused (its keys and reach, :func:`check`; its
+        values, by the solver's own validation in :func:`pipeline.config.build.build`), or if another run
+        claimed its directory first (:func:`pipeline.config.run_dir.claim`); nothing is written yet."""
         overrides = OverridesParser.create().parse_overrides(list(config.hydra.overrides.hydra))
         run_dir = Path(str(config.hydra.run.dir)).absolute()
         missing = [p for p in (run_dir, *run_dir.parents) if not p.exists()]
         try:
             check(config, overrides, "hydra.run.dir")
+            build(config)
             claim(run_dir)
         except ConfigError as error:
             refuse(error)

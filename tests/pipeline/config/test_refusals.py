@@ -15,7 +15,6 @@ import sys
 
 import pytest
 
-from pipeline.tables.io import read_json
 from tests.conftest import CLI_ENV
 
 RUN = ("experiment=two_obstacles", "solver.ds=0.05", "solver.T=2")
@@ -44,8 +43,10 @@ REFUSED = {
     "a callback": (("+hydra.callbacks.x.name=1",), 2, "hydra.callbacks.x.name:"),
     "a setting the product does not document": (("hydra.job.chdir=true",), 2, "hydra.job.chdir:"),
     "configs from another folder": (("--config-dir", "."), 2, "--config-dir:"),
-    # case 12: the README's syntax for a list entry works, and the bad value is a bad value (a failed summary)
-    "a list entry as key[0]": (("scene.obstacles[0].radius=-1",), 1, "failed: scene.obstacles[0].radius:"),
+    # case 12: the README's syntax for a list entry works, and a bad value is refused by the shape's own
+    # validation before the run folder is made
+    "a list entry as key[0]": (("scene.obstacles[0].radius=-1",), 2, "scene.obstacles[0].radius: -1.0 must be > 0;"),
+    "a zero step": (("solver.ds=0",), 2, "solver.ds: 0.0 must be > 0;"),
     "a wrong type": (("solver.ds=fine",), 2, "solver.ds:"),
     "an unknown top-level key": (("fine=1",), 2, "fine:"),
     "an override that does not parse": (("model.beta=[1",), 2, "model.beta:"),
@@ -81,12 +82,7 @@ def test_a_refusal_is_one_line_with_its_exit_code_and_leaves_nothing(refused, ca
     assert code == expected and len(lines) == 1 and lines[0].startswith(start), err
     assert (cwd / "FILE").read_text() == "keep me\n" and not (cwd / "MADE").exists()
     made = sorted(p.relative_to(cwd).as_posix() for p in cwd.rglob("*") if p.name != "FILE")
-    if expected == 2:
-        assert made == [], "a refused command line writes nothing"
-    else:  # a bad value: the documented failed summary, no tables
-        [run] = (cwd / "outputs" / "two_obstacles").iterdir()
-        assert read_json(run / "summary.json")["status"] == "failed"
-        assert not (run / "metrics.csv").exists() and not (run / "recording.rrd").exists()
+    assert made == [], "a refused command line writes nothing, no run folder"
 
 
 def test_a_full_disk_at_hydras_own_files_is_one_line_and_leaves_no_run_folder(tmp_path):

@@ -104,10 +104,9 @@ def test_bad_input_exits_with_one_line_naming_the_field(bad_runs, case):
     assert "Traceback" not in err
     first = err.strip().splitlines()[0]
     assert field in first, err
-    if domain:  # our own check: exactly one line, and a summary that reads as failed, no tables
-        assert len(err.strip().splitlines()) == 1, err
-        assert read_json(run / "summary.json")["status"] == "failed"
-        assert not (run / "metrics.parquet").exists() and not (run / "recording.rrd").exists()
+    if domain:  # the solver's own validation, before the run folder is made: one line, exit 2
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+        assert not run.exists()
     else:  # Hydra's own message, at composition: no run at all
         assert not (run / "summary.json").exists()
     if case == "unknown experiment":

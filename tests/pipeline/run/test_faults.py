@@ -229,6 +229,7 @@ REFUSED = {  # case: (arguments, what the one line must name)
     # a sweep is composed before Hydra starts (pipeline.config.checks.composed_as_given)
     "interpolation to itself, in a sweep": (("-m", "solver.T=${solver.T},2"), "solver.T"),
     "the check removed": (("~hydra.callbacks.check", "solver.T=${solver.T}"), "hydra.callbacks.check"),
+    # a value the model refuses (its own validation), before the run directory is made
     "gamma on a tree stem": (("model.gamma=5", "solver.ds=0.05"), "model.gamma"),
 }
 
@@ -245,16 +246,13 @@ def refused(start_cli, tmp_path_factory):
 def test_a_refused_command_exits_with_one_line_naming_the_key(refused, case):
     root, results = refused
     run, code, out, err = results[case]
-    assert code != 0
+    assert code == 2, err
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].removeprefix("failed: ").startswith(REFUSED[case][1] + ":"), err
+    assert len(lines) == 1 and lines[0].startswith(REFUSED[case][1] + ":"), err
     assert not (root / "FILE").exists() and not (root / "x.log").exists() and not (root / "metrics.csv").exists()
     if case.startswith("typo"):
         assert "model.gamma" in lines[0], "the message names the key that exists"
-    if case == "gamma on a tree stem":  # a domain check of the composed config: a failed summary, no tables
-        assert read_json(run / "summary.json")["status"] == "failed" and not (run / "metrics.csv").exists()
-    else:  # refused before Hydra: nothing written at all
-        assert not run.exists()
+    assert not run.exists(), "refused before anything is written: no run folder"
 
 
 def test_runs_started_together_get_their_own_directories_and_a_used_one_is_refused(start_cli, tmp_path):
