@@ -14,7 +14,7 @@ line and exits non-zero (128 + the signal's number when a signal stopped it).
 In a sweep each job writes its own summary and a failed job does not stop the
 others; Ctrl-C, SIGTERM or SIGHUP stops the whole sweep, whose table
 (:mod:`pipeline.config.callbacks`) then keeps the finished jobs and marks the rest.
-With a launcher that runs the jobs in processes of their own (joblib, submitit)
+With a launcher that runs the jobs in processes of their own (joblib, submitit_local)
 the signal is passed on to the running jobs, each of which ends ``interrupted``
 with its outputs, and a job that starts after it does not run.
 """
@@ -72,9 +72,9 @@ def main(cfg: DictConfig) -> dict:
     progress = cfg.progress
     if progress is None and (sweep or os.environ.get("CI")):
         progress = False
-    elsewhere = sweep and callbacks.jobs_elsewhere(hydra_cfg)
+    in_child = sweep and callbacks.jobs_in_child_processes(hydra_cfg)
     try:
-        if elsewhere:  # claimed before the sweep's mark is read (pipeline.config.callbacks: no job misses both)
+        if in_child:  # claimed before the sweep's mark is read (pipeline.config.callbacks: no job misses both)
             claim(Path(cfg.output_dir))
             if callbacks.sweep_stopped(hydra_cfg.sweep.dir):
                 take_away_hydra_files(Path(cfg.output_dir), Path(cfg.output_dir))
@@ -82,7 +82,7 @@ def main(cfg: DictConfig) -> dict:
         row = run_experiment(cfg, hydra_cfg.overrides.task, progress)
     except ConfigError as error:  # the run directory holds another run or cannot be written
         refuse(error)
-    if sweep and not elsewhere and row["status"] == Status.INTERRUPTED:  # stop the sweep, not only this job
+    if sweep and not in_child and row["status"] == Status.INTERRUPTED:  # stop the sweep, not only this job
         raise Interrupted(signal.Signals[row["signal"]])
     code = exit_code(row)
     if code and not sweep:

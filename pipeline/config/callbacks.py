@@ -21,8 +21,8 @@ by Ctrl-C, SIGTERM or SIGHUP (:func:`stop_sweep`, called by ``python -m
 pipeline``) still writes its table: the finished jobs as rows, the stopped one
 ``interrupted``, the ones not run ``not_started``.
 
-A sweep whose jobs run in processes of their own (any launcher but Hydra's
-basic one: joblib, submitit) is stopped through its jobs, not in its own
+A sweep whose jobs run in processes of their own on this machine
+(:data:`LOCAL_LAUNCHERS`: joblib, submitit_local) is stopped through its jobs, not in its own
 process, where the launcher would kill them mid-write (joblib kills its workers
 when the call it waits in raises): a :class:`pipeline.run.signals.SignalThread`
 takes the stop signals, marks the sweep stopped (the file :data:`STOPPED` in the
@@ -64,8 +64,9 @@ log = logging.getLogger(__name__)
 FAULTS = (Status.FAILED, Status.INTERRUPTED, Status.MISSING, Status.NOT_STARTED, Status.UNREADABLE)
 
 
-#: Hydra's launcher that runs the jobs one after the other in the sweep's own process.
-BASIC_LAUNCHER = "hydra._internal.core_plugins.basic_launcher.BasicLauncher"
+#: The launchers that run the jobs in processes of their own on this machine, started by the sweep's.
+LOCAL_LAUNCHERS = ("hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher",
+                   "hydra_plugins.hydra_submitit_launcher.submitit_launcher.LocalLauncher")
 #: The mark of a sweep stopped by a signal while its jobs ran in other processes; it holds the signal's name.
 STOPPED = ".sweep-stopped"
 #: How long a stopped sweep waits for its jobs to write their outputs: twice the longest bounded wait of a
@@ -122,9 +123,10 @@ def stop_sweep(signal_name: str) -> bool:
     return True
 
 
-def jobs_elsewhere(hydra: DictConfig) -> bool:
-    """Whether the sweep's launcher (of the ``hydra`` node) runs its jobs in processes other than the sweep's."""
-    return hydra.launcher._target_ != BASIC_LAUNCHER
+def jobs_in_child_processes(hydra: DictConfig) -> bool:
+    """Whether the sweep's launcher (of the ``hydra`` node) runs its jobs in processes the sweep's process starts
+    (:data:`LOCAL_LAUNCHERS`)."""
+    return hydra.launcher._target_ in LOCAL_LAUNCHERS
 
 
 def sweep_stopped(root: Path) -> bool:
@@ -175,7 +177,7 @@ class AggregateSweep(Callback):
         """Note the sweep; when its jobs run in other processes, take the stop signals to pass them on."""
         root = Path(config.hydra.sweep.dir).absolute()
         sweep = Sweep(root, planned_jobs(config))
-        if jobs_elsewhere(config.hydra):
+        if jobs_in_child_processes(config.hydra):
             sweep.signals = SignalThread(lambda signum: stop_jobs(root, signum), STOP_GRACE_SECONDS)
             sweep.signals.start()
         ACTIVE[:] = [sweep]

@@ -78,6 +78,16 @@ def test_the_product_s_own_configs_pass_the_hydra_check_with_every_launcher():
         checks.check(compose(["experiment=free_stem", f"hydra/launcher={launcher}"], hydra=True))
 
 
+def test_the_sweeps_that_pass_a_stop_signal_on_are_those_whose_jobs_are_child_processes():
+    """The launchers' targets as the installed plugins name them (a renamed class fails here, not silently)."""
+    from pipeline.config.callbacks import jobs_in_child_processes
+
+    children = {launcher: jobs_in_child_processes(compose(["experiment=free_stem", f"hydra/launcher={launcher}"],
+                                                          hydra=True).hydra)
+                for launcher in ("basic", "joblib", "submitit_local", "slurm")}
+    assert children == {"basic": False, "joblib": True, "submitit_local": True, "slurm": False}
+
+
 @pytest.mark.parametrize("path, text, key", [
     ("experiment/a.yaml", "# @package _global_\nhydra:\n  callbacks:\n    x: {}\n", "hydra.callbacks"),
     ("experiment/b.yaml", "# @package _global_\nhydra:\n  hydra_logging:\n    version: 1\n", "hydra.hydra_logging"),

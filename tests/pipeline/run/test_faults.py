@@ -116,6 +116,29 @@ def test_one_signal_stops_a_sweep_and_its_table_marks_the_jobs_not_run(start_cli
 
 
 
+
+def test_a_signal_thread_takes_the_stop_signals_and_the_processes_it_starts_have_them_blocked():
+    """A real SIGTERM to this process goes to ``on_stop``, not to the main thread; a process started meanwhile
+    (a launcher's worker) starts with the stop signals blocked; afterwards the handlers are as before."""
+    from pipeline.run.signals import STOP_SIGNALS, SignalThread
+
+    taken: list[int] = []
+    before = signal.getsignal(signal.SIGTERM)
+    thread = SignalThread(taken.append, grace=600)
+    thread.start()
+    try:
+        child = subprocess.run([sys.executable, "-c", "import signal; print(*map(int, signal.pthread_sigmask("
+                                "signal.SIG_BLOCK, [])))"], capture_output=True, text=True, timeout=60)
+        os.kill(os.getpid(), signal.SIGTERM)
+        poll(lambda: taken, timeout=30)
+    finally:
+        thread.stop()
+    assert taken == [signal.SIGTERM] and thread.caught == [signal.SIGTERM]
+    assert set(STOP_SIGNALS) <= {int(n) for n in child.stdout.split()}, child.stdout
+    assert signal.getsignal(signal.SIGTERM) is before
+    assert not set(STOP_SIGNALS) & signal.pthread_sigmask(signal.SIG_BLOCK, [])
+
+
 PARALLEL = [  # launcher, its options, the signal, whether it goes to the process group (Ctrl-C) or the sweep alone
     pytest.param("joblib", ("hydra.launcher.n_jobs=2",), signal.SIGTERM, False, id="joblib-SIGTERM"),
     pytest.param("joblib", ("hydra.launcher.n_jobs=2",), signal.SIGINT, True, id="joblib-ctrl-c"),
