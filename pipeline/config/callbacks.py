@@ -50,11 +50,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from stemsolver import ConfigError, Status
 
+from ..run.signals import Interrupted, SignalThread
 from ..tables.aggregate import TABLE, aggregate
 from .build import build
 from .checks import check, refuse
 from .hydra_internals import sweep_jobs
-from ..run.signals import Interrupted, SignalThread
 from .run_dir import CLAIM, claim
 
 log = logging.getLogger(__name__)
