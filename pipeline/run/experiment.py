@@ -7,7 +7,9 @@ simulation are streamed to the run's sinks (:mod:`pipeline.run.sinks`): the
 metrics table ``metrics.parquet`` / ``metrics.csv``, the Rerun recording
 ``recording.rrd`` unless ``recording.level`` is ``off``, the progress bar, and
 the extremes the summary reports.  ``summary.json`` (:func:`pipeline.run.summary.summary_row`)
-is written last, from the records in memory.
+is written last, from the records in memory.  With ``solver.error_estimate`` or
+``solver.extrapolate`` a companion run at 2 ds follows the run (:mod:`pipeline.run.estimate`),
+and with ``solver.extrapolate`` the extrapolated final curve ``extrapolated.csv``.
 
 A failure never raises out of :func:`run_experiment`: a config error, an
 exception, Ctrl-C, SIGTERM or SIGHUP mid-run still closes every sink with the
@@ -35,7 +37,7 @@ from stemsolver import ConfigError, RunSummary, Simulation, Status
 from ..config.build import build
 from ..config.run_dir import claim
 from ..config.schema import PARAMETER_GROUPS
-from .estimate import error_estimate
+from .estimate import error_estimate, write_extrapolated
 from .signals import Interrupted, held_signals, signal_name, stop_on_signals
 from .sinks import Extremes, MetricsTable, ProgressBar, Sink
 from .summary import flatten, summary_row
@@ -87,7 +89,7 @@ class Outputs:
         self.errors[output] = f"{type(error).__name__}: {error}"
 
     def _deliver(self, sink: Sink, method: str, *args) -> None:
-        clock = time.perf_counter()
+        clock = time.perf_counter() if sink.output is not None else 0.0
         try:
             getattr(sink, method)(*args)
         except Exception as error:  # a full disk, a viewer gone: this output is lost, the run goes on
@@ -162,9 +164,12 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
                 outputs.give_up("recording.rrd", error)
             outputs.add(recording)
             outputs.add(ProgressBar(sim.n_steps + 1, cfg.experiment, progress))
+            outputs.seconds["seconds_setup"] = time.perf_counter() - clock
             summary = stream(sim, outputs)
-            if options.error_estimate and summary.status == "completed":
-                estimate = error_estimate(scene, model, options, extremes.final.P, sim.effects)
+            if (options.error_estimate or options.extrapolate) and summary.status == "completed":
+                estimate, curve = error_estimate(scene, model, options, extremes.final.P, sim.effects)
+                if options.extrapolate:
+                    estimate.update(write_extrapolated(curve, scene.dim, out))
         except ConfigError as error:
             summary = stopped(sim, extremes, Status.FAILED, str(error))
         except KeyboardInterrupt as interrupt:  # Interrupted, or a KeyboardInterrupt raised by a library

@@ -53,7 +53,8 @@ def test_a_run_writes_its_files(runs, name):
     effects = set(summary["effects"].split(","))
     assert ("contact" in effects) == (name != "free_stem") and "gravity" in effects
     assert ("clinging" in effects) == (name == "two_obstacles")
-    assert summary["seconds_total"] >= summary["seconds_regular"] + summary["seconds_pushout"] > 0
+    assert summary["seconds_total"] >= summary["seconds_setup"] + summary["seconds_regular"] + summary["seconds_pushout"]
+    assert summary["seconds_setup"] > 0 and summary["seconds_regular"] + summary["seconds_pushout"] > 0
     if name == "free_stem":
         assert summary["distance_evaluations"] == 0 and summary["qp_solves"] == 0
         assert summary["max_mu_mass"] == 0 and "winding_0" not in summary
@@ -104,10 +105,9 @@ def test_bad_input_exits_with_one_line_naming_the_field(bad_runs, case):
     assert "Traceback" not in err
     first = err.strip().splitlines()[0]
     assert field in first, err
-    if domain:  # our own check: exactly one line, and a summary that reads as failed, no tables
-        assert len(err.strip().splitlines()) == 1, err
-        assert read_json(run / "summary.json")["status"] == "failed"
-        assert not (run / "metrics.parquet").exists() and not (run / "recording.rrd").exists()
+    if domain:  # the solver's own validation, before the run folder is made: one line, exit 2
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+        assert not run.exists()
     else:  # Hydra's own message, at composition: no run at all
         assert not (run / "summary.json").exists()
     if case == "unknown experiment":
