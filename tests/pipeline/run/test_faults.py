@@ -211,8 +211,9 @@ def test_a_table_written_again_takes_away_the_temporaries_of_a_killed_writer_not
 
 
 def test_a_batch_job_killed_in_a_cell_leaves_nothing_after_the_next_job_on_its_store(tmp_path):
-    """A batch job SIGKILLed mid-cell leaves its scratch run (partial table, ``.metrics.parquet.<pid>.tmp``) in
-    the store; the next job on the store takes it away, and keeps the scratch of a job still alive."""
+    """A batch job SIGKILLed mid-cell leaves its scratch run (the claimed run folder of the cell, which writes
+    no metrics table) in the store; the next job on the store takes it away, and keeps the scratch of a job
+    still alive."""
     from pipeline.studies.batch import run_cells
 
     store = tmp_path / "store"
@@ -222,11 +223,11 @@ def test_a_batch_job_killed_in_a_cell_leaves_nothing_after_the_next_job_on_its_s
     proc = subprocess.Popen([sys.executable, "-m", "pipeline.studies.batch", f"spec={spec}",
                              f"hydra.run.dir={tmp_path / 'job'}"], cwd=tmp_path, env={**os.environ, "CI": "1"},
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    poll(lambda: list(store.glob(".run-*/run/.metrics.parquet.*.tmp")) or proc.poll() is not None)  # a flush made
+    poll(lambda: list(store.glob(".run-*/run/.run-claim")) or proc.poll() is not None)  # the cell is running
     proc.kill()
     wait(proc)
     [scratch] = store.glob(f".run-{proc.pid}-*")
-    assert list(scratch.glob("run/.metrics.parquet.*.tmp")) and list(scratch.glob("run/metrics.partial.csv"))
+    assert list(scratch.glob("run/.run-claim")) and not list(store.glob("*.json"))
     with subprocess.Popen(["sleep", "600"]) as live:
         working = store / f".run-{live.pid}-x"
         working.mkdir()
