@@ -17,9 +17,10 @@ from .shapes.half_plane import HalfPlane
 from .shapes.union import Union
 from .run.records import RunSummary, Status, StepRecord
 from .run.solver import Run, Simulation, simulate
+from .run.ladder import Ladder, run_ladder
 
 __all__ = [
     "Box", "Capsule", "Clinging", "ConfigError", "CurveStem", "Disc", "HalfPlane", "Model", "Run",
     "RunSummary", "Scene", "Simulation", "SolverOptions", "Status", "StepRecord", "StraightStem", "Union",
-    "active_effects", "simulate",
+    "Ladder", "active_effects", "run_ladder", "simulate",
 ]

@@ -111,5 +111,6 @@ def build(cfg: DictConfig) -> tuple[Scene, Model, SolverOptions]:
     model, options = build_model(cfg.model, scene.dim), build_options(cfg.solver)
     model.validate()
     options.validate(scene.stem.birth_time(model.alpha))
-    check_resolution(scene, model, options)
+    if options.tolerance is None:  # a ladder (solver.tolerance) checks the resolutions of its levels
+        check_resolution(scene, model, options)
     return scene, model, options

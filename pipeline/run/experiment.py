@@ -21,25 +21,30 @@ The caller decides the exit code (:func:`pipeline.run.signals.exit_code`).
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import signal
 import time
 from importlib.metadata import version
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 from omegaconf import DictConfig, OmegaConf
 
+import pandas as pd
+
 from stemsolver import ConfigError, RunSummary, Simulation, Status
+from stemsolver.run.ladder import Ladder, run_level
 
 from ..config.build import build
 from ..config.run_dir import claim
 from ..config.schema import PARAMETER_GROUPS
 from .estimate import error_estimate
 from .signals import Interrupted, held_signals, signal_name, stop_on_signals
+from .ladder import LadderBar, level_of
 from .sinks import Extremes, MetricsTable, ProgressBar, Sink
 from .summary import flatten, summary_row
-from ..tables.io import strict, write_json
+from ..tables.io import strict, write_json, write_table
 
 log = logging.getLogger(__name__)
 
@@ -117,6 +122,23 @@ def stream(sim: Simulation, outputs: Outputs) -> RunSummary:
     return sim.summary
 
 
+def stream_run(cfg: DictConfig, out: Path, scene, model, options, outputs: Outputs,
+               bar: Callable[[int], Sink]) -> tuple:
+    """One run of the experiment streamed to ``outputs``, its recording and the progress bar ``bar(steps)``:
+    the simulation, its recording (or None) and its summary."""
+    sim = Simulation(scene, model, options)
+    log.info("%s: %d steps (ds = %g, dt = %g), effects %s, into %s", cfg.experiment, sim.n_steps, options.ds,
+             options.step, ", ".join(sorted(sim.effects)), out)
+    recording = None
+    try:
+        recording = open_recording(out, cfg, sim)
+    except OSError as error:  # the recording's file cannot be made: the run goes on without it
+        outputs.give_up("recording.rrd", error)
+    outputs.add(recording)
+    outputs.add(bar(sim.n_steps + 1))
+    return sim, recording, stream(sim, outputs)
+
+
 def stopped(sim: Simulation | None, extremes: Extremes, status: Status, reason: str) -> RunSummary:
     """The summary of a run stopped before its end, ``reason`` naming the cause."""
     if sim is None:
@@ -145,24 +167,38 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
     claim(out)
     head = {"experiment": cfg.experiment, "overrides": " ".join(overrides), "version": VERSION}
     outputs, extremes = Outputs(), Extremes()
-    sim, recording, stop, estimate = None, None, None, {}
+    sim, recording, stop, estimate, ladder = None, None, None, {}, None
     with stop_on_signals():
         try:
             outputs.add(MetricsTable(out))
             outputs.add(extremes)
             scene, model, options = build(cfg)
-            sim = Simulation(scene, model, options)
-            log.info("%s: %d steps, effects %s, into %s", cfg.experiment, sim.n_steps,
-                     ", ".join(sorted(sim.effects)), out)
-            try:
-                recording = open_recording(out, cfg, sim)
-            except OSError as error:  # the recording's file cannot be made: the run goes on without it
-                outputs.give_up("recording.rrd", error)
-            outputs.add(recording)
-            outputs.add(ProgressBar(sim.n_steps + 1, cfg.experiment, progress))
-            summary = stream(sim, outputs)
+            if options.tolerance is not None:
+                ladder = Ladder(scene, model, options)
+                bar = LadderBar(ladder, cfg.experiment, progress)
+                try:
+                    while (level_options := ladder.next_options()) is not None:
+                        if len(ladder.levels) < ladder.planned - 1:  # not the output: run without the sinks
+                            ladder.add(run_level(scene, model, level_options, bar.on_level_step))
+                            continue
+                        if len(ladder.levels) >= ladder.planned:  # refined past the plan: these outputs replace
+                            outputs.close(summary)
+                            outputs, extremes = Outputs(), Extremes()
+                            outputs.add(MetricsTable(out))
+                            outputs.add(extremes)
+                        cpu = time.process_time()
+                        sim, recording, summary = stream_run(cfg, out, scene, model, level_options, outputs, bar.start)
+                        ladder.add(level_of(sim, summary, extremes.final, time.process_time() - cpu))
+                finally:
+                    bar.close()
+                write_table(pd.DataFrame([lv.row(j) for j, lv in enumerate(ladder.levels)]), out / "levels")
+                if ladder.status == "unresolved" and summary.status == Status.COMPLETED:
+                    summary = dataclasses.replace(summary, status=Status.UNRESOLVED, message=ladder.reason)
+            else:
+                sim, recording, summary = stream_run(cfg, out, scene, model, options, outputs,
+                                                     lambda steps: ProgressBar(steps, cfg.experiment, progress))
             if options.error_estimate and summary.status == "completed":
-                estimate = error_estimate(scene, model, options, extremes.final.P, sim.effects)
+                estimate = error_estimate(scene, model, sim.options, extremes.final.P, sim.effects)
         except ConfigError as error:
             summary = stopped(sim, extremes, Status.FAILED, str(error))
         except KeyboardInterrupt as interrupt:  # Interrupted, or a KeyboardInterrupt raised by a library
@@ -182,6 +218,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
         row = summary_row(head, extremes.reductions(), summary, extremes.initial, extremes.final, obstacles,
                           seconds, parameters(cfg))
         row.update(strict(estimate))
+        row.update(strict(ladder.summary()) if ladder is not None and ladder.levels else {})
         write_json(row, out / "summary.json")
     log.info("%s: %s after %d steps; summary in %s", cfg.experiment, summary.status, summary.steps,
              out / "summary.json")

@@ -18,7 +18,7 @@ from contextlib import contextmanager
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: Exit code by ``stemsolver.Status`` (a str): this module imports nothing heavy, so that the command
 #: can install its signal handling first thing.
-EXIT_CODES = {"completed": 0, "breakdown": 0, "stopped": 0, "failed": 1}
+EXIT_CODES = {"completed": 0, "breakdown": 0, "stopped": 0, "unresolved": 0, "failed": 1}
 
 
 class Interrupted(KeyboardInterrupt):

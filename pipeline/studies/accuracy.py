@@ -49,6 +49,7 @@ import pandas as pd
 from stemsolver import Simulation, SolverOptions, Status, StepRecord
 from stemsolver.geometry.curves import curve_distance
 from stemsolver.regular.schemes import SCHEME_CLASSES
+from stemsolver.run.ladder import COSTS_FILE, Costs, design_order, predict
 
 from ..config.build import build
 from ..config.compose import compose
@@ -56,9 +57,13 @@ from ..tables.format import markdown
 from .cpu import pin_one_core
 
 #: The study's scenes (the ``scene`` column of its tables) and the experiment each one runs.
-SCENES = {"free": "free_stem", "simulation1": "simulation1_left", "simulation2": "study/simulation2_t5"}
+SCENES = {"free": "free_stem", "simulation1": "simulation1_left", "simulation2": "study/simulation2_t5",
+          "simulation2_t9": "two_obstacles"}
 LADDER = (0.04, 0.02, 0.01, 0.005, 0.0025)
-VARIANTS = (("euler", 1), ("rotation", 1), ("rotation", 2), ("rotation", 4), ("midpoint", 1), ("strang", 1))
+VARIANTS = (("euler", 1), ("rotation", 1), ("rotation", 2), ("rotation", 4), ("midpoint", 1), ("midpoint", 2),
+            ("midpoint", 4), ("strang", 1))
+#: The tolerances of the table of CPU seconds needed to reach them.
+TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-5)
 REFERENCE_SCHEME, REFERENCE_M, REFERENCE_DS = "midpoint", 2, 0.000625
 PAPER_DS, TARGET_DS = 0.005, (0.2, 0.1, 0.05, 0.04, 0.02, 0.01, 0.005)
 METRICS = ("tip", "curve", "E")
@@ -130,7 +135,7 @@ def ladder_rows(name, scene, model, base, ref, variants, ladder, repeats, log) -
         for ds in ladder:
             out = run(scene, model, dataclasses.replace(base, scheme=scheme, ds=ds, dt=ds / m), repeats)
             err = errors(out, ref, bool(scene.obstacles)) if out.status == Status.COMPLETED else dict.fromkeys(METRICS, np.nan)
-            table.append({"scene": name, "scheme": variant_label(scheme, m), "ds": ds, "dt": ds / m,
+            table.append({"scene": name, "scheme": variant_label(scheme, m), "dt_ratio": m, "ds": ds, "dt": ds / m,
                           "steps": out.steps, "wall_s": out.seconds, "cpu_s": out.cpu_seconds,
                           "status": out.status, **{f"err_{k}": v for k, v in err.items()}})
         log(f"  {variant_label(scheme, m)}: curve errors " + " ".join(f"{r['err_curve']:.2e}" for r in table[-len(ladder):]))
@@ -170,6 +175,7 @@ def study(scenes=tuple(SCENES), ladder=LADDER, variants=VARIANTS, repeats: int =
         log(f"{name}: reference {REFERENCE_SCHEME} ds={REFERENCE_DS} dt=ds/{REFERENCE_M} {ref.status}, "
             f"{time.perf_counter() - clock:.0f} s")
         frame = ladder_rows(name, scene, model, base, ref, variants, ladder, repeats, log)
+        frame["T"], frame["contact"], frame["clinging"] = base.T, contact, model.clinging is not None and contact
         rows.append(frame)
         if PAPER_DS in ladder and ("euler", 1) in variants:
             targets.extend(paper_target(frame, scene, model, base, ref, repeats))
@@ -186,9 +192,70 @@ TABLE_COLUMNS = ["scene", "scheme", "ds", "steps", "wall_s", "cpu_s", "err_tip",
                  "order_curve", "err_E", "order_E"]
 
 
-def report(frame: pd.DataFrame, refs: pd.DataFrame, targets: pd.DataFrame) -> str:
-    """The Markdown page: the table, the references' self-estimates and the paper target."""
-    return ("## Accuracy against cost\n\n" + markdown(frame, TABLE_COLUMNS)
+COSTS_COLUMNS = ["scene", "T", "contact", "clinging", "scheme", "dt_ratio", "ds", "cpu_s", "err_curve"]
+
+
+def costs(frame: pd.DataFrame) -> pd.DataFrame:
+    """The measurements the ladder of resolutions plans with (:data:`stemsolver.run.ladder.COSTS_FILE`): per
+    scene, variant (scheme, dt ratio) and ds, the CPU seconds and the curve error."""
+    table = frame.assign(scheme=frame.scheme.str.split().str[0])
+    return table.loc[table.status == Status.COMPLETED, COSTS_COLUMNS]
+
+
+def reach(frame: pd.DataFrame, tolerances=TOLERANCES) -> pd.DataFrame:
+    """The CPU seconds one run needs to reach each tolerance on the final curve, per scene and variant:
+    interpolated in log-log between the study's resolutions as the ladder does (:func:`stemsolver.run.ladder.predict`),
+    NaN below the variant's smallest measured error; the cheapest measured run that meets it; and what the ladder
+    with ``scheme=auto`` plans (variant, finest ds, its predicted CPU seconds)."""
+    table, rows = Costs(tuple(costs(frame).to_dict("records"))), []
+    for name, group in frame.groupby("scene", sort=False):
+        effects = frozenset({"contact"} if group.contact.iloc[0] else set())
+        for tol in tolerances:
+            row = {"scene": name, "tolerance": tol}
+            plans = {}
+            for label, line in group.groupby("scheme", sort=False):
+                scheme, m = label.split()[0], int(line.dt_ratio.iloc[0])
+                plans[label] = predict(table, name, scheme, m, tol, design_order(scheme, effects))
+                row[label] = plans[label].run_cpu_s if plans[label] and tol >= line.err_curve.min() else np.nan
+            met = group[group.err_curve <= tol].sort_values("cpu_s")
+            row["cheapest_run"] = f"{met.scheme.iloc[0]} ds={met.ds.iloc[0]:g}" if len(met) else ""
+            row["cheapest_run_cpu_s"] = met.cpu_s.iloc[0] if len(met) else np.nan
+            best = min((p for p in plans.values() if p is not None), key=lambda p: p.cpu_s, default=None)
+            row["auto"] = "" if best is None else variant_label(best.scheme, best.dt_ratio)
+            row["auto_ds"] = np.nan if best is None else best.ds
+            row["auto_ladder_cpu_s"] = np.nan if best is None else best.cpu_s
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def plot_reach(table: pd.DataFrame, path: Path) -> None:
+    """Log-log CPU seconds of one run against the tolerance it reaches, one panel per scene, one line per variant."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenes = list(dict.fromkeys(table.scene))
+    labels = [c for c in table.columns if c not in ("scene", "tolerance") and not c.startswith(("cheapest", "auto"))]
+    fig, axes = plt.subplots(1, len(scenes), figsize=(4.6 * len(scenes), 4.4), squeeze=False, sharey=True)
+    for ax, name in zip(axes[0], scenes):
+        rows = table[table.scene == name]
+        for label in labels:
+            ax.loglog(rows.tolerance, rows[label], "o-", label=label, ms=4)
+        ax.set(title=name, xlabel="tolerance on max_s |P - P_ref| at T", ylabel="CPU seconds of one run (one core)")
+        ax.invert_xaxis()
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle("CPU seconds needed to reach a tolerance (interpolated between the study's resolutions)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def report(frame: pd.DataFrame, refs: pd.DataFrame, targets: pd.DataFrame, reached: pd.DataFrame) -> str:
+    """The Markdown page: the CPU seconds to reach a tolerance, the table, the references' self-estimates and
+    the paper target."""
+    return ("## CPU seconds needed to reach a tolerance\n\n" + markdown(reached)
+            + "\n## Accuracy against cost\n\n" + markdown(frame, TABLE_COLUMNS)
             + "\n## Reference solutions (finest run) and their self-estimates\n\n" + markdown(refs)
             + "\n## Each scheme (dt = ds) against the paper's scheme at ds = 0.005\n\n" + markdown(targets))
 
@@ -242,6 +309,8 @@ def main(argv=None) -> int:
                         help="where the tables and pictures go (default: %(default)s)")
     parser.add_argument("--repeats", type=int, default=3, help="runs timed per resolution, the median kept "
                                                                "(default: %(default)s)")
+    parser.add_argument("--costs", type=Path, default=COSTS_FILE,
+                        help="where the costs the ladder plans with go (default: the package's %(default)s)")
     parser.add_argument("--scenes", nargs="+", choices=list(SCENES), default=list(SCENES),
                         help="the scenes, each an experiment of conf/experiment/ (default: all)")
     args = parser.parse_args(argv)
@@ -251,9 +320,13 @@ def main(argv=None) -> int:
     frame.to_csv(args.out / "accuracy.csv", index=False)
     refs.to_csv(args.out / "reference.csv", index=False)
     targets.to_csv(args.out / "target.csv", index=False)
-    page = report(frame, refs, targets)
+    costs(frame).to_csv(args.costs, index=False)
+    reached = reach(frame)
+    reached.to_csv(args.out / "reach.csv", index=False)
+    page = report(frame, refs, targets, reached)
     (args.out / "accuracy.md").write_text(page)
     plot(frame, refs, args.out / "accuracy.png")
+    plot_reach(reached, args.out / "reach.png")
     record(frame, page, args.out / "accuracy.rrd")
-    print(markdown(refs), markdown(targets), sep="\n")
+    print(markdown(reached), markdown(refs), markdown(targets), sep="\n")
     return 0

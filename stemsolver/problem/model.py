@@ -124,6 +124,8 @@ class Scene:
 
 #: The time-stepping schemes of the regular operator (41), by name (:mod:`stemsolver.regular.schemes`).
 SCHEMES = ("rotation", "euler", "midpoint", "strang")
+#: The scheme name that lets a run with a tolerance choose the cheapest scheme (:mod:`stemsolver.run.ladder`).
+AUTO = "auto"
 #: Limits of SolverOptions.validate (lifted by ``force``): steps per run, and the solver state
 #: estimated at BYTES_PER_NODE per node (the arrays per segment and the push-out's working copies).
 MAX_STEPS = 1_000_000
@@ -154,6 +156,9 @@ class SolverOptions:
     penetration depth (Ego) it removes) anywhere means no small push-out exists,
     breakdown (B): the constant of (omes), (ol2) has blown up [rad/length];
     force: run even past the size limits of :meth:`size` (MAX_STEPS, MAX_STATE_BYTES);
+    tolerance: None: one run at ds, dt; a number: the ladder of :mod:`stemsolver.run.ladder` finds ds and dt
+    (ds and dt given are then ignored) so that the estimated error of the final curve is <= tolerance, and
+    ``scheme`` may be ``auto``: the cheapest for the tolerance, from the accuracy study's costs [length];
     error_estimate: the pipeline also runs a companion at 2 ds (and 2 dt) and reports the
     Richardson estimate of the error of the final curve and tip (:mod:`pipeline.run.estimate`),
     the solver itself ignores it;
@@ -173,6 +178,7 @@ class SolverOptions:
     force: bool = False
     error_estimate: bool = False
     keep_every: int = 1
+    tolerance: float | None = None
 
     @property
     def step(self) -> float:
@@ -195,8 +201,16 @@ class SolverOptions:
         if not self.T > t0:
             raise ConfigError(f"{prefix}.T", f"{self.T} <= t0 = {t0:.6g} (the initial stem's length)",
                               "give a final time beyond the initial length")
-        if self.scheme not in SCHEMES:
-            raise ConfigError(f"{prefix}.scheme", f"unknown scheme {self.scheme!r}", f"choose one of {', '.join(SCHEMES)}")
+        if self.tolerance is not None and not (isinstance(self.tolerance, (int, float))
+                                                 and math.isfinite(self.tolerance) and self.tolerance > 0):
+            raise ConfigError(f"{prefix}.tolerance", f"{self.tolerance!r} must be a number > 0",
+                              "give the error of the final curve to reach, e.g. 1e-3, or null for one run")
+        if self.scheme == AUTO and self.tolerance is None:
+            raise ConfigError(f"{prefix}.scheme", f"{AUTO} chooses by the tolerance, and none is given",
+                              f"give {prefix}.tolerance, or one of {', '.join(SCHEMES)}")
+        if self.scheme not in (*SCHEMES, AUTO):
+            raise ConfigError(f"{prefix}.scheme", f"unknown scheme {self.scheme!r}",
+                              f"choose one of {', '.join(SCHEMES)}, or {AUTO} with a tolerance")
         require_positive(f"{prefix}.pushout_tol", self.pushout_tol)
         if self.pushout_max_iter < 1:
             raise ConfigError(f"{prefix}.pushout_max_iter", f"{self.pushout_max_iter} < 1", "allow at least one round")

@@ -18,7 +18,8 @@ class Status(StrEnum):
     """How a run ended, as its summary says it (``summary.json`` holds the value).
 
     The solver ends a run ``completed``, ``breakdown`` (no small push-out exists (B)),
-    ``stopped`` (its stop condition held before the final time) or ``failed``; the app adds ``interrupted`` (a stop signal) and ``failed`` for a
+    ``stopped`` (its stop condition held before the final time) or ``failed``; a ladder of resolutions
+    (:mod:`stemsolver.run.ladder`) ``unresolved`` when its levels are not in the asymptotic range; the app adds ``interrupted`` (a stop signal) and ``failed`` for a
     config error or a crash; a sweep's table adds ``missing`` (no summary),
     ``unreadable`` (a summary that is not one JSON object) and ``not_started``.
     """
@@ -27,6 +28,7 @@ class Status(StrEnum):
     BREAKDOWN = "breakdown"
     STOPPED = "stopped"
     FAILED = "failed"
+    UNRESOLVED = "unresolved"
     INTERRUPTED = "interrupted"
     MISSING = "missing"
     UNREADABLE = "unreadable"

@@ -91,6 +91,9 @@ class Simulation:
         model.validate()
         self.t0 = scene.stem.birth_time(model.alpha) if start is None else start.t
         options.validate(self.t0)
+        if options.tolerance is not None:
+            raise ConfigError("solver.tolerance", "a Simulation runs one resolution",
+                              "run the ladder of resolutions: stemsolver.run_ladder")
         self.effects = active_effects(scene, model) if effects is None else frozenset(effects)
         if not self.effects <= set(EFFECTS):
             raise ConfigError("effects", f"unknown effects {sorted(self.effects - set(EFFECTS))}",

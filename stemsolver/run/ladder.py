@@ -1,0 +1,359 @@
+"""Accuracy on demand: a ladder of resolutions run until the final curve meets a tolerance.
+
+With ``SolverOptions.tolerance`` = TOL the resolution is not given but found.
+The levels are runs of one scheme at ds_j = h 2^{L-1-j} (j = 0 ... L-1, coarse
+to fine) with dt_j = ds_j / m, m the dt ratio of the variant.  The error is that
+of the final curve: e_j = max over arc length of |P_j - P_ref| at T, on matched
+arc length (:func:`stemsolver.geometry.curves.curve_distance`).  From the
+differences between successive levels, d_j = |P_j - P_{j-1}|, three levels give
+the observed order and the Richardson estimate of the finest one's error:
+
+    p = log2(d_{j-1} / d_j),        e_j ~ d_j / (2^p - 1),
+
+since e_j ~ C ds_j^p makes d_j ~ (2^p - 1) e_j.  The levels are in the
+asymptotic range when the three of them completed with the same outcome
+(the discrete measures of :func:`stemsolver.run.outcomes.outcome_measures`) and
+p lies in [ORDER_LOW, q + ORDER_SLACK], q the order the scheme can give
+(its design order on free growth, 1 with contact: the push-out (pig) is a
+projection split off the regular step (41)).  The ladder stops ``resolved`` when
+the levels are in that range and the estimate is <= TOL; otherwise it adds a
+finer level, until the next level would pass the step or memory limits of
+:meth:`stemsolver.SolverOptions.validate` or MAX_LEVELS levels ran; then it
+stops ``unresolved`` with the reason.
+
+The first ladder (:func:`plan`) comes from the costs the accuracy study measured
+(``costs.csv`` beside this module, written by ``python -m pipeline.studies
+accuracy``): for the study scene of the run's kind (:func:`study_scene`), the
+error e(ds) of each variant (scheme, dt ratio) is interpolated in log-log
+between its measured resolutions, and beyond them continued at its last
+observed order; the finest level h is the largest ds with e(h) <= TOL, and
+the ladder is (4 h, 2 h, h).  With ``scheme = "auto"`` the variant is the one
+whose predicted ladder costs least CPU (sum of the interpolated CPU seconds of
+its three levels); otherwise the given scheme at the dt ratio that costs least.
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import time
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterator
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..geometry.curves import curve_distance
+from ..problem.model import Model, Scene, SolverOptions, active_effects, check_resolution
+from ..regular.schemes import SCHEME_CLASSES
+from .outcomes import outcome_measures
+from .records import Status, StepRecord
+
+#: The costs the accuracy study measured: one row per study scene, variant and ds.
+COSTS_FILE = Path(__file__).with_name("costs.csv")
+#: The range of observed orders accepted as asymptotic: [ORDER_LOW, q + ORDER_SLACK].
+ORDER_LOW, ORDER_SLACK = 0.5, 0.5
+#: Levels one ladder may run, and the levels of its first estimate.
+MAX_LEVELS, FIRST_LEVELS = 6, 3
+#: The refinement ratio between successive levels.
+RATIO = 2.0
+
+
+def design_order(scheme: str, effects: frozenset[str]) -> int:
+    """q: 1 with contact (the splitting error of the push-out (pig)), else the scheme's design order in dt."""
+    return 1 if "contact" in effects else SCHEME_CLASSES[scheme].order
+
+
+def observed_order(coarse: float, fine: float) -> float:
+    """p = log2(d_coarse / d_fine) of two successive differences (NaN when either is not positive)."""
+    if not (coarse > 0 and fine > 0):
+        return math.nan
+    return math.log(coarse / fine) / math.log(RATIO)
+
+
+def richardson(difference: float, order: float) -> float:
+    """The error of the finer of two levels whose final curves differ by ``difference``, at order p."""
+    return difference / (RATIO ** order - 1.0)
+
+
+def outcome(P: np.ndarray, obstacles: tuple) -> tuple:
+    """The discrete outcome of a final curve: the yes/no and side measures of Section 7."""
+    return tuple(sorted((k, v) for k, v in outcome_measures(P, obstacles).items()
+                        if isinstance(v, (bool, np.bool_, str))))
+
+
+@dataclass(frozen=True)
+class Costs:
+    """The study's measurements: rows of scene, T, contact, clinging, scheme, dt_ratio, ds, cpu_s, err_curve."""
+
+    rows: tuple[dict, ...]
+
+    @classmethod
+    def load(cls, path: Path = COSTS_FILE) -> "Costs":
+        with open(path, newline="") as f:
+            rows = [{k: (v if k == "scheme" or k == "scene" else
+                         v == "True" if k in ("contact", "clinging") else float(v)) for k, v in row.items()}
+                    for row in csv.DictReader(f)]
+        return cls(tuple(rows))
+
+    def scenes(self) -> dict[str, tuple[float, bool, bool]]:
+        return {r["scene"]: (r["T"], r["contact"], r["clinging"]) for r in self.rows}
+
+    def variants(self, scene: str) -> list[tuple[str, int]]:
+        return list(dict.fromkeys((r["scheme"], int(r["dt_ratio"])) for r in self.rows if r["scene"] == scene))
+
+    def line(self, scene: str, scheme: str, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """ds (decreasing), CPU seconds and curve errors of one variant's runs in one scene."""
+        rows = sorted((r for r in self.rows if r["scene"] == scene and r["scheme"] == scheme
+                       and int(r["dt_ratio"]) == m and np.isfinite(r["err_curve"]) and r["err_curve"] > 0),
+                      key=lambda r: -r["ds"])
+        return tuple(np.array([r[k] for r in rows]) for k in ("ds", "cpu_s", "err_curve"))
+
+
+def study_scene(costs: Costs, effects: frozenset[str], T: float) -> str:
+    """The study scene like the run: the same contact and clinging, the final time nearest T."""
+    kind = ("contact" in effects, "clinging" in effects)
+    same = {name: t for name, (t, *k) in costs.scenes().items() if tuple(k) == kind}
+    if not same:
+        raise ConfigError("solver.tolerance", f"the accuracy study has no scene with contact={kind[0]}, "
+                          f"clinging={kind[1]}", "rerun python -m pipeline.studies accuracy")
+    return min(same, key=lambda name: abs(same[name] - T))
+
+
+def loglog(x: np.ndarray, xs: np.ndarray, ys: np.ndarray, low: float, high: float) -> np.ndarray:
+    """y(x) interpolated in log-log through (xs, ys) (xs decreasing), continued beyond them at the slope of the
+    last two (first two) points, clamped to [low, high]."""
+    lx, ly = np.log(xs[::-1]), np.log(ys[::-1])
+    slope_fine = np.clip((ly[1] - ly[0]) / (lx[1] - lx[0]), low, high)
+    slope_coarse = np.clip((ly[-1] - ly[-2]) / (lx[-1] - lx[-2]), low, high)
+    lxq = np.log(x)
+    y = np.interp(lxq, lx, ly)
+    y = np.where(lxq < lx[0], ly[0] + slope_fine * (lxq - lx[0]), y)
+    y = np.where(lxq > lx[-1], ly[-1] + slope_coarse * (lxq - lx[-1]), y)
+    return np.exp(y)
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """A variant's predicted finest level h, the CPU seconds of one run at h and of its ladder (4 h, 2 h, h)
+    in the study scene."""
+
+    scheme: str
+    dt_ratio: int
+    ds: float
+    run_cpu_s: float
+    cpu_s: float
+
+
+#: The ds of the search for the finest level: 0.1 down to 1e-8, 64 per factor 10.
+SEARCH_DS = np.logspace(-1, -8, 449)
+
+
+def predict(costs: Costs, scene: str, scheme: str, m: int, tolerance: float, q: int) -> Prediction | None:
+    """The largest ds at which the variant's interpolated error is <= tolerance, and its ladder's CPU seconds."""
+    ds, cpu, err = costs.line(scene, scheme, m)
+    if len(ds) < 2:
+        return None
+    e = loglog(SEARCH_DS, ds, err, ORDER_LOW, q)
+    ok = np.nonzero(e <= tolerance)[0]
+    if not len(ok):
+        return None
+    h = float(SEARCH_DS[ok[0]])
+    levels = h * RATIO ** np.arange(FIRST_LEVELS)
+    seconds = loglog(levels, ds, cpu, 1.0, 3.0)  # a run's cost grows as steps x nodes: ds^-1 ... ds^-3
+    return Prediction(scheme, m, h, float(seconds[0]), float(seconds.sum()))
+
+
+@dataclass(frozen=True)
+class Level:
+    """One run of a ladder: its resolution, how it ended, its final curve and outcome, its CPU seconds, and
+    (from the second level on) its distance to the previous level, the observed order and the estimate."""
+
+    ds: float
+    dt: float
+    status: str
+    steps: int
+    cpu_seconds: float
+    P: np.ndarray | None
+    outcome: tuple
+    difference: float = math.nan
+    order: float = math.nan
+    estimate: float = math.nan
+
+    def row(self, index: int) -> dict:
+        """The level as a row of the levels table."""
+        return {"level": index, "ds": self.ds, "dt": self.dt, "status": self.status, "steps": self.steps,
+                "cpu_s": self.cpu_seconds, "difference": self.difference, "order": self.order,
+                "estimate": self.estimate}
+
+
+def compare(previous: Level, level: Level) -> Level:
+    """``level`` with its difference to the coarser ``previous`` level, the observed order of the two last
+    differences and the Richardson estimate of its error (NaN where a level has no final curve).
+
+    The difference is the coarser polygon's distance from the finer one at the finer one's nodes, the
+    nodes of both (ds halves): the max over arc length of |P_2h - P_h| of the two polygons, as the
+    error of a level is measured against a reference, with the chord error of the coarser between
+    its nodes included."""
+    if level.P is None or previous.P is None:
+        return level
+    difference = curve_distance(previous.P, level.P)
+    order = observed_order(previous.difference, difference)
+    return dataclasses.replace(level, difference=difference, order=order,
+                               estimate=richardson(difference, order) if math.isfinite(order) else math.nan)
+
+
+class Ladder:
+    """The ladder of a run with ``options.tolerance``: its levels' options, and the verdict from their results.
+
+    ``next_options()`` gives the options of the next level, or None when the ladder is done; ``add(level)``
+    takes the level's result.  ``status`` is ``resolved`` or ``unresolved`` once done, ``reason`` says why.
+    """
+
+    def __init__(self, scene: Scene, model: Model, options: SolverOptions, costs: Costs | None = None):
+        self.scene, self.model, self.options = scene, model, options
+        self.effects = active_effects(scene, model)
+        self.costs = Costs.load() if costs is None else costs
+        self.study = study_scene(self.costs, self.effects, options.T)
+        self.prediction = choose(self.costs, self.study, options.scheme, options.tolerance, self.effects)
+        self.scheme, self.dt_ratio = self.prediction.scheme, self.prediction.dt_ratio
+        self.q = design_order(self.scheme, self.effects)
+        finest = self.prediction.ds
+        coarsest = min(finest * RATIO ** (FIRST_LEVELS - 1), resolution_limit(scene, model, options))
+        self.first = coarsest / RATIO ** (FIRST_LEVELS - 1)
+        self.planned = FIRST_LEVELS
+        self.levels: list[Level] = []
+        self.status: str | None = None
+        self.reason = ""
+        self.check_limits(self.level_options(FIRST_LEVELS - 1))
+
+    def level_options(self, j: int) -> SolverOptions:
+        ds = self.first * RATIO ** (FIRST_LEVELS - 1 - j)
+        return dataclasses.replace(self.options, scheme=self.scheme, ds=ds, dt=ds / self.dt_ratio,
+                                   tolerance=None, error_estimate=False)
+
+    def check_limits(self, options: SolverOptions) -> None:
+        """Refuse a ladder whose finest planned level passes the step or memory limits, naming the limit, and
+        one whose coarsest is too coarse for the scene (:func:`check_resolution`)."""
+        check_resolution(self.scene, self.model, self.level_options(0))
+        try:
+            options.validate(self.scene.stem.birth_time(self.model.alpha))
+        except ConfigError as error:
+            raise ConfigError("solver.tolerance", f"{self.options.tolerance:g} needs ds = {options.ds:.3g}, "
+                              f"dt = {options.dt:.3g} ({self.scheme}, from the accuracy study's {self.study}), "
+                              f"and {str(error).split(': ', 1)[1].split('; ')[0]}",
+                              "give a larger tolerance, or solver.force=true to run anyway") from None
+
+    @property
+    def done(self) -> bool:
+        return self.status is not None
+
+    def next_options(self) -> SolverOptions | None:
+        """The options of the next level, None when the ladder is done."""
+        if self.done:
+            return None
+        return self.level_options(len(self.levels))
+
+    def add(self, level: Level) -> Level:
+        """Take a level's result; it returns the level with its difference, order and estimate, and decides."""
+        if self.levels:
+            level = compare(self.levels[-1], level)
+        self.levels.append(level)
+        self.decide()
+        return level
+
+    def decide(self) -> None:
+        last = self.levels[-1]
+        if last.status != Status.COMPLETED and len(self.levels) >= self.planned:
+            self.status, self.reason = "unresolved", f"level {len(self.levels) - 1} (ds = {last.ds:.3g}) {last.status}"
+            return
+        if len(self.levels) < FIRST_LEVELS:
+            return
+        trio = self.levels[-FIRST_LEVELS:]
+        if any(lv.status != Status.COMPLETED for lv in trio):
+            why = "a level did not complete"
+        elif len({lv.outcome for lv in trio}) > 1:
+            why = "the outcome changes between levels"
+        elif not ORDER_LOW <= last.order <= self.q + ORDER_SLACK:
+            why = (f"observed order {last.order:.2f} outside [{ORDER_LOW:g}, {self.q + ORDER_SLACK:g}] "
+                   f"(the scheme gives order {self.q})")
+        elif last.estimate <= self.options.tolerance:
+            self.status, self.reason = "resolved", ""
+            return
+        else:
+            why = f"estimate {last.estimate:.3g} > tolerance {self.options.tolerance:g}"
+        following = self.level_options(len(self.levels))
+        if len(self.levels) >= MAX_LEVELS:
+            self.status, self.reason = "unresolved", f"{why} after {len(self.levels)} levels (limit {MAX_LEVELS})"
+            return
+        try:
+            following.validate(self.scene.stem.birth_time(self.model.alpha))
+        except ConfigError as error:
+            self.status, self.reason = "unresolved", f"{why}; a finer level passes a limit: {error}"
+            return
+        self.reason = why
+
+    @property
+    def final(self) -> Level:
+        return self.levels[-1]
+
+    def summary(self) -> dict:
+        """The summary's columns of the ladder."""
+        final = self.final
+        return {"tolerance": self.options.tolerance, "ladder_status": self.status, "ladder_reason": self.reason,
+                "ladder_scheme": self.scheme, "ladder_dt_ratio": self.dt_ratio, "ladder_study_scene": self.study,
+                "estimate_curve": final.estimate, "observed_order": final.order, "ds_chosen": final.ds,
+                "dt_chosen": final.dt, "levels": len(self.levels),
+                **{f"cpu_s_level{j}": lv.cpu_seconds for j, lv in enumerate(self.levels)},
+                "cpu_s_ladder": sum(lv.cpu_seconds for lv in self.levels)}
+
+
+def resolution_limit(scene: Scene, model: Model, options: SolverOptions) -> float:
+    """The coarsest ds :func:`check_resolution` accepts for the scene (bisected down from 0.1 over factors of 2)."""
+    ds = 0.1
+    while True:
+        try:
+            check_resolution(scene, model, dataclasses.replace(options, ds=ds, dt=None, scheme="midpoint"))
+            return ds
+        except ConfigError as error:
+            if error.field != "solver.ds":
+                return ds
+            ds /= RATIO
+
+
+def choose(costs: Costs, study: str, scheme: str, tolerance: float, effects: frozenset[str]) -> Prediction:
+    """The variant of the ladder: the cheapest predicted among the given scheme's dt ratios, or (``auto``)
+    among all the study's variants."""
+    options = [predict(costs, study, s, m, tolerance, design_order(s, effects))
+               for s, m in costs.variants(study) if scheme == "auto" or s == scheme]
+    options = [p for p in options if p is not None]
+    if not options:
+        raise ConfigError("solver.tolerance", f"{tolerance:g} is below what the accuracy study's {study} can "
+                          f"predict for scheme {scheme}", "give a larger tolerance")
+    return min(options, key=lambda p: p.cpu_s)
+
+
+def run_level(scene: Scene, model: Model, options: SolverOptions,
+              on_step: Callable[[StepRecord], None] | None = None) -> Level:
+    """Run one level to its final time (each record to ``on_step``) and return its result."""
+    from .solver import Simulation
+
+    clock = time.process_time()
+    sim = Simulation(scene, model, options)
+    records: Iterator[StepRecord] = sim.steps()
+    if on_step is not None:
+        records = (on_step(r) or r for r in records)
+    last = deque(records, maxlen=1)[0]
+    done = sim.summary.status == Status.COMPLETED
+    return Level(options.ds, options.step, str(sim.summary.status), sim.summary.steps, time.process_time() - clock,
+                 last.P if done else None, outcome(last.P, scene.obstacles) if done else ())
+
+
+def run_ladder(scene: Scene, model: Model, options: SolverOptions, costs: Costs | None = None) -> Ladder:
+    """Run the whole ladder of ``options.tolerance`` and return it (levels, status, summary)."""
+    ladder = Ladder(scene, model, options, costs)
+    while (level_options := ladder.next_options()) is not None:
+        ladder.add(run_level(scene, model, level_options))
+    return ladder
