@@ -8,14 +8,16 @@ arc length (:func:`stemsolver.geometry.curves.curve_distance`).  From the
 differences between successive levels, d_j = |P_j - P_{j-1}|, three levels give
 the observed order and the Richardson estimate of the finest one's error:
 
-    p = log2(d_{j-1} / d_j),        e_j ~ d_j / (2^p - 1),
+    p = log2(d_{j-1} / d_j),        e_j ~ d_j / (2^min(p, q) - 1),
 
-since e_j ~ C ds_j^p makes d_j ~ (2^p - 1) e_j.  The levels are in the
+since e_j ~ C ds_j^p makes d_j ~ (2^p - 1) e_j; q is the order the scheme can give
+(its design order on free growth, 1 with contact: the push-out (pig) is a
+projection split off the regular step (41)), and an observed order above it is
+the decay of a coarser level's pre-asymptotic error, not the finer one's rate.  The levels are in the
 asymptotic range when the three of them completed with the same outcome
 (the discrete measures of :func:`stemsolver.run.outcomes.outcome_measures`) and
-p lies in [ORDER_LOW, q + ORDER_SLACK], q the order the scheme can give
-(its design order on free growth, 1 with contact: the push-out (pig) is a
-projection split off the regular step (41)).  The ladder stops ``resolved`` when
+p lies in [ORDER_LOW, q + ORDER_SLACK] (with contact the differences between
+levels are irregular: contact begins at a step of the grid).  The ladder stops ``resolved`` when
 the levels are in that range and the estimate is <= TOL; otherwise it adds a
 finer level, until the next level would pass the step or memory limits of
 :meth:`stemsolver.SolverOptions.validate` or MAX_LEVELS levels ran; then it
@@ -27,7 +29,9 @@ accuracy``): for the study scene of the run's kind (:func:`study_scene`), the
 error e(ds) of each variant (scheme, dt ratio) is interpolated in log-log
 between its measured resolutions, and beyond them continued at its last
 observed order; the finest level h is the largest ds with e(h) <= TOL, and
-the ladder is (4 h, 2 h, h).  With ``scheme = "auto"`` the variant is the one
+the ladder is (4 h, 2 h, h), made finer where 4 h is coarser than the scene allows
+(:func:`check_resolution`) or than the study measured (its errors there are
+not yet those of the asymptotic range).  With ``scheme = "auto"`` the variant is the one
 whose predicted ladder costs least CPU (sum of the interpolated CPU seconds of
 its three levels); otherwise the given scheme at the dt ratio that costs least.
 """
@@ -54,9 +58,9 @@ from .records import Status, StepRecord
 #: The costs the accuracy study measured: one row per study scene, variant and ds.
 COSTS_FILE = Path(__file__).with_name("costs.csv")
 #: The range of observed orders accepted as asymptotic: [ORDER_LOW, q + ORDER_SLACK].
-ORDER_LOW, ORDER_SLACK = 0.5, 0.5
+ORDER_LOW, ORDER_SLACK = 0.5, 1.5
 #: Levels one ladder may run, and the levels of its first estimate.
-MAX_LEVELS, FIRST_LEVELS = 6, 3
+MAX_LEVELS, FIRST_LEVELS = 5, 3
 #: The refinement ratio between successive levels.
 RATIO = 2.0
 
@@ -138,13 +142,14 @@ def loglog(x: np.ndarray, xs: np.ndarray, ys: np.ndarray, low: float, high: floa
 @dataclass(frozen=True)
 class Prediction:
     """A variant's predicted finest level h, the CPU seconds of one run at h and of its ladder (4 h, 2 h, h)
-    in the study scene."""
+    in the study scene, and the coarsest ds the study measured it at (the ladder's coarsest level)."""
 
     scheme: str
     dt_ratio: int
     ds: float
     run_cpu_s: float
     cpu_s: float
+    coarsest: float
 
 
 #: The ds of the search for the finest level: 0.1 down to 1e-8, 64 per factor 10.
@@ -152,7 +157,9 @@ SEARCH_DS = np.logspace(-1, -8, 449)
 
 
 def predict(costs: Costs, scene: str, scheme: str, m: int, tolerance: float, q: int) -> Prediction | None:
-    """The largest ds at which the variant's interpolated error is <= tolerance, and its ladder's CPU seconds."""
+    """The largest ds at which the variant's interpolated error is <= tolerance (at most a quarter of the
+    coarsest ds measured, so that the ladder's coarsest level is one the study measured), and its ladder's CPU
+    seconds."""
     ds, cpu, err = costs.line(scene, scheme, m)
     if len(ds) < 2:
         return None
@@ -160,10 +167,10 @@ def predict(costs: Costs, scene: str, scheme: str, m: int, tolerance: float, q: 
     ok = np.nonzero(e <= tolerance)[0]
     if not len(ok):
         return None
-    h = float(SEARCH_DS[ok[0]])
+    h = min(float(SEARCH_DS[ok[0]]), ds[0] / RATIO ** (FIRST_LEVELS - 1))
     levels = h * RATIO ** np.arange(FIRST_LEVELS)
     seconds = loglog(levels, ds, cpu, 1.0, 3.0)  # a run's cost grows as steps x nodes: ds^-1 ... ds^-3
-    return Prediction(scheme, m, h, float(seconds[0]), float(seconds.sum()))
+    return Prediction(scheme, m, h, float(seconds[0]), float(seconds.sum()), float(ds[0]))
 
 
 @dataclass(frozen=True)
@@ -189,9 +196,10 @@ class Level:
                 "estimate": self.estimate}
 
 
-def compare(previous: Level, level: Level) -> Level:
-    """``level`` with its difference to the coarser ``previous`` level, the observed order of the two last
-    differences and the Richardson estimate of its error (NaN where a level has no final curve).
+def compare(previous: Level, level: Level, q: int) -> Level:
+    """``level`` with its difference to the coarser ``previous`` level, the observed order p of the two last
+    differences and the Richardson estimate of its error at the order min(p, q), q the order the scheme can
+    give (NaN where a level has no final curve).
 
     The difference is the coarser polygon's distance from the finer one at the finer one's nodes, the
     nodes of both (ds halves): the max over arc length of |P_2h - P_h| of the two polygons, as the
@@ -202,7 +210,7 @@ def compare(previous: Level, level: Level) -> Level:
     difference = curve_distance(previous.P, level.P)
     order = observed_order(previous.difference, difference)
     return dataclasses.replace(level, difference=difference, order=order,
-                               estimate=richardson(difference, order) if math.isfinite(order) else math.nan)
+                               estimate=richardson(difference, min(order, q)) if math.isfinite(order) else math.nan)
 
 
 class Ladder:
@@ -221,7 +229,8 @@ class Ladder:
         self.scheme, self.dt_ratio = self.prediction.scheme, self.prediction.dt_ratio
         self.q = design_order(self.scheme, self.effects)
         finest = self.prediction.ds
-        coarsest = min(finest * RATIO ** (FIRST_LEVELS - 1), resolution_limit(scene, model, options))
+        coarsest = min(finest * RATIO ** (FIRST_LEVELS - 1), resolution_limit(scene, model, options),
+                       self.prediction.coarsest)
         self.first = coarsest / RATIO ** (FIRST_LEVELS - 1)
         self.planned = FIRST_LEVELS
         self.levels: list[Level] = []
@@ -259,7 +268,7 @@ class Ladder:
     def add(self, level: Level) -> Level:
         """Take a level's result; it returns the level with its difference, order and estimate, and decides."""
         if self.levels:
-            level = compare(self.levels[-1], level)
+            level = compare(self.levels[-1], level, self.q)
         self.levels.append(level)
         self.decide()
         return level

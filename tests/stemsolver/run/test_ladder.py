@@ -12,8 +12,9 @@ from stemsolver import ConfigError, Model, Scene, Simulation, SolverOptions, Str
 from stemsolver.geometry.curves import curve_distance
 from stemsolver.problem.model import SCHEMES
 from stemsolver.problem.paper import simulation1
+from stemsolver import active_effects
 from stemsolver.run.ladder import (FIRST_LEVELS, MAX_LEVELS, ORDER_LOW, Costs, Ladder, Level, compare,
-                                   run_level, study_scene)
+                                   design_order, run_level, study_scene)
 
 FREE = Scene(StraightStem(0.5, (math.sqrt(0.5), math.sqrt(0.5))))
 TREE = Model(beta=0.5, kappa=1.0)
@@ -71,9 +72,9 @@ def test_a_larger_error_than_planned_adds_finer_levels_until_it_is_met():
 
 def test_an_order_the_scheme_cannot_give_is_unresolved_after_the_limit_of_levels():
     ladder = free_ladder(1e-2)
-    levels = feed(ladder, lambda ds: ds ** 3)  # midpoint on free growth gives at most 2 (+ slack 0.5)
+    levels = feed(ladder, lambda ds: ds ** 4)  # midpoint on free growth gives at most 2 (+ slack 1)
     assert ladder.status == "unresolved" and len(levels) == MAX_LEVELS
-    assert "observed order 3.00 outside" in ladder.reason
+    assert "observed order 4.00 outside" in ladder.reason
 
 
 def test_an_order_below_the_range_is_unresolved():
@@ -137,7 +138,7 @@ def three_levels(scene, model, options, finest: float) -> list[Level]:
     levels = []
     for ds in (4 * finest, 2 * finest, finest):
         lv = run_level(scene, model, dataclasses.replace(options, ds=ds, dt=ds))
-        levels.append(compare(levels[-1], lv) if levels else lv)
+        levels.append(compare(levels[-1], lv, design_order(options.scheme, active_effects(scene, model))) if levels else lv)
     return levels
 
 
@@ -167,3 +168,11 @@ def test_the_estimate_of_each_scheme_with_contact_is_within_a_factor_2_of_its_tr
     levels = three_levels(scene, model, SolverOptions(T=4.0, scheme=scheme), 0.01)
     true = curve_distance(levels[-1].P, simulation1_reference)
     assert 0.5 <= levels[-1].estimate / true <= 2, (levels[-1].estimate, true)
+
+
+def test_an_observed_order_above_the_schemes_is_estimated_at_the_schemes():
+    """Differences shrinking as ds^2.5 under a second-order scheme: the estimate takes order 2, above the error."""
+    levels = feed(free_ladder(1e-9), lambda ds: 3 * ds ** 2.5)
+    last = levels[-1]
+    assert last.order == pytest.approx(2.5, rel=1e-6)
+    assert last.estimate == pytest.approx(last.difference / 3, rel=1e-12) and last.estimate > 3 * last.ds ** 2.5

@@ -1,0 +1,75 @@
+"""The ladder against converged references (slow tier): the estimate at ds = 0.01 on the paper's cases and
+the hard catalogue within a factor 2 of the true error, and the true error of a ladder's result at most
+its tolerance on Simulations 1 and 2 and free growth.
+
+The references are computed independently of the ladder: one ``midpoint`` run with dt = ds / 4 at a ds
+whose error is a small fraction of the errors judged (the accuracy study's reference scheme)."""
+from __future__ import annotations
+
+import dataclasses
+from functools import lru_cache
+
+import pytest
+
+from pipeline.config.build import build
+from pipeline.config.compose import compose
+from pipeline.config.schema import experiment_names
+from stemsolver import ConfigError, run_ladder
+from stemsolver.geometry.curves import curve_distance
+from stemsolver import active_effects
+from stemsolver.run.ladder import compare, design_order, run_level
+
+pytestmark = pytest.mark.slow
+
+PAPER = {"simulation1_left": (), "simulation1_right": (), "free_stem": (),
+         **{f"two_obstacles gamma={g}": ("model.gamma=" + g,) for g in ("3", "4", "7")}}
+HARD = [name for name in experiment_names() if name.startswith("hard/")]
+#: The hard cases without a final curve to judge: the push-out breaks down (B) before T by design.
+BREAKING = ("hard/breakdown", "hard/near_breakdown_1e-6", "hard/tip_on_boundary")
+
+
+@lru_cache(maxsize=None)
+def case(name: str):
+    experiment, *_ = name.split()
+    return build(compose([f"+experiment={experiment}", "recording=off", *PAPER.get(name, ())]))
+
+
+@lru_cache(maxsize=None)
+def reference(name: str, ds: float):
+    scene, model, options = case(name)
+    level = run_level(scene, model, dataclasses.replace(options, scheme="midpoint", ds=ds, dt=ds / 4))
+    assert level.status == "completed", level.status
+    return level.P
+
+
+def estimate_at(name: str, finest: float):
+    scene, model, options = case(name)
+    levels = []
+    for ds in (4 * finest, 2 * finest, finest):
+        level = run_level(scene, model, dataclasses.replace(options, ds=ds, dt=None))
+        if level.status != "completed":
+            return None
+        levels.append(compare(levels[-1], level, design_order(options.scheme, active_effects(scene, model)))
+                      if levels else level)
+    return levels[-1]
+
+
+@pytest.mark.parametrize("name", [*PAPER, *(h for h in HARD if h not in BREAKING)])
+def test_the_estimate_at_ds_0_01_is_within_a_factor_2_of_the_true_error(name):
+    try:
+        level = estimate_at(name, 0.01)
+    except ConfigError as error:  # a coarse level the scene refuses (a small obstacle): the case at its own ds
+        pytest.skip(str(error))
+    assert level is not None, "a level did not complete"
+    true = curve_distance(level.P, reference(name, 0.00125))
+    assert 0.5 <= level.estimate / true <= 2, (level.estimate, true, level.order)
+
+
+@pytest.mark.parametrize("tolerance", [1e-2, 1e-3, 1e-4])
+@pytest.mark.parametrize("name", ["simulation1_left", "two_obstacles gamma=7", "free_stem"])
+def test_the_true_error_of_the_result_is_at_most_the_tolerance(name, tolerance):
+    scene, model, options = case(name)
+    ladder = run_ladder(scene, model, dataclasses.replace(options, tolerance=tolerance, scheme="auto"))
+    assert ladder.status == "resolved", ladder.reason
+    true = curve_distance(ladder.final.P, reference(name, 0.000625))
+    assert true <= tolerance, (true, ladder.final.estimate, ladder.scheme, ladder.dt_ratio, ladder.final.ds)
