@@ -92,7 +92,7 @@ class Outputs:
         self.errors[output] = f"{type(error).__name__}: {error}"
 
     def _deliver(self, sink: Sink, method: str, *args) -> None:
-        clock = time.perf_counter()
+        clock = time.perf_counter() if sink.output is not None else 0.0
         try:
             getattr(sink, method)(*args)
         except Exception as error:  # a full disk, a viewer gone: this output is lost, the run goes on
@@ -123,9 +123,10 @@ def stream(sim: Simulation, outputs: Outputs) -> RunSummary:
 
 
 def stream_run(cfg: DictConfig, out: Path, scene, model, options, outputs: Outputs,
-               bar: Callable[[int], Sink]) -> tuple:
+               bar: Callable[[int], Sink], clock: float) -> tuple:
     """One run of the experiment streamed to ``outputs``, its recording and the progress bar ``bar(steps)``:
-    the simulation, its recording (or None) and its summary."""
+    the simulation, its recording (or None) and its summary; ``seconds_setup`` the wall time from ``clock``
+    (the run's start) to its first step."""
     sim = Simulation(scene, model, options)
     log.info("%s: %d steps (ds = %g, dt = %g), effects %s, into %s", cfg.experiment, sim.n_steps, options.ds,
              options.step, ", ".join(sorted(sim.effects)), out)
@@ -136,6 +137,7 @@ def stream_run(cfg: DictConfig, out: Path, scene, model, options, outputs: Outpu
         outputs.give_up("recording.rrd", error)
     outputs.add(recording)
     outputs.add(bar(sim.n_steps + 1))
+    outputs.seconds["seconds_setup"] = time.perf_counter() - clock
     return sim, recording, stream(sim, outputs)
 
 
@@ -187,7 +189,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
                             outputs.add(MetricsTable(out))
                             outputs.add(extremes)
                         cpu = time.process_time()
-                        sim, recording, summary = stream_run(cfg, out, scene, model, level_options, outputs, bar.start)
+                        sim, recording, summary = stream_run(cfg, out, scene, model, level_options, outputs, bar.start, clock)
                         ladder.add(level_of(sim, summary, extremes.final, time.process_time() - cpu))
                 finally:
                     bar.close()
@@ -196,7 +198,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
                     summary = dataclasses.replace(summary, status=Status.UNRESOLVED, message=ladder.reason)
             else:
                 sim, recording, summary = stream_run(cfg, out, scene, model, options, outputs,
-                                                     lambda steps: ProgressBar(steps, cfg.experiment, progress))
+                                                     lambda steps: ProgressBar(steps, cfg.experiment, progress), clock)
             if options.error_estimate and summary.status == "completed":
                 estimate = error_estimate(scene, model, sim.options, extremes.final.P, sim.effects)
         except ConfigError as error:
