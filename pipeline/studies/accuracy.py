@@ -1,14 +1,15 @@
 """Accuracy against cost: ``python -m pipeline.studies accuracy [--out DIR] [--repeats R]``.
 
-Every scheme of :mod:`stemsolver.regular.schemes` (and ``rotation`` with dt = ds/2,
-ds/4) runs on three scenes, each an experiment of ``conf/experiment/`` (:data:`SCENES`),
+Every scheme of :mod:`stemsolver.regular.schemes` (and ``rotation`` and ``midpoint`` with
+dt = ds/2, ds/4) runs on four scenes, each an experiment of ``conf/experiment/`` (:data:`SCENES`),
 so that the study measures exactly what ``python -m pipeline +experiment=NAME`` runs,
 scene and final time included:
 
 - ``free``: ``free_stem`` (a tilted tree stem, no obstacle);
 - ``simulation1``: ``simulation1_left`` (one disc, centre (1.2, 1.5));
 - ``simulation2``: ``study/simulation2_t5``, the paper's Simulation 2 (``two_obstacles``,
-  gamma = 7) stopped at T = 5.
+  gamma = 7) stopped at T = 5;
+- ``simulation2_t9``: ``two_obstacles`` itself (T = 9, after the winding).
 
 Each runs on the ladder ds = 0.04 ... 0.0025 (dt = ds / m).  The reference is
 the finest run: ``REFERENCE_SCHEME`` at ds = ``REFERENCE_DS``, dt = ds / ``REFERENCE_M``
@@ -20,7 +21,8 @@ time: the tip position, the max over arc length of |P - P_ref| (both polygons
 compared at the reference's node arc lengths), and the penetration rate E / dt
 of (Ego) before the last push-out (the depth per unit time the regular step drives
 into the obstacles; none without obstacles).  Times are medians of ``--repeats``
-runs in this process, pinned to one core with single-threaded BLAS: wall time and
+runs in this process, after an untimed run of each variant (its kernels compiled or loaded),
+pinned to one core with single-threaded BLAS: wall time and
 process CPU time (the same on an idle core; the CPU time does not count the waits
 of a loaded machine, so the picture uses it).  ``target.csv``: the coarsest ds at
 which each scheme (dt = ds) reaches the curve error of the paper's scheme at
@@ -29,11 +31,14 @@ ds = 0.005, and the ratio of their times.
 The runs are plain solver calls in one process (the configs are composed with
 Hydra's compose API, not launched): the timing must see the solver alone, on
 one core, without a process start-up per run.  Outputs in ``--out``:
-``accuracy.csv``, ``reference.csv``, ``target.csv``, ``accuracy.md`` (the three
-tables, with observed orders between successive resolutions), ``accuracy.png``
+``accuracy.csv``, ``reference.csv``, ``target.csv``, ``reach.csv`` (:func:`reach`: the CPU
+seconds one run needs to reach a tolerance 1e-2 ... 1e-5, per scene and variant, and what
+``solver.scheme=auto`` plans), ``accuracy.md`` (the four tables, with observed orders between
+successive resolutions), ``reach.png`` (that table as a picture), ``accuracy.png``
 (curve error against time, one panel per scene, one line per scheme) and
 ``accuracy.rrd`` (the same series and the page in a Rerun recording, on a ``ds``
-sequence).
+sequence); and ``--costs`` (by default the package's ``stemsolver/run/costs.csv``): the
+measurements the ladder of ``solver.tolerance`` plans with (:mod:`stemsolver.run.ladder`).
 """
 from __future__ import annotations
 
@@ -49,7 +54,7 @@ import pandas as pd
 from stemsolver import Simulation, SolverOptions, Status, StepRecord
 from stemsolver.geometry.curves import curve_distance
 from stemsolver.regular.schemes import SCHEME_CLASSES
-from stemsolver.run.ladder import COSTS_FILE, Costs, design_order, predict
+from stemsolver.run.ladder import COSTS_FILE, Costs, predict
 
 from ..config.build import build
 from ..config.compose import compose
@@ -132,6 +137,7 @@ def ladder_rows(name, scene, model, base, ref, variants, ladder, repeats, log) -
     """One row per variant and ds: errors against ``ref``, cost, and observed orders."""
     table = []
     for scheme, m in variants:
+        run(scene, model, dataclasses.replace(base, scheme=scheme, ds=ladder[0], dt=ladder[0] / m))  # warm-up: the kernels
         for ds in ladder:
             out = run(scene, model, dataclasses.replace(base, scheme=scheme, ds=ds, dt=ds / m), repeats)
             err = errors(out, ref, bool(scene.obstacles)) if out.status == Status.COMPLETED else dict.fromkeys(METRICS, np.nan)
@@ -215,7 +221,7 @@ def reach(frame: pd.DataFrame, tolerances=TOLERANCES) -> pd.DataFrame:
             plans = {}
             for label, line in group.groupby("scheme", sort=False):
                 scheme, m = label.split()[0], int(line.dt_ratio.iloc[0])
-                plans[label] = predict(table, name, scheme, m, tol, design_order(scheme, effects))
+                plans[label] = predict(table, name, scheme, m, tol, effects)
                 row[label] = plans[label].run_cpu_s if plans[label] and tol >= line.err_curve.min() else np.nan
             met = group[group.err_curve <= tol].sort_values("cpu_s")
             row["cheapest_run"] = f"{met.scheme.iloc[0]} ds={met.ds.iloc[0]:g}" if len(met) else ""

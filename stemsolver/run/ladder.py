@@ -28,10 +28,10 @@ The first ladder (:func:`plan`) comes from the costs the accuracy study measured
 accuracy``): for the study scene of the run's kind (:func:`study_scene`), the
 error e(ds) of each variant (scheme, dt ratio) is interpolated in log-log
 between its measured resolutions, and beyond them continued at its last
-observed order; the finest level h is the largest ds with e(h) <= TOL, and
+observed order; the finest level h is the largest ds with e(h) <= PLAN_MARGIN x TOL, and
 the ladder is (4 h, 2 h, h), made finer where 4 h is coarser than the scene allows
-(:func:`check_resolution`) or than the study measured (its errors there are
-not yet those of the asymptotic range).  With ``scheme = "auto"`` the variant is the one
+(:func:`check_resolution`) or, with contact, than the study measured (the
+differences of coarser levels are not yet those of the asymptotic range).  With ``scheme = "auto"`` the variant is the one
 whose predicted ladder costs least CPU (sum of the interpolated CPU seconds of
 its three levels); otherwise the given scheme at the dt ratio that costs least.
 """
@@ -63,6 +63,9 @@ ORDER_LOW, ORDER_SLACK = 0.5, 1.5
 MAX_LEVELS, FIRST_LEVELS = 5, 3
 #: The refinement ratio between successive levels.
 RATIO = 2.0
+#: The finest planned level is predicted to reach PLAN_MARGIN x the tolerance: the estimate of a level
+#: predicted at the tolerance itself exceeds it about half the time, and a level more costs 4 times the last.
+PLAN_MARGIN = 0.8
 
 
 def design_order(scheme: str, effects: frozenset[str]) -> int:
@@ -141,8 +144,8 @@ def loglog(x: np.ndarray, xs: np.ndarray, ys: np.ndarray, low: float, high: floa
 
 @dataclass(frozen=True)
 class Prediction:
-    """A variant's predicted finest level h, the CPU seconds of one run at h and of its ladder (4 h, 2 h, h)
-    in the study scene, and the coarsest ds the study measured it at (the ladder's coarsest level)."""
+    """A variant's predicted finest level h, the CPU seconds of one run that reaches the tolerance and of its
+    ladder (4 h, 2 h, h) in the study scene, and the coarsest ds the study measured it at."""
 
     scheme: str
     dt_ratio: int
@@ -156,21 +159,23 @@ class Prediction:
 SEARCH_DS = np.logspace(-1, -8, 449)
 
 
-def predict(costs: Costs, scene: str, scheme: str, m: int, tolerance: float, q: int) -> Prediction | None:
-    """The largest ds at which the variant's interpolated error is <= tolerance (at most a quarter of the
-    coarsest ds measured, so that the ladder's coarsest level is one the study measured), and its ladder's CPU
-    seconds."""
+def predict(costs: Costs, scene: str, scheme: str, m: int, tolerance: float, effects: frozenset[str]) -> Prediction | None:
+    """The variant's prediction for a tolerance: the largest ds at which its interpolated error is <= tolerance
+    and the CPU seconds of one run there; the finest level h of its ladder, that ds or, with contact, at most
+    a quarter of the coarsest ds the study measured (with contact the differences of coarser levels are not
+    yet those of the asymptotic range), and the ladder's CPU seconds.  None when no ds reaches it."""
     ds, cpu, err = costs.line(scene, scheme, m)
     if len(ds) < 2:
         return None
-    e = loglog(SEARCH_DS, ds, err, ORDER_LOW, q)
+    e = loglog(SEARCH_DS, ds, err, ORDER_LOW, design_order(scheme, effects))
     ok = np.nonzero(e <= tolerance)[0]
     if not len(ok):
         return None
-    h = min(float(SEARCH_DS[ok[0]]), ds[0] / RATIO ** (FIRST_LEVELS - 1))
+    reach = float(SEARCH_DS[ok[0]])
+    h = min(reach, ds[0] / RATIO ** (FIRST_LEVELS - 1)) if "contact" in effects else reach
     levels = h * RATIO ** np.arange(FIRST_LEVELS)
-    seconds = loglog(levels, ds, cpu, 1.0, 3.0)  # a run's cost grows as steps x nodes: ds^-1 ... ds^-3
-    return Prediction(scheme, m, h, float(seconds[0]), float(seconds.sum()), float(ds[0]))
+    seconds = loglog(np.array([reach, *levels]), ds, cpu, -3.0, -1.0)  # a run's cost: steps x nodes, ds^-1 ... ds^-3
+    return Prediction(scheme, m, h, float(seconds[0]), float(seconds[1:].sum()), float(ds[0]))
 
 
 @dataclass(frozen=True)
@@ -225,12 +230,12 @@ class Ladder:
         self.effects = active_effects(scene, model)
         self.costs = Costs.load() if costs is None else costs
         self.study = study_scene(self.costs, self.effects, options.T)
-        self.prediction = choose(self.costs, self.study, options.scheme, options.tolerance, self.effects)
+        self.prediction = choose(self.costs, self.study, options.scheme, PLAN_MARGIN * options.tolerance,
+                                 self.effects)
         self.scheme, self.dt_ratio = self.prediction.scheme, self.prediction.dt_ratio
         self.q = design_order(self.scheme, self.effects)
         finest = self.prediction.ds
-        coarsest = min(finest * RATIO ** (FIRST_LEVELS - 1), resolution_limit(scene, model, options),
-                       self.prediction.coarsest)
+        coarsest = min(finest * RATIO ** (FIRST_LEVELS - 1), resolution_limit(scene, model, options))
         self.first = coarsest / RATIO ** (FIRST_LEVELS - 1)
         self.planned = FIRST_LEVELS
         self.levels: list[Level] = []
@@ -335,7 +340,7 @@ def resolution_limit(scene: Scene, model: Model, options: SolverOptions) -> floa
 def choose(costs: Costs, study: str, scheme: str, tolerance: float, effects: frozenset[str]) -> Prediction:
     """The variant of the ladder: the cheapest predicted among the given scheme's dt ratios, or (``auto``)
     among all the study's variants."""
-    options = [predict(costs, study, s, m, tolerance, design_order(s, effects))
+    options = [predict(costs, study, s, m, tolerance, effects)
                for s, m in costs.variants(study) if scheme == "auto" or s == scheme]
     options = [p for p in options if p is not None]
     if not options:
