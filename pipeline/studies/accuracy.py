@@ -234,6 +234,21 @@ def reach(frame: pd.DataFrame, tolerances=TOLERANCES) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def variant_columns(table: pd.DataFrame) -> list[str]:
+    """The variant columns of a :func:`reach` table."""
+    return [c for c in table.columns if c not in ("scene", "tolerance") and not c.startswith(("cheapest", "auto"))]
+
+
+def cheapest(table: pd.DataFrame) -> pd.DataFrame:
+    """Scene x tolerance: the fewest CPU seconds of one run that reaches the tolerance, and its variant
+    (blank where no variant of the study reaches it)."""
+    seconds = table[variant_columns(table)]
+    cells = [f"{row.min():.3g} s ({row.idxmin()})" if row.notna().any() else "" for _, row in seconds.iterrows()]
+    return (table.assign(cell=cells).pivot(index="scene", columns="tolerance", values="cell")
+            .sort_index(axis=1, ascending=False).reindex(list(dict.fromkeys(table.scene))).reset_index()
+            .rename(columns=lambda c: c if c == "scene" else f"{c:g}"))
+
+
 def plot_reach(table: pd.DataFrame, path: Path) -> None:
     """Log-log CPU seconds of one run against the tolerance it reaches, one panel per scene, one line per variant."""
     import matplotlib
@@ -241,7 +256,7 @@ def plot_reach(table: pd.DataFrame, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     scenes = list(dict.fromkeys(table.scene))
-    labels = [c for c in table.columns if c not in ("scene", "tolerance") and not c.startswith(("cheapest", "auto"))]
+    labels = variant_columns(table)
     fig, axes = plt.subplots(1, len(scenes), figsize=(4.6 * len(scenes), 4.4), squeeze=False, sharey=True)
     for ax, name in zip(axes[0], scenes):
         rows = table[table.scene == name]
@@ -260,7 +275,9 @@ def plot_reach(table: pd.DataFrame, path: Path) -> None:
 def report(frame: pd.DataFrame, refs: pd.DataFrame, targets: pd.DataFrame, reached: pd.DataFrame) -> str:
     """The Markdown page: the CPU seconds to reach a tolerance, the table, the references' self-estimates and
     the paper target."""
-    return ("## CPU seconds needed to reach a tolerance\n\n" + markdown(reached)
+    return ("## CPU seconds needed to reach a tolerance\n\n" + markdown(cheapest(reached))
+            + "\nPer variant, and what `solver.scheme=auto` plans (its finest ds and its ladder's predicted CPU "
+              "seconds):\n\n" + markdown(reached)
             + "\n## Accuracy against cost\n\n" + markdown(frame, TABLE_COLUMNS)
             + "\n## Reference solutions (finest run) and their self-estimates\n\n" + markdown(refs)
             + "\n## Each scheme (dt = ds) against the paper's scheme at ds = 0.005\n\n" + markdown(targets))
@@ -334,5 +351,5 @@ def main(argv=None) -> int:
     plot(frame, refs, args.out / "accuracy.png")
     plot_reach(reached, args.out / "reach.png")
     record(frame, page, args.out / "accuracy.rrd")
-    print(markdown(reached), markdown(refs), markdown(targets), sep="\n")
+    print(markdown(cheapest(reached)), markdown(refs), markdown(targets), sep="\n")
     return 0

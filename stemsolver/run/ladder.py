@@ -10,10 +10,12 @@ the observed order and the Richardson estimate of the finest one's error:
 
     p = log2(d_{j-1} / d_j),        e_j ~ d_j / (2^min(p, q) - 1),
 
-since e_j ~ C ds_j^p makes d_j ~ (2^p - 1) e_j; q is the order the scheme can give
-(its design order on free growth, 1 with contact: the push-out (pig) is a
-projection split off the regular step (41)), and an observed order above it is
-the decay of a coarser level's pre-asymptotic error, not the finer one's rate.  The levels are in the
+since e_j ~ C ds_j^p makes d_j ~ (2^p - 1) e_j; q is the order the scheme can give,
+its design order in dt, and with contact at most CONTACT_ORDER (the error is
+C1 dt + C2 ds^2 + ...: the push-out (pig) is a projection split off the regular
+step (41), first order, while the second-order part of the regular step is
+still visible between the levels); an observed order above q is the decay of a
+coarser level's pre-asymptotic error, not the finer one's rate.  The levels are in the
 asymptotic range when the three of them completed with the same outcome
 (the discrete measures of :func:`stemsolver.run.outcomes.outcome_measures`) and
 p lies in [ORDER_LOW, q + ORDER_SLACK] (with contact the differences between
@@ -64,13 +66,28 @@ MAX_LEVELS, FIRST_LEVELS = 5, 3
 #: The refinement ratio between successive levels.
 RATIO = 2.0
 #: The finest planned level is predicted to reach PLAN_MARGIN x the tolerance: the estimate of a level
-#: predicted at the tolerance itself exceeds it about half the time, and a level more costs 4 times the last.
-PLAN_MARGIN = 0.8
+#: predicted at the tolerance itself exceeds it about half the time (its chord error counts at 4/3: the
+#: estimate leans high), and a level more costs 4 times the last.
+PLAN_MARGIN = 0.6
 
 
-def design_order(scheme: str, effects: frozenset[str]) -> int:
-    """q: 1 with contact (the splitting error of the push-out (pig)), else the scheme's design order in dt."""
-    return 1 if "contact" in effects else SCHEME_CLASSES[scheme].order
+#: With contact, the highest order a second-order scheme is taken to give between levels: the push-out's
+#: splitting is first order, the regular step's part second order, and between the study's levels the two
+#: mix (Simulation 2 with midpoint at dt = ds / 4: orders 1.5-2 at ds 0.02 ... 0.005).
+CONTACT_ORDER = 1.5
+
+
+def scheme_order(scheme: str, effects: frozenset[str] = frozenset()) -> float:
+    """q: the highest order the scheme can give, its design order in dt (:mod:`stemsolver.regular.schemes`),
+    at most CONTACT_ORDER with contact."""
+    order = SCHEME_CLASSES[scheme].order
+    return min(order, CONTACT_ORDER) if "contact" in effects else order
+
+
+def asymptotic_order(scheme: str, effects: frozenset[str]) -> int:
+    """The order of the scheme's error at fine resolutions: 1 with contact (the splitting error of the
+    push-out (pig)), else its design order."""
+    return 1 if "contact" in effects else scheme_order(scheme)
 
 
 def observed_order(coarse: float, fine: float) -> float:
@@ -167,7 +184,7 @@ def predict(costs: Costs, scene: str, scheme: str, m: int, tolerance: float, eff
     ds, cpu, err = costs.line(scene, scheme, m)
     if len(ds) < 2:
         return None
-    e = loglog(SEARCH_DS, ds, err, ORDER_LOW, design_order(scheme, effects))
+    e = loglog(SEARCH_DS, ds, err, ORDER_LOW, asymptotic_order(scheme, effects))
     ok = np.nonzero(e <= tolerance)[0]
     if not len(ok):
         return None
@@ -233,7 +250,7 @@ class Ladder:
         self.prediction = choose(self.costs, self.study, options.scheme, PLAN_MARGIN * options.tolerance,
                                  self.effects)
         self.scheme, self.dt_ratio = self.prediction.scheme, self.prediction.dt_ratio
-        self.q = design_order(self.scheme, self.effects)
+        self.q = scheme_order(self.scheme, self.effects)
         finest = self.prediction.ds
         coarsest = min(finest * RATIO ** (FIRST_LEVELS - 1), resolution_limit(scene, model, options))
         self.first = coarsest / RATIO ** (FIRST_LEVELS - 1)
@@ -292,7 +309,7 @@ class Ladder:
             why = "the outcome changes between levels"
         elif not ORDER_LOW <= last.order <= self.q + ORDER_SLACK:
             why = (f"observed order {last.order:.2f} outside [{ORDER_LOW:g}, {self.q + ORDER_SLACK:g}] "
-                   f"(the scheme gives order {self.q})")
+                   f"(the scheme gives order {self.q:g})")
         elif last.estimate <= self.options.tolerance:
             self.status, self.reason = "resolved", ""
             return

@@ -1,6 +1,7 @@
 """The costs the package ships for the ladder of resolutions are the committed accuracy study's."""
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import pandas as pd
@@ -13,7 +14,7 @@ STUDY = Path(__file__).resolve().parents[3] / "benchmarks" / "accuracy"
 
 def test_the_shipped_costs_are_the_studys_runs():
     shipped = pd.read_csv(COSTS_FILE)
-    study = costs(pd.read_csv(STUDY / "accuracy.csv")).reset_index(drop=True)
+    study = pd.read_csv(io.StringIO(costs(pd.read_csv(STUDY / "accuracy.csv")).to_csv(index=False)))
     assert list(shipped.columns) == COSTS_COLUMNS
     pd.testing.assert_frame_equal(shipped, study, check_exact=True)
 

@@ -14,7 +14,7 @@ from stemsolver.problem.model import SCHEMES
 from stemsolver.problem.paper import simulation1
 from stemsolver import active_effects
 from stemsolver.run.ladder import (FIRST_LEVELS, MAX_LEVELS, ORDER_LOW, Costs, Ladder, Level, compare,
-                                   design_order, run_level, study_scene)
+                                   scheme_order, run_level, study_scene)
 
 FREE = Scene(StraightStem(0.5, (math.sqrt(0.5), math.sqrt(0.5))))
 TREE = Model(beta=0.5, kappa=1.0)
@@ -47,7 +47,7 @@ def free_ladder(tolerance: float, scheme: str = "midpoint") -> Ladder:
 @pytest.mark.parametrize("p", [1.0, 1.5, 2.0])
 def test_the_estimate_of_an_error_c_ds_to_the_p_is_that_error(p):
     """Levels with the error 3 ds^p: the observed order is p and the estimate of every level is its error."""
-    levels = feed(free_ladder(1e-12 if p < 2 else 1e-9), lambda ds: 3 * ds ** p)
+    levels = feed(free_ladder(1e-9), lambda ds: 3 * ds ** p)
     for lv in levels[2:]:
         assert lv.order == pytest.approx(p, rel=1e-6)  # the translations are rounded at 1e-16 in P
         assert lv.estimate == pytest.approx(3 * lv.ds ** p, rel=1e-6)
@@ -138,7 +138,7 @@ def three_levels(scene, model, options, finest: float) -> list[Level]:
     levels = []
     for ds in (4 * finest, 2 * finest, finest):
         lv = run_level(scene, model, dataclasses.replace(options, ds=ds, dt=ds))
-        levels.append(compare(levels[-1], lv, design_order(options.scheme, active_effects(scene, model))) if levels else lv)
+        levels.append(compare(levels[-1], lv, scheme_order(options.scheme, active_effects(scene, model))) if levels else lv)
     return levels
 
 

@@ -2,8 +2,9 @@
 the hard catalogue within a factor 2 of the true error, and the true error of a ladder's result at most
 its tolerance on Simulations 1 and 2 and free growth.
 
-The references are computed independently of the ladder: one ``midpoint`` run with dt = ds / 4 at a ds
-whose error is a small fraction of the errors judged (the accuracy study's reference scheme)."""
+The references are computed independently of the ladder: one ``midpoint`` run at a small ds and dt
+(ds 0.00125, dt = ds / 4 for the estimates at ds 0.01; the accuracy study's reference, ds 0.000625,
+dt = ds / 2, for the tolerances), whose error is a small fraction of the errors judged."""
 from __future__ import annotations
 
 import dataclasses
@@ -17,7 +18,7 @@ from pipeline.config.schema import experiment_names
 from stemsolver import ConfigError, run_ladder
 from stemsolver.geometry.curves import curve_distance
 from stemsolver import active_effects
-from stemsolver.run.ladder import compare, design_order, run_level
+from stemsolver.run.ladder import compare, scheme_order, run_level
 
 pytestmark = pytest.mark.slow
 
@@ -35,9 +36,9 @@ def case(name: str):
 
 
 @lru_cache(maxsize=None)
-def reference(name: str, ds: float):
+def reference(name: str, ds: float, m: int):
     scene, model, options = case(name)
-    level = run_level(scene, model, dataclasses.replace(options, scheme="midpoint", ds=ds, dt=ds / 4))
+    level = run_level(scene, model, dataclasses.replace(options, scheme="midpoint", ds=ds, dt=ds / m))
     assert level.status == "completed", level.status
     return level.P
 
@@ -49,7 +50,7 @@ def estimate_at(name: str, finest: float):
         level = run_level(scene, model, dataclasses.replace(options, ds=ds, dt=None))
         if level.status != "completed":
             return None
-        levels.append(compare(levels[-1], level, design_order(options.scheme, active_effects(scene, model)))
+        levels.append(compare(levels[-1], level, scheme_order(options.scheme, active_effects(scene, model)))
                       if levels else level)
     return levels[-1]
 
@@ -61,7 +62,7 @@ def test_the_estimate_at_ds_0_01_is_within_a_factor_2_of_the_true_error(name):
     except ConfigError as error:  # a coarse level the scene refuses (a small obstacle): the case at its own ds
         pytest.skip(str(error))
     assert level is not None, "a level did not complete"
-    true = curve_distance(level.P, reference(name, 0.00125))
+    true = curve_distance(level.P, reference(name, 0.00125, 4))
     assert 0.5 <= level.estimate / true <= 2, (level.estimate, true, level.order)
 
 
@@ -71,5 +72,5 @@ def test_the_true_error_of_the_result_is_at_most_the_tolerance(name, tolerance):
     scene, model, options = case(name)
     ladder = run_ladder(scene, model, dataclasses.replace(options, tolerance=tolerance, scheme="auto"))
     assert ladder.status == "resolved", ladder.reason
-    true = curve_distance(ladder.final.P, reference(name, 0.000625))
+    true = curve_distance(ladder.final.P, reference(name, 0.000625, 2))
     assert true <= tolerance, (true, ladder.final.estimate, ladder.scheme, ladder.dt_ratio, ladder.final.ds)
