@@ -8,14 +8,16 @@ arc length (:func:`stemsolver.geometry.curves.curve_distance`).  From the
 differences between successive levels, d_j = |P_j - P_{j-1}|, three levels give
 the observed order and the Richardson estimate of the finest one's error:
 
-    p = log2(d_{j-1} / d_j),        e_j ~ d_j / (2^min(p, q) - 1),
+    p = log2(d_{j-1} / d_j),        e_j ~ d_j / (2^clip(p, q_low, q) - 1),
 
-since e_j ~ C ds_j^p makes d_j ~ (2^p - 1) e_j; q is the order the scheme can give,
+since e_j ~ C ds_j^p makes d_j ~ (2^p - 1) e_j; q_low is the order of the scheme's
+error at fine resolutions (its design order on free growth, 1 with contact), q the order it can give,
 its design order in dt, and with contact at most CONTACT_ORDER (the error is
 C1 dt + C2 ds^2 + ...: the push-out (pig) is a projection split off the regular
 step (41), first order, while the second-order part of the regular step is
 still visible between the levels); an observed order above q is the decay of a
-coarser level's pre-asymptotic error, not the finer one's rate.  The levels are in the
+coarser level's pre-asymptotic error, not the finer one's rate, and one below
+q_low a coarse level's error that has not yet begun to fall at its rate.  The levels are in the
 asymptotic range when the three of them completed with the same outcome
 (the discrete measures of :func:`stemsolver.run.outcomes.outcome_measures`) and
 p lies in [ORDER_LOW, q + ORDER_SLACK] (with contact the differences between
@@ -82,6 +84,12 @@ def scheme_order(scheme: str, effects: frozenset[str] = frozenset()) -> float:
     at most CONTACT_ORDER with contact."""
     order = SCHEME_CLASSES[scheme].order
     return min(order, CONTACT_ORDER) if "contact" in effects else order
+
+
+def estimate_orders(scheme: str, effects: frozenset[str]) -> tuple[float, float]:
+    """(q_low, q): the orders the estimate takes the observed order within, from the order of the scheme's
+    error at fine resolutions to the highest it can give between levels."""
+    return float(asymptotic_order(scheme, effects)), float(scheme_order(scheme, effects))
 
 
 def asymptotic_order(scheme: str, effects: frozenset[str]) -> int:
@@ -218,10 +226,10 @@ class Level:
                 "estimate": self.estimate}
 
 
-def compare(previous: Level, level: Level, q: int) -> Level:
+def compare(previous: Level, level: Level, orders: tuple[float, float]) -> Level:
     """``level`` with its difference to the coarser ``previous`` level, the observed order p of the two last
-    differences and the Richardson estimate of its error at the order min(p, q), q the order the scheme can
-    give (NaN where a level has no final curve).
+    differences and the Richardson estimate of its error at p clipped to ``orders`` = (q_low, q), the range
+    of orders the scheme can give (:func:`estimate_orders`; NaN where a level has no final curve).
 
     The difference is the coarser polygon's distance from the finer one at the finer one's nodes, the
     nodes of both (ds halves): the max over arc length of |P_2h - P_h| of the two polygons, as the
@@ -232,7 +240,8 @@ def compare(previous: Level, level: Level, q: int) -> Level:
     difference = curve_distance(previous.P, level.P)
     order = observed_order(previous.difference, difference)
     return dataclasses.replace(level, difference=difference, order=order,
-                               estimate=richardson(difference, min(order, q)) if math.isfinite(order) else math.nan)
+                               estimate=richardson(difference, float(np.clip(order, *orders)))
+                               if math.isfinite(order) else math.nan)
 
 
 class Ladder:
@@ -290,7 +299,7 @@ class Ladder:
     def add(self, level: Level) -> Level:
         """Take a level's result; it returns the level with its difference, order and estimate, and decides."""
         if self.levels:
-            level = compare(self.levels[-1], level, self.q)
+            level = compare(self.levels[-1], level, estimate_orders(self.scheme, self.effects))
         self.levels.append(level)
         self.decide()
         return level

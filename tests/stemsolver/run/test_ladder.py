@@ -14,7 +14,7 @@ from stemsolver.problem.model import SCHEMES
 from stemsolver.problem.paper import simulation1
 from stemsolver import active_effects
 from stemsolver.run.ladder import (FIRST_LEVELS, MAX_LEVELS, ORDER_LOW, Costs, Ladder, Level, compare,
-                                   scheme_order, run_level, study_scene)
+                                   estimate_orders, run_level, study_scene)
 
 FREE = Scene(StraightStem(0.5, (math.sqrt(0.5), math.sqrt(0.5))))
 TREE = Model(beta=0.5, kappa=1.0)
@@ -44,10 +44,11 @@ def free_ladder(tolerance: float, scheme: str = "midpoint") -> Ladder:
     return Ladder(FREE, TREE, SolverOptions(T=FREE_T, tolerance=tolerance, scheme=scheme))
 
 
-@pytest.mark.parametrize("p", [1.0, 1.5, 2.0])
-def test_the_estimate_of_an_error_c_ds_to_the_p_is_that_error(p):
-    """Levels with the error 3 ds^p: the observed order is p and the estimate of every level is its error."""
-    levels = feed(free_ladder(1e-9), lambda ds: 3 * ds ** p)
+@pytest.mark.parametrize("scheme, p", [("midpoint", 2.0), ("strang", 2.0), ("rotation", 1.0), ("euler", 1.0)])
+def test_the_estimate_of_an_error_c_ds_to_the_p_is_that_error(scheme, p):
+    """Levels with the error 3 ds^p at the scheme's order: the observed order is p and the estimate of every
+    level is its error."""
+    levels = feed(free_ladder(1e-9 if p == 2 else 1e-4, scheme), lambda ds: 3 * ds ** p)
     for lv in levels[2:]:
         assert lv.order == pytest.approx(p, rel=1e-6)  # the translations are rounded at 1e-16 in P
         assert lv.estimate == pytest.approx(3 * lv.ds ** p, rel=1e-6)
@@ -138,7 +139,7 @@ def three_levels(scene, model, options, finest: float) -> list[Level]:
     levels = []
     for ds in (4 * finest, 2 * finest, finest):
         lv = run_level(scene, model, dataclasses.replace(options, ds=ds, dt=ds))
-        levels.append(compare(levels[-1], lv, scheme_order(options.scheme, active_effects(scene, model))) if levels else lv)
+        levels.append(compare(levels[-1], lv, estimate_orders(options.scheme, active_effects(scene, model))) if levels else lv)
     return levels
 
 
@@ -176,3 +177,10 @@ def test_an_observed_order_above_the_schemes_is_estimated_at_the_schemes():
     last = levels[-1]
     assert last.order == pytest.approx(2.5, rel=1e-6)
     assert last.estimate == pytest.approx(last.difference / 3, rel=1e-12) and last.estimate > 3 * last.ds ** 2.5
+
+
+def test_an_observed_order_below_the_schemes_is_estimated_at_the_schemes():
+    """Differences shrinking as ds^0.75 under a first-order scheme on free growth: the estimate takes order 1."""
+    levels = feed(free_ladder(1e-2, "rotation"), lambda ds: 3 * ds ** 0.75)
+    last = levels[-1]
+    assert last.order == pytest.approx(0.75, rel=1e-6) and last.estimate == pytest.approx(last.difference, rel=1e-12)

@@ -3,8 +3,8 @@ the hard catalogue within a factor 2 of the true error, and the true error of a 
 its tolerance on Simulations 1 and 2 and free growth.
 
 The references are computed independently of the ladder: one ``midpoint`` run at a small ds and dt
-(ds 0.00125, dt = ds / 4 for the estimates at ds 0.01; the accuracy study's reference, ds 0.000625,
-dt = ds / 2, for the tolerances), whose error is a small fraction of the errors judged."""
+(ds 0.0025, dt = ds / 4 for the estimates at ds 0.01: a sixteenth of their first-order error; the
+accuracy study's reference, ds 0.000625, dt = ds / 2, for the tolerances)."""
 from __future__ import annotations
 
 import dataclasses
@@ -18,7 +18,7 @@ from pipeline.config.schema import experiment_names
 from stemsolver import ConfigError, run_ladder
 from stemsolver.geometry.curves import curve_distance
 from stemsolver import active_effects
-from stemsolver.run.ladder import compare, scheme_order, run_level
+from stemsolver.run.ladder import compare, estimate_orders, run_level
 
 pytestmark = pytest.mark.slow
 
@@ -50,7 +50,7 @@ def estimate_at(name: str, finest: float):
         level = run_level(scene, model, dataclasses.replace(options, ds=ds, dt=None))
         if level.status != "completed":
             return None
-        levels.append(compare(levels[-1], level, scheme_order(options.scheme, active_effects(scene, model)))
+        levels.append(compare(levels[-1], level, estimate_orders(options.scheme, active_effects(scene, model)))
                       if levels else level)
     return levels[-1]
 
@@ -62,7 +62,7 @@ def test_the_estimate_at_ds_0_01_is_within_a_factor_2_of_the_true_error(name):
     except ConfigError as error:  # a coarse level the scene refuses (a small obstacle): the case at its own ds
         pytest.skip(str(error))
     assert level is not None, "a level did not complete"
-    true = curve_distance(level.P, reference(name, 0.00125, 4))
+    true = curve_distance(level.P, reference(name, 0.0025, 4))
     assert 0.5 <= level.estimate / true <= 2, (level.estimate, true, level.order)
 
 
