@@ -1,12 +1,13 @@
 """Accuracy on demand: the ladder of ``solver.tolerance`` (``scheme=auto``) on the study's scenes.
 
-    python benchmarks/ladder.py [--tolerances 1e-2 1e-3 1e-4] [--scenes simulation2_t9 simulation1 free]
+    python benchmarks/ladder.py [--tolerances 1e-2 1e-3 1e-4] [--scenes simulation2_t9 simulation1 free] [--reference]
 
 For each scene (an experiment of ``conf/experiment/``, :data:`pipeline.studies.accuracy.SCENES`) and
 tolerance, in one process pinned to one core with single-threaded BLAS, after a warm-up that compiles
 (or loads) the kernels: the ladder (:func:`stemsolver.run_ladder`) with ``scheme=auto``, its status,
-the variant it took, its levels, the ds and dt chosen, the estimate, the true error of the final curve
-against a converged reference (``midpoint`` at ds 0.000625, dt = ds / 2, as the accuracy study's), the
+the variant it took, its levels, the ds and dt chosen, the estimate, with ``--reference`` the true error
+of the final curve against a converged reference (``midpoint`` at ds 0.000625, dt = ds / 2, as the
+accuracy study's; a minute or more per scene), the
 CPU seconds of the whole ladder (``time.process_time``), the cheapest single run of the accuracy study
 (``benchmarks/accuracy/accuracy.csv``) that meets the tolerance, and the ratio of the two (target
 <= 2).  Targets: Simulation 2 (gamma 7, T 9), 1e-3 in <= 1 s, 1e-4 in <= 5 s, ladder included.
@@ -35,6 +36,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tolerances", nargs="+", type=float, default=[1e-2, 1e-3, 1e-4])
     parser.add_argument("--scenes", nargs="+", default=["simulation2_t9", "simulation1", "free"])
+    parser.add_argument("--reference", action="store_true", help="the true error against a converged reference")
     args = parser.parse_args(argv)
     pin_one_core()
     study = pd.read_csv(HERE / "accuracy" / "accuracy.csv")
@@ -43,7 +45,7 @@ def main(argv=None) -> int:
         scene, model, base = load_scene(name)
         run_level(scene, model, dataclasses.replace(base, ds=0.04))  # warm-up: compile or load the kernels
         ref = run_level(scene, model, dataclasses.replace(base, scheme=REFERENCE_SCHEME, ds=REFERENCE_DS,
-                                                          dt=REFERENCE_DS / REFERENCE_M)).P
+                                                          dt=REFERENCE_DS / REFERENCE_M)).P if args.reference else None
         for tol in args.tolerances:
             clock = time.process_time()
             ladder = run_ladder(scene, model, dataclasses.replace(base, tolerance=tol, scheme="auto"))
@@ -55,7 +57,8 @@ def main(argv=None) -> int:
             rows.append({"scene": name, "tolerance": tol, "status": ladder.status,
                          "variant": f"{ladder.scheme} dt=ds/{ladder.dt_ratio}", "levels": len(ladder.levels),
                          "ds": final.ds, "dt": final.dt, "estimate": final.estimate,
-                         "err_true": curve_distance(final.P, ref) if final.P is not None else float("nan"),
+                         "err_true": curve_distance(final.P, ref) if ref is not None and final.P is not None
+                         else float("nan"),
                          "cpu_s_ladder": cpu, "cpu_s_levels": " + ".join(f"{lv.cpu_seconds:.3f}" for lv in ladder.levels),
                          "study_cheapest": f"{met.scheme.iloc[0]} ds={met.ds.iloc[0]:g}" if len(met) else "",
                          "study_cpu_s": cheapest, "ratio": cpu / cheapest,
