@@ -239,6 +239,8 @@ def compare(previous: Level, level: Level, orders: tuple[float, float]) -> Level
         return level
     difference = curve_distance(previous.P, level.P)
     order = observed_order(previous.difference, difference)
+    if difference == 0:  # the levels agree to the last bit: a solution the grids resolve exactly
+        return dataclasses.replace(level, difference=0.0, order=order, estimate=0.0)
     return dataclasses.replace(level, difference=difference, order=order,
                                estimate=richardson(difference, float(np.clip(order, *orders)))
                                if math.isfinite(order) else math.nan)
@@ -316,6 +318,9 @@ class Ladder:
             why = "a level did not complete"
         elif len({lv.outcome for lv in trio}) > 1:
             why = "the outcome changes between levels"
+        elif last.estimate == 0:
+            self.status, self.reason = "resolved", "the levels agree exactly"
+            return
         elif not ORDER_LOW <= last.order <= self.q + ORDER_SLACK:
             why = (f"observed order {last.order:.2f} outside [{ORDER_LOW:g}, {self.q + ORDER_SLACK:g}] "
                    f"(the scheme gives order {self.q:g})")

@@ -184,3 +184,9 @@ def test_an_observed_order_below_the_schemes_is_estimated_at_the_schemes():
     levels = feed(free_ladder(1e-2, "rotation"), lambda ds: 3 * ds ** 0.75)
     last = levels[-1]
     assert last.order == pytest.approx(0.75, rel=1e-6) and last.estimate == pytest.approx(last.difference, rel=1e-12)
+
+
+def test_levels_that_agree_exactly_are_resolved_with_the_estimate_0():
+    ladder = free_ladder(1e-3)
+    levels = feed(ladder, lambda ds: 0.0)
+    assert ladder.status == "resolved" and len(levels) == FIRST_LEVELS and levels[-1].estimate == 0
