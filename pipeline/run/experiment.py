@@ -7,7 +7,9 @@ simulation are streamed to the run's sinks (:mod:`pipeline.run.sinks`): the
 metrics table ``metrics.parquet`` / ``metrics.csv``, the Rerun recording
 ``recording.rrd`` unless ``recording.level`` is ``off``, the progress bar, and
 the extremes the summary reports.  ``summary.json`` (:func:`pipeline.run.summary.summary_row`)
-is written last, from the records in memory.
+is written last, from the records in memory.  With ``solver.error_estimate`` or
+``solver.extrapolate`` a companion run at 2 ds follows the run (:mod:`pipeline.run.estimate`),
+and with ``solver.extrapolate`` the extrapolated final curve ``extrapolated.csv``.
 
 A failure never raises out of :func:`run_experiment`: a config error, an
 exception, Ctrl-C, SIGTERM or SIGHUP mid-run still closes every sink with the
@@ -39,7 +41,7 @@ from stemsolver.run.ladder import Ladder, run_level
 from ..config.build import build
 from ..config.run_dir import claim
 from ..config.schema import PARAMETER_GROUPS
-from .estimate import error_estimate
+from .estimate import error_estimate, write_extrapolated
 from .signals import Interrupted, held_signals, signal_name, stop_on_signals
 from .ladder import LadderBar, level_of
 from .sinks import Extremes, MetricsTable, ProgressBar, Sink
@@ -199,8 +201,10 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
             else:
                 sim, recording, summary = stream_run(cfg, out, scene, model, options, outputs,
                                                      lambda steps: ProgressBar(steps, cfg.experiment, progress), clock)
-            if options.error_estimate and summary.status == "completed":
-                estimate = error_estimate(scene, model, sim.options, extremes.final.P, sim.effects)
+            if (options.error_estimate or options.extrapolate) and summary.status == "completed":
+                estimate, curve = error_estimate(scene, model, sim.options, extremes.final.P, sim.effects)
+                if options.extrapolate:
+                    estimate.update(write_extrapolated(curve, scene.dim, out))
         except ConfigError as error:
             summary = stopped(sim, extremes, Status.FAILED, str(error))
         except KeyboardInterrupt as interrupt:  # Interrupted, or a KeyboardInterrupt raised by a library
