@@ -6,7 +6,7 @@ For each scene (an experiment of ``conf/experiment/``, :data:`pipeline.studies.a
 tolerance, in one process pinned to one core with single-threaded BLAS, after a warm-up that compiles
 (or loads) the kernels: the ladder (:func:`stemsolver.run_ladder`) with ``scheme=auto``, its status,
 the variant it took, its levels, the ds and dt chosen, the estimate, with ``--reference`` the true error
-of the final curve against a converged reference (``midpoint`` at ds 0.000625, dt = ds / 2, as the
+of the final curve against a converged reference (``midpoint`` at ds 0.000625, dt = ds / 8, as the
 accuracy study's; a minute or more per scene), the
 CPU seconds of the whole ladder (``time.process_time``), the cheapest single run of the accuracy study
 (``benchmarks/accuracy/accuracy.csv``) that meets the tolerance, and the ratio of the two (target

@@ -124,11 +124,11 @@ def stream(sim: Simulation, outputs: Outputs) -> RunSummary:
     return sim.summary
 
 
-def stream_run(cfg: DictConfig, out: Path, scene, model, options, outputs: Outputs,
-               bar: Callable[[int], Sink], clock: float) -> tuple:
-    """One run of the experiment streamed to ``outputs``, its recording and the progress bar ``bar(steps)``:
-    the simulation, its recording (or None) and its summary; ``seconds_setup`` the wall time from ``clock``
-    (the run's start) to its first step."""
+def start_run(cfg: DictConfig, out: Path, scene, model, options, outputs: Outputs,
+              bar: Callable[[int], Sink], clock: float) -> tuple:
+    """One run of the experiment ready to stream to ``outputs``, with its recording and the progress bar
+    ``bar(steps)`` added: the simulation and its recording (or None); ``seconds_setup`` the wall time from
+    ``clock`` (the run's start) to its first step."""
     sim = Simulation(scene, model, options)
     log.info("%s: %d steps (ds = %g, dt = %g), effects %s, into %s", cfg.experiment, sim.n_steps, options.ds,
              options.step, ", ".join(sorted(sim.effects)), out)
@@ -140,7 +140,7 @@ def stream_run(cfg: DictConfig, out: Path, scene, model, options, outputs: Outpu
     outputs.add(recording)
     outputs.add(bar(sim.n_steps + 1))
     outputs.seconds["seconds_setup"] = time.perf_counter() - clock
-    return sim, recording, stream(sim, outputs)
+    return sim, recording
 
 
 def stopped(sim: Simulation | None, extremes: Extremes, status: Status, reason: str) -> RunSummary:
@@ -191,7 +191,8 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
                             outputs.add(MetricsTable(out))
                             outputs.add(extremes)
                         cpu = time.process_time()
-                        sim, recording, summary = stream_run(cfg, out, scene, model, level_options, outputs, bar.start, clock)
+                        sim, recording = start_run(cfg, out, scene, model, level_options, outputs, bar.start, clock)
+                        summary = stream(sim, outputs)
                         ladder.add(level_of(sim, summary, extremes.final, time.process_time() - cpu))
                 finally:
                     bar.close()
@@ -199,8 +200,9 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
                 if ladder.status == "unresolved" and summary.status == Status.COMPLETED:
                     summary = dataclasses.replace(summary, status=Status.UNRESOLVED, message=ladder.reason)
             else:
-                sim, recording, summary = stream_run(cfg, out, scene, model, options, outputs,
-                                                     lambda steps: ProgressBar(steps, cfg.experiment, progress), clock)
+                sim, recording = start_run(cfg, out, scene, model, options, outputs,
+                                           lambda steps: ProgressBar(steps, cfg.experiment, progress), clock)
+                summary = stream(sim, outputs)
             if (options.error_estimate or options.extrapolate) and summary.status == "completed":
                 estimate, curve = error_estimate(scene, model, sim.options, extremes.final.P, sim.effects)
                 if options.extrapolate:

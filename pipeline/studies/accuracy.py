@@ -69,7 +69,7 @@ VARIANTS = (("euler", 1), ("rotation", 1), ("rotation", 2), ("rotation", 4), ("m
             ("midpoint", 4), ("strang", 1))
 #: The tolerances of the table of CPU seconds needed to reach them.
 TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-5)
-REFERENCE_SCHEME, REFERENCE_M, REFERENCE_DS = "midpoint", 2, 0.000625
+REFERENCE_SCHEME, REFERENCE_M, REFERENCE_DS = "midpoint", 8, 0.000625
 PAPER_DS, TARGET_DS = 0.005, (0.2, 0.1, 0.05, 0.04, 0.02, 0.01, 0.005)
 METRICS = ("tip", "curve", "E")
 

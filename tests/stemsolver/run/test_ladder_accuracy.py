@@ -4,7 +4,7 @@ its tolerance on Simulations 1 and 2 and free growth.
 
 The references are computed independently of the ladder: one ``midpoint`` run at a small ds and dt
 (ds 0.0025, dt = ds / 4 for the estimates at ds 0.01: a sixteenth of their first-order error; the
-accuracy study's reference, ds 0.000625, dt = ds / 2, for the tolerances)."""
+accuracy study's reference, ds 0.000625, dt = ds / 8, for the tolerances)."""
 from __future__ import annotations
 
 import dataclasses
@@ -81,5 +81,5 @@ def test_the_true_error_of_the_result_is_at_most_the_tolerance(name, tolerance):
     scene, model, options = case(name)
     ladder = run_ladder(scene, model, dataclasses.replace(options, tolerance=tolerance, scheme="auto"))
     assert ladder.status == "resolved", ladder.reason
-    true = curve_distance(ladder.final.P, reference(name, 0.000625, 2))
+    true = curve_distance(ladder.final.P, reference(name, 0.000625, 8))
     assert true <= tolerance, (true, ladder.final.estimate, ladder.scheme, ladder.dt_ratio, ladder.final.ds)
