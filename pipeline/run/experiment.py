@@ -190,7 +190,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
                         if len(ladder.levels) >= ladder.planned:  # refined past the plan: these outputs replace
                             outputs.close(summary)
                             outputs, extremes = Outputs(), Extremes()
-                            outputs.add(MetricsTable(out))
+                            outputs.add(MetricsTable(out) if metrics else None)
                             outputs.add(extremes)
                         cpu = time.process_time()
                         sim, recording = start_run(cfg, out, scene, model, level_options, outputs, bar.start, clock)
