@@ -31,7 +31,10 @@ BREAKING = ("hard/breakdown", "hard/near_breakdown_1e-4", "hard/near_breakdown_1
 #: The cases whose errors at ds 0.04, 0.02, 0.01 are not yet in the asymptotic range although their
 #: differences look it: the square's corner (errors against the reference 6.4e-3, 7.9e-3, 8.7e-3, then 1.9e-3
 #: at ds 0.005, dt = ds), where three levels give order 1.01 and an estimate a tenth of the error.
-PRE_ASYMPTOTIC = {"hard/square": "the corner's errors at ds 0.04 ... 0.01 grow, then fall at ds 0.005"}
+#: And the long vine (T 30), whose differences grow from ds 0.02 to 0.01 (order -0.19: the ladder refines),
+#: where the estimate at order 1 is 2.4 x the error.
+PRE_ASYMPTOTIC = {"hard/square": "the corner's errors at ds 0.04 ... 0.01 grow, then fall at ds 0.005",
+                  "hard/long_cling": "the differences grow from ds 0.02 to 0.01: the estimate is 2.4 x the error"}
 
 
 @lru_cache(maxsize=None)
