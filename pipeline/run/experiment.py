@@ -23,25 +23,30 @@ The caller decides the exit code (:func:`pipeline.run.signals.exit_code`).
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import signal
 import time
 from importlib.metadata import version
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 from omegaconf import DictConfig, OmegaConf
 
+import pandas as pd
+
 from stemsolver import ConfigError, RunSummary, Simulation, Status
+from stemsolver.run.ladder import Ladder, run_level
 
 from ..config.build import build
 from ..config.run_dir import claim
 from ..config.schema import PARAMETER_GROUPS
 from .estimate import error_estimate, write_extrapolated
 from .signals import Interrupted, held_signals, signal_name, stop_on_signals
+from .ladder import LadderBar, level_of
 from .sinks import Extremes, MetricsTable, ProgressBar, Sink
 from .summary import flatten, summary_row
-from ..tables.io import strict, write_json
+from ..tables.io import strict, write_json, write_table
 
 log = logging.getLogger(__name__)
 
@@ -119,6 +124,25 @@ def stream(sim: Simulation, outputs: Outputs) -> RunSummary:
     return sim.summary
 
 
+def start_run(cfg: DictConfig, out: Path, scene, model, options, outputs: Outputs,
+              bar: Callable[[int], Sink], clock: float) -> tuple:
+    """One run of the experiment ready to stream to ``outputs``, with its recording and the progress bar
+    ``bar(steps)`` added: the simulation and its recording (or None); ``seconds_setup`` the wall time from
+    ``clock`` (the run's start) to its first step."""
+    sim = Simulation(scene, model, options)
+    log.info("%s: %d steps (ds = %g, dt = %g), effects %s, into %s", cfg.experiment, sim.n_steps, options.ds,
+             options.step, ", ".join(sorted(sim.effects)), out)
+    recording = None
+    try:
+        recording = open_recording(out, cfg, sim)
+    except OSError as error:  # the recording's file cannot be made: the run goes on without it
+        outputs.give_up("recording.rrd", error)
+    outputs.add(recording)
+    outputs.add(bar(sim.n_steps + 1))
+    outputs.seconds["seconds_setup"] = time.perf_counter() - clock
+    return sim, recording
+
+
 def stopped(sim: Simulation | None, extremes: Extremes, status: Status, reason: str) -> RunSummary:
     """The summary of a run stopped before its end, ``reason`` naming the cause."""
     if sim is None:
@@ -149,25 +173,40 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
     claim(out)
     head = {"experiment": cfg.experiment, "overrides": " ".join(overrides), "version": VERSION}
     outputs, extremes = Outputs(), Extremes()
-    sim, recording, stop, estimate = None, None, None, {}
+    sim, recording, stop, estimate, ladder = None, None, None, {}, None
     with stop_on_signals():
         try:
             outputs.add(MetricsTable(out) if metrics else None)
             outputs.add(extremes)
             scene, model, options = build(cfg)
-            sim = Simulation(scene, model, options)
-            log.info("%s: %d steps, effects %s, into %s", cfg.experiment, sim.n_steps,
-                     ", ".join(sorted(sim.effects)), out)
-            try:
-                recording = open_recording(out, cfg, sim)
-            except OSError as error:  # the recording's file cannot be made: the run goes on without it
-                outputs.give_up("recording.rrd", error)
-            outputs.add(recording)
-            outputs.add(ProgressBar(sim.n_steps + 1, cfg.experiment, progress))
-            outputs.seconds["seconds_setup"] = time.perf_counter() - clock
-            summary = stream(sim, outputs)
+            if options.tolerance is not None:
+                ladder = Ladder(scene, model, options)
+                bar = LadderBar(ladder, cfg.experiment, progress)
+                try:
+                    while (level_options := ladder.next_options()) is not None:
+                        if len(ladder.levels) < ladder.planned - 1:  # not the output: run without the sinks
+                            ladder.add(run_level(scene, model, level_options, bar.on_level_step))
+                            continue
+                        if len(ladder.levels) >= ladder.planned:  # refined past the plan: these outputs replace
+                            outputs.close(summary)
+                            outputs, extremes = Outputs(), Extremes()
+                            outputs.add(MetricsTable(out) if metrics else None)
+                            outputs.add(extremes)
+                        cpu = time.process_time()
+                        sim, recording = start_run(cfg, out, scene, model, level_options, outputs, bar.start, clock)
+                        summary = stream(sim, outputs)
+                        ladder.add(level_of(sim, summary, extremes.final, time.process_time() - cpu))
+                finally:
+                    bar.close()
+                write_table(pd.DataFrame([lv.row(j) for j, lv in enumerate(ladder.levels)]), out / "levels")
+                if ladder.status == "unresolved" and summary.status == Status.COMPLETED:
+                    summary = dataclasses.replace(summary, status=Status.UNRESOLVED, message=ladder.reason)
+            else:
+                sim, recording = start_run(cfg, out, scene, model, options, outputs,
+                                           lambda steps: ProgressBar(steps, cfg.experiment, progress), clock)
+                summary = stream(sim, outputs)
             if (options.error_estimate or options.extrapolate) and summary.status == "completed":
-                estimate, curve = error_estimate(scene, model, options, extremes.final.P, sim.effects)
+                estimate, curve = error_estimate(scene, model, sim.options, extremes.final.P, sim.effects)
                 if options.extrapolate:
                     estimate.update(write_extrapolated(curve, scene.dim, out))
         except ConfigError as error:
@@ -189,6 +228,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
         row = summary_row(head, extremes.reductions(), summary, extremes.initial, extremes.final, obstacles,
                           seconds, parameters(cfg))
         row.update(strict(estimate))
+        row.update(strict(ladder.summary()) if ladder is not None and ladder.levels else {})
         write_json(row, out / "summary.json")
     log.info("%s: %s after %d steps; summary in %s", cfg.experiment, summary.status, summary.steps,
              out / "summary.json")

@@ -1,14 +1,15 @@
 """Accuracy against cost: ``python -m pipeline.studies accuracy [--out DIR] [--repeats R]``.
 
-Every scheme of :mod:`stemsolver.regular.schemes` (and ``rotation`` with dt = ds/2,
-ds/4) runs on three scenes, each an experiment of ``conf/experiment/`` (:data:`SCENES`),
+Every scheme of :mod:`stemsolver.regular.schemes` (and ``rotation`` and ``midpoint`` with
+dt = ds/2, ds/4) runs on four scenes, each an experiment of ``conf/experiment/`` (:data:`SCENES`),
 so that the study measures exactly what ``python -m pipeline +experiment=NAME`` runs,
 scene and final time included:
 
 - ``free``: ``free_stem`` (a tilted tree stem, no obstacle);
 - ``simulation1``: ``simulation1_left`` (one disc, centre (1.2, 1.5));
 - ``simulation2``: ``study/simulation2_t5``, the paper's Simulation 2 (``two_obstacles``,
-  gamma = 7) stopped at T = 5.
+  gamma = 7) stopped at T = 5;
+- ``simulation2_t9``: ``two_obstacles`` itself (T = 9, after the winding).
 
 Each runs on the ladder ds = 0.04 ... 0.0025 (dt = ds / m).  The reference is
 the finest run: ``REFERENCE_SCHEME`` at ds = ``REFERENCE_DS``, dt = ds / ``REFERENCE_M``
@@ -20,7 +21,8 @@ time: the tip position, the max over arc length of |P - P_ref| (both polygons
 compared at the reference's node arc lengths), and the penetration rate E / dt
 of (Ego) before the last push-out (the depth per unit time the regular step drives
 into the obstacles; none without obstacles).  Times are medians of ``--repeats``
-runs in this process, pinned to one core with single-threaded BLAS: wall time and
+runs in this process, after an untimed run of each variant (its kernels compiled or loaded),
+pinned to one core with single-threaded BLAS: wall time and
 process CPU time (the same on an idle core; the CPU time does not count the waits
 of a loaded machine, so the picture uses it).  ``target.csv``: the coarsest ds at
 which each scheme (dt = ds) reaches the curve error of the paper's scheme at
@@ -29,11 +31,14 @@ ds = 0.005, and the ratio of their times.
 The runs are plain solver calls in one process (the configs are composed with
 Hydra's compose API, not launched): the timing must see the solver alone, on
 one core, without a process start-up per run.  Outputs in ``--out``:
-``accuracy.csv``, ``reference.csv``, ``target.csv``, ``accuracy.md`` (the three
-tables, with observed orders between successive resolutions), ``accuracy.png``
+``accuracy.csv``, ``reference.csv``, ``target.csv``, ``reach.csv`` (:func:`reach`: the CPU
+seconds one run needs to reach a tolerance 1e-2 ... 1e-5, per scene and variant, and what
+``solver.scheme=auto`` plans), ``accuracy.md`` (the four tables, with observed orders between
+successive resolutions), ``reach.png`` (that table as a picture), ``accuracy.png``
 (curve error against time, one panel per scene, one line per scheme) and
 ``accuracy.rrd`` (the same series and the page in a Rerun recording, on a ``ds``
-sequence).
+sequence); and ``--costs`` (by default the package's ``stemsolver/run/costs.csv``): the
+measurements the ladder of ``solver.tolerance`` plans with (:mod:`stemsolver.run.ladder`).
 """
 from __future__ import annotations
 
@@ -49,6 +54,7 @@ import pandas as pd
 from stemsolver import Simulation, SolverOptions, Status, StepRecord
 from stemsolver.geometry.curves import curve_distance
 from stemsolver.regular.schemes import SCHEME_CLASSES
+from stemsolver.run.ladder import COSTS_FILE, Costs, predict
 
 from ..config.build import build
 from ..config.compose import compose
@@ -56,10 +62,14 @@ from ..tables.format import markdown
 from .cpu import pin_one_core
 
 #: The study's scenes (the ``scene`` column of its tables) and the experiment each one runs.
-SCENES = {"free": "free_stem", "simulation1": "simulation1_left", "simulation2": "study/simulation2_t5"}
+SCENES = {"free": "free_stem", "simulation1": "simulation1_left", "simulation2": "study/simulation2_t5",
+          "simulation2_t9": "two_obstacles"}
 LADDER = (0.04, 0.02, 0.01, 0.005, 0.0025)
-VARIANTS = (("euler", 1), ("rotation", 1), ("rotation", 2), ("rotation", 4), ("midpoint", 1), ("strang", 1))
-REFERENCE_SCHEME, REFERENCE_M, REFERENCE_DS = "midpoint", 2, 0.000625
+VARIANTS = (("euler", 1), ("rotation", 1), ("rotation", 2), ("rotation", 4), ("midpoint", 1), ("midpoint", 2),
+            ("midpoint", 4), ("strang", 1))
+#: The tolerances of the table of CPU seconds needed to reach them.
+TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-5)
+REFERENCE_SCHEME, REFERENCE_M, REFERENCE_DS = "midpoint", 8, 0.000625
 PAPER_DS, TARGET_DS = 0.005, (0.2, 0.1, 0.05, 0.04, 0.02, 0.01, 0.005)
 METRICS = ("tip", "curve", "E")
 
@@ -127,10 +137,11 @@ def ladder_rows(name, scene, model, base, ref, variants, ladder, repeats, log) -
     """One row per variant and ds: errors against ``ref``, cost, and observed orders."""
     table = []
     for scheme, m in variants:
+        run(scene, model, dataclasses.replace(base, scheme=scheme, ds=ladder[0], dt=ladder[0] / m))  # warm-up: the kernels
         for ds in ladder:
             out = run(scene, model, dataclasses.replace(base, scheme=scheme, ds=ds, dt=ds / m), repeats)
             err = errors(out, ref, bool(scene.obstacles)) if out.status == Status.COMPLETED else dict.fromkeys(METRICS, np.nan)
-            table.append({"scene": name, "scheme": variant_label(scheme, m), "ds": ds, "dt": ds / m,
+            table.append({"scene": name, "scheme": variant_label(scheme, m), "dt_ratio": m, "ds": ds, "dt": ds / m,
                           "steps": out.steps, "wall_s": out.seconds, "cpu_s": out.cpu_seconds,
                           "status": out.status, **{f"err_{k}": v for k, v in err.items()}})
         log(f"  {variant_label(scheme, m)}: curve errors " + " ".join(f"{r['err_curve']:.2e}" for r in table[-len(ladder):]))
@@ -170,6 +181,7 @@ def study(scenes=tuple(SCENES), ladder=LADDER, variants=VARIANTS, repeats: int =
         log(f"{name}: reference {REFERENCE_SCHEME} ds={REFERENCE_DS} dt=ds/{REFERENCE_M} {ref.status}, "
             f"{time.perf_counter() - clock:.0f} s")
         frame = ladder_rows(name, scene, model, base, ref, variants, ladder, repeats, log)
+        frame["T"], frame["contact"], frame["clinging"] = base.T, contact, model.clinging is not None and contact
         rows.append(frame)
         if PAPER_DS in ladder and ("euler", 1) in variants:
             targets.extend(paper_target(frame, scene, model, base, ref, repeats))
@@ -186,9 +198,87 @@ TABLE_COLUMNS = ["scene", "scheme", "ds", "steps", "wall_s", "cpu_s", "err_tip",
                  "order_curve", "err_E", "order_E"]
 
 
-def report(frame: pd.DataFrame, refs: pd.DataFrame, targets: pd.DataFrame) -> str:
-    """The Markdown page: the table, the references' self-estimates and the paper target."""
-    return ("## Accuracy against cost\n\n" + markdown(frame, TABLE_COLUMNS)
+COSTS_COLUMNS = ["scene", "T", "contact", "clinging", "scheme", "dt_ratio", "ds", "cpu_s", "err_curve"]
+
+
+def costs(frame: pd.DataFrame) -> pd.DataFrame:
+    """The measurements the ladder of resolutions plans with (:data:`stemsolver.run.ladder.COSTS_FILE`): per
+    scene, variant (scheme, dt ratio) and ds, the CPU seconds and the curve error."""
+    table = frame.assign(scheme=frame.scheme.str.split().str[0])
+    return table.loc[table.status == Status.COMPLETED, COSTS_COLUMNS]
+
+
+def reach(frame: pd.DataFrame, tolerances=TOLERANCES) -> pd.DataFrame:
+    """The CPU seconds one run needs to reach each tolerance on the final curve, per scene and variant:
+    interpolated in log-log between the study's resolutions as the ladder does (:func:`stemsolver.run.ladder.predict`),
+    NaN below the variant's smallest measured error; the cheapest measured run that meets it; and what the ladder
+    with ``scheme=auto`` plans (variant, finest ds, its predicted CPU seconds)."""
+    table, rows = Costs(tuple(costs(frame).to_dict("records"))), []
+    for name, group in frame.groupby("scene", sort=False):
+        effects = frozenset({"contact"} if group.contact.iloc[0] else set())
+        for tol in tolerances:
+            row = {"scene": name, "tolerance": tol}
+            plans = {}
+            for label, line in group.groupby("scheme", sort=False):
+                scheme, m = label.split()[0], int(line.dt_ratio.iloc[0])
+                plans[label] = predict(table, name, scheme, m, tol, effects)
+                row[label] = plans[label].run_cpu_s if plans[label] and tol >= line.err_curve.min() else np.nan
+            met = group[group.err_curve <= tol].sort_values("cpu_s")
+            row["cheapest_run"] = f"{met.scheme.iloc[0]} ds={met.ds.iloc[0]:g}" if len(met) else ""
+            row["cheapest_run_cpu_s"] = met.cpu_s.iloc[0] if len(met) else np.nan
+            best = min((p for p in plans.values() if p is not None), key=lambda p: p.cpu_s, default=None)
+            row["auto"] = "" if best is None else variant_label(best.scheme, best.dt_ratio)
+            row["auto_ds"] = np.nan if best is None else best.ds
+            row["auto_ladder_cpu_s"] = np.nan if best is None else best.cpu_s
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def variant_columns(table: pd.DataFrame) -> list[str]:
+    """The variant columns of a :func:`reach` table."""
+    return [c for c in table.columns if c not in ("scene", "tolerance") and not c.startswith(("cheapest", "auto"))]
+
+
+def cheapest(table: pd.DataFrame) -> pd.DataFrame:
+    """Scene x tolerance: the fewest CPU seconds of one run that reaches the tolerance, and its variant
+    (blank where no variant of the study reaches it)."""
+    seconds = table[variant_columns(table)]
+    cells = [f"{row.min():.3g} s ({row.idxmin()})" if row.notna().any() else "" for _, row in seconds.iterrows()]
+    return (table.assign(cell=cells).pivot(index="scene", columns="tolerance", values="cell")
+            .sort_index(axis=1, ascending=False).reindex(list(dict.fromkeys(table.scene))).reset_index()
+            .rename(columns=lambda c: c if c == "scene" else f"{c:g}"))
+
+
+def plot_reach(table: pd.DataFrame, path: Path) -> None:
+    """Log-log CPU seconds of one run against the tolerance it reaches, one panel per scene, one line per variant."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenes = list(dict.fromkeys(table.scene))
+    labels = variant_columns(table)
+    fig, axes = plt.subplots(1, len(scenes), figsize=(4.6 * len(scenes), 4.4), squeeze=False, sharey=True)
+    for ax, name in zip(axes[0], scenes):
+        rows = table[table.scene == name]
+        for label in labels:
+            ax.loglog(rows.tolerance, rows[label], "o-", label=label, ms=4)
+        ax.set(title=name, xlabel="tolerance on max_s |P - P_ref| at T", ylabel="CPU seconds of one run (one core)")
+        ax.invert_xaxis()
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle("CPU seconds needed to reach a tolerance (interpolated between the study's resolutions)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def report(frame: pd.DataFrame, refs: pd.DataFrame, targets: pd.DataFrame, reached: pd.DataFrame) -> str:
+    """The Markdown page: the CPU seconds to reach a tolerance, the table, the references' self-estimates and
+    the paper target."""
+    return ("## CPU seconds needed to reach a tolerance\n\n" + markdown(cheapest(reached))
+            + "\nPer variant, and what `solver.scheme=auto` plans (its finest ds and its ladder's predicted CPU "
+              "seconds):\n\n" + markdown(reached)
+            + "\n## Accuracy against cost\n\n" + markdown(frame, TABLE_COLUMNS)
             + "\n## Reference solutions (finest run) and their self-estimates\n\n" + markdown(refs)
             + "\n## Each scheme (dt = ds) against the paper's scheme at ds = 0.005\n\n" + markdown(targets))
 
@@ -242,6 +332,8 @@ def main(argv=None) -> int:
                         help="where the tables and pictures go (default: %(default)s)")
     parser.add_argument("--repeats", type=int, default=3, help="runs timed per resolution, the median kept "
                                                                "(default: %(default)s)")
+    parser.add_argument("--costs", type=Path, default=COSTS_FILE,
+                        help="where the costs the ladder plans with go (default: the package's %(default)s)")
     parser.add_argument("--scenes", nargs="+", choices=list(SCENES), default=list(SCENES),
                         help="the scenes, each an experiment of conf/experiment/ (default: all)")
     args = parser.parse_args(argv)
@@ -251,9 +343,13 @@ def main(argv=None) -> int:
     frame.to_csv(args.out / "accuracy.csv", index=False)
     refs.to_csv(args.out / "reference.csv", index=False)
     targets.to_csv(args.out / "target.csv", index=False)
-    page = report(frame, refs, targets)
+    costs(frame).to_csv(args.costs, index=False)
+    reached = reach(frame)
+    reached.to_csv(args.out / "reach.csv", index=False)
+    page = report(frame, refs, targets, reached)
     (args.out / "accuracy.md").write_text(page)
     plot(frame, refs, args.out / "accuracy.png")
+    plot_reach(reached, args.out / "reach.png")
     record(frame, page, args.out / "accuracy.rrd")
-    print(markdown(refs), markdown(targets), sep="\n")
+    print(markdown(cheapest(reached)), markdown(refs), markdown(targets), sep="\n")
     return 0
