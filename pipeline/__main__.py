@@ -86,8 +86,8 @@ def main(cfg: DictConfig) -> dict:
         raise Interrupted(signal.Signals[row["signal"]])
     code = exit_code(row)
     if code and not sweep:
-        print(f"{row['status']}: {row['message']}" + (f" ({row['output_errors']})" if row.get("output_errors") else ""),
-              file=sys.stderr)
+        print(f"{row['status']}: {row['message'] or 'an output could not be written'}"
+              + (f" ({row['output_errors']})" if row.get("output_errors") else ""), file=sys.stderr)
         sys.exit(code)
     return row
 

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import os
+import resource
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -10,6 +12,15 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 CLI_ENV = {**os.environ, "CI": "1"}  # Rerun analytics off, no progress bar
+
+
+def file_size_limit(size: int):
+    """A full disk in miniature, for ``preexec_fn``: the child's files stop growing at ``size`` bytes
+    (``ulimit -f``; SIGXFSZ ignored, so that a write past it fails with EFBIG instead of killing the child)."""
+    def limit():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (size, size))
+    return limit
 
 
 @pytest.fixture(scope="session")

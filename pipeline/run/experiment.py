@@ -16,7 +16,9 @@ exception, Ctrl-C, SIGTERM or SIGHUP mid-run still closes every sink with the
 steps made so far and writes a summary whose status says what happened
 (``failed`` or ``interrupted``, with the reason or the signal in ``message``).
 A sink that cannot write (a full disk) is given up and named in the summary's
-``output_errors``; the others and the summary are still written.  Stop signals
+``output_errors``; the others and the summary are still written.  A summary that
+cannot be written is named in the ``output_errors`` of the row returned (the exit
+code is then 1).  Stop signals
 are taken between steps (raised inside a compiled kernel one would be a
 SystemError) and held while the outputs are written (:mod:`pipeline.run.signals`).
 The caller decides the exit code (:func:`pipeline.run.signals.exit_code`).
@@ -229,9 +231,14 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
                           seconds, parameters(cfg))
         row.update(strict(estimate))
         row.update(strict(ladder.summary()) if ladder is not None and ladder.levels else {})
-        write_json(row, out / "summary.json")
-    log.info("%s: %s after %d steps; summary in %s", cfg.experiment, summary.status, summary.steps,
-             out / "summary.json")
+        try:
+            write_json(row, out / "summary.json")
+        except OSError as error:  # the row is still returned, and the exit code says it is not on disk
+            log.error("summary.json could not be written: %s", error)
+            row["output_errors"] = "; ".join([*filter(None, [row.get("output_errors")]),
+                                              f"summary.json: {type(error).__name__}: {error}"])
+    log.info("%s: %s after %d steps; summary %s", cfg.experiment, summary.status, summary.steps,
+             "not written" if "summary.json: " in row.get("output_errors", "") else f"in {out / 'summary.json'}")
     if held and stop is None:  # a stop asked for while the outputs were written: honoured now
         signal.raise_signal(held[0])
     if recording in outputs.sinks:

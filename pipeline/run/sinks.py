@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from contextlib import ExitStack
 from pathlib import Path
-from typing import Protocol
+from typing import Callable, Protocol
 
 import pandas as pd
 from tqdm import tqdm
@@ -54,14 +54,21 @@ class MetricsTable:
     def on_step(self, record: StepRecord, row: dict) -> None:
         self.table.append(row)
         if self.table.full:
-            self.table.flush()
+            self._write(self.table.flush)
 
     def on_close(self, summary: RunSummary) -> None:
+        self._write(self.table.finish)
+
+    def _write(self, write: Callable[[], None]) -> None:
+        """``write()``; on a write error the table is abandoned (its partial CSV kept, cut to whole
+        flushes) and the error says which steps it keeps."""
         try:
-            self.table.finish()
-        except OSError:
+            write()
+        except OSError as error:
             self.table.abandon()
-            raise
+            kept = self.table.rows_kept
+            raise OSError(error.errno, f"{error.strerror or error}; {self.table.partial.name} keeps "
+                                       + (f"steps 0-{kept - 1}" if kept else "no step")) from error
 
 
 class ProgressBar:

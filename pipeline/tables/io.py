@@ -90,6 +90,8 @@ class GrowingTable:
     (readable at any moment, the columns fixed by the first rows) and as a row
     group to a temporary Parquet file; :meth:`finish` renames both into place.
     The partial file is created exclusively: two runs cannot grow the same table.
+    A flush that fails (a full disk) cuts the partial CSV back to its last whole
+    flush, so that it stays a table of the first :attr:`rows_kept` rows.
     """
 
     def __init__(self, stem: Path, flush_rows: int = FLUSH_ROWS):
@@ -99,8 +101,10 @@ class GrowingTable:
         self._parquet_tmp = _temporary(self.stem.with_suffix(".parquet"))
         self._rows: list[dict] = []
         self._columns: list[str] | None = None
-        self._csv_file = self._csv = self._parquet = self._schema = None
+        self._csv_fd: int | None = None
+        self._parquet = self._schema = None
         self.finished = False
+        self.rows_kept = 0  # rows in the partial CSV after its last whole flush
 
     def append(self, row: dict) -> None:
         """Buffer one row; the caller calls :meth:`flush` when the buffer is :attr:`full`."""
@@ -122,13 +126,19 @@ class GrowingTable:
             self._schema = pa.schema([pa.field(f.name, pa.float64()) if pa.types.is_null(f.type) else f
                                       for f in batch.schema])
             batch = batch.cast(self._schema)
-            self._csv_file = open(self.partial, "xb")
-            self._csv = pacsv.CSVWriter(self._csv_file, self._schema,
-                                        write_options=pacsv.WriteOptions(quoting_header="none"))
+            self._csv_fd = os.open(self.partial, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
             self._parquet = pq.ParquetWriter(self._parquet_tmp, self._schema)
-        self._csv.write_table(batch)
-        self._csv_file.flush()
-        self._parquet.write_table(batch)
+        lines = pa.BufferOutputStream()
+        pacsv.write_csv(batch, lines, pacsv.WriteOptions(include_header=not self.rows_kept, quoting_header="none"))
+        kept = os.lseek(self._csv_fd, 0, os.SEEK_CUR)
+        try:
+            write_all(self._csv_fd, lines.getvalue())
+            self._parquet.write_table(batch)
+        except OSError:
+            os.ftruncate(self._csv_fd, kept)  # this flush's rows, whole or in part, go: a shorter file fits
+            os.lseek(self._csv_fd, kept, os.SEEK_SET)
+            raise
+        self.rows_kept += len(self._rows)
         self._rows = []
 
     def finish(self) -> None:
@@ -143,10 +153,11 @@ class GrowingTable:
             self.finished = True
 
     def _close(self) -> None:
-        for handle in (self._csv, self._csv_file, self._parquet):
-            if handle is not None:
-                handle.close()
-        self._csv_file = self._csv = self._parquet = None
+        if self._csv_fd is not None:
+            os.close(self._csv_fd)
+        if self._parquet is not None:
+            self._parquet.close()
+        self._csv_fd = self._parquet = None
 
     def abandon(self) -> None:
         """After a write error: close the files, keep the partial CSV, drop the temporary Parquet."""
@@ -162,6 +173,14 @@ class GrowingTable:
         if self.partial.exists() and self.partial.stat().st_size:
             return read_csv(self.partial)[[c for c in self._columns if c in columns]]
         return pd.DataFrame(columns=columns, dtype=float)
+
+
+def write_all(fd: int, data) -> None:
+    """Write all of ``data`` to the file descriptor ``fd`` (``os.write`` may write a part: at a size limit, the part
+    that fits, and the next call raises)."""
+    view, done = memoryview(data), 0
+    while done < len(view):
+        done += os.write(fd, view[done:])
 
 
 def read_table(path: Path) -> pd.DataFrame:

@@ -7,15 +7,13 @@ mount namespace of the child's own.
 from __future__ import annotations
 
 import os
-import resource
 import shutil
-import signal
 import subprocess
 import sys
 
 import pytest
 
-from tests.conftest import CLI_ENV
+from tests.conftest import CLI_ENV, file_size_limit
 
 RUN = ("experiment=two_obstacles", "solver.ds=0.05", "solver.T=2")
 
@@ -54,10 +52,8 @@ REFUSED = {
 }
 
 
-def limit_file_size():
-    """``ulimit -f 2``: files stop at 2 kB (SIGXFSZ ignored: writes fail instead)."""
-    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-    resource.setrlimit(resource.RLIMIT_FSIZE, (2048, 2048))
+#: ``ulimit -f 2``: files stop at 2 kB.
+limit_file_size = file_size_limit(2048)
 
 
 @pytest.fixture(scope="module")

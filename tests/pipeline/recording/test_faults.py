@@ -5,7 +5,6 @@ bind mount), each ending within a bound with the documented exit code."""
 from __future__ import annotations
 
 import os
-import resource
 import signal
 import subprocess
 import sys
@@ -21,7 +20,7 @@ from pipeline.recording.replay import INCOMPLETE, main as replay_main, read
 from pipeline.run.signals import exit_code
 from pipeline.tables.io import FLUSH_ROWS, read_json, read_table
 
-from tests.conftest import CLI_ENV
+from tests.conftest import CLI_ENV, file_size_limit
 
 LONG = ("+experiment=two_obstacles", "solver.ds=0.005")  # ~1580 steps: seconds of work to stop
 #: The longest a run may take to end after its fault (a run that hangs fails the test).
@@ -102,10 +101,8 @@ def test_a_killed_run_leaves_its_steps_up_to_the_last_batch_readable_and_verifie
     assert err.count("\n") == 1 and INCOMPLETE in err
 
 
-def limit_file_size():
-    """A full disk in miniature: files stop growing at 200 kB (SIGXFSZ ignored: writes fail instead)."""
-    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-    resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
+#: A full disk in miniature: files stop growing at 200 kB.
+limit_file_size = file_size_limit(200_000)
 
 
 def test_a_full_disk_under_the_recording_ends_the_run_in_bound_with_the_tables_and_the_summary(tmp_path):

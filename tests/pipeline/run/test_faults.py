@@ -19,6 +19,8 @@ from pipeline.tables.aggregate import aggregate
 from pipeline.run.signals import exit_code
 from pipeline.tables.io import FLUSH_ROWS, read_json, read_table
 
+from tests.conftest import CLI_ENV, file_size_limit
+
 def poll(ready, timeout: float = 120, every: float = 0.05) -> None:
     """Wait until ``ready()`` is true; fail after ``timeout`` seconds."""
     end = time.monotonic() + timeout
@@ -323,3 +325,63 @@ def test_a_run_dir_that_cannot_be_written_is_one_line(start_cli, compose_experim
         run_experiment(compose_experiment(["solver.ds=0.05"], blocked / "run"), [])
     code, _, err = wait(start_cli("pipeline", "solver.ds=0.05", f"hydra.run.dir={blocked / 'run'}", cwd=tmp_path))
     assert code == 2 and len(err.strip().splitlines()) == 1 and "cannot be written" in err
+
+
+def run_with_file_size_limit(size: int, *args: str, cwd: Path) -> tuple[int, str]:
+    """``python -m pipeline ARGS`` whose files stop growing at ``size`` bytes; its exit code and stderr, within
+    a bound (a run that hangs on its full disk fails the test)."""
+    done = subprocess.run([sys.executable, "-m", "pipeline", *args], cwd=cwd, env=CLI_ENV, text=True,
+                          capture_output=True, preexec_fn=file_size_limit(size), timeout=120)
+    return done.returncode, done.stderr
+
+
+@pytest.mark.parametrize("when, args, size", [
+    ("at a flush", ("solver.ds=0.01",), 100_000),  # the partial CSV outgrows the limit at its third flush
+    ("at the close", ("solver.ds=0.02", "solver.T=3"), 20_000),  # 145 steps: the only flush is the close's
+], ids=["flush", "close"])
+def test_a_full_disk_under_the_tables_keeps_whole_flushes_and_the_summary_names_them(tmp_path, when, args, size):
+    """Issue 23: each output fails in turn; here the metrics table, with a real file-size limit (the recording
+    off, so that the table is the largest file).  The partial CSV is cut back to its last whole flush, no
+    temporary is left, and the summary and the exit code say which steps the table keeps."""
+    run = tmp_path / "run"
+    code, err = run_with_file_size_limit(size, "+experiment=two_obstacles", "recording=off", *args,
+                                         f"hydra.run.dir={run}", cwd=tmp_path)
+    summary = read_json(run / "summary.json")
+    assert summary["status"] == "completed" and summary["output_errors"].startswith("metrics: OSError: [Errno 27]")
+    assert code == exit_code(summary) == 1
+    assert err.strip().splitlines()[-1] == f"completed: an output could not be written ({summary['output_errors']})"
+    kept = read_csv_steps(run / "metrics.partial.csv")
+    assert len(kept) % FLUSH_ROWS == 0 and kept == list(range(len(kept))) and len(kept) < summary["steps"] + 1
+    assert summary["output_errors"].endswith(f"keeps steps 0-{len(kept) - 1}" if kept else "keeps no step")
+    assert bool(kept) == (when == "at a flush")
+    assert not (run / "metrics.parquet").exists() and not list(run.glob(".*.tmp"))
+
+
+def read_csv_steps(path: Path) -> list[int]:
+    """The steps of a partial metrics table, which must parse as a whole (no row cut short)."""
+    if not path.stat().st_size:
+        return []
+    table = pd.read_csv(path)
+    assert not table.isna().all(axis=1).any()
+    return table["step"].tolist()
+
+
+def test_a_summary_that_cannot_be_written_is_named_in_the_row_returned(tmp_path):
+    """Issue 23: the summary fails alone.  Under ``python -m pipeline`` a limit that stops it stops Hydra's own
+    ``.hydra/hydra.yaml`` first (that case is tests/pipeline/config/test_refusals.py's), so the run goes through
+    the compose API, whose only file is the summary (no metrics table, no recording), under a real 1 kB limit."""
+    script = (
+        "import json, sys\n"
+        "from pipeline.config.compose import compose\n"
+        "from pipeline.run.experiment import run_experiment\n"
+        f"cfg = compose(['+experiment=two_obstacles', 'solver.ds=0.05', 'recording=off'], {str(tmp_path / 'run')!r})\n"
+        "row = run_experiment(cfg, metrics=False)\n"
+        "print(json.dumps({k: row.get(k) for k in ('status', 'output_errors')}))\n")
+    done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, env=CLI_ENV, text=True, capture_output=True,
+                          preexec_fn=file_size_limit(1024), timeout=120)
+    assert done.returncode == 0, done.stderr
+    row = json.loads(done.stdout.strip().splitlines()[-1])
+    assert row["status"] == "completed" and row["output_errors"].startswith("summary.json: OSError: [Errno 27]")
+    assert exit_code(row) == 1
+    assert "summary.json could not be written" in done.stderr
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == [".run-claim"]  # no half summary, no temporary
