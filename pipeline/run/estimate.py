@@ -38,14 +38,10 @@ import pandas as pd
 from stemsolver import ConfigError, Model, Scene, Simulation, SolverOptions
 from stemsolver.geometry.curves import arc_length, curve_distance
 from stemsolver.problem.model import check_resolution
+from stemsolver.run.ladder import richardson
 from stemsolver.regular.schemes import SCHEME_CLASSES
 
 from ..tables.io import write_table
-
-
-def richardson(difference: float, order: int) -> float:
-    """The error of the finer of two runs at steps h and 2 h whose results differ by ``difference``."""
-    return difference / (2.0 ** order - 1.0)
 
 
 def estimate_order(effects: frozenset[str], scheme: str) -> int:

@@ -1,16 +1,19 @@
 """Accuracy on demand: a ladder of resolutions run until the final curve meets a tolerance.
 
 With ``SolverOptions.tolerance`` = TOL the resolution is not given but found.
-The levels are runs of one scheme at ds_j = h 2^{L-1-j} (j = 0 ... L-1, coarse
-to fine) with dt_j = ds_j / m, m the dt ratio of the variant.  The error is that
-of the final curve: e_j = max over arc length of |P_j - P_ref| at T, on matched
-arc length (:func:`stemsolver.geometry.curves.curve_distance`).  From the
-differences between successive levels, d_j = |P_j - P_{j-1}|, three levels give
-the observed order and the Richardson estimate of the finest one's error:
+The levels are runs of one scheme at ds_0 > ds_1 > ... (coarse to fine) with
+dt_j = ds_j / m, m the dt ratio of the variant: the first three planned at
+(4 h, 2 h, h), each later one refined from the last by r_j = ds_{j-1} / ds_j.
+The error is that of the final curve: e_j = max over arc length of |P_j - P_ref|
+at T, on matched arc length (:func:`stemsolver.geometry.curves.curve_distance`).
+From the differences between successive levels, d_j = |P_j - P_{j-1}|, three
+levels give the observed order and the Richardson estimate of the finest one's
+error: e_j ~ C ds_j^p makes d_j ~ (r_j^p - 1) e_j, so
 
-    p = log2(d_{j-1} / d_j),        e_j ~ d_j / (2^clip(p, q_low, q) - 1),
+    d_{j-1} / d_j = r_j^p (r_{j-1}^p - 1) / (r_j^p - 1)    (p = log2(d_{j-1} / d_j) at r = 2),
+    e_j ~ d_j / (r_j^clip(p, q_low, q) - 1);
 
-since e_j ~ C ds_j^p makes d_j ~ (2^p - 1) e_j; q_low is the order of the scheme's
+q_low is the order of the scheme's
 error at fine resolutions (its design order on free growth, 1 with contact), q the order it can give,
 its design order in dt, and with contact at most CONTACT_ORDER (the error is
 C1 dt + C2 ds^2 + ...: the push-out (pig) is a projection split off the regular
@@ -23,7 +26,11 @@ asymptotic range when the three of them completed with the same outcome
 p lies in [ORDER_LOW, q + ORDER_SLACK] (with contact the differences between
 levels are irregular: contact begins at a step of the grid).  The ladder stops ``resolved`` when
 the levels are in that range and the estimate is <= TOL; otherwise it adds a
-finer level, until the next level would pass the step or memory limits of
+finer level: where only the estimate is too large, at the ds the estimate's own
+error model predicts to reach PLAN_MARGIN x TOL, e_j (ds / ds_j)^p, the ratio
+kept within [MIN_REFINE, MAX_REFINE] (a level a quarter finer than the last
+costs about twice, not four times, what halving would); otherwise halved.  It
+goes on until the next level would pass the step or memory limits of
 :meth:`stemsolver.SolverOptions.validate` or MAX_LEVELS levels ran; then it
 stops ``unresolved`` with the reason.
 
@@ -51,6 +58,7 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 import numpy as np
+from scipy.optimize import brentq
 
 from ..errors import ConfigError
 from ..geometry.curves import curve_distance
@@ -65,8 +73,14 @@ COSTS_FILE = Path(__file__).with_name("costs.csv")
 ORDER_LOW, ORDER_SLACK = 0.5, 1.5
 #: Levels one ladder may run, and the levels of its first estimate.
 MAX_LEVELS, FIRST_LEVELS = 5, 3
-#: The refinement ratio between successive levels.
+#: The refinement ratio between successive levels of the plan, and of a refinement that is not predicted.
 RATIO = 2.0
+#: The ratios a predicted refinement is kept within: below MIN_REFINE the difference of two levels is of the
+#: size of its irregular part (contact begins at a step of the grid) and the estimate d / (r^p - 1) magnifies
+#: it; above MAX_REFINE the observed order is carried over more than a factor 4 of ds.
+MIN_REFINE, MAX_REFINE = 1.5, 4.0
+#: The orders the observed order of unequal ratios is searched in.
+ORDER_SEARCH = 20.0
 #: The finest planned level is predicted to reach PLAN_MARGIN x the tolerance: the estimate of a level
 #: predicted at the tolerance itself exceeds it about half the time (its chord error counts at 4/3: the
 #: estimate leans high), and a level more costs 4 times the last.
@@ -98,16 +112,34 @@ def asymptotic_order(scheme: str, effects: frozenset[str]) -> int:
     return 1 if "contact" in effects else scheme_order(scheme)
 
 
-def observed_order(coarse: float, fine: float) -> float:
-    """p = log2(d_coarse / d_fine) of two successive differences (NaN when either is not positive)."""
+def log_difference_ratio(p: float, r_coarse: float, r_fine: float) -> float:
+    """log(d_coarse / d_fine) of levels whose errors are C ds^p, refined by ``r_coarse`` then ``r_fine``:
+    log(r_fine^p (r_coarse^p - 1) / (r_fine^p - 1)), continued at p = 0 by its limit."""
+    if p == 0:
+        return math.log(math.log(r_coarse) / math.log(r_fine))
+    return p * math.log(r_fine) + math.log(math.expm1(p * math.log(r_coarse)) / math.expm1(p * math.log(r_fine)))
+
+
+def observed_order(coarse: float, fine: float, r_coarse: float = RATIO, r_fine: float = RATIO) -> float:
+    """p of two successive differences d_coarse, d_fine of levels refined by ``r_coarse`` then ``r_fine``: the root
+    of :func:`log_difference_ratio` = log(d_coarse / d_fine), log_r(d_coarse / d_fine) at equal ratios (NaN when
+    a difference is not positive or no p in [-ORDER_SEARCH, ORDER_SEARCH] fits)."""
     if not (coarse > 0 and fine > 0):
         return math.nan
-    return math.log(coarse / fine) / math.log(RATIO)
+    target = math.log(coarse / fine)
+    if r_coarse == r_fine:
+        return target / math.log(r_fine)
+    lo, hi = (log_difference_ratio(p, r_coarse, r_fine) - target for p in (-ORDER_SEARCH, ORDER_SEARCH))
+    if lo * hi > 0:
+        return math.nan
+    return brentq(lambda p: log_difference_ratio(p, r_coarse, r_fine) - target, -ORDER_SEARCH, ORDER_SEARCH,
+                  xtol=1e-12)
 
 
-def richardson(difference: float, order: float) -> float:
-    """The error of the finer of two levels whose final curves differ by ``difference``, at order p."""
-    return difference / (RATIO ** order - 1.0)
+def richardson(difference: float, order: float, ratio: float = RATIO) -> float:
+    """The error of the finer of two levels (ds and ds / ``ratio``) whose final curves differ by ``difference``,
+    at order p: difference / (ratio^p - 1)."""
+    return difference / (ratio ** order - 1.0)
 
 
 def outcome(P: np.ndarray, obstacles: tuple) -> tuple:
@@ -218,17 +250,18 @@ class Level:
     difference: float = math.nan
     order: float = math.nan
     estimate: float = math.nan
+    ratio: float = math.nan  # ds of the previous level / ds of this one
 
     def row(self, index: int) -> dict:
         """The level as a row of the levels table."""
         return {"level": index, "ds": self.ds, "dt": self.dt, "status": self.status, "steps": self.steps,
-                "cpu_s": self.cpu_seconds, "difference": self.difference, "order": self.order,
+                "cpu_s": self.cpu_seconds, "ratio": self.ratio, "difference": self.difference, "order": self.order,
                 "estimate": self.estimate}
 
 
 def compare(previous: Level, level: Level, orders: tuple[float, float]) -> Level:
-    """``level`` with its difference to the coarser ``previous`` level, the observed order p of the two last
-    differences and the Richardson estimate of its error at p clipped to ``orders`` = (q_low, q), the range
+    """``level`` with its refinement ratio and difference to the coarser ``previous`` level, the observed order p
+    of the two last differences and the Richardson estimate of its error at p clipped to ``orders`` = (q_low, q), the range
     of orders the scheme can give (:func:`estimate_orders`; NaN where a level has no final curve).
 
     The difference is the coarser polygon's distance from the finer one at the finer one's nodes, the
@@ -237,12 +270,12 @@ def compare(previous: Level, level: Level, orders: tuple[float, float]) -> Level
     its nodes included."""
     if level.P is None or previous.P is None:
         return level
-    difference = curve_distance(previous.P, level.P)
-    order = observed_order(previous.difference, difference)
+    difference, ratio = curve_distance(previous.P, level.P), previous.ds / level.ds
+    order = observed_order(previous.difference, difference, previous.ratio, ratio)
     if difference == 0:  # the levels agree to the last bit: a solution the grids resolve exactly
-        return dataclasses.replace(level, difference=0.0, order=order, estimate=0.0)
-    return dataclasses.replace(level, difference=difference, order=order,
-                               estimate=richardson(difference, float(np.clip(order, *orders)))
+        return dataclasses.replace(level, difference=0.0, order=order, estimate=0.0, ratio=ratio)
+    return dataclasses.replace(level, difference=difference, order=order, ratio=ratio,
+                               estimate=richardson(difference, float(np.clip(order, *orders)), ratio)
                                if math.isfinite(order) else math.nan)
 
 
@@ -264,7 +297,7 @@ class Ladder:
         self.q = scheme_order(self.scheme, self.effects)
         finest = self.prediction.ds
         coarsest = min(finest * RATIO ** (FIRST_LEVELS - 1), resolution_limit(scene, model, options))
-        self.first = coarsest / RATIO ** (FIRST_LEVELS - 1)
+        self.ds = [coarsest / RATIO ** j for j in range(FIRST_LEVELS)]  # of the levels run and the next
         self.planned = FIRST_LEVELS
         self.levels: list[Level] = []
         self.status: str | None = None
@@ -272,7 +305,7 @@ class Ladder:
         self.check_limits(self.level_options(FIRST_LEVELS - 1))
 
     def level_options(self, j: int) -> SolverOptions:
-        ds = self.first * RATIO ** (FIRST_LEVELS - 1 - j)
+        ds = self.ds[j]
         return dataclasses.replace(self.options, scheme=self.scheme, ds=ds, dt=ds / self.dt_ratio,
                                    tolerance=None, error_estimate=False)
 
@@ -313,7 +346,7 @@ class Ladder:
             return
         if len(self.levels) < FIRST_LEVELS:
             return
-        trio = self.levels[-FIRST_LEVELS:]
+        trio, predicted = self.levels[-FIRST_LEVELS:], False
         if any(lv.status != Status.COMPLETED for lv in trio):
             why = "a level did not complete"
         elif len({lv.outcome for lv in trio}) > 1:
@@ -328,7 +361,8 @@ class Ladder:
             self.status, self.reason = "resolved", ""
             return
         else:
-            why = f"estimate {last.estimate:.3g} > tolerance {self.options.tolerance:g}"
+            why, predicted = f"estimate {last.estimate:.3g} > tolerance {self.options.tolerance:g}", True
+        self.ds.append(last.ds / self.refinement(last, predicted))
         following = self.level_options(len(self.levels))
         if len(self.levels) >= MAX_LEVELS:
             self.status, self.reason = "unresolved", f"{why} after {len(self.levels)} levels (limit {MAX_LEVELS})"
@@ -339,6 +373,16 @@ class Ladder:
             self.status, self.reason = "unresolved", f"{why}; a finer level passes a limit: {error}"
             return
         self.reason = why
+
+    def refinement(self, last: Level, predicted: bool) -> float:
+        """The ratio ds_last / ds_next of the next level: where ``predicted`` (the levels are asymptotic, only
+        the estimate too large), the one at which the estimate's model e (ds / ds_last)^p reaches PLAN_MARGIN x
+        the tolerance, within [MIN_REFINE, MAX_REFINE]; otherwise RATIO."""
+        if not predicted:
+            return RATIO
+        order = float(np.clip(last.order, *estimate_orders(self.scheme, self.effects)))
+        wanted = (last.estimate / (PLAN_MARGIN * self.options.tolerance)) ** (1.0 / order)
+        return float(np.clip(wanted, MIN_REFINE, MAX_REFINE))
 
     @property
     def final(self) -> Level:

@@ -14,7 +14,7 @@ from stemsolver.problem.model import SCHEMES
 from stemsolver.problem.paper import simulation1
 from stemsolver import active_effects
 from stemsolver.run.ladder import (FIRST_LEVELS, MAX_LEVELS, ORDER_LOW, Costs, Ladder, Level, compare,
-                                   estimate_orders, run_level, study_scene)
+                                   estimate_orders, observed_order, richardson, run_level, study_scene)
 
 FREE = Scene(StraightStem(0.5, (math.sqrt(0.5), math.sqrt(0.5))))
 TREE = Model(beta=0.5, kappa=1.0)
@@ -62,13 +62,31 @@ def test_the_ladder_stops_at_the_first_level_whose_estimate_meets_the_tolerance(
     assert len(levels) == FIRST_LEVELS or estimates[-2] > 1e-4
 
 
-def test_a_larger_error_than_planned_adds_finer_levels_until_it_is_met():
+@pytest.mark.parametrize("factor, ratios", [(10.0, [4.0]), (1.2, [1.5]), (2.0, [(2.0 / 0.6) ** 0.5]),
+                                           (40.0, [4.0, (2.5 / 0.6) ** 0.5])])
+def test_an_estimate_above_the_tolerance_refines_to_the_ds_its_model_predicts(factor, ratios):
+    """The planned finest level's error is ``factor`` x the tolerance (error C ds^2): the next level is at the ds
+    where C ds^2 = 0.6 x the tolerance, its ratio kept within [1.5, 4], until the estimate meets the tolerance;
+    its observed order, from unequal ratios, is still 2 and its estimate its error."""
     ladder = free_ladder(1e-3)
-    first = ladder.level_options(FIRST_LEVELS - 1).ds
-    C = 1e-3 / first ** 2 * 10  # the planned finest level's error is 10 x the tolerance
+    finest = ladder.level_options(FIRST_LEVELS - 1).ds
+    C = 1e-3 / finest ** 2 * factor
     levels = feed(ladder, lambda ds: C * ds ** 2)
-    assert ladder.status == "resolved" and len(levels) == FIRST_LEVELS + 2  # 10 / 4 > 1, 10 / 16 < 1
-    assert levels[-1].ds == pytest.approx(first / 4)
+    assert ladder.status == "resolved" and len(levels) == FIRST_LEVELS + len(ratios)
+    assert [lv.ratio for lv in levels[FIRST_LEVELS:]] == pytest.approx(ratios, rel=1e-9)
+    for lv in levels[2:]:
+        assert lv.order == pytest.approx(2.0, rel=1e-6) and lv.estimate == pytest.approx(C * lv.ds ** 2, rel=1e-6)
+    assert levels[-1].estimate <= 1e-3 < levels[-2].estimate
+
+
+@pytest.mark.parametrize("p", [0.5, 1.0, 1.5, 2.0, 3.0])
+@pytest.mark.parametrize("r_coarse, r_fine", [(2.0, 2.0), (2.0, 1.5), (4.0, 2.0), (1.5, 4.0)])
+def test_the_observed_order_of_unequal_ratios_is_that_of_errors_c_ds_to_the_p(p, r_coarse, r_fine):
+    ds = np.array([1.0, 1.0 / r_coarse, 1.0 / (r_coarse * r_fine)]) * 0.04
+    e = 3.0 * ds ** p
+    order = observed_order(e[0] - e[1], e[1] - e[2], r_coarse, r_fine)
+    assert order == pytest.approx(p, rel=1e-9)
+    assert richardson(e[1] - e[2], order, r_fine) == pytest.approx(e[2], rel=1e-9)
 
 
 def test_an_order_the_scheme_cannot_give_is_unresolved_after_the_limit_of_levels():
@@ -176,14 +194,16 @@ def test_an_observed_order_above_the_schemes_is_estimated_at_the_schemes():
     levels = feed(free_ladder(1e-9), lambda ds: 3 * ds ** 2.5)
     last = levels[-1]
     assert last.order == pytest.approx(2.5, rel=1e-6)
-    assert last.estimate == pytest.approx(last.difference / 3, rel=1e-12) and last.estimate > 3 * last.ds ** 2.5
+    assert last.estimate == pytest.approx(last.difference / (last.ratio ** 2 - 1), rel=1e-12)
+    assert last.estimate > 3 * last.ds ** 2.5
 
 
 def test_an_observed_order_below_the_schemes_is_estimated_at_the_schemes():
     """Differences shrinking as ds^0.75 under a first-order scheme on free growth: the estimate takes order 1."""
     levels = feed(free_ladder(1e-2, "rotation"), lambda ds: 3 * ds ** 0.75)
     last = levels[-1]
-    assert last.order == pytest.approx(0.75, rel=1e-6) and last.estimate == pytest.approx(last.difference, rel=1e-12)
+    assert last.order == pytest.approx(0.75, rel=1e-6)
+    assert last.estimate == pytest.approx(last.difference / (last.ratio - 1), rel=1e-12)
 
 
 def test_levels_that_agree_exactly_are_resolved_with_the_estimate_0():
