@@ -57,8 +57,9 @@ from ..config.compose import compose
 from ..config.schema import CONF_DIR, register
 from ..tables.io import alive, read_json, strict, write_json
 
-#: A cell with one of these statuses is done; any other (``interrupted``) is run again.
-FINAL = ("completed", "breakdown", "failed")
+#: A cell with one of these statuses is done (``unresolved``: a ladder of ``solver.tolerance`` that did not
+#: meet it); any other (``interrupted``) is run again.
+FINAL = ("completed", "breakdown", "failed", "unresolved")
 #: The prefix of a cell's scratch run directory in the store, followed by the batch job's process id.
 SCRATCH = ".run-"
 

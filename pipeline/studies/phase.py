@@ -18,18 +18,25 @@ A cell that does not complete has its status as outcome (``breakdown``,
 with the point nearest each of the paper's values moved onto it, so the paper's
 line (delta0 = 0.05, beta = 2) is a row of every Simulation 2 map.
 
-The study, per map:
+The study, per map, at fixed resolutions:
 
 1. the whole grid at each ds of ``--ds`` (0.02, 0.01), the finest with
    ``solver.error_estimate=true`` (:mod:`pipeline.run.estimate`; ``--no-estimate``: without);
 2. at ``--refine`` (0.005) the *boundary cells*: those of the finest map with a
    4-neighbour of another outcome, or whose outcome changed with ds;
 3. with refinement, on the paper's line of the Simulation 2 maps, each edge of an
-   outcome window in gamma bisected to ``--tolerance`` (0.01) at every resolution.
+   outcome window in gamma bisected to ``--edge-width`` (0.01) at every resolution.
+
+Or at a tolerance (``--tolerance TOL``, instead of ``--ds`` and ``--refine``): the
+whole grid once, every cell with ``solver.tolerance=TOL``, its own ladder of
+resolutions (:mod:`stemsolver.run.ladder`; ``solver.scheme=auto`` unless an
+override names the scheme), and the window edges of the paper's line bisected
+at the tolerance too.
 
 A cell is *unresolved* when its outcome changes between the resolutions it was
-computed at, or when the estimated tip error exceeds the margin of its
-clinging decision (|tip_distance_i - near|, :data:`stemsolver.run.outcomes.NEAR`).
+computed at, when the estimated tip error exceeds the margin of its
+clinging decision (|tip_distance_i - near|, :data:`stemsolver.run.outcomes.NEAR`),
+or, at a tolerance, when its ladder ends ``unresolved`` (:func:`unresolved`).
 
 The runs go through :mod:`pipeline.studies.batch` as a Hydra multirun of ``--parts``
 jobs under ``--launcher`` (``joblib``: one job per core here; ``slurm`` or
@@ -44,15 +51,17 @@ recomputed and counted (``--fresh`` recomputes all), and maps that share cells
 signal ends the study with exit status 128 + its number.  Before any run, the
 command is checked: an empty axis or more cells than a memory bound (from the
 axes alone, before any list), a parameter the config does not have, or a plan
-estimated above ``--max-minutes`` of CPU time (:meth:`Plan.cpu_estimate`)
+estimated above ``--max-minutes`` of CPU time (:meth:`Plan.cpu_estimate`; at a tolerance, its most)
 without ``--force`` stops with one line and exit status 2.
 
 Outputs in ``--out`` (``benchmarks/phase/``): ``<map>.csv``/``.parquet`` (one
 row per cell: the parameters, ``outcome`` at the finest full resolution, the
 outcome at every ds, ``changed``, ``boundary``, ``unresolved``, the windings and
-tip distances, the error estimate), ``<map>_ds0_02.csv``/``.parquet`` (every
-resolution's own table), ``<map>.png``, ``windows.csv`` (the bisected edges),
-``cost.csv`` (cells and CPU time per map and ds) and ``phase.md`` (all of it).
+tip distances, the error estimate; at a tolerance the ladder's status, ds and dt
+chosen, estimate, observed order and CPU seconds), ``<map>_ds0_02.csv``/``.parquet``
+(every resolution's own table; ``<map>_tol0_01`` at a tolerance), ``<map>.png``,
+``windows.csv`` (the bisected edges), ``cost.csv`` (cells and CPU time per map and
+resolution) and ``phase.md`` (all of it).
 """
 from __future__ import annotations
 
@@ -73,6 +82,7 @@ from omegaconf import OmegaConf
 from tqdm import tqdm
 
 from stemsolver import ConfigError
+from stemsolver.run.ladder import Ladder
 from stemsolver.run.outcomes import NEAR
 
 from ..run.signals import signal_name, stop_on_signals
@@ -98,8 +108,16 @@ MEMORY_SHARE = 0.5
 PROGRESS_SECONDS = 10.0
 #: Seconds the batch jobs get to stop after a stop signal before they are killed.
 STOP_SECONDS = 30.0
+#: The resolutions of the whole grid and of the boundary cells when neither ``--ds`` nor ``--refine`` is given.
+GRID_DS, REFINE_DS = (0.02, 0.01), 0.005
+#: The summary's columns a map's table keeps per cell (those a run writes: the ladder's at a tolerance).
 OUTCOME_COLUMNS = ("status", "winding_0", "tip_distance_0", "winding_1", "tip_distance_1", "pass_side_0",
-                   "pass_turn_0", "error_curve", "error_tip", "error_companion", "steps", "cpu_seconds")
+                   "pass_turn_0", "error_curve", "error_tip", "error_companion", "ladder_status", "ladder_reason",
+                   "ladder_scheme", "ds_chosen", "dt_chosen", "levels", "estimate_curve", "observed_order",
+                   "cpu_s_ladder", "steps", "cpu_seconds")
+#: The statuses of a cell whose final curve gives its outcome: a completed run, and a ladder whose finest
+#: level completed without the tolerance being met (the outcome is that level's; the cell is unresolved).
+CURVE_STATUSES = ("completed", "unresolved")
 
 
 @dataclass(frozen=True)
@@ -129,14 +147,15 @@ class Axis:
 def s2_outcome(table: pd.DataFrame) -> pd.Series:
     """``curls_0`` / ``curls_1`` / ``neither``, or the status of a run that did not complete."""
     curls = table[["curls_0", "curls_1"]].fillna(False).astype(bool)
-    return pd.Series(np.select([table.status != "completed", curls.curls_0, curls.curls_1],
+    return pd.Series(np.select([~table.status.isin(CURVE_STATUSES), curls.curls_0, curls.curls_1],
                                [table.status, "curls_0", "curls_1"], "neither"), index=table.index)
 
 
 def s1_outcome(table: pd.DataFrame) -> pd.Series:
     """``<pass side>_<turn>`` (``ccw``: pass_turn_0 > 0, a left turn), or the status."""
     turn = np.where(table.pass_turn_0.astype(float) > 0, "ccw", "cw")
-    return pd.Series(np.where(table.status != "completed", table.status, table.pass_side_0.astype(str) + "_" + turn),
+    return pd.Series(np.where(~table.status.isin(CURVE_STATUSES), table.status,
+                              table.pass_side_0.astype(str) + "_" + turn),
                      index=table.index)
 
 
@@ -228,22 +247,60 @@ def with_axes(phase_map: PhaseMap, axes: Sequence[str]) -> PhaseMap:
                    line=phase_map.line if same else None)
 
 
+@dataclass(frozen=True, order=True)
+class Resolution:
+    """How a stage of a map resolves its cells: every cell at the arc-length step ``size`` (``key`` ``ds``),
+    or every cell by its own ladder of resolutions meeting the tolerance ``size`` on its final curve (``key``
+    ``tolerance``: ``solver.tolerance``, :mod:`stemsolver.run.ladder`).  Ordered by size: the finer first."""
+
+    size: float
+    key: str = "ds"
+
+    @property
+    def name(self) -> str:
+        """``ds0.02``, ``tol0.01``: the suffix of the stage's outcome column and of its table."""
+        return f"{'ds' if self.key == 'ds' else 'tol'}{self.size:g}"
+
+    @property
+    def label(self) -> str:
+        """``ds=0.02``, ``tolerance=0.01``: the stage in the log and in a picture."""
+        return f"{self.key}={self.size:g}"
+
+    def override(self) -> str:
+        """The solver setting of the stage: ``solver.ds=0.02`` or ``solver.tolerance=0.01``."""
+        return f"solver.{self.key}={self.size!r}"
+
+
 @dataclass
 class Plan:
-    """A map at the resolutions of the study, and where the cells' summaries are kept."""
+    """A map at the resolutions of the study (``grid``: of the whole grid; ``refine``: of its boundary
+    cells, or None), and where the cells' summaries are kept."""
 
     phase_map: PhaseMap
-    ds: tuple[float, ...]
-    refine: float | None
+    grid: tuple[Resolution, ...]
+    refine: Resolution | None
     store: Path
     extra: tuple[str, ...] = ()
     estimate: bool = True
     base: dict = field(default_factory=dict)
 
-    def overrides(self, ds: float) -> list[str]:
-        estimate = self.estimate and ds == min(self.ds)
-        return [*self.phase_map.overrides, f"solver.ds={ds!r}", f"solver.error_estimate={str(estimate).lower()}",
-                *self.extra]
+    @property
+    def at_tolerance(self) -> bool:
+        """Whether the cells meet a tolerance, each by its own ladder, rather than run at fixed ds."""
+        return self.grid[0].key == "tolerance"
+
+    def estimated(self, resolution: Resolution) -> bool:
+        """Whether the cells at ``resolution`` run the error estimate's companion: at the finest ds of the
+        grid, unless ``--no-estimate`` (at a tolerance the ladder's own estimate is the cell's)."""
+        return self.estimate and resolution.key == "ds" and resolution == min(self.grid)
+
+    def overrides(self, resolution: Resolution) -> list[str]:
+        """The overrides of every cell at ``resolution``: at a tolerance with ``solver.scheme=auto`` unless
+        an override of the study names the scheme."""
+        scheme = self.at_tolerance and not any(o.lstrip("+").startswith("solver.scheme=") for o in self.extra)
+        return [*self.phase_map.overrides, resolution.override(),
+                f"solver.error_estimate={str(self.estimated(resolution)).lower()}",
+                *(["solver.scheme=auto"] if scheme else []), *self.extra]
 
     def check_size(self, memory: float) -> None:
         """Refuse an empty axis, or more cells than ``memory`` bytes hold, from the axes alone (no list)."""
@@ -256,35 +313,47 @@ class Plan:
                               f"({MEMORY_SHARE:.0%} of this machine's memory)", "give fewer cells (a smaller N)")
 
     def check(self) -> None:
-        """Refuse a key the config does not have, before any run."""
-        cfg = compose_base(self.overrides(min(self.ds)))
+        """Refuse a key the config does not have, and a tolerance the ladder cannot plan, before any run."""
+        cfg = compose_base(self.overrides(min(self.grid)))
         for axis in self.phase_map.axes:
             if OmegaConf.select(cfg, axis.key, default="<missing>") == "<missing>":
                 raise ConfigError(axis.key, "is not a parameter of this experiment",
                                   "give a config key such as model.gamma, model.beta, solver.T")
         scene, model, options = build(cfg)
         self.base = {"t0": scene.stem.birth_time(model.alpha), "T": options.T}
+        if self.at_tolerance:
+            prediction = Ladder(scene, model, options).prediction
+            self.base["ladder_s"] = (prediction.cpu_s, prediction.cpu_s_longest)
 
-    def bisecting(self, tolerance: float) -> bool:
-        """Whether the window edges of the paper's line are bisected: with refinement only."""
-        return bool(self.refine and tolerance and self.phase_map.line is not None)
+    def bisecting(self, width: float) -> bool:
+        """Whether the window edges of the paper's line are bisected: with refinement or at a tolerance."""
+        return bool((self.refine or self.at_tolerance) and width and self.phase_map.line is not None)
 
-    def cpu_estimate(self, jobs: Callable[[int], int], tolerance: float) -> float:
-        """Estimated CPU seconds of the whole plan, from the measured costs of its map's cells: per level,
-        cells x steps x seconds per step (x ESTIMATE_FACTOR with the estimate) + jobs x JOB_SECONDS; the
-        boundary cells a share BOUNDARY_SHARE of the map; EDGES bisections per level on a paper line."""
+    def cell_seconds(self, resolution: Resolution) -> tuple[float, float]:
+        """Estimated CPU seconds of one cell at ``resolution``, the fewest and the most: at a ds both steps x
+        the map's measured seconds per step; at a tolerance the ladder's prediction for the map's experiment
+        from the accuracy study's costs (:class:`stemsolver.run.ladder.Prediction`), its planned levels
+        (``cpu_s``) and the longest ladder (``cpu_s_longest``: the finer levels it may add)."""
+        if resolution.key == "tolerance":
+            return self.base["ladder_s"]
+        steps = math.ceil((self.base["T"] - self.base["t0"]) / resolution.size)
+        return (steps * self.phase_map.seconds_per_step(resolution.size),) * 2
+
+    def cpu_estimate(self, jobs: Callable[[int], int], width: float) -> tuple[float, float]:
+        """Estimated CPU seconds of the whole plan, the fewest and the most: per stage, cells x
+        :meth:`cell_seconds` (x ESTIMATE_FACTOR with the error estimate) + jobs x JOB_SECONDS; the boundary
+        cells a share BOUNDARY_SHARE of the map; EDGES bisections to ``width`` per resolution on a paper line."""
         n, x = self.phase_map.size(), self.phase_map.axes[0]
-        levels = [(ds, n, ESTIMATE_FACTOR if self.estimate and ds == min(self.ds) else 1.0, jobs(n)) for ds in self.ds]
+        stages = [(r, n, ESTIMATE_FACTOR if self.estimated(r) else 1.0, jobs(n)) for r in self.grid]
         if self.refine:
             boundary = math.ceil(n * BOUNDARY_SHARE)
-            levels.append((self.refine, boundary, 1.0, jobs(boundary)))
-        width = (x.hi - x.lo) / max(x.n - 1, 1)  # the bracket of an edge before its bisection
-        if self.bisecting(tolerance) and width > tolerance:
-            runs = EDGES * math.ceil(math.log2(width / tolerance))
-            levels += [(ds, runs, 1.0, 0) for ds in (*self.ds, self.refine)]
-        span = self.base["T"] - self.base["t0"]
-        return sum(cells * math.ceil(span / ds) * self.phase_map.seconds_per_step(ds) * factor + count * JOB_SECONDS
-                   for ds, cells, factor, count in levels)
+            stages.append((self.refine, boundary, 1.0, jobs(boundary)))
+        bracket = (x.hi - x.lo) / max(x.n - 1, 1)  # the bracket of an edge before its bisection
+        if self.bisecting(width) and bracket > width:
+            runs = EDGES * math.ceil(math.log2(bracket / width))
+            stages += [(r, runs, 1.0, 0) for r in (*self.grid, *([self.refine] if self.refine else []))]
+        return tuple(sum(cells * self.cell_seconds(r)[i] * factor + count * JOB_SECONDS
+                         for r, cells, factor, count in stages) for i in (0, 1))
 
 
 @dataclass
@@ -420,33 +489,44 @@ def boundary_cells(phase_map: PhaseMap, table: pd.DataFrame) -> np.ndarray:
     return edge.ravel()
 
 
-def resolution_table(phase_map: PhaseMap, tables: dict[float, pd.DataFrame], boundary: np.ndarray) -> pd.DataFrame:
-    """The map at its finest full resolution with the outcome at every ds, ``changed``, ``boundary``, ``unresolved``."""
-    full = [ds for ds in tables if len(tables[ds]) == len(boundary)]
+def unresolved(table: pd.DataFrame) -> pd.Series:
+    """Whether each cell of a map's table is unresolved: its outcome changes between the resolutions it was
+    computed at (``changed``), its estimated tip error exceeds the margin of its clinging decision, or its
+    ladder ended ``unresolved`` (``ladder_status``, at a tolerance: the outcome changed between the levels,
+    their observed order was not that of the asymptotic range, or the estimate stayed above the tolerance)."""
+    def column(name: str, missing) -> pd.Series:
+        return table.get(name, pd.Series(missing, index=table.index))
+    estimate, margin = column("error_tip", np.nan).astype(float), column("decision_margin", np.inf).astype(float)
+    return table.changed | (estimate > margin) | (column("ladder_status", "") == "unresolved")
+
+
+def resolution_table(phase_map: PhaseMap, tables: dict[Resolution, pd.DataFrame],
+                     boundary: np.ndarray) -> pd.DataFrame:
+    """The map at its finest full resolution with the outcome at every resolution (``outcome_ds0.02``, ...),
+    ``changed``, ``boundary``, ``unresolved``."""
+    full = [r for r in tables if len(tables[r]) == len(boundary)]
     main = tables[min(full)].copy()
     keys = [a.key for a in phase_map.axes]
-    outcomes = pd.DataFrame({ds: main[keys].merge(t[[*keys, "outcome"]], on=keys, how="left").outcome
-                             for ds, t in tables.items()})
-    for ds in outcomes:
-        main[f"outcome_ds{ds:g}"] = outcomes[ds]
+    outcomes = pd.DataFrame({r: main[keys].merge(t[[*keys, "outcome"]], on=keys, how="left").outcome
+                             for r, t in tables.items()})
+    for r in outcomes:
+        main[f"outcome_{r.name}"] = outcomes[r]
     main["boundary"] = boundary
     main["changed"] = outcomes.nunique(axis=1) > 1
-    estimate = main.get("error_tip", pd.Series(np.nan, index=main.index)).astype(float)
-    margin = main.get("decision_margin", pd.Series(np.inf, index=main.index)).astype(float)
-    main["unresolved"] = main.changed | (estimate > margin)
+    main["unresolved"] = unresolved(main)
     return main
 
 
 def bisect_edges(phase_map: PhaseMap, row: pd.DataFrame, run: Callable, overrides: list[str],
-                 tolerance: float) -> list[dict]:
-    """Each change of outcome along a row (increasing x) bisected in x to ``tolerance``."""
+                 width: float) -> list[dict]:
+    """Each change of outcome along a row (increasing x) bisected in x to a bracket of ``width``."""
     kx, ky = (a.key for a in phase_map.axes)
     row = row.sort_values(kx)
     x, outcome = row[kx].to_numpy(), row.outcome.to_numpy()
     edges = []
     for j in np.flatnonzero(outcome[1:] != outcome[:-1]):
         lo, hi, below, above = x[j], x[j + 1], outcome[j], outcome[j + 1]
-        while hi - lo > tolerance * (1 + 1e-9):
+        while hi - lo > width * (1 + 1e-9):
             mid = float(round(0.5 * (lo + hi), 12))
             got = phase_map.outcome(run(overrides, [{kx: mid, ky: phase_map.line}], f"bisect {mid:g}")).iloc[0]
             lo, hi = (mid, hi) if got == below else (lo, mid)
@@ -468,8 +548,9 @@ def cell_edges(v: np.ndarray) -> np.ndarray:
     return np.concatenate(([2 * v[0] - middle[0]], middle, [2 * v[-1] - middle[-1]]))
 
 
-def plot(phase_map: PhaseMap, tables: dict[float, pd.DataFrame], final: pd.DataFrame, path: Path) -> None:
-    """One panel per resolution and one of the finest outcome per cell (unresolved cells dotted), paper cases marked."""
+def plot(phase_map: PhaseMap, tables: dict[Resolution, pd.DataFrame], final: pd.DataFrame, path: Path) -> None:
+    """One panel per resolution of the whole grid and, with several resolutions, one of the finest outcome per
+    cell (unresolved cells dotted), paper cases marked."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -480,10 +561,11 @@ def plot(phase_map: PhaseMap, tables: dict[float, pd.DataFrame], final: pd.DataF
     labels = sorted(set().union(*(set(t.outcome) for t in tables.values())))
     colours = ListedColormap(plt.get_cmap("tab10").colors[:len(labels)])
     finest = final.outcome.copy()
-    for ds in sorted(tables, reverse=True):
-        finest = final[f"outcome_ds{ds:g}"].fillna(finest) if f"outcome_ds{ds:g}" in final else finest
-    panels = [*((f"ds = {ds:g}", final[f"outcome_ds{ds:g}"]) for ds in sorted(tables, reverse=True)
-                if final[f"outcome_ds{ds:g}"].notna().all()), ("finest per cell (boundary cells refined)", finest)]
+    for r in sorted(tables, reverse=True):
+        finest = final[f"outcome_{r.name}"].fillna(finest)
+    panels = [*((r.label, final[f"outcome_{r.name}"]) for r in sorted(tables, reverse=True)
+                if final[f"outcome_{r.name}"].notna().all()),
+              *([("finest per cell (boundary cells refined)", finest)] if len(tables) > 1 else [])]
     fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 4.6), squeeze=False, sharey=True)
     for ax, (title, outcome) in zip(axes[0], panels):
         rows, cols = grid_index(phase_map, final)
@@ -506,37 +588,38 @@ def plot(phase_map: PhaseMap, tables: dict[float, pd.DataFrame], final: pd.DataF
     plt.close(fig)
 
 
-def study_map(plan: Plan, run: Runner, out: Path, tolerance: float, log=print) -> tuple[pd.DataFrame, list, list]:
-    """Compute one map at every resolution, refine its boundary cells, bisect its paper line; write its files."""
+def study_map(plan: Plan, run: Runner, out: Path, width: float, log=print) -> tuple[pd.DataFrame, list, list, int]:
+    """Compute one map at every resolution, refine its boundary cells, bisect its paper line to ``width``;
+    write its files."""
     phase_map, values = plan.phase_map, plan.phase_map.cells()
     tables, costs, windows = {}, [], []
     recomputed = run.recomputed
-    for ds in sorted(plan.ds, reverse=True):
-        summaries = run(plan.overrides(ds), values, f"{phase_map.name} ds={ds:g}")
-        tables[ds] = map_table(phase_map, summaries, values)
-        costs.append({"map": phase_map.name, "ds": ds, "cells": len(values), "error_estimate": plan.estimate and ds == min(plan.ds),
-                      "cpu_s": tables[ds].cpu_seconds.sum()})
-        log(f"{phase_map.name} ds={ds:g}: {shares(tables[ds])}; {costs[-1]['cpu_s']:.0f} CPU s", flush=True)
-    finest_full = min(plan.ds)
-    edge = boundary_cells(phase_map, tables[finest_full])
+
+    def stage(resolution: Resolution, cells: list[dict], label: str) -> None:
+        summaries = run(plan.overrides(resolution), cells, f"{phase_map.name} {label}")
+        tables[resolution] = map_table(phase_map, summaries, cells)
+        costs.append({"map": phase_map.name, resolution.key: resolution.size, "cells": len(cells),
+                      "error_estimate": plan.estimated(resolution), "cpu_s": tables[resolution].cpu_seconds.sum()})
+
+    for resolution in sorted(plan.grid, reverse=True):
+        stage(resolution, values, resolution.label)
+        log(f"{phase_map.name} {resolution.label}: {shares(tables[resolution])}; {costs[-1]['cpu_s']:.0f} CPU s",
+            flush=True)
+    edge = boundary_cells(phase_map, tables[min(plan.grid)])
     changed = resolution_table(phase_map, tables, edge).changed.to_numpy()
     if plan.refine:
-        refined = [v for v, e in zip(values, edge | changed) if e]
-        summaries = run(plan.overrides(plan.refine), refined, f"{phase_map.name} ds={plan.refine:g} (boundary)")
-        tables[plan.refine] = map_table(phase_map, summaries, refined)
-        costs.append({"map": phase_map.name, "ds": plan.refine, "cells": len(refined), "error_estimate": False,
-                      "cpu_s": tables[plan.refine].cpu_seconds.sum()})
+        stage(plan.refine, [v for v, e in zip(values, edge | changed) if e], f"{plan.refine.label} (boundary)")
     final = resolution_table(phase_map, tables, edge)
-    for ds, table in tables.items():
-        write_table(table, out / f"{phase_map.name}_ds{ds:g}".replace(".", "_"))
+    for resolution, table in tables.items():
+        write_table(table, out / f"{phase_map.name}_{resolution.name}".replace(".", "_"))
     write_table(final, out / phase_map.name)
     plot(phase_map, tables, final, out / f"{phase_map.name}.png")
-    if plan.bisecting(tolerance):
+    if plan.bisecting(width):
         ky = phase_map.axes[1].key
-        for ds, table in sorted(tables.items(), reverse=True):
+        for resolution, table in sorted(tables.items(), reverse=True):
             row = table[np.isclose(table[ky], phase_map.line)]
-            for e in bisect_edges(phase_map, row, run, plan.overrides(ds), tolerance):
-                windows.append({"map": phase_map.name, "ds": ds, **e})
+            for e in bisect_edges(phase_map, row, run, plan.overrides(resolution), width):
+                windows.append({"map": phase_map.name, resolution.key: resolution.size, **e})
     if run.recomputed > recomputed:
         log(f"{phase_map.name}: {run.recomputed - recomputed} entries of the cell store did not match their cell "
             "(config digest or content) and were recomputed", flush=True)
@@ -545,16 +628,19 @@ def study_map(plan: Plan, run: Runner, out: Path, tolerance: float, log=print) -
 
 def report(finals: dict[str, pd.DataFrame], costs: pd.DataFrame, windows: pd.DataFrame,
            recomputed: dict[str, int]) -> str:
-    """The page ``phase.md``: per map the outcome shares, the share changing with ds, the store entries
-    recomputed, costs; the windows."""
+    """The page ``phase.md``: per map the outcome shares at each resolution, the share changing with ds, the
+    ds the cells' ladders chose (at a tolerance), the store entries recomputed, costs; the windows."""
     lines = ["# Phase maps\n"]
     for name, final in finals.items():
-        ds_columns = [c for c in final if c.startswith("outcome_ds")]
         lines.append(f"## {name}: {len(final)} cells\n")
-        for c in ds_columns:
+        for c in (c for c in final if c.startswith(("outcome_ds", "outcome_tol"))):
             computed = final[c].dropna()
             lines.append(f"- {c[8:]}: {len(computed)} cells; " + ", ".join(
                 f"{k} {v:.1%}" for k, v in computed.value_counts(normalize=True).items()))
+        if "ladder_status" in final:
+            chosen = final.ds_chosen.value_counts().sort_index(ascending=False)
+            lines.append("- the cells' ladders chose ds " + ", ".join(f"{ds:g} ({n} cells)" for ds, n in chosen.items())
+                         + f"; ladders unresolved: {(final.ladder_status == 'unresolved').sum()}")
         lines.append(f"- boundary cells {final.boundary.mean():.1%}; outcome changes with ds in "
                      f"{final.changed.mean():.1%} of all cells; unresolved {final.unresolved.mean():.1%}")
         lines.append(f"- entries of the cell store that did not match their cell, recomputed: {recomputed[name]}\n")
@@ -566,11 +652,16 @@ def report(finals: dict[str, pd.DataFrame], costs: pd.DataFrame, windows: pd.Dat
     return "\n".join(lines)
 
 
-def estimate_text(seconds: float, cores: int) -> str:
-    """``about 5.2 CPU minutes (2.6 min on 2 cores)``; seconds below a minute."""
+def estimate_text(seconds: tuple[float, float], cores: int) -> str:
+    """``about 5.2 CPU minutes (2.6 minutes on 2 cores)``, seconds below a minute, from the fewest and the
+    most CPU seconds: a range when they differ (``about 16 CPU s to 1.6 CPU minutes (8 s to 47 s on 2 cores)``)."""
     def span(x: float, unit: str) -> str:
         return f"{x / 60:.1f} {unit}minutes" if x >= 60 else f"{x:.0f} {unit}s"
-    return f"about {span(seconds, 'CPU ')} ({span(seconds / cores, '')} on {cores} core{'s' * (cores != 1)})"
+
+    def bounds(scale: float, unit: str) -> str:
+        low, high = (span(x / scale, unit) for x in seconds)
+        return low if low == high else f"{low} to {high}"
+    return f"about {bounds(1, 'CPU ')} ({bounds(cores, '')} on {cores} core{'s' * (cores != 1)})"
 
 
 def machine_memory() -> float:
@@ -578,19 +669,40 @@ def machine_memory() -> float:
     return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
 
 
+def resolutions(ds: Sequence[float] | None, refine: float | None, tolerance: float | None,
+                overrides: Sequence[str]) -> tuple[tuple[Resolution, ...], Resolution | None]:
+    """The resolutions of the whole grid and of the boundary cells (or None) from ``--ds``, ``--refine`` and
+    ``--tolerance`` (None: not given); a tolerance excludes the other two and ``solver.tolerance``."""
+    if any(o.lstrip("+~").startswith("solver.tolerance") for o in overrides):
+        raise ConfigError("solver.tolerance", "is set for every cell of a map by --tolerance", "give --tolerance TOL")
+    if tolerance is None:
+        refine = REFINE_DS if refine is None else refine
+        return tuple(Resolution(d) for d in ds or GRID_DS), Resolution(refine) if refine else None
+    if ds is not None or refine is not None:
+        raise ConfigError("--tolerance", "excludes --ds and --refine (each cell finds its own resolution)",
+                          "give either --tolerance or --ds/--refine")
+    return (Resolution(tolerance, "tolerance"),), None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pipeline.studies phase", description=(
         "Phase maps: an experiment over a grid of two parameters, each cell classified by its outcome, at "
-        "several resolutions; the boundary cells refined, the window edges of the paper's line bisected."))
+        "several resolutions or at a tolerance; the boundary cells refined, the window edges of the paper's "
+        "line bisected."))
     parser.add_argument("--map", nargs="+", choices=list(MAPS), default=list(MAPS), dest="maps",
                         help="the maps (default: all)")
-    parser.add_argument("--ds", nargs="+", type=float, default=[0.02, 0.01],
-                        help="resolutions of the whole grid (default: 0.02 0.01)")
-    parser.add_argument("--refine", type=float, default=0.005, help="resolution of the boundary cells; 0: none, "
-                                                                    "and no bisection (default: %(default)s)")
+    parser.add_argument("--ds", nargs="+", type=float,
+                        help=f"resolutions of the whole grid (default: {' '.join(map(str, GRID_DS))})")
+    parser.add_argument("--refine", type=float, help="resolution of the boundary cells; 0: none, and no bisection "
+                                                     f"(default: {REFINE_DS})")
+    parser.add_argument("--tolerance", type=float, metavar="TOL",
+                        help="instead of --ds and --refine: every cell runs with solver.tolerance=TOL, its own ladder "
+                             "of resolutions (solver.scheme=auto unless an override names the scheme); the window "
+                             "edges are bisected at it too (default: none)")
     parser.add_argument("--axis", action="append", default=[], metavar="KEY=LO:HI:N", help="replace an axis")
-    parser.add_argument("--tolerance", type=float, default=0.01,
-                        help="bisection width of the window edges; 0: none (default: %(default)s)")
+    parser.add_argument("--edge-width", type=float, default=0.01,
+                        help="bisection width of the window edges in gamma on the paper's line; 0: none "
+                             "(default: %(default)s)")
     parser.add_argument("--out", type=Path, default=None, help="where the tables go (default: benchmarks/phase)")
     parser.add_argument("--runs", type=Path, default=None,
                         help="the store of cell summaries (default: OUT/cells with --out, else outputs/phase/cells)")
@@ -599,7 +711,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--cells-per-job", type=int, default=50,
                         help="cells per job of a cluster launcher (default: %(default)s)")
     parser.add_argument("--estimate", action=argparse.BooleanOptionalAction, default=True,
-                        help="solver.error_estimate=true at the finest full resolution (default: on)")
+                        help="solver.error_estimate=true at the finest ds of the grid; at a tolerance the "
+                             "ladder's estimate is the cell's (default: on)")
     parser.add_argument("--max-minutes", type=float, default=60.0,
                         help="CPU minutes a plan may take without --force (default: %(default)s)")
     parser.add_argument("--force", action="store_true", help="run a plan above --max-minutes")
@@ -613,15 +726,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     extra = tuple(o for o in args.overrides if o not in hydra)
     run = Runner(store, args.launcher, args.parts, args.cells_per_job, hydra, args.fresh)
     try:
-        plans = [Plan(with_axes(MAPS[name], args.axis), tuple(args.ds), args.refine or None, store, extra, args.estimate)
+        grid, refine = resolutions(args.ds, args.refine, args.tolerance, extra)
+        plans = [Plan(with_axes(MAPS[name], args.axis), grid, refine, store, extra, args.estimate)
                  for name in args.maps]
         for plan in plans:
             plan.check_size(MEMORY_SHARE * machine_memory())
         for plan in plans:
             plan.check()
-        seconds = sum(plan.cpu_estimate(run.job_count, args.tolerance) for plan in plans)
+        seconds = tuple(map(sum, zip(*(plan.cpu_estimate(run.job_count, args.edge_width) for plan in plans))))
         cores = run.job_count(max(plan.phase_map.size() for plan in plans))
-        if seconds > 60 * args.max_minutes and not args.force:
+        if seconds[1] > 60 * args.max_minutes and not args.force:
             raise ConfigError("--max-minutes", f"the plan takes {estimate_text(seconds, cores)}, "
                               f"above the limit of {args.max_minutes:g} CPU minutes",
                               "give --force, a coarser grid or a larger --max-minutes")
@@ -636,7 +750,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         with stop_on_signals():  # SIGTERM and SIGHUP too: the batch jobs are stopped, not orphaned
             for plan in plans:
                 name = plan.phase_map.name
-                finals[name], c, w, recomputed[name] = study_map(plan, run, out, args.tolerance)
+                finals[name], c, w, recomputed[name] = study_map(plan, run, out, args.edge_width)
                 costs += c
                 windows += w
     except KeyboardInterrupt as stop:

@@ -170,7 +170,8 @@ def loglog(x: np.ndarray, xs: np.ndarray, ys: np.ndarray, low: float, high: floa
 @dataclass(frozen=True)
 class Prediction:
     """A variant's predicted finest level h, the CPU seconds of one run that reaches the tolerance and of its
-    ladder (4 h, 2 h, h) in the study scene, and the coarsest ds the study measured it at."""
+    ladder (4 h, 2 h, h) in the study scene, the coarsest ds the study measured it at, and the CPU seconds of
+    the longest ladder: the planned levels and the finer ones a ladder may add, MAX_LEVELS in all."""
 
     scheme: str
     dt_ratio: int
@@ -178,6 +179,7 @@ class Prediction:
     run_cpu_s: float
     cpu_s: float
     coarsest: float
+    cpu_s_longest: float
 
 
 #: The ds of the search for the finest level: 0.1 down to 1e-8, 64 per factor 10.
@@ -198,9 +200,10 @@ def predict(costs: Costs, scene: str, scheme: str, m: int, tolerance: float, eff
         return None
     reach = float(SEARCH_DS[ok[0]])
     h = min(reach, ds[0] / RATIO ** (FIRST_LEVELS - 1)) if "contact" in effects else reach
-    levels = h * RATIO ** np.arange(FIRST_LEVELS)
+    levels = h * RATIO ** np.arange(FIRST_LEVELS - MAX_LEVELS, FIRST_LEVELS)  # the added ones, then the planned
     seconds = loglog(np.array([reach, *levels]), ds, cpu, -3.0, -1.0)  # a run's cost: steps x nodes, ds^-1 ... ds^-3
-    return Prediction(scheme, m, h, float(seconds[0]), float(seconds[1:].sum()), float(ds[0]))
+    return Prediction(scheme, m, h, float(seconds[0]), float(seconds[1 + MAX_LEVELS - FIRST_LEVELS:].sum()),
+                      float(ds[0]), float(seconds[1:].sum()))
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
 """solver.tolerance in the app: the outputs are the finest level's, the summary and the levels table say
-what the ladder did, a bad tolerance is a failed summary before the first step."""
+what the ladder did, a bad tolerance is a failed summary before the first step, a sweep tables the ladders."""
 from __future__ import annotations
 
 import dataclasses
@@ -9,6 +9,7 @@ import pytest
 
 from pipeline.run.experiment import run_experiment
 from pipeline.studies.accuracy import load_scene
+from pipeline.tables.io import read_json, read_table
 from stemsolver import run_ladder
 
 FREE = ["+experiment=free_stem", "recording=off"]
@@ -61,3 +62,21 @@ def test_a_bad_tolerance_fails_before_the_first_step_in_one_line(compose_experim
     assert row["status"] == "failed" and row["steps"] == 0 and row["message"].startswith(start)
     assert "\n" not in row["message"]
     assert not (tmp_path / "metrics.csv").exists() and not (tmp_path / "levels.csv").exists()
+
+
+def test_a_sweep_at_a_tolerance_runs_a_ladder_per_job_and_tables_its_columns(start_cli, tmp_path):
+    """``-m model.gamma=3,7 solver.tolerance=3e-2``: each job's summary has the ladder's columns, and so has
+    the sweep's table, one row per job."""
+    sweep = tmp_path / "sweep"
+    proc = start_cli("pipeline", "-m", "+experiment=two_obstacles", "model.gamma=3,7", "solver.T=3",
+                     "solver.tolerance=3e-2", "recording=off", f"hydra.sweep.dir={sweep}", cwd=tmp_path)
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    columns = ["tolerance", "ladder_status", "ladder_reason", "ladder_scheme", "ds_chosen", "dt_chosen",
+               "estimate_curve", "observed_order", "levels", "cpu_s_ladder"]
+    jobs = [read_json(sweep / job / "summary.json") for job in ("0", "1")]
+    assert all(set(columns) <= set(row) and row["tolerance"] == 3e-2 for row in jobs)
+    assert all(row["ladder_status"] in ("resolved", "unresolved") and row["levels"] >= 3 for row in jobs)
+    table = read_table(sweep / "runs.parquet")
+    assert table["model.gamma"].tolist() == [3.0, 7.0]
+    assert table[columns].to_dict("records") == [{k: row[k] for k in columns} for row in jobs]

@@ -14,12 +14,12 @@ import pandas as pd
 import pytest
 
 from pipeline.studies.batch import cell_ids
-from pipeline.studies.phase import (JOB_SECONDS, MAPS, PROGRESS_SECONDS, Axis, PhaseMap, Plan, boundary_cells,
-                                    estimate_text, main, with_axes)
+from pipeline.studies.phase import (JOB_SECONDS, MAPS, PROGRESS_SECONDS, Axis, PhaseMap, Plan, Resolution,
+                                    boundary_cells, estimate_text, main, with_axes)
 from pipeline.tables.io import read_table
 
 TINY = ["phase", "--map", "gamma_delta0", "--axis", "model.gamma=3:7:3", "--axis", "model.delta0=0.05:0.1:3",
-        "--ds", "0.05", "--refine", "0", "--tolerance", "0"]
+        "--ds", "0.05", "--refine", "0", "--edge-width", "0"]
 
 
 def test_the_maps_are_at_least_40_by_25_and_contain_the_papers_values():
@@ -49,6 +49,13 @@ def test_boundary_cells_are_those_with_a_neighbour_of_another_outcome():
     (["--max-minutes", "5"], "above the limit of 5 CPU minutes"),
     (["--max-minutes", "1", "--ds", "0.01"], "above the limit of 1 CPU minutes"),
     (["--axis", "model.gamma=3:7:10000"], "--max-minutes: the plan takes about"),
+    (["--tolerance", "3e-2", "--ds", "0.02"], "--tolerance: excludes --ds and --refine"),
+    (["--tolerance", "3e-2", "--refine", "0"], "--tolerance: excludes --ds and --refine"),
+    (["--tolerance", "0"], "solver.tolerance: 0.0 must be a number > 0"),
+    (["--tolerance", "1e-9"], "solver.tolerance: 1e-09 needs ds = "),
+    (["--axis", "model.gamma=3:7:3", "solver.tolerance=1e-2"], "solver.tolerance: is set for every cell of a map by "
+                                                              "--tolerance"),
+    (["--tolerance", "1e-2", "--max-minutes", "1"], "CPU minutes to "),  # the planned levels to the longest ladders
 ])
 def test_bad_input_stops_with_one_line_before_any_run(tmp_path, capsys, args, says):
     store = tmp_path / "cells"
@@ -111,20 +118,20 @@ def test_a_small_plan_is_estimated_from_the_measured_cost_of_its_cells(capsys):
     """The estimate is cells x steps x the map's measured seconds per step plus the jobs' start-up,
     and a plan of a few seconds says seconds, not "about 0 CPU minutes"."""
     phase_map = with_axes(MAPS["gamma_delta0"], ["model.gamma=3:7:3", "model.delta0=0.05:0.1:3"])
-    plan = Plan(phase_map, (0.05,), None, Path("unused"), estimate=False)
+    plan = Plan(phase_map, (Resolution(0.05),), None, Path("unused"), estimate=False)
     plan.check()
     steps = math.ceil((plan.base["T"] - plan.base["t0"]) / 0.05)
     expected = 9 * steps * phase_map.seconds_per_step(0.05) + JOB_SECONDS
-    assert plan.cpu_estimate(lambda cells: 1, tolerance=0.01) == pytest.approx(expected)
-    assert estimate_text(expected, 1).startswith("about ") and "CPU s" in estimate_text(expected, 1)
+    assert plan.cpu_estimate(lambda cells: 1, width=0.01) == pytest.approx((expected, expected))
+    assert estimate_text((expected, expected), 1).startswith("about ") and "CPU s" in estimate_text((expected,) * 2, 1)
     measured = dict(MAPS["gamma_delta0"].step_seconds)
     assert all(MAPS["gamma_delta0"].seconds_per_step(ds) == pytest.approx(s) for ds, s in measured.items())
 
 
 def test_no_window_edge_is_bisected_without_refinement():
-    plan = Plan(MAPS["gamma_beta"], (0.02,), None, Path("unused"))
+    plan = Plan(MAPS["gamma_beta"], (Resolution(0.02),), None, Path("unused"))
     assert not plan.bisecting(0.01)
-    assert Plan(MAPS["gamma_beta"], (0.02,), 0.01, Path("unused")).bisecting(0.01)
+    assert Plan(MAPS["gamma_beta"], (Resolution(0.02),), Resolution(0.01), Path("unused")).bisecting(0.01)
 
 
 def test_sigterm_stops_the_map_with_exit_143_and_it_resumes(start_cli, tmp_path):
@@ -175,7 +182,7 @@ def test_a_store_entry_that_does_not_match_its_cell_is_recomputed_and_counted(st
     store = tmp_path / "clean"
     phase_map = with_axes(MAPS["gamma_delta0"], TINY[4:7:2])
     cells = phase_map.cells()
-    ids = cell_ids(Plan(phase_map, (0.05,), None, store).overrides(0.05), cells)  # the estimate is on
+    ids = cell_ids(Plan(phase_map, (Resolution(0.05),), None, store).overrides(Resolution(0.05)), cells)  # estimate on
     first, middle, last = (store / f"{ids[i]}.json" for i in (0, 4, 8))
     assert all(p.exists() for p in (first, middle, last)) and len(list(store.glob("*.json"))) == 9
     reference = read_table(tmp_path / "out-clean" / "gamma_delta0.parquet").drop(columns="cpu_seconds")

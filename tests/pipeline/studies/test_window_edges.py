@@ -24,8 +24,9 @@ def stepped(steps: list[tuple[float, str]], first: str):
     return outcome
 
 
-def bisect(steps, first, tolerance, n=11):
-    """Bisect the edges of a row of ``n`` grid points on [0, 1] with the outcome ``stepped(steps, first)``."""
+def bisect(steps, first, width, n=11):
+    """Bisect the edges of a row of ``n`` grid points on [0, 1] with the outcome ``stepped(steps, first)`` to
+    ``width`` (``--edge-width``)."""
     phase_map = PhaseMap("synthetic", (), (Axis("x", 0.0, 1.0, n), Axis("y", 0.5, 0.5, 1)), (),
                          stepped(steps, first), line=0.5)
     row = pd.DataFrame({"x": phase_map.axes[0].values(), "y": 0.5})
@@ -36,21 +37,21 @@ def bisect(steps, first, tolerance, n=11):
         calls.append(values[0]["x"])
         return pd.DataFrame({"x": [values[0]["x"]]})
 
-    return bisect_edges(phase_map, row.sample(frac=1.0, random_state=0), run, [], tolerance), calls
+    return bisect_edges(phase_map, row.sample(frac=1.0, random_state=0), run, [], width), calls
 
 
-@pytest.mark.parametrize("tolerance", [0.01, 0.001])
-def test_each_edge_is_bracketed_to_the_tolerance_around_the_known_step(tolerance):
+@pytest.mark.parametrize("width", [0.01, 0.001])
+def test_each_edge_is_bracketed_to_the_edge_width_around_the_known_step(width):
     steps = [(0.3337, "b"), (0.7071, "a")]
-    edges, calls = bisect(steps, "a", tolerance)
+    edges, calls = bisect(steps, "a", width)
     assert [(e["below"], e["above"]) for e in edges] == [("a", "b"), ("b", "a")]
     for edge, (step, _) in zip(edges, steps):
         assert edge["lo"] < step <= edge["hi"], edge
-        assert edge["hi"] - edge["lo"] <= tolerance * (1 + 1e-9)
+        assert edge["hi"] - edge["lo"] <= width * (1 + 1e-9)
         assert edge["edge"] == pytest.approx(0.5 * (edge["lo"] + edge["hi"]))
-        assert abs(edge["edge"] - step) <= tolerance / 2
+        assert abs(edge["edge"] - step) <= width / 2
     grid_step = 0.1
-    assert len(calls) == 2 * int(np.ceil(np.log2(grid_step / tolerance) - 1e-9)), "halving, one run per halving"
+    assert len(calls) == 2 * int(np.ceil(np.log2(grid_step / width) - 1e-9)), "halving, one run per halving"
 
 
 def test_a_step_on_a_grid_point_and_a_third_outcome_inside_a_bracket():

@@ -14,7 +14,7 @@ from stemsolver.problem.model import SCHEMES
 from stemsolver.problem.paper import simulation1
 from stemsolver import active_effects
 from stemsolver.run.ladder import (FIRST_LEVELS, MAX_LEVELS, ORDER_LOW, Costs, Ladder, Level, compare,
-                                   estimate_orders, run_level, study_scene)
+                                   estimate_orders, loglog, run_level, study_scene)
 
 FREE = Scene(StraightStem(0.5, (math.sqrt(0.5), math.sqrt(0.5))))
 TREE = Model(beta=0.5, kappa=1.0)
@@ -133,6 +133,17 @@ def test_auto_takes_the_variant_of_least_predicted_cost():
     for scheme in SCHEMES:
         fixed = free_ladder(1e-4, scheme)
         assert ladder.prediction.cpu_s <= fixed.prediction.cpu_s
+
+
+def test_the_longest_ladder_adds_the_predicted_cost_of_its_finer_levels():
+    """cpu_s_longest: the planned levels (4 h, 2 h, h) and the MAX_LEVELS - FIRST_LEVELS finer ones a ladder may
+    add (h / 2, h / 4), each at the study's CPU seconds interpolated in log-log, as the planned ones are."""
+    ladder = free_ladder(1e-4)
+    prediction, costs = ladder.prediction, ladder.costs
+    ds, cpu, _ = costs.line(ladder.study, prediction.scheme, prediction.dt_ratio)
+    added = prediction.ds * 2.0 ** -np.arange(1, MAX_LEVELS - FIRST_LEVELS + 1)
+    assert prediction.cpu_s_longest == pytest.approx(prediction.cpu_s + loglog(added, ds, cpu, -3.0, -1.0).sum())
+    assert prediction.cpu_s_longest > 4 * prediction.cpu_s, "the finer levels cost more than the planned"
 
 
 def three_levels(scene, model, options, finest: float) -> list[Level]:
