@@ -14,7 +14,7 @@ from pipeline.studies.batch import cell_ids, compose_base, run_cells, verified
 from pipeline.studies.phase import (JOB_SECONDS, MAPS, Plan, Resolution, main, map_table, resolution_table,
                                     unresolved, with_axes)
 from pipeline.tables.io import read_json, read_table
-from stemsolver.run.ladder import Ladder
+from stemsolver.run.ladder import FIRST_LEVELS, Ladder
 
 TOL = 3e-2
 #: A 3 x 3 map of Simulation 2 to t = 3 at a loose tolerance; gamma 4, 5, 7 (4 moved onto the paper's value),
@@ -40,7 +40,7 @@ def test_a_map_at_a_tolerance_runs_a_ladder_per_cell_and_tables_its_resolution(t
         assert row["tolerance"] == TOL and row["solver.error_estimate"] is False
         assert row["ladder_status"] in ("resolved", "unresolved") and row["levels"] >= 3
         assert (row["ladder_scheme"], row["ladder_dt_ratio"]) == (auto.scheme, auto.dt_ratio)
-        assert row["ds_chosen"] <= auto.first and row["cpu_s_ladder"] > 0
+        assert row["ds_chosen"] <= auto.ds[FIRST_LEVELS - 1] and row["cpu_s_ladder"] > 0
     assert sorted(p.name for p in out.glob("gamma_delta0*.csv")) == ["gamma_delta0.csv", "gamma_delta0_tol0_03.csv"]
 
     table = read_table(out / "gamma_delta0.parquet")
