@@ -28,8 +28,9 @@ levels are irregular: contact begins at a step of the grid).  The ladder stops `
 the levels are in that range and the estimate is <= TOL; otherwise it adds a
 finer level: where only the estimate is too large, at the ds the estimate's own
 error model predicts to reach PLAN_MARGIN x TOL, e_j (ds / ds_j)^p, the ratio
-kept within [MIN_REFINE, MAX_REFINE] (a level a quarter finer than the last
-costs about twice, not four times, what halving would); otherwise halved.  It
+kept within [MIN_REFINE, MAX_REFINE] = [1.5, 2] (a level a third finer than
+the last costs about 2.5 times the last where halving costs 4 times); otherwise
+halved.  It
 goes on until the next level would pass the step or memory limits of
 :meth:`stemsolver.SolverOptions.validate` or MAX_LEVELS levels ran; then it
 stops ``unresolved`` with the reason.
@@ -77,8 +78,9 @@ MAX_LEVELS, FIRST_LEVELS = 5, 3
 RATIO = 2.0
 #: The ratios a predicted refinement is kept within: below MIN_REFINE the difference of two levels is of the
 #: size of its irregular part (contact begins at a step of the grid) and the estimate d / (r^p - 1) magnifies
-#: it; above MAX_REFINE the observed order is carried over more than a factor 4 of ds.
-MIN_REFINE, MAX_REFINE = 1.5, 4.0
+#: it; MAX_REFINE = RATIO: never further than halving, so a ladder costs at most what one of halvings would
+#: (the plan's longest-ladder cost holds) and the observed order is not carried over more than a factor 2.
+MIN_REFINE, MAX_REFINE = 1.5, RATIO
 #: The orders the observed order of unequal ratios is searched in.
 ORDER_SEARCH = 20.0
 #: The finest planned level is predicted to reach PLAN_MARGIN x the tolerance: the estimate of a level
@@ -204,7 +206,7 @@ class Prediction:
     """A variant's predicted finest level h, the CPU seconds of one run that reaches the tolerance and of its
     ladder (4 h, 2 h, h) in the study scene, the coarsest ds the study measured it at, and the CPU seconds of
     the longest ladder: the planned levels and the finer ones a ladder may add, MAX_LEVELS in all, each at half
-    the last ds (a refinement predicted from the estimate goes to between 1/4 and 2/3 of it: mostly cheaper)."""
+    the last ds (a refinement predicted from the estimate goes to between 1/2 and 2/3 of it: as costly or less)."""
 
     scheme: str
     dt_ratio: int

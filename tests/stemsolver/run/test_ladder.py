@@ -62,11 +62,11 @@ def test_the_ladder_stops_at_the_first_level_whose_estimate_meets_the_tolerance(
     assert len(levels) == FIRST_LEVELS or estimates[-2] > 1e-4
 
 
-@pytest.mark.parametrize("factor, ratios", [(10.0, [4.0]), (1.2, [1.5]), (2.0, [(2.0 / 0.6) ** 0.5]),
-                                           (40.0, [4.0, (2.5 / 0.6) ** 0.5])])
+@pytest.mark.parametrize("factor, ratios", [(10.0, [2.0, 2.0]), (1.2, [1.5]), (2.0, [(2.0 / 0.6) ** 0.5]),
+                                           (3.0, [2.0])])
 def test_an_estimate_above_the_tolerance_refines_to_the_ds_its_model_predicts(factor, ratios):
     """The planned finest level's error is ``factor`` x the tolerance (error C ds^2): the next level is at the ds
-    where C ds^2 = 0.6 x the tolerance, its ratio kept within [1.5, 4], until the estimate meets the tolerance;
+    where C ds^2 = 0.6 x the tolerance, its ratio kept within [1.5, 2], until the estimate meets the tolerance;
     its observed order, from unequal ratios, is still 2 and its estimate its error."""
     ladder = free_ladder(1e-3)
     finest = ladder.level_options(FIRST_LEVELS - 1).ds
