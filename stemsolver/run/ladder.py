@@ -30,8 +30,7 @@ finer level: where only the estimate is too large, at the ds the estimate's own
 error model predicts to reach PLAN_MARGIN x TOL, e_j (ds / ds_j)^p, the ratio
 kept within [MIN_REFINE, MAX_REFINE] = [1.5, 2] (a level a third finer than
 the last costs about 2.5 times the last where halving costs 4 times); otherwise
-halved.  It
-goes on until the next level would pass the step or memory limits of
+halved.  It goes on until the next level would pass the step or memory limits of
 :meth:`stemsolver.SolverOptions.validate` or MAX_LEVELS levels ran; then it
 stops ``unresolved`` with the reason.
 
