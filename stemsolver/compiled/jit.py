@@ -57,7 +57,7 @@ from numba.core import event
 
 from .numba_cache import install
 
-KERNEL = dict(nopython=True, cache=True, nogil=True)
+KERNEL = dict(nopython=True, cache=True, nogil=True, no_cfunc_wrapper=True)
 
 
 def global_names(code: types.CodeType) -> set[str]:

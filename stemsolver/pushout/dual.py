@@ -450,7 +450,9 @@ def metric_of(k, ell, decay, c1, c2):
     decay)^{1/2}, X and S the whitened columns and their sums in space (:func:`whitened_columns`).
     The callers compute decay with numpy's exp, whose last bit differs from the C library's
     (a kernel's) on some arguments: the push-out's numbers stay those of numpy's exp."""
-    scale = np.sqrt(ell * decay)
+    scale = np.empty(len(ell))
+    for l in range(len(ell)):
+        scale[l] = math.sqrt(ell[l] * decay[l])
     X, S = whitened_columns(k, scale, c1, c2)
     return k, scale, decay, c1, c2, X, S
 
@@ -588,7 +590,8 @@ def least_distance(G, h, start=None):
     L, order, p = np.empty((m, m)), np.empty(m, dtype=np.int64), 0  # the factor of the passive set
     if start is not None:
         p = passive_start(L, order, A, h, start, passive, z)
-        w[:] = z
+        for j in range(m):
+            w[j] = z[j]
     tol = 10 * max(m, 1) * 2.2e-16
     for _ in range(3 * m + 10):
         carried = np.flatnonzero(w)  # the gradient h - A w of a column, over the w that are not 0
@@ -616,7 +619,8 @@ def least_distance(G, h, start=None):
                     if step < alpha:
                         alpha, leave = step, j
             if leave < 0:
-                w[:] = z
+                for j in range(m):
+                    w[j] = z[j]
                 barred[:] = False
                 break
             w += alpha * (z - w)
@@ -653,25 +657,31 @@ def working_set(C, D, metric, ell, node, normal, b, warm):
     (410) and whether the working set is feasible (if not, the rows vanish or
     cancel: (B)).
     """
-    chosen = (b > 0) | warm
+    chosen = np.empty(len(b), dtype=np.bool_)
+    for c in range(len(b)):
+        chosen[c] = b[c] > 0 or warm[c]
     work = np.flatnonzero(chosen)
     mu = np.zeros(len(b))
     G = np.zeros((0, 0))
     omega = np.zeros((len(ell), C.shape[1]))
     active = warm.copy()  # where the least-distance program starts: the pairs active before
     while len(work):
-        G = gram(C, D, metric, node[work], normal[work])
+        node_work, normal_work = node[work], normal[work]
+        G = gram(C, D, metric, node_work, normal_work)
         mu_work, feasible = least_distance(G, b[work], active[work])
         if not feasible:
             return work, G, mu, omega, False
         mu[:] = 0.0
         for c in range(len(work)):
             mu[work[c]] = mu_work[c]
-        active = mu > 0
-        omega = rotation(C, D, metric, mu_work, node[work], normal[work])
-        violated = (displacement(C, D, ell, omega, node, normal) < b) & ~chosen
-        if not violated.any():
+        omega = rotation(C, D, metric, mu_work, node_work, normal_work)
+        moved = displacement(C, D, ell, omega, node, normal)
+        violated = False
+        for c in range(len(b)):
+            active[c] = mu[c] > 0
+            if moved[c] < b[c] and not chosen[c]:
+                chosen[c] = violated = True
+        if not violated:
             break
-        chosen |= violated
         work = np.flatnonzero(chosen)
     return work, G, mu, omega, True

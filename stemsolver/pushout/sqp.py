@@ -87,7 +87,7 @@ import numpy as np
 from ..compiled.jit import kernel
 from ..geometry.vectors import cos_sin_near, node_sums, rodrigues
 from ..shapes import BLOCK
-from ..shapes.field import DistanceField, block_bounds, bounded_pairs, near_bounds, near_pairs, pairs_below
+from ..shapes.field import DistanceField, block_bounds, bounded_pairs, pairs_below
 from ..problem.model import Model, SolverOptions
 from ..problem.stem import Stem
 from .dual import displacement, energy, metric_of, segment_rows_plane, segment_rows_space, working_set
@@ -160,13 +160,44 @@ def depth(phi):
     return max(0.0, -phi.min()) if len(phi) else 0.0
 
 
+@kernel
+def pair_keys(node, obstacle):
+    """The key node * PAIRS + obstacle of each pair (node, obstacle)."""
+    key = np.empty(len(node), dtype=np.int64)
+    for c in range(len(node)):
+        key[c] = node[c] * PAIRS + obstacle[c]
+    return key
+
+
+@kernel
+def active_keys(node, obstacle, mu):
+    """The keys (:func:`pair_keys`) of the pairs with mu_c > 0, in their order."""
+    count = 0
+    for c in range(len(mu)):
+        count += mu[c] > 0
+    key = np.empty(count, dtype=np.int64)
+    at = 0
+    for c in range(len(mu)):
+        if mu[c] > 0:
+            key[at] = node[c] * PAIRS + obstacle[c]
+            at += 1
+    return key
+
+
 @kernel(inline=True)
 def members(keys, table):
-    """keys in table, for a sorted table (constraint keys are sorted by node, then obstacle)."""
-    found = np.zeros(len(keys), dtype=np.bool_)
-    if len(table):
-        at = np.minimum(np.searchsorted(table, keys), len(table) - 1)
-        found = table[at] == keys
+    """keys in table, for a sorted table (constraint keys are sorted by node, then obstacle): a
+    bisection per key, in numbers."""
+    found = np.empty(len(keys), dtype=np.bool_)
+    for c in range(len(keys)):
+        lo, hi = 0, len(table)
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if table[mid] < keys[c]:
+                lo = mid + 1
+            else:
+                hi = mid
+        found[c] = lo < len(table) and table[lo] == keys[c]
     return found
 
 
@@ -250,7 +281,7 @@ def at_rest(k0, k_ext0, ell):
 
 
 @kernel
-def iterate(k0, k_ext0, ell, omega, like, last, start, ref):
+def iterate(k0, k_ext0, ell, omega, last, start, ref):
     """The iterate P(omega) and everything a round reads off it, in one pass over the segments.
 
     - (pig), (k+): the tangents k of P(t_k-) (k0) and the extension turned by the
@@ -269,7 +300,7 @@ def iterate(k0, k_ext0, ell, omega, like, last, start, ref):
     angle, its cosine and sine (:func:`no_turns` for P(t_k-)).  Returns an :data:`Iterate`; the rows
     of the linearisation at the iterate are :func:`rows`, made only for an iterate that is solved at.
     """
-    if like.ndim == 1:
+    if k0.shape[1] == 2:
         return iterate_plane(k0, k_ext0, ell, omega, last, start, ref)
     return iterate_space(k0, k_ext0, ell, omega, last, start, ref)
 
@@ -379,38 +410,38 @@ def rows(it, ell, omega):
     return C, D
 
 
-@kernel(inline=True)
-def constraints(nodes, lo, hi, margin, shapes):
-    """The candidate constraints Phi_c >= 0 at an iterate: every pair (node j, obstacle i) with
-    Phi_i(P_j) < margin at the nodes 1..n, sorted by node, then obstacle: (j, i, Phi, n); [lo, hi]
-    bound the blocks of the nodes 1..n (:func:`iterate`)."""
-    offsets, kinds, params, evaluations = shapes
-    near = near_bounds(lo, hi, margin, offsets, kinds, params)
-    at, obstacle, phi, normal = near_pairs(nodes[1:], near, margin, offsets, kinds, params, evaluations)
-    return at + 1, obstacle, phi, normal
+@kernel
+def past_root(at):
+    """at + 1, in place: the nodes of the points of nodes[1:] (which the distance queries number from 0)."""
+    for c in range(len(at)):
+        at[c] += 1
+    return at
 
 
 @kernel(inline=True)
 def first_constraints(nodes, lo, hi, margin, shapes):
-    """:func:`constraints` at P(t_k-), with ``seen`` (n, n_obs): a lower bound of Phi_i(P_j) at the
-    nodes 1..n for every obstacle (Phi where it was evaluated, the broad phase's bound elsewhere),
-    and its least value over each block."""
+    """The candidate constraints Phi_c >= 0 at an iterate by the broad phase: every pair (node j,
+    obstacle i) with Phi_i(P_j) < margin at the nodes 1..n, sorted by node, then obstacle: (j, i, Phi,
+    n), [lo, hi] the boxes of the blocks of the nodes 1..n (:func:`iterate`); with ``seen`` (n, n_obs),
+    a lower bound of Phi_i(P_j) at the nodes 1..n for every obstacle (Phi where it was evaluated, the
+    broad phase's bound elsewhere), and its least value over each block (what :func:`next_constraints`
+    starts from at P(t_k-))."""
     offsets, kinds, params, evaluations = shapes
     at, obstacle, phi, normal, seen, least = bounded_pairs(nodes[1:], lo, hi, margin, offsets, kinds, params,
                                                            evaluations)
-    return at + 1, obstacle, phi, normal, seen, least
+    return past_root(at), obstacle, phi, normal, seen, least
 
 
 @kernel(inline=True)
 def next_constraints(nodes, travel, seen, least, margin, shapes):
-    """:func:`constraints` at an iterate whose nodes moved by at most ``travel`` since P(t_k-) (the
+    """:func:`first_constraints` at an iterate whose nodes moved by at most ``travel`` since P(t_k-) (the
     sum of sqrt(d) times each round's step): Phi evaluated only where the bound of ``seen`` less the
     distance moved since is below the margin (Phi is 1-Lipschitz, :func:`~stemsolver.shapes.field.pairs_below`),
     so the depth and every candidate are exact."""
     offsets, kinds, params, evaluations = shapes
     at, obstacle, phi, normal = pairs_below(nodes[1:], seen, least, travel, margin, offsets, kinds, params,
                                             evaluations)
-    return at + 1, obstacle, phi, normal
+    return past_root(at), obstacle, phi, normal
 
 
 @kernel(inline=True)
@@ -419,12 +450,14 @@ def solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm):
     with b_c = a_c . omega^m - Phi_c, warm-started from the pairs in ``warm`` (sorted keys).
     Returns b and the result of :func:`~stemsolver.pushout.dual.working_set` (its omega is the target
     of the round)."""
-    b = displacement(C, D, ell, omega, node, normal) - phi
-    return (b,) + working_set(C, D, metric, ell, node, normal, b, members(node * PAIRS + obstacle, warm))
+    b = displacement(C, D, ell, omega, node, normal)
+    for c in range(len(b)):
+        b[c] -= phi[c]
+    return (b,) + working_set(C, D, metric, ell, node, normal, b, members(pair_keys(node, obstacle), warm))
 
 
 @kernel(inline=True)
-def limit(k0, k_ext0, ell, omega, step, like, depth_now, shapes, margin, tol, ref):
+def limit(k0, k_ext0, ell, omega, step, depth_now, shapes, margin, tol, ref):
     """The trust region: ``step`` if its cumulative rotation is at most TRUST_TURN; else scaled
     down to it and, if the iterate penetrates (``depth_now`` > tol) and the whole scaled step
     carries it out of the obstacles, by bisection (to 2^-30) to the least fraction whose stem
@@ -433,25 +466,27 @@ def limit(k0, k_ext0, ell, omega, step, like, depth_now, shapes, margin, tol, re
     if turn <= TRUST_TURN:
         return step
     step = step * (TRUST_TURN / turn)
-    if depth_now <= tol or trial_depth(k0, k_ext0, ell, omega + step, like, shapes, margin, ref) > tol:
+    if depth_now <= tol:
         return step
-    inside, outside = 0.0, 1.0
-    for _ in range(30):
-        f = 0.5 * (inside + outside)
-        if trial_depth(k0, k_ext0, ell, omega + f * step, like, shapes, margin, ref) > tol:
+    inside, outside, f = 0.0, 1.0, 1.0  # the first trial is the whole scaled step (1 * step is step)
+    for trial in range(31):
+        if trial_depth(k0, k_ext0, ell, omega + f * step, shapes, margin, ref) > tol:
+            if trial == 0:
+                return step
             inside = f
         else:
             outside = f
+        f = 0.5 * (inside + outside)
     return outside * step
 
 
 @kernel(inline=True)
-def trial_depth(k0, k_ext0, ell, omega, like, shapes, margin, ref):
+def trial_depth(k0, k_ext0, ell, omega, shapes, margin, ref):
     """The penetration depth E of the stem turned by omega (a trial of the trust region)."""
     n, d = k0.shape
     zero = np.zeros((n + 1, d))
-    trial = iterate(k0, k_ext0, ell, omega, like, zero, zero, ref)
-    return depth(constraints(trial.P, trial.lo, trial.hi, margin, shapes)[2])
+    trial = iterate(k0, k_ext0, ell, omega, zero, zero, ref)
+    return depth(first_constraints(trial.P, trial.lo, trial.hi, margin, shapes)[2])
 
 
 @kernel(inline=True)
@@ -494,7 +529,7 @@ def warm_start(start, ell, key, warm):
 
 
 @kernel
-def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, start):
+def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, start):
     """The SQP of the push-out from P(t_k-) (tangents k0, extension k_ext0): constraints, solve,
     limit, iterate, until the KKT conditions hold to tol.
 
@@ -510,7 +545,7 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, s
     tol, margin, max_iter, rate = controls
     beta, c1, c2 = weights
     metric = metric_of(k0, ell, decay, c1, c2)
-    n, r = len(ell), 1 if like.ndim == 1 else 3
+    n, r = len(ell), 1 if k0.shape[1] == 2 else 3
     omega = np.zeros((n, r))
     it = at_rest(k0, k_ext0, ell)
     start_nodes = it.P
@@ -524,9 +559,9 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, s
     status, iterations, warmed = SOLVED, 0, False
     if E_before > tol:
         status = NOT_REACHED
-        if warm_start(start, ell, node * PAIRS + obstacle, warm):
+        if warm_start(start, ell, pair_keys(node, obstacle), warm):
             omega, warmed = start.copy(), True
-            it = iterate(k0, k_ext0, ell, omega, like, start_nodes, start_nodes, it.turns)
+            it = iterate(k0, k_ext0, ell, omega, start_nodes, start_nodes, it.turns)
             travel += root_d * it.step
             # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
             node, obstacle, phi, normal = next_constraints(it.P, travel, seen, least, margin + it.reach, shapes)
@@ -544,14 +579,14 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, s
                 mu = np.zeros(len(phi))
                 break
             if turn > TRUST_TURN:
-                proposed = omega + limit(k0, k_ext0, ell, omega, target - omega, like, depth(phi), shapes, margin, tol,
+                proposed = omega + limit(k0, k_ext0, ell, omega, target - omega, depth(phi), shapes, margin, tol,
                                          it.turns)
             omega = proposed
-            it = iterate(k0, k_ext0, ell, omega, like, it.P, start_nodes, it.turns)
+            it = iterate(k0, k_ext0, ell, omega, it.P, start_nodes, it.turns)
             travel += root_d * it.step
             node, obstacle, phi, normal = next_constraints(it.P, travel, seen, least, margin + it.reach, shapes)
-            warm = (s_node * PAIRS + s_obstacle)[mu > 0]  # the next round starts from this round's active set
-            infeasibility, complementarity, moved = kkt(phi, node * PAIRS + obstacle, warm, it.step)
+            warm = active_keys(s_node, s_obstacle, mu)  # the next round starts from this round's active set
+            infeasibility, complementarity, moved = kkt(phi, pair_keys(node, obstacle), warm, it.step)
             if max(max(infeasibility, complementarity), moved) <= tol:
                 status = SOLVED
                 break
@@ -561,7 +596,7 @@ def rounds(k0, k_ext0, ell, decay, age, weights, like, shapes, controls, warm, s
     program = Program(lin_k, s_node, s_normal, b, work, mu)
     diagnosis = Diagnosis(turn_target, row_norm, bad_node, bad_depth, infeasibility, complementarity, moved)
     return Rounds(status, iterations, warmed, E_before, depth(phi), energy(omega, metric, ell, age, beta), omega,
-                  it.k, it.k_ext, nearest, mass, (s_node * PAIRS + s_obstacle)[mu > 0], program, diagnosis)
+                  it.k, it.k_ext, nearest, mass, active_keys(s_node, s_obstacle, mu), program, diagnosis)
 
 
 class PushOut:
@@ -598,10 +633,9 @@ class PushOut:
     def arguments(self, stem: Stem) -> tuple:
         """The arguments of :func:`rounds` for a push-out of ``stem``."""
         s, model = self.field.shapes, self.model
-        like = np.zeros(stem.n) if stem.dim == 2 else np.zeros((stem.n, 3))
         return (np.ascontiguousarray(stem.k, dtype=float), np.ascontiguousarray(stem.k_ext, dtype=float),
                 np.ascontiguousarray(stem.lengths, dtype=float), np.exp(-model.beta * stem.age), stem.age,
-                (float(model.beta), float(model.c1), float(model.c2)), like,
+                (float(model.beta), float(model.c1), float(model.c2)),
                 (s.offsets, s.kinds, s.params, self.field.evaluations),
                 (float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate)),
                 self.warm, self.start(stem))

@@ -53,8 +53,8 @@ def nearest_kernel(x, margin, offsets, kinds, params, evaluations):
     """Phi and n of the nearest obstacle among those evaluated at each point (inf, 0 elsewhere),
     evaluated on the blocks that some obstacle is near."""
     m, d = x.shape
-    phi, normal = evaluate(x, near_blocks(x, margin, offsets, kinds, params), BLOCK, offsets, kinds, params,
-                           evaluations, True)
+    phi, normal = evaluate(x, near_blocks(x, margin, offsets, kinds, params), np.int64(BLOCK), offsets, kinds, params,
+                           evaluations, np.True_)
     return phi.reshape(m), normal.reshape(m, d)
 
 
@@ -106,7 +106,7 @@ def near_pairs(x, near, margin, offsets, kinds, params, evaluations):
     """Every pair (point j, obstacle o) with near[j // BLOCK, o] and Phi_o(x_j) < margin, ordered
     by j, then o: (j, o, Phi, n)."""
     index, wanted = near_points(len(x), near)
-    phi, normal = evaluate(x[index], wanted, BLOCK, offsets, kinds, params, evaluations, False)
+    phi, normal = evaluate(x[index], wanted, np.int64(BLOCK), offsets, kinds, params, evaluations, np.False_)
     return picked(index, phi, normal, margin, x.shape[1])
 
 
@@ -119,7 +119,7 @@ def bounded_pairs(x, lo, hi, margin, offsets, kinds, params, evaluations):
     m, n_obs = len(x), len(offsets) - 1
     bound = lower_bounds(lo, hi, offsets, kinds, params)
     index, wanted = near_points(m, bound < margin)
-    phi, normal = evaluate(x[index], wanted, BLOCK, offsets, kinds, params, evaluations, False)
+    phi, normal = evaluate(x[index], wanted, np.int64(BLOCK), offsets, kinds, params, evaluations, np.False_)
     seen = np.empty((m, n_obs))
     for j in range(m):
         for o in range(n_obs):
@@ -182,7 +182,7 @@ def pairs_below(x, seen, least, travel, margin, offsets, kinds, params, evaluati
                 if hit:
                     index[at] = j
                     at += 1
-    phi, normal = evaluate(x[index], wanted, 1, offsets, kinds, params, evaluations, False)
+    phi, normal = evaluate(x[index], wanted, np.int64(1), offsets, kinds, params, evaluations, np.False_)
     for c in range(rows):
         for o in range(n_obs):
             if wanted[c, o]:

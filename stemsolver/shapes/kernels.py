@@ -126,7 +126,7 @@ def signed_distance(x, offsets, kinds, params):
     """Phi, n and the index of the nearest obstacle at each row of x (no broad phase)."""
     every = np.ones((-(-len(x) // BLOCK), len(offsets) - 1), dtype=np.bool_)
     counts = np.zeros(len(offsets) - 1, dtype=np.int64)
-    phi, normal = evaluate(x, every, BLOCK, offsets, kinds, params, counts, False)  # BLOCK: one compiled evaluate
+    phi, normal = evaluate(x, every, np.int64(BLOCK), offsets, kinds, params, counts, np.False_)
     return nearest(phi, normal)
 
 
