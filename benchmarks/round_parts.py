@@ -84,14 +84,14 @@ def main() -> None:
         record = sim.step()
     push_out, program = watched.push_out, watched.push_out.program
     call = push_out.arguments(watched.stem)
-    k0, k_ext0, ell, decay, age, (beta, c1, c2), like, shapes, (tol, margin, *_), warm, start = call
+    k0, k_ext0, ell, decay, age, (beta, c1, c2), shapes, (tol, margin, *_), warm, start = call
     n = len(ell)
     omega = record.omega.reshape(n, -1)
     nodes = record.P
-    cold = iterate(k0, k_ext0, ell, np.zeros_like(omega), like, nodes, nodes, no_turns(n))
+    cold = iterate(k0, k_ext0, ell, np.zeros_like(omega), nodes, nodes, no_turns(n))
     *_, seen, least = first_constraints(cold.P, cold.lo, cold.hi, margin, shapes)
-    ref = iterate(k0, k_ext0, ell, omega, like, nodes, nodes, no_turns(n)).turns
-    it = iterate(k0, k_ext0, ell, omega, like, nodes, nodes, ref)
+    ref = iterate(k0, k_ext0, ell, omega, nodes, nodes, no_turns(n)).turns
+    it = iterate(k0, k_ext0, ell, omega, nodes, nodes, ref)
     C, D = rows(it, ell, omega)
     node, obstacle, phi, normal = next_constraints(nodes, 0.0, seen.copy(), least.copy(), margin + it.reach, shapes)
     metric = metric_of(k0, ell, decay, c1, c2)
@@ -100,7 +100,7 @@ def main() -> None:
     b = displacement(C, D, ell, omega, node, normal) - phi
     mu, _ = least_distance(G, b[work])
     round_parts = {
-        "iterate": (iterate, (k0, k_ext0, ell, omega, like, nodes, nodes, ref)),
+        "iterate": (iterate, (k0, k_ext0, ell, omega, nodes, nodes, ref)),
         "rows": (rows, (it, ell, omega)),
         "constraints": (next_constraints, (nodes, 0.0, seen, least, margin + it.reach, shapes)),
         "displacement": (displacement, (C, D, ell, omega, node, normal)),

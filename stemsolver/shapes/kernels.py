@@ -28,27 +28,16 @@ from .base import KINDS, WIDTH
 BLOCK = 32  # consecutive points per block of the broad phase (module field), passed to every ``evaluate``
 
 
-def _link(code, formula, rest):
-    """The inline kernel that applies ``formula`` to a primitive of kind ``code``, ``rest`` to the others."""
-    @kernel(inline=True)
-    def link(kind, d, at, row, params, p):
-        if kind == code:
-            return formula(d, at, row, params, p)
-        return rest(kind, d, at, row, params, p)
-    return link
-
-
 def dispatch(formulas):
     """One inline kernel ``(kind, d, at, row, params, p)`` that applies ``formulas[kind]`` to the rest of
     its arguments (the last formula to every kind past the others)."""
-    last = formulas[-1]
-
-    @kernel(inline=True)
-    def chain(kind, d, at, row, params, p):
-        return last(d, at, row, params, p)
-    for code in range(len(formulas) - 2, -1, -1):
-        chain = _link(code, formulas[code], chain)
-    return chain
+    names = {"__name__": __name__} | {f"formula{code}": formula for code, formula in enumerate(formulas)}
+    branches = "".join(f"    if kind == {code}:\n        return formula{code}(d, at, row, params, p)\n"
+                       for code in range(len(formulas) - 1))
+    source = (f"def chain(kind, d, at, row, params, p):\n{branches}"
+              f"    return formula{len(formulas) - 1}(d, at, row, params, p)\n")
+    exec(compile(source, __file__, "exec"), names)
+    return kernel(inline=True)(names["chain"])
 
 
 distance = dispatch([formulas[0] for formulas in KINDS])

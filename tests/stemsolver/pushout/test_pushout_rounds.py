@@ -34,7 +34,7 @@ from scipy.spatial.transform import Rotation
 
 from stemsolver import Disc, HalfPlane, Model, SolverOptions
 from stemsolver.shapes.field import DistanceField
-from stemsolver.shapes.field import near_bounds, near_pairs
+from stemsolver.shapes.field import bounded_pairs
 from stemsolver.pushout.dual import linearise
 from stemsolver.shapes import BLOCK
 from stemsolver.pushout.sqp import (TRUST_TURN, PushOut, iterate, kkt, largest_turn, limit, no_turns, proposal,
@@ -107,9 +107,8 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_boxes_and_step(dim,
     ell = rng.uniform(0.5, 1.0, n) * DS
     r = 1 if dim == 2 else 3
     omega = rng.normal(0, 3.0, (n, r))
-    like = np.zeros(n) if dim == 2 else np.zeros((n, 3))
     last, start = rng.normal(0, 0.1, (n + 1, dim)), rng.normal(0, 0.1, (n + 1, dim))
-    it = iterate(k0, k0[-1].copy(), ell, omega, like, last, start, no_turns(n))
+    it = iterate(k0, k0[-1].copy(), ell, omega, last, start, no_turns(n))
     k, k_ext, P, lo, hi, step, reach, _ = it
     C, D = rows(it, ell, omega)
     expected = exact_nodes(k0, ell, omega[:, 0] if dim == 2 else omega)
@@ -127,7 +126,7 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_boxes_and_step(dim,
     assert step == np.abs(P - last).max() and reach == np.abs(P - start).max()
     near_last, near_start = P + rng.normal(0, 1e-3, P.shape), P + rng.normal(0, 1e-3, P.shape)
     near_last[0] = near_start[0] = 0.0  # P_0 = 0 in every iterate
-    *_, step, reach, _ = iterate(k0, k0[-1].copy(), ell, omega, like, near_last, near_start, no_turns(n))
+    *_, step, reach, _ = iterate(k0, k0[-1].copy(), ell, omega, near_last, near_start, no_turns(n))
     assert step == np.abs(P - near_last).max() and reach == np.abs(P - near_start).max()  # a round's small step
     turn = omega * ell[:, None]
     Omega = np.cumsum(turn, axis=0) - turn / 2
@@ -142,8 +141,7 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_boxes_and_step(dim,
     np.testing.assert_array_equal(hi, [block.max(axis=0) for block in blocks])
     # a straight stem rising along every axis: each block's last node is its box's upper corner
     straight = np.tile(np.full(dim, dim ** -0.5), (n, 1))
-    _, _, P, lo, hi, _, _, _ = iterate(straight, straight[-1].copy(), ell, np.zeros((n, r)), like, last, start,
-                                       no_turns(n))
+    _, _, P, lo, hi, _, _, _ = iterate(straight, straight[-1].copy(), ell, np.zeros((n, r)), last, start, no_turns(n))
     np.testing.assert_array_equal(hi, [P[min(b + BLOCK, n)] for b in range(0, n, BLOCK)])
     np.testing.assert_array_equal(lo, [P[b + 1] for b in range(0, n, BLOCK)])
 
@@ -159,14 +157,13 @@ def test_an_iterate_from_a_reference_is_the_iterate_from_p_t_k_minus(dim):
     k0 /= np.linalg.norm(k0, axis=1, keepdims=True)
     ell = rng.uniform(0.5, 1.0, n) * DS
     r = 1 if dim == 2 else 3
-    like = np.zeros(n) if dim == 2 else np.zeros((n, 3))
     zero = np.zeros((n + 1, dim))
     omega = rng.normal(0, 3.0, (n, r))
-    ref = iterate(k0, k0[-1].copy(), ell, omega, like, zero, zero, no_turns(n)).turns
+    ref = iterate(k0, k0[-1].copy(), ell, omega, zero, zero, no_turns(n)).turns
     for size in (1e-3, 0.5):  # the change of the angles: below and beyond SMALL_TURN
         moved = omega + rng.normal(0, size, (n, r))
-        warm = iterate(k0, k0[-1].copy(), ell, moved, like, zero, zero, ref)
-        cold = iterate(k0, k0[-1].copy(), ell, moved, like, zero, zero, no_turns(n))
+        warm = iterate(k0, k0[-1].copy(), ell, moved, zero, zero, ref)
+        cold = iterate(k0, k0[-1].copy(), ell, moved, zero, zero, no_turns(n))
         np.testing.assert_array_equal(warm.turns[:, 0], cold.turns[:, 0])
         np.testing.assert_allclose(warm.turns[:, 1], np.cos(cold.turns[:, 0]), rtol=0, atol=4e-16)
         np.testing.assert_allclose(warm.turns[:, 2], np.sin(cold.turns[:, 0]), rtol=0, atol=4e-16)
@@ -183,12 +180,11 @@ def test_the_pairs_read_off_the_iterate_s_boxes_are_those_of_the_distance_field(
     ell = np.full(n, DS)
     omega = np.full((n, 1), -0.5)
     origin = np.zeros((n + 1, 2))
-    it = iterate(k0, k0[-1].copy(), ell, omega, np.zeros(n), origin, origin, no_turns(n))
+    it = iterate(k0, k0[-1].copy(), ell, omega, origin, origin, no_turns(n))
     P, lo, hi = it.P, it.lo, it.hi
     s = field.shapes
     for margin in (DS, 0.1, 10.0):
-        near = near_bounds(lo, hi, margin, s.offsets, s.kinds, s.params)
-        got = near_pairs(P[1:], near, margin, s.offsets, s.kinds, s.params, np.zeros(2, dtype=np.int64))
+        *got, _, _ = bounded_pairs(P[1:], lo, hi, margin, s.offsets, s.kinds, s.params, np.zeros(2, dtype=np.int64))
         expected = field.near(P[1:], margin)
         assert len(got[0]) > 0
         for a, b in zip(got, expected):
@@ -207,8 +203,7 @@ def trust_region(stem: Stem, obstacle, step: np.ndarray) -> np.ndarray:
     shapes = (s.offsets, s.kinds, s.params, field.evaluations)
     depth_now = max(0.0, -float(obstacle.sdist(stem.nodes()[1:])[0].min()))
     omega = np.zeros((stem.n, 1))
-    return limit(stem.k, stem.k_ext.copy(), stem.lengths, omega, step, np.zeros(stem.n), depth_now, shapes, DS, TOL,
-                 no_turns(stem.n))
+    return limit(stem.k, stem.k_ext.copy(), stem.lengths, omega, step, depth_now, shapes, DS, TOL, no_turns(stem.n))
 
 
 def test_a_small_step_is_taken_whole():
