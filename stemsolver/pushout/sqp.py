@@ -270,7 +270,7 @@ def no_turns(n):
     return turns
 
 
-@kernel
+@kernel(inline=True)
 def at_rest(k0, k_ext0, ell):
     """P(t_k-) as an :data:`Iterate` (omega = 0): the tangents k0 and extension k_ext0 unturned, their
     nodes and the blocks' boxes, step and reach 0 and the turns of :func:`no_turns` -- what
@@ -280,7 +280,7 @@ def at_rest(k0, k_ext0, ell):
     return Iterate(k0, k_ext0, P, lo, hi, 0.0, 0.0, no_turns(len(k0)))
 
 
-@kernel
+@kernel(inline=True)
 def iterate(k0, k_ext0, ell, omega, last, start, ref):
     """The iterate P(omega) and everything a round reads off it, in one pass over the segments.
 

@@ -35,20 +35,20 @@ def block_bounds(x):
     return lo, hi
 
 
-@kernel
+@kernel(inline=True)
 def near_bounds(lo, hi, margin, offsets, kinds, params):
     """near[b, o]: obstacle o cannot be ruled out for the block b with bounding box [lo_b, hi_b]."""
     return lower_bounds(lo, hi, offsets, kinds, params) < margin
 
 
-@kernel
+@kernel(inline=True)
 def near_blocks(x, margin, offsets, kinds, params):
     """near[b, o]: obstacle o cannot be ruled out for block b of x."""
     lo, hi = block_bounds(x)
     return near_bounds(lo, hi, margin, offsets, kinds, params)
 
 
-@kernel
+@kernel(inline=True)
 def nearest_kernel(x, margin, offsets, kinds, params, evaluations):
     """Phi and n of the nearest obstacle among those evaluated at each point (inf, 0 elsewhere),
     evaluated on the blocks that some obstacle is near."""
