@@ -69,8 +69,9 @@ LOCAL_LAUNCHERS = ("hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLa
                    "hydra_plugins.hydra_submitit_launcher.submitit_launcher.LocalLauncher")
 #: The mark of a sweep stopped by a signal while its jobs ran in other processes; it holds the signal's name.
 STOPPED = ".sweep-stopped"
-#: How long a stopped sweep waits for its jobs to write their outputs: twice the longest bounded wait of a
-#: run's close (the recording's flush, ``pipeline.recording.writer.FILE_FLUSH_SECONDS``).
+#: How long a stopped sweep waits for its jobs to write their outputs: more than the longest bounded wait of a
+#: run's close (the recording's flush and finish, ``pipeline.recording.writer.FILE_FLUSH_SECONDS`` and
+#: ``DISCONNECT_SECONDS``, 45 s in all).
 STOP_GRACE_SECONDS = 120.0
 
 

@@ -58,6 +58,7 @@ and the digest of the whole table replace them, and the file gets its footer.
 from __future__ import annotations
 
 import hashlib
+import threading
 import uuid
 
 import numpy as np
@@ -73,7 +74,10 @@ APPLICATION_ID = "stemgrowth"
 #: The longest wait of the closing flush for a live viewer (a dead one must not hold the run).
 LIVE_FLUSH_SECONDS = 30.0
 #: The longest wait of the closing flush for the file (a disk that hangs must not hold the run).
-FILE_FLUSH_SECONDS = 60.0
+FILE_FLUSH_SECONDS = 30.0
+#: The longest wait for Rerun to finish the file (its footer) after the flush.  Rerun's file sink can wait
+#: for ever there once its writer thread has stopped on a failed write (a full disk, seen at load).
+DISCONNECT_SECONDS = 15.0
 
 CONTACT_COLOR = (220, 50, 47)
 SCALE_COLOR = (200, 200, 200)
@@ -346,9 +350,9 @@ class StreamWriter:
         flush and finish the file (it gets its footer: ``rerun rrd verify`` passes).
 
         Every wait is bounded: the flush waits at most ``FILE_FLUSH_SECONDS``, or with a live
-        viewer ``LIVE_FLUSH_SECONDS``.  Raises ``RuntimeError`` when the file could not be written
-        (Rerun's file writer stopped: a full disk), :class:`LiveViewerLost` when only the live viewer
-        went away (the file is complete)."""
+        viewer ``LIVE_FLUSH_SECONDS``, and finishing the file ``DISCONNECT_SECONDS``.  Raises
+        ``RuntimeError`` when the file could not be written (Rerun's file writer stopped: a full disk),
+        :class:`LiveViewerLost` when only the live viewer went away (the file is complete)."""
         if self._drawn:
             self._scale()
             self.stream.send_blueprint(blueprint(self.effects, self.dim, (self._lo, self._hi), self._ranges,
@@ -358,14 +362,31 @@ class StreamWriter:
                                                             media_type=rr.MediaType.MARKDOWN), static=True)
         self.stream.send_property("summary", rr.AnyValues(**summary))
         self.stream.send_property("digest", rr.AnyValues(metrics_sha256=self.digest.hexdigest(), rows=self.digest.rows))
+        lost = None
         try:
             self.stream.flush(timeout_sec=LIVE_FLUSH_SECONDS if self.url else FILE_FLUSH_SECONDS)
         except RuntimeError as error:
-            if self.url is None or "file" in str(error).lower():
-                raise
-            raise LiveViewerLost(f"the live viewer at {self.url} went away: {error}") from None
-        finally:  # the file gets its footer even when the live sink failed
-            self.stream.disconnect()
+            lost = error
+        finished = self._disconnect()  # the file gets its footer even when the live sink failed
+        if lost is not None and (self.url is None or "file" in str(lost).lower()):
+            raise lost
+        if not finished:
+            raise RuntimeError(f"Rerun's file writer did not finish the file within {DISCONNECT_SECONDS:g} s "
+                               "(a failed write); the file keeps what it had written")
+        if lost is not None:
+            raise LiveViewerLost(f"the live viewer at {self.url} went away: {lost}")
+
+    def _disconnect(self) -> bool:
+        """Finish the file (Rerun's ``disconnect``), waiting at most :data:`DISCONNECT_SECONDS`; False when it
+        has not finished by then.  The wait is left to a daemon thread, and Rerun's exit handler, which would
+        wait for the same writer, is taken off: the process still ends."""
+        finishing = threading.Thread(target=self.stream.disconnect, name="rerun-disconnect", daemon=True)
+        finishing.start()
+        finishing.join(DISCONNECT_SECONDS)
+        if finishing.is_alive():
+            rr.unregister_shutdown()
+            return False
+        return True
 
     def lost(self) -> dict:
         """The summary of a run whose process ended without closing the recording (killed)."""

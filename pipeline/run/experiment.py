@@ -44,7 +44,7 @@ from ..config.build import build
 from ..config.run_dir import claim
 from ..config.schema import PARAMETER_GROUPS
 from .estimate import error_estimate, write_extrapolated
-from .signals import Interrupted, held_signals, signal_name, stop_on_signals
+from .signals import Stop, held_signals, signal_name, stop_on_signals
 from .ladder import LadderBar, level_of
 from .sinks import Extremes, MetricsTable, ProgressBar, Sink
 from .summary import flatten, summary_row
@@ -116,13 +116,14 @@ class Outputs:
             self._deliver(sink, "on_close", summary)
 
 
-def stream(sim: Simulation, outputs: Outputs) -> RunSummary:
-    """Run ``sim`` to its final time, each step to every sink; a stop signal is raised between steps."""
+def stream(sim: Simulation, outputs: Outputs, stop: Stop) -> RunSummary:
+    """Run ``sim`` to its final time, each step to every sink; a stop signal is raised between steps, by
+    ``stop`` (the run's :func:`stop_on_signals`, so that the copies of it that follow are dropped)."""
     with held_signals() as held:
         for record in sim.steps():
             outputs.step(record)
             if held:
-                raise Interrupted(held[0])
+                stop.now(held[0])
     return sim.summary
 
 
@@ -176,7 +177,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
     head = {"experiment": cfg.experiment, "overrides": " ".join(overrides), "version": VERSION}
     outputs, extremes = Outputs(), Extremes()
     sim, recording, stop, estimate, ladder = None, None, None, {}, None
-    with stop_on_signals():
+    with stop_on_signals() as stop_signals:
         try:
             outputs.add(MetricsTable(out) if metrics else None)
             outputs.add(extremes)
@@ -196,7 +197,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
                             outputs.add(extremes)
                         cpu = time.process_time()
                         sim, recording = start_run(cfg, out, scene, model, level_options, outputs, bar.start, clock)
-                        summary = stream(sim, outputs)
+                        summary = stream(sim, outputs, stop_signals)
                         ladder.add(level_of(sim, summary, extremes.final, time.process_time() - cpu))
                 finally:
                     bar.close()
@@ -206,7 +207,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
             else:
                 sim, recording = start_run(cfg, out, scene, model, options, outputs,
                                            lambda steps: ProgressBar(steps, cfg.experiment, progress), clock)
-                summary = stream(sim, outputs)
+                summary = stream(sim, outputs, stop_signals)
             if (options.error_estimate or options.extrapolate) and summary.status == "completed":
                 estimate, curve = error_estimate(scene, model, sim.options, extremes.final.P, sim.effects)
                 if options.extrapolate:
@@ -219,24 +220,24 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
         except Exception as error:  # a crash mid-run still leaves its partial outputs
             log.exception("run failed")
             summary = stopped(sim, extremes, Status.FAILED, f"{type(error).__name__}: {error}")
-    with held_signals() as held:
-        outputs.close(summary)
-        head.update({"signal": stop} if stop else {})
-        head.update({"output_errors": "; ".join(f"{k}: {v}" for k, v in outputs.errors.items())}
-                    if outputs.errors else {})
-        seconds = {**{k.removeprefix("seconds_"): v for k, v in outputs.seconds.items()},
-                   "total": time.perf_counter() - clock}
-        obstacles = sim.scene.obstacles if sim is not None else ()
-        row = summary_row(head, extremes.reductions(), summary, extremes.initial, extremes.final, obstacles,
-                          seconds, parameters(cfg))
-        row.update(strict(estimate))
-        row.update(strict(ladder.summary()) if ladder is not None and ladder.levels else {})
-        try:
-            write_json(row, out / "summary.json")
-        except OSError as error:  # the row is still returned, and the exit code says it is not on disk
-            log.error("summary.json could not be written: %s", error)
-            row["output_errors"] = "; ".join([*filter(None, [row.get("output_errors")]),
-                                              f"summary.json: {type(error).__name__}: {error}"])
+        with held_signals() as held:  # in the run's stop_on_signals: a signal it raised is not raised again
+            outputs.close(summary)
+            head.update({"signal": stop} if stop else {})
+            head.update({"output_errors": "; ".join(f"{k}: {v}" for k, v in outputs.errors.items())}
+                        if outputs.errors else {})
+            seconds = {**{k.removeprefix("seconds_"): v for k, v in outputs.seconds.items()},
+                       "total": time.perf_counter() - clock}
+            obstacles = sim.scene.obstacles if sim is not None else ()
+            row = summary_row(head, extremes.reductions(), summary, extremes.initial, extremes.final, obstacles,
+                              seconds, parameters(cfg))
+            row.update(strict(estimate))
+            row.update(strict(ladder.summary()) if ladder is not None and ladder.levels else {})
+            try:
+                write_json(row, out / "summary.json")
+            except OSError as error:  # the row is still returned, and the exit code says it is not on disk
+                log.error("summary.json could not be written: %s", error)
+                row["output_errors"] = "; ".join([*filter(None, [row.get("output_errors")]),
+                                                  f"summary.json: {type(error).__name__}: {error}"])
     log.info("%s: %s after %d steps; summary %s", cfg.experiment, summary.status, summary.steps,
              "not written" if "summary.json: " in row.get("output_errors", "") else f"in {out / 'summary.json'}")
     if held and stop is None:  # a stop asked for while the outputs were written: honoured now

@@ -3,9 +3,10 @@
 SIGINT (Ctrl-C), SIGTERM (``timeout``, a cluster's time limit) and SIGHUP (a
 dropped ssh session) stop a run between two steps: :func:`stop_on_signals`
 turns them into :class:`Interrupted`, which the run catches to write its
-partial outputs.  While the outputs are written, :func:`held_signals` holds
-them, so a second signal cannot cut a file in half; a signal held is honoured
-once the outputs are complete.  :func:`exit_code` is the command's exit status
+partial outputs, and drops those that follow.  While a step is sent to the
+outputs, and while the outputs are written, :func:`held_signals` holds them, so
+a signal cannot cut a file in half; a signal held is honoured once the step or
+the outputs are complete.  :func:`exit_code` is the command's exit status
 for a summary row: 0 for a finished run, 1 for a failed one or a lost output,
 128 + the signal's number for an interrupted one.
 
@@ -60,18 +61,32 @@ def handled_signals(handler):
             signal.signal(s, h)
 
 
-def stop_on_signals():
-    """The first SIGINT, SIGTERM or SIGHUP raises :class:`Interrupted` naming the signal; later ones
+class Stop:
+    """The handler of :func:`stop_on_signals`: the first stop signal raises :class:`Interrupted`; later ones
     are dropped (the run is stopping already: a second one, such as Ctrl-C reaching a sweep's job both
-    from the terminal and from the sweep, must not cut its outputs short)."""
-    raised: list[int] = []
+    from the terminal and from the sweep, must not cut its outputs short).  A signal held meanwhile
+    (:func:`held_signals`) is raised with :meth:`now`, which counts as the first: the copy of it that
+    arrives while the run writes its outputs is dropped too."""
 
-    def stop(signum, frame):
-        if not raised:
-            raised.append(signum)
-            raise Interrupted(signum)
+    def __init__(self):
+        self.taken: list[int] = []
 
-    return handled_signals(stop)
+    def __call__(self, signum, frame) -> None:
+        if not self.taken:
+            self.now(signum)
+
+    def now(self, signum: int) -> None:
+        """Stop for ``signum``: raise :class:`Interrupted`."""
+        self.taken.append(signum)
+        raise Interrupted(signum)
+
+
+@contextmanager
+def stop_on_signals():
+    """Stop signals raise :class:`Interrupted` in this block, the first one only (:class:`Stop`, yielded)."""
+    stop = Stop()
+    with handled_signals(stop):
+        yield stop
 
 
 @contextmanager

@@ -183,3 +183,26 @@ def test_a_live_viewer_that_dies_mid_run_is_named_and_the_file_is_complete(tmp_p
     assert "recording.rrd failed" not in log
     verify_recording(run / "recording.rrd")
     assert len(read(run / "recording.rrd").table) == len(read_table(run / "metrics.parquet"))
+
+
+def test_a_file_writer_that_never_finishes_the_file_holds_the_close_at_most_its_bound(tmp_path, monkeypatch):
+    """Rerun's file sink can wait for ever to finish a file once its writer thread has stopped on a failed write
+    (seen at load under a file-size limit: the run then ignored SIGTERM).  The close waits ``DISCONNECT_SECONDS``,
+    says so, and takes Rerun's exit handler, which would wait the same way, off: the process still ends."""
+    import threading
+
+    from pipeline.recording import writer
+
+    stream = writer.StreamWriter(str(tmp_path / "recording.rrd"), url=None, name="bound", config={}, version="0",
+                                 dim=2, effects=("gravity",), obstacles=[], bounds=None)
+    finish, never = stream.stream.disconnect, threading.Event()
+    monkeypatch.setattr(stream.stream, "disconnect", never.wait)
+    monkeypatch.setattr(writer, "DISCONNECT_SECONDS", 0.5)
+    taken_off = []
+    monkeypatch.setattr(writer.rr, "unregister_shutdown", lambda: taken_off.append(True))
+    start_time = time.monotonic()
+    with pytest.raises(RuntimeError, match="did not finish the file within 0.5 s"):
+        stream.close({"status": "completed"})
+    assert time.monotonic() - start_time < 10 and taken_off == [True]
+    never.set()
+    finish()

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import resource
 import signal
 import subprocess
 import sys
@@ -78,17 +77,11 @@ def test_a_killed_run_keeps_its_steps_up_to_the_last_flush(start_cli, tmp_path):
     assert aggregate(tmp_path)["status"].tolist() == ["missing"]
 
 
-def limit_file_size():
-    """A full disk in miniature: files stop growing at 200 kB (SIGXFSZ ignored: writes fail instead)."""
-    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-    resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
-
-
 def test_a_recording_that_cannot_be_written_keeps_the_tables_and_the_summary(tmp_path):
     run = tmp_path / "run"
     proc = subprocess.run([sys.executable, "-m", "pipeline", "+experiment=two_obstacles", "solver.ds=0.02",
                            f"hydra.run.dir={run}"], cwd=tmp_path, env={**os.environ, "CI": "1"}, text=True,
-                          capture_output=True, preexec_fn=limit_file_size, timeout=300)
+                          capture_output=True, preexec_fn=file_size_limit(200_000), timeout=300)
     summary = strict_json(run / "summary.json")
     assert (run / "recording.rrd").stat().st_size >= 200_000, "the limit must have been hit"
     assert summary["status"] == "completed" and "recording.rrd" in summary["output_errors"]
@@ -119,6 +112,23 @@ def test_one_signal_stops_a_sweep_and_its_table_marks_the_jobs_not_run(start_cli
 
 
 
+def test_a_signal_held_through_a_step_then_raised_drops_its_copies_while_the_run_writes_its_outputs():
+    """Ctrl-C reaches a sweep's job twice, from the terminal and passed on by the sweep.  The first, held while a
+    step goes to the outputs, is raised by the run's :class:`Stop`; the copy arriving while the run catches it
+    and writes its outputs is dropped, not raised out of the run (which made the launcher kill every job)."""
+    from pipeline.run.signals import Interrupted, held_signals, stop_on_signals
+
+    with stop_on_signals() as stop:
+        with pytest.raises(Interrupted) as first:
+            with held_signals() as held:
+                os.kill(os.getpid(), signal.SIGINT)
+                poll(lambda: held, timeout=30)
+            stop.now(held[0])
+        os.kill(os.getpid(), signal.SIGINT)  # the copy: a handler that raised would fail this test here
+        time.sleep(0.05)
+    assert first.value.signal == "SIGINT" and stop.taken == [signal.SIGINT]
+
+
 def test_a_signal_thread_takes_the_stop_signals_and_the_processes_it_starts_have_them_blocked():
     """A real SIGTERM to this process goes to ``on_stop``, not to the main thread; a process started meanwhile
     (a launcher's worker) starts with the stop signals blocked; afterwards the handlers are as before."""
@@ -143,11 +153,7 @@ def test_a_signal_thread_takes_the_stop_signals_and_the_processes_it_starts_have
 
 PARALLEL = [  # launcher, its options, the signal, whether it goes to the process group (Ctrl-C) or the sweep alone
     pytest.param("joblib", ("hydra.launcher.n_jobs=2",), signal.SIGTERM, False, id="joblib-SIGTERM"),
-    pytest.param("joblib", ("hydra.launcher.n_jobs=2",), signal.SIGINT, True, id="joblib-ctrl-c",
-                 marks=pytest.mark.xfail(strict=False, reason=(
-                     "a race, seen once in four runs on a loaded machine: Ctrl-C to the whole process group can "
-                     "end the two running jobs before they write (both `missing`) and leave loky's 2 semaphores "
-                     "to the resource tracker; issue 23, item 3 stays open for it"))),
+    pytest.param("joblib", ("hydra.launcher.n_jobs=2",), signal.SIGINT, True, id="joblib-ctrl-c"),
     pytest.param("submitit_local", (), signal.SIGTERM, False, id="submitit_local-SIGTERM", marks=pytest.mark.slow),
     pytest.param("submitit_local", (), signal.SIGINT, True, id="submitit_local-ctrl-c", marks=pytest.mark.slow),
 ]
@@ -163,7 +169,7 @@ def test_a_parallel_sweep_stopped_keeps_each_running_job_interrupted_with_its_ou
                              "solver.T=12,12,12,12", f"hydra.sweep.dir={sweep}"], cwd=tmp_path,
                             env={**os.environ, "CI": "1"}, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)  # a process group of its own, as a terminal's command has
-    partials = [sweep / job / "metrics.partial.csv" for job in ("0", "1")]  # FLUSH_ROWS of their ~1580 steps made
+    partials = [sweep / job / "metrics.partial.csv" for job in ("0", "1")]  # FLUSH_ROWS of their ~2390 steps made
     poll(lambda: all(p.exists() for p in partials) or proc.poll() is not None)
     os.killpg(proc.pid, signum) if to_group else proc.send_signal(signum)
     code, _, err = wait(proc)
@@ -182,7 +188,7 @@ def test_a_parallel_sweep_stopped_keeps_each_running_job_interrupted_with_its_ou
         summary = strict_json(run / "summary.json")
         assert summary["signal"] == signum.name and summary["message"].startswith(f"interrupted by {signum.name}")
         metrics = read_table(run / "metrics.parquet")
-        assert len(metrics) == summary["steps"] + 1 < 1580
+        assert len(metrics) == summary["steps"] + 1 and summary["t_end"] < 12  # stopped before its end
         assert job >= 2 or len(metrics) >= FLUSH_ROWS
         pd.testing.assert_frame_equal(read_table(run / "metrics.csv"), metrics, check_exact=True)
         assert not (run / "metrics.partial.csv").exists() and not list(run.glob(".*.tmp"))
