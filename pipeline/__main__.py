@@ -133,8 +133,9 @@ def cli(argv: list[str]) -> None:
         refuse(error)
     sys.argv[1:] = argv  # Hydra reads its command line from sys.argv
     resume_collector()
-    with stop_on_signals():
+    with stop_on_signals() as stop:
         try:
+            stop.raise_pending()
             with hydra_errors_raised():
                 main()
         except KeyboardInterrupt as interrupt:

@@ -179,6 +179,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
     sim, recording, stop, estimate, ladder = None, None, None, {}, None
     with stop_on_signals() as stop_signals:
         try:
+            stop_signals.raise_pending()  # a signal sent before the run could take it stops it here
             outputs.add(MetricsTable(out) if metrics else None)
             outputs.add(extremes)
             scene, model, options = build(cfg)

@@ -68,8 +68,9 @@ class Stop:
     (:func:`held_signals`) is raised with :meth:`now`, which counts as the first: the copy of it that
     arrives while the run writes its outputs is dropped too."""
 
-    def __init__(self):
+    def __init__(self, pending: list[int]):
         self.taken: list[int] = []
+        self.pending = pending
 
     def __call__(self, signum, frame) -> None:
         if not self.taken:
@@ -80,11 +81,25 @@ class Stop:
         self.taken.append(signum)
         raise Interrupted(signum)
 
+    def raise_pending(self) -> None:
+        """Stop for a signal that came before the block, while the stop signals were blocked (a sweep's
+        job, :class:`SignalThread`): raised here, where the caller can catch it, not as the block opens."""
+        if self.pending and not self.taken:
+            self.now(self.pending[0])
+
+
+def taken_pending() -> list[int]:
+    """The stop signals pending for this thread (sent while they were blocked), taken off, in signal order."""
+    if threading.current_thread() is not threading.main_thread():
+        return []
+    return [s for s in sorted(signal.sigpending() & set(STOP_SIGNALS)) if signal.sigtimedwait([s], 0) is not None]
+
 
 @contextmanager
 def stop_on_signals():
-    """Stop signals raise :class:`Interrupted` in this block, the first one only (:class:`Stop`, yielded)."""
-    stop = Stop()
+    """Stop signals raise :class:`Interrupted` in this block, the first one only (:class:`Stop`, yielded);
+    one that was pending when it opened is kept for :meth:`Stop.raise_pending`."""
+    stop = Stop(taken_pending())
     with handled_signals(stop):
         yield stop
 

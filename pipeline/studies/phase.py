@@ -747,7 +747,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     finals, costs, windows, recomputed = {}, [], [], {}
     try:
-        with stop_on_signals():  # SIGTERM and SIGHUP too: the batch jobs are stopped, not orphaned
+        with stop_on_signals() as stop:  # SIGTERM and SIGHUP too: the batch jobs are stopped, not orphaned
+            stop.raise_pending()
             for plan in plans:
                 name = plan.phase_map.name
                 finals[name], c, w, recomputed[name] = study_map(plan, run, out, args.edge_width)

@@ -3,9 +3,9 @@
 numba has no public hook for what an on-disk cache entry is checked against:
 it stamps the index of a kernel's entries with a digest of the kernel's own
 source file only.  :class:`TolerantCache` adds a stamp of its own (the sources
-of the modules the kernel calls, :mod:`stemsolver.jit`) and turns an entry
+of the modules the kernel calls, :mod:`stemsolver.compiled.jit`) and turns an entry
 that cannot be read back into a miss.  What it relies on, each checked by
-``tests/solver/test_numba_cache.py``:
+``tests/stemsolver/compiled/test_numba_cache.py``:
 
 - ``numba.core.caching.FunctionCache``, whose ``_cache_file`` (an
   ``IndexDataCacheFile``) holds ``_source_stamp``, compared at load with the

@@ -129,6 +129,28 @@ def test_a_signal_held_through_a_step_then_raised_drops_its_copies_while_the_run
     assert first.value.signal == "SIGINT" and stop.taken == [signal.SIGINT]
 
 
+def test_a_signal_pending_when_a_run_opens_its_stop_block_is_raised_inside_it_not_as_it_opens():
+    """A sweep's job has the stop signals blocked until its run takes them (:class:`SignalThread`), so one sent
+    meanwhile is pending.  It must not go off as the run's block opens, before any ``try`` of the run (the job
+    then failed with a traceback), but when the run asks for it, inside its ``try``."""
+    import threading
+
+    from pipeline.run.signals import Interrupted, stop_on_signals
+
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, [signal.SIGTERM])
+    try:
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)  # to this thread, where it is blocked
+        assert signal.SIGTERM in signal.sigpending()
+        with stop_on_signals() as stop:
+            assert stop.pending == [signal.SIGTERM]
+            with pytest.raises(Interrupted) as raised:
+                stop.raise_pending()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+    assert raised.value.signal == "SIGTERM" and stop.taken == [signal.SIGTERM]
+    assert signal.SIGTERM not in signal.sigpending()
+
+
 def test_a_signal_thread_takes_the_stop_signals_and_the_processes_it_starts_have_them_blocked():
     """A real SIGTERM to this process goes to ``on_stop``, not to the main thread; a process started meanwhile
     (a launcher's worker) starts with the stop signals blocked; afterwards the handlers are as before."""
@@ -163,13 +185,14 @@ PARALLEL = [  # launcher, its options, the signal, whether it goes to the proces
 def test_a_parallel_sweep_stopped_keeps_each_running_job_interrupted_with_its_outputs(
         launcher, options, signum, to_group, verify_recording, tmp_path):
     """As in a serial sweep: the jobs running when the signal comes end ``interrupted`` with their tables and a
-    readable recording, the jobs not started have no folder, the table says so and the exit is 128 + n."""
+    readable recording, the jobs not started have no folder, the table says so and the exit is 128 + n.  The runs
+    are long (T 30, ~5980 steps) against the stagger of their starts, so that none ends before the signal."""
     sweep = tmp_path / "sweep"
     proc = subprocess.Popen([sys.executable, "-m", "pipeline", "-m", f"hydra/launcher={launcher}", *options, *LONG,
-                             "solver.T=12,12,12,12", f"hydra.sweep.dir={sweep}"], cwd=tmp_path,
+                             "solver.T=30,30,30,30", f"hydra.sweep.dir={sweep}"], cwd=tmp_path,
                             env={**os.environ, "CI": "1"}, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)  # a process group of its own, as a terminal's command has
-    partials = [sweep / job / "metrics.partial.csv" for job in ("0", "1")]  # FLUSH_ROWS of their ~2390 steps made
+    partials = [sweep / job / "metrics.partial.csv" for job in ("0", "1")]  # FLUSH_ROWS of their steps made
     poll(lambda: all(p.exists() for p in partials) or proc.poll() is not None)
     os.killpg(proc.pid, signum) if to_group else proc.send_signal(signum)
     code, _, err = wait(proc)
@@ -187,11 +210,14 @@ def test_a_parallel_sweep_stopped_keeps_each_running_job_interrupted_with_its_ou
         assert status == "interrupted"
         summary = strict_json(run / "summary.json")
         assert summary["signal"] == signum.name and summary["message"].startswith(f"interrupted by {signum.name}")
+        assert not (run / "metrics.partial.csv").exists() and not list(run.glob(".*.tmp"))
+        if job >= 2 and summary.get("t_end") is None:  # a job started last (submitit_local), stopped in its set-up
+            assert summary["steps"] == 0 and not (run / "metrics.parquet").exists()
+            continue
         metrics = read_table(run / "metrics.parquet")
-        assert len(metrics) == summary["steps"] + 1 and summary["t_end"] < 12  # stopped before its end
+        assert len(metrics) == summary["steps"] + 1 and summary["t_end"] < 30  # stopped before its end
         assert job >= 2 or len(metrics) >= FLUSH_ROWS
         pd.testing.assert_frame_equal(read_table(run / "metrics.csv"), metrics, check_exact=True)
-        assert not (run / "metrics.partial.csv").exists() and not list(run.glob(".*.tmp"))
         verify_recording(run / "recording.rrd")
     if launcher == "joblib":  # two workers, both busy: the two jobs queued do not start
         assert list(table["status"].iloc[2:]) == ["not_started", "not_started"]
