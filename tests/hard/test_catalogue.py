@@ -164,7 +164,7 @@ def test_fine_grid_is_stable_and_costs_linearly_per_step():
     for record in sim.steps():
         records.append(record)
         evaluations.append(sim.work.counters()["distance_evaluations"])
-    run = Run(sim.summary, records)
+    run = Run(sim.summary, records, [record.scalars() for record in records])
     check_run(run, scene, options)
     assert run.summary.status == "completed"
     recs = records[1:]
