@@ -13,9 +13,9 @@ error: e_j ~ C ds_j^p makes d_j ~ (r_j^p - 1) e_j, so
     d_{j-1} / d_j = r_j^p (r_{j-1}^p - 1) / (r_j^p - 1)    (p = log2(d_{j-1} / d_j) at r = 2),
     e_j ~ d_j / (r_j^clip(p, q_low, q) - 1);
 
-q_low is the order of the scheme's
-error at fine resolutions (its design order on free growth, 1 with contact), q the order it can give,
-its design order in dt, and with contact at most CONTACT_ORDER (the error is
+q_low is the order of the scheme's error at fine resolutions (its design order
+on free growth, 1 with contact), q the order it can give, its design order in
+dt, and with contact at most CONTACT_ORDER (the error is
 C1 dt + C2 ds^2 + ...: the push-out (pig) is a projection split off the regular
 step (41), first order, while the second-order part of the regular step is
 still visible between the levels); an observed order above q is the decay of a

@@ -30,7 +30,9 @@ BLOCK = 32  # consecutive points per block of the broad phase (module field), pa
 
 def dispatch(formulas):
     """One inline kernel ``(kind, d, at, row, params, p)`` that applies ``formulas[kind]`` to the rest of
-    its arguments (the last formula to every kind past the others)."""
+    its arguments (the last formula to every kind past the others).  Its source is written out as one flat
+    ``if`` chain (the number of kinds is known only here), in place of a chain of nested inline kernels, one
+    per kind, that every kernel inlining it compiled link by link (the compile-time work of issue 21)."""
     names = {"__name__": __name__} | {f"formula{code}": formula for code, formula in enumerate(formulas)}
     branches = "".join(f"    if kind == {code}:\n        return formula{code}(d, at, row, params, p)\n"
                        for code in range(len(formulas) - 1))
