@@ -118,7 +118,7 @@ def main() -> None:
         "rounds (whole push-out)": (rounds, call),
         "clinging query (middles)": (sim.field.at_middles, (stem.k, stem.lengths, delta0)),
         "regular step kernel": (rotation_step, (stem.k, stem.k_ext, float(sim.dt), NO_ROTATION[2], stem.k,
-                                                stem.lengths, stem.age, float(sim.model.beta), kappa, phi_mid,
+                                                stem.lengths, stem.decay(float(sim.model.beta)), kappa, phi_mid,
                                                 normal_mid, float(clinging.gamma), delta0)),
         "record (figures)": (figures, (stem.k, stem.lengths, omega, np.ones(n), np.zeros(n + 1), float(tol))),
     }

@@ -45,21 +45,33 @@ SMALL_TURN = 0.05  # rad: below it the sine and cosine of an angle's change are 
 # products: a division costs several multiplications, and the kernels take a cosine and sine per segment.
 COS_RATIO = (1 / 2, 1 / 12, 1 / 30, 1 / 56)
 SIN_RATIO = (1 / 6, 1 / 20, 1 / 42)
+# |d| below which the polynomials to d^2 and d^3 (SHORT_TURN), to d^4 and d^5 (MEDIUM_TURN) truncate below 1e-17:
+# d^4 / 24 and d^5 / 120, d^6 / 720 and d^7 / 5040.  A round changes most angles by far less than SMALL_TURN.
+SHORT_TURN, MEDIUM_TURN = 1e-4, 4e-3
 
 
 @kernel
 def cos_sin_near(angle, ref, ref_cos, ref_sin):
     """cos and sin of ``angle`` by angle addition from a reference angle whose cosine and sine are
-    known: with d = angle - ref, cos d and sin d are their Taylor polynomials to d^8 and d^7 when
-    |d| < SMALL_TURN (truncation below 1e-17), in Horner form with the ratios of :data:`COS_RATIO`
-    and :data:`SIN_RATIO`; the library's cos and sin of ``angle`` otherwise.  Scalars in and out,
-    so the compiled callers inline it; d = 0 gives the reference exactly."""
+    known: with d = angle - ref, cos d and sin d are their Taylor polynomials when |d| < SMALL_TURN,
+    of the least degree whose truncation is below 1e-17 (to d^2 and d^3 below SHORT_TURN, to d^4 and
+    d^5 below MEDIUM_TURN, to d^8 and d^7 up to SMALL_TURN), in Horner form with the ratios of
+    :data:`COS_RATIO` and :data:`SIN_RATIO`; the library's cos and sin of ``angle`` otherwise.  Scalars
+    in and out, so the compiled callers inline it; d = 0 gives the reference exactly."""
     d = angle - ref
-    if abs(d) >= SMALL_TURN:
+    size = abs(d)
+    if size >= SMALL_TURN:
         return math.cos(angle), math.sin(angle)
     d2 = d * d
-    cd = 1.0 - d2 * COS_RATIO[0] * (1.0 - d2 * COS_RATIO[1] * (1.0 - d2 * COS_RATIO[2] * (1.0 - d2 * COS_RATIO[3])))
-    sd = d * (1.0 - d2 * SIN_RATIO[0] * (1.0 - d2 * SIN_RATIO[1] * (1.0 - d2 * SIN_RATIO[2])))
+    if size < SHORT_TURN:
+        cd = 1.0 - d2 * COS_RATIO[0]
+        sd = d * (1.0 - d2 * SIN_RATIO[0])
+    elif size < MEDIUM_TURN:
+        cd = 1.0 - d2 * COS_RATIO[0] * (1.0 - d2 * COS_RATIO[1])
+        sd = d * (1.0 - d2 * SIN_RATIO[0] * (1.0 - d2 * SIN_RATIO[1]))
+    else:
+        cd = 1.0 - d2 * COS_RATIO[0] * (1.0 - d2 * COS_RATIO[1] * (1.0 - d2 * COS_RATIO[2] * (1.0 - d2 * COS_RATIO[3])))
+        sd = d * (1.0 - d2 * SIN_RATIO[0] * (1.0 - d2 * SIN_RATIO[1] * (1.0 - d2 * SIN_RATIO[2])))
     return ref_cos * cd - ref_sin * sd, ref_sin * cd + ref_cos * sd
 
 
@@ -155,10 +167,17 @@ def midpoint_sums(x, ell):
 def node_sums(k, ell):
     """P at the segment ends (n + 1, d): P_0 = 0, P_{i+1} = P_i + ell_i k_i."""
     n, d = k.shape
-    P = np.zeros((n + 1, d))
+    P = np.empty((n + 1, d))
+    p0 = p1 = p2 = 0.0  # the running sums in numbers (registers), not read back from P
+    P[0, 0], P[0, 1] = p0, p1
+    if d == 3:
+        P[0, 2] = p2
     for i in range(n):
-        for q in range(d):
-            P[i + 1, q] = P[i, q] + ell[i] * k[i, q]
+        p0, p1 = p0 + ell[i] * k[i, 0], p1 + ell[i] * k[i, 1]
+        P[i + 1, 0], P[i + 1, 1] = p0, p1
+        if d == 3:
+            p2 = p2 + ell[i] * k[i, 2]
+            P[i + 1, 2] = p2
     return P
 
 

@@ -81,20 +81,25 @@ from ..problem.stem import Stem
 NORMAL = float(np.finfo(float).tiny)  # the least normal number: 1 / decay is finite above it
 
 @kernel(inline=True)
-def segment_rows_plane(C, D, l, k, ell):
-    """C_{l+1} and D_l in the plane from C_l and the tangent k_l: F_l = ell_l k_l^perp,
-    C_{l+1} = C_l + F_l, D_l = C_l + F_l / 2 (C, D as in :func:`rows_plane`)."""
+def segment_rows_plane(C, D, l, c0, c1, k, ell):
+    """C_{l+1} and D_l in the plane from C_l = (c0, c1) and the tangent k_l: F_l = ell_l k_l^perp,
+    C_{l+1} = C_l + F_l, D_l = C_l + F_l / 2 (C, D as in :func:`rows_plane`); returns C_{l+1}, so
+    the caller's running sum stays in numbers (a register), not read back from C."""
     f0, f1 = ell[l] * -k[l, 1], ell[l] * k[l, 0]
-    C[l + 1, 0, 0], C[l + 1, 0, 1] = C[l, 0, 0] + f0, C[l, 0, 1] + f1
-    D[l, 0, 0], D[l, 0, 1] = C[l, 0, 0] + f0 / 2, C[l, 0, 1] + f1 / 2
+    D[l, 0, 0], D[l, 0, 1] = c0 + f0 / 2, c1 + f1 / 2
+    c0, c1 = c0 + f0, c1 + f1
+    C[l + 1, 0, 0], C[l + 1, 0, 1] = c0, c1
+    return c0, c1
 
 
 @kernel(inline=True)
-def segment_rows_space(C, D, l, k, ell, p0, p1, p2, c, s):
-    """C_{l+1} and D_l in space from C_l, the tangent k_l and Omega_l = (p0, p1, p2), c and s the
-    cosine and sine of |Omega_l| (the rotation (pig) of the same segment needs them too):
+def segment_rows_space(C, D, l, run, k, ell, p0, p1, p2, c, s):
+    """C_{l+1} and D_l in space from C_l (``run``: its nine entries, row by row), the tangent k_l and
+    Omega_l = (p0, p1, p2), c and s the cosine and sine of |Omega_l| (the rotation (pig) of the same
+    segment needs them too):
     F_l = ell_l J(Omega_l)^T [k_l]_x, J the left Jacobian of SO(3), J^T = I - a [phi]_x + b [phi]_x^2
-    (Taylor series below |phi| = 1e-4)."""
+    (Taylor series below |phi| = 1e-4).  Returns C_{l+1} as nine numbers, the caller's running
+    sum (a register, not read back from C)."""
     theta2 = p0 * p0 + p1 * p1 + p2 * p2
     if math.sqrt(theta2) < 1e-4:
         a, b = 0.5 - theta2 / 24, 1 / 6 - theta2 / 120
@@ -115,24 +120,24 @@ def segment_rows_space(C, D, l, k, ell, p0, p1, p2, c, s):
     j20 = 0.0 - a * w20 + b * (w21 * w10)
     j21 = 0.0 - a * w21 + b * (w20 * w01)
     j22 = 1.0 + b * (w20 * w02 + w21 * w12)
-    f = ell[l] * (j01 * t10 + j02 * t20)
-    C[l + 1, 0, 0], D[l, 0, 0] = C[l, 0, 0] + f, C[l, 0, 0] + f / 2
-    f = ell[l] * (j00 * t01 + j02 * t21)
-    C[l + 1, 0, 1], D[l, 0, 1] = C[l, 0, 1] + f, C[l, 0, 1] + f / 2
-    f = ell[l] * (j00 * t02 + j01 * t12)
-    C[l + 1, 0, 2], D[l, 0, 2] = C[l, 0, 2] + f, C[l, 0, 2] + f / 2
-    f = ell[l] * (j11 * t10 + j12 * t20)
-    C[l + 1, 1, 0], D[l, 1, 0] = C[l, 1, 0] + f, C[l, 1, 0] + f / 2
-    f = ell[l] * (j10 * t01 + j12 * t21)
-    C[l + 1, 1, 1], D[l, 1, 1] = C[l, 1, 1] + f, C[l, 1, 1] + f / 2
-    f = ell[l] * (j10 * t02 + j11 * t12)
-    C[l + 1, 1, 2], D[l, 1, 2] = C[l, 1, 2] + f, C[l, 1, 2] + f / 2
-    f = ell[l] * (j21 * t10 + j22 * t20)
-    C[l + 1, 2, 0], D[l, 2, 0] = C[l, 2, 0] + f, C[l, 2, 0] + f / 2
-    f = ell[l] * (j20 * t01 + j22 * t21)
-    C[l + 1, 2, 1], D[l, 2, 1] = C[l, 2, 1] + f, C[l, 2, 1] + f / 2
-    f = ell[l] * (j20 * t02 + j21 * t12)
-    C[l + 1, 2, 2], D[l, 2, 2] = C[l, 2, 2] + f, C[l, 2, 2] + f / 2
+    f00 = ell[l] * (j01 * t10 + j02 * t20)
+    f01 = ell[l] * (j00 * t01 + j02 * t21)
+    f02 = ell[l] * (j00 * t02 + j01 * t12)
+    f10 = ell[l] * (j11 * t10 + j12 * t20)
+    f11 = ell[l] * (j10 * t01 + j12 * t21)
+    f12 = ell[l] * (j10 * t02 + j11 * t12)
+    f20 = ell[l] * (j21 * t10 + j22 * t20)
+    f21 = ell[l] * (j20 * t01 + j22 * t21)
+    f22 = ell[l] * (j20 * t02 + j21 * t12)
+    (r00, r01, r02, r10, r11, r12, r20, r21, r22) = run
+    D[l, 0, 0], D[l, 0, 1], D[l, 0, 2] = r00 + f00 / 2, r01 + f01 / 2, r02 + f02 / 2
+    D[l, 1, 0], D[l, 1, 1], D[l, 1, 2] = r10 + f10 / 2, r11 + f11 / 2, r12 + f12 / 2
+    D[l, 2, 0], D[l, 2, 1], D[l, 2, 2] = r20 + f20 / 2, r21 + f21 / 2, r22 + f22 / 2
+    run = (r00 + f00, r01 + f01, r02 + f02, r10 + f10, r11 + f11, r12 + f12, r20 + f20, r21 + f21, r22 + f22)
+    C[l + 1, 0, 0], C[l + 1, 0, 1], C[l + 1, 0, 2] = run[0], run[1], run[2]
+    C[l + 1, 1, 0], C[l + 1, 1, 1], C[l + 1, 1, 2] = run[3], run[4], run[5]
+    C[l + 1, 2, 0], C[l + 1, 2, 1], C[l + 1, 2, 2] = run[6], run[7], run[8]
+    return run
 
 
 @kernel
@@ -142,8 +147,9 @@ def rows_plane(k, ell):
     n = k.shape[0]
     C = np.zeros((n + 1, 1, 2))
     D = np.empty((n, 1, 2))
+    c0 = c1 = 0.0
     for l in range(n):
-        segment_rows_plane(C, D, l, k, ell)
+        c0, c1 = segment_rows_plane(C, D, l, c0, c1, k, ell)
     return C, D
 
 
@@ -154,10 +160,11 @@ def rows_space(k, ell, Omega):
     n = k.shape[0]
     C = np.zeros((n + 1, 3, 3))
     D = np.empty((n, 3, 3))
+    run = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for l in range(n):
         theta = math.sqrt(Omega[l, 0] ** 2 + Omega[l, 1] ** 2 + Omega[l, 2] ** 2)
         c, s = cos_sin_near(theta, 0.0, 1.0, 0.0)  # as the rotation (pig) takes them
-        segment_rows_space(C, D, l, k, ell, Omega[l, 0], Omega[l, 1], Omega[l, 2], c, s)
+        run = segment_rows_space(C, D, l, run, k, ell, Omega[l, 0], Omega[l, 1], Omega[l, 2], c, s)
     return C, D
 
 
@@ -461,7 +468,7 @@ def energy_metric(stem: Stem, lengths: np.ndarray, model: Model) -> tuple:
     """The metric of the energy (E3)/(E33)/(E35) at P(t_k-) with segment lengths ``lengths``
     (:func:`metric_of`)."""
     return metric_of(np.ascontiguousarray(stem.k, dtype=float), np.ascontiguousarray(lengths, dtype=float),
-                     np.exp(-model.beta * stem.age), float(model.c1), float(model.c2))
+                     stem.decay(float(model.beta)), float(model.c1), float(model.c2))
 
 
 INFEASIBLE = 1e10  # |u|^2 of a program over that of its most demanding constraint alone: infeasible

@@ -399,14 +399,18 @@ def rows(it, ell, omega):
     for e in range(r):
         for q in range(d):
             C[0, e, q] = 0.0
+    if r == 1:
+        c0 = c1 = 0.0
+        for l in range(n):
+            c0, c1 = segment_rows_plane(C, D, l, c0, c1, k, ell)
+        return C, D
     t0 = t1 = t2 = 0.0
+    run = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for l in range(n):
-        if r == 1:
-            segment_rows_plane(C, D, l, k, ell)
-        else:
-            u0, u1, u2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
-            t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
-            segment_rows_space(C, D, l, k, ell, t0 - u0 / 2, t1 - u1 / 2, t2 - u2 / 2, it.turns[l, 1], it.turns[l, 2])
+        u0, u1, u2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
+        t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
+        run = segment_rows_space(C, D, l, run, k, ell, t0 - u0 / 2, t1 - u1 / 2, t2 - u2 / 2, it.turns[l, 1],
+                                 it.turns[l, 2])
     return C, D
 
 
@@ -634,7 +638,7 @@ class PushOut:
         """The arguments of :func:`rounds` for a push-out of ``stem``."""
         s, model = self.field.shapes, self.model
         return (np.ascontiguousarray(stem.k, dtype=float), np.ascontiguousarray(stem.k_ext, dtype=float),
-                np.ascontiguousarray(stem.lengths, dtype=float), np.exp(-model.beta * stem.age), stem.age,
+                np.ascontiguousarray(stem.lengths, dtype=float), stem.decay(float(model.beta)), stem.age,
                 (float(model.beta), float(model.c1), float(model.c2)),
                 (s.offsets, s.kinds, s.params, self.field.evaluations),
                 (float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate)),

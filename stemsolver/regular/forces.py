@@ -33,35 +33,37 @@ if TYPE_CHECKING:  # the model imports the schemes, which import this module
 
 
 @kernel
-def psi_weighted(k, lengths, age, beta, kappa, phi, normal, gamma, delta0):
-    """Psi_l ell_l per segment, (n, r), and the number of points where grad psi was evaluated.
+def psi_weighted(k, lengths, decay, kappa, phi, normal, gamma, delta0):
+    """Psi_l ell_l per segment, (n, r), and the number of points where grad psi was evaluated;
+    ``decay`` = e^{-beta (t - sigma)} at the segment middles (:meth:`~stemsolver.problem.stem.Stem.decay`).
 
     Gravity kappa (k x e3); clinging grad psi x k with grad psi = eta'(d) n,
     eta'(d) = gamma e^{-d} below delta0 (Section 7), at the points where
     ``phi`` < delta0 (``phi`` is empty for a stem without clinging).
     """
     n, d = k.shape
-    r = 1 if d == 2 else 3
-    out = np.zeros((n, r))
+    out = np.empty((n, 1 if d == 2 else 3))
     evaluated = 0
-    for i in range(n):
+    clinging = phi.size > 0
+    for i in range(n):  # each segment's bracket in numbers (registers), written once
         if d == 2:
-            out[i, 0] = kappa * k[i, 0]  # k x e2 in the plane
+            b0, b1, b2 = kappa * k[i, 0], 0.0, 0.0  # k x e2 in the plane
         else:
-            out[i, 0], out[i, 1] = kappa * k[i, 1], kappa * -k[i, 0]
-        if phi.size and phi[i] < delta0:
+            b0, b1, b2 = kappa * k[i, 1], kappa * -k[i, 0], 0.0
+        if clinging and phi[i] < delta0:
             evaluated += 1
             g = gamma * math.exp(-max(phi[i], 0.0))
             if d == 2:
-                out[i, 0] += g * normal[i, 0] * k[i, 1] - g * normal[i, 1] * k[i, 0]
+                b0 += g * normal[i, 0] * k[i, 1] - g * normal[i, 1] * k[i, 0]
             else:
                 g0, g1, g2 = g * normal[i, 0], g * normal[i, 1], g * normal[i, 2]
-                out[i, 0] += g1 * k[i, 2] - g2 * k[i, 1]
-                out[i, 1] += g2 * k[i, 0] - g0 * k[i, 2]
-                out[i, 2] += g0 * k[i, 1] - g1 * k[i, 0]
-        weight = math.exp(-beta * age[i]) * lengths[i]
-        for q in range(r):
-            out[i, q] *= weight
+                b0 += g1 * k[i, 2] - g2 * k[i, 1]
+                b1 += g2 * k[i, 0] - g0 * k[i, 2]
+                b2 += g0 * k[i, 1] - g1 * k[i, 0]
+        weight = decay[i] * lengths[i]
+        out[i, 0] = b0 * weight
+        if d == 3:
+            out[i, 1], out[i, 2] = b1 * weight, b2 * weight
     return out, evaluated
 
 
@@ -99,7 +101,7 @@ class GrowthField:
                 now = time.perf_counter()
                 self.work.effect_seconds["clinging"] += now - clock
                 clock = now
-        *out, evaluated = step(*args, stem.k, stem.lengths, stem.age, self._beta, self._kappa, phi, normal,
+        *out, evaluated = step(*args, stem.k, stem.lengths, stem.decay(self._beta), self._kappa, phi, normal,
                                float(gamma), float(delta0))
         self.work.psi_evaluations += evaluated
         self.work.effect_seconds["gravity" if self.gravity else "clinging"] += time.perf_counter() - clock

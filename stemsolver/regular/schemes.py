@@ -49,13 +49,13 @@ NO_ROTATION = {2: np.zeros(0), 3: np.zeros((0, 3))}
 
 
 @kernel
-def rotation_step(k, k_ext, dt, like, k_psi, lengths, age, beta, kappa, phi, normal, gamma, delta0):
+def rotation_step(k, k_ext, dt, like, k_psi, lengths, decay, kappa, phi, normal, gamma, delta0):
     """The exponential Euler step of (41): k <- R[dt I] k on the segments and k_ext <- R[dt I_tip]
     k_ext, I(s) = int_0^s Psi by the midpoint rule at each segment's middle, Psi = ``psi_weighted``
-    of the state (k_psi, lengths, age, phi, normal), which may have more segments than k (its
+    of the state (k_psi, lengths, decay, phi, normal), which may have more segments than k (its
     first len(k) rows of I are used); ``like`` is a ``NO_ROTATION``.  Returns k, k_ext and the
     number of points where grad psi was evaluated."""
-    weighted, evaluated = psi_weighted(k_psi, lengths, age, beta, kappa, phi, normal, gamma, delta0)
+    weighted, evaluated = psi_weighted(k_psi, lengths, decay, kappa, phi, normal, gamma, delta0)
     inner, total = midpoint_sums(weighted, np.ones(len(weighted)))
     if like.ndim == 1:
         k, k_ext = turn(k, k_ext, inner[:, 0], total[0], dt)

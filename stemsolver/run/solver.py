@@ -46,18 +46,28 @@ def figures(k, lengths, omega, phi, mass, tol):
     ||omega|| in L2 (with the lengths ell) and in Linf, sum mu, max | |k| - 1 |, the length
     of the polygon P, and whether every entry of k is finite."""
     n, d = k.shape
-    P = np.zeros((n + 1, d))
+    P = np.empty((n + 1, d))
+    p0 = p1 = p2 = 0.0  # the running sums of the nodes in numbers (registers), not read back from P
+    P[0, 0], P[0, 1] = p0, p1
+    if d == 3:
+        P[0, 2] = p2
     in_chi = np.zeros(n + 1, dtype=np.bool_)
-    square = most = drift = length = 0.0
+    square = most = length = 0.0
+    least_norm, largest_norm = 1.0, 1.0  # the extremes of |k_l|^2: | |k| - 1 | is largest at one of them
     finite = True
     for l in range(n):
-        norm = step = 0.0
-        for q in range(d):
-            finite = finite and np.isfinite(k[l, q])
-            norm += k[l, q] ** 2
-            P[l + 1, q] = P[l, q] + lengths[l] * k[l, q]
-            step += (P[l + 1, q] - P[l, q]) ** 2
-        drift = max(drift, abs(np.sqrt(norm) - 1))
+        x0, x1 = p0 + lengths[l] * k[l, 0], p1 + lengths[l] * k[l, 1]
+        norm, step = k[l, 0] ** 2 + k[l, 1] ** 2, (x0 - p0) ** 2 + (x1 - p1) ** 2
+        finite = finite and np.isfinite(k[l, 0]) and np.isfinite(k[l, 1])
+        p0, p1 = x0, x1
+        P[l + 1, 0], P[l + 1, 1] = p0, p1
+        if d == 3:
+            x2 = p2 + lengths[l] * k[l, 2]
+            norm, step = norm + k[l, 2] ** 2, step + (x2 - p2) ** 2
+            finite = finite and np.isfinite(k[l, 2])
+            p2 = x2
+            P[l + 1, 2] = p2
+        least_norm, largest_norm = min(least_norm, norm), max(largest_norm, norm)
         length += np.sqrt(step)
         size = 0.0
         for q in range(omega.shape[1]):
@@ -65,6 +75,7 @@ def figures(k, lengths, omega, phi, mass, tol):
         square += size * lengths[l]
         most = max(most, size)  # the largest |omega_l|^2: sqrt is monotone, so its root is the largest |omega_l|
         in_chi[l + 1] = len(phi) > 0 and phi[l] <= tol
+    drift = max(abs(np.sqrt(largest_norm) - 1), abs(np.sqrt(least_norm) - 1))
     for j in range(len(mass)):
         in_chi[j] = in_chi[j] or mass[j] > 0
     chi = np.flatnonzero(in_chi)

@@ -26,12 +26,11 @@ def block_bounds(x):
     nb = -(-m // BLOCK)
     lo, hi = np.empty((nb, d)), np.empty((nb, d))
     for b in range(nb):
-        for q in range(d):
-            lo[b, q] = hi[b, q] = x[b * BLOCK, q]
-        for j in range(b * BLOCK + 1, min((b + 1) * BLOCK, m)):
-            for q in range(d):
-                lo[b, q] = min(lo[b, q], x[j, q])
-                hi[b, q] = max(hi[b, q], x[j, q])
+        for q in range(d):  # one coordinate at a time, its extremes in numbers (registers)
+            low = high = x[b * BLOCK, q]
+            for j in range(b * BLOCK + 1, min((b + 1) * BLOCK, m)):
+                low, high = min(low, x[j, q]), max(high, x[j, q])
+            lo[b, q], hi[b, q] = low, high
     return lo, hi
 
 
@@ -135,10 +134,13 @@ def bounded_pairs(x, lo, hi, margin, offsets, kinds, params, evaluations):
 def block_least(seen):
     """The least of ``seen`` over each block of BLOCK points, (nb, n_obs)."""
     m, n_obs = seen.shape
-    least = np.full((-(-m // BLOCK), n_obs), np.inf)
-    for j in range(m):
-        for o in range(n_obs):
-            least[j // BLOCK, o] = min(least[j // BLOCK, o], seen[j, o])
+    least = np.empty((-(-m // BLOCK), n_obs))
+    for b in range(least.shape[0]):
+        for o in range(n_obs):  # the block's least in a number (a register)
+            low = np.inf
+            for j in range(b * BLOCK, min((b + 1) * BLOCK, m)):
+                low = min(low, seen[j, o])
+            least[b, o] = low
     return least
 
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from stemsolver.geometry.vectors import (SMALL_TURN, columns, cos_sin_near, cross, midpoint_sums, node_sums, rotate,
-                                         spin, up)
+from stemsolver.geometry.vectors import (MEDIUM_TURN, SHORT_TURN, SMALL_TURN, columns, cos_sin_near, cross,
+                                         midpoint_sums, node_sums, rotate, spin, up)
 
 RNG = np.random.default_rng(12)
 
@@ -115,13 +115,27 @@ def test_columns():
 
 def test_cosine_and_sine_by_angle_addition_are_the_library_s_to_rounding():
     """cos and sin of an angle from a reference's by angle addition, the change's by its Taylor
-    polynomials below SMALL_TURN: within 2 ulp of the library's; the library beyond; exactly the
-    reference at the reference."""
+    polynomials below SMALL_TURN (each degree on its range, at its ends too): within 2 ulp of the
+    library's; the library beyond; exactly the reference at the reference."""
     rng = np.random.default_rng(3)
+    ends = np.array([SHORT_TURN, MEDIUM_TURN, SMALL_TURN]) * (1 - 1e-16)
     for ref in rng.uniform(-7.0, 7.0, 50):
         c_ref, s_ref = np.cos(ref), np.sin(ref)
         assert cos_sin_near(ref, ref, c_ref, s_ref) == (c_ref, s_ref)
-        for d in np.concatenate((rng.uniform(-SMALL_TURN, SMALL_TURN, 40), [SMALL_TURN * (1 - 1e-16), 0.3, -2.0])):
+        sizes = np.concatenate((10.0 ** rng.uniform(-9, np.log10(SMALL_TURN), 60), ends, [0.3, 2.0]))
+        for d in sizes * rng.choice([-1.0, 1.0], len(sizes)):
             c, s = cos_sin_near(ref + d, ref, c_ref, s_ref)
             assert abs(c - np.cos(ref + d)) <= 4.5e-16 and abs(s - np.sin(ref + d)) <= 4.5e-16
     assert cos_sin_near(0.0, 0.0, 1.0, 0.0) == (1.0, 0.0)
+
+
+def test_each_taylor_polynomial_truncates_below_its_bound_up_to_the_end_of_its_range():
+    """From the angle 0, cos d and sin d are the polynomials themselves: against the extended-precision
+    cosine and sine, within one rounding of the result (half an ulp, and a few ulp of the terms) plus
+    1e-17 of truncation, at the end of each polynomial's range, where its truncation is largest."""
+    for end in (SHORT_TURN, MEDIUM_TURN, SMALL_TURN):
+        for d in np.array([1 - 1e-16, 0.999, 0.9]) * end:
+            c, s = cos_sin_near(d, 0.0, 1.0, 0.0)
+            exact_c, exact_s = np.cos(np.longdouble(d)), np.sin(np.longdouble(d))
+            assert abs(np.longdouble(c) - exact_c) <= 1.2e-16, (end, d)
+            assert abs(np.longdouble(s) - exact_s) <= 1e-17 + 2 * np.spacing(s), (end, d)
