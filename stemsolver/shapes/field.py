@@ -11,6 +11,8 @@ the obstacles' :class:`~stemsolver.shapes.kernels.ShapeArrays`.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..geometry.vectors import segment_middles
@@ -58,10 +60,55 @@ def nearest_kernel(x, margin, offsets, kinds, params, evaluations):
 
 
 @kernel
-def middles_nearest(k, ell, margin, offsets, kinds, params, evaluations):
-    """``nearest_kernel`` at the segment middles P_l + ell_l k_l / 2 of the polygon with tangents k
-    (n, d) and lengths ell (n,), P_0 = 0."""
-    return nearest_kernel(segment_middles(k, ell), margin, offsets, kinds, params, evaluations)
+def middles_nearest(k, ell, last, least, margin, offsets, kinds, params, evaluations):
+    """``nearest_kernel`` at the segment middles M_l = P_l + ell_l k_l / 2 of the polygon with tangents k
+    (n, d) and lengths ell (n,), P_0 = 0, evaluating only the blocks of BLOCK middles where an obstacle
+    can be below the margin, from the bounds the last query of the same stem left: its middles ``last``
+    and ``least`` (nb, n_obs), a lower bound of Phi_o over each block.  Phi is 1-Lipschitz, so that
+    bound less the most a middle of the block moved since (at most sqrt(d) times its largest coordinate
+    change) bounds it now; a block with a middle the last query did not have (every block, ``last``
+    empty) takes the bound over its box (the broad phase of ``nearest_kernel``, whose evaluations a
+    first query makes).  Returns Phi and n of the nearest obstacle among those evaluated at each middle
+    (inf and 0 where none was), exact wherever some Phi_o is below the margin, the middles and the
+    blocks' new bounds (for the next query)."""
+    M = segment_middles(k, ell)
+    (m, d), n_obs = M.shape, len(offsets) - 1
+    nb, root_d = -(-m // BLOCK), math.sqrt(d)
+    kept = min(min(m, len(last)) // BLOCK, len(least))  # the blocks whose middles were all there (a prefix)
+    if len(last) >= m and len(least) >= nb:
+        kept = nb  # the last block too, short or not
+    bound = np.empty((nb, n_obs))
+    for b in range(kept):  # the bound of each kept block, less the most one of its middles moved
+        moved = 0.0
+        for j in range(b * BLOCK, min((b + 1) * BLOCK, m)):
+            for q in range(d):
+                moved = max(moved, abs(M[j, q] - last[j, q]))
+        for o in range(n_obs):
+            bound[b, o] = least[b, o] - root_d * moved
+    lo, hi = block_bounds(M[kept * BLOCK:])
+    bound[kept:] = lower_bounds(lo, hi, offsets, kinds, params)
+    index, wanted = near_points(m, bound < margin)
+    phi_o, normal_o = evaluate(M[index], wanted, np.int64(BLOCK), offsets, kinds, params, evaluations, np.False_)
+    phi, normal = np.full(m, np.inf), np.zeros((m, d))
+    for c in range(len(index)):
+        j = index[c]
+        for o in range(n_obs):  # the nearest, ties to the first obstacle (as the merged evaluation)
+            if phi_o[c, o] < phi[j]:
+                phi[j] = phi_o[c, o]
+                for q in range(d):
+                    normal[j, q] = normal_o[c, o, q]
+    row = 0  # the new bounds: over the evaluated middles where an obstacle was evaluated, else the old less the move
+    for b in range(nb):
+        first, end = b * BLOCK, min((b + 1) * BLOCK, m)
+        if row < len(index) and index[row] == first:
+            for o in range(n_obs):
+                if wanted[row // BLOCK, o]:
+                    low = np.inf
+                    for c in range(row, row + end - first):
+                        low = min(low, phi_o[c, o])
+                    bound[b, o] = low
+            row += end - first
+    return phi, normal, M, bound
 
 
 @kernel
@@ -119,29 +166,25 @@ def bounded_pairs(x, lo, hi, margin, offsets, kinds, params, evaluations):
     bound = lower_bounds(lo, hi, offsets, kinds, params)
     index, wanted = near_points(m, bound < margin)
     phi, normal = evaluate(x[index], wanted, np.int64(BLOCK), offsets, kinds, params, evaluations, np.False_)
-    seen = np.empty((m, n_obs))
-    for j in range(m):
-        for o in range(n_obs):
-            seen[j, o] = bound[j // BLOCK, o]
-    for c in range(len(index)):
-        for o in range(n_obs):
-            if wanted[c // BLOCK, o]:
-                seen[index[c], o] = phi[c, o]
-    return picked(index, phi, normal, margin, x.shape[1]) + (seen, block_least(seen))
-
-
-@kernel(inline=True)
-def block_least(seen):
-    """The least of ``seen`` over each block of BLOCK points, (nb, n_obs)."""
-    m, n_obs = seen.shape
-    least = np.empty((-(-m // BLOCK), n_obs))
-    for b in range(least.shape[0]):
-        for o in range(n_obs):  # the block's least in a number (a register)
-            low = np.inf
-            for j in range(b * BLOCK, min((b + 1) * BLOCK, m)):
-                low = min(low, seen[j, o])
-            least[b, o] = low
-    return least
+    seen, least = np.empty((m, n_obs)), np.empty((len(bound), n_obs))
+    row = 0  # where block b's points start in index (which holds whole blocks, in order), if it is there
+    for b in range(len(bound)):
+        first, end = b * BLOCK, min((b + 1) * BLOCK, m)
+        kept = row < len(index) and index[row] == first
+        for o in range(n_obs):  # Phi where it was evaluated, else the block's bound; the least of either
+            if kept and wanted[row // BLOCK, o]:
+                low = np.inf
+                for j in range(first, end):
+                    value = phi[row + j - first, o]
+                    seen[j, o], low = value, min(low, value)
+                least[b, o] = low
+            else:
+                for j in range(first, end):
+                    seen[j, o] = bound[b, o]
+                least[b, o] = bound[b, o]
+        if kept:
+            row += end - first
+    return picked(index, phi, normal, margin, x.shape[1]) + (seen, least)
 
 
 @kernel(inline=True)
@@ -205,6 +248,15 @@ def pairs_kernel(x, margin, offsets, kinds, params, evaluations):
     return near_pairs(x, near_blocks(x, margin, offsets, kinds, params), margin, offsets, kinds, params, evaluations)
 
 
+class MiddleBounds:
+    """What a clinging query leaves for the next one on the same stem: the segment middles it was made
+    at and a lower bound of Phi_o over each block of them (:func:`middles_nearest`); none before the
+    first."""
+
+    def __init__(self, dim: int, obstacles: int):
+        self.middles, self.least = np.zeros((0, dim)), np.zeros((0, obstacles))
+
+
 class DistanceField:
     """Signed distance to the union of the scene's obstacles, queried near them."""
 
@@ -227,11 +279,17 @@ class DistanceField:
             return np.full(len(x), np.inf), np.zeros_like(x)
         return nearest_kernel(*self._args(x, margin))
 
-    def at_middles(self, k: np.ndarray, ell: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    def at_middles(self, k: np.ndarray, ell: np.ndarray, margin: float,
+                   bounds: MiddleBounds | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``query`` at the segment middles of the polygon with tangents k and lengths ell from the
-        root P_0 = 0: the points where clinging (PSD2) is evaluated."""
-        s = self.shapes
-        return middles_nearest(k, ell, float(margin), s.offsets, s.kinds, s.params, self.evaluations)
+        root P_0 = 0: the points where clinging (PSD2) is evaluated.  With ``bounds``, those of the
+        last query of the same stem (:class:`MiddleBounds`, updated here), only the pairs that can
+        have come below the margin since are evaluated (:func:`middles_nearest`); the values below
+        the margin are the same."""
+        s, bounds = self.shapes, MiddleBounds(k.shape[1], len(self.obstacles)) if bounds is None else bounds
+        phi, normal, bounds.middles, bounds.least = middles_nearest(
+            k, ell, bounds.middles, bounds.least, float(margin), s.offsets, s.kinds, s.params, self.evaluations)
+        return phi, normal
 
     def near(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every pair (point, obstacle) with Phi_i(x_j) < margin: point index j, obstacle i, Phi_i, n_i.

@@ -34,9 +34,9 @@ class Spy(DistanceField):
         super().__init__(obstacles)
         self.queries = 0
 
-    def at_middles(self, k, ell, margin):
+    def at_middles(self, k, ell, margin, bounds=None):
         self.queries += 1
-        return super().at_middles(k, ell, margin)
+        return super().at_middles(k, ell, margin, bounds)
 
 
 def test_clinging_is_computed_only_when_it_is_an_effect_of_the_run():

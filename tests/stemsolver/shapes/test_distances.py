@@ -396,6 +396,46 @@ def test_clinging_query_at_the_middles_is_query_there_with_the_broad_phase_s_cos
     assert at.evaluations[0] < len(ell)
 
 
+def test_clinging_queries_from_the_last_query_s_bounds_are_exact_below_the_margin_and_cost_less():
+    """A stem that winds around a disc, 0.08 from it and then closer, turns a little and grows between
+    queries (the clinging query of each step, with the bounds of the last,
+    :class:`~stemsolver.shapes.field.MiddleBounds`): below the margin Phi and n are those of brute
+    force at the new middles and of a fresh query, every middle below the margin is found, and after
+    the first the queries evaluate fewer distances than fresh ones (the blocks' boxes reach the disc,
+    their middles do not), the far disc none."""
+    from stemsolver.shapes.field import MiddleBounds
+
+    scene = (Disc((0.33, 0.0), 0.25), Disc((5.0, 5.0), 0.5))
+    theta = np.linspace(np.pi, -0.5, 4 * BLOCK + 1)
+    radius = np.where(theta > 0.3, 0.33, 0.27)  # Phi 0.08 over most of the turn, 0.02 at its end
+    nodes = np.column_stack((0.33 + radius * np.cos(theta), radius * np.sin(theta)))
+    steps = np.diff(nodes, axis=0)
+    ell0 = np.linalg.norm(steps, axis=1)
+    angle = np.arctan2(steps[:, 1], steps[:, 0])
+    margin = 0.05
+    carried, fresh = DistanceField(scene), DistanceField(scene)
+    bounds = MiddleBounds(2, len(scene))
+    for step in range(8):
+        k = np.column_stack((np.cos(angle), np.sin(angle)))
+        ell = np.resize(ell0, len(k))
+        phi, normal = carried.at_middles(k, ell, margin, bounds)
+        fresh_phi, fresh_normal = fresh.at_middles(k, ell, margin)
+        points = np.vstack(([0.0, 0.0], np.cumsum(ell[:, None] * k, axis=0)))
+        each = np.array([expected_phi(shape, points[:-1] + ell[:, None] * k / 2) for shape in scene]).min(axis=0)
+        near = each < margin
+        assert 0 < near.sum() < len(k) // 3
+        assert np.array_equal(phi < margin, near) and np.array_equal(fresh_phi < margin, near)
+        np.testing.assert_allclose(phi[near], each[near], rtol=0, atol=1e-13)
+        np.testing.assert_array_equal(phi[near], fresh_phi[near])
+        np.testing.assert_array_equal(normal[near], fresh_normal[near])
+        if step == 0:
+            first = carried.evaluations.copy()
+            assert np.array_equal(first, fresh.evaluations)  # a first query is the broad phase's
+        angle = np.append(angle + 1e-5 * np.sin(np.arange(len(angle)) / 9.0 + step), angle[-1])  # turn, grow
+    later, later_fresh = carried.evaluations - first, fresh.evaluations - first
+    assert carried.evaluations[1] == 0 and later[0] < 0.5 * later_fresh[0], (later, later_fresh)
+
+
 def test_a_pair_at_exactly_the_margin_is_not_near():
     disc = Disc((0.0, 0.0), 0.5)
     x = np.array([[0.75, 0.0], [0.625, 0.0]])  # Phi = 0.25 and 0.125, binary fractions
