@@ -89,7 +89,7 @@ def main() -> None:
     omega = record.omega.reshape(n, -1)
     nodes = record.P
     cold = iterate(k0, k_ext0, ell, np.zeros_like(omega), nodes, nodes, no_turns(n))
-    *_, seen, least = first_constraints(cold.P, cold.lo, cold.hi, margin, shapes)
+    *_, seen, least = first_constraints(cold.P, margin, shapes)
     ref = iterate(k0, k_ext0, ell, omega, nodes, nodes, no_turns(n)).turns
     it = iterate(k0, k_ext0, ell, omega, nodes, nodes, ref)
     C, D = rows(it, ell, omega)

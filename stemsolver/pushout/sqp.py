@@ -56,11 +56,12 @@ Compiled: the whole push-out is one kernel, :func:`rounds`, whose loop reads
 :func:`proposal`, makes the round's whole step and the largest turns of the target
 and of the step, so ``limit`` runs only for a step beyond the trust region.  ``iterate``
 makes in one pass over the segments everything a round reads off the new iterate:
-the turned tangents, the nodes, the step of the round and the bounding boxes of
-the broad phase; the cosine and sine of each angle come by angle addition from
-those of the last iterate, whose angles differ little
-(:func:`~stemsolver.geometry.vectors.cos_sin_near`), so the pass has no
-trigonometry; P(t_k-) itself, omega = 0, is :func:`at_rest`, without angles.  The rows of the linearisation (:func:`rows`) are made only at an
+the turned tangents, the nodes and the step of the round (the blocks' boxes of the
+broad phase only P(t_k-) and a trial of the trust region need); the cosine and
+sine of each angle come by angle addition from those of the last iterate, whose
+angles differ little (:func:`~stemsolver.geometry.vectors.cos_sin_near`), so the
+pass has no trigonometry; P(t_k-) itself, omega = 0, is :func:`at_rest`, without
+angles.  The rows of the linearisation (:func:`rows`) are made only at an
 iterate that is solved at.  The distances: at P(t_k-) those of the blocks the
 broad phase keeps, each with a lower bound of Phi per node and obstacle (Phi
 where it was evaluated, the bound over the block's box elsewhere); at a later
@@ -86,7 +87,6 @@ import numpy as np
 
 from ..compiled.jit import kernel
 from ..geometry.vectors import cos_sin_near, node_sums, rodrigues
-from ..shapes import BLOCK
 from ..shapes.field import DistanceField, block_bounds, bounded_pairs, pairs_below
 from ..problem.model import Model, SolverOptions
 from ..problem.stem import Stem
@@ -142,11 +142,10 @@ Diagnosis = namedtuple("Diagnosis", ("turn", "row_norm", "node", "depth", "infea
 Rounds = namedtuple("Rounds", ("status", "rounds", "warm", "E_before", "E_after", "energy", "omega", "k", "k_ext",
                                "phi", "mass", "active", "program", "diagnosis"))
 
-#: What :func:`iterate` returns: the turned tangents k and extension k_ext, the nodes P, the blocks'
-#: boxes lo, hi, the step (largest |P - last|) and reach (largest |P - start|), and ``turns``: the
-#: angles of the iterate with their cosines and sines, the reference of the next iterate and what
-#: :func:`rows` reads.
-Iterate = namedtuple("Iterate", ("k", "k_ext", "P", "lo", "hi", "step", "reach", "turns"))
+#: What :func:`iterate` returns: the turned tangents k and extension k_ext, the nodes P, the step
+#: (largest |P - last|) and reach (largest |P - start|), and ``turns``: the angles of the iterate with
+#: their cosines and sines, the reference of the next iterate and what :func:`rows` reads.
+Iterate = namedtuple("Iterate", ("k", "k_ext", "P", "step", "reach", "turns"))
 
 
 def penetration(phi: np.ndarray) -> float:
@@ -273,11 +272,9 @@ def no_turns(n):
 @kernel(inline=True)
 def at_rest(k0, k_ext0, ell):
     """P(t_k-) as an :data:`Iterate` (omega = 0): the tangents k0 and extension k_ext0 unturned, their
-    nodes and the blocks' boxes, step and reach 0 and the turns of :func:`no_turns` -- what
-    :func:`iterate` gives for omega = 0, without its angles."""
-    P = node_sums(k0, ell)
-    lo, hi = block_bounds(P[1:])
-    return Iterate(k0, k_ext0, P, lo, hi, 0.0, 0.0, no_turns(len(k0)))
+    nodes, step and reach 0 and the turns of :func:`no_turns` -- what :func:`iterate` gives for
+    omega = 0, without its angles."""
+    return Iterate(k0, k_ext0, node_sums(k0, ell), 0.0, 0.0, no_turns(len(k0)))
 
 
 @kernel(inline=True)
@@ -290,9 +287,7 @@ def iterate(k0, k_ext0, ell, omega, last, start, ref):
       the reference iterate ``ref`` (:func:`~stemsolver.geometry.vectors.cos_sin_near`; a round
       changes every angle a little), so the pass needs no trigonometry;
     - the nodes P, and the largest |P - last| and |P - start| over all entries: the
-      step of a round and how far the iterate is from P(t_k-);
-    - the bounding box [lo, hi] of each block of BLOCK nodes 1..n (the broad phase of
-      :mod:`stemsolver.shapes.field`).
+      step of a round and how far the iterate is from P(t_k-).
 
     ``like`` has the shape of a rotation field, (n,) in the plane and (n, 3) in space:
     the branch is decided when the kernel is compiled, so a planar caller compiles no
@@ -307,23 +302,22 @@ def iterate(k0, k_ext0, ell, omega, last, start, ref):
 
 @kernel(inline=True)
 def iterate_arrays(n, d):
-    """The arrays an iterate of n segments fills: k (n, d), P (n + 1, d) with P_0 = 0, the boxes
-    lo, hi of its blocks (nb, d) and its turns (n + 1, 3)."""
-    nb = -(-n // BLOCK)
+    """The arrays an iterate of n segments fills: k (n, d), P (n + 1, d) with P_0 = 0 and its turns
+    (n + 1, 3)."""
     P = np.empty((n + 1, d))  # only the first row needs zeros: the loop fills the rest
     for q in range(d):
         P[0, q] = 0.0
-    return np.empty((n, d)), P, np.empty((nb, d)), np.empty((nb, d)), np.empty((n + 1, 3))
+    return np.empty((n, d)), P, np.empty((n + 1, 3))
 
 
 @kernel
 def iterate_plane(k0, k_ext0, ell, omega, last, start, ref):
     """:func:`iterate` in the plane, on running sums."""
     n = len(k0)
-    k, P, lo, hi, turns = iterate_arrays(n, 2)
+    k, P, turns = iterate_arrays(n, 2)
     step = max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1]))
     reach = max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1]))
-    total = x = y = x_lo = y_lo = x_hi = y_hi = 0.0
+    total = x = y = 0.0
     for l in range(n):
         turn = omega[l, 0] * ell[l]
         total += turn
@@ -335,29 +329,21 @@ def iterate_plane(k0, k_ext0, ell, omega, last, start, ref):
         P[l + 1, 0], P[l + 1, 1] = x, y
         step = max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1]))
         reach = max(max(reach, abs(x - start[l + 1, 0])), abs(y - start[l + 1, 1]))
-        if l % BLOCK == 0:
-            x_lo = x_hi = x
-            y_lo = y_hi = y
-        else:
-            x_lo, x_hi, y_lo, y_hi = min(x_lo, x), max(x_hi, x), min(y_lo, y), max(y_hi, y)
-        if l % BLOCK == BLOCK - 1 or l == n - 1:
-            lo[l // BLOCK, 0], lo[l // BLOCK, 1], hi[l // BLOCK, 0], hi[l // BLOCK, 1] = x_lo, y_lo, x_hi, y_hi
     c, s = cos_sin_near(total, ref[n, 0], ref[n, 1], ref[n, 2])
     turns[n, 0], turns[n, 1], turns[n, 2] = total, c, s
     k_ext = np.empty(2)
     k_ext[0], k_ext[1] = c * k_ext0[0] - s * k_ext0[1], s * k_ext0[0] + c * k_ext0[1]
-    return Iterate(k, k_ext, P, lo, hi, step, reach, turns)
+    return Iterate(k, k_ext, P, step, reach, turns)
 
 
 @kernel
 def iterate_space(k0, k_ext0, ell, omega, last, start, ref):
     """:func:`iterate` in space, on running sums; the angle of a segment is theta = |Omega_l|."""
     n = len(k0)
-    k, P, lo, hi, turns = iterate_arrays(n, 3)
+    k, P, turns = iterate_arrays(n, 3)
     step = max(max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1])), abs(0.0 - last[0, 2]))
     reach = max(max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1])), abs(0.0 - start[0, 2]))
     t0 = t1 = t2 = x = y = z = 0.0
-    x_lo = y_lo = z_lo = x_hi = y_hi = z_hi = 0.0
     for l in range(n):
         u0, u1, u2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
         t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
@@ -370,22 +356,12 @@ def iterate_space(k0, k_ext0, ell, omega, last, start, ref):
         P[l + 1, 0], P[l + 1, 1], P[l + 1, 2] = x, y, z
         step = max(max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1])), abs(z - last[l + 1, 2]))
         reach = max(max(max(reach, abs(x - start[l + 1, 0])), abs(y - start[l + 1, 1])), abs(z - start[l + 1, 2]))
-        if l % BLOCK == 0:
-            x_lo = x_hi = x
-            y_lo = y_hi = y
-            z_lo = z_hi = z
-        else:
-            x_lo, x_hi, y_lo, y_hi = min(x_lo, x), max(x_hi, x), min(y_lo, y), max(y_hi, y)
-            z_lo, z_hi = min(z_lo, z), max(z_hi, z)
-        if l % BLOCK == BLOCK - 1 or l == n - 1:
-            b = l // BLOCK
-            lo[b, 0], lo[b, 1], lo[b, 2], hi[b, 0], hi[b, 1], hi[b, 2] = x_lo, y_lo, z_lo, x_hi, y_hi, z_hi
     theta = math.sqrt(t0 ** 2 + t1 ** 2 + t2 ** 2)
     c, s = cos_sin_near(theta, ref[n, 0], ref[n, 1], ref[n, 2])
     turns[n, 0], turns[n, 1], turns[n, 2] = theta, c, s
     k_ext = np.empty(3)
     k_ext[0], k_ext[1], k_ext[2] = rodrigues(t0, t1, t2, theta, c, s, k_ext0[0], k_ext0[1], k_ext0[2])
-    return Iterate(k, k_ext, P, lo, hi, step, reach, turns)
+    return Iterate(k, k_ext, P, step, reach, turns)
 
 
 @kernel
@@ -423,14 +399,15 @@ def past_root(at):
 
 
 @kernel(inline=True)
-def first_constraints(nodes, lo, hi, margin, shapes):
+def first_constraints(nodes, margin, shapes):
     """The candidate constraints Phi_c >= 0 at an iterate by the broad phase: every pair (node j,
     obstacle i) with Phi_i(P_j) < margin at the nodes 1..n, sorted by node, then obstacle: (j, i, Phi,
-    n), [lo, hi] the boxes of the blocks of the nodes 1..n (:func:`iterate`); with ``seen`` (n, n_obs),
+    n), by the boxes of the blocks of nodes 1..n; with ``seen`` (n, n_obs),
     a lower bound of Phi_i(P_j) at the nodes 1..n for every obstacle (Phi where it was evaluated, the
     broad phase's bound elsewhere), and its least value over each block (what :func:`next_constraints`
     starts from at P(t_k-))."""
     offsets, kinds, params, evaluations = shapes
+    lo, hi = block_bounds(nodes[1:])
     at, obstacle, phi, normal, seen, least = bounded_pairs(nodes[1:], lo, hi, margin, offsets, kinds, params,
                                                            evaluations)
     return past_root(at), obstacle, phi, normal, seen, least
@@ -490,7 +467,7 @@ def trial_depth(k0, k_ext0, ell, omega, shapes, margin, ref):
     n, d = k0.shape
     zero = np.zeros((n + 1, d))
     trial = iterate(k0, k_ext0, ell, omega, zero, zero, ref)
-    return depth(first_constraints(trial.P, trial.lo, trial.hi, margin, shapes)[2])
+    return depth(first_constraints(trial.P, margin, shapes)[2])
 
 
 @kernel(inline=True)
@@ -553,7 +530,7 @@ def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, start):
     omega = np.zeros((n, r))
     it = at_rest(k0, k_ext0, ell)
     start_nodes = it.P
-    node, obstacle, phi, normal, seen, least = first_constraints(it.P, it.lo, it.hi, margin, shapes)
+    node, obstacle, phi, normal, seen, least = first_constraints(it.P, margin, shapes)
     E_before = depth(phi)
     travel, root_d = 0.0, math.sqrt(k0.shape[1])  # the distance the nodes moved, at most, since P(t_k-)
     s_node, s_obstacle, s_normal, b = node, obstacle, normal, np.zeros(len(phi))

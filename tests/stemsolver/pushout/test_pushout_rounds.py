@@ -1,10 +1,10 @@
 """The parts of a push-out round, each against its definition, and the breakdown it reports.
 
 - The iterate of a round (``iterate``: one pass for the turned tangents, the nodes, the
-  step and reach and the blocks' bounding boxes; ``rows``: the rows of the linearisation) against
-  (pig) by numpy and scipy's rotations, the rows at the iterate by ``linearise`` and by
-  the planar identity C_j n = P_j x n, the boxes by numpy's min and max over the blocks,
-  and the pairs read off those boxes against the distance field's own query.
+  step and reach; ``rows``: the rows of the linearisation) against (pig) by numpy and
+  scipy's rotations, the rows at the iterate by ``linearise`` and by the planar identity
+  C_j n = P_j x n, and the pairs of the broad phase at an iterate against the distance
+  field's own query.
 - The largest turn |int_0^s omega| over the grown part (the quantity of the trust
   region and of the discrete (B) test against Lemma 3, (omes)) against numpy's
   cumulative sums, for rotations that change sign along the stem.
@@ -34,7 +34,7 @@ from scipy.spatial.transform import Rotation
 
 from stemsolver import Disc, HalfPlane, Model, SolverOptions
 from stemsolver.shapes.field import DistanceField
-from stemsolver.shapes.field import bounded_pairs
+from stemsolver.shapes.field import block_bounds, bounded_pairs
 from stemsolver.pushout.dual import linearise
 from stemsolver.shapes import BLOCK
 from stemsolver.pushout.sqp import (TRUST_TURN, PushOut, iterate, kkt, largest_turn, limit, no_turns, proposal,
@@ -100,7 +100,7 @@ def test_a_round_s_proposal_is_its_whole_step_with_the_largest_turns_of_target_a
 
 @pytest.mark.parametrize("n", [7, BLOCK, 3 * BLOCK + 5])
 @pytest.mark.parametrize("dim", [2, 3])
-def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_boxes_and_step(dim, n):
+def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_and_step(dim, n):
     rng = np.random.default_rng(n + dim)
     k0 = rng.normal(size=(n, dim))
     k0 /= np.linalg.norm(k0, axis=1, keepdims=True)
@@ -109,7 +109,7 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_boxes_and_step(dim,
     omega = rng.normal(0, 3.0, (n, r))
     last, start = rng.normal(0, 0.1, (n + 1, dim)), rng.normal(0, 0.1, (n + 1, dim))
     it = iterate(k0, k0[-1].copy(), ell, omega, last, start, no_turns(n))
-    k, k_ext, P, lo, hi, step, reach, _ = it
+    k, k_ext, P, step, reach, _ = it
     C, D = rows(it, ell, omega)
     expected = exact_nodes(k0, ell, omega[:, 0] if dim == 2 else omega)
     np.testing.assert_allclose(P, expected, rtol=0, atol=1e-14)
@@ -136,14 +136,6 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_boxes_and_step(dim,
     if dim == 2:  # C_j n = P_j x n: the rows of the plane are the nodes turned by a right angle
         n_c = rng.normal(size=2)
         np.testing.assert_allclose(C[:, 0] @ n_c, P[:, 0] * n_c[1] - P[:, 1] * n_c[0], rtol=0, atol=1e-15)
-    blocks = [P[1 + b:1 + b + BLOCK] for b in range(0, n, BLOCK)]
-    np.testing.assert_array_equal(lo, [block.min(axis=0) for block in blocks])
-    np.testing.assert_array_equal(hi, [block.max(axis=0) for block in blocks])
-    # a straight stem rising along every axis: each block's last node is its box's upper corner
-    straight = np.tile(np.full(dim, dim ** -0.5), (n, 1))
-    _, _, P, lo, hi, _, _, _ = iterate(straight, straight[-1].copy(), ell, np.zeros((n, r)), last, start, no_turns(n))
-    np.testing.assert_array_equal(hi, [P[min(b + BLOCK, n)] for b in range(0, n, BLOCK)])
-    np.testing.assert_array_equal(lo, [P[b + 1] for b in range(0, n, BLOCK)])
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -173,7 +165,7 @@ def test_an_iterate_from_a_reference_is_the_iterate_from_p_t_k_minus(dim):
             np.testing.assert_allclose(a, b, rtol=0, atol=2e-15)
 
 
-def test_the_pairs_read_off_the_iterate_s_boxes_are_those_of_the_distance_field():
+def test_the_pairs_of_the_broad_phase_at_an_iterate_are_those_of_the_distance_field():
     field = DistanceField((Disc((0.1, 0.5), 0.2), HalfPlane((0.0, 0.9), (0.0, -1.0))))
     n = 3 * BLOCK + 5
     k0 = np.tile([0.0, 1.0], (n, 1))
@@ -181,7 +173,8 @@ def test_the_pairs_read_off_the_iterate_s_boxes_are_those_of_the_distance_field(
     omega = np.full((n, 1), -0.5)
     origin = np.zeros((n + 1, 2))
     it = iterate(k0, k0[-1].copy(), ell, omega, origin, origin, no_turns(n))
-    P, lo, hi = it.P, it.lo, it.hi
+    P = it.P
+    lo, hi = block_bounds(P[1:])
     s = field.shapes
     for margin in (DS, 0.1, 10.0):
         *got, _, _ = bounded_pairs(P[1:], lo, hi, margin, s.offsets, s.kinds, s.params, np.zeros(2, dtype=np.int64))

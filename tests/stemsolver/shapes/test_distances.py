@@ -443,6 +443,22 @@ def test_a_pair_at_exactly_the_margin_is_not_near():
     assert at.tolist() == [1] and phi.tolist() == [0.125]
 
 
+@pytest.mark.parametrize("n", [7, BLOCK, 3 * BLOCK + 5])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_boxes_of_the_blocks_are_numpy_s_least_and_largest_coordinates(dim, n):
+    """``block_bounds``: the box of each block of BLOCK consecutive points, against numpy's min and max
+    over the block; for a straight line rising along every axis, each block's first and last points."""
+    x = np.random.default_rng(n + dim).normal(size=(n, dim))
+    lo, hi = block_bounds(x)
+    blocks = [x[b:b + BLOCK] for b in range(0, n, BLOCK)]
+    np.testing.assert_array_equal(lo, [block.min(axis=0) for block in blocks])
+    np.testing.assert_array_equal(hi, [block.max(axis=0) for block in blocks])
+    rising = np.outer(np.arange(n), np.full(dim, dim ** -0.5))
+    lo, hi = block_bounds(rising)
+    np.testing.assert_array_equal(lo, rising[::BLOCK])
+    np.testing.assert_array_equal(hi, [rising[min(b + BLOCK, n) - 1] for b in range(0, n, BLOCK)])
+
+
 def test_pairs_from_lower_bounds_are_the_pairs_of_the_broad_phase_at_the_cost_of_the_bounds_below_the_margin():
     """``bounded_pairs`` gives the broad phase's pairs, a lower bound of every Phi_o(x_j) and its least
     value per block; after the points move by at most delta per coordinate (travel sqrt(2) delta:
