@@ -534,14 +534,14 @@ def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, start):
     E_before = depth(phi)
     travel, root_d = 0.0, math.sqrt(k0.shape[1])  # the distance the nodes moved, at most, since P(t_k-)
     s_node, s_obstacle, s_normal, b = node, obstacle, normal, np.zeros(len(phi))
-    mu, work, lin_k = np.zeros(len(phi)), np.zeros(0, dtype=np.int64), k0.copy()
+    mu, work, lin_k = np.zeros(len(phi)), np.zeros(0, dtype=np.int64), k0  # arrays are never written in place
     turn_target = row_norm = bad_depth = infeasibility = complementarity = moved = 0.0
     bad_node = 0
     status, iterations, warmed = SOLVED, 0, False
     if E_before > tol:
         status = NOT_REACHED
         if warm_start(start, ell, pair_keys(node, obstacle), warm):
-            omega, warmed = start.copy(), True
+            omega, warmed = start, True
             it = iterate(k0, k_ext0, ell, omega, start_nodes, start_nodes, it.turns)
             travel += root_d * it.step
             # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved

@@ -135,16 +135,24 @@ def near_points(m, wanted):
 @kernel(inline=True)
 def picked(index, phi, normal, margin, d):
     """The pairs (index[c], o) with phi[c, o] < margin of an evaluation at the points index, ordered
-    by point, then obstacle: (j, o, Phi, n)."""
-    at, which = np.nonzero(phi < margin)  # row-major: by point, then by obstacle
-    size = len(at)
+    by point, then obstacle: (j, o, Phi, n); a count, then the pairs, row by row (no boolean array)."""
+    rows, n_obs = phi.shape
+    size = 0
+    for c in range(rows):
+        for o in range(n_obs):
+            size += phi[c, o] < margin
+    at, which = np.empty(size, dtype=np.int64), np.empty(size, dtype=np.int64)
     picked_phi = np.empty(size)
     picked_normal = np.empty((size, d))
-    for c in range(size):
-        picked_phi[c] = phi[at[c], which[c]]
-        for q in range(d):
-            picked_normal[c, q] = normal[at[c], which[c], q]
-    return index[at], which, picked_phi, picked_normal
+    pair = 0
+    for c in range(rows):
+        for o in range(n_obs):
+            if phi[c, o] < margin:
+                at[pair], which[pair], picked_phi[pair] = index[c], o, phi[c, o]
+                for q in range(d):
+                    picked_normal[pair, q] = normal[c, o, q]
+                pair += 1
+    return at, which, picked_phi, picked_normal
 
 
 @kernel
