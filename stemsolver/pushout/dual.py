@@ -302,14 +302,19 @@ def gram(C, D, metric, node, normal):
         for e in range(p):
             for f in range(p):
                 y[c, e] += Q[c, e, f] * z[c, f]
-    G = np.empty((m, m))
+    zt = np.empty((p, m))  # z by column: the loops over d below read it along d, a vector loop
     for c in range(m):
-        for d in range(c, m):
-            near, far = (c, d) if node[c] <= node[d] else (d, c)
-            total = 0.0
-            for e in range(p):
-                total += y[near, e] * z[far, e]
-            G[c, d] = G[d, c] = total
+        for e in range(p):
+            zt[e, c] = z[c, e]
+    G = np.zeros((m, m))
+    for c in range(m):  # G_cd = y_c . z_d for d >= c (node sorted: j_c <= j_d), summed over e in order
+        for e in range(p):
+            a = y[c, e]
+            for d in range(c, m):
+                G[c, d] += a * zt[e, d]
+    for c in range(m):
+        for d in range(c):
+            G[c, d] = G[d, c]
     return G
 
 
