@@ -656,11 +656,14 @@ def least_distance(G, h, start=None):
 
 
 @kernel(inline=True)
-def working_set(C, D, metric, ell, node, normal, b, warm):
+def working_set(C, D, metric, ell, node, normal, b, warm, phi=None):
     """The QP  min J(omega)  s.t.  a_c . omega >= b_c  on all constraints, solved on a working set.
 
-    Starting from the constraints that omega = 0 violates (b_c > 0) and the warm
-    start ``warm`` (a flag per constraint: active before), solve the LDP on the
+    Starting from the warm start ``warm`` (a flag per constraint: active before) and the
+    constraints that omega = 0 violates (b_c > 0), or, given ``phi`` (Phi_c at the iterate
+    the rows are taken at), those that the iterate violates (Phi_c < 0; the same at omega^m = 0,
+    where b = -Phi: a warm iterate holds out many constraints that omega = 0 would violate,
+    few of them active), solve the LDP on the
     working set, add every constraint its solution violates, and repeat; each LDP
     starts from the active set before it (``warm``, then the last solution's).  The
     result satisfies every constraint with mu = 0 off the working set, so it is
@@ -671,7 +674,7 @@ def working_set(C, D, metric, ell, node, normal, b, warm):
     """
     chosen = np.empty(len(b), dtype=np.bool_)
     for c in range(len(b)):
-        chosen[c] = b[c] > 0 or warm[c]
+        chosen[c] = warm[c] or (b[c] > 0 if phi is None else phi[c] < 0)
     work = np.flatnonzero(chosen)
     mu = np.zeros(len(b))
     G = np.zeros((0, 0))

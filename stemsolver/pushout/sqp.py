@@ -434,7 +434,7 @@ def solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm):
     b = displacement(C, D, ell, omega, node, normal)
     for c in range(len(b)):
         b[c] -= phi[c]
-    return (b,) + working_set(C, D, metric, ell, node, normal, b, members(pair_keys(node, obstacle), warm))
+    return (b,) + working_set(C, D, metric, ell, node, normal, b, members(pair_keys(node, obstacle), warm), phi)
 
 
 @kernel(inline=True)
