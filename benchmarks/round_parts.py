@@ -14,8 +14,9 @@ P(t_k-) it starts from).  Each part is then called from Python on that state:
   a round calls each once, ``displacement`` twice (the QP's right side and the
   working set's check), when its working set is found at the first try;
 - the whole ``rounds`` call, per round;
-- the regular step: clinging's distance query at the segment middles and the
-  compiled step (:func:`~stemsolver.regular.schemes.rotation_step`: Psi and the rotation);
+- the regular step: clinging's distance query at the segment middles (a run's, from the bounds
+  its last query left, as the next step makes it; and a first query, the broad phase alone) and
+  the compiled step (:func:`~stemsolver.regular.schemes.rotation_step`: Psi and the rotation);
 - the record's pass (:func:`~stemsolver.run.solver.figures`).
 
 Each is the least over 15 interleaved batches of the median of 60 calls, on one
@@ -114,9 +115,14 @@ def main() -> None:
     clinging, kappa = sim.model.clinging, float(sim.model.kappa) if "gravity" in sim.effects else 0.0
     delta0 = float(clinging.delta0)
     phi_mid, normal_mid = sim.field.at_middles(stem.k, stem.lengths, delta0)
+    left = sim.growth.middle_bounds  # what the run's last clinging query left: a query as the next step makes it
+
+    def clinging_query():
+        return sim.field.at_middles(stem.k, stem.lengths, delta0, copy.copy(left))
     other_parts = {
         "rounds (whole push-out)": (rounds, call),
-        "clinging query (middles)": (sim.field.at_middles, (stem.k, stem.lengths, delta0)),
+        "clinging query (middles), a run's": (clinging_query, ()),
+        "clinging query (middles), a first": (sim.field.at_middles, (stem.k, stem.lengths, delta0)),
         "regular step kernel": (rotation_step, (stem.k, stem.k_ext, float(sim.dt), NO_ROTATION[2], stem.k,
                                                 stem.lengths, stem.decay(float(sim.model.beta)), kappa, phi_mid,
                                                 normal_mid, float(clinging.gamma), delta0)),

@@ -79,7 +79,7 @@ class GrowthField:
         self.field = field
         self.work = Work(effects, len(field.obstacles)) if work is None else work
         self._none = np.zeros(0), np.zeros((0, dim))
-        self._middles = MiddleBounds(dim, len(field.obstacles))  # the bounds of clinging's last query
+        self.middle_bounds = MiddleBounds(dim, len(field.obstacles))  # what clinging's last query left
         self._beta, self._kappa = float(model.beta), float(model.kappa if self.gravity else 0.0)
 
     @property
@@ -97,7 +97,7 @@ class GrowthField:
         clock = time.perf_counter()
         if self.clinging is not None:
             gamma, delta0 = self.clinging.gamma, self.clinging.delta0
-            phi, normal = self.field.at_middles(stem.k, stem.lengths, delta0, self._middles)
+            phi, normal = self.field.at_middles(stem.k, stem.lengths, delta0, self.middle_bounds)
             if self.gravity:  # the query is clinging's; the step below computes both, counted as gravity
                 now = time.perf_counter()
                 self.work.effect_seconds["clinging"] += now - clock

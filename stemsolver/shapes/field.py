@@ -4,9 +4,13 @@ The solver asks for Phi only where it can matter: within a margin of an
 obstacle (delta0 for clinging, the reach of a step for the push-out).  Points
 are grouped in blocks of BLOCK consecutive nodes; an obstacle whose lower bound
 over a block's bounding box exceeds the margin is not evaluated for that block.
-``evaluations`` counts the exact distance evaluations per obstacle (a run's
+Phi is 1-Lipschitz, so a bound of it stays one, less the distance the points
+moved: within a push-out the nodes' bounds go from one iterate to the next
+(:func:`pairs_below`), and clinging's query at the segment middles starts from the
+blocks' bounds that the last query of the same stem left (:class:`MiddleBounds`,
+:func:`middles_nearest`).  ``evaluations`` counts the exact distance evaluations per obstacle (a run's
 counter, :attr:`stemsolver.work.Work.distance_evaluations`, when it is given), so
-tests can show that far obstacles cost nothing.  Both queries are one kernel each over
+tests can show that far obstacles cost nothing.  Every query is one kernel over
 the obstacles' :class:`~stemsolver.shapes.kernels.ShapeArrays`.
 """
 from __future__ import annotations
