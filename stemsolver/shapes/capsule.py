@@ -32,7 +32,7 @@ def round_distance(d, x, row, segment):
         r2 += v2 ** 2
     r = math.sqrt(r2)
     norm = r if r > 0 else 1.0
-    return r - radius, v0 / norm, v1 / norm, v2 / norm
+    return r - radius, v0 / norm, v1 / norm, v2 / norm if d == 3 else 0.0  # no division for the plane's zero
 
 
 @kernel(inline=True)
