@@ -302,7 +302,7 @@ def gram(C, D, metric, node, normal):
         for e in range(p):
             for f in range(p):
                 y[c, e] += Q[c, e, f] * z[c, f]
-    zt = np.empty((p, m))  # z by column: the loops over d below read it along d, a vector loop
+    zt = np.empty((p, m))  # z by column: the loops over d below read it along d
     for c in range(m):
         for e in range(p):
             zt[e, c] = z[c, e]
@@ -656,14 +656,13 @@ def least_distance(G, h, start=None):
 
 
 @kernel(inline=True)
-def working_set(C, D, metric, ell, node, normal, b, warm, phi=None):
+def working_set(C, D, metric, ell, node, normal, b, warm, phi):
     """The QP  min J(omega)  s.t.  a_c . omega >= b_c  on all constraints, solved on a working set.
 
     Starting from the warm start ``warm`` (a flag per constraint: active before) and the
-    constraints that omega = 0 violates (b_c > 0), or, given ``phi`` (Phi_c at the iterate
-    the rows are taken at), those that the iterate violates (Phi_c < 0; the same at omega^m = 0,
-    where b = -Phi: a warm iterate holds out many constraints that omega = 0 would violate,
-    few of them active), solve the LDP on the
+    constraints that the iterate the rows are taken at violates (``phi``: Phi_c there, < 0; at
+    omega^m = 0, where b = -Phi, those that omega = 0 violates, b_c > 0; a warm iterate holds
+    out many constraints that omega = 0 would violate, few of them active), solve the LDP on the
     working set, add every constraint its solution violates, and repeat; each LDP
     starts from the active set before it (``warm``, then the last solution's).  The
     result satisfies every constraint with mu = 0 off the working set, so it is
@@ -674,23 +673,25 @@ def working_set(C, D, metric, ell, node, normal, b, warm, phi=None):
     """
     chosen = np.empty(len(b), dtype=np.bool_)
     for c in range(len(b)):
-        chosen[c] = warm[c] or (b[c] > 0 if phi is None else phi[c] < 0)
+        chosen[c] = warm[c] or phi[c] < 0
     work = np.flatnonzero(chosen)
     mu = np.zeros(len(b))
     G = np.zeros((0, 0))
     omega = np.zeros((len(ell), C.shape[1]))
     active = warm.copy()  # where the least-distance program starts: the pairs active before
-    while len(work):
-        node_work, normal_work = node[work], normal[work]
-        G = gram(C, D, metric, node_work, normal_work)
-        mu_work, feasible = least_distance(G, b[work], active[work])
-        if not feasible:
-            return work, G, mu, omega, False
-        mu[:] = 0.0
-        for c in range(len(work)):
-            mu[work[c]] = mu_work[c]
-        omega = rotation(C, D, metric, mu_work, node_work, normal_work)
-        moved = displacement(C, D, ell, omega, node, normal)
+    while True:
+        moved = np.zeros(len(b))  # a . omega of the working set's solution: omega = 0 for an empty set
+        if len(work):
+            node_work, normal_work = node[work], normal[work]
+            G = gram(C, D, metric, node_work, normal_work)
+            mu_work, feasible = least_distance(G, b[work], active[work])
+            if not feasible:
+                return work, G, mu, omega, False
+            mu[:] = 0.0
+            for c in range(len(work)):
+                mu[work[c]] = mu_work[c]
+            omega = rotation(C, D, metric, mu_work, node_work, normal_work)
+            moved = displacement(C, D, ell, omega, node, normal)
         violated = False
         for c in range(len(b)):
             active[c] = mu[c] > 0

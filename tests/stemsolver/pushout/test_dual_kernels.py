@@ -170,7 +170,7 @@ def test_a_working_set_of_opposite_demands_is_infeasible(dim):
     normal = np.array([np.eye(dim)[1], -np.eye(dim)[1]])
     work, G, mu, omega, feasible = working_set(C, D, energy_metric(stem, stem.lengths, Model()), stem.lengths,
                                                np.array([n, n]), normal, np.array([0.1, 0.1]),
-                                               np.zeros(2, dtype=bool))
+                                               np.zeros(2, dtype=bool), np.array([-0.1, -0.1]))  # Phi = -b
     assert not feasible
     assert list(work) == [0, 1] and G.shape == (2, 2)
 

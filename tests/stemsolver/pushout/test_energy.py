@@ -46,7 +46,7 @@ def test_without_a_violated_constraint_nothing_is_pushed(dim):
     normal = np.tile(np.eye(dim)[0], (3, 1))
     b = np.array([-0.1, -0.2, 0.0])  # every constraint holds at omega = 0
     work, G, mu, omega, feasible = working_set(C, D, energy_metric(stem, stem.lengths, MODEL), stem.lengths, node, normal, b,
-                                               np.zeros(3, dtype=bool))
+                                               np.zeros(3, dtype=bool), -b)  # Phi = -b: omega^m = 0
     assert feasible and len(work) == 0 and not mu.any()
     assert G.shape == (0, 0)  # the Gram matrix of the empty working set
     assert omega.shape == (stem.n, 1 if dim == 2 else 3) and not omega.any()

@@ -141,13 +141,18 @@ def test_rotation_from_mu_is_410(case):
     np.testing.assert_allclose(lin.rotation(mu, node, normal), dense, rtol=0, atol=1e-7 * np.abs(dense).max())
 
 
-def test_working_set_solves_the_qp_on_all_constraints(case):
-    """KKT on every constraint: the working set's omega is that of the full least-distance program."""
+@pytest.mark.parametrize("start", ["cold", "warm"])
+def test_working_set_solves_the_qp_on_all_constraints(case, start):
+    """KKT on every constraint: the working set's omega is that of the full least-distance program,
+    from the first working set of a cold iterate (Phi = -b: omega^m = 0 violates what b > 0 asks) and
+    of a warm one that holds every constraint out (Phi > 0: the working set starts empty and grows by
+    the constraints its solutions violate)."""
     stem, omega_m, node, normal, rng, lin, rows = case
     b = rng.normal(size=len(node)) * np.abs(rows).max() * 0.05
     assert np.any(b <= 0) and np.any(b > 0)
+    phi = -b if start == "cold" else np.abs(b) + 1e-3
     work, _, mu, omega, feasible = working_set(lin.c, lin.d, lin.metric, stem.lengths, node, normal, b,
-                                               np.zeros(len(b), dtype=bool))
+                                               np.zeros(len(b), dtype=bool), phi)
     assert feasible
     full = least_distance(rows @ dense_metric_inverse(stem) @ rows.T, b)
     assert np.all(np.delete(mu, work) == 0)  # mu on every constraint: zero off the working set
