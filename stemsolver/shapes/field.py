@@ -8,10 +8,10 @@ Phi is 1-Lipschitz, so a bound of it stays one, less the distance the points
 moved: within a push-out the nodes' bounds go from one iterate to the next
 (:func:`pairs_below`), and clinging's query at the segment middles starts from the
 blocks' bounds that the last query of the same stem left (:class:`MiddleBounds`,
-:func:`middles_nearest`).  ``evaluations`` counts the exact distance evaluations per obstacle (a run's
-counter, :attr:`stemsolver.work.Work.distance_evaluations`, when it is given), so
-tests can show that far obstacles cost nothing.  Every query is one kernel over
-the obstacles' :class:`~stemsolver.shapes.kernels.ShapeArrays`.
+:func:`middles_nearest`).  ``evaluations`` counts the exact distance evaluations
+per obstacle (a run's counter, :attr:`stemsolver.work.Work.distance_evaluations`,
+when it is given), so tests can show that far obstacles cost nothing.  Every
+query is one kernel over the obstacles' :class:`~stemsolver.shapes.kernels.ShapeArrays`.
 """
 from __future__ import annotations
 
@@ -90,7 +90,10 @@ def middles_nearest(k, ell, last, least, margin, offsets, kinds, params, evaluat
         for o in range(n_obs):
             bound[b, o] = least[b, o] - root_d * moved
     lo, hi = block_bounds(M[kept * BLOCK:])
-    bound[kept:] = lower_bounds(lo, hi, offsets, kinds, params)
+    box = lower_bounds(lo, hi, offsets, kinds, params)
+    for b in range(kept, nb):  # element by element (a slice assignment compiles a shape check's message)
+        for o in range(n_obs):
+            bound[b, o] = box[b - kept, o]
     index, wanted = near_points(m, bound < margin)
     phi_o, normal_o = evaluate(M[index], wanted, np.int64(BLOCK), offsets, kinds, params, evaluations, np.False_)
     phi, normal = np.full(m, np.inf), np.zeros((m, d))
