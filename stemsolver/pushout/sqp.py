@@ -599,6 +599,10 @@ class PushOut:
         self.warm = np.zeros(0, dtype=np.int64)
         self.last: tuple[float, np.ndarray] | None = None  # (t, omega_k) of the last push-out that moved the stem
         self.program: Program | None = None
+        s = field.shapes  # the arguments of rounds that stay the same all run
+        self._weights = float(model.beta), float(model.c1), float(model.c2)
+        self._shapes = s.offsets, s.kinds, s.params, field.evaluations
+        self._controls = float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate)
 
     def start(self, stem: Stem) -> np.ndarray:
         """The first iterate of a push-out of ``stem``: the last omega_k times e^{-beta dt}, with
@@ -613,13 +617,9 @@ class PushOut:
 
     def arguments(self, stem: Stem) -> tuple:
         """The arguments of :func:`rounds` for a push-out of ``stem``."""
-        s, model = self.field.shapes, self.model
         return (np.ascontiguousarray(stem.k, dtype=float), np.ascontiguousarray(stem.k_ext, dtype=float),
-                np.ascontiguousarray(stem.lengths, dtype=float), stem.decay(float(model.beta)), stem.age,
-                (float(model.beta), float(model.c1), float(model.c2)),
-                (s.offsets, s.kinds, s.params, self.field.evaluations),
-                (float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate)),
-                self.warm, self.start(stem))
+                np.ascontiguousarray(stem.lengths, dtype=float), stem.decay(self._weights[0]), stem.age,
+                self._weights, self._shapes, self._controls, self.warm, self.start(stem))
 
     def __call__(self, stem: Stem) -> PushOutStep:
         done = rounds(*self.arguments(stem))
