@@ -7,6 +7,7 @@ beyond the tip the stem grows straight along k_ext (Pex).
 """
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -117,3 +118,24 @@ def test_the_grid_is_computed_once_per_state_and_again_after_t_or_h_is_reassigne
         age, ell = expected(s.t, s.h)
         np.testing.assert_allclose(s.age, age, rtol=0, atol=1e-15, err_msg=f"{change} reassigned")
         np.testing.assert_allclose(s.lengths, ell, rtol=1e-12, atol=1e-15, err_msg=f"{change} reassigned")
+
+
+def test_the_decay_is_numpy_s_exp_of_the_grid_kept_for_the_last_beta_and_follows_the_grid():
+    """e^{-beta (t - sigma)} at the segment middles: numpy's exp of -beta times the age, the same array
+    while neither the grid nor beta changes, computed anew after t or h is reassigned or for another
+    beta (a copy of the stem shares it until its own grid changes)."""
+    s = stem(0.75, alpha=2.0)
+    decay = s.decay(1.5)
+    np.testing.assert_array_equal(decay, np.exp(-1.5 * s.age))
+    assert s.decay(1.5) is decay, "the decay of an unchanged state is computed again"
+    np.testing.assert_array_equal(s.decay(0.5), np.exp(-0.5 * s.age))
+    half = copy.copy(s)
+    half.grow(0.8)
+    np.testing.assert_array_equal(half.decay(0.5), np.exp(-0.5 * half.age))
+    np.testing.assert_array_equal(s.decay(0.5), np.exp(-0.5 * s.age))  # the original keeps its own
+    for change in ("t", "h"):
+        if change == "t":
+            s.t = 0.9
+        else:
+            s.h = s.h * np.linspace(0.5, 1.0, s.n)
+        np.testing.assert_array_equal(s.decay(0.5), np.exp(-0.5 * s.age), err_msg=f"{change} reassigned")
