@@ -74,7 +74,7 @@ import math
 import numpy as np
 
 from ..compiled.jit import kernel
-from ..geometry.vectors import cos_sin_near
+from ..geometry.vectors import SMALL_TURN, cos_sin_near
 from ..problem.model import Model
 from ..problem.stem import Stem
 
@@ -97,12 +97,14 @@ def segment_rows_space(C, D, l, run, k, ell, p0, p1, p2, c, s):
     """C_{l+1} and D_l in space from C_l (``run``: its nine entries, row by row), the tangent k_l and
     Omega_l = (p0, p1, p2), c and s the cosine and sine of |Omega_l| (the rotation (pig) of the same
     segment needs them too):
-    F_l = ell_l J(Omega_l)^T [k_l]_x, J the left Jacobian of SO(3), J^T = I - a [phi]_x + b [phi]_x^2
-    (Taylor series below |phi| = 1e-4).  Returns C_{l+1} as nine numbers, the caller's running
-    sum (a register, not read back from C)."""
+    F_l = ell_l J(Omega_l)^T [k_l]_x, J the left Jacobian of SO(3), J^T = I - a [phi]_x + b [phi]_x^2,
+    a = (1 - c) / |phi|^2 and b = (|phi| - s) / |phi|^3 by their Taylor series below |phi| = SMALL_TURN
+    (to |phi|^6, truncation below 1e-17; the quotients lose eps / |phi|^2 to the cancellation in 1 - c).
+    Returns C_{l+1} as nine numbers, the caller's running sum (a register, not read back from C)."""
     theta2 = p0 * p0 + p1 * p1 + p2 * p2
-    if math.sqrt(theta2) < 1e-4:
-        a, b = 0.5 - theta2 / 24, 1 / 6 - theta2 / 120
+    if theta2 < SMALL_TURN ** 2:  # the series, to truncation below 1e-17 (no cancellation in 1 - c, no division)
+        a = 0.5 - theta2 * (1 / 24 - theta2 * (1 / 720 - theta2 * (1 / 40320)))
+        b = 1 / 6 - theta2 * (1 / 120 - theta2 * (1 / 5040 - theta2 * (1 / 362880)))
     else:
         theta = math.sqrt(theta2)
         a, b = (1 - c) / theta ** 2, (theta - s) / theta ** 3

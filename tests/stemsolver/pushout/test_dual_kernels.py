@@ -33,9 +33,10 @@ def left_jacobian(phi: np.ndarray) -> np.ndarray:
     return total
 
 
-@pytest.mark.parametrize("norm", [3e-5, 9.9e-5, 1.1e-4, 0.3])
+@pytest.mark.parametrize("norm", [3e-5, 1.1e-4, 3e-3, 0.049, 0.051, 0.3])
 def test_the_rows_in_space_carry_the_left_jacobian_at_every_norm_of_omega(norm):
-    """F_l = C_{l+1} - C_l = ell_l J(Omega_l)^T [k_l]_x, on both sides of the series' threshold 1e-4."""
+    """F_l = C_{l+1} - C_l = ell_l J(Omega_l)^T [k_l]_x, on both sides of the series' threshold
+    SMALL_TURN (0.05): to rounding below it, where the quotients would lose eps / |phi|^2."""
     rng = np.random.default_rng(4)
     n = 12
     k = rng.normal(size=(n, 3))
@@ -46,7 +47,7 @@ def test_the_rows_in_space_carry_the_left_jacobian_at_every_norm_of_omega(norm):
     C, D = rows_space(k, ell, Omega)
     F = np.array([ell[l] * left_jacobian(Omega[l]).T @ hat(k[l]) for l in range(n)])
     # above the threshold (1 - cos|phi|) / |phi|^2 loses eps / |phi|^2 to cancellation, times |phi| in J
-    atol = ell.max() * (2e-15 if norm < 1e-4 else 4 * 2.2e-16 / norm)
+    atol = ell.max() * (2e-15 if norm < 0.05 else 4 * 2.2e-16 / norm)
     np.testing.assert_allclose(C[1:] - C[:-1], F, rtol=0, atol=atol)
     np.testing.assert_allclose(C[0], 0.0)
     np.testing.assert_allclose(D, C[:-1] + F / 2, rtol=0, atol=atol * n)
