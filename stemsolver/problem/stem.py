@@ -68,7 +68,7 @@ class Stem:
         self.t = float(np.sum(h))
         self.h = np.array(h, dtype=float)
         self._at = None, None, None, None
-        self._decay = None, None
+        self._decay = None, None, None  # (grid, beta, e^{-beta age}) of the last call of decay
         self.k_ext = polygon_tip(self.k, self.lengths) if k_ext is None else np.array(k_ext, dtype=float)
 
     @property
@@ -111,11 +111,9 @@ class Stem:
         energy (E3); numpy's exp over the whole array (a compiled loop would take the C library's exp
         segment by segment, several times slower), kept with the grid for the last beta."""
         grid = self._grid()
-        beta_at, at = self._decay
-        if at is None or beta_at != beta or at[0] is not grid:
-            at = grid, np.exp(-beta * grid[2])
-            self._decay = beta, at
-        return at[1]
+        if self._decay[0] is not grid or self._decay[1] != beta:
+            self._decay = grid, beta, np.exp(-beta * grid[2])
+        return self._decay[2]
 
     def nodes(self) -> np.ndarray:
         """P at the segment ends: (n + 1, d), P_0 = 0, P_n the tip P(t, t)."""

@@ -22,7 +22,7 @@ import numpy as np
 from ..geometry.vectors import segment_middles
 from ..compiled.jit import kernel
 from .base import Obstacle
-from .kernels import BLOCK, ShapeArrays, evaluate, lower_bounds
+from .kernels import BLOCK, ShapeArrays, evaluate, lower_bounds, nearest
 
 
 @kernel
@@ -96,14 +96,12 @@ def middles_nearest(k, ell, last, least, margin, offsets, kinds, params, evaluat
             bound[b, o] = box[b - kept, o]
     index, wanted = near_points(m, bound < margin)
     phi_o, normal_o = evaluate(M[index], wanted, np.int64(BLOCK), offsets, kinds, params, evaluations, np.False_)
+    nearest_phi, nearest_normal, _ = nearest(phi_o, normal_o)  # ties to the first obstacle, as the merged evaluation
     phi, normal = np.full(m, np.inf), np.zeros((m, d))
     for c in range(len(index)):
-        j = index[c]
-        for o in range(n_obs):  # the nearest, ties to the first obstacle (as the merged evaluation)
-            if phi_o[c, o] < phi[j]:
-                phi[j] = phi_o[c, o]
-                for q in range(d):
-                    normal[j, q] = normal_o[c, o, q]
+        phi[index[c]] = nearest_phi[c]
+        for q in range(d):
+            normal[index[c], q] = nearest_normal[c, q]
     row = 0  # the new bounds: over the evaluated middles where an obstacle was evaluated, else the old less the move
     for b in range(nb):
         first, end = b * BLOCK, min((b + 1) * BLOCK, m)
