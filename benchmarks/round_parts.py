@@ -85,25 +85,25 @@ def main() -> None:
         record = sim.step()
     push_out, program = watched.push_out, watched.push_out.program
     call = push_out.arguments(watched.stem)
-    k0, k_ext0, ell, decay, age, (beta, c1, c2), shapes, (tol, margin, *_), warm, start = call
+    k0, k_ext0, ell, decay, age, (beta, c1, c2), shapes, (tol, margin, *_), warm, _, _ = call
     n = len(ell)
     omega = record.omega.reshape(n, -1)
     nodes = record.P
-    cold = iterate(k0, k_ext0, ell, np.zeros_like(omega), nodes, nodes, no_turns(n))
+    cold = iterate(k0, k_ext0, ell, np.zeros_like(omega), nodes, no_turns(n))
     *_, seen, least = first_constraints(cold.P, margin, shapes)
-    ref = iterate(k0, k_ext0, ell, omega, nodes, nodes, no_turns(n)).turns
-    it = iterate(k0, k_ext0, ell, omega, nodes, nodes, ref)
+    ref = iterate(k0, k_ext0, ell, omega, nodes, no_turns(n)).turns
+    it = iterate(k0, k_ext0, ell, omega, nodes, ref)
     C, D = rows(it, ell, omega)
-    node, obstacle, phi, normal = next_constraints(nodes, 0.0, seen.copy(), least.copy(), margin + it.reach, shapes)
+    node, obstacle, phi, normal = next_constraints(nodes, 0.0, seen.copy(), least.copy(), margin + np.sqrt(2) * it.step, shapes)
     metric = metric_of(k0, ell, decay, c1, c2)
     work = program.work
     G = gram(C, D, metric, node[work], normal[work])
     b = displacement(C, D, ell, omega, node, normal) - phi
     mu, _ = least_distance(G, b[work])
     round_parts = {
-        "iterate": (iterate, (k0, k_ext0, ell, omega, nodes, nodes, ref)),
+        "iterate": (iterate, (k0, k_ext0, ell, omega, nodes, ref)),
         "rows": (rows, (it, ell, omega)),
-        "constraints": (next_constraints, (nodes, 0.0, seen, least, margin + it.reach, shapes)),
+        "constraints": (next_constraints, (nodes, 0.0, seen, least, margin + np.sqrt(2) * it.step, shapes)),
         "displacement": (displacement, (C, D, ell, omega, node, normal)),
         "gram": (gram, (C, D, metric, node[work], normal[work])),
         "least_distance": (least_distance, (G, b[work])),

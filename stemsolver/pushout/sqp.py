@@ -143,9 +143,9 @@ Rounds = namedtuple("Rounds", ("status", "rounds", "warm", "E_before", "E_after"
                                "phi", "mass", "active", "program", "diagnosis"))
 
 #: What :func:`iterate` returns: the turned tangents k and extension k_ext, the nodes P, the step
-#: (largest |P - last|) and reach (largest |P - start|), and ``turns``: the angles of the iterate with
-#: their cosines and sines, the reference of the next iterate and what :func:`rows` reads.
-Iterate = namedtuple("Iterate", ("k", "k_ext", "P", "step", "reach", "turns"))
+#: (largest |P - last| over the entries) and ``turns``: the angles of the iterate with their cosines
+#: and sines, the reference of the next iterate and what :func:`rows` reads.
+Iterate = namedtuple("Iterate", ("k", "k_ext", "P", "step", "turns"))
 
 
 def penetration(phi: np.ndarray) -> float:
@@ -272,13 +272,13 @@ def no_turns(n):
 @kernel(inline=True)
 def at_rest(k0, k_ext0, ell):
     """P(t_k-) as an :data:`Iterate` (omega = 0): the tangents k0 and extension k_ext0 unturned, their
-    nodes, step and reach 0 and the turns of :func:`no_turns` -- what :func:`iterate` gives for
-    omega = 0, without its angles."""
-    return Iterate(k0, k_ext0, node_sums(k0, ell), 0.0, 0.0, no_turns(len(k0)))
+    nodes, step 0 and the turns of :func:`no_turns` -- what :func:`iterate` gives for omega = 0,
+    without its angles."""
+    return Iterate(k0, k_ext0, node_sums(k0, ell), 0.0, no_turns(len(k0)))
 
 
 @kernel(inline=True)
-def iterate(k0, k_ext0, ell, omega, last, start, ref):
+def iterate(k0, k_ext0, ell, omega, last, ref):
     """The iterate P(omega) and everything a round reads off it, in one pass over the segments.
 
     - (pig), (k+): the tangents k of P(t_k-) (k0) and the extension turned by the
@@ -286,8 +286,8 @@ def iterate(k0, k_ext0, ell, omega, last, start, ref):
       the cosine and sine of each angle (|Omega| in space) by angle addition from those of
       the reference iterate ``ref`` (:func:`~stemsolver.geometry.vectors.cos_sin_near`; a round
       changes every angle a little), so the pass needs no trigonometry;
-    - the nodes P, and the largest |P - last| and |P - start| over all entries: the
-      step of a round and how far the iterate is from P(t_k-).
+    - the nodes P, and the largest |P - last| over all entries: the step of a round (the stop
+      test, and the travel of the distances' bounds).
 
     ``like`` has the shape of a rotation field, (n,) in the plane and (n, 3) in space:
     the branch is decided when the kernel is compiled, so a planar caller compiles no
@@ -296,8 +296,8 @@ def iterate(k0, k_ext0, ell, omega, last, start, ref):
     of the linearisation at the iterate are :func:`rows`, made only for an iterate that is solved at.
     """
     if k0.shape[1] == 2:
-        return iterate_plane(k0, k_ext0, ell, omega, last, start, ref)
-    return iterate_space(k0, k_ext0, ell, omega, last, start, ref)
+        return iterate_plane(k0, k_ext0, ell, omega, last, ref)
+    return iterate_space(k0, k_ext0, ell, omega, last, ref)
 
 
 @kernel(inline=True)
@@ -311,12 +311,11 @@ def iterate_arrays(n, d):
 
 
 @kernel
-def iterate_plane(k0, k_ext0, ell, omega, last, start, ref):
+def iterate_plane(k0, k_ext0, ell, omega, last, ref):
     """:func:`iterate` in the plane, on running sums."""
     n = len(k0)
     k, P, turns = iterate_arrays(n, 2)
     step = max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1]))
-    reach = max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1]))
     total = x = y = 0.0
     for l in range(n):
         turn = omega[l, 0] * ell[l]
@@ -328,21 +327,19 @@ def iterate_plane(k0, k_ext0, ell, omega, last, start, ref):
         x, y = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1]
         P[l + 1, 0], P[l + 1, 1] = x, y
         step = max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1]))
-        reach = max(max(reach, abs(x - start[l + 1, 0])), abs(y - start[l + 1, 1]))
     c, s = cos_sin_near(total, ref[n, 0], ref[n, 1], ref[n, 2])
     turns[n, 0], turns[n, 1], turns[n, 2] = total, c, s
     k_ext = np.empty(2)
     k_ext[0], k_ext[1] = c * k_ext0[0] - s * k_ext0[1], s * k_ext0[0] + c * k_ext0[1]
-    return Iterate(k, k_ext, P, step, reach, turns)
+    return Iterate(k, k_ext, P, step, turns)
 
 
 @kernel
-def iterate_space(k0, k_ext0, ell, omega, last, start, ref):
+def iterate_space(k0, k_ext0, ell, omega, last, ref):
     """:func:`iterate` in space, on running sums; the angle of a segment is theta = |Omega_l|."""
     n = len(k0)
     k, P, turns = iterate_arrays(n, 3)
     step = max(max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1])), abs(0.0 - last[0, 2]))
-    reach = max(max(max(0.0, abs(0.0 - start[0, 0])), abs(0.0 - start[0, 1])), abs(0.0 - start[0, 2]))
     t0 = t1 = t2 = x = y = z = 0.0
     for l in range(n):
         u0, u1, u2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
@@ -355,13 +352,12 @@ def iterate_space(k0, k_ext0, ell, omega, last, start, ref):
         x, y, z = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1], z + ell[l] * k[l, 2]
         P[l + 1, 0], P[l + 1, 1], P[l + 1, 2] = x, y, z
         step = max(max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1])), abs(z - last[l + 1, 2]))
-        reach = max(max(max(reach, abs(x - start[l + 1, 0])), abs(y - start[l + 1, 1])), abs(z - start[l + 1, 2]))
     theta = math.sqrt(t0 ** 2 + t1 ** 2 + t2 ** 2)
     c, s = cos_sin_near(theta, ref[n, 0], ref[n, 1], ref[n, 2])
     turns[n, 0], turns[n, 1], turns[n, 2] = theta, c, s
     k_ext = np.empty(3)
     k_ext[0], k_ext[1], k_ext[2] = rodrigues(t0, t1, t2, theta, c, s, k_ext0[0], k_ext0[1], k_ext0[2])
-    return Iterate(k, k_ext, P, step, reach, turns)
+    return Iterate(k, k_ext, P, step, turns)
 
 
 @kernel
@@ -418,7 +414,8 @@ def next_constraints(nodes, travel, seen, least, margin, shapes):
     """:func:`first_constraints` at an iterate whose nodes moved by at most ``travel`` since P(t_k-) (the
     sum of sqrt(d) times each round's step): Phi evaluated only where the bound of ``seen`` less the
     distance moved since is below the margin (Phi is 1-Lipschitz, :func:`~stemsolver.shapes.field.pairs_below`),
-    so the depth and every candidate are exact."""
+    so the depth and every candidate are exact.  :func:`rounds` widens the margin by ``travel``, so
+    every pair within the margin of P(t_k-) stays a candidate however far the iterate moved."""
     offsets, kinds, params, evaluations = shapes
     at, obstacle, phi, normal = pairs_below(nodes[1:], seen, least, travel, margin, offsets, kinds, params,
                                             evaluations)
@@ -466,7 +463,7 @@ def trial_depth(k0, k_ext0, ell, omega, shapes, margin, ref):
     """The penetration depth E of the stem turned by omega (a trial of the trust region)."""
     n, d = k0.shape
     zero = np.zeros((n + 1, d))
-    trial = iterate(k0, k_ext0, ell, omega, zero, zero, ref)
+    trial = iterate(k0, k_ext0, ell, omega, zero, ref)
     return depth(first_constraints(trial.P, margin, shapes)[2])
 
 
@@ -499,6 +496,21 @@ def per_node(n, node, phi, solved, mu):
 
 
 @kernel(inline=True)
+def first_iterate(last, factor, n):
+    """The first iterate of a push-out of n segments: the last push-out's omega_k (``last``) times
+    ``factor`` = e^{-beta dt}, with zeros on the segments grown since; empty (a cold start) when
+    there is none (``last`` empty)."""
+    r = last.shape[1]
+    if len(last) == 0:
+        return np.zeros((0, r))
+    start = np.zeros((n, r))
+    for l in range(min(n, len(last))):
+        for e in range(r):
+            start[l, e] = factor * last[l, e]
+    return start
+
+
+@kernel(inline=True)
 def warm_start(start, ell, key, warm):
     """Whether the push-out starts from ``start`` (the previous push-out's omega_k scaled by
     e^{-beta dt}): it has a row per segment, its largest turn is inside the trust region
@@ -510,16 +522,18 @@ def warm_start(start, ell, key, warm):
 
 
 @kernel
-def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, start):
+def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, factor):
     """The SQP of the push-out from P(t_k-) (tangents k0, extension k_ext0): constraints, solve,
     limit, iterate, until the KKT conditions hold to tol.
 
     ``decay`` = e^{-beta (t - sigma)} and ``age`` = t - sigma at the segment middles, ``weights``
     = (beta, c1, c2) of the energy (E3)/(E33)/(E35); ``shapes`` = (offsets, kinds, params,
     evaluations) of the obstacles; ``controls`` = (tol, margin, max_iter, breakdown_rate);
-    ``warm`` the sorted keys of the pairs active before, which seed the working set; ``start``
-    the first iterate, (n, r) or empty: the rounds start from it when :func:`warm_start` allows,
-    from omega = 0 otherwise (the same problem and the same stop, a better first iterate).
+    ``warm`` the sorted keys of the pairs active before, which seed the working set; ``last`` the
+    last push-out's omega_k, (n', r) or empty, and ``factor`` = e^{-beta dt} since it: the first
+    iterate is their product (:func:`first_iterate`), from which the rounds start when
+    :func:`warm_start` allows, from omega = 0 otherwise (the same problem and the same stop, a
+    better first iterate).
     Returns :data:`Rounds`; the breakdown test of each round is that of the QP's target, the
     total omega, whichever the first iterate.
     """
@@ -529,7 +543,6 @@ def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, start):
     n, r = len(ell), 1 if k0.shape[1] == 2 else 3
     omega = np.zeros((n, r))
     it = at_rest(k0, k_ext0, ell)
-    start_nodes = it.P
     node, obstacle, phi, normal, seen, least = first_constraints(it.P, margin, shapes)
     E_before = depth(phi)
     travel, root_d = 0.0, math.sqrt(k0.shape[1])  # the distance the nodes moved, at most, since P(t_k-)
@@ -540,12 +553,13 @@ def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, start):
     status, iterations, warmed = SOLVED, 0, False
     if E_before > tol:
         status = NOT_REACHED
+        start = first_iterate(last, factor, n)
         if warm_start(start, ell, pair_keys(node, obstacle), warm):
             omega, warmed = start, True
-            it = iterate(k0, k_ext0, ell, omega, start_nodes, start_nodes, it.turns)
+            it = iterate(k0, k_ext0, ell, omega, it.P, it.turns)
             travel += root_d * it.step
             # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
-            node, obstacle, phi, normal = next_constraints(it.P, travel, seen, least, margin + it.reach, shapes)
+            node, obstacle, phi, normal = next_constraints(it.P, travel, seen, least, margin + travel, shapes)
         for iterations in range(1, max_iter + 1):
             lin_k = it.k
             C, D = rows(it, ell, omega)
@@ -563,9 +577,9 @@ def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, start):
                 proposed = omega + limit(k0, k_ext0, ell, omega, target - omega, depth(phi), shapes, margin, tol,
                                          it.turns)
             omega = proposed
-            it = iterate(k0, k_ext0, ell, omega, it.P, start_nodes, it.turns)
+            it = iterate(k0, k_ext0, ell, omega, it.P, it.turns)
             travel += root_d * it.step
-            node, obstacle, phi, normal = next_constraints(it.P, travel, seen, least, margin + it.reach, shapes)
+            node, obstacle, phi, normal = next_constraints(it.P, travel, seen, least, margin + travel, shapes)
             warm = active_keys(s_node, s_obstacle, mu)  # the next round starts from this round's active set
             infeasibility, complementarity, moved = kkt(phi, pair_keys(node, obstacle), warm, it.step)
             if max(max(infeasibility, complementarity), moved) <= tol:
@@ -603,23 +617,19 @@ class PushOut:
         self._weights = float(model.beta), float(model.c1), float(model.c2)
         self._shapes = s.offsets, s.kinds, s.params, field.evaluations
         self._controls = float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate)
-
-    def start(self, stem: Stem) -> np.ndarray:
-        """The first iterate of a push-out of ``stem``: the last omega_k times e^{-beta dt}, with
-        zeros on the segments grown since; empty (a cold start) when there is none."""
-        r = 1 if stem.dim == 2 else 3
-        if self.last is None:
-            return np.zeros((0, r))
-        t, omega = self.last
-        start = np.zeros((stem.n, r))
-        start[:len(omega)] = math.exp(-self.model.beta * (stem.t - t)) * omega[:stem.n]
-        return start
+        self._none = {2: np.zeros((0, 1)), 3: np.zeros((0, 3))}  # no last omega_k, in the plane and in space
 
     def arguments(self, stem: Stem) -> tuple:
-        """The arguments of :func:`rounds` for a push-out of ``stem``."""
+        """The arguments of :func:`rounds` for a push-out of ``stem``: with the last omega_k and
+        e^{-beta dt} since it, of which the kernel makes the first iterate (none: empty, a cold start)."""
+        if self.last is None:
+            last, factor = self._none[stem.dim], 0.0
+        else:
+            t, last = self.last
+            factor = math.exp(-self._weights[0] * (stem.t - t))
         return (np.ascontiguousarray(stem.k, dtype=float), np.ascontiguousarray(stem.k_ext, dtype=float),
                 np.ascontiguousarray(stem.lengths, dtype=float), stem.decay(self._weights[0]), stem.age,
-                self._weights, self._shapes, self._controls, self.warm, self.start(stem))
+                self._weights, self._shapes, self._controls, self.warm, last, factor)
 
     def __call__(self, stem: Stem) -> PushOutStep:
         done = rounds(*self.arguments(stem))

@@ -61,9 +61,9 @@ def one_round(stem, obstacles, model):
     (:func:`~stemsolver.pushout.rounds`, from its own arguments) allowed one round, with tol 0 so that
     the round runs whatever the depth and the rounds stop after it."""
     moved = copy.deepcopy(stem)
-    *args, (_, margin, _, rate), warm, start = PushOut(DistanceField(obstacles), model,
-                                                       SolverOptions(ds=DS)).arguments(moved)
-    done = rounds(*args, (0.0, margin, 1, rate), warm, start)
+    *args, (_, margin, _, rate), warm, last, factor = PushOut(DistanceField(obstacles), model,
+                                                              SolverOptions(ds=DS)).arguments(moved)
+    done = rounds(*args, (0.0, margin, 1, rate), warm, last, factor)
     assert done.rounds == 1 and done.status == NOT_REACHED and not done.warm
     moved.k, moved.k_ext = done.k, done.k_ext
     return moved, PushOutStep(done.omega, done.mass, done.phi, done.rounds, done.E_before, done.E_after, done.energy)

@@ -107,9 +107,9 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_and_step(dim, n):
     ell = rng.uniform(0.5, 1.0, n) * DS
     r = 1 if dim == 2 else 3
     omega = rng.normal(0, 3.0, (n, r))
-    last, start = rng.normal(0, 0.1, (n + 1, dim)), rng.normal(0, 0.1, (n + 1, dim))
-    it = iterate(k0, k0[-1].copy(), ell, omega, last, start, no_turns(n))
-    k, k_ext, P, step, reach, _ = it
+    last = rng.normal(0, 0.1, (n + 1, dim))
+    it = iterate(k0, k0[-1].copy(), ell, omega, last, no_turns(n))
+    k, k_ext, P, step, _ = it
     C, D = rows(it, ell, omega)
     expected = exact_nodes(k0, ell, omega[:, 0] if dim == 2 else omega)
     np.testing.assert_allclose(P, expected, rtol=0, atol=1e-14)
@@ -123,11 +123,11 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_and_step(dim, n):
     else:
         turned_ext = Rotation.from_rotvec(total).apply(k0[-1])
     np.testing.assert_allclose(k_ext, turned_ext, rtol=0, atol=1e-14)
-    assert step == np.abs(P - last).max() and reach == np.abs(P - start).max()
-    near_last, near_start = P + rng.normal(0, 1e-3, P.shape), P + rng.normal(0, 1e-3, P.shape)
-    near_last[0] = near_start[0] = 0.0  # P_0 = 0 in every iterate
-    *_, step, reach, _ = iterate(k0, k0[-1].copy(), ell, omega, near_last, near_start, no_turns(n))
-    assert step == np.abs(P - near_last).max() and reach == np.abs(P - near_start).max()  # a round's small step
+    assert step == np.abs(P - last).max()
+    near_last = P + rng.normal(0, 1e-3, P.shape)
+    near_last[0] = 0.0  # P_0 = 0 in every iterate
+    *_, step, _ = iterate(k0, k0[-1].copy(), ell, omega, near_last, no_turns(n))
+    assert step == np.abs(P - near_last).max()  # a round's small step
     turn = omega * ell[:, None]
     Omega = np.cumsum(turn, axis=0) - turn / 2
     C_def, D_def = linearise(k, ell, np.ascontiguousarray(Omega[:, 0] if dim == 2 else Omega))
@@ -151,11 +151,11 @@ def test_an_iterate_from_a_reference_is_the_iterate_from_p_t_k_minus(dim):
     r = 1 if dim == 2 else 3
     zero = np.zeros((n + 1, dim))
     omega = rng.normal(0, 3.0, (n, r))
-    ref = iterate(k0, k0[-1].copy(), ell, omega, zero, zero, no_turns(n)).turns
+    ref = iterate(k0, k0[-1].copy(), ell, omega, zero, no_turns(n)).turns
     for size in (1e-3, 0.5):  # the change of the angles: below and beyond SMALL_TURN
         moved = omega + rng.normal(0, size, (n, r))
-        warm = iterate(k0, k0[-1].copy(), ell, moved, zero, zero, ref)
-        cold = iterate(k0, k0[-1].copy(), ell, moved, zero, zero, no_turns(n))
+        warm = iterate(k0, k0[-1].copy(), ell, moved, zero, ref)
+        cold = iterate(k0, k0[-1].copy(), ell, moved, zero, no_turns(n))
         np.testing.assert_array_equal(warm.turns[:, 0], cold.turns[:, 0])
         np.testing.assert_allclose(warm.turns[:, 1], np.cos(cold.turns[:, 0]), rtol=0, atol=4e-16)
         np.testing.assert_allclose(warm.turns[:, 2], np.sin(cold.turns[:, 0]), rtol=0, atol=4e-16)
@@ -172,7 +172,7 @@ def test_the_pairs_of_the_broad_phase_at_an_iterate_are_those_of_the_distance_fi
     ell = np.full(n, DS)
     omega = np.full((n, 1), -0.5)
     origin = np.zeros((n + 1, 2))
-    it = iterate(k0, k0[-1].copy(), ell, omega, origin, origin, no_turns(n))
+    it = iterate(k0, k0[-1].copy(), ell, omega, origin, no_turns(n))
     P = it.P
     lo, hi = block_bounds(P[1:])
     s = field.shapes
@@ -247,7 +247,8 @@ def test_a_large_step_that_stays_inside_is_scaled_only():
 def test_a_push_out_stopped_before_the_kkt_conditions_is_a_breakdown_at_its_deepest_node():
     """pushout_max_iter = 1 on a disc entered by ds / 2 at the tip, on a short last segment: one round leaves
     O(E^2) (ol3), more than tol.  The push-out's Phi is inf at the nodes that are no candidates (farther than
-    the margin plus the largest move from P(t_k-)) and the obstacle's sdist at those within the margin."""
+    the margin plus the travel since P(t_k-), sqrt(2) times the largest move of a coordinate in one round) and
+    the obstacle's sdist at those within the margin."""
     stem = Stem(np.tile([0.0, 1.0], (50, 1)), np.append(np.full(49, DS), 0.5 * DS), DS)
     disc = Disc((0.3, stem.nodes()[-1, 1]), 0.3 + 0.5 * DS)
     options = SolverOptions(ds=DS, pushout_max_iter=1, pushout_tol=1e-5)
@@ -259,8 +260,8 @@ def test_a_push_out_stopped_before_the_kkt_conditions_is_a_breakdown_at_its_deep
     phi = disc.sdist(P[1:])[0]
     deepest = int(np.argmin(phi)) + 1
     assert deepest == stem.n, "the tip is the deepest node"
-    reach = np.abs(P - start.nodes()).max()
-    assert np.all(np.isinf(out.phi[phi >= DS + reach])) and np.count_nonzero(phi >= DS + reach) > 10
+    reach = DS + np.sqrt(2) * np.abs(P - start.nodes()).max()
+    assert np.all(np.isinf(out.phi[phi >= reach])) and np.count_nonzero(phi >= reach) > 10
     np.testing.assert_allclose(out.phi[phi < DS], phi[phi < DS], rtol=0, atol=1e-12)
     assert options.pushout_tol * DS ** 2 < -phi.min() < 0.1 * out.E_before, "one round: less deep, not out"
     where = out.breakdown
