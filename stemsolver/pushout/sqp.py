@@ -67,7 +67,10 @@ broad phase keeps, each with a lower bound of Phi per node and obstacle (Phi
 where it was evaluated, the bound over the block's box elsewhere); at a later
 iterate Phi is evaluated only where that bound, less the distance the nodes
 moved since (Phi is 1-Lipschitz), is below the margin, so the depth and every
-candidate are exact and the far nodes cost nothing (:func:`next_constraints`).
+candidate are exact and the far nodes cost nothing (:func:`next_constraints`);
+that distance, the travel (sqrt(d) times the sum of the rounds' steps, a bound of
+how far any node moved since P(t_k-)), also widens the candidates' margin, so a
+pair within the margin of P(t_k-) stays a candidate however far the iterate went.
 The obstacles are
 packed into arrays (:class:`~stemsolver.shapes.ShapeArrays`: a shape code and a
 row of parameters per primitive, a union the list of its primitives), so every
