@@ -247,8 +247,9 @@ def test_a_large_step_that_stays_inside_is_scaled_only():
 def test_a_push_out_stopped_before_the_kkt_conditions_is_a_breakdown_at_its_deepest_node():
     """pushout_max_iter = 1 on a disc entered by ds / 2 at the tip, on a short last segment: one round leaves
     O(E^2) (ol3), more than tol.  The push-out's Phi is inf at the nodes that are no candidates (farther than
-    the margin plus the travel since P(t_k-), sqrt(2) times the largest move of a coordinate in one round) and
-    the obstacle's sdist at those within the margin."""
+    the margin plus the travel since P(t_k-), sqrt(2) times the largest move of a coordinate in one round), finite
+    at every node within the margin of P(t_k-) (one of them has left it) and the obstacle's sdist at those within
+    the margin."""
     stem = Stem(np.tile([0.0, 1.0], (50, 1)), np.append(np.full(49, DS), 0.5 * DS), DS)
     disc = Disc((0.3, stem.nodes()[-1, 1]), 0.3 + 0.5 * DS)
     options = SolverOptions(ds=DS, pushout_max_iter=1, pushout_tol=1e-5)
@@ -262,6 +263,8 @@ def test_a_push_out_stopped_before_the_kkt_conditions_is_a_breakdown_at_its_deep
     assert deepest == stem.n, "the tip is the deepest node"
     reach = DS + np.sqrt(2) * np.abs(P - start.nodes()).max()
     assert np.all(np.isinf(out.phi[phi >= reach])) and np.count_nonzero(phi >= reach) > 10
+    before = disc.sdist(start.nodes()[1:])[0]  # within the margin of P(t_k-): still a candidate, where it went
+    assert np.all(np.isfinite(out.phi[before < DS])) and np.count_nonzero((before < DS) & (phi >= DS)) > 0
     np.testing.assert_allclose(out.phi[phi < DS], phi[phi < DS], rtol=0, atol=1e-12)
     assert options.pushout_tol * DS ** 2 < -phi.min() < 0.1 * out.E_before, "one round: less deep, not out"
     where = out.breakdown
