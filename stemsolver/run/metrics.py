@@ -10,7 +10,8 @@ columns.  Adding a metric is one entry here.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import operator
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable
 
 if TYPE_CHECKING:
@@ -55,6 +56,9 @@ class Metric:
     of
         The value of a record (None: the metric is absent from that record, as ``tip_z`` in the
         plane and ``seconds_pushout`` without contact); by default the record's attribute ``name``.
+    value
+        This metric of a record, the value of its column in ``record.scalars()``: ``of``, or the
+        attribute ``name`` (set from them).
     """
 
     name: str
@@ -67,10 +71,10 @@ class Metric:
     integer: bool = False
     diagnostic: bool = False
     of: Callable[[StepRecord], float | None] | None = None
+    value: Callable[[StepRecord], float | None] = field(init=False, repr=False, compare=False)
 
-    def value(self, record: StepRecord) -> float | None:
-        """This metric of ``record``: the value of its column in ``record.scalars()``."""
-        return getattr(record, self.name) if self.of is None else self.of(record)
+    def __post_init__(self):
+        object.__setattr__(self, "value", self.of or operator.attrgetter(self.name))
 
     def summary_columns(self) -> dict[str, str]:
         """``{summary column: reduction}`` of this metric."""
