@@ -15,6 +15,9 @@ pays the first calls a real run pays), with a clock around each part of what
 - the simulation's own loop: the stream (``stream``) less the steps (``Simulation.step``) and the
   sinks, and the steps less the two operators and the record.
 
+Only the calls made while the run streams its steps are counted (not those of its setup, such as
+the step of a copy that :meth:`stemsolver.Simulation.prepare` makes to load the kernels).
+
 Prints the medians over the processes of each part's total and of its time a call, and the
 summary's solve and rest (``seconds_total`` less the setup and the two operators).  A clock costs
 about 0.3 us a call, counted in the part it wraps (and in the parts that contain it).
@@ -39,17 +42,23 @@ ORDER = ("record", "record: figures", "sinks", "sinks: metrics row", "sinks: met
          "sinks: progress bar", "close of the sinks")
 
 
-def clocked(owner, name: str, label: str, each: dict) -> None:
-    """Replace ``owner.name`` by the same callable with a clock that keeps each call's seconds in
-    ``each[label]``."""
+def clocked(owner, name: str, label: str, each: dict, streaming: list) -> None:
+    """Replace ``owner.name`` by the same callable with a clock that keeps the seconds of each call in
+    ``each[label]``: of every call of the stream and of the sinks' close, of the others' only while the
+    run streams its steps (``streaming[0]``, which the stream sets)."""
     inner = getattr(owner, name)
 
     def call(*args, **kwargs):
+        counted, outermost = streaming[0] or label in ("stream", "close of the sinks"), label == "stream"
+        streaming[0] = streaming[0] or outermost
         clock = time.perf_counter()
         try:
             return inner(*args, **kwargs)
         finally:
-            each[label].append(time.perf_counter() - clock)
+            if counted:
+                each[label].append(time.perf_counter() - clock)
+            if outermost:
+                streaming[0] = False
 
     setattr(owner, name, call)
 
@@ -63,7 +72,7 @@ def one_run(ds: float, T: float) -> dict:
     import stemsolver.run.solver as solver
     from pipeline.config.compose import compose
 
-    each = defaultdict(list)
+    each, streaming = defaultdict(list), [False]
     for owner, name, label in [  # their labels in the order of ORDER
             (solver.Simulation, "step", "step"), (solver.Simulation, "_recorded", "record"),
             (solver, "figures", "record: figures"), (experiment.Outputs, "step", "sinks"),
@@ -71,7 +80,7 @@ def one_run(ds: float, T: float) -> dict:
             (sinks.MetricsTable, "on_step", "sinks: metrics table"), (io.GrowingTable, "flush", "flushes"),
             (sinks.Extremes, "on_step", "sinks: extremes"), (sinks.ProgressBar, "on_step", "sinks: progress bar"),
             (experiment.Outputs, "close", "close of the sinks"), (experiment, "stream", "stream")]:
-        clocked(owner, name, label, each)
+        clocked(owner, name, label, each, streaming)
     with tempfile.TemporaryDirectory() as out:
         cfg = compose(["+experiment=two_obstacles", f"solver.ds={ds}", f"solver.T={T}", "recording=off"],
                       output_dir=f"{out}/run")

@@ -130,9 +130,10 @@ def stream(sim: Simulation, outputs: Outputs, stop: Stop) -> RunSummary:
 def start_run(cfg: DictConfig, out: Path, scene, model, options, outputs: Outputs,
               bar: Callable[[int], Sink], clock: float) -> tuple:
     """One run of the experiment ready to stream to ``outputs``, with its recording and the progress bar
-    ``bar(steps)`` added: the simulation and its recording (or None); ``seconds_setup`` the wall time from
-    ``clock`` (the run's start) to its first step."""
+    ``bar(steps)`` added: the simulation, its kernels loaded (:meth:`~stemsolver.Simulation.prepare`), and its
+    recording (or None); ``seconds_setup`` the wall time from ``clock`` (the run's start) to its first step."""
     sim = Simulation(scene, model, options)
+    sim.prepare()
     log.info("%s: %d steps (ds = %g, dt = %g), effects %s, into %s", cfg.experiment, sim.n_steps, options.ds,
              options.step, ", ".join(sorted(sim.effects)), out)
     recording = None
@@ -196,8 +197,8 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
                             outputs, extremes = Outputs(), Extremes()
                             outputs.add(MetricsTable(out) if metrics else None)
                             outputs.add(extremes)
-                        cpu = time.process_time()
                         sim, recording = start_run(cfg, out, scene, model, level_options, outputs, bar.start, clock)
+                        cpu = time.process_time()  # the level's steps, as run_level counts them
                         summary = stream(sim, outputs, stop_signals)
                         ladder.add(level_of(sim, summary, extremes.final, time.process_time() - cpu))
                 finally:

@@ -431,11 +431,13 @@ def choose(costs: Costs, study: str, scheme: str, tolerance: float, effects: fro
 
 def run_level(scene: Scene, model: Model, options: SolverOptions,
               on_step: Callable[[StepRecord], None] | None = None) -> Level:
-    """Run one level to its final time (each record to ``on_step``) and return its result."""
+    """Run one level to its final time (each record to ``on_step``) and return its result, with the CPU
+    seconds of its steps (its kernels loaded first: :meth:`~stemsolver.run.solver.Simulation.prepare`)."""
     from .solver import Simulation
 
-    clock = time.process_time()
     sim = Simulation(scene, model, options)
+    sim.prepare()
+    clock = time.process_time()
     records: Iterator[StepRecord] = sim.steps()
     if on_step is not None:
         records = (on_step(r) or r for r in records)

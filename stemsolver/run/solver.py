@@ -10,7 +10,8 @@ One step from t_{k-1} to t_k = t_{k-1} + dt:
 3. push-out operator (pig), (pig2): module :mod:`stemsolver.pushout.sqp`.
 
 ``Simulation.step()`` makes one step and returns its
-:class:`~stemsolver.run.records.StepRecord`; ``Simulation.steps()`` loops over it and
+:class:`~stemsolver.run.records.StepRecord` (``Simulation.prepare()`` first loads the kernels the
+steps call, so that the phase clocks of the first step time the step and not the loading); ``Simulation.steps()`` loops over it and
 yields the records (step 0 is the initial stem), so a caller can stream them;
 ``summary`` is set when the generator ends.  ``simulate`` runs to the end and
 returns a :class:`Run`: the metrics of every step (``Run.frame()``) and the
@@ -20,6 +21,7 @@ ends a run early with status ``stopped``.
 """
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass
 from typing import Callable, Iterator
@@ -128,6 +130,15 @@ class Simulation:
         self.steps_made = 0  # k of the last state: step k reaches t_k
         self.ending: tuple[Status, str, dict | None] | None = None  # set by the step that ends the run early
         self.summary: RunSummary | None = None
+
+    def prepare(self) -> None:
+        """Load the compiled kernels this run's steps call (from the numba cache, or compile them) before
+        the next step, so that its phase clocks (``seconds``, the work's ``seconds``) time the step alone:
+        the first step of a process would otherwise count the loads, tens of milliseconds, more than
+        many a run's steps.  It makes one step of a copy of the simulation, whose arguments have the
+        types of the run's; the simulation itself, its state and its counters are left as they are."""
+        if self.ending is None and self.steps_made < self.n_steps:
+            copy.deepcopy(self).step()
 
     def record(self, out: PushOutStep | None = None, seconds: dict[str, float] | None = None) -> StepRecord:
         """The record of the current state, after the push-out ``out`` (None: no push-out ran)."""

@@ -45,6 +45,31 @@ def test_a_progress_bar_counts_every_step_when_asked(compose_experiment, tmp_pat
     assert f"{row['steps'] + 1}/{row['steps'] + 1}" in bar
 
 
+@pytest.mark.parametrize("tolerance", [None, 3e-2], ids=["one run", "a ladder"])
+def test_every_run_loads_its_kernels_before_its_first_step(compose_experiment, tmp_path, monkeypatch, tolerance):
+    """Each run, and each level of a ladder, calls ``Simulation.prepare`` before it steps, so that the first
+    step's clocks (``seconds_regular``, ``seconds_pushout``, a level's CPU) do not count the kernels' loading."""
+    calls = []
+    prepare, steps = Simulation.prepare, Simulation.steps
+
+    def prepared(self):
+        calls.append(("prepare", id(self), self.steps_made))
+        prepare(self)
+
+    def stepped(self, *args):
+        calls.append(("steps", id(self), self.steps_made))
+        yield from steps(self, *args)
+
+    monkeypatch.setattr(Simulation, "prepare", prepared)
+    monkeypatch.setattr(Simulation, "steps", stepped)
+    overrides = COARSE + ([f"solver.tolerance={tolerance}", "solver.scheme=auto"] if tolerance else [])
+    row = run_experiment(compose_experiment(overrides, tmp_path), overrides)
+    assert row["status"] in ("completed", "unresolved")
+    runs = [sim for kind, sim, _ in calls if kind == "steps"]
+    assert len(runs) == (1 if tolerance is None else row["levels"])
+    assert calls == [call for sim in runs for call in (("prepare", sim, 0), ("steps", sim, 0))]
+
+
 @pytest.fixture
 def crash_after(monkeypatch):
     """Make the solver raise after ``n`` steps."""
