@@ -16,7 +16,8 @@ script measures it: every plain variant of the accuracy study but ``euler``, on
 a ladder of ds, and each pair (ds, ds / 2) of one variant extrapolated, the cost
 of a pair being the CPU time of its two runs.  Errors are the accuracy study's
 (:mod:`pipeline.studies.accuracy`: max over arc length of |P - P_ref| at T, and
-the tip) against its reference (``midpoint`` at ds = 0.000625, dt = ds / 2) on
+the tip) against its reference (``REFERENCE_SCHEME`` at ``REFERENCE_DS``, dt = ds / ``REFERENCE_M``: ``midpoint`` at ds = 0.000625,
+dt = ds / 8) on
 its scenes (``simulation1``: ``simulation1_left``; ``simulation2``:
 ``study/simulation2_t5``), CPU times medians of ``--repeats`` runs pinned to one
 core.  It prints one table of every run and pair, and for each tolerance the
