@@ -25,9 +25,11 @@ constraints), so from omega = 0 the rounds converge linearly.  The push-out
 starts instead from the previous push-out's omega_k times e^{-beta dt}: the
 weights e^{beta (t - s)} of (E3)/(E33) grow by e^{beta dt} over the step dt, and
 by (410) omega_k carries their inverse.  It is the same problem and the same
-stop, from a better first iterate; it starts from omega = 0 (cold) when that
-iterate turns a tangent by more than ``TRUST_TURN`` or the contact set has
-changed (a pair active at the previous push-out is no candidate now).
+stop, from a better first iterate; it starts from omega = 0 (cold) when the
+contact set has changed (a pair active at the previous push-out is no candidate
+now).  A first iterate that turns a tangent by more than ``TRUST_TURN`` is a step
+from omega = 0 beyond the trust region and is scaled into it, as a round's step
+is (where a vine winds round an obstacle it turns the stem by a little more).
 
 Breakdown (B): when the rows of the penetrating nodes collapse (Remark 5: the
 tip meets the boundary perpendicularly with a straight free part) the LDP is
@@ -438,16 +440,24 @@ def solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm):
 
 
 @kernel(inline=True)
+def within_trust_region(step, ell):
+    """``step`` scaled by TRUST_TURN / its largest turn where that exceeds TRUST_TURN (the cumulative
+    rotation is linear in omega, so the scaled step turns no tangent by more than TRUST_TURN), and
+    whether it was scaled."""
+    turn = largest_turn(step, ell)
+    if turn <= TRUST_TURN:
+        return step, False
+    return step * (TRUST_TURN / turn), True
+
+
+@kernel(inline=True)
 def limit(k0, k_ext0, ell, omega, step, depth_now, shapes, margin, tol, ref):
     """The trust region: ``step`` if its cumulative rotation is at most TRUST_TURN; else scaled
     down to it and, if the iterate penetrates (``depth_now`` > tol) and the whole scaled step
     carries it out of the obstacles, by bisection (to 2^-30) to the least fraction whose stem
     is outside up to tol (``ref``: the turns of the iterate omega)."""
-    turn = largest_turn(step, ell)
-    if turn <= TRUST_TURN:
-        return step
-    step = step * (TRUST_TURN / turn)
-    if depth_now <= tol:
+    step, scaled = within_trust_region(step, ell)
+    if not scaled or depth_now <= tol:
         return step
     inside, outside, f = 0.0, 1.0, 1.0  # the first trial is the whole scaled step (1 * step is step)
     for trial in range(31):
@@ -516,10 +526,10 @@ def first_iterate(last, factor, n):
 @kernel(inline=True)
 def warm_start(start, ell, key, warm):
     """Whether the push-out starts from ``start`` (the previous push-out's omega_k scaled by
-    e^{-beta dt}): it has a row per segment, its largest turn is inside the trust region
-    (TRUST_TURN) and the contact set has not changed since (every pair active at the previous
-    push-out, ``warm``, is a candidate at P(t_k-): ``key`` of the candidates, sorted)."""
-    if len(start) != len(ell) or len(warm) == 0 or largest_turn(start, ell) > TRUST_TURN:
+    e^{-beta dt}): it has a row per segment and the contact set has not changed since (every pair
+    active at the previous push-out, ``warm``, is a candidate at P(t_k-): ``key`` of the
+    candidates, sorted)."""
+    if len(start) != len(ell) or len(warm) == 0:
         return False
     return np.count_nonzero(members(warm, key)) == len(warm)
 
@@ -535,7 +545,8 @@ def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, f
     ``warm`` the sorted keys of the pairs active before, which seed the working set; ``last`` the
     last push-out's omega_k, (n', r) or empty, and ``factor`` = e^{-beta dt} since it: the first
     iterate is their product (:func:`first_iterate`), from which the rounds start when
-    :func:`warm_start` allows, from omega = 0 otherwise (the same problem and the same stop, a
+    :func:`warm_start` allows (scaled into the trust region as a round's step from omega = 0 would be,
+    :func:`within_trust_region`), from omega = 0 otherwise (the same problem and the same stop, a
     better first iterate).
     Returns :data:`Rounds`; the breakdown test of each round is that of the QP's target, the
     total omega, whichever the first iterate.
@@ -558,7 +569,7 @@ def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, f
         status = NOT_REACHED
         start = first_iterate(last, factor, n)
         if warm_start(start, ell, pair_keys(node, obstacle), warm):
-            omega, warmed = start, True
+            omega, warmed = within_trust_region(start, ell)[0], True  # a step from omega = 0, as a round's
             it = iterate(k0, k_ext0, ell, omega, it.P, it.turns)
             travel += root_d * it.step
             # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved

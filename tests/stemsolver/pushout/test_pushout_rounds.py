@@ -13,6 +13,11 @@
   it is cut further, by bisection, to where the stem reaches the boundary: outside up
   to tol, and inside for any smaller fraction.  The stems turned by a step are built
   here by (pig) (``tests/stemsolver/pushout/pushout_oracle.py``) and measured with the obstacle's own sdist.
+- The first iterate: the last push-out's omega_k times e^{-beta dt}, zeros on the segments grown
+  since; it is taken when every pair active at the last push-out is a candidate now (a cold start
+  otherwise), scaled into the trust region as a step from omega = 0 is: in the wound part of a soft
+  vine at ds 0.02 the last omega_k turns the stem by 0.25-0.35 rad, and every such push-out still
+  starts from it and meets the KKT conditions.
 - A push-out stopped before the KKT conditions (pushout_max_iter) is a breakdown that
   names the deepest node of its last iterate, its arc length, its point P(omega) by
   (pig) and its depth (Ego), all computed here; one whose rotation is out of proportion
@@ -32,13 +37,15 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from stemsolver import Disc, HalfPlane, Model, SolverOptions
+from stemsolver import Disc, HalfPlane, Model, SolverOptions, simulate
 from stemsolver.shapes.field import DistanceField
 from stemsolver.shapes.field import block_bounds, bounded_pairs
 from stemsolver.pushout.dual import linearise
 from stemsolver.shapes import BLOCK
-from stemsolver.pushout.sqp import (TRUST_TURN, PushOut, iterate, kkt, largest_turn, limit, no_turns, proposal,
-                                    rows)
+from stemsolver.pushout import sqp
+from stemsolver.pushout.sqp import (SOLVED, TRUST_TURN, PushOut, first_iterate, iterate, kkt, largest_turn, limit,
+                                    no_turns, proposal, rows, warm_start, within_trust_region)
+from stemsolver.problem.paper import simulation2
 from stemsolver.problem.stem import Stem
 
 from tests.stemsolver.pushout.linearised import dense_rows, inverse_energy_weights, least_turn
@@ -242,6 +249,57 @@ def test_a_large_step_that_stays_inside_is_scaled_only():
     damped = trust_region(stem, disc, step)
     assert largest_turn(damped, stem.lengths) == pytest.approx(TRUST_TURN, rel=1e-12)
     assert depth_after(stem, disc, damped) > TOL
+
+
+def test_the_first_iterate_is_the_last_omega_times_the_decay_with_zeros_on_the_new_segments():
+    last = np.linspace(-1.0, 2.0, 8).reshape(4, 2)
+    np.testing.assert_array_equal(first_iterate(last, 0.9, 6), np.vstack([0.9 * last, np.zeros((2, 2))]))
+    assert first_iterate(np.zeros((0, 1)), 0.9, 6).shape == (0, 1), "no last omega_k: a cold start"
+
+
+def test_the_first_iterate_is_taken_only_while_the_last_active_pairs_are_candidates():
+    ell, start = np.full(6, DS), np.full((6, 1), 0.1)
+    key = np.array([3, 5, 9, 12])  # the sorted keys of the candidates at P(t_k-)
+    assert warm_start(start, ell, key, np.array([5, 12]))
+    assert not warm_start(start, ell, key, np.array([5, 7])), "a pair active before is no candidate now"
+    assert not warm_start(start, ell, key, np.zeros(0, dtype=np.int64)), "nothing was active"
+    assert not warm_start(np.zeros((0, 1)), ell, key, np.array([5])), "no last omega_k"
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_first_iterate_beyond_the_trust_region_is_scaled_into_it_as_a_step(dim):
+    ell = np.full(40, DS)
+    start = np.outer(np.linspace(2.0, -0.5, 40), [1.0] if dim == 2 else [0.3, -1.0, 0.5])
+    assert largest_turn(start, ell) > TRUST_TURN
+    scaled, was = within_trust_region(start, ell)
+    assert was and largest_turn(scaled, ell) == pytest.approx(TRUST_TURN, rel=1e-12)
+    np.testing.assert_allclose(scaled, start * (TRUST_TURN / largest_turn(start, ell)), rtol=1e-15)
+    inside = start * (0.9 * TRUST_TURN / largest_turn(start, ell))
+    same, was = within_trust_region(inside, ell)
+    assert not was
+    np.testing.assert_array_equal(same, inside)
+
+
+def test_a_wound_soft_vine_starts_every_push_out_from_the_last_one(monkeypatch):
+    """Simulation 2 with a soft vine (beta 0.5, gamma 10) winds round the small disc; at ds 0.02 the last
+    omega_k turns the stem there by more than TRUST_TURN.  Each such push-out starts from it, scaled, and
+    meets the KKT conditions (a cold start from omega = 0 took 5.3 rounds there, the scaled start 3.8)."""
+    seen, rounds = [], sqp.rounds
+
+    def watched(*args):
+        done = rounds(*args)
+        ell, last, factor = args[2], args[9], args[10]
+        if done.rounds and len(last):
+            seen.append((largest_turn(first_iterate(last, factor, len(ell)), ell), done.warm, done.status))
+        return done
+
+    monkeypatch.setattr(sqp, "rounds", watched)
+    scene, model = simulation2(10.0)
+    run = simulate(scene, dataclasses.replace(model, beta=0.5), SolverOptions(ds=0.02, T=9.0, scheme="midpoint"))
+    assert run.summary.status == "completed"
+    beyond = [(warm, status) for turn, warm, status in seen if turn > TRUST_TURN]
+    assert len(beyond) > len(seen) / 2
+    assert all(warm and status == SOLVED for warm, status in beyond)
 
 
 def test_a_push_out_stopped_before_the_kkt_conditions_is_a_breakdown_at_its_deepest_node():
