@@ -73,7 +73,7 @@ def one_run(ds: float, T: float) -> dict:
     from pipeline.config.compose import compose
 
     each, streaming = defaultdict(list), [False]
-    for owner, name, label in [  # their labels in the order of ORDER
+    for owner, name, label in [  # ORDER's parts, the steps, the flushes and the stream
             (solver.Simulation, "step", "step"), (solver.Simulation, "_recorded", "record"),
             (solver, "figures", "record: figures"), (experiment.Outputs, "step", "sinks"),
             (records.StepRecord, "scalars", "sinks: metrics row"),

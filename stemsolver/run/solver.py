@@ -11,8 +11,9 @@ One step from t_{k-1} to t_k = t_{k-1} + dt:
 
 ``Simulation.step()`` makes one step and returns its
 :class:`~stemsolver.run.records.StepRecord` (``Simulation.prepare()`` first loads the kernels the
-steps call, so that the phase clocks of the first step time the step and not the loading); ``Simulation.steps()`` loops over it and
-yields the records (step 0 is the initial stem), so a caller can stream them;
+steps call, so that the phase clocks of the first step time the step and not the loading);
+``Simulation.steps()`` loops over it and yields the records (step 0 is the initial stem), so a
+caller can stream them;
 ``summary`` is set when the generator ends.  ``simulate`` runs to the end and
 returns a :class:`Run`: the metrics of every step (``Run.frame()``) and the
 records of every ``SolverOptions.keep_every``-th step (``Run.curves()``).  A stop

@@ -48,8 +48,8 @@ print("loaded by the steps", sorted(name for name in ran if ran[name] != prepare
 SCENES = {
     "planar vine": ("from stemsolver.problem.paper import simulation2\nscene, model = simulation2(7.0)\nT = 3.0",
                     "midpoint"),
-    "spatial vine": ("from stemsolver.problem.paper import simulation2\nscene, model = simulation2(7.0, dim=3)\nT = 3.0",
-                     "strang"),
+    "spatial vine": ("from stemsolver.problem.paper import simulation2\n"
+                     "scene, model = simulation2(7.0, dim=3)\nT = 3.0", "strang"),
     "free growth": ("from stemsolver import Model, Scene, StraightStem\n"
                     "scene, model = Scene(StraightStem(0.2, (0.6, 0.8))), Model(beta=0.5, kappa=1.0)\nT = 2.0",
                     "euler"),
