@@ -281,12 +281,14 @@ def prefix_metric(D, shift, metric, node):
 
 
 @kernel
-def gram(C, D, metric, node, normal):
-    """G = B B^T of the whitened rows in O(n + m^2), B never formed (``node`` sorted).
+def gram_factors(C, D, metric, node, normal):
+    """The factors y, z (m, p) of the Gram matrix G = B B^T of the whitened rows of all m
+    constraints (``node`` sorted), in one pass over the segments up to the last node, B never formed:
+    G_cd = y_c . z_d for c <= d (:func:`gram_entry`).
 
     (C_j - D_l) n_c = [I, -D_l] z_c with z_c = (C_j n_c, n_c), so with
     K_l = scale_l W_l^{-1/2} [I, -D_l],  G_cd = z_c . Q_{min(j_c, j_d)} z_d,
-    Q_j = sum_{l<j} K_l^T K_l (prefix sums, kept only at the constraint nodes).
+    Q_j = sum_{l<j} K_l^T K_l (prefix sums, kept only at the constraint nodes), and y_c = Q_{j_c} z_c.
     """
     m, (r, dd) = len(node), C.shape[1:]
     p = r + dd
@@ -299,25 +301,42 @@ def gram(C, D, metric, node, normal):
         for e in range(dd):
             z[c, r + e] = normal[c, e]
     Q = prefix_metric(D, shift, metric, node)
-    y = np.zeros((m, p))  # y_c = Q_{j_c} z_c, so G_cd = y_c . z_d where j_c <= j_d
+    y = np.zeros((m, p))
     for c in range(m):
         for e in range(p):
             for f in range(p):
                 y[c, e] += Q[c, e, f] * z[c, f]
-    zt = np.empty((p, m))  # z by column: the loops over d below read it along d
-    for c in range(m):
-        for e in range(p):
-            zt[e, c] = z[c, e]
-    G = np.zeros((m, m))
-    for c in range(m):  # G_cd = y_c . z_d for d >= c (node sorted: j_c <= j_d), summed over e in order
-        for e in range(p):
-            a = y[c, e]
-            for d in range(c, m):
-                G[c, d] += a * zt[e, d]
-    for c in range(m):
-        for d in range(c):
-            G[c, d] = G[d, c]
+    return y, z
+
+
+@kernel(inline=True)
+def gram_entry(y, z, c, d):
+    """G_cd from the factors of :func:`gram_factors`: y_c . z_d with c <= d (j_c <= j_d), summed in order."""
+    if c > d:
+        c, d = d, c
+    total = 0.0
+    for e in range(y.shape[1]):
+        total += y[c, e] * z[d, e]
+    return total
+
+
+@kernel
+def gram_block(y, z, rows, cols):
+    """G[rows][:, cols] from the factors of :func:`gram_factors` (O(len(rows) len(cols) p))."""
+    G = np.empty((len(rows), len(cols)))
+    for a in range(len(rows)):
+        for b in range(len(cols)):
+            G[a, b] = gram_entry(y, z, rows[a], cols[b])
     return G
+
+
+@kernel
+def gram(C, D, metric, node, normal):
+    """G = B B^T of the whitened rows in O(n + m^2) (``node`` sorted): the whole matrix of the
+    factors of :func:`gram_factors`."""
+    y, z = gram_factors(C, D, metric, node, normal)
+    every = np.arange(len(node))
+    return gram_block(y, z, every, every)
 
 
 @kernel
@@ -583,7 +602,8 @@ def least_distance(G, h, start=None):
     leaves is removed by a rank-one update (:func:`factor_drop`), so a step costs
     O(m p) (the gradient) and a program with p active constraints O(m p^2), where a
     factor made anew at every step cost O(p^4).  A column dependent on the passive
-    ones to rounding (a duplicated or collinear row) never enters.  From a ``start``
+    ones to rounding (a duplicated or collinear row) never enters, nor does a null
+    one (a row that vanishes with h_c = 0, the constraint 0 >= 0).  From a ``start``
     near the solution (the active set of the last program of the push-out), the
     steps are the few columns that differ.  The program is
     infeasible to rounding when its |u|^2 ~ 1 / (1 - h . w) exceeds INFEASIBLE times
@@ -616,7 +636,7 @@ def least_distance(G, h, start=None):
             gradient = h[j]
             for i in carried:
                 gradient -= A[j, i] * w[i]
-            if gradient > tol * size[j] and gradient / size[j] > best:
+            if size[j] > 0 and gradient > tol * size[j] and gradient / size[j] > best:
                 enter, best = j, gradient / size[j]
         if enter < 0:
             break
@@ -669,9 +689,14 @@ def working_set(C, D, metric, ell, node, normal, b, warm, phi):
     starts from the active set before it (``warm``, then the last solution's).  The
     result satisfies every constraint with mu = 0 off the working set, so it is
     the QP's solution on all of them (KKT), at the cost of the few rows that matter.
-    Returns the working set, its Gram matrix, mu on all constraints, omega of mu by
-    (410) and whether the working set is feasible (if not, the rows vanish or
-    cancel: (B)).
+
+    One pass over the segments makes the factors of the Gram matrix of all the constraints
+    (:func:`gram_factors`); every working set's Gram matrix and the displacement a . omega = G mu
+    of its solution at every constraint are then sums over the working set, O(m |work| p), and
+    omega of mu by (410) is made once, for the last working set (:func:`rotation`).
+    Returns the working set, its Gram matrix, mu on all constraints, omega of mu and whether the
+    working set is feasible (if not, the rows vanish or cancel: (B); omega is then that of the
+    last feasible working set).
     """
     chosen = np.empty(len(b), dtype=np.bool_)
     for c in range(len(b)):
@@ -679,27 +704,32 @@ def working_set(C, D, metric, ell, node, normal, b, warm, phi):
     work = np.flatnonzero(chosen)
     mu = np.zeros(len(b))
     G = np.zeros((0, 0))
-    omega = np.zeros((len(ell), C.shape[1]))
+    y, z = gram_factors(C, D, metric, node, normal)
+    solved = np.zeros(0, dtype=np.int64)  # the working set whose solution mu holds
     active = warm.copy()  # where the least-distance program starts: the pairs active before
+    feasible = True
     while True:
-        moved = np.zeros(len(b))  # a . omega of the working set's solution: omega = 0 for an empty set
+        mu_work = np.zeros(0)  # the solution of an empty working set: omega = 0
         if len(work):
-            node_work, normal_work = node[work], normal[work]
-            G = gram(C, D, metric, node_work, normal_work)
+            G = gram_block(y, z, work, work)
             mu_work, feasible = least_distance(G, b[work], active[work])
             if not feasible:
-                return work, G, mu, omega, False
-            mu[:] = 0.0
-            for c in range(len(work)):
-                mu[work[c]] = mu_work[c]
-            omega = rotation(C, D, metric, mu_work, node_work, normal_work)
-            moved = displacement(C, D, ell, omega, node, normal)
+                break
+        mu[:] = 0.0
+        for c in range(len(work)):
+            mu[work[c]] = mu_work[c]
+        solved = work
         violated = False
         for c in range(len(b)):
             active[c] = mu[c] > 0
-            if moved[c] < b[c] and not chosen[c]:
-                chosen[c] = violated = True
+            if not chosen[c]:
+                moved = 0.0  # a_c . omega of the solution: (G mu)_c
+                for e in range(len(work)):
+                    moved += gram_entry(y, z, c, work[e]) * mu_work[e]
+                if moved < b[c]:
+                    chosen[c] = violated = True
         if not violated:
             break
         work = np.flatnonzero(chosen)
-    return work, G, mu, omega, True
+    omega = rotation(C, D, metric, mu[solved], node[solved], normal[solved])
+    return work, G, mu, omega, feasible

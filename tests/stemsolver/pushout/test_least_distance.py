@@ -115,3 +115,16 @@ def test_nearly_collinear_rows_of_a_concave_corner(angle):
 def test_no_violated_constraint_gives_mu_zero():
     mu, feasible = least_distance(np.eye(3), -np.ones(3))
     assert feasible and not mu.any()
+
+
+@pytest.mark.parametrize("rounding", [1e-20, -1e-20])
+def test_a_vanished_row_with_a_gram_of_rounding_never_enters(rounding):
+    """A row that vanishes with h = 0 (0 >= 0: a node whose lever and normal cancel, as where a straight
+    stem meets a ball head on) has G_cc = 0, while its products with the others come out as rounding,
+    so its gradient h_c - (G w)_c may be a positive rounding: it never enters (its scaled gradient would
+    divide by zero), and the program is that of the other row alone."""
+    G = np.array([[1.0, rounding], [rounding, 0.0]])
+    mu, feasible = least_distance(G, np.array([1.0, 0.0]))
+    assert feasible
+    assert mu[1] == 0.0
+    assert mu[0] == pytest.approx(1.0, rel=1e-15)  # h / G_00 for one row: w = 1/2, mu = w / (1 - h w)
