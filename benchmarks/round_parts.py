@@ -9,8 +9,9 @@ P(t_k-) it starts from).  Each part is then called from Python on that state:
 - the push-out's kernels (:mod:`stemsolver.pushout.sqp`, :mod:`stemsolver.pushout.dual`) at the
   push-out's result omega_k: ``iterate`` (the rotation (pig) and the boxes, from the
   turns of the same iterate), ``rows`` (the linearisation), ``constraints`` (the distances
-  below the nodes' lower bounds, :func:`~stemsolver.pushout.sqp.next_constraints`), ``displacement`` (the
-  QP's right side), ``gram factors`` (of all the candidates, one pass), the working set's ``gram block``,
+  below the nodes' lower bounds, :func:`~stemsolver.pushout.sqp.next_constraints`), ``constraint sums`` (the
+  QP's right side and the factors of the Gram matrix of all the candidates, one pass), the working set's
+  ``gram block``,
   ``least_distance`` and ``rotation`` (410) on the last working set, ``proposal``;
   a round calls each once when its working set is found at the first try;
 - the whole ``rounds`` call, per round;
@@ -36,7 +37,7 @@ import numpy as np
 from pipeline.studies.cpu import pin_one_core
 from stemsolver import Simulation, SolverOptions
 from stemsolver.problem import paper
-from stemsolver.pushout.dual import displacement, gram_block, gram_factors, least_distance, metric_of, rotation
+from stemsolver.pushout.dual import constraint_sums, gram_block, least_distance, metric_of, rotation
 from stemsolver.pushout.sqp import first_constraints, iterate, next_constraints, no_turns, proposal, rounds, rows
 from stemsolver.regular.schemes import NO_ROTATION, rotation_step
 from stemsolver.run.solver import figures
@@ -97,16 +98,15 @@ def main() -> None:
     node, obstacle, phi, normal = next_constraints(nodes, 0.0, seen.copy(), least.copy(), margin + np.sqrt(2) * it.step, shapes)
     metric = metric_of(k0, ell, decay, c1, c2)
     work = program.work
-    y, z = gram_factors(C, D, metric, node, normal)
+    moved, y, z = constraint_sums(C, D, metric, ell, omega, node, normal)
     G = gram_block(y, z, work, work)
-    b = displacement(C, D, ell, omega, node, normal) - phi
+    b = moved - phi
     mu, _ = least_distance(G, b[work])
     round_parts = {
         "iterate": (iterate, (k0, k_ext0, ell, omega, nodes, ref)),
         "rows": (rows, (it, ell, omega)),
         "constraints": (next_constraints, (nodes, 0.0, seen, least, margin + np.sqrt(2) * it.step, shapes)),
-        "displacement": (displacement, (C, D, ell, omega, node, normal)),
-        "gram factors": (gram_factors, (C, D, metric, node, normal)),
+        "constraint sums": (constraint_sums, (C, D, metric, ell, omega, node, normal)),
         "gram block": (gram_block, (y, z, work, work)),
         "least_distance": (least_distance, (G, b[work])),
         "rotation (410)": (rotation, (C, D, metric, mu, node[work], normal[work])),

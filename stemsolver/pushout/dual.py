@@ -45,12 +45,13 @@ term with a minus in front of the same positive integrand, which would pull the
 stem into the obstacle; the sign used here is the one that pushes out, derived
 from the constraint above, and the tests check that it does.
 
-Every product with the rows is a prefix or suffix sum along the stem, one
-compiled kernel each: the Gram matrix G = B B^T of the whitened rows in
-O(n + m^2), B never formed (in the plane the prefix sums are those of the
-scalars P_j x n and M_l x n); the displacement a . omega of all constraints and
-omega from mu in O(n + m), with the constraints sorted by node (the order of the
-candidate query and of any subset of it).  The rows C, D are built by one kernel in the plane
+Every product with the rows is a prefix or suffix sum along the stem: the
+displacement a . omega of all constraints and the factors of the Gram matrix
+G = B B^T of the whitened rows in one pass (:func:`constraint_sums`), O(n + m),
+B never formed (in the plane the prefix sums are those of the scalars P_j x n and
+M_l x n), G itself in O(m^2) from the factors; omega from mu in O(n + m)
+(:func:`rotation`); the constraints sorted by node (the order of the candidate
+query and of any subset of it).  The rows C, D are built by one kernel in the plane
 and one in space (the left Jacobian); :func:`linearise` picks one from the shape
 of Omega ((n,) in the plane, (n, 3) in space) when the caller is compiled, so a
 planar run compiles no 3D code.  The least-distance program is solved on a
@@ -207,22 +208,47 @@ def levers(C, shift, node, normal):
 
 
 @kernel
-def prefix_metric(D, shift, metric, node):
-    """Q_j = sum_{l<j} K_l^T K_l at each constraint's node j (m, p, p; ``node`` sorted), K_l = scale_l
-    W_l^{-1/2} [I, -(D_l - shift)] (r x p, p = r + d).  In the plane K_l is the row
-    scale_l c2^{-1/2} (1, -(M_l x . - shift)): six running sums; in space the 3 x 6 blocks."""
+def constraint_sums(C, D, metric, ell, omega, node, normal):
+    """The prefix sums of a round for every constraint (``node`` sorted), in one pass over the
+    segments up to the last node: the displacement a_c . omega (the first-order move (disp),
+    (gomdef) of node j_c along n_c at omega^m = 0) and the factors y, z (m, p) of the Gram matrix
+    G = B B^T of the whitened rows, B never formed: G_cd = y_c . z_d for c <= d (:func:`gram_entry`).
+
+    a_c . omega = sum_{l < j_c} ell_l omega_l . (C_j - D_l) n_c: the prefix sums of ell omega and
+    of ell D^T omega.  (C_j - D_l) n_c = [I, -D_l] z_c with z_c = (C_j n_c, n_c), so with
+    K_l = scale_l W_l^{-1/2} [I, -D_l] (r x p, p = r + d),  G_cd = z_c . Q_{min(j_c, j_d)} z_d,
+    Q_j = sum_{l<j} K_l^T K_l, and y_c = Q_{j_c} z_c.  In the plane K_l is the row
+    scale_l c2^{-1/2} (1, -(M_l x . - shift)): with the three sums of the displacement, nine running
+    sums; in space the six of the displacement and the 21 of the 3 x 6 blocks K_l, of which the six
+    of the unit columns x, y, z are the metric's prefix sums S.  The sums are numbers (the compiled
+    loop keeps them in registers), taken on C and D less their mean over the constraint nodes
+    (:func:`node_shift`: C_j - D_l does not change, and the sums are of small numbers)."""
     k, scale, _, c1, c2, X, S = metric
-    r, dd = D.shape[1:]
-    p, m = r + dd, len(node)
+    m, (r, dd) = len(node), C.shape[1:]
+    p = r + dd
     w1, w2 = c1 ** -0.5, c2 ** -0.5
-    Q = np.zeros((m, p, p))
-    acc = np.zeros((p, p))  # the sums up to the current constraint's node, kept in numbers a_ef in the loop
+    shift = node_shift(C, node)
+    lever = levers(C, shift, node, normal)
+    moved = np.empty(m)
+    z = np.empty((m, p))
+    for c in range(m):
+        for q in range(r):
+            z[c, q] = lever[c, q]
+        for e in range(dd):
+            z[c, r + e] = normal[c, e]
+    y = np.zeros((m, p))
+    acc = np.zeros((p, p))  # Q at the current constraint's node, from the sums a_ef
+    o0 = o1 = o2 = e0 = e1 = e2 = 0.0  # the displacement's sums of ell omega (o) and of ell D^T omega (e)
     a00 = a01 = a02 = a03 = a04 = a05 = a11 = a12 = a13 = a14 = a15 = a22 = a23 = a24 = a25 = 0.0
     a33 = a34 = a35 = a44 = a45 = a55 = 0.0
     l = 0
     for c in range(m):
-        if r == 1:  # in the plane: six running sums
+        if r == 1:  # in the plane
             while l < node[c]:
+                turn = omega[l, 0] * ell[l]
+                o0 += turn
+                e0 += (D[l, 0, 0] - shift[0, 0]) * turn
+                e1 += (D[l, 0, 1] - shift[0, 1]) * turn
                 s = scale[l] * w2
                 k1, k2 = -s * (D[l, 0, 0] - shift[0, 0]), -s * (D[l, 0, 1] - shift[0, 1])
                 a00 += s * s
@@ -232,10 +258,15 @@ def prefix_metric(D, shift, metric, node):
                 a12 += k1 * k2
                 a22 += k2 * k2
                 l += 1
+            moved[c] = o0 * lever[c, 0] - e0 * normal[c, 0] - e1 * normal[c, 1]
             acc[0, 0], acc[0, 1], acc[0, 2], acc[1, 1], acc[1, 2], acc[2, 2] = a00, a01, a02, a11, a12, a22
-        if r == 3:  # in space: 21 running sums of the products of the rows of K_l^T (the columns of K_l);
-            # the six of the unit columns x, y, z are the metric's prefix sums S
+        if r == 3:  # in space
             while l < node[c]:
+                t0, t1, t2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
+                o0, o1, o2 = o0 + t0, o1 + t1, o2 + t2
+                e0 += 0.0 + (D[l, 0, 0] - shift[0, 0]) * t0 + (D[l, 1, 0] - shift[1, 0]) * t1 + (D[l, 2, 0] - shift[2, 0]) * t2
+                e1 += 0.0 + (D[l, 0, 1] - shift[0, 1]) * t0 + (D[l, 1, 1] - shift[1, 1]) * t1 + (D[l, 2, 1] - shift[2, 1]) * t2
+                e2 += 0.0 + (D[l, 0, 2] - shift[0, 2]) * t0 + (D[l, 1, 2] - shift[1, 2]) * t1 + (D[l, 2, 2] - shift[2, 2]) * t2
                 s, k0, k1, k2 = scale[l], k[l, 0], k[l, 1], k[l, 2]
                 x0, x1, x2, y0, y1, y2 = X[l, 0], X[l, 1], X[l, 2], X[l, 3], X[l, 4], X[l, 5]
                 z0, z1, z2 = X[l, 6], X[l, 7], X[l, 8]
@@ -261,6 +292,8 @@ def prefix_metric(D, shift, metric, node):
                 a45 += v0 * t0 + v1 * t1 + v2 * t2
                 a55 += t0 * t0 + t1 * t1 + t2 * t2
                 l += 1
+            moved[c] = (0.0 + o0 * lever[c, 0] + o1 * lever[c, 1] + o2 * lever[c, 2]
+                        - e0 * normal[c, 0] - e1 * normal[c, 1] - e2 * normal[c, 2])
             a00, a01, a02, a11, a12, a22 = S[l, 0], S[l, 1], S[l, 2], S[l, 3], S[l, 4], S[l, 5]
             (acc[0, 0], acc[0, 1], acc[0, 2], acc[0, 3], acc[0, 4], acc[0, 5],
              acc[1, 1], acc[1, 2], acc[1, 3], acc[1, 4], acc[1, 5],
@@ -274,44 +307,15 @@ def prefix_metric(D, shift, metric, node):
                  a33, a34, a35,
                  a44, a45,
                  a55)
-        for e in range(p):
-            for f in range(e, p):
-                Q[c, e, f] = Q[c, f, e] = acc[e, f]
-    return Q
-
-
-@kernel
-def gram_factors(C, D, metric, node, normal):
-    """The factors y, z (m, p) of the Gram matrix G = B B^T of the whitened rows of all m
-    constraints (``node`` sorted), in one pass over the segments up to the last node, B never formed:
-    G_cd = y_c . z_d for c <= d (:func:`gram_entry`).
-
-    (C_j - D_l) n_c = [I, -D_l] z_c with z_c = (C_j n_c, n_c), so with
-    K_l = scale_l W_l^{-1/2} [I, -D_l],  G_cd = z_c . Q_{min(j_c, j_d)} z_d,
-    Q_j = sum_{l<j} K_l^T K_l (prefix sums, kept only at the constraint nodes), and y_c = Q_{j_c} z_c.
-    """
-    m, (r, dd) = len(node), C.shape[1:]
-    p = r + dd
-    shift = node_shift(C, node)
-    lever = levers(C, shift, node, normal)
-    z = np.empty((m, p))
-    for c in range(m):
-        for q in range(r):
-            z[c, q] = lever[c, q]
-        for e in range(dd):
-            z[c, r + e] = normal[c, e]
-    Q = prefix_metric(D, shift, metric, node)
-    y = np.zeros((m, p))
-    for c in range(m):
-        for e in range(p):
+        for e in range(p):  # y_c = Q_{j_c} z_c, Q symmetric: its upper triangle is acc's
             for f in range(p):
-                y[c, e] += Q[c, e, f] * z[c, f]
-    return y, z
+                y[c, e] += (acc[e, f] if f >= e else acc[f, e]) * z[c, f]
+    return moved, y, z
 
 
 @kernel(inline=True)
 def gram_entry(y, z, c, d):
-    """G_cd from the factors of :func:`gram_factors`: y_c . z_d with c <= d (j_c <= j_d), summed in order."""
+    """G_cd from the factors of :func:`constraint_sums`: y_c . z_d with c <= d (j_c <= j_d), summed in order."""
     if c > d:
         c, d = d, c
     total = 0.0
@@ -322,7 +326,7 @@ def gram_entry(y, z, c, d):
 
 @kernel
 def gram_block(y, z, rows, cols):
-    """G[rows][:, cols] from the factors of :func:`gram_factors` (O(len(rows) len(cols) p))."""
+    """G[rows][:, cols] from the factors of :func:`constraint_sums` (O(len(rows) len(cols) p))."""
     G = np.empty((len(rows), len(cols)))
     for a in range(len(rows)):
         for b in range(len(cols)):
@@ -333,46 +337,11 @@ def gram_block(y, z, rows, cols):
 @kernel
 def gram(C, D, metric, node, normal):
     """G = B B^T of the whitened rows in O(n + m^2) (``node`` sorted): the whole matrix of the
-    factors of :func:`gram_factors`."""
-    y, z = gram_factors(C, D, metric, node, normal)
+    factors of :func:`constraint_sums` (of a zero omega)."""
+    n, r = D.shape[0], D.shape[1]
+    _, y, z = constraint_sums(C, D, metric, np.zeros(n), np.zeros((n, r)), node, normal)
     every = np.arange(len(node))
     return gram_block(y, z, every, every)
-
-
-@kernel
-def displacement(C, D, ell, omega, node, normal):
-    """a_c . omega for every constraint (``node`` sorted), in O(n + m): the prefix sums of ell
-    omega and of ell D^T omega up to each constraint's node, (disp), (gomdef) at omega^m = 0.
-    The sums are numbers, three in the plane and six in space (not arrays: the compiled loop
-    keeps them in registers)."""
-    m, (r, dd) = len(node), C.shape[1:]
-    shift = node_shift(C, node)
-    lever = levers(C, shift, node, normal)
-    out = np.empty(m)
-    l = 0
-    if r == 1:
-        s1 = s20 = s21 = 0.0
-        for c in range(m):
-            while l < node[c]:
-                turn = omega[l, 0] * ell[l]
-                s1 += turn
-                s20 += (D[l, 0, 0] - shift[0, 0]) * turn
-                s21 += (D[l, 0, 1] - shift[0, 1]) * turn
-                l += 1
-            out[c] = s1 * lever[c, 0] - s20 * normal[c, 0] - s21 * normal[c, 1]
-        return out
-    a0 = a1 = a2 = b0 = b1 = b2 = 0.0  # in space: the sums of ell omega and of ell D^T omega
-    for c in range(m):
-        while l < node[c]:
-            t0, t1, t2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
-            a0, a1, a2 = a0 + t0, a1 + t1, a2 + t2
-            b0 += 0.0 + (D[l, 0, 0] - shift[0, 0]) * t0 + (D[l, 1, 0] - shift[1, 0]) * t1 + (D[l, 2, 0] - shift[2, 0]) * t2
-            b1 += 0.0 + (D[l, 0, 1] - shift[0, 1]) * t0 + (D[l, 1, 1] - shift[1, 1]) * t1 + (D[l, 2, 1] - shift[2, 1]) * t2
-            b2 += 0.0 + (D[l, 0, 2] - shift[0, 2]) * t0 + (D[l, 1, 2] - shift[1, 2]) * t1 + (D[l, 2, 2] - shift[2, 2]) * t2
-            l += 1
-        out[c] = (0.0 + a0 * lever[c, 0] + a1 * lever[c, 1] + a2 * lever[c, 2]
-                  - b0 * normal[c, 0] - b1 * normal[c, 1] - b2 * normal[c, 2])
-    return out
 
 
 @kernel
@@ -450,7 +419,7 @@ def linearise(k, ell, Omega):
 @kernel
 def whitened_columns(k, scale, c1, c2):
     """In space, X (n, 9): the columns x, y, z = scale_l W_l^{-1/2} e_1, e_2, e_3 of each segment, and
-    S (n + 1, 6): the prefix sums sum_{l<j} of x.x, x.y, x.z, y.y, y.z, z.z (:func:`prefix_metric`);
+    S (n + 1, 6): the prefix sums sum_{l<j} of x.x, x.y, x.z, y.y, y.z, z.z (:func:`constraint_sums`);
     empty in the plane."""
     n, d = k.shape
     if d == 2:
@@ -678,7 +647,7 @@ def least_distance(G, h, start=None):
 
 
 @kernel(inline=True)
-def working_set(C, D, metric, ell, node, normal, b, warm, phi):
+def working_set(C, D, metric, node, normal, b, y, z, warm, phi):
     """The QP  min J(omega)  s.t.  a_c . omega >= b_c  on all constraints, solved on a working set.
 
     Starting from the warm start ``warm`` (a flag per constraint: active before) and the
@@ -690,10 +659,10 @@ def working_set(C, D, metric, ell, node, normal, b, warm, phi):
     result satisfies every constraint with mu = 0 off the working set, so it is
     the QP's solution on all of them (KKT), at the cost of the few rows that matter.
 
-    One pass over the segments makes the factors of the Gram matrix of all the constraints
-    (:func:`gram_factors`); every working set's Gram matrix and the displacement a . omega = G mu
-    of its solution at every constraint are then sums over the working set, O(m |work| p), and
-    omega of mu by (410) is made once, for the last working set (:func:`rotation`).
+    y, z: the factors of the Gram matrix of all the constraints (:func:`constraint_sums`, the pass
+    over the segments that also gives b), so every working set's Gram matrix and the displacement
+    a . omega = G mu of its solution at every constraint are sums over the working set,
+    O(m |work| p), and omega of mu by (410) is made once, for the last working set (:func:`rotation`).
     Returns the working set, its Gram matrix, mu on all constraints, omega of mu and whether the
     working set is feasible (if not, the rows vanish or cancel: (B); omega is then that of the
     last feasible working set).
@@ -704,7 +673,6 @@ def working_set(C, D, metric, ell, node, normal, b, warm, phi):
     work = np.flatnonzero(chosen)
     mu = np.zeros(len(b))
     G = np.zeros((0, 0))
-    y, z = gram_factors(C, D, metric, node, normal)
     solved = np.zeros(0, dtype=np.int64)  # the working set whose solution mu holds
     active = warm.copy()  # where the least-distance program starts: the pairs active before
     feasible = True

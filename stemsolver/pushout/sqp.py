@@ -95,7 +95,7 @@ from ..geometry.vectors import cos_sin_near, node_sums, rodrigues
 from ..shapes.field import DistanceField, block_bounds, bounded_pairs, pairs_below
 from ..problem.model import Model, SolverOptions
 from ..problem.stem import Stem
-from .dual import displacement, energy, metric_of, segment_rows_plane, segment_rows_space, working_set
+from .dual import constraint_sums, energy, metric_of, segment_rows_plane, segment_rows_space, working_set
 
 TRUST_TURN = 0.25  # rad: the largest change of the cumulative rotation in one round
 PAIRS = 4096  # key of a pair (node, obstacle): node * PAIRS + obstacle
@@ -430,13 +430,14 @@ def next_constraints(nodes, travel, seen, least, margin, shapes):
 @kernel(inline=True)
 def solve(C, D, metric, ell, omega, node, obstacle, phi, normal, warm):
     """The QP of one round for the total omega, rows linearised at the iterate: a_c . omega >= b_c
-    with b_c = a_c . omega^m - Phi_c, warm-started from the pairs in ``warm`` (sorted keys).
+    with b_c = a_c . omega^m - Phi_c, warm-started from the pairs in ``warm`` (sorted keys); a . omega^m
+    and the factors of the Gram matrix come from one pass (:func:`~stemsolver.pushout.dual.constraint_sums`).
     Returns b and the result of :func:`~stemsolver.pushout.dual.working_set` (its omega is the target
     of the round)."""
-    b = displacement(C, D, ell, omega, node, normal)
+    b, y, z = constraint_sums(C, D, metric, ell, omega, node, normal)
     for c in range(len(b)):
         b[c] -= phi[c]
-    return (b,) + working_set(C, D, metric, ell, node, normal, b, members(pair_keys(node, obstacle), warm), phi)
+    return (b,) + working_set(C, D, metric, node, normal, b, y, z, members(pair_keys(node, obstacle), warm), phi)
 
 
 @kernel(inline=True)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stemsolver.pushout.dual import (INFEASIBLE, energy_metric, factor_append, factor_drop, factor_solve, gram,
+from stemsolver.pushout.dual import (INFEASIBLE, constraint_sums, energy_metric, factor_append, factor_drop, factor_solve, gram,
                                      least_distance, linearise, metric_of, rows_plane, rows_space, working_set)
 from stemsolver.problem.model import Model
 from stemsolver.problem.stem import Stem
@@ -89,7 +89,7 @@ def test_gram_of_constraints_far_from_the_root_is_the_dense_gram():
 
 
 def test_the_push_out_hands_gram_its_constraints_sorted_by_node():
-    """``gram`` (and ``displacement``, ``rotation``) walk the constraints in the order given and
+    """``constraint_sums`` (and ``gram``, ``rotation``) walk the constraints in the order given and
     take it to be sorted by node: every program of Simulation 2's contact steps is, working set included."""
     from stemsolver import Simulation, SolverOptions
     from stemsolver.problem.paper import simulation2
@@ -168,9 +168,10 @@ def test_a_working_set_of_opposite_demands_is_infeasible(dim):
     k = rng.normal(size=(n, dim)) + 1.5
     stem = Stem(k / np.linalg.norm(k, axis=1, keepdims=True), np.full(n, 0.05), 0.05)
     C, D = linearise(stem.k, stem.lengths, np.zeros(n if dim == 2 else (n, 3)))
-    normal = np.array([np.eye(dim)[1], -np.eye(dim)[1]])
-    work, G, mu, omega, feasible = working_set(C, D, energy_metric(stem, stem.lengths, Model()), stem.lengths,
-                                               np.array([n, n]), normal, np.array([0.1, 0.1]),
+    normal, node = np.array([np.eye(dim)[1], -np.eye(dim)[1]]), np.array([n, n])
+    metric = energy_metric(stem, stem.lengths, Model())
+    _, y, z = constraint_sums(C, D, metric, stem.lengths, np.zeros((n, 1 if dim == 2 else 3)), node, normal)
+    work, G, mu, omega, feasible = working_set(C, D, metric, node, normal, np.array([0.1, 0.1]), y, z,
                                                np.zeros(2, dtype=bool), np.array([-0.1, -0.1]))  # Phi = -b
     assert not feasible
     assert list(work) == [0, 1] and G.shape == (2, 2)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stemsolver.pushout.dual import energy, energy_metric, linearise, working_set
+from stemsolver.pushout.dual import constraint_sums, energy, energy_metric, linearise, working_set
 from stemsolver.problem.model import Model
 from stemsolver.problem.stem import Stem
 
@@ -45,8 +45,10 @@ def test_without_a_violated_constraint_nothing_is_pushed(dim):
     node = np.array([5, 12, 30])
     normal = np.tile(np.eye(dim)[0], (3, 1))
     b = np.array([-0.1, -0.2, 0.0])  # every constraint holds at omega = 0
-    work, G, mu, omega, feasible = working_set(C, D, energy_metric(stem, stem.lengths, MODEL), stem.lengths, node, normal, b,
-                                               np.zeros(3, dtype=bool), -b)  # Phi = -b: omega^m = 0
+    metric = energy_metric(stem, stem.lengths, MODEL)
+    _, y, z = constraint_sums(C, D, metric, stem.lengths, np.zeros((stem.n, 1 if dim == 2 else 3)), node, normal)
+    work, G, mu, omega, feasible = working_set(C, D, metric, node, normal, b, y, z, np.zeros(3, dtype=bool),
+                                               -b)  # Phi = -b: omega^m = 0
     assert feasible and len(work) == 0 and not mu.any()
     assert G.shape == (0, 0)  # the Gram matrix of the empty working set
     assert omega.shape == (stem.n, 1 if dim == 2 else 3) and not omega.any()

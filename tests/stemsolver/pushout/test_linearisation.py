@@ -20,7 +20,7 @@ import pytest
 
 from scipy.optimize import nnls
 
-from stemsolver.pushout.dual import displacement, energy_metric, gram, linearise, rotation, working_set
+from stemsolver.pushout.dual import constraint_sums, energy_metric, gram, linearise, rotation, working_set
 from stemsolver.geometry.vectors import columns, midpoint_sums
 from stemsolver.problem.model import Model
 from stemsolver.problem.stem import Stem
@@ -55,8 +55,11 @@ class Linearised:
     def gram(self, node, normal):
         return gram(self.c, self.d, self.metric, node, normal)
 
+    def sums(self, omega, node, normal):
+        return constraint_sums(self.c, self.d, self.metric, self.stem.lengths, columns(omega), node, normal)
+
     def displacement(self, omega, node, normal):
-        return displacement(self.c, self.d, self.stem.lengths, columns(omega), node, normal)
+        return self.sums(omega, node, normal)[0]
 
     def rotation(self, mu, node, normal):
         omega = rotation(self.c, self.d, self.metric, mu, node, normal)
@@ -151,7 +154,8 @@ def test_working_set_solves_the_qp_on_all_constraints(case, start):
     b = rng.normal(size=len(node)) * np.abs(rows).max() * 0.05
     assert np.any(b <= 0) and np.any(b > 0)
     phi = -b if start == "cold" else np.abs(b) + 1e-3
-    work, _, mu, omega, feasible = working_set(lin.c, lin.d, lin.metric, stem.lengths, node, normal, b,
+    _, y, z = lin.sums(omega_m, node, normal)
+    work, _, mu, omega, feasible = working_set(lin.c, lin.d, lin.metric, node, normal, b, y, z,
                                                np.zeros(len(b), dtype=bool), phi)
     assert feasible
     full = least_distance(rows @ dense_metric_inverse(stem) @ rows.T, b)
