@@ -357,12 +357,6 @@ EQUIVALENT: dict[str, str] = {
        "the extra one is never read" for n in (6, 8, 9, 19, 22, 23)},
     "stemsolver.pushout.dual.x_working_set__mutmut_65": ("harmless: a constraint met with equality by the working set's "
                                                  "solution is added too; the solution already satisfies it"),
-    "stemsolver.pushout.dual.x_gram__mutmut_49": "the lower triangle computed as well: G_dc = y_near . z_far is the same "
-                                         "number as G_cd",
-    "stemsolver.pushout.dual.x_gram__mutmut_53": "gram takes its constraints sorted by node (tests/stemsolver/pushout/test_dual_kernels.py "
-                                         "checks that the push-out hands them so): node[c] <= node[d] for d >= c",
-    "stemsolver.pushout.dual.x_gram__mutmut_54": "two constraints at the same node j: Q_j is symmetric, so z_c . Q_j z_d "
-                                         "= z_d . Q_j z_c (to rounding)",
     **{f"stemsolver.pushout.dual.x_energy_metric__mutmut_{n}": "stem.k and the segment lengths are arrays of floats already"
        for n in (12, 14, 16, 18)},
     "stemsolver.pushout.dual.x_passive_solve__mutmut_18": "harmless: a pivot of exactly 1e-13 A_ii (a pivot of 0 needs "

@@ -335,16 +335,6 @@ def gram_block(y, z, rows, cols):
 
 
 @kernel
-def gram(C, D, metric, node, normal):
-    """G = B B^T of the whitened rows in O(n + m^2) (``node`` sorted): the whole matrix of the
-    factors of :func:`constraint_sums` (of a zero omega)."""
-    n, r = D.shape[0], D.shape[1]
-    _, y, z = constraint_sums(C, D, metric, np.zeros(n), np.zeros((n, r)), node, normal)
-    every = np.arange(len(node))
-    return gram_block(y, z, every, every)
-
-
-@kernel
 def rotation(C, D, metric, mu, node, normal):
     """Formula (410): omega (n, r) from the multipliers mu_c, by suffix sums of mu C n and mu n
     over the constraints at nodes j > l (``node`` sorted); O(n + m).  The sums are numbers, three

@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stemsolver.pushout.dual import (INFEASIBLE, constraint_sums, energy_metric, factor_append, factor_drop, factor_solve, gram,
-                                     least_distance, linearise, metric_of, rows_plane, rows_space, working_set)
+from stemsolver.pushout.dual import (INFEASIBLE, constraint_sums, energy_metric, factor_append, factor_drop, factor_solve,
+                                     gram_block, least_distance, linearise, metric_of, rows_plane, rows_space,
+                                     working_set)
 from stemsolver.problem.model import Model
 from stemsolver.problem.stem import Stem
 
@@ -83,13 +84,14 @@ def test_gram_of_constraints_far_from_the_root_is_the_dense_gram():
     normal = rng.normal(size=(4, 2))
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     C, D = rows_plane(k, ell)
-    G = gram(C, D, metric_of(k, ell, decay, 0.3, 1.7), node, normal)
+    _, y, z = constraint_sums(C, D, metric_of(k, ell, decay, 0.3, 1.7), ell, np.zeros((n, 1)), node, normal)
+    G = gram_block(y, z, np.arange(4), np.arange(4))
     dense = dense_gram_plane(k, ell, scale, 1.7, node, normal)
     np.testing.assert_allclose(G, dense, rtol=0, atol=1e-9 * np.abs(dense).max())
 
 
-def test_the_push_out_hands_gram_its_constraints_sorted_by_node():
-    """``constraint_sums`` (and ``gram``, ``rotation``) walk the constraints in the order given and
+def test_the_push_out_hands_its_sums_the_constraints_sorted_by_node():
+    """``constraint_sums`` (and ``rotation``) walk the constraints in the order given and
     take it to be sorted by node: every program of Simulation 2's contact steps is, working set included."""
     from stemsolver import Simulation, SolverOptions
     from stemsolver.problem.paper import simulation2

@@ -20,7 +20,7 @@ import pytest
 
 from scipy.optimize import nnls
 
-from stemsolver.pushout.dual import constraint_sums, energy_metric, gram, linearise, rotation, working_set
+from stemsolver.pushout.dual import constraint_sums, energy_metric, gram_block, linearise, rotation, working_set
 from stemsolver.geometry.vectors import columns, midpoint_sums
 from stemsolver.problem.model import Model
 from stemsolver.problem.stem import Stem
@@ -53,7 +53,10 @@ class Linearised:
         self.c, self.d = linearise(k, stem.lengths, np.ascontiguousarray(Omega))
 
     def gram(self, node, normal):
-        return gram(self.c, self.d, self.metric, node, normal)
+        """The whole Gram matrix of the factors of ``constraint_sums``."""
+        _, y, z = self.sums(np.zeros(self.stem.k.shape[:self.stem.dim - 1]), node, normal)
+        every = np.arange(len(node))
+        return gram_block(y, z, every, every)
 
     def sums(self, omega, node, normal):
         return constraint_sums(self.c, self.d, self.metric, self.stem.lengths, columns(omega), node, normal)
