@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from typing import Callable
 
+from numba.core import config
 from numba.core.caching import FunctionCache
 
 
@@ -54,6 +55,9 @@ class TolerantCache(FunctionCache):
 
 def install(dispatcher, stamp: Callable[[], object]):
     """``dispatcher`` (a ``numba.jit`` with ``cache=True``) with a :class:`TolerantCache` stamped by
-    ``stamp()`` in place of numba's own cache."""
+    ``stamp()`` in place of numba's own cache; with the JIT off (``NUMBA_DISABLE_JIT=1``, every kernel
+    plain Python: numba's debugging mode, and that of ``tools/mutation.py``) the function as it is."""
+    if config.DISABLE_JIT:
+        return dispatcher
     dispatcher._cache = TolerantCache(dispatcher.py_func, stamp)
     return dispatcher

@@ -9,12 +9,14 @@ numba that changes it fails here, loudly, and not as a silently stale or never-u
 """
 from __future__ import annotations
 
+import json
 import os
 import pickle
 import subprocess
 import sys
 
 import numba
+import numpy as np
 from numba.core.caching import FunctionCache, IndexDataCacheFile
 
 from stemsolver.compiled.numba_cache import TolerantCache
@@ -73,3 +75,33 @@ def test_the_installed_cache_saves_loads_and_misses_on_a_new_stamp(tmp_path):
         assert pickle.load(f) == numba.__version__
         stamp, overloads = pickle.loads(f.read())
     assert stamp[1] == "two" and len(overloads) == 1  # (numba's stamp, ours), then the entries
+
+
+
+PLAIN = """
+from stemsolver import Simulation, SolverOptions
+from stemsolver.problem.paper import simulation2
+
+
+def result():
+    sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=3.0, scheme="rotation"))
+    contact_steps = sum(record.pushout_iterations > 0 for record in sim.steps())
+    return {"status": sim.summary.status.value, "tip": sim.stem.nodes()[-1].tolist(), "contact_steps": contact_steps}
+"""
+
+
+def test_with_the_jit_off_the_kernels_run_as_python_and_agree():
+    """``NUMBA_DISABLE_JIT=1`` (numba's debugging mode, in which ``tools/mutation.py`` runs the kernels'
+    mutants) makes every kernel the plain Python function: the package imports, and a run with contact,
+    clinging and gravity ends where the compiled one does (to rounding: numpy's and the C library's
+    functions differ in the last bit)."""
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    done = subprocess.run([sys.executable, "-c", PLAIN + "import json; print(json.dumps(result()))"], env=env,
+                          text=True, capture_output=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    plain, scope = json.loads(done.stdout.splitlines()[-1]), {}
+    exec(PLAIN, scope)
+    compiled = scope["result"]()
+    assert plain["status"] == compiled["status"] == "completed"
+    assert plain["contact_steps"] == compiled["contact_steps"] > 0
+    np.testing.assert_allclose(plain["tip"], compiled["tip"], rtol=0, atol=1e-9)
