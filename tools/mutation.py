@@ -142,6 +142,9 @@ _NNLS_STOP = ("the outer loop stops only at a solve of the passive set (w = z > 
               "iterations")
 _EXACT_ZERO = ("a passive z of exactly 0.0: the entering variable's z is positive (its gradient is), and no "
                "program met gives another an exact zero")
+_SEED = ("the working set's seed (the constraints it starts from, the passive set each least-distance program "
+         "starts from): from any seed it grows to the same QP solution on all constraints "
+         "(tests/stemsolver/pushout/test_linearisation.py), at the cost of more programs")
 _DEPENDENT = ("the singular branch takes a column whose gradient is rounding-sized (one dependent on the passive "
               "ones has none left once they are solved), so what enters after it is rounding too; "
               "tests/stemsolver/pushout/test_dual_kernels.py reaches the branch on programs with rows dependent to "
@@ -346,36 +349,51 @@ EQUIVALENT: dict[str, str] = {
     **{f"stemsolver.pushout.sqp.x_solve__mutmut_{n}": "harmless: wrong keys of the warm start (none match, or other "
        "obstacles'); the working set still solves the same QP on all constraints" for n in (36, 37)},
     "stemsolver.pushout.sqp.xǁPushOutǁ_breakdown__mutmut_42": _NAN,
-    # stemsolver/pushout/dual.py
-    **{f"stemsolver.pushout.dual.x_segment_rows_space__mutmut_{n}": ("below |Omega| = 1e-4 the series term theta^2 / 120 is "
-                                                             "below 1e-10 of b: changed, it moves no digit tested")
-       for n in (14, 15, 20)},
-    "stemsolver.pushout.dual.x_segment_rows_space__mutmut_8": ("harmless: at |Omega| = 1e-4 exactly the series and the "
-                                                       "closed form of a, b agree to rounding"),
+    # stemsolver/pushout/dual.py (numbered on the code of 2026-12-24, after constraint_sums)
     "stemsolver.pushout.dual.x_whitened_columns__mutmut_5": "in the plane the columns X are never read",
     **{f"stemsolver.pushout.dual.x_whitened_columns__mutmut_{n}": "an array with a row or column more than is written: "
        "the extra one is never read" for n in (6, 8, 9, 19, 22, 23)},
-    "stemsolver.pushout.dual.x_working_set__mutmut_65": ("harmless: a constraint met with equality by the working set's "
-                                                 "solution is added too; the solution already satisfies it"),
     **{f"stemsolver.pushout.dual.x_energy_metric__mutmut_{n}": "stem.k and the segment lengths are arrays of floats already"
        for n in (12, 14, 16, 18)},
-    "stemsolver.pushout.dual.x_passive_solve__mutmut_18": "harmless: a pivot of exactly 1e-13 A_ii (a pivot of 0 needs "
-                                                  "A_ii = 0, a column that never enters: its gradient is 0)",
-    "stemsolver.pushout.dual.x_passive_solve__mutmut_51": "L is lower triangular and z[at[q]] for q <= i is still 0 when "
-                                                  "row i is solved",
-    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": _TRUTH for n in (27, 29)},
-    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _ROUNDING for n in (32, 33, 38)},
-    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _PIVOT for n in (59, 60, 62)},
-    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _NNLS_STOP for n in (43, 44, 108, 109)},
-    "stemsolver.pushout.dual.x_least_distance__mutmut_49": "enter is only compared with 0",
-    "stemsolver.pushout.dual.x_least_distance__mutmut_87": "None stored in a boolean array is False",
-    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "leave is always set in the loop: some passive z <= 0 "
-       "exists and every step is finite" for n in (91, 92)},
-    "stemsolver.pushout.dual.x_least_distance__mutmut_104": "harmless: of two variables that reach 0 at the same step the "
-                                                    "last leaves instead of the first; " + _NNLS_STOP,
-    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _EXACT_ZERO for n in (84, 95, 99, 102, 103)},
-    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _DEPENDENT for n in (78, 79)},
-    "stemsolver.pushout.dual.x_least_distance__mutmut_142": "harmless: denom exactly 1e-12",
+    "stemsolver.pushout.dual.x_energy__mutmut_48": "harmless: a decay of exactly the least normal number",
+    **{f"stemsolver.pushout.dual.x_rows_space__mutmut_{n}": "c and s are read only where |Omega| >= SMALL_TURN (the closed "
+       "form of a and b), where cos_sin_near takes the library's cos and sin of an angle that far from the reference 0"
+       for n in (47, 48)},
+    **{f"stemsolver.pushout.dual.x_segment_rows_space__mutmut_{n}": "harmless: a term of the series of a or b below "
+       "SMALL_TURN changed by at most 1e-13 of them (theta^2 < 0.0025), below what the tests and the push-out's tolerance "
+       "resolve" for n in (26, 38, 41, 44, 45)},
+    "stemsolver.pushout.dual.x_segment_rows_space__mutmut_7": "harmless: |Omega| of exactly SMALL_TURN takes the series",
+    "stemsolver.pushout.dual.x_segment_rows_space__mutmut_9": ("harmless: the closed form of a and b from |Omega| = 1.1e-2 "
+                                                       "on loses eps / |Omega|^2 < 2e-12 of them to the cancellation "
+                                                       "in 1 - c, below what the tests resolve"),
+    "stemsolver.pushout.dual.x_constraint_sums__mutmut_534": "Q is symmetric: for f = e, acc[f, e] is acc[e, f]",
+    "stemsolver.pushout.dual.x_gram_entry__mutmut_1": "two equal indices swapped are the same indices",
+    **{f"stemsolver.pushout.dual.x_working_set__mutmut_{n}": _TRUTH for n in (3, 5)},
+    **{f"stemsolver.pushout.dual.x_working_set__mutmut_{n}": "harmless: " + _SEED for n in (7, 8, 44, 47, 58, 59, 60)},
+    "stemsolver.pushout.dual.x_working_set__mutmut_24": ("harmless: solved is set at the first feasible solve; before "
+                                                 "it only an infeasible program returns, whose omega no caller reads"),
+    **{f"stemsolver.pushout.dual.x_working_set__mutmut_{n}": "the solution of an empty working set is never read (the "
+       "loops over the working set are empty): it is there for numba's typing" for n in (29, 31)},
+    "stemsolver.pushout.dual.x_working_set__mutmut_55": "None is false as False is",
+    "stemsolver.pushout.dual.x_factor_solve__mutmut_28": "L is lower triangular and z[order[q]] for q <= i is still 0 "
+                                                 "when row i is solved",
+    **{f"stemsolver.pushout.dual.x_passive_start__mutmut_{n}": "harmless: another first passive set; any is a state "
+       "of the method, from which its steps reach the same minimum" for n in (43, 44, 45)},
+    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": _TRUTH for n in (23, 25, 28, 30)},
+    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _ROUNDING for n in (58, 59, 64, 88)},
+    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _PIVOT for n in (90, 91, 93)},
+    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _NNLS_STOP
+       for n in (69, 70, 109, 132, 136, 139, 140, 141, 152, 153, 163)},
+    "stemsolver.pushout.dual.x_least_distance__mutmut_111": "harmless: " + _DEPENDENT,
+    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "enter and leave are only compared with 0"
+       for n in (75, 129)},
+    **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "None stored in a boolean array is False"
+       for n in (147, 170)},
+    "stemsolver.pushout.dual.x_least_distance__mutmut_86": ("with the JIT off a zero size divides as numpy's float64 "
+                                                    "(inf, and factor_append bars the null column); compiled, the "
+                                                    "division raises: tests/stemsolver/pushout/test_least_distance.py"
+                                                    "::test_a_vanished_row_with_a_gram_of_rounding_never_enters"),
+    "stemsolver.pushout.dual.x_least_distance__mutmut_208": "harmless: denom exactly 1e-12",
 }
 
 STATUSES = ("killed", "survived", "equivalent", "timeout", "no tests", "other", "not checked")

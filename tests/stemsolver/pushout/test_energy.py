@@ -39,6 +39,32 @@ def test_the_energy_is_e33(dim):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
+def test_the_energy_of_stiff_old_segments_is_e33(dim):
+    """The stiffest weights a run accepts (beta T up to 709.8, ``Model.validate``): at the root beta (t - sigma)
+    is 709.5, where e^{-beta (t - sigma)} is below the least normal number (its reciprocal would overflow)
+    and the energy takes e^{beta (t - sigma)} itself.  Each segment turns by e^{-beta (t - sigma) / 2} times
+    a number of order 1 (1e-154 at the root), so each adds an energy of order ell; (E33) in logarithms
+    is the reference.  Segments 0.002 apart make the window of underflow without overflow (beta (t - sigma)
+    from 708.4 to 709.8) hold several of them."""
+    rng = np.random.default_rng(dim)
+    k = rng.normal(size=(1000, dim)) + 1.5
+    stem = Stem(k / np.linalg.norm(k, axis=1, keepdims=True), np.full(1000, 0.002), 0.002)
+    stem.t += 0.5
+    model = Model(beta=709.5 / stem.age.max(), c1=0.3, c2=1.7)
+    exponent = model.beta * stem.age
+    omega = rng.normal(size=(stem.n, 1 if dim == 2 else 3)) * np.exp(-exponent / 2)[:, None]
+    assert np.count_nonzero(np.exp(-exponent) < np.finfo(float).tiny) >= 2  # the oldest segments' decay underflows
+    if dim == 2:
+        quadratic = model.c2 * omega[:, 0] ** 2
+    else:
+        kk = np.einsum("lp,lq->lpq", stem.k, stem.k)
+        quadratic = np.einsum("lp,lpq,lq->l", omega, model.c1 * kk + model.c2 * (np.eye(3) - kk), omega)
+    expected = 0.5 * np.sum(stem.lengths * np.exp(exponent + np.log(quadratic)))
+    got = energy(omega, energy_metric(stem, stem.lengths, model), stem.lengths, stem.age, model.beta)
+    assert got == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
 def test_without_a_violated_constraint_nothing_is_pushed(dim):
     stem = stem_of(dim)
     C, D = linearise(stem.k, stem.lengths, np.zeros(stem.n if dim == 2 else (stem.n, 3)))
