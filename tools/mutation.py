@@ -292,10 +292,14 @@ EQUIVALENT: dict[str, str] = {
     # stemsolver/pushout/sqp.py (the full run with the inlined kernels mutated)
     **{f"stemsolver.pushout.sqp.x_iterate_plane__mutmut_{n}": "P_0 = 0 in every iterate: the root's term of the step "
        "and the reach is 0 whichever of its coordinates is read" for n in (22, 25, 27, 42, 45, 47)},
+    **{f"stemsolver.pushout.sqp.x_iterate_plane__mutmut_{n}": "the root's term of the step is |0 - P_0| = |0 + P_0|"
+       for n in (19, 24)},  # renumbered on the code of 2026-12-24 (this function partly run then)
     **{f"stemsolver.pushout.sqp.x_iterate_space__mutmut_{n}": "P_0 = 0 in every iterate: the root's term of the step "
-       "and the reach is 0 whichever of its coordinates is read" for n in (26, 29, 31, 34, 36, 55, 58, 60, 63, 65)},
-    **{f"stemsolver.pushout.sqp.x_iterate_space__mutmut_{n}": "the boxes' first values are set at the first node of "
-       "every block" for n in (71, 72)},
+       "is 0 whichever of its coordinates is read, with either sign"
+       for n in (23, 26, 28, 31, 33)},  # renumbered on the code of 2026-12-24, from here to _breakdown
+    "stemsolver.pushout.sqp.x_trial_depth__mutmut_5": "the row past the last node of the zero arrays is never read",
+    "stemsolver.pushout.sqp.x_within_trust_region__mutmut_6": ("harmless: a step that turns by exactly TRUST_TURN is "
+                                                       "scaled by 1"),
     "stemsolver.pushout.sqp.x_rounds__mutmut_115": "harmless: a turn of exactly breakdown_rate * E is a breakdown too",
     **{f"stemsolver.pushout.sqp.x_rounds__mutmut_{n}": "a breakdown has a non-empty working set (an infeasible LDP has "
        "rows; without any the target is 0, which turns by no more than breakdown_rate * E), so G is never empty "
@@ -323,20 +327,18 @@ EQUIVALENT: dict[str, str] = {
        "the loop)" for n in (62, 64)},
     "stemsolver.pushout.sqp.x_rounds__mutmut_68": "an eighth diagnosis slot is never read",
     "stemsolver.pushout.sqp.x_rounds__mutmut_72": "harmless: a stem exactly tol deep is pushed out as well",
-    "stemsolver.pushout.sqp.x_trial_depth__mutmut_5": "the row past the last node of the zero arrays is never read",
     **{f"stemsolver.pushout.sqp.xǁPushOutǁarguments__mutmut_{n}": "stem.k, stem.k_ext and the lengths are arrays of "
        "floats already" for n in (11, 13, 15, 17, 19, 21)},
     "stemsolver.pushout.sqp.xǁPushOutǁarguments__mutmut_9": ("like of zeros with a fourth column: only its number of "
                                                          "dimensions is read, to pick the kernels"),
-    "stemsolver.pushout.sqp.x_limit__mutmut_30": "harmless: the bisection from [0, 2] first tries the whole scaled step, "
-                                             "outside by the branch's own test, and ends 2^-29 instead of 2^-30 of "
-                                             "it past the boundary: outside up to tol either way",
     **{f"stemsolver.pushout.sqp.x_limit__mutmut_{n}": "harmless: " + what for n, what in (
-        (6, "a step that turns by exactly TRUST_TURN is treated as a larger one (scaled by 1, then bisected)"),
-        (11, "an iterate exactly tol deep counts as penetrating"),
-        (27, "a scaled step that leaves the stem exactly tol deep counts as not carrying it out"),
-        (53, "a trial exactly tol deep counts as inside"),
-        (32, "31 halvings instead of 30: the bisection ends 2^-31 of the step past the boundary"))},
+        (8, "an iterate exactly tol deep counts as outside: its step is only scaled"),
+        (11, "the bisection from [0, 2] first tries the whole scaled step, outside by the branch's own test, and "
+             "ends 2^-29 instead of 2^-30 of it past the boundary: outside up to tol either way"),
+        (14, "31 halvings instead of 30: the bisection ends 2^-31 of the step past the boundary"),
+        (31, "a trial exactly tol deep counts as inside"),
+        (33, "a whole scaled step that leaves the stem inside is bisected from [1, 1]: every trial is that step, "
+             "which is handed back"))},
     **{f"stemsolver.pushout.sqp.xǁPushOutǁ__init____mutmut_{n}": "the empty warm start of the first push-out as "
        "floats matches no key (with the JIT off; compiled, numba would have to unify it with the int64 keys "
        "rounds assigns)" for n in (14, 16)},
@@ -348,7 +350,7 @@ EQUIVALENT: dict[str, str] = {
                                           "boundary to O(tol^2), since the QP's own active rows do",
     **{f"stemsolver.pushout.sqp.x_solve__mutmut_{n}": "harmless: wrong keys of the warm start (none match, or other "
        "obstacles'); the working set still solves the same QP on all constraints" for n in (36, 37)},
-    "stemsolver.pushout.sqp.xǁPushOutǁ_breakdown__mutmut_42": _NAN,
+    "stemsolver.pushout.sqp.xǁPushOutǁ_breakdown__mutmut_27": _NAN,
     # stemsolver/pushout/dual.py (numbered on the code of 2026-12-24, after constraint_sums)
     "stemsolver.pushout.dual.x_whitened_columns__mutmut_5": "in the plane the columns X are never read",
     **{f"stemsolver.pushout.dual.x_whitened_columns__mutmut_{n}": "an array with a row or column more than is written: "
