@@ -262,11 +262,11 @@ def constraint_sums(C, D, metric, ell, omega, node, normal):
             acc[0, 0], acc[0, 1], acc[0, 2], acc[1, 1], acc[1, 2], acc[2, 2] = a00, a01, a02, a11, a12, a22
         if r == 3:  # in space
             while l < node[c]:
-                t0, t1, t2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
-                o0, o1, o2 = o0 + t0, o1 + t1, o2 + t2
-                e0 += 0.0 + (D[l, 0, 0] - shift[0, 0]) * t0 + (D[l, 1, 0] - shift[1, 0]) * t1 + (D[l, 2, 0] - shift[2, 0]) * t2
-                e1 += 0.0 + (D[l, 0, 1] - shift[0, 1]) * t0 + (D[l, 1, 1] - shift[1, 1]) * t1 + (D[l, 2, 1] - shift[2, 1]) * t2
-                e2 += 0.0 + (D[l, 0, 2] - shift[0, 2]) * t0 + (D[l, 1, 2] - shift[1, 2]) * t1 + (D[l, 2, 2] - shift[2, 2]) * t2
+                h0, h1, h2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]  # the turn ell omega
+                o0, o1, o2 = o0 + h0, o1 + h1, o2 + h2
+                e0 += 0.0 + (D[l, 0, 0] - shift[0, 0]) * h0 + (D[l, 1, 0] - shift[1, 0]) * h1 + (D[l, 2, 0] - shift[2, 0]) * h2
+                e1 += 0.0 + (D[l, 0, 1] - shift[0, 1]) * h0 + (D[l, 1, 1] - shift[1, 1]) * h1 + (D[l, 2, 1] - shift[2, 1]) * h2
+                e2 += 0.0 + (D[l, 0, 2] - shift[0, 2]) * h0 + (D[l, 1, 2] - shift[1, 2]) * h1 + (D[l, 2, 2] - shift[2, 2]) * h2
                 s, k0, k1, k2 = scale[l], k[l, 0], k[l, 1], k[l, 2]
                 x0, x1, x2, y0, y1, y2 = X[l, 0], X[l, 1], X[l, 2], X[l, 3], X[l, 4], X[l, 5]
                 z0, z1, z2 = X[l, 6], X[l, 7], X[l, 8]
