@@ -358,9 +358,6 @@ EQUIVALENT: dict[str, str] = {
     **{f"stemsolver.pushout.dual.x_energy_metric__mutmut_{n}": "stem.k and the segment lengths are arrays of floats already"
        for n in (12, 14, 16, 18)},
     "stemsolver.pushout.dual.x_energy__mutmut_48": "harmless: a decay of exactly the least normal number",
-    **{f"stemsolver.pushout.dual.x_rows_space__mutmut_{n}": "c and s are read only where |Omega| >= SMALL_TURN (the closed "
-       "form of a and b), where cos_sin_near takes the library's cos and sin of an angle that far from the reference 0"
-       for n in (47, 48)},
     **{f"stemsolver.pushout.dual.x_segment_rows_space__mutmut_{n}": "harmless: a term of the series of a or b below "
        "SMALL_TURN changed by at most 1e-13 of them (theta^2 < 0.0025), below what the tests and the push-out's tolerance "
        "resolve" for n in (26, 38, 41, 44, 45)},

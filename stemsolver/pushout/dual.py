@@ -51,10 +51,9 @@ G = B B^T of the whitened rows in one pass (:func:`constraint_sums`), O(n + m),
 B never formed (in the plane the prefix sums are those of the scalars P_j x n and
 M_l x n), G itself in O(m^2) from the factors; omega from mu in O(n + m)
 (:func:`rotation`); the constraints sorted by node (the order of the candidate
-query and of any subset of it).  The rows C, D are built by one kernel in the plane
-and one in space (the left Jacobian); :func:`linearise` picks one from the shape
-of Omega ((n,) in the plane, (n, 3) in space) when the caller is compiled, so a
-planar run compiles no 3D code.  The least-distance program is solved on a
+query and of any subset of it).  The rows C, D are made segment by segment, by
+:func:`segment_rows_plane` in the plane and :func:`segment_rows_space` in space (the
+left Jacobian), in the pass of :func:`stemsolver.pushout.sqp.rows`.  The least-distance program is solved on a
 working set grown from the violated constraints (:func:`working_set`), each
 working set by Lawson-Hanson's reduction of the LDP to a non-negative least
 squares problem, solved in the kernel by their active-set method
@@ -75,7 +74,7 @@ import math
 import numpy as np
 
 from ..compiled.jit import kernel
-from ..geometry.vectors import SMALL_TURN, cos_sin_near
+from ..geometry.vectors import SMALL_TURN
 from ..problem.model import Model
 from ..problem.stem import Stem
 
@@ -84,7 +83,7 @@ NORMAL = float(np.finfo(float).tiny)  # the least normal number: 1 / decay is fi
 @kernel(inline=True)
 def segment_rows_plane(C, D, l, c0, c1, k, ell):
     """C_{l+1} and D_l in the plane from C_l = (c0, c1) and the tangent k_l: F_l = ell_l k_l^perp,
-    C_{l+1} = C_l + F_l, D_l = C_l + F_l / 2 (C, D as in :func:`rows_plane`); returns C_{l+1}, so
+    C_{l+1} = C_l + F_l, D_l = C_l + F_l / 2 (C (n+1, 1, 2), D (n, 1, 2)); returns C_{l+1}, so
     the caller's running sum stays in numbers (a register), not read back from C."""
     f0, f1 = ell[l] * -k[l, 1], ell[l] * k[l, 0]
     D[l, 0, 0], D[l, 0, 1] = c0 + f0 / 2, c1 + f1 / 2
@@ -141,34 +140,6 @@ def segment_rows_space(C, D, l, run, k, ell, p0, p1, p2, c, s):
     C[l + 1, 1, 0], C[l + 1, 1, 1], C[l + 1, 1, 2] = run[3], run[4], run[5]
     C[l + 1, 2, 0], C[l + 1, 2, 1], C[l + 1, 2, 2] = run[6], run[7], run[8]
     return run
-
-
-@kernel
-def rows_plane(k, ell):
-    """C (n+1, 1, 2) and D (n, 1, 2) in the plane: F_l = ell_l k_l^perp, C_j = sum_{l<j} F_l,
-    D_l = C_l + F_l / 2."""
-    n = k.shape[0]
-    C = np.zeros((n + 1, 1, 2))
-    D = np.empty((n, 1, 2))
-    c0 = c1 = 0.0
-    for l in range(n):
-        c0, c1 = segment_rows_plane(C, D, l, c0, c1, k, ell)
-    return C, D
-
-
-@kernel
-def rows_space(k, ell, Omega):
-    """C (n+1, 3, 3) and D (n, 3, 3) in space: F_l = ell_l J(Omega_l)^T [k_l]_x, J the left
-    Jacobian of SO(3) (:func:`segment_rows_space`)."""
-    n = k.shape[0]
-    C = np.zeros((n + 1, 3, 3))
-    D = np.empty((n, 3, 3))
-    run = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    for l in range(n):
-        theta = math.sqrt(Omega[l, 0] ** 2 + Omega[l, 1] ** 2 + Omega[l, 2] ** 2)
-        c, s = cos_sin_near(theta, 0.0, 1.0, 0.0)  # as the rotation (pig) takes them
-        run = segment_rows_space(C, D, l, run, k, ell, Omega[l, 0], Omega[l, 1], Omega[l, 2], c, s)
-    return C, D
 
 
 @kernel
@@ -394,16 +365,6 @@ def energy(omega, metric, lengths, age, beta):
         else:
             total += lengths[l] * math.exp(beta * age[l]) * square
     return 0.5 * total
-
-
-@kernel
-def linearise(k, ell, Omega):
-    """The rows C, D at the iterate with tangents k and cumulative rotation Omega: planar for
-    Omega of shape (n,), spatial (the left Jacobian) for (n, 3).  The branch is decided when the
-    caller is compiled, so a planar caller never compiles the spatial kernel."""
-    if Omega.ndim == 1:
-        return rows_plane(k, ell)
-    return rows_space(k, ell, Omega)
 
 
 @kernel

@@ -13,13 +13,12 @@ import pytest
 
 PLANAR_DISCS = """
 from stemsolver import SolverOptions, simulate
-from stemsolver.pushout import dual
 from stemsolver.geometry import vectors as geometry
 from stemsolver.pushout import sqp as pushout
 from stemsolver.problem.paper import simulation2
 run = simulate(*simulation2(7.0), SolverOptions(ds=0.05, T=2.5, scheme="rotation"))
 assert run.summary.status == "completed" and run.summary.counters["qp_solves"] > 0
-print("space", len(geometry.rotate_space.signatures) + len(dual.rows_space.signatures))
+print("space", len(geometry.rotate_space.signatures))
 print("rounds", [signature[4].ndim for signature in pushout.rounds.signatures])
 """
 

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from stemsolver.pushout.dual import (INFEASIBLE, constraint_sums, energy_metric, factor_append, factor_drop, factor_solve,
-                                     gram_block, least_distance, linearise, metric_of, rows_plane, rows_space,
-                                     working_set)
+                                     gram_block, least_distance, metric_of, working_set)
 from stemsolver.problem.model import Model
 from stemsolver.problem.stem import Stem
 
+from tests.stemsolver.pushout.rows import linearise, rows_plane, rows_space
 from tests.stemsolver.pushout.test_least_distance import check
 
 

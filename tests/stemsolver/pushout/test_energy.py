@@ -7,9 +7,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stemsolver.pushout.dual import constraint_sums, energy, energy_metric, linearise, working_set
+from stemsolver.pushout.dual import constraint_sums, energy, energy_metric, working_set
 from stemsolver.problem.model import Model
 from stemsolver.problem.stem import Stem
+
+from tests.stemsolver.pushout.rows import linearise
 
 MODEL = Model(beta=1.4, c1=0.3, c2=1.7)
 

@@ -20,12 +20,13 @@ import pytest
 
 from scipy.optimize import nnls
 
-from stemsolver.pushout.dual import constraint_sums, energy_metric, gram_block, linearise, rotation, working_set
+from stemsolver.pushout.dual import constraint_sums, energy_metric, gram_block, rotation, working_set
 from stemsolver.geometry.vectors import columns, midpoint_sums
 from stemsolver.problem.model import Model
 from stemsolver.problem.stem import Stem
 
 from tests.stemsolver.pushout.pushout_oracle import exact_nodes
+from tests.stemsolver.pushout.rows import linearise
 
 MODEL = Model(beta=2.0, c1=0.3, c2=1.7)
 

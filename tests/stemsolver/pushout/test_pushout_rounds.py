@@ -40,7 +40,6 @@ from scipy.spatial.transform import Rotation
 from stemsolver import Disc, HalfPlane, Model, SolverOptions, simulate
 from stemsolver.shapes.field import DistanceField
 from stemsolver.shapes.field import block_bounds, bounded_pairs
-from stemsolver.pushout.dual import linearise
 from stemsolver.shapes import BLOCK
 from stemsolver.pushout import sqp
 from stemsolver.pushout.sqp import (SOLVED, TRUST_TURN, PushOut, first_iterate, iterate, kkt, largest_turn, limit,
@@ -49,6 +48,7 @@ from stemsolver.problem.paper import simulation2
 from stemsolver.problem.stem import Stem
 
 from tests.stemsolver.pushout.linearised import dense_rows, inverse_energy_weights, least_turn
+from tests.stemsolver.pushout.rows import linearise
 from tests.stemsolver.pushout.pushout_oracle import exact_nodes
 
 DS = 0.02
