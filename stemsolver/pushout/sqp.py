@@ -294,9 +294,9 @@ def iterate(k0, k_ext0, ell, omega, last, ref):
     - the nodes P, and the largest |P - last| over all entries: the step of a round (the stop
       test, and the travel of the distances' bounds).
 
-    ``like`` has the shape of a rotation field, (n,) in the plane and (n, 3) in space:
-    the branch is decided when the kernel is compiled, so a planar caller compiles no
-    3D code.  ``ref`` and the returned ``turns``: (n + 1, 3), per segment and for the tip the
+    The plane or space is the dimension of k0, a value at run time (k0 is a 2D array in both), so
+    both branches are compiled with :func:`rounds` (``iterate_space`` too for a planar run); each run
+    executes one.  ``ref`` and the returned ``turns``: (n + 1, 3), per segment and for the tip the
     angle, its cosine and sine (:func:`no_turns` for P(t_k-)).  Returns an :data:`Iterate`; the rows
     of the linearisation at the iterate are :func:`rows`, made only for an iterate that is solved at.
     """
