@@ -298,6 +298,18 @@ EQUIVALENT: dict[str, str] = {
        "is 0 whichever of its coordinates is read, with either sign"
        for n in (23, 26, 28, 31, 33)},  # renumbered on the code of 2026-12-24, from here to _breakdown
     "stemsolver.pushout.sqp.x_trial_depth__mutmut_5": "the row past the last node of the zero arrays is never read",
+    **{f"stemsolver.pushout.sqp.x_{name}__mutmut_{n}": "keys node * PAIRS + obstacle held as floats: integers below "
+       "2^53, exact as floats and compared the same (with the JIT off; compiled, numba would have to unify them with "
+       "the int64 keys)" for name, n in (("active_keys", 10), ("pair_keys", 5))},
+    "stemsolver.pushout.sqp.x_members__mutmut_5": _TRUTH,
+    "stemsolver.pushout.sqp.x_at_rest__mutmut_15": "the step of P(t_k-) is never read: a round's step is that of an iterate",
+    "stemsolver.pushout.sqp.x_no_turns__mutmut_5": "an array with a column more than is written: the extra one is never read",
+    "stemsolver.pushout.sqp.x_rounds__mutmut_55": ("the deepest node is read only where the rounds end badly, and set "
+                                           "there (with the JIT off; compiled, numba would have to type None)"),
+    "stemsolver.pushout.sqp.x_rounds__mutmut_60": "harmless: a stem exactly tol deep is pushed out as well",
+    "stemsolver.pushout.sqp.xǁPushOutǁ__init____mutmut_15": ("a first warm start of key 0, the pair (node 0, obstacle 0): "
+                                                        "the root is never a candidate, so it matches nothing"),
+    "stemsolver.pushout.sqp.xǁPushOutǁarguments__mutmut_20": "the segment lengths are an array of floats already",
     "stemsolver.pushout.sqp.x_within_trust_region__mutmut_6": ("harmless: a step that turns by exactly TRUST_TURN is "
                                                        "scaled by 1"),
     "stemsolver.pushout.sqp.x_rounds__mutmut_115": "harmless: a turn of exactly breakdown_rate * E is a breakdown too",
