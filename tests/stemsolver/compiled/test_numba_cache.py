@@ -77,7 +77,6 @@ def test_the_installed_cache_saves_loads_and_misses_on_a_new_stamp(tmp_path):
     assert stamp[1] == "two" and len(overloads) == 1  # (numba's stamp, ours), then the entries
 
 
-
 PLAIN = """
 from stemsolver import Simulation, SolverOptions
 from stemsolver.problem.paper import simulation2
