@@ -18,8 +18,17 @@ from pipeline.studies.phase import (JOB_SECONDS, MAPS, PROGRESS_SECONDS, Axis, P
                                     boundary_cells, estimate_text, main, with_axes)
 from pipeline.tables.io import read_table
 
-TINY = ["phase", "--map", "gamma_delta0", "--axis", "model.gamma=3:7:3", "--axis", "model.delta0=0.05:0.1:3",
-        "--ds", "0.05", "--refine", "0", "--edge-width", "0"]
+
+def tiny(ds: float = 0.05) -> list[str]:
+    """The arguments of a 3 x 3 map of ``gamma_delta0`` at one resolution, no refinement."""
+    return ["phase", "--map", "gamma_delta0", "--axis", "model.gamma=3:7:3", "--axis", "model.delta0=0.05:0.1:3",
+            "--ds", str(ds), "--refine", "0", "--edge-width", "0"]
+
+
+TINY = tiny()
+#: The resolution of a map whose cells take about 0.25 s each (0.02 s at ds 0.05, where all nine took
+#: 0.2 s and a stop sent after the second could come after the last): a stop has over a second to land.
+SLOW_CELLS_DS = 0.005
 
 
 def test_the_maps_are_at_least_40_by_25_and_contain_the_papers_values():
@@ -65,14 +74,14 @@ def test_bad_input_stops_with_one_line_before_any_run(tmp_path, capsys, args, sa
     assert not store.exists() and not (tmp_path / "out").exists()
 
 
-def study(start_cli, tmp_path, store: str, *extra):
-    return start_cli("pipeline.studies", *TINY, "--launcher", "basic", "--runs", str(tmp_path / store),
+def study(start_cli, tmp_path, store: str, *extra, ds: float = 0.05):
+    return start_cli("pipeline.studies", *tiny(ds), "--launcher", "basic", "--runs", str(tmp_path / store),
                      "--out", str(tmp_path / f"out-{store}"), *extra, cwd=tmp_path)
 
 
 def test_an_interrupted_map_resumes_without_recomputing_and_gives_the_same_table(start_cli, tmp_path):
-    whole = study(start_cli, tmp_path, "whole")
-    first = study(start_cli, tmp_path, "resumed")
+    whole = study(start_cli, tmp_path, "whole", ds=SLOW_CELLS_DS)
+    first = study(start_cli, tmp_path, "resumed", ds=SLOW_CELLS_DS)
     store = tmp_path / "resumed"
     while first.poll() is None and len(list(store.glob("*.json"))) < 2:
         time.sleep(0.02)
@@ -80,7 +89,7 @@ def test_an_interrupted_map_resumes_without_recomputing_and_gives_the_same_table
     assert first.wait(timeout=120) == 130, first.stderr.read()
     finished = {p.name: p.stat().st_mtime_ns for p in store.glob("*.json")}
     assert 2 <= len(finished) < 9
-    second = study(start_cli, tmp_path, "resumed")
+    second = study(start_cli, tmp_path, "resumed", ds=SLOW_CELLS_DS)
     assert second.wait(timeout=300) == 0 and whole.wait(timeout=300) == 0, second.stderr.read()
     assert {p.name: p.stat().st_mtime_ns for p in store.glob("*.json") if p.name in finished} == finished
     assert len(list(store.glob("*.json"))) == 9
