@@ -22,7 +22,9 @@ from pipeline.tables.io import FLUSH_ROWS, read_json, read_table
 
 from tests.conftest import CLI_ENV, file_size_limit
 
-LONG = ("+experiment=two_obstacles", "solver.ds=0.005")  # ~1580 steps: seconds of work to stop
+#: 5980 steps, 1.7 s of steps on the 2-core machine: a stop sent after the first flushes lands with over a
+#: second to spare (at T 12 the 1780 steps took 0.3 s, within a loaded machine's delay).
+LONG = ("+experiment=two_obstacles", "solver.ds=0.005", "solver.T=30")
 #: The longest a run may take to end after its fault (a run that hangs fails the test).
 BOUND = 120
 

@@ -28,7 +28,10 @@ def poll(ready, timeout: float = 120, every: float = 0.05) -> None:
         time.sleep(every)
 
 
-LONG = ("+experiment=two_obstacles", "solver.ds=0.005")  # ~1580 steps: seconds of work to interrupt
+SCENE = ("+experiment=two_obstacles", "solver.ds=0.005")
+#: 5980 steps, 1.7 s of steps on the 2-core machine: a signal sent after the first flushes (200 rows each) lands
+#: with over a second to spare (at T 12 the 1780 steps took 0.3 s, within a loaded machine's delay).
+LONG = (*SCENE, "solver.T=30")
 
 
 def wait(proc: subprocess.Popen, timeout: float = 300) -> tuple[int, str, str]:
@@ -57,7 +60,7 @@ def test_a_stop_signal_leaves_partial_tables_a_closed_recording_and_a_summary_na
     assert summary["message"].startswith(f"interrupted by {signum.name} after step ")
     assert err.strip().splitlines() == [f"interrupted: {summary['message']}"]
     metrics = read_table(run / "metrics.parquet")
-    assert FLUSH_ROWS <= len(metrics) == summary["steps"] + 1 < 1580
+    assert FLUSH_ROWS <= len(metrics) == summary["steps"] + 1 < 5980
     pd.testing.assert_frame_equal(read_table(run / "metrics.csv"), metrics, check_exact=True)
     assert not (run / "metrics.partial.csv").exists() and not list(run.glob(".*.tmp"))
     verify_recording(run / "recording.rrd")
@@ -94,9 +97,9 @@ def test_a_recording_that_cannot_be_written_keeps_the_tables_and_the_summary(tmp
 
 def test_one_signal_stops_a_sweep_and_its_table_marks_the_jobs_not_run(start_cli, tmp_path):
     sweep = tmp_path / "sweep"
-    proc = start_cli("pipeline", "-m", *LONG, "recording=off", "solver.T=2,12,12,12", f"hydra.sweep.dir={sweep}",
+    proc = start_cli("pipeline", "-m", *SCENE, "recording=off", "solver.T=2,30,30,30", f"hydra.sweep.dir={sweep}",
                      cwd=tmp_path)
-    partial = sweep / "1" / "metrics.partial.csv"  # run 1 has made FLUSH_ROWS of its ~1580 steps
+    partial = sweep / "1" / "metrics.partial.csv"  # run 1 has made FLUSH_ROWS of its 5980 steps
     poll(lambda: partial.exists() or proc.poll() is not None)
     proc.send_signal(signal.SIGTERM)
     code, _, err = wait(proc)
@@ -105,8 +108,8 @@ def test_one_signal_stops_a_sweep_and_its_table_marks_the_jobs_not_run(start_cli
     table = read_table(sweep / "runs.csv")
     assert list(table["run"]) == [0, 1, 2, 3]
     assert list(table["status"]) == ["completed", "interrupted", "not_started", "not_started"]
-    assert list(table["solver.T"].iloc[:2]) == [2.0, 12.0]
-    assert table["overrides"].iloc[3].endswith("solver.T=12")
+    assert list(table["solver.T"].iloc[:2]) == [2.0, 30.0]
+    assert table["overrides"].iloc[3].endswith("solver.T=30")
     assert not (sweep / "2").exists()
 
 
@@ -188,7 +191,7 @@ def test_a_parallel_sweep_stopped_keeps_each_running_job_interrupted_with_its_ou
     readable recording, the jobs not started have no folder, the table says so and the exit is 128 + n.  The runs
     are long (T 30, ~5980 steps) against the stagger of their starts, so that none ends before the signal."""
     sweep = tmp_path / "sweep"
-    proc = subprocess.Popen([sys.executable, "-m", "pipeline", "-m", f"hydra/launcher={launcher}", *options, *LONG,
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline", "-m", f"hydra/launcher={launcher}", *options, *SCENE,
                              "solver.T=30,30,30,30", f"hydra.sweep.dir={sweep}"], cwd=tmp_path,
                             env={**os.environ, "CI": "1"}, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)  # a process group of its own, as a terminal's command has

@@ -144,7 +144,7 @@ def test_no_window_edge_is_bisected_without_refinement():
 
 
 def test_sigterm_stops_the_map_with_exit_143_and_it_resumes(start_cli, tmp_path):
-    first = study(start_cli, tmp_path, "stopped")
+    first = study(start_cli, tmp_path, "stopped", ds=SLOW_CELLS_DS)
     store = tmp_path / "stopped"
     while first.poll() is None and len(list(store.glob("*.json"))) < 1:
         time.sleep(0.02)
