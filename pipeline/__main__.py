@@ -126,7 +126,7 @@ def take_away_hydra_files(run_dir: Path, top: Path | None) -> None:
 
 
 def cli(argv: list[str]) -> None:
-    """The command: checks, then Hydra, with stop signals raising :class:`pipeline.run.experiment.Interrupted`."""
+    """The command: checks, then Hydra, with stop signals raising :class:`pipeline.run.signals.Interrupted`."""
     try:
         argv = check_command_line(argv)
     except ConfigError as error:

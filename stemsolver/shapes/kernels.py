@@ -12,9 +12,10 @@ The compiled dispatch over the primitive kinds is generated from the registry
 :data:`stemsolver.shapes.base.KINDS`: :func:`dispatch` chains one inline kernel per
 kind (``if kind == code: its formula, else the rest of the chain``), which numba
 inlines into the loops as the if-elif over the kinds; the loops are kernels
-(``cache=True``) and load from the on-disk cache like every other.  The package's
-digest in the cache's stamp (:func:`stemsolver.compiled.jit.package_digest`) makes a new or
-edited shape module recompile them.
+(``cache=True``) and load from the on-disk cache like every other.  Their cache entries
+are keyed on the sources of the modules they call (:func:`stemsolver.compiled.jit.called_sources`
+follows the chain to every shape module of the registry), so a new or edited shape module
+recompiles them.
 """
 from __future__ import annotations
 
