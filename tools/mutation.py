@@ -131,11 +131,14 @@ _MEDIAL = ("a point inside a box exactly as deep below two faces (on its medial 
 _CENTRE = ("a point exactly at a disc's centre or on a capsule's axis (deep inside, where n is undefined) gets "
            "a NaN normal instead of 0; no run gets there")
 _TRUTH = "the array is only tested for truth: ones as floats are true"
-_COUNTS = "counters held as floats count the same; the kernel adds 1 either way"
 _SHORTCUT = ("with no points or no obstacles the kernel gives the same empty or infinite answer: the test is "
              "a shortcut")
 _ROUNDING = "a column enters the NNLS with a gradient of 10 m eps |A_jj|^(1/2) or below: rounding"
 _NO_CLINGING = "without clinging phi is empty (phi.size is 0): normal, gamma and delta0 are never read"
+_AT_THE_MARGIN = ("harmless: a block or pair whose bound is exactly the margin (or the reach) is evaluated too; "
+                  "its pairs are kept only below the margin (no test or run meets the equality)")
+_LOOSER = ("harmless: a looser lower bound of the block's Phi (the move over more middles, or the box bound of "
+           "a last block the last query had whole): more distances evaluated, the same Phi below the margin")
 _PIVOT = "another pivot order of the active-set method; the NNLS solution it reaches is the same"
 _NNLS_STOP = ("the outer loop stops only at a solve of the passive set (w = z > 0 there) with no gradient above "
               "the tolerance off it, the NNLS optimum, which fixes u: another path, within the cap of 3m + 10 "
@@ -276,19 +279,24 @@ EQUIVALENT: dict[str, str] = {
     **{f"stemsolver.obstacles.x_signed_distance__mutmut_{n}": "sdist discards the evaluation counts"
        for n in (13, 15, 16)},
     "stemsolver.obstacles.x_signed_distance__mutmut_26": "merged None is false, as False: the per-obstacle columns",
-    # stemsolver/contact.py
-    **{f"stemsolver.contact.x_near_bounds__mutmut_{n}": _TRUTH for n in (3, 5)},
-    "stemsolver.contact.x_near_bounds__mutmut_6": "the columns past the last obstacle are never read",
-    "stemsolver.contact.x_near_bounds__mutmut_18": ("harmless: a block whose bound is exactly the margin is "
-                                                    "evaluated too; its pairs are kept only below the margin"),
-    "stemsolver.contact.x_near_pairs__mutmut_14": "merged None is false, as False: the per-obstacle columns",
-    "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_13": _COUNTS,
-    "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_9": _COUNTS,
-    "stemsolver.contact.xǁDistanceFieldǁ__init____mutmut_11": _COUNTS,
-    "stemsolver.contact.xǁDistanceFieldǁ_args__mutmut_3": _DTYPE,
-    "stemsolver.contact.xǁDistanceFieldǁ_args__mutmut_5": _DTYPE,
-    "stemsolver.contact.xǁDistanceFieldǁquery__mutmut_1": _SHORTCUT,
-    "stemsolver.contact.xǁDistanceFieldǁnear__mutmut_1": _SHORTCUT,
+    # stemsolver/shapes/field.py (the run of 2026-12-24)
+    **{f"stemsolver.shapes.field.x_{name}__mutmut_{n}": _AT_THE_MARGIN
+       for name, n in (("near_bounds", 11), ("middles_nearest", 83), ("bounded_pairs", 20), ("block_near", 3),
+                       ("pairs_below", 27), ("pairs_below", 67))},
+    **{f"stemsolver.shapes.field.x_{name}__mutmut_{n}": "merged None is false, as False: the per-obstacle columns"
+       for name, n in (("middles_nearest", 92), ("near_pairs", 14), ("bounded_pairs", 29), ("pairs_below", 82))},
+    **{f"stemsolver.shapes.field.x_middles_nearest__mutmut_{n}": _LOOSER for n in (25, 26, 35)},
+    "stemsolver.shapes.field.x_block_near__mutmut_5": ("every block's points are then looked at one by one, with "
+                                                      "the same test per point: the same pairs evaluated"),
+    **{f"stemsolver.shapes.field.x_pairs_below__mutmut_{n}": _TRUTH for n in (39, 41)},
+    "stemsolver.shapes.field.x_pairs_below__mutmut_64": "hit is only tested for truth: None is false, as False",
+    "stemsolver.shapes.field.xǁDistanceFieldǁ_args__mutmut_3": _DTYPE,
+    "stemsolver.shapes.field.xǁDistanceFieldǁ_args__mutmut_5": _DTYPE,
+    "stemsolver.shapes.field.xǁDistanceFieldǁquery__mutmut_1": _SHORTCUT,
+    "stemsolver.shapes.field.xǁDistanceFieldǁnear__mutmut_1": _SHORTCUT,
+    **{f"stemsolver.shapes.field.xǁMiddleBoundsǁ__init____mutmut_{n}": ("a first query keeps no block's bound from "
+       "one remembered middle or one row of bounds (it needs all the middles of a block): the broad phase's boxes")
+       for n in (3, 5)},
     # stemsolver/pushout/sqp.py (the full run with the inlined kernels mutated)
     **{f"stemsolver.pushout.sqp.x_iterate_plane__mutmut_{n}": "P_0 = 0 in every iterate: the root's term of the step "
        "and the reach is 0 whichever of its coordinates is read" for n in (22, 25, 27, 42, 45, 47)},

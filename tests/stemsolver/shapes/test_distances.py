@@ -378,6 +378,17 @@ def test_near_costs_the_evaluations_of_the_broad_phase_as_query_does():
     assert counts[0] == counts[1] and counts[0][2] == 0 and counts[0][0] < len(x)
 
 
+def test_a_field_counts_its_evaluations_into_the_counter_it_is_given():
+    """A run's distance field counts into the run's counter (``Work.distance_evaluations``), not a copy:
+    the array given is the field's, its counts are a fresh field's, and it goes on from where it was."""
+    counter = np.array([5, 0, 7], dtype=np.int64)
+    field, fresh = DistanceField(SCENE, evaluations=counter), DistanceField(SCENE)
+    field.near(line(), 0.05)
+    fresh.near(line(), 0.05)
+    assert field.evaluations is counter and fresh.evaluations.dtype == np.int64
+    assert counter.tolist() == [5 + fresh.evaluations[0], fresh.evaluations[1], 7] and fresh.evaluations[0] > 0
+
+
 def test_clinging_query_at_the_middles_is_query_there_with_the_broad_phase_s_cost():
     """``at_middles`` (the clinging query of (PSD2), from the tangents) gives what ``query`` gives at
     the segment middles P_l + ell_l k_l / 2, and evaluates the same distances: the far disc none."""
@@ -436,6 +447,42 @@ def test_clinging_queries_from_the_last_query_s_bounds_are_exact_below_the_margi
     assert carried.evaluations[1] == 0 and later[0] < 0.5 * later_fresh[0], (later, later_fresh)
 
 
+def test_clinging_queries_carried_to_a_tail_that_swings_into_the_margin_find_every_middle_that_came_near():
+    """The tail of a straight stem (its segments from 3 BLOCK on) swings about its first node by 0.03 rad a
+    query, towards three small discs that its blocks reach at 0.02 when it has turned by 0.3 rad, and grows a
+    segment a query, while the first three blocks stay where they were.  With the bounds of the last query
+    (:class:`~stemsolver.shapes.field.MiddleBounds`) every middle that came below the margin is found, with
+    brute force's Phi; and the bounds each query leaves are lower bounds of Phi over each block, equal to
+    its least Phi where the block was evaluated (three blocks at the end), at or above the margin where it
+    was not."""
+    from stemsolver.shapes.field import MiddleBounds
+
+    margin, ell0, tail, turn = 0.05, 0.01, 3 * BLOCK, 0.3
+    kink = np.array([tail * ell0, 0.0])
+    along, across = np.array([np.cos(turn), np.sin(turn)]), np.array([-np.sin(turn), np.cos(turn)])
+    scene = (*(Disc(tuple(kink + r * along + 0.07 * across), 0.05) for r in (0.16, 0.48, 0.80)),
+             Disc((5.0, 5.0), 0.5))
+    carried, bounds = DistanceField(scene), MiddleBounds(2, len(scene))
+    found = []
+    for step in range(11):
+        n = 6 * BLOCK + 5 + step
+        angle = np.where(np.arange(n) < tail, 0.0, turn * step / 10)
+        k, ell = np.column_stack((np.cos(angle), np.sin(angle))), np.full(n, ell0)
+        phi, normal = carried.at_middles(k, ell, margin, bounds)
+        middles = np.cumsum(ell[:, None] * k, axis=0) - ell[:, None] * k / 2
+        each = np.array([expected_phi(shape, middles) for shape in scene])  # (obstacles, middles)
+        near = each.min(axis=0) < margin
+        assert np.array_equal(phi < margin, near), step
+        np.testing.assert_allclose(phi[near], each.min(axis=0)[near], rtol=0, atol=1e-13)
+        assert not near[:tail].any()
+        least = np.array([each[:, b:b + BLOCK].min(axis=1) for b in range(0, n, BLOCK)])  # (blocks, obstacles)
+        assert np.all(bounds.least <= least + 1e-13), step
+        exact = np.isclose(bounds.least, least, rtol=0, atol=1e-13)
+        assert np.all(exact | (bounds.least >= margin)), step
+        found.append(sorted({j // BLOCK for j in np.flatnonzero(near)}))
+    assert found[0] == [] and found[-1] == [3, 4, 5] and carried.evaluations[3] == 0, found
+
+
 def test_a_pair_at_exactly_the_margin_is_not_near():
     disc = Disc((0.0, 0.0), 0.5)
     x = np.array([[0.75, 0.0], [0.625, 0.0]])  # Phi = 0.25 and 0.125, binary fractions
@@ -459,22 +506,29 @@ def test_the_boxes_of_the_blocks_are_numpy_s_least_and_largest_coordinates(dim, 
     np.testing.assert_array_equal(hi, [rising[min(b + BLOCK, n) - 1] for b in range(0, n, BLOCK)])
 
 
-def test_pairs_from_lower_bounds_are_the_pairs_of_the_broad_phase_at_the_cost_of_the_bounds_below_the_margin():
-    """``bounded_pairs`` gives the broad phase's pairs, a lower bound of every Phi_o(x_j) and its least
-    value per block; after the points move by at most delta per coordinate (travel sqrt(2) delta:
-    Phi is 1-Lipschitz), ``pairs_below`` finds exactly the pairs of the moved points, evaluating
-    only the pairs whose bound less the travel is below the margin (fewer than the broad phase),
-    and keeps the bounds and their least values per block."""
+@pytest.mark.parametrize("low, margin", [(0.0, 0.05), (-1.0, 0.05), (0.0, 0.3)],
+                         ids=["near-the-first-blocks", "near-the-last-block", "wide-margin"])
+def test_pairs_from_lower_bounds_are_the_pairs_of_the_broad_phase_at_the_cost_of_the_bounds_below_the_margin(
+        low, margin):
+    """``bounded_pairs`` gives the broad phase's pairs, a lower bound of every Phi_o(x_j), Phi itself where
+    the broad phase evaluated it and at least the margin elsewhere, and its least value per block; after the
+    points move by at most delta per coordinate (travel sqrt(2) delta: Phi is 1-Lipschitz), ``pairs_below``
+    finds exactly the pairs of the moved points, evaluating only the pairs whose bound less the travel is
+    below the margin (fewer than the broad phase), and keeps the bounds (Phi plus the travel where it
+    evaluated) and their least values per block.  The points rise along x = 0.55 from y = ``low``: the disc
+    and the capsule are near their first blocks or their last (of four, more than the obstacles), and with
+    the wide margin near three blocks."""
     rng = np.random.default_rng(5)
-    x = line()
+    x = line() + [0.0, low]
     s = ShapeArrays.of(SCENE)
-    margin = 0.05
     lo, hi = block_bounds(x)
     counts = np.zeros(len(SCENE), dtype=np.int64)
     *pairs, seen, least = bounded_pairs(x, lo, hi, margin, s.offsets, s.kinds, s.params, counts)
     for got, expected in zip(pairs, DistanceField(SCENE).near(x, margin)):
         np.testing.assert_array_equal(got, expected)
-    assert np.all(seen <= brute_force(x).T + 1e-12)
+    exact = brute_force(x).T
+    assert np.all(seen <= exact + 1e-12)
+    assert np.all(np.isclose(seen, exact, rtol=0, atol=1e-13) | (seen >= margin))
     delta = 0.01
     travel = np.sqrt(2) * delta
     moved = x + rng.uniform(-delta, delta, x.shape)
@@ -484,6 +538,8 @@ def test_pairs_from_lower_bounds_are_the_pairs_of_the_broad_phase_at_the_cost_of
     broad = DistanceField(SCENE)
     for a, b in zip(got, broad.near(moved, margin)):
         np.testing.assert_array_equal(a, b)
-    assert counts.sum() == evaluated < broad.evaluations.sum()
-    assert np.all(seen - travel <= brute_force(moved).T + 1e-12)
+    assert len(got[0]) > 0 and counts.sum() == evaluated < broad.evaluations.sum()
+    exact = brute_force(moved).T
+    assert np.all(seen - travel <= exact + 1e-12)
+    assert np.all(np.isclose(seen - travel, exact, rtol=0, atol=1e-13) | (seen - travel >= margin))
     np.testing.assert_array_equal(least, [seen[b:b + BLOCK].min(axis=0) for b in range(0, len(x), BLOCK)])
