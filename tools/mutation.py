@@ -74,7 +74,7 @@ MODULES = {
                            "tests/pipeline/run/test_output_order.py", "tests/pipeline/run/test_app.py"],
     "pipeline/run/summary.py": ["tests/pipeline/run/test_summary.py"],
     "stemsolver/problem/stem.py": ["tests/stemsolver/problem/test_stem.py", "tests/stemsolver/problem/test_stem_invariants.py",
-                           "tests/stemsolver/regular/test_free_growth.py"],
+                           "tests/stemsolver/regular/test_free_growth.py", "tests/stemsolver/problem/test_tip_tangent.py"],
     "stemsolver/run/outcomes.py": ["tests/stemsolver/run/test_outcome_definitions.py", "tests/stemsolver/run/test_outcomes.py",
                                "tests/stemsolver/run/test_section7.py"],
     "stemsolver/regular/schemes.py": ["tests/stemsolver/regular/test_scheme_quadrature.py", "tests/stemsolver/regular/test_scheme_order.py",
@@ -201,10 +201,7 @@ EQUIVALENT: dict[str, str] = {
     # pipeline/run/summary.py
     "pipeline.run.summary.x_extremes__mutmut_9": _NAN,
     # stemsolver/problem/stem.py
-    "stemsolver.problem.stem.xǁStemǁ__init____mutmut_3": _DTYPE,
-    "stemsolver.problem.stem.xǁStemǁ__init____mutmut_5": _DTYPE,
-    "stemsolver.problem.stem.xǁStemǁ__init____mutmut_16": _DTYPE,
-    "stemsolver.problem.stem.xǁStemǁ__init____mutmut_18": _DTYPE,
+    **{f"stemsolver.problem.stem.xǁStemǁ__init____mutmut_{n}": _DTYPE for n in (3, 5, 13, 15, 27, 29)},
     # stemsolver/run/outcomes.py
     **{f"stemsolver.run.outcomes.x_center__mutmut_{n}": _DTYPE for n in (2, 4, 9, 11, 13, 15)},
     **{f"stemsolver.run.outcomes.x_winding_axis__mutmut_{n}": _DTYPE for n in (3, 5, 7, 9, 11, 13)},
@@ -228,16 +225,22 @@ EQUIVALENT: dict[str, str] = {
                                                   "(x < c_x left, x > c_x right) leaves open",
     "stemsolver.run.outcomes.x_pass_turn__mutmut_23": "a slice that ends past the last node ends at the last node",
     # stemsolver/regular/forces.py
-    "stemsolver.regular.forces.x_psi_weighted__mutmut_3": _PLANE_COLUMNS,
-    "stemsolver.regular.forces.x_psi_weighted__mutmut_5": _PLANE_COLUMNS,
-    "stemsolver.regular.forces.x_psi_weighted__mutmut_79": "k x e3 has no e3 component: out[i, 2] is 0 before += as before =",
+    **{f"stemsolver.regular.forces.x_psi_weighted__mutmut_{n}": _PLANE_COLUMNS for n in (4, 6)},
+    **{f"stemsolver.regular.forces.x_psi_weighted__mutmut_{n}": "in the plane only b0 enters Psi: b1 and b2 are "
+       "space's" for n in (21, 22)},
+    "stemsolver.regular.forces.x_psi_weighted__mutmut_78": "k x e3 has no e3 component: out[i, 2] is 0 before += as before =",
     "stemsolver.regular.forces.xǁGrowthFieldǁ__init____mutmut_25": _NO_CLINGING,
     "stemsolver.regular.forces.xǁGrowthFieldǁevaluate__mutmut_3": _NO_CLINGING,
     "stemsolver.regular.forces.xǁGrowthFieldǁ__init____mutmut_1": "GrowthField.model is read by no caller: beta, kappa and "
                                                           "the clinging law are taken from the model in __init__",
     # stemsolver/geometry/vectors.py
     "stemsolver.geometry.vectors.x_rotate__mutmut_6": "v is always (n, d): axis +1 is axis -1",
-    "stemsolver.geometry.vectors.x_rotation_norm__mutmut_10": "w is (n, 3) in space: axis +1 is axis -1",
+    **{f"stemsolver.geometry.vectors.x_cos_sin_near__mutmut_{n}": ("harmless: at exactly the end of a polynomial's "
+       "range the lower degree (or the polynomial instead of the library) still truncates below 1e-17")
+       for n in (5, 10, 22)},
+    "stemsolver.geometry.vectors.x_turn__mutmut_1": "the rotation runs over the rows of k: the rows of I past them are "
+                                                    "never read",
+    "stemsolver.geometry.vectors.x_turn__mutmut_23": "the extension is one vector: the second angle is never read",
     **{f"stemsolver.geometry.vectors.x_rotate__mutmut_{n}": _ANGLES for n in (16, 18, 24, 26)},
     **{f"stemsolver.geometry.vectors.x_columns__mutmut_{n}": _DTYPE for n in (6, 8)},
     "stemsolver.geometry.vectors.x_columns__mutmut_10": "numpy takes any negative size in reshape as the one it infers",
@@ -294,9 +297,8 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.shapes.field.xǁDistanceFieldǁ_args__mutmut_5": _DTYPE,
     "stemsolver.shapes.field.xǁDistanceFieldǁquery__mutmut_1": _SHORTCUT,
     "stemsolver.shapes.field.xǁDistanceFieldǁnear__mutmut_1": _SHORTCUT,
-    **{f"stemsolver.shapes.field.xǁMiddleBoundsǁ__init____mutmut_{n}": ("a first query keeps no block's bound from "
-       "one remembered middle or one row of bounds (it needs all the middles of a block): the broad phase's boxes")
-       for n in (3, 5)},
+    "stemsolver.shapes.field.xǁMiddleBoundsǁ__init____mutmut_5": ("a first query keeps no block's bound from one row "
+                                                                  "of bounds without its middles: the broad phase's boxes"),
     # stemsolver/pushout/sqp.py (the full run with the inlined kernels mutated)
     **{f"stemsolver.pushout.sqp.x_iterate_plane__mutmut_{n}": "P_0 = 0 in every iterate: the root's term of the step "
        "and the reach is 0 whichever of its coordinates is read" for n in (22, 25, 27, 42, 45, 47)},

@@ -12,7 +12,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from stemsolver.geometry.vectors import (MEDIUM_TURN, SHORT_TURN, SMALL_TURN, columns, cos_sin_near, cross,
-                                         midpoint_sums, node_sums, rotate, spin, up)
+                                         midpoint_sums, node_sums, rotate, spin, turn, up)
 
 RNG = np.random.default_rng(12)
 
@@ -64,18 +64,44 @@ def test_the_spatial_cross_product_and_spin_are_numpys():
     np.testing.assert_array_equal(spin(a, b), np.cross(a, b))
 
 
-@pytest.mark.parametrize("shape", [(6,), (6, 1)])
+@pytest.mark.parametrize("shape", [(9,), (9, 1)])
 def test_the_planar_rotation_is_complex_multiplication(shape):
-    v, w = RNG.normal(size=(6, 2)), RNG.uniform(-4, 4, size=6)
+    """Angles over several turns, and within SMALL_TURN of 1 rad (where a polynomial about the wrong angle
+    would be taken)."""
+    v, w = RNG.normal(size=(9, 2)), np.concatenate((RNG.uniform(-4, 4, size=6), [1.0, 1 - 0.6 * SMALL_TURN,
+                                                                                 1 + 0.9 * SMALL_TURN]))
     turned = (v[:, 0] + 1j * v[:, 1]) * np.exp(1j * w)
     np.testing.assert_allclose(rotate(v, w.reshape(shape)), np.stack((turned.real, turned.imag), axis=-1),
                                rtol=1e-13, atol=1e-14)
 
 
 def test_the_spatial_rotation_is_the_exponential_of_the_rotation_vector():
-    v = RNG.normal(size=(8, 3))
-    w = RNG.normal(size=(8, 3)) * RNG.uniform(0, 3, size=(8, 1))
+    """Rotation vectors of length up to 3, and within SMALL_TURN of 1 rad."""
+    v, direction = RNG.normal(size=(11, 3)), RNG.normal(size=(11, 3))
+    size = np.concatenate((RNG.uniform(0, 3, size=8), [1.0, 1 - 0.6 * SMALL_TURN, 1 + 0.9 * SMALL_TURN]))
+    w = direction / np.linalg.norm(direction, axis=1)[:, None] * size[:, None]
     np.testing.assert_allclose(rotate(v, w), Rotation.from_rotvec(w).apply(v), rtol=1e-12, atol=1e-13)
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_a_step_turns_the_segments_by_dt_i_and_the_extension_by_dt_i_at_the_tip(d):
+    """``turn``: k_l <- R[dt I_l] k_l for the first len(k) rows of I (Psi taken at a state later in the
+    step has more segments) and k_ext <- R[dt I_tip] k_ext; against complex multiplication in the plane
+    and scipy's rotation in space."""
+    n, m, dt = 5, 7, 0.3
+    k, k_ext = RNG.normal(size=(n, d)), RNG.normal(size=d)
+    if d == 2:
+        inner, total = RNG.uniform(-2, 2, m), 1.7
+        turned = (k[:, 0] + 1j * k[:, 1]) * np.exp(1j * dt * inner[:n])
+        tip = (k_ext[0] + 1j * k_ext[1]) * np.exp(1j * dt * total)
+        expected, expected_ext = np.column_stack((turned.real, turned.imag)), np.array([tip.real, tip.imag])
+    else:
+        inner, total = RNG.normal(size=(m, 3)), RNG.normal(size=3)
+        expected = Rotation.from_rotvec(dt * inner[:n]).apply(k)
+        expected_ext = Rotation.from_rotvec(dt * total).apply(k_ext)
+    got, got_ext = turn(k, k_ext, inner, total, dt)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(got_ext, expected_ext, rtol=0, atol=1e-14)
 
 
 def test_a_planar_scene_turns_the_same_in_space():

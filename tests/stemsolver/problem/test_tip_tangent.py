@@ -96,6 +96,22 @@ def test_a_polygon_s_tip_tangent_is_second_order(length):
         np.testing.assert_allclose(np.log2(np.array(last[:-1]) / last[1:]), 1.0, atol=0.1)
 
 
+@pytest.mark.parametrize("n", [2, 5])
+def test_the_tip_tangent_of_a_polygon_is_the_line_through_its_last_two_middles_at_the_tip(n):
+    """``polygon_tip`` against numpy's line through (arc length, tangent) at the last two segment middles,
+    evaluated at the tip and normalised, on a polygon that turns by 0.1-0.3 rad a segment, of unequal
+    segments, the last the shortest (a grid's tip): two segments already give the estimate."""
+    rng = np.random.default_rng(n)
+    angle = np.cumsum(rng.uniform(0.1, 0.3, n))
+    k = np.column_stack((np.cos(angle), np.sin(angle)))
+    lengths = rng.uniform(0.05, 0.2, n)
+    lengths[-1] = 0.03
+    middle = np.cumsum(lengths) - lengths / 2
+    slope, at_zero = np.polyfit(middle[-2:], k[-2:], 1)
+    tip = slope * lengths.sum() + at_zero
+    np.testing.assert_allclose(polygon_tip(k, lengths), tip / np.linalg.norm(tip), rtol=0, atol=1e-14)
+
+
 @pytest.mark.parametrize("k", [np.tile([0.6, 0.8], (5, 1)), np.array([[0.0, 0.0, 1.0]])], ids=["straight", "one-segment"])
 def test_a_straight_polygon_continues_its_last_segment(k):
     np.testing.assert_array_equal(polygon_tip(k, np.full(len(k), 0.1)), k[-1])

@@ -30,12 +30,17 @@ def near_midpoints(s: Stem) -> int:
 
 
 class Spy(DistanceField):
+    """A distance field that counts its clinging queries and keeps, for each, how many middles the bounds
+    it was given remember (None: no bounds)."""
+
     def __init__(self, obstacles):
         super().__init__(obstacles)
         self.queries = 0
+        self.remembered = []
 
     def at_middles(self, k, ell, margin, bounds=None):
         self.queries += 1
+        self.remembered.append(None if bounds is None else len(bounds.middles))
         return super().at_middles(k, ell, margin, bounds)
 
 
@@ -84,3 +89,27 @@ def test_the_seconds_of_each_effect_add_up_over_the_calls(effects, monkeypatch):
     # the field's own work (none given) is that of the run's effects and reports their seconds among its phases
     assert field.work.effects == frozenset(effects)
     assert field.work.phase_seconds() == {"regular": 0.0, "pushout": 0.0, **{effect: 3.0 for effect in effects}}
+
+
+def test_clinging_s_query_starts_from_the_bounds_its_last_query_left():
+    """The growth field gives each clinging query the bounds its last query left (the middles of the
+    stem it was made at), none before the first; Psi is that of a field without them."""
+    s = stem()
+    carried = GrowthField(VINE, frozenset({"gravity", "clinging"}), Spy((DISC,)), 2)
+    carried.weighted(s)
+    turned = s.with_tangents(np.column_stack((np.full(s.n, -1e-4), np.ones(s.n))))
+    fresh = GrowthField(VINE, frozenset({"gravity", "clinging"}), DistanceField((DISC,)), 2)
+    np.testing.assert_array_equal(carried.weighted(turned), fresh.weighted(turned))
+    assert carried.field.remembered == [0, s.n]
+
+
+def test_a_stem_of_one_segment_clings():
+    """Psi ell of a single segment (along e2, its middle at 0.03 from a disc on its right) is its clinging
+    term: grad psi x k of (PSD2) with grad psi = gamma e^{-d} n (Section 7), n = -e1, times e^{-beta age}
+    ell; gravity's kappa (k x e2) vanishes along e2."""
+    s = Stem(np.array([[0.0, 1.0]]), np.array([0.02]), 0.02)
+    field = GrowthField(VINE, frozenset({"gravity", "clinging"}), DistanceField((Disc((0.3, 0.01), 0.27),)), 2)
+    gamma, beta = VINE.clinging.gamma, VINE.beta
+    expected = -gamma * np.exp(-0.03) * np.exp(-beta * 0.01) * 0.02
+    np.testing.assert_allclose(field.weighted(s), [expected], rtol=1e-14)
+    assert field.work.psi_evaluations == 1
