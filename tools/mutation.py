@@ -65,6 +65,7 @@ _BREAKDOWN = "tests/hard/test_near_breakdown.py::"
 _CATALOGUE = "tests/hard/test_catalogue.py::"
 _PROPERTIES = "tests/hard/test_properties.py::"
 _DEPTH = "tests/stemsolver/pushout/test_pushout_depth.py::test_no_node_deeper_than_the_tolerance_after_any_push_out["
+_DRAWING = "tests/pipeline/recording/test_recording.py::"  # the recording's geometry of the shapes, without a run
 
 #: module: the test files whose tests exercise it (the rest of the fast tier adds minutes per survivor)
 MODULES = {
@@ -89,9 +90,18 @@ MODULES = {
     **{f"stemsolver/shapes/{module}.py": ["tests/stemsolver/shapes/test_obstacle_validation.py",
                                           "tests/stemsolver/shapes/test_distances.py",
                                           "tests/stemsolver/problem/test_validation.py",
-                                          "tests/stemsolver/shapes/test_polygon.py"]
+                                          "tests/stemsolver/shapes/test_polygon.py",
+                                          *(_DRAWING + name for name in (
+                                              "test_capsule_axis_quaternion_turns_e3_onto_the_axis",
+                                              "test_capsule_axis_quaternion_along_the_pole",
+                                              "test_planar_capsule_outline_is_its_boundary",
+                                              "test_half_space_quad_lies_in_its_boundary_plane"))]
        for module in ("base", "kernels", "box", "capsule", "disc", "half_plane", "polygon", "union")},
     "stemsolver/shapes/field.py": ["tests/stemsolver/shapes/test_distances.py", "tests/stemsolver/regular/test_growth_field.py"],
+    "stemsolver/run/solver.py": ["tests/stemsolver/run/test_record_figures.py", "tests/stemsolver/run/test_api.py",
+                                 "tests/stemsolver/run/test_prepare.py::test_prepare_leaves_the_run_as_it_was",
+                                 "tests/stemsolver/run/test_prepare.py::test_prepare_steps_one_copy_and_none_after_the_last_step",
+                                 "tests/stemsolver/run/test_effects.py", "tests/hard/test_bad_input.py"],
     "stemsolver/pushout/dual.py": ["tests/stemsolver/pushout/test_energy.py", "tests/stemsolver/pushout/test_linearisation.py",
                            "tests/stemsolver/pushout/test_least_distance.py", "tests/stemsolver/pushout/test_dual_kernels.py",
                            _KKT + "test_one_linearised_round_squares_the_depth_ol3"],
@@ -244,44 +254,49 @@ EQUIVALENT: dict[str, str] = {
     **{f"stemsolver.geometry.vectors.x_rotate__mutmut_{n}": _ANGLES for n in (16, 18, 24, 26)},
     **{f"stemsolver.geometry.vectors.x_columns__mutmut_{n}": _DTYPE for n in (6, 8)},
     "stemsolver.geometry.vectors.x_columns__mutmut_10": "numpy takes any negative size in reshape as the one it infers",
-    # stemsolver/obstacles.py
-    "stemsolver.obstacles.x__params__mutmut_1": "the radius [6] is read for discs and capsules only, which always give it",
-    **{f"stemsolver.obstacles.x__unit__mutmut_{n}": "_unit gets one normal (a 1-D array): the norm over every axis "
-       "is the norm over the last, and keepdims does not change the division" for n in (3, 6, 7, 10)},
-    **{f"stemsolver.obstacles.x__unit__mutmut_{n}": "only a zero normal reaches the other branch, and validate "
-       "refuses it" for n in (14, 18, 20)},
-    **{f"stemsolver.obstacles.xǁ{shape}ǁbounds__mutmut_{n}": _DTYPE for shape, n in
-       (("Disc", 3), ("Disc", 5), ("Capsule", 3), ("Capsule", 5), ("Capsule", 7), ("Capsule", 9), ("Box", 3),
-        ("Box", 5), ("Box", 7), ("Box", 9))},
-    "stemsolver.obstacles.xǁHalfPlaneǁprimitives__mutmut_7": _DTYPE,
-    "stemsolver.obstacles.xǁHalfPlaneǁprimitives__mutmut_9": _DTYPE,
-    **{f"stemsolver.obstacles.xǁShapeArraysǁ{name}__mutmut_{n}": _DTYPE for name, n in
+    # stemsolver/shapes/*.py (the runs of 2026-12-24; they were stemsolver/obstacles.py)
+    "stemsolver.shapes.base.x_row__mutmut_1": "the radius [6] is read for discs and capsules only, which always give it",
+    **{f"stemsolver.shapes.half_plane.x__unit__mutmut_{n}": "_unit gets one normal (a 1-D array): the norm over "
+       "every axis is the norm over the last, and keepdims does not change the division" for n in (3, 6, 7, 10)},
+    **{f"stemsolver.shapes.half_plane.x__unit__mutmut_{n}": "only a zero normal reaches the other branch, and "
+       "validate refuses it" for n in (14, 18, 20)},
+    **{f"stemsolver.shapes.{module}.xǁ{shape}ǁbounds__mutmut_{n}": _DTYPE for module, shape, ns in
+       (("disc", "Disc", (3, 5)), ("capsule", "Capsule", (3, 5, 7, 9)), ("box", "Box", (3, 5, 7, 9)),
+        ("polygon", "Polygon", (3, 5))) for n in ns},
+    **{f"stemsolver.shapes.half_plane.xǁHalfPlaneǁprimitives__mutmut_{n}": _DTYPE for n in (7, 9)},
+    **{f"stemsolver.shapes.kernels.xǁShapeArraysǁ{name}__mutmut_{n}": _DTYPE for name, n in
        (("of", 10), ("of", 12), ("of", 19), ("of", 21), ("sdist", 10), ("sdist", 12))},
-    **{f"stemsolver.obstacles.x_box__mutmut_{n}": "face is set at the first axis (every gap exceeds -inf)"
-       for n in (10, 22)},
-    "stemsolver.obstacles.x_box__mutmut_12": "is_out None or a test is that test's truth, as False or it is",
-    "stemsolver.obstacles.x_box__mutmut_32": ("a point out along the first axis only is then taken as inside: "
-                                              "the nearest face's normal is the gradient's direction, the same n"),
-    "stemsolver.obstacles.x_box__mutmut_42": "in the plane the third component is never stored",
-    "stemsolver.obstacles.x_box__mutmut_80": "harmless: " + _MEDIAL,
-    "stemsolver.obstacles.x_box_axis__mutmut_4": "harmless: " + _MEDIAL,
-    "stemsolver.obstacles.x_box_axis__mutmut_6": "dividing by +-1 is multiplying by +-1",
-    "stemsolver.obstacles.x_box_axis__mutmut_15": "at rel = 0 the gap is -h < 0: the component is 0 times the sign",
-    "stemsolver.obstacles.x_capsule__mutmut_58": "in the plane the third coordinates are zeros: v2 = 0, and r2 skips it",
-    "stemsolver.obstacles.x_capsule__mutmut_65": "in the plane the third component is never stored nor summed",
-    **{f"stemsolver.obstacles.x_capsule__mutmut_{n}": "harmless: " + _CENTRE for n in (84, 85)},
-    "stemsolver.obstacles.x_capsule__mutmut_87": "at r = 0 v is the zero vector: divided by 1 or 2 it is 0",
-    "stemsolver.obstacles.x_evaluate__mutmut_52": "in the plane the third coordinate of a point is never read",
-    "stemsolver.obstacles.x_lower_bounds__mutmut_27": ("for a zero component of the normal either corner adds "
-                                                       "(corner - p) * 0 = 0"),
-    "stemsolver.obstacles.x_nearest__mutmut_18": "harmless: a point exactly as near two obstacles gets the later "
-                                                 "one's index and normal (both are nearest)",
-    "stemsolver.obstacles.x_signed_distance__mutmut_3": _TRUTH,
-    "stemsolver.obstacles.x_signed_distance__mutmut_5": _TRUTH,
-    "stemsolver.obstacles.x_signed_distance__mutmut_9": "the columns past the last obstacle are never read",
-    **{f"stemsolver.obstacles.x_signed_distance__mutmut_{n}": "sdist discards the evaluation counts"
+    **{f"stemsolver.shapes.box.x_distance__mutmut_{n}": "face is set at the first axis (every gap exceeds -inf)"
+       for n in (12, 24)},
+    **{f"stemsolver.shapes.box.x_distance__mutmut_{n}": "is_out None or a test is that test's truth, as False or it is"
+       for n in (14, 34)},
+    "stemsolver.shapes.box.x_distance__mutmut_44": "in the plane the third component is never stored",
+    "stemsolver.shapes.box.x_distance__mutmut_82": "harmless: " + _MEDIAL,
+    "stemsolver.shapes.box.x_box_axis__mutmut_4": "harmless: " + _MEDIAL,
+    "stemsolver.shapes.box.x_box_axis__mutmut_6": "dividing by +-1 is multiplying by +-1",
+    "stemsolver.shapes.box.x_box_axis__mutmut_15": "at rel = 0 the gap is -h < 0: the component is 0 times the sign",
+    **{f"stemsolver.shapes.{module}.x_bound__mutmut_2": ("harmless: a box bound without the third axis (d None is "
+       "not 3) is a lower one: the broad phase evaluates more") for module in ("box", "capsule")},
+    **{f"stemsolver.shapes.capsule.x_round_distance__mutmut_{n}": "in the plane the third coordinates are zeros: "
+       "v2 = 0 either way" for n in (60, 94)},
+    **{f"stemsolver.shapes.capsule.x_round_distance__mutmut_{n}": "in the plane the third component is never "
+       "stored nor summed" for n in (67, 98)},
+    **{f"stemsolver.shapes.capsule.x_round_distance__mutmut_{n}": "harmless: " + _CENTRE for n in (86, 87)},
+    "stemsolver.shapes.capsule.x_round_distance__mutmut_89": "at r = 0 v is the zero vector: divided by 1 or 2 it is 0",
+    "stemsolver.shapes.disc.x_distance__mutmut_4": "the capsule flag is only tested for truth: None is false, as False",
+    **{f"stemsolver.shapes.kernels.x_{name}__mutmut_{n}": "in the plane the third coordinate of a point or a box is "
+       "never read" for name, n in (("evaluate", 52), ("lower_bounds", 18), ("lower_bounds", 26))},
+    **{f"stemsolver.shapes.kernels.x_lower_bounds__mutmut_{n}": "no shape's bound reads params or p (each takes its "
+       "row)" for n in (51, 52)},
+    **{f"stemsolver.shapes.half_plane.x_bound__mutmut_{n}": ("for a zero component of the normal either corner "
+       "adds (corner - p) * 0 = 0") for n in (11, 17, 27)},
+    "stemsolver.shapes.kernels.x_nearest__mutmut_18": "harmless: a point exactly as near two obstacles gets the later "
+                                                     "one's index and normal (both are nearest)",
+    **{f"stemsolver.shapes.kernels.x_signed_distance__mutmut_{n}": _TRUTH for n in (3, 5)},
+    "stemsolver.shapes.kernels.x_signed_distance__mutmut_9": "the columns past the last obstacle are never read",
+    **{f"stemsolver.shapes.kernels.x_signed_distance__mutmut_{n}": "sdist discards the evaluation counts"
        for n in (13, 15, 16)},
-    "stemsolver.obstacles.x_signed_distance__mutmut_26": "merged None is false, as False: the per-obstacle columns",
+    "stemsolver.shapes.kernels.x_signed_distance__mutmut_26": "merged None is false, as False: the per-obstacle columns",
     # stemsolver/shapes/field.py (the run of 2026-12-24)
     **{f"stemsolver.shapes.field.x_{name}__mutmut_{n}": _AT_THE_MARGIN
        for name, n in (("near_bounds", 11), ("middles_nearest", 83), ("bounded_pairs", 20), ("block_near", 3),
@@ -423,8 +438,10 @@ SAMPLE = "*__mutmut_*[05]"
 
 
 def compiled(module: str) -> bool:
-    """Does ``module`` define compiled kernels (then its mutants run with the JIT off)?"""
-    return "\n@kernel\n" in (ROOT / module).read_text()
+    """Does ``module`` define compiled kernels, ``@kernel`` or ``@kernel(inline=True)`` (then its mutants run with
+    the JIT off: a kernel that inlines a mutated one would not compile its trampoline either)?"""
+    text = (ROOT / module).read_text()
+    return "\n@kernel\n" in text or "\n@kernel(inline=True)\n" in text
 
 
 def mutate_kernels() -> None:

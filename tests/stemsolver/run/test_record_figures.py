@@ -24,3 +24,42 @@ def test_record_figures_are_their_definitions(dim):
         assert rec.length == pytest.approx(ell.sum(), rel=1e-12)
         assert np.all(rec.mu >= 0) and np.all(np.diff(rec.chi) > 0) and rec.mu.shape == rec.chi.shape
     assert max(rec.omega_Linf for rec in pushed) > 0
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_the_record_s_pass_gives_numpy_s_figures_of_its_inputs(d):
+    """``figures`` against numpy on inputs made up for it: the nodes P from P_0 = 0, the contact set chi (the
+    nodes 1..n with Phi <= tol, one of them exactly at tol, and the nodes 0..n with a mass) and mu there,
+    ||omega|| in L2 with the lengths and in Linf, the mass, max | |k| - 1 | over tangents of norms 0.9-1.1, the
+    polygon's length, and whether every entry of k is finite (a NaN in any coordinate makes it false); with
+    no push-out (no Phi, no masses) chi is empty."""
+    from stemsolver.run.solver import figures
+
+    rng = np.random.default_rng(d)
+    n, r, tol = 40, 1 if d == 2 else 3, 1e-4
+    k = rng.normal(size=(n, d))
+    k *= (rng.uniform(0.9, 1.1, n) / np.linalg.norm(k, axis=1))[:, None]
+    lengths, omega = rng.uniform(0.01, 0.03, n), rng.normal(size=(n, r))
+    phi = rng.uniform(-1e-4, 1e-3, n)
+    phi[5] = tol
+    mass = np.zeros(n + 1)
+    mass[[0, 7, 12]] = [0.5, 0.2, 0.1]
+    P, chi, mu, omega_L2, omega_Linf, mu_mass, drift, length, finite = figures(k, lengths, omega, phi, mass, tol)
+    nodes = np.vstack((np.zeros(d), np.cumsum(lengths[:, None] * k, axis=0)))
+    np.testing.assert_allclose(P, nodes, rtol=0, atol=1e-14)
+    expected = np.flatnonzero(np.concatenate(([False], phi <= tol)) | (mass > 0))
+    assert 5 + 1 in expected and 0 in expected
+    np.testing.assert_array_equal(chi, expected)
+    np.testing.assert_array_equal(mu, mass[expected])
+    size = np.linalg.norm(omega, axis=1)
+    assert omega_L2 == pytest.approx(np.sqrt(np.sum(size ** 2 * lengths)), rel=1e-13)
+    assert omega_Linf == pytest.approx(size.max(), rel=1e-13) and mu_mass == pytest.approx(mass.sum(), rel=1e-15)
+    assert drift == pytest.approx(np.abs(np.linalg.norm(k, axis=1) - 1).max(), rel=1e-12)
+    assert length == pytest.approx(np.linalg.norm(np.diff(nodes, axis=0), axis=1).sum(), rel=1e-13)
+    assert finite
+    for q in range(d):
+        broken = k.copy()
+        broken[13, q] = np.nan
+        assert not figures(broken, lengths, omega, phi, mass, tol)[-1]
+    _, chi, mu, *_ = figures(k, lengths, omega, np.zeros(0), np.zeros(0), tol)
+    assert chi.size == 0 and mu.size == 0

@@ -71,6 +71,7 @@ SHAPES = {
     "wall": HalfPlane((1.0, 0.5), (-0.5, 0.0)),  # a normal shorter than 1 is a direction too
     "ceiling": HalfPlane((0.0, 2.5), (0.2, -1.0)),
     "half-space": HalfPlane((0.2, 0.0, -0.1), (0.0, -1.0, 3.0)),
+    "overhang": HalfPlane((0.0, 0.3, 2.5), (0.3, 0.2, -1.0)),  # a spatial ceiling: its normal points down
     "branch": Capsule((-0.3, 0.9), (0.8, 1.4), 0.15),
     "cylinder": Capsule((-0.3, 0.2, 0.9), (0.8, -0.1, 1.4), 0.15),
     "square": Box((0.5, 0.8), (0.3, 0.2)),
@@ -163,7 +164,7 @@ def test_the_bounding_box_holds_the_shape_and_each_face_touches_it(name):
 
 
 def test_a_half_plane_is_unbounded():
-    for name in ("ground", "wall", "ceiling", "half-space"):
+    for name in ("ground", "wall", "ceiling", "half-space", "overhang"):
         lo, hi = SHAPES[name].bounds()
         assert np.all(lo == -np.inf) and np.all(hi == np.inf)
 
@@ -191,7 +192,7 @@ def bounds_and_minima(shape, boxes: int = 40, seed: int = 1):
     return out
 
 
-@pytest.mark.parametrize("name", ["disc", "ball", "ground", "wall", "ceiling", "half-space"])
+@pytest.mark.parametrize("name", ["disc", "ball", "ground", "wall", "ceiling", "half-space", "overhang"])
 def test_the_bound_of_a_disc_or_half_plane_is_the_minimum_of_phi_over_the_box(name):
     """For these the minimum over a box is at the projection of the centre (at a corner of the box
     for a half-plane), so the bound is exact; the sample only comes near it from above."""
@@ -543,3 +544,20 @@ def test_pairs_from_lower_bounds_are_the_pairs_of_the_broad_phase_at_the_cost_of
     assert np.all(seen - travel <= exact + 1e-12)
     assert np.all(np.isclose(seen - travel, exact, rtol=0, atol=1e-13) | (seen - travel >= margin))
     np.testing.assert_array_equal(least, [seen[b:b + BLOCK].min(axis=0) for b in range(0, len(x), BLOCK)])
+
+
+def test_a_vine_winds_about_a_branch_s_own_axis_and_about_the_given_axis_elsewhere():
+    """The winding's geometry of the outcomes: a capsule (a branch) has its own axis b - a and its middle as
+    the centre; a ball, a box and a half-space wind about the axis given (as floats), their centre the
+    shape's (none for the half-space)."""
+    branch = Capsule((0.0, 0.0, 0.5), (1.0, 2.0, 0.5), 0.1)
+    np.testing.assert_array_equal(branch.winding_axis((0, 0, 1)), [1.0, 2.0, 0.0])
+    np.testing.assert_array_equal(branch.winding_center(), [0.5, 1.0, 0.5])
+    for shape, centre in ((Disc((0.2, 0.3, 0.4), 0.2), [0.2, 0.3, 0.4]), (Box((1, 2, 3), (0.5, 0.5, 0.5)), [1, 2, 3]),
+                          (HalfPlane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0)), None)):
+        axis = shape.winding_axis((0, 0, 1))
+        assert axis.dtype == float and axis.tolist() == [0.0, 0.0, 1.0]
+        if centre is None:
+            assert shape.winding_center() is None
+        else:
+            np.testing.assert_array_equal(shape.winding_center(), centre)

@@ -226,6 +226,9 @@ BAD = {
     "folding back": (((0.0, 0.0), (2.0, 0.0), (1.0, 0.0), (1.0, 1.0)), ".vertices",
                      "is not a simple polygon: edges 0 and 1 meet",
                      "give the corners in order around the polygon, with no edges crossing"),
+    "folding back a little": (((0.0, 0.0), (2.0, 0.0), (1.6, 0.0), (1.0, 1.0)), ".vertices",
+                              "is not a simple polygon: edges 0 and 1 meet",
+                              "give the corners in order around the polygon, with no edges crossing"),
 }
 
 
@@ -282,3 +285,49 @@ def test_a_polygon_scene_runs_in_code():
     run = simulate(scene, Model(kappa=0.0), SolverOptions(ds=0.02, T=1.5))
     assert run.summary.status == Status.COMPLETED
     assert run.summary.counters["distance_evaluations"] > 0
+
+
+def meet_by_parameters(p, q, r, s) -> bool:
+    """Whether the closed segments [p, q] and [r, s] meet, in exact rational arithmetic: the parameters t, u
+    of p + t (q - p) = r + u (s - r) both in [0, 1]; for parallel segments, whether they lie on one line and
+    their projections on it overlap (a segment of one point is the pair of its point)."""
+    from fractions import Fraction
+
+    p, q, r, s = ([Fraction(c) for c in point] for point in (p, q, r, s))
+    e, f, g = [q[0] - p[0], q[1] - p[1]], [s[0] - r[0], s[1] - r[1]], [r[0] - p[0], r[1] - p[1]]
+    det = e[0] * f[1] - e[1] * f[0]
+    if det != 0:
+        t, u = (g[0] * f[1] - g[1] * f[0]) / det, (g[0] * e[1] - g[1] * e[0]) / det
+        return 0 <= t <= 1 and 0 <= u <= 1
+    if e[0] * g[1] - e[1] * g[0] != 0 or f[0] * g[1] - f[1] * g[0] != 0:
+        return False  # parallel on two lines (a point segment off the other's line)
+    axis = 0 if max(p[0], q[0], r[0], s[0]) != min(p[0], q[0], r[0], s[0]) else 1
+    return max(min(p[axis], q[axis]), min(r[axis], s[axis])) <= min(max(p[axis], q[axis]), max(r[axis], s[axis]))
+
+
+def test_segments_meet_as_their_parameters_say_on_every_degenerate_case():
+    """``segments_meet`` (the orientation tests the polygon's validation uses) against the parameters of the
+    two lines in exact arithmetic, on 4000 random pairs of segments with corners on a 5 x 5 grid: crossing,
+    touching at an end or inside, collinear overlapping or apart, parallel, and segments of one point."""
+    from stemsolver.shapes.polygon import segments_meet
+
+    rng = np.random.default_rng(8)
+    cases = rng.integers(0, 5, size=(4000, 4, 2)).astype(float)
+    got = [segments_meet(*case) for case in cases]
+    expected = [meet_by_parameters(*case) for case in cases]
+    assert got == expected
+    assert 0.2 < np.mean(expected) < 0.8
+
+
+@pytest.mark.parametrize("turn", [1, -1], ids=["counter-clockwise", "clockwise"])
+def test_the_corners_are_taken_counter_clockwise_whichever_way_round_they_are_given(turn):
+    """``counter_clockwise``: the corners as given or reversed, whichever has a positive signed area (the
+    shoelace formula), on star-shaped random polygons about a point off the origin."""
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        angle, radius = np.sort(rng.uniform(0.0, 2 * np.pi, 7))[::turn], rng.uniform(0.5, 2.0, 7)
+        corners = np.column_stack((3.0 + radius * np.cos(angle), -1.0 + radius * np.sin(angle)))
+        ordered = Polygon(tuple(map(tuple, corners))).counter_clockwise()
+        following = np.roll(ordered, -1, axis=0)
+        assert np.sum(ordered[:, 0] * following[:, 1] - following[:, 0] * ordered[:, 1]) > 0
+        np.testing.assert_array_equal(ordered, corners if turn == 1 else corners[::-1])
