@@ -99,9 +99,12 @@ MODULES = {
        for module in ("base", "kernels", "box", "capsule", "disc", "half_plane", "polygon", "union")},
     "stemsolver/shapes/field.py": ["tests/stemsolver/shapes/test_distances.py", "tests/stemsolver/regular/test_growth_field.py"],
     "stemsolver/run/solver.py": ["tests/stemsolver/run/test_record_figures.py", "tests/stemsolver/run/test_api.py",
+                                 "tests/stemsolver/run/test_simulation.py",
                                  "tests/stemsolver/run/test_prepare.py::test_prepare_leaves_the_run_as_it_was",
                                  "tests/stemsolver/run/test_prepare.py::test_prepare_steps_one_copy_and_none_after_the_last_step",
-                                 "tests/stemsolver/run/test_effects.py", "tests/hard/test_bad_input.py"],
+                                 "tests/stemsolver/run/test_effects.py", "tests/hard/test_bad_input.py",
+                                 "tests/stemsolver/problem/test_tip_tangent.py::"
+                                 "test_a_run_starts_growing_along_the_initial_stem_s_tip_tangent"],
     "stemsolver/pushout/dual.py": ["tests/stemsolver/pushout/test_energy.py", "tests/stemsolver/pushout/test_linearisation.py",
                            "tests/stemsolver/pushout/test_least_distance.py", "tests/stemsolver/pushout/test_dual_kernels.py",
                            _KKT + "test_one_linearised_round_squares_the_depth_ol3"],

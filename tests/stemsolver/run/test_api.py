@@ -2,6 +2,8 @@
 stop condition, each against a plain run of the same scene that keeps every record."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -60,3 +62,38 @@ def test_a_stop_condition_ends_the_run_at_the_first_record_it_holds_for(every_st
 def test_keep_every_below_one_is_refused_naming_the_field():
     with pytest.raises(ConfigError, match=r"^solver\.keep_every: 0 < 1"):
         SolverOptions(keep_every=0).validate(0.1)
+
+
+@pytest.mark.parametrize("change, field, problem, fix", [
+    (dict(options=SolverOptions(ds=0.05, T=3.0, tolerance=1e-3)), "solver.tolerance", "a Simulation runs one resolution",
+     "run the ladder of resolutions: stemsolver.run_ladder"),
+    (dict(effects={"contact", "wind"}), "effects", "unknown effects ['wind']", "choose from "),
+    (dict(effects={"clinging"}, model=False), "effects", "asks for clinging but the model has none",
+     "give model.clinging (gamma = 0 for zero strength)"),
+], ids=["tolerance", "unknown effect", "clinging without a law"])
+def test_a_simulation_refuses_what_it_cannot_run_naming_the_field_and_the_fix(change, field, problem, fix):
+    from stemsolver import Simulation
+
+    scene, model = simulation2()
+    if change.pop("model", True) is False:
+        model = dataclasses.replace(model, clinging=None)
+    with pytest.raises(ConfigError) as error:
+        Simulation(scene, model, change.pop("options", SolverOptions(ds=0.05, T=3.0)), **change)
+    assert error.value.field == field and str(error.value).startswith(f"{field}: {problem}; {fix}")
+
+
+def test_a_run_makes_its_steps_to_t_exactly_from_the_stem_s_birth_or_from_a_given_start():
+    """A stem of length 1 (alpha infinite: born at t0 = 1) to T = 3 at dt = 0.05 makes (T - t0) / dt = 40
+    steps, the last at T; from a given start at t = 2 it makes 20."""
+    from stemsolver import Model, Scene, Simulation, StraightStem
+
+    scene, options = Scene(StraightStem(1.0, (0.0, 1.0))), SolverOptions(ds=0.05, T=3.0)
+    sim = Simulation(scene, Model(), options)
+    records = list(sim.steps())
+    assert sim.t0 == 1.0 and sim.n_steps == 40 == len(records) - 1 and records[-1].t == 3.0
+    later = Simulation(scene, Model(), options)
+    for _ in range(20):
+        later.step()
+    resumed = Simulation(scene, Model(), options, start=later.stem)
+    assert resumed.t0 == pytest.approx(2.0, abs=1e-12) and resumed.n_steps == 20
+    assert list(resumed.steps())[-1].t == 3.0

@@ -1,0 +1,110 @@
+"""The simulation's bookkeeping, against what its parts report: each record carries the push-out of its
+step (none at step 0), the phase clocks and the QP solves add up in the work, a run's callback sees every
+record, and a run ends with a breakdown's diagnosis or with a non-finite tangent's failure."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stemsolver import Disc, Model, Scene, Simulation, SolverOptions, StraightStem, simulate
+from stemsolver.problem.paper import simulation2
+from stemsolver.run import solver
+
+
+class Watched:
+    """A simulation's push-out operator that keeps what each push-out gave and can change the stem after it."""
+
+    def __init__(self, push_out, after=None):
+        self.push_out, self.after, self.outs = push_out, after, []
+
+    def __call__(self, stem):
+        out = self.push_out(stem)
+        self.outs.append(out)
+        if self.after is not None:
+            self.after(stem, len(self.outs))
+        return out
+
+    def __getattr__(self, name):  # tol, program, ...: those of the operator
+        return getattr(self.push_out, name)
+
+
+class Clock:
+    """time.perf_counter that advances by one second at each reading."""
+
+    def __init__(self):
+        self.now = 1000.0
+
+    def perf_counter(self):
+        self.now += 1.0
+        return self.now
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_each_record_carries_the_push_out_of_its_step_and_the_work_counts_its_rounds(dim):
+    """Step 0 has no push-out: no depth, no energy, no rounds and omega zero, of the shape of the plane's or
+    space's rotation; every later record has its step's E before and after, energy, rounds and omega_k; the
+    QP solves are the rounds summed; the last record's drift is that of the final tangents."""
+    scene, model = simulation2(7.0, dim=dim)
+    sim = Simulation(scene, model, SolverOptions(ds=0.05, T=3.0, scheme="rotation"))
+    sim.push_out = watched = Watched(sim.push_out)
+    records = list(sim.steps())
+    first = records[0]
+    n = len(first.P) - 1
+    assert (first.E_before, first.E_after, first.energy, first.pushout_iterations) == (0.0, 0.0, 0.0, 0)
+    assert first.omega.shape == ((n,) if dim == 2 else (n, 3)) and not first.omega.any()
+    assert len(watched.outs) == len(records) - 1
+    for record, out in zip(records[1:], watched.outs):
+        assert (record.E_before, record.E_after, record.energy, record.pushout_iterations) == (
+            out.E_before, out.E_after, out.energy, out.iterations)
+        np.testing.assert_array_equal(record.omega, out.omega)
+    rounds = [out.iterations for out in watched.outs]
+    assert max(rounds) >= 2 and sim.work.qp_solves == sum(rounds)
+    assert records[-1].k_drift == pytest.approx(np.abs(np.linalg.norm(sim.stem.k, axis=1) - 1).max(), abs=1e-16)
+
+
+def test_the_phase_clocks_of_each_step_are_its_records_and_add_up_in_the_work(monkeypatch):
+    """With a clock that ticks one second a reading, each step's record has one second of regular step and
+    one of push-out, and the work holds their sums."""
+    monkeypatch.setattr(solver, "time", Clock())
+    sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0))
+    records = list(sim.steps())[1:]
+    assert records and all(record.seconds == {"regular": 1.0, "pushout": 1.0} for record in records)
+    assert sim.work.seconds == {"regular": float(len(records)), "pushout": float(len(records))}
+
+
+def test_a_run_s_callback_sees_every_record_as_it_is_made():
+    seen = []
+    run = simulate(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0, keep_every=5), callback=seen.append)
+    assert [record.step for record in seen] == list(range(run.summary.steps + 1))
+    assert all(any(kept is record for record in seen) for kept in run.records)
+
+
+def test_a_breakdown_ends_the_run_with_its_diagnosis_on_the_last_record():
+    """(B), Remark 5: a straight tree stem grows into a disc head on.  The run ends ``breakdown`` after the
+    step that met it, whose record is the last; the diagnosis says when (t, the record's), where (the node,
+    its arc length s = t at the tip, its point on the record's polygon), the row norm (the rows vanish), the
+    depth, and the message that the summary's says after the time."""
+    scene = Scene(StraightStem(1.0, (0.0, 1.0)), obstacles=(Disc((0.0, 1.5), 0.4),))
+    run = simulate(scene, Model(), SolverOptions(ds=0.05, T=2.0))
+    summary, where, last = run.summary, run.summary.breakdown, run.records[-1]
+    assert summary.status == "breakdown" and where["t"] == summary.t_end == last.t
+    assert where["node"] == len(last.P) - 1 and where["s"] == pytest.approx(last.t)
+    np.testing.assert_allclose(where["point"], last.P[where["node"]], rtol=0, atol=1e-15)
+    assert where["row_norm"] < 1e-12 and where["depth"] == pytest.approx(0.05)  # the tip one ds into the disc
+    assert summary.message == f"t = {where['t']:.6g}: {where['diagnostic']}" and "(B)" in where["diagnostic"]
+
+
+def test_a_non_finite_tangent_fails_the_run_without_its_record():
+    """A tangent made NaN after the third push-out: the run ends ``failed`` at that step, saying when, and
+    yields the records before it only."""
+    def poison(stem, made):
+        if made == 3:
+            stem.k = stem.k.copy()
+            stem.k[4, 1] = np.nan
+
+    sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0))
+    sim.push_out = Watched(sim.push_out, after=poison)
+    records = list(sim.steps())
+    assert [record.step for record in records] == [0, 1, 2]
+    assert sim.summary.status == "failed" and sim.summary.steps == 3
+    assert sim.summary.message == f"non-finite tangent at t = {sim.stem.t:.6g}"
