@@ -95,7 +95,8 @@ MODULES = {
                                               "test_capsule_axis_quaternion_turns_e3_onto_the_axis",
                                               "test_capsule_axis_quaternion_along_the_pole",
                                               "test_planar_capsule_outline_is_its_boundary",
-                                              "test_half_space_quad_lies_in_its_boundary_plane"))]
+                                              "test_half_space_quad_is_a_square_of_its_boundary_plane",
+                                              "test_half_plane_line_lies_on_its_boundary_line"))]
        for module in ("base", "kernels", "box", "capsule", "disc", "half_plane", "polygon", "union")},
     "stemsolver/shapes/field.py": ["tests/stemsolver/shapes/test_distances.py", "tests/stemsolver/regular/test_growth_field.py"],
     "stemsolver/run/solver.py": ["tests/stemsolver/run/test_record_figures.py", "tests/stemsolver/run/test_api.py",
@@ -257,6 +258,16 @@ EQUIVALENT: dict[str, str] = {
     **{f"stemsolver.geometry.vectors.x_rotate__mutmut_{n}": _ANGLES for n in (16, 18, 24, 26)},
     **{f"stemsolver.geometry.vectors.x_columns__mutmut_{n}": _DTYPE for n in (6, 8)},
     "stemsolver.geometry.vectors.x_columns__mutmut_10": "numpy takes any negative size in reshape as the one it infers",
+    # stemsolver/run/solver.py (the run of 2026-12-24)
+    **{f"stemsolver.run.solver.x_figures__mutmut_{n}": _TRUTH for n in (20, 22)},
+    "stemsolver.run.solver.x_figures__mutmut_24": "the entry past the last node is never set: it stays False",
+    "stemsolver.run.solver.x_figures__mutmut_28": ("the least |k|^2 starts at 1 or 2: it differs only when every "
+                                                   "|k| > 1, where the largest deviates more"),
+    "stemsolver.run.solver.x_figures__mutmut_151": "without masses there is no push-out, no Phi, and chi is empty",
+    "stemsolver.run.solver.xǁSimulationǁ_recorded__mutmut_14": "a zero mass at the root is no contact",
+    "stemsolver.run.solver.xǁSimulationǁ_recorded__mutmut_39": "numpy takes any negative size in reshape as the one it infers",
+    **{f"stemsolver.run.solver.xǁSimulationǁrecord__mutmut_{n}": ("record() is called for step 0 only, with no "
+       "push-out and no seconds: None is what it passes") for n in (1, 2)},
     # stemsolver/shapes/*.py (the runs of 2026-12-24; they were stemsolver/obstacles.py)
     "stemsolver.shapes.base.x_row__mutmut_1": "the radius [6] is read for discs and capsules only, which always give it",
     **{f"stemsolver.shapes.half_plane.x__unit__mutmut_{n}": "_unit gets one normal (a 1-D array): the norm over "
@@ -287,6 +298,15 @@ EQUIVALENT: dict[str, str] = {
     **{f"stemsolver.shapes.capsule.x_round_distance__mutmut_{n}": "harmless: " + _CENTRE for n in (86, 87)},
     "stemsolver.shapes.capsule.x_round_distance__mutmut_89": "at r = 0 v is the zero vector: divided by 1 or 2 it is 0",
     "stemsolver.shapes.disc.x_distance__mutmut_4": "the capsule flag is only tested for truth: None is false, as False",
+    **{f"stemsolver.shapes.{module}.xǁ{shape}ǁwinding_{what}__mutmut_{n}": _DTYPE for module, shape, what, ns in
+       (("box", "Box", "center", (2, 4)), ("disc", "Disc", "center", (2, 4)), ("capsule", "Capsule", "center", (5, 7, 9, 11)),
+        ("capsule", "Capsule", "axis", (3, 5, 7, 9))) for n in ns},
+    **{f"stemsolver.shapes.capsule.x_outline__mutmut_{n}": "harmless: another number of points on each cap of the "
+       "drawing (each on the boundary, no chord cutting across)" for n in (1, 20)},
+    **{f"stemsolver.shapes.capsule.x_outline__mutmut_{n}": "only the direction of u is read (its angle)"
+       for n in (3, 6)},
+    **{f"stemsolver.shapes.capsule.x_outline__mutmut_{n}": "the cosine and sine have the period 2 pi: angle - pi is "
+       "angle + pi" for n in (47, 50)},
     **{f"stemsolver.shapes.kernels.x_{name}__mutmut_{n}": "in the plane the third coordinate of a point or a box is "
        "never read" for name, n in (("evaluate", 52), ("lower_bounds", 18), ("lower_bounds", 26))},
     **{f"stemsolver.shapes.kernels.x_lower_bounds__mutmut_{n}": "no shape's bound reads params or p (each takes its "

@@ -195,20 +195,48 @@ def test_planar_capsule_outline_is_its_boundary(ends, radius):
     if np.linalg.norm(b - a) < 1e-3:
         return
     strip = outline(a, b, radius)
-    phi, _ = Capsule(tuple(a), tuple(b), radius).sdist(strip)
+    capsule = Capsule(tuple(a), tuple(b), radius)
+    phi, _ = capsule.sdist(strip)
     np.testing.assert_allclose(phi, 0.0, atol=1e-12)
     np.testing.assert_array_equal(strip[0], strip[-1])  # closed
+    chords = capsule.sdist((strip[:-1] + strip[1:]) / 2)[0]  # no chord cuts across: the caps are sampled whole
+    assert chords.min() > -0.005 * radius
 
 
-def test_half_space_quad_lies_in_its_boundary_plane():
-    ground = HalfPlane((0.3, -0.2, 0.5), (1.0, 2.0, 2.0))
+def test_half_plane_line_lies_on_its_boundary_line():
+    """A planar half-plane is drawn as one strip of its boundary line, of half-length ``extent`` about its
+    point, in the colour given."""
+    wall = HalfPlane((0.5, -0.2), (3.0, 4.0))
+    [(path, archetype, fields)] = wall.drawing(2.0, OBSTACLE_COLOR)
+    assert (path, archetype) == ("", "LineStrips2D") and fields["colors"] == OBSTACLE_COLOR
+    [strip] = fields["strips"]
+    strip = np.array(strip)
+    assert strip.shape == (2, 2)
+    np.testing.assert_allclose((strip - wall.point) @ (np.array(wall.normal) / 5.0), 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(strip - wall.point, axis=1), 2.0, rtol=1e-12)
+    np.testing.assert_allclose(strip.mean(axis=0), wall.point, atol=1e-12)
+
+
+@pytest.mark.parametrize("normal", [(1.0, 2.0, 2.0), (1.0, 0.1, 0.2), (0.0, 1.0, 0.0)],
+                         ids=["oblique", "nearly-x", "along-y"])
+def test_half_space_quad_is_a_square_of_its_boundary_plane(normal):
+    """A half-space is drawn as a square of its boundary plane about its point, of half-side ``extent``, as
+    two triangles that cover it with one orientation, in the colour given; whatever the normal's direction
+    (the square's sides are taken off a coordinate axis not along it)."""
+    ground = HalfPlane((0.3, -0.2, 0.5), normal)
     [(path, archetype, fields)] = ground.drawing(3.0, OBSTACLE_COLOR)
-    assert path == ""
-    assert archetype == "Mesh3D"
-    vertices = fields["vertex_positions"]
-    n = np.array(ground.normal) / 3.0
-    np.testing.assert_allclose((vertices - ground.point) @ n, 0.0, atol=1e-6)
-    assert np.linalg.norm(vertices - ground.point, axis=1).min() >= 3.0 - 1e-6
+    assert (path, archetype) == ("", "Mesh3D") and fields["albedo_factor"] == OBSTACLE_COLOR
+    vertices = np.asarray(fields["vertex_positions"])
+    n = np.array(normal) / np.linalg.norm(normal)
+    np.testing.assert_allclose((vertices - ground.point) @ n, 0.0, atol=1e-12)
+    np.testing.assert_allclose(vertices.mean(axis=0), ground.point, atol=1e-12)
+    sides = np.linalg.norm(np.roll(vertices, -1, axis=0) - vertices, axis=1)
+    np.testing.assert_allclose(sides, 6.0, rtol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(vertices[2:] - vertices[:2], axis=1), 6.0 * np.sqrt(2), rtol=1e-12)
+    assert sorted(map(tuple, fields["triangle_indices"])) == [(0, 1, 2), (0, 2, 3)]
+    twice = np.array([np.cross(vertices[j] - vertices[i], vertices[k] - vertices[i]) @ n
+                      for i, j, k in fields["triangle_indices"]])  # twice each triangle's signed area
+    np.testing.assert_allclose(twice * np.sign(twice[0]), [36.0, 36.0], rtol=1e-12)  # half the square each, one way
 
 
 def test_tensor_column_is_rerun_s_own_conversion_of_each_tensor():

@@ -97,3 +97,18 @@ def test_a_run_makes_its_steps_to_t_exactly_from_the_stem_s_birth_or_from_a_give
     resumed = Simulation(scene, Model(), options, start=later.stem)
     assert resumed.t0 == pytest.approx(2.0, abs=1e-12) and resumed.n_steps == 20
     assert list(resumed.steps())[-1].t == 3.0
+
+
+def test_a_simulation_of_every_effect_starts_from_the_scene_s_stem_on_its_grid():
+    """Every effect may be asked for; the first state is the scene's initial stem discretised at ds with the
+    model's alpha (elongation), and there is no summary before the run's end."""
+    from stemsolver import Simulation
+    from stemsolver.problem.model import EFFECTS
+
+    scene, model = simulation2()
+    model = dataclasses.replace(model, alpha=5.0)
+    sim = Simulation(scene, model, SolverOptions(ds=0.05, T=3.0), effects=frozenset(EFFECTS))
+    k, h = scene.stem.discretize(0.05, 5.0)
+    np.testing.assert_array_equal(sim.stem.k, k)
+    np.testing.assert_array_equal(sim.stem.h, h)
+    assert sim.effects == set(EFFECTS) and sim.summary is None

@@ -72,11 +72,19 @@ def test_the_phase_clocks_of_each_step_are_its_records_and_add_up_in_the_work(mo
     assert sim.work.seconds == {"regular": float(len(records)), "pushout": float(len(records))}
 
 
-def test_a_run_s_callback_sees_every_record_as_it_is_made():
+def test_a_run_s_callback_sees_every_record_as_it_is_made_and_its_summary_is_the_work_s():
+    """The callback gets every record; a completed run's summary has no message, and its seconds and counters
+    are the work's."""
     seen = []
-    run = simulate(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0, keep_every=5), callback=seen.append)
+    sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0, keep_every=5))
+    run = sim.run(callback=seen.append)
     assert [record.step for record in seen] == list(range(run.summary.steps + 1))
     assert all(any(kept is record for record in seen) for kept in run.records)
+    assert run.summary.status == "completed" and run.summary.message == ""
+    assert run.summary.seconds == sim.work.phase_seconds() and run.summary.counters == sim.work.counters()
+    again = []
+    steps = simulate(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0), callback=again.append).summary.steps
+    assert len(again) == steps + 1
 
 
 def test_a_breakdown_ends_the_run_with_its_diagnosis_on_the_last_record():
