@@ -278,6 +278,13 @@ EQUIVALENT: dict[str, str] = {
        (("disc", "Disc", (3, 5)), ("capsule", "Capsule", (3, 5, 7, 9)), ("box", "Box", (3, 5, 7, 9)),
         ("polygon", "Polygon", (3, 5))) for n in ns},
     **{f"stemsolver.shapes.half_plane.xǁHalfPlaneǁprimitives__mutmut_{n}": _DTYPE for n in (7, 9)},
+    **{f"stemsolver.shapes.half_plane.xǁHalfPlaneǁdrawing__mutmut_{n}": _DTYPE for n in (3, 5, 9, 11)},
+    **{f"stemsolver.shapes.half_plane.xǁHalfPlaneǁdrawing__mutmut_{n}": ("harmless: another helper vector off the "
+       "normal gives another square of the same plane, its sides turned") for n in (41, 42, 43, 48, 49, 50)},
+    "stemsolver.shapes.half_plane.xǁHalfPlaneǁdrawing__mutmut_46": "harmless: a normal exactly 0.9 along x takes "
+                                                                   "either helper, neither along it",
+    "stemsolver.shapes.half_plane.xǁHalfPlaneǁdrawing__mutmut_60": ("the square is symmetric about its point: its "
+                                                                    "corners negated are the same square"),
     **{f"stemsolver.shapes.kernels.xǁShapeArraysǁ{name}__mutmut_{n}": _DTYPE for name, n in
        (("of", 10), ("of", 12), ("of", 19), ("of", 21), ("sdist", 10), ("sdist", 12))},
     **{f"stemsolver.shapes.box.x_distance__mutmut_{n}": "face is set at the first axis (every gap exceeds -inf)"

@@ -217,8 +217,8 @@ def test_half_plane_line_lies_on_its_boundary_line():
     np.testing.assert_allclose(strip.mean(axis=0), wall.point, atol=1e-12)
 
 
-@pytest.mark.parametrize("normal", [(1.0, 2.0, 2.0), (1.0, 0.1, 0.2), (0.0, 1.0, 0.0)],
-                         ids=["oblique", "nearly-x", "along-y"])
+@pytest.mark.parametrize("normal", [(1.0, 2.0, 2.0), (1.0, 0.1, 0.2), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)],
+                         ids=["oblique", "nearly-x", "along-x", "along-y"])
 def test_half_space_quad_is_a_square_of_its_boundary_plane(normal):
     """A half-space is drawn as a square of its boundary plane about its point, of half-side ``extent``, as
     two triangles that cover it with one orientation, in the colour given; whatever the normal's direction
