@@ -14,6 +14,8 @@ from stemsolver.shapes.field import DistanceField
 from stemsolver.regular.forces import GrowthField
 from stemsolver.problem.stem import Stem
 
+from tests.stemsolver.ticking import Clock
+
 VINE = Model(beta=2.0, kappa=1.0, clinging=Clinging(7.0, 0.05))
 DISC = Disc((0.3, 0.5), 0.27)
 
@@ -64,17 +66,6 @@ def test_psi_evaluations_count_the_midpoints_near_an_obstacle_over_every_call():
     for calls in (1, 2, 3):
         field.weighted(s)
         assert field.work.psi_evaluations == calls * near
-
-
-class Clock:
-    """time.perf_counter that advances by one second at each reading."""
-
-    def __init__(self):
-        self.now = 1000.0
-
-    def perf_counter(self):
-        self.now += 1.0
-        return self.now
 
 
 @pytest.mark.parametrize("effects", [{"gravity"}, {"gravity", "clinging"}, {"clinging"}])

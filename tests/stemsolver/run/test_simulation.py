@@ -10,6 +10,8 @@ from stemsolver import Disc, Model, Scene, Simulation, SolverOptions, StraightSt
 from stemsolver.problem.paper import simulation2
 from stemsolver.run import solver
 
+from tests.stemsolver.ticking import Clock
+
 
 class Watched:
     """A simulation's push-out operator that keeps what each push-out gave and can change the stem after it."""
@@ -26,17 +28,6 @@ class Watched:
 
     def __getattr__(self, name):  # tol, program, ...: those of the operator
         return getattr(self.push_out, name)
-
-
-class Clock:
-    """time.perf_counter that advances by one second at each reading."""
-
-    def __init__(self):
-        self.now = 1000.0
-
-    def perf_counter(self):
-        self.now += 1.0
-        return self.now
 
 
 @pytest.mark.parametrize("dim", [2, 3])
