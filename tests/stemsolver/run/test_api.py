@@ -64,21 +64,21 @@ def test_keep_every_below_one_is_refused_naming_the_field():
         SolverOptions(keep_every=0).validate(0.1)
 
 
-@pytest.mark.parametrize("change, field, problem, fix", [
-    (dict(options=SolverOptions(ds=0.05, T=3.0, tolerance=1e-3)), "solver.tolerance", "a Simulation runs one resolution",
+@pytest.mark.parametrize("tolerance, effects, clinging, field, problem, fix", [
+    (1e-3, None, True, "solver.tolerance", "a Simulation runs one resolution",
      "run the ladder of resolutions: stemsolver.run_ladder"),
-    (dict(effects={"contact", "wind"}), "effects", "unknown effects ['wind']", "choose from "),
-    (dict(effects={"clinging"}, model=False), "effects", "asks for clinging but the model has none",
+    (None, {"contact", "wind"}, True, "effects", "unknown effects ['wind']", "choose from "),
+    (None, {"clinging"}, False, "effects", "asks for clinging but the model has none",
      "give model.clinging (gamma = 0 for zero strength)"),
 ], ids=["tolerance", "unknown effect", "clinging without a law"])
-def test_a_simulation_refuses_what_it_cannot_run_naming_the_field_and_the_fix(change, field, problem, fix):
+def test_a_simulation_refuses_what_it_cannot_run_naming_the_field_and_the_fix(tolerance, effects, clinging, field,
+                                                                             problem, fix):
     from stemsolver import Simulation
 
     scene, model = simulation2()
-    if change.pop("model", True) is False:
-        model = dataclasses.replace(model, clinging=None)
+    model = model if clinging else dataclasses.replace(model, clinging=None)
     with pytest.raises(ConfigError) as error:
-        Simulation(scene, model, change.pop("options", SolverOptions(ds=0.05, T=3.0)), **change)
+        Simulation(scene, model, SolverOptions(ds=0.05, T=3.0, tolerance=tolerance), effects=effects)
     assert error.value.field == field and str(error.value).startswith(f"{field}: {problem}; {fix}")
 
 
