@@ -258,6 +258,34 @@ EQUIVALENT: dict[str, str] = {
     **{f"stemsolver.geometry.vectors.x_rotate__mutmut_{n}": _ANGLES for n in (16, 18, 24, 26)},
     **{f"stemsolver.geometry.vectors.x_columns__mutmut_{n}": _DTYPE for n in (6, 8)},
     "stemsolver.geometry.vectors.x_columns__mutmut_10": "numpy takes any negative size in reshape as the one it infers",
+    # stemsolver/shapes/polygon.py (the run of 2026-12-24)
+    **{f"stemsolver.shapes.polygon.xǁPolygonǁ{name}__mutmut_{n}": _DTYPE for name, ns in
+       (("validate", (29, 31)), ("counter_clockwise", (3, 5)), ("drawing", (3, 5)), ("size", (3, 5))) for n in ns},
+    **{f"stemsolver.shapes.polygon.x_segments_meet__mutmut_{n}": ("the quotient has the product's sign; where the "
+       "divisor is 0 (an end on the other's line) the test of the ends decides, as for the product")
+       for n in (27, 30)},
+    **{f"stemsolver.shapes.polygon.x_segments_meet__mutmut_{n}": ("an end on the other's line while the other's ends "
+       "lie either side is a meeting, which the test of the ends finds too") for n in (28, 31)},
+    "stemsolver.shapes.polygon.xǁPolygonǁvalidate__mutmut_97": ("a zero dot of collinear edges needs an edge of "
+                                                                "length 0, a repeated vertex refused before"),
+    "stemsolver.shapes.polygon.xǁPolygonǁcounter_clockwise__mutmut_27": "a simple polygon has no zero area",
+    "stemsolver.shapes.polygon.xǁPolygonǁwinding_center__mutmut_9": ("the centroid by the shoelace formula either way "
+                                                                    "round: the crosses and the area change sign together"),
+    "stemsolver.shapes.polygon.xǁPolygonǁsize__mutmut_19": "the edges of consecutive corners either way round: the same lengths",
+    **{f"stemsolver.shapes.polygon.xǁPolygonǁprimitives__mutmut_{n}": ("the edges' outer normals enter only the sign "
+       "of a dot product: any positive scale") for n in (24, 27)},
+    **{f"stemsolver.shapes.polygon.x_edge__mutmut_{n}": "an infinite Phi never wins: its normal is never read"
+       for n in (14, 15)},
+    **{f"stemsolver.shapes.polygon.x_no_distance__mutmut_{n}": "an infinite Phi never wins: its normal is never read"
+       for n in (1, 2, 3)},
+    **{f"stemsolver.shapes.polygon.x_distance__mutmut_{n}": "the first edge's finite Phi replaces the initial normal"
+       for n in (3, 4)},
+    "stemsolver.shapes.polygon.x_distance__mutmut_43": "in the plane the third component is never stored",
+    **{f"stemsolver.shapes.polygon.x_edge__mutmut_{n}": ("harmless: a point projecting exactly onto an edge's end "
+       "gets the same Phi from the end's edge or from its line") for n in (13, 18)},
+    "stemsolver.shapes.polygon.x_edge__mutmut_50": ("harmless: x - a is orthogonal to a corner's pseudo-normal only on "
+                                                    "the bounds of its cone, a set of measure 0"),
+    "stemsolver.shapes.polygon.x_distance__mutmut_40": "harmless: " + _MEDIAL,
     # stemsolver/run/solver.py (the run of 2026-12-24)
     **{f"stemsolver.run.solver.x_figures__mutmut_{n}": _TRUTH for n in (20, 22)},
     "stemsolver.run.solver.x_figures__mutmut_24": "the entry past the last node is never set: it stays False",

@@ -198,6 +198,8 @@ def test_size_bounds_centre_and_drawing():
     square = Polygon(((0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)))
     np.testing.assert_allclose(square.winding_center(), [1.0, 1.0])
     np.testing.assert_allclose(Polygon(L_SHAPE).winding_center(), [5 / 6, 5 / 6])
+    triangle = Polygon(((1.0, 1.0), (4.0, 2.0), (2.0, 5.0)))  # off the origin: the centroid is the corners' mean
+    np.testing.assert_allclose(triangle.winding_center(), [7 / 3, 8 / 3])
     [(path, archetype, fields)] = step.drawing(1.0, (1, 2, 3))
     assert (path, archetype, fields["colors"]) == ("", "LineStrips2D", (1, 2, 3))
     strip = fields["strips"][0]
