@@ -260,7 +260,8 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.geometry.vectors.x_columns__mutmut_10": "numpy takes any negative size in reshape as the one it infers",
     # stemsolver/shapes/polygon.py (the run of 2026-12-24)
     **{f"stemsolver.shapes.polygon.xǁPolygonǁ{name}__mutmut_{n}": _DTYPE for name, ns in
-       (("validate", (29, 31)), ("counter_clockwise", (3, 5)), ("drawing", (3, 5)), ("size", (3, 5))) for n in ns},
+       (("validate", (29, 31)), ("counter_clockwise", (3, 5)), ("drawing", (3, 5)), ("size", (3, 5)),
+        ("bounds", (3, 5))) for n in ns},
     **{f"stemsolver.shapes.polygon.x_segments_meet__mutmut_{n}": ("the quotient has the product's sign; where the "
        "divisor is 0 (an end on the other's line) the test of the ends decides, as for the product")
        for n in (27, 30)},
@@ -303,8 +304,7 @@ EQUIVALENT: dict[str, str] = {
     **{f"stemsolver.shapes.half_plane.x__unit__mutmut_{n}": "only a zero normal reaches the other branch, and "
        "validate refuses it" for n in (14, 18, 20)},
     **{f"stemsolver.shapes.{module}.xǁ{shape}ǁbounds__mutmut_{n}": _DTYPE for module, shape, ns in
-       (("disc", "Disc", (3, 5)), ("capsule", "Capsule", (3, 5, 7, 9)), ("box", "Box", (3, 5, 7, 9)),
-        ("polygon", "Polygon", (3, 5))) for n in ns},
+       (("disc", "Disc", (3, 5)), ("capsule", "Capsule", (3, 5, 7, 9)), ("box", "Box", (3, 5, 7, 9))) for n in ns},
     **{f"stemsolver.shapes.half_plane.xǁHalfPlaneǁprimitives__mutmut_{n}": _DTYPE for n in (7, 9)},
     **{f"stemsolver.shapes.half_plane.xǁHalfPlaneǁdrawing__mutmut_{n}": _DTYPE for n in (3, 5, 9, 11)},
     **{f"stemsolver.shapes.half_plane.xǁHalfPlaneǁdrawing__mutmut_{n}": ("harmless: another helper vector off the "
