@@ -35,8 +35,8 @@ takes arrays may count references to them at every call (an atomic operation
 each): a per-box bound, a per-point distance and a per-segment Psi made their
 loops several times slower here, inlined or not, so those loops are written out
 in the kernel that runs them (``obstacles.lower_bounds``, ``obstacles.evaluate``,
-``forces.psi_weighted``); the inlined row updates of ``dual.segment_rows_plane``
-and ``segment_rows_space`` were measured and cost nothing extra.  A running sum
+``forces.psi_weighted``); the inlined row update of ``dual.segment_rows_space``
+was measured and cost nothing extra.  A running sum
 lives in a number, not in a small array: the compiled loop then keeps it in a
 register.
 

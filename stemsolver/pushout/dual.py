@@ -51,9 +51,13 @@ G = B B^T of the whitened rows in one pass (:func:`constraint_sums`), O(n + m),
 B never formed (in the plane the prefix sums are those of the scalars P_j x n and
 M_l x n), G itself in O(m^2) from the factors; omega from mu in O(n + m)
 (:func:`rotation`); the constraints sorted by node (the order of the candidate
-query and of any subset of it).  The rows C, D are made segment by segment, by
-:func:`segment_rows_plane` in the plane and :func:`segment_rows_space` in space (the
-left Jacobian), in the pass of :func:`stemsolver.pushout.sqp.rows`.  The least-distance program is solved on a
+query and of any subset of it).  In the plane C_j n = P_j x n and D_l n = M_l x n,
+so the plane's C and D hold the iterate's nodes P_j and middles M_l themselves,
+(n + 1, 1, 2) and (n, 1, 2), and the kernels take the cross product with n where
+space takes the product of the row matrices: the plane makes no rows (the
+iterate's pass gives P and M).  In space the rows are made segment by segment by
+:func:`segment_rows_space` (the left Jacobian), in the pass of
+:func:`stemsolver.pushout.sqp.rows`.  The least-distance program is solved on a
 working set grown from the violated constraints (:func:`working_set`), each
 working set by Lawson-Hanson's reduction of the LDP to a non-negative least
 squares problem, solved in the kernel by their active-set method
@@ -79,18 +83,6 @@ from ..problem.model import Model
 from ..problem.stem import Stem
 
 NORMAL = float(np.finfo(float).tiny)  # the least normal number: 1 / decay is finite above it
-
-@kernel(inline=True)
-def segment_rows_plane(C, D, l, c0, c1, k, ell):
-    """C_{l+1} and D_l in the plane from C_l = (c0, c1) and the tangent k_l: F_l = ell_l k_l^perp,
-    C_{l+1} = C_l + F_l, D_l = C_l + F_l / 2 (C (n+1, 1, 2), D (n, 1, 2)); returns C_{l+1}, so
-    the caller's running sum stays in numbers (a register), not read back from C."""
-    f0, f1 = ell[l] * -k[l, 1], ell[l] * k[l, 0]
-    D[l, 0, 0], D[l, 0, 1] = c0 + f0 / 2, c1 + f1 / 2
-    c0, c1 = c0 + f0, c1 + f1
-    C[l + 1, 0, 0], C[l + 1, 0, 1] = c0, c1
-    return c0, c1
-
 
 @kernel(inline=True)
 def segment_rows_space(C, D, l, run, k, ell, p0, p1, p2, c, s):
@@ -153,8 +145,8 @@ def twist_bend(x0, x1, x2, k0, k1, k2, w1, w2):
 
 @kernel
 def node_shift(C, node):
-    """The mean of C over the constraint nodes: C_j - D_l does not change when both are shifted
-    by it, and the prefix sums are then taken on small numbers."""
+    """The mean of C over the constraint nodes (in the plane the mean node): C_j - D_l does not
+    change when both are shifted by it, and the prefix sums are then taken on small numbers."""
     r, dd = C.shape[1:]
     shift = np.zeros((r, dd))
     for c in range(len(node)):
@@ -168,9 +160,14 @@ def node_shift(C, node):
 
 @kernel
 def levers(C, shift, node, normal):
-    """(C_j - shift) n_c per constraint, (m, r)."""
+    """(C_j - shift) n_c per constraint, (m, r); in the plane (P_j - shift) x n_c."""
     r, dd = C.shape[1:]
     out = np.zeros((len(node), r))
+    if r == 1:
+        for c in range(len(node)):
+            j = node[c]
+            out[c, 0] = (C[j, 0, 0] - shift[0, 0]) * normal[c, 1] - (C[j, 0, 1] - shift[0, 1]) * normal[c, 0]
+        return out
     for c in range(len(node)):
         for q in range(r):
             for e in range(dd):
@@ -218,10 +215,11 @@ def constraint_sums(C, D, metric, ell, omega, node, normal):
             while l < node[c]:
                 turn = omega[l, 0] * ell[l]
                 o0 += turn
-                e0 += (D[l, 0, 0] - shift[0, 0]) * turn
-                e1 += (D[l, 0, 1] - shift[0, 1]) * turn
+                mx, my = D[l, 0, 0] - shift[0, 0], D[l, 0, 1] - shift[0, 1]  # M_l less the mean node
+                e0 -= my * turn  # the row D_l = M_l^perp = (-my, mx)
+                e1 += mx * turn
                 s = scale[l] * w2
-                k1, k2 = -s * (D[l, 0, 0] - shift[0, 0]), -s * (D[l, 0, 1] - shift[0, 1])
+                k1, k2 = s * my, -s * mx
                 a00 += s * s
                 a01 += s * k1
                 a02 += s * k2
@@ -326,7 +324,7 @@ def rotation(C, D, metric, mu, node, normal):
                 s20 += mu[c] * normal[c, 0]
                 s21 += mu[c] * normal[c, 1]
                 at += 1
-            total = (D[l, 0, 0] - shift[0, 0]) * s20 + (D[l, 0, 1] - shift[0, 1]) * s21
+            total = (D[l, 0, 0] - shift[0, 0]) * s21 - (D[l, 0, 1] - shift[0, 1]) * s20  # (M_l - shift) x sum mu n
             omega[l, 0] = (s1 - total) * decay[l] * w2
         return omega
     a0 = a1 = a2 = b0 = b1 = b2 = 0.0  # in space: the sums of mu C n and of mu n

@@ -91,11 +91,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..compiled.jit import kernel
-from ..geometry.vectors import cos_sin_near, node_sums, rodrigues
+from ..geometry.vectors import cos_sin_near, node_sums, rodrigues, segment_middles
 from ..shapes.field import DistanceField, block_bounds, bounded_pairs, pairs_below
 from ..problem.model import Model, SolverOptions
 from ..problem.stem import Stem
-from .dual import constraint_sums, energy, metric_of, segment_rows_plane, segment_rows_space, working_set
+from .dual import constraint_sums, energy, metric_of, segment_rows_space, working_set
 
 TRUST_TURN = 0.25  # rad: the largest change of the cumulative rotation in one round
 PAIRS = 4096  # key of a pair (node, obstacle): node * PAIRS + obstacle
@@ -148,9 +148,11 @@ Rounds = namedtuple("Rounds", ("status", "rounds", "warm", "E_before", "E_after"
                                "phi", "mass", "active", "program", "diagnosis"))
 
 #: What :func:`iterate` returns: the turned tangents k and extension k_ext, the nodes P, the step
-#: (largest |P - last| over the entries) and ``turns``: the angles of the iterate with their cosines
-#: and sines, the reference of the next iterate and what :func:`rows` reads.
-Iterate = namedtuple("Iterate", ("k", "k_ext", "P", "step", "turns"))
+#: (largest |P - last| over the entries), ``turns``: the angles of the iterate with their cosines
+#: and sines, the reference of the next iterate and what :func:`rows` reads in space, and in the plane
+#: the segment middles M (n, 2), the plane's rows D (:mod:`stemsolver.pushout.dual`); empty, (0, d),
+#: where no pass made them (in space, and at P(t_k-)).
+Iterate = namedtuple("Iterate", ("k", "k_ext", "P", "step", "turns", "middles"))
 
 
 def penetration(phi: np.ndarray) -> float:
@@ -278,8 +280,9 @@ def no_turns(n):
 def at_rest(k0, k_ext0, ell):
     """P(t_k-) as an :data:`Iterate` (omega = 0): the tangents k0 and extension k_ext0 unturned, their
     nodes, step 0 and the turns of :func:`no_turns` -- what :func:`iterate` gives for omega = 0,
-    without its angles."""
-    return Iterate(k0, k_ext0, node_sums(k0, ell), 0.0, no_turns(len(k0)))
+    without its angles, and without the plane's middles (:func:`rows` makes them if a round solves at
+    P(t_k-), a cold start)."""
+    return Iterate(k0, k_ext0, node_sums(k0, ell), 0.0, no_turns(len(k0)), np.empty((0, k0.shape[1])))
 
 
 @kernel(inline=True)
@@ -292,7 +295,8 @@ def iterate(k0, k_ext0, ell, omega, last, ref):
       the reference iterate ``ref`` (:func:`~stemsolver.geometry.vectors.cos_sin_near`; a round
       changes every angle a little), so the pass needs no trigonometry;
     - the nodes P, and the largest |P - last| over all entries: the step of a round (the stop
-      test, and the travel of the distances' bounds).
+      test, and the travel of the distances' bounds);
+    - in the plane the segment middles M_l = P_l + ell_l k_l / 2, which are the plane's rows D.
 
     The plane or space is the dimension of k0, a value at run time (k0 is a 2D array in both), so
     both branches are compiled with :func:`rounds` (``iterate_space`` too for a planar run); each run
@@ -320,6 +324,7 @@ def iterate_plane(k0, k_ext0, ell, omega, last, ref):
     """:func:`iterate` in the plane, on running sums."""
     n = len(k0)
     k, P, turns = iterate_arrays(n, 2)
+    M = np.empty((n, 2))
     step = max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1]))
     total = x = y = 0.0
     for l in range(n):
@@ -329,14 +334,16 @@ def iterate_plane(k0, k_ext0, ell, omega, last, ref):
         c, s = cos_sin_near(angle, ref[l, 0], ref[l, 1], ref[l, 2])
         turns[l, 0], turns[l, 1], turns[l, 2] = angle, c, s
         k[l, 0], k[l, 1] = c * k0[l, 0] - s * k0[l, 1], s * k0[l, 0] + c * k0[l, 1]
-        x, y = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1]
+        u, v = ell[l] * k[l, 0], ell[l] * k[l, 1]
+        M[l, 0], M[l, 1] = x + u / 2, y + v / 2
+        x, y = x + u, y + v
         P[l + 1, 0], P[l + 1, 1] = x, y
         step = max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1]))
     c, s = cos_sin_near(total, ref[n, 0], ref[n, 1], ref[n, 2])
     turns[n, 0], turns[n, 1], turns[n, 2] = total, c, s
     k_ext = np.empty(2)
     k_ext[0], k_ext[1] = c * k_ext0[0] - s * k_ext0[1], s * k_ext0[0] + c * k_ext0[1]
-    return Iterate(k, k_ext, P, step, turns)
+    return Iterate(k, k_ext, P, step, turns, M)
 
 
 @kernel
@@ -362,25 +369,24 @@ def iterate_space(k0, k_ext0, ell, omega, last, ref):
     turns[n, 0], turns[n, 1], turns[n, 2] = theta, c, s
     k_ext = np.empty(3)
     k_ext[0], k_ext[1], k_ext[2] = rodrigues(t0, t1, t2, theta, c, s, k_ext0[0], k_ext0[1], k_ext0[2])
-    return Iterate(k, k_ext, P, step, turns)
+    return Iterate(k, k_ext, P, step, turns, np.empty((0, 3)))
 
 
 @kernel
 def rows(it, ell, omega):
     """The rows C (n + 1, r, d) and D (n, r, d) of the linearisation at the iterate ``it`` of omega
-    (:mod:`stemsolver.pushout.dual`): in the plane from its tangents, in space also from Omega at the
-    segment middles and the cosine and sine of |Omega| the iterate took for (pig)."""
+    (:mod:`stemsolver.pushout.dual`): in the plane the iterate's nodes and middles themselves (views,
+    no pass; the middles of P(t_k-) made here), in space from its tangents, Omega at the segment
+    middles and the cosine and sine of |Omega| the iterate took for (pig)."""
     k = it.k
     (n, d), r = k.shape, omega.shape[1]
+    if r == 1:
+        M = it.middles if len(it.middles) == n else segment_middles(k, ell)
+        return it.P.reshape((n + 1, 1, d)), M.reshape((n, 1, d))
     C, D = np.empty((n + 1, r, d)), np.empty((n, r, d))
     for e in range(r):
         for q in range(d):
             C[0, e, q] = 0.0
-    if r == 1:
-        c0 = c1 = 0.0
-        for l in range(n):
-            c0, c1 = segment_rows_plane(C, D, l, c0, c1, k, ell)
-        return C, D
     t0 = t1 = t2 = 0.0
     run = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for l in range(n):

@@ -1,11 +1,12 @@
 """The rows C, D of the push-out's linearisation at given tangents and cumulative rotation, for the tests.
 
-The push-out makes its rows in its rounds (:func:`stemsolver.pushout.sqp.rows`, from an iterate's
-tangents and the cosine and sine of |Omega| that the rotation (pig) took); the tests take them at
-tangents and an Omega of their own (an iterate of the exact rotation of
-``tests/stemsolver/pushout/pushout_oracle.py``, random ones), from the same per-segment updates of
-:mod:`stemsolver.pushout.dual` (``segment_rows_plane``, ``segment_rows_space``), so that those updates
-are checked against dense definitions on their own.
+The push-out makes its rows in its rounds (:func:`stemsolver.pushout.sqp.rows`: in the plane the
+iterate's nodes and middles, in space from an iterate's tangents and the cosine and sine of |Omega|
+that the rotation (pig) took); the tests take them at tangents and an Omega of their own (an iterate
+of the exact rotation of ``tests/stemsolver/pushout/pushout_oracle.py``, random ones): in the plane
+the nodes and middles of the tangents, in space from the same per-segment update of
+:mod:`stemsolver.pushout.dual` (``segment_rows_space``), so that the kernels that read the rows and
+that update are checked against dense definitions on their own.
 """
 from __future__ import annotations
 
@@ -14,21 +15,15 @@ import math
 import numpy as np
 
 from stemsolver.compiled.jit import kernel
-from stemsolver.geometry.vectors import cos_sin_near
-from stemsolver.pushout.dual import segment_rows_plane, segment_rows_space
+from stemsolver.geometry.vectors import cos_sin_near, node_sums, segment_middles
+from stemsolver.pushout.dual import segment_rows_space
 
 
-@kernel
-def rows_plane(k, ell):
-    """C (n+1, 1, 2) and D (n, 1, 2) in the plane: F_l = ell_l k_l^perp, C_j = sum_{l<j} F_l,
-    D_l = C_l + F_l / 2."""
+def rows_plane(k: np.ndarray, ell: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """C (n+1, 1, 2) and D (n, 1, 2) in the plane: the nodes P_j and the middles M_l of the stem
+    with tangents k from the origin (the kernels apply them by the cross product with n)."""
     n = k.shape[0]
-    C = np.zeros((n + 1, 1, 2))
-    D = np.empty((n, 1, 2))
-    c0 = c1 = 0.0
-    for l in range(n):
-        c0, c1 = segment_rows_plane(C, D, l, c0, c1, k, ell)
-    return C, D
+    return node_sums(k, ell).reshape(n + 1, 1, 2), segment_middles(k, ell).reshape(n, 1, 2)
 
 
 @kernel

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from stemsolver.pushout.dual import (INFEASIBLE, constraint_sums, energy_metric, factor_append, factor_drop, factor_solve,
-                                     gram_block, least_distance, metric_of, working_set)
+                                     gram_block, least_distance, levers, metric_of, working_set)
+from stemsolver.pushout.sqp import at_rest, iterate, rows
 from stemsolver.problem.model import Model
 from stemsolver.problem.stem import Stem
 
@@ -193,22 +194,33 @@ def test_a_barely_violated_constraint_is_honoured_at_every_scale(s):
     np.testing.assert_allclose(mu * s, [(1 - 1e-9) / 2, 1e-9], rtol=0, atol=1e-14)
 
 
-def test_the_rows_in_the_plane_are_the_prefix_sums_of_the_segments():
-    """C (n+1, 1, 2) and D (n, 1, 2): F_l = ell_l k_l^perp, C_j = sum_{l<j} F_l, D_l = C_l + F_l / 2,
-    so that C_j n = P_j x n and D_l n = M_l x n for a stem from the origin."""
+def test_the_rows_in_the_plane_are_the_iterate_s_nodes_and_middles_applied_by_the_cross_product():
+    """In the plane the push-out's rows (``sqp.rows``) are the iterate's nodes P_j and middles M_l, (n+1, 1, 2)
+    and (n, 1, 2), with no pass of their own (views of the iterate's arrays; P(t_k-)'s middles made
+    when a round solves there), and ``levers`` applies them as the rows C_j n = P_j x n: against
+    numpy's cumulative sums of the same turned tangents."""
     rng = np.random.default_rng(5)
     n = 15
     angle = rng.uniform(0, 2 * np.pi, size=n)
-    k = np.column_stack((np.cos(angle), np.sin(angle)))
+    k0 = np.column_stack((np.cos(angle), np.sin(angle)))
     ell = rng.uniform(0.5, 2.0, size=n)
-    C, D = rows_plane(k, ell)
-    assert C.shape == (n + 1, 1, 2) and D.shape == (n, 1, 2)
-    nodes = np.vstack((np.zeros(2), np.cumsum(ell[:, None] * k, axis=0)))
-    middles = (nodes[1:] + nodes[:-1]) / 2
-    normal = rng.normal(size=2)
-    for rows, points in ((C, nodes), (D, middles)):
-        cross = points[:, 0] * normal[1] - points[:, 1] * normal[0]
-        np.testing.assert_allclose(rows[:, 0] @ normal, cross, rtol=0, atol=1e-14 * ell.sum())
+    omega = rng.normal(scale=0.05, size=(n, 1))
+    rest = at_rest(k0, k0[-1].copy(), ell)
+    for it in (rest, iterate(k0, k0[-1].copy(), ell, omega, rest.P, rest.turns)):
+        turned = omega[:, 0] * ell if it is not rest else np.zeros(n)
+        middle_angle = np.cumsum(turned) - turned / 2
+        k = np.column_stack((np.cos(angle + middle_angle), np.sin(angle + middle_angle)))
+        nodes = np.vstack((np.zeros(2), np.cumsum(ell[:, None] * k, axis=0)))
+        C, D = rows(it, ell, omega if it is not rest else np.zeros((n, 1)))
+        assert C.shape == (n + 1, 1, 2) and D.shape == (n, 1, 2)
+        assert np.shares_memory(C, it.P) and (it is rest or np.shares_memory(D, it.middles))
+        np.testing.assert_allclose(C[:, 0], nodes, rtol=0, atol=1e-13 * ell.sum())
+        np.testing.assert_allclose(D[:, 0], (nodes[1:] + nodes[:-1]) / 2, rtol=0, atol=1e-13 * ell.sum())
+        node = np.array([3, 9, 15])
+        normal = rng.normal(size=(3, 2))
+        cross = nodes[node, 0] * normal[:, 1] - nodes[node, 1] * normal[:, 0]
+        np.testing.assert_allclose(levers(C, np.zeros((1, 2)), node, normal)[:, 0], cross, rtol=0,
+                                   atol=1e-13 * ell.sum())
 
 
 def test_programs_with_rows_dependent_to_rounding_are_the_nnls_of_lawson_hanson():

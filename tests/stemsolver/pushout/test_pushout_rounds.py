@@ -116,7 +116,7 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_and_step(dim, n):
     omega = rng.normal(0, 3.0, (n, r))
     last = rng.normal(0, 0.1, (n + 1, dim))
     it = iterate(k0, k0[-1].copy(), ell, omega, last, no_turns(n))
-    k, k_ext, P, step, _ = it
+    k, k_ext, P, step, _, _ = it
     C, D = rows(it, ell, omega)
     expected = exact_nodes(k0, ell, omega[:, 0] if dim == 2 else omega)
     np.testing.assert_allclose(P, expected, rtol=0, atol=1e-14)
@@ -133,16 +133,16 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_and_step(dim, n):
     assert step == np.abs(P - last).max()
     near_last = P + rng.normal(0, 1e-3, P.shape)
     near_last[0] = 0.0  # P_0 = 0 in every iterate
-    *_, step, _ = iterate(k0, k0[-1].copy(), ell, omega, near_last, no_turns(n))
+    *_, step, _, _ = iterate(k0, k0[-1].copy(), ell, omega, near_last, no_turns(n))
     assert step == np.abs(P - near_last).max()  # a round's small step
     turn = omega * ell[:, None]
     Omega = np.cumsum(turn, axis=0) - turn / 2
     C_def, D_def = linearise(k, ell, np.ascontiguousarray(Omega[:, 0] if dim == 2 else Omega))
     np.testing.assert_array_equal(C, C_def)
     np.testing.assert_array_equal(D, D_def)
-    if dim == 2:  # C_j n = P_j x n: the rows of the plane are the nodes turned by a right angle
-        n_c = rng.normal(size=2)
-        np.testing.assert_allclose(C[:, 0] @ n_c, P[:, 0] * n_c[1] - P[:, 1] * n_c[0], rtol=0, atol=1e-15)
+    if dim == 2:  # C_j n = P_j x n, D_l n = M_l x n: the rows of the plane are the iterate's nodes and middles
+        np.testing.assert_array_equal(C[:, 0], P)
+        np.testing.assert_allclose(D[:, 0], (P[1:] + P[:-1]) / 2, rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize("dim", [2, 3])
