@@ -139,13 +139,16 @@ Program = namedtuple("Program", ("k", "node", "normal", "b", "work", "mu"))
 Diagnosis = namedtuple("Diagnosis", ("turn", "row_norm", "node", "depth", "infeasibility", "complementarity",
                                      "step"))
 
-#: What :func:`rounds` returns: how the rounds ended (SOLVED, ROWS_VANISH, TOO_LARGE, NOT_REACHED), their
-#: number and whether they started warm, E (Ego) before and after, J(omega_k), omega_k (n, r), the
-#: turned tangents k and extension k_ext, Phi at the nodes 1..n and the masses of mu_k at the nodes
-#: 0..n, the keys of the pairs with mu_c > 0 (the next warm start), the last :data:`Program` and the
+#: What :func:`outcome` returns, the push-out a simulation keeps every step: how the rounds ended
+#: (SOLVED, ROWS_VANISH, TOO_LARGE, NOT_REACHED), their number and whether they started warm, E (Ego)
+#: before and after, J(omega_k), omega_k (n, r), the turned tangents k and extension k_ext, Phi at the
+#: nodes 1..n and the masses of mu_k at the nodes 0..n, the keys of the pairs with mu_c > 0 (the next
+#: warm start).
+Outcome = namedtuple("Outcome", ("status", "rounds", "warm", "E_before", "E_after", "energy", "omega", "k", "k_ext",
+                                 "phi", "mass", "active"))
+#: What :func:`rounds` returns: the :data:`Outcome`'s fields, the last :data:`Program` and the
 #: :data:`Diagnosis`.
-Rounds = namedtuple("Rounds", ("status", "rounds", "warm", "E_before", "E_after", "energy", "omega", "k", "k_ext",
-                               "phi", "mass", "active", "program", "diagnosis"))
+Rounds = namedtuple("Rounds", Outcome._fields + ("program", "diagnosis"))
 
 #: What :func:`iterate` returns: the turned tangents k and extension k_ext, the nodes P, the step
 #: (largest |P - last| over the entries), ``turns``: the angles of the iterate with their cosines
@@ -615,14 +618,26 @@ def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, f
                   it.k, it.k_ext, nearest, mass, active_keys(s_node, s_obstacle, mu), program, diagnosis)
 
 
+@kernel
+def outcome(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, factor):
+    """:func:`rounds` without the last program and the diagnosis: the :data:`Outcome` a simulation
+    keeps every step.  A call from Python boxes every array it returns (about 0.2 us each); the
+    program's six and the two tuples are read only by a breakdown's message and by the tests, which
+    make the same rounds again (:meth:`PushOut.again`)."""
+    done = rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, factor)
+    return Outcome(done.status, done.rounds, done.warm, done.E_before, done.E_after, done.energy, done.omega,
+                   done.k, done.k_ext, done.phi, done.mass, done.active)
+
+
 class PushOut:
     """The push-out operator of a simulation: ``push_out(stem)`` rotates ``stem`` in place.
 
     It keeps, from its last push-out, the active constraints (to warm-start the
     working set of the next), omega_k and its time (the next push-out's first
     iterate is e^{-beta dt} omega_k: the weights e^{beta (t - s)} of (E3) grow by
-    e^{beta dt} over the step dt between them) and the last linearised program
-    (``program``).
+    e^{beta dt} over the step dt between them) and the arguments of its rounds, from
+    which :meth:`again` makes them again with their last linearised program
+    (``program``) and diagnosis.
     """
 
     def __init__(self, field: DistanceField, model: Model, options: SolverOptions):
@@ -633,7 +648,7 @@ class PushOut:
         self.breakdown_rate = options.breakdown_rate
         self.warm = np.zeros(0, dtype=np.int64)
         self.last: tuple[float, np.ndarray] | None = None  # (t, omega_k) of the last push-out that moved the stem
-        self.program: Program | None = None
+        self._call: tuple | None = None  # the arguments of the last push-out's rounds
         s = field.shapes  # the arguments of rounds that stay the same all run
         self._weights = float(model.beta), float(model.c1), float(model.c2)
         self._shapes = s.offsets, s.kinds, s.params, field.evaluations
@@ -653,14 +668,33 @@ class PushOut:
                 self._weights, self._shapes, self._controls, self.warm, last, factor)
 
     def __call__(self, stem: Stem) -> PushOutStep:
-        done = rounds(*self.arguments(stem))
-        stem.k, stem.k_ext, self.warm, self.program = done.k, done.k_ext, done.active, done.program
+        self._call = self.arguments(stem)
+        done = outcome(*self._call)
+        stem.k, stem.k_ext, self.warm = done.k, done.k_ext, done.active
         self.last = (stem.t, done.omega) if done.status == SOLVED and done.rounds else None
         omega = done.omega.reshape(stem.n) if stem.dim == 2 else done.omega
         out = PushOutStep(omega, done.mass, done.phi, done.rounds, done.E_before, done.E_after, done.energy)
         if done.status != SOLVED:
-            out.breakdown = self._breakdown(stem, done)
+            out.breakdown = self._breakdown(stem, self.again())
         return out
+
+    def again(self) -> Rounds | None:
+        """The last push-out's rounds made again from its arguments, with their last linearised program
+        and diagnosis (None before the first push-out).  The rounds are deterministic and read their
+        arguments only, so these are the program and diagnosis of that push-out; its distance
+        evaluations are counted apart, not in the run's counter."""
+        if self._call is None:
+            return None
+        args = list(self._call)
+        offsets, kinds, params, evaluations = args[6]
+        args[6] = offsets, kinds, params, np.zeros_like(evaluations)
+        return rounds(*args)
+
+    @property
+    def program(self) -> Program | None:
+        """The last linearised program of the last push-out (:meth:`again`)."""
+        done = self.again()
+        return None if done is None else done.program
 
     def _breakdown(self, stem: Stem, done: Rounds) -> Breakdown:
         """The breakdown at the deepest constraint of the working set (or, when the KKT conditions

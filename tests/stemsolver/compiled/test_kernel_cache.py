@@ -19,7 +19,7 @@ from stemsolver.problem.paper import simulation2
 run = simulate(*simulation2(7.0), SolverOptions(ds=0.05, T=2.5, scheme="rotation"))
 assert run.summary.status == "completed" and run.summary.counters["qp_solves"] > 0
 print("space", len(geometry.rotate_space.signatures))
-print("rounds", [signature[4].ndim for signature in pushout.rounds.signatures])
+print("push-out", [signature[4].ndim for signature in pushout.outcome.signatures])
 """
 
 
@@ -31,7 +31,7 @@ def run_planar(**env) -> subprocess.CompletedProcess:
 def test_a_planar_disc_scene_does_not_compile_the_spatial_kernels():
     done = run_planar()
     assert done.returncode == 0, done.stderr
-    assert "space 0" in done.stdout and "rounds [1]" in done.stdout, done.stdout
+    assert "space 0" in done.stdout and "push-out [1]" in done.stdout, done.stdout
 
 
 @pytest.mark.slow
@@ -39,7 +39,7 @@ def test_an_empty_cache_compiles_once_and_says_so_once(tmp_path):
     done = run_planar(NUMBA_CACHE_DIR=str(tmp_path / "new"))
     assert done.returncode == 0, done.stderr
     assert done.stderr.count("compiling the numba kernels") == 1
-    assert "space 0" in done.stdout and "rounds [1]" in done.stdout, "compiled, the push-out is planar only"
+    assert "space 0" in done.stdout and "push-out [1]" in done.stdout, "compiled, the push-out is planar only"
     again = run_planar(NUMBA_CACHE_DIR=str(tmp_path / "new"))
     assert again.returncode == 0 and "compiling" not in again.stderr, again.stderr
 

@@ -37,7 +37,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from stemsolver import Disc, HalfPlane, Model, SolverOptions, simulate
+from stemsolver import Disc, HalfPlane, Model, Simulation, SolverOptions, simulate
 from stemsolver.shapes.field import DistanceField
 from stemsolver.shapes.field import block_bounds, bounded_pairs
 from stemsolver.shapes import BLOCK
@@ -284,16 +284,16 @@ def test_a_wound_soft_vine_starts_every_push_out_from_the_last_one(monkeypatch):
     """Simulation 2 with a soft vine (beta 0.5, gamma 10) winds round the small disc; at ds 0.02 the last
     omega_k turns the stem there by more than TRUST_TURN.  Each such push-out starts from it, scaled, and
     meets the KKT conditions (a cold start from omega = 0 took 5.3 rounds there, the scaled start 3.8)."""
-    seen, rounds = [], sqp.rounds
+    seen, outcome = [], sqp.outcome
 
     def watched(*args):
-        done = rounds(*args)
+        done = outcome(*args)
         ell, last, factor = args[2], args[9], args[10]
         if done.rounds and len(last):
             seen.append((largest_turn(first_iterate(last, factor, len(ell)), ell), done.warm, done.status))
         return done
 
-    monkeypatch.setattr(sqp, "rounds", watched)
+    monkeypatch.setattr(sqp, "outcome", watched)
     scene, model = simulation2(10.0)
     run = simulate(scene, dataclasses.replace(model, beta=0.5), SolverOptions(ds=0.02, T=9.0, scheme="midpoint"))
     assert run.summary.status == "completed"
@@ -441,3 +441,28 @@ def test_a_push_out_out_of_proportion_is_a_breakdown_at_the_tip():
     assert turn > 0.1 * 0.01 and float(text.group(2)) == pytest.approx(turn / 0.01, rel=1e-2)
     assert float(text.group(3)) == pytest.approx(where.row_norm, rel=1e-2)
     assert turn == pytest.approx(least_turn(start, model, row[None], np.array([0.01])), rel=5e-3)  # 3 digits
+
+
+def test_a_push_out_made_again_is_the_same_push_out_and_counts_no_distance():
+    """A push-out keeps the outcome of its rounds; ``again()`` makes the same rounds from the arguments it
+    kept, with their last program and diagnosis: the same omega_k, mu_k, Phi, E and J to the last bit at
+    every contact step of Simulation 2, and the run's count of distance evaluations is left as it was."""
+    sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.02, T=9.0, scheme="rotation"))
+    assert sim.push_out.again() is None and sim.push_out.program is None, "no push-out yet"
+    contact_steps = 0
+    for record in sim.steps():
+        if not record.pushout_iterations:
+            continue
+        contact_steps += 1
+        counted = sim.work.distance_evaluations.copy()
+        done = sim.push_out.again()
+        np.testing.assert_array_equal(sim.work.distance_evaluations, counted)
+        np.testing.assert_array_equal(done.omega[:, 0], record.omega)
+        np.testing.assert_array_equal(done.mass[record.chi], record.mu)
+        assert (done.rounds, done.E_after, done.energy, done.status) == (record.pushout_iterations, record.E_after,
+                                                                         record.energy, SOLVED)
+        np.testing.assert_array_equal(done.k, sim.stem.k)
+        program = sim.push_out.program  # mu_k of the last program: on its working set, >= 0 there
+        assert len(program.work) and np.all(program.mu[program.work] >= 0)
+        assert not np.any(np.delete(program.mu, program.work))
+    assert sim.summary.status == "completed" and contact_steps > 100
