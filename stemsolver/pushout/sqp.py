@@ -64,7 +64,8 @@ sine of each angle come by angle addition from those of the last iterate, whose
 angles differ little (:func:`~stemsolver.geometry.vectors.cos_sin_near`), so the
 pass has no trigonometry; P(t_k-) itself, omega = 0, is :func:`at_rest`, without
 angles.  The rows of the linearisation (:func:`rows`) are made only at an
-iterate that is solved at.  The distances: at P(t_k-) those of the blocks the
+iterate that is solved at, and only in space: in the plane they are the nodes and
+the middles the iterate's pass writes.  The distances: at P(t_k-) those of the blocks the
 broad phase keeps, each with a lower bound of Phi per node and obstacle (Phi
 where it was evaluated, the bound over the block's box elsewhere); at a later
 iterate Phi is evaluated only where that bound, less the distance the nodes
@@ -77,9 +78,11 @@ The obstacles are
 packed into arrays (:class:`~stemsolver.shapes.ShapeArrays`: a shape code and a
 row of parameters per primitive, a union the list of its primitives), so every
 shape is evaluated inside the loop.  :class:`PushOut` calls ``rounds`` once per
-push-out and keeps the warm start of the working set, the active pairs (node,
-obstacle) of its last push-out, and that push-out's omega_k, the next first
-iterate.  The plane and space differ only in the shape of
+push-out, through :func:`outcome` (what a step keeps: a call from Python boxes every
+array it returns, and the last program and the diagnosis are made again when asked
+for, :meth:`PushOut.again`), and keeps the warm start of the working set, the active
+pairs (node, obstacle) of its last push-out, and that push-out's omega_k, the next
+first iterate.  The plane and space differ only in the shape of
 the rotation ((n,) or (n, 3)), which picks the kernels when ``rounds`` is compiled.
 """
 from __future__ import annotations
