@@ -460,7 +460,7 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.pushout.dual.x_segment_rows_space__mutmut_9": ("harmless: the closed form of a and b from |Omega| = 1.1e-2 "
                                                        "on loses eps / |Omega|^2 < 2e-12 of them to the cancellation "
                                                        "in 1 - c, below what the tests resolve"),
-    "stemsolver.pushout.dual.x_constraint_sums__mutmut_534": "Q is symmetric: for f = e, acc[f, e] is acc[e, f]",
+    "stemsolver.pushout.dual.x_constraint_sums__mutmut_524": "Q is symmetric: for f = e, acc[f, e] is acc[e, f]",
     "stemsolver.pushout.dual.x_gram_entry__mutmut_1": "two equal indices swapped are the same indices",
     **{f"stemsolver.pushout.dual.x_working_set__mutmut_{n}": _TRUTH for n in (3, 5)},
     **{f"stemsolver.pushout.dual.x_working_set__mutmut_{n}": "harmless: " + _SEED for n in (7, 8, 44, 47, 58, 59, 60)},
@@ -477,7 +477,7 @@ EQUIVALENT: dict[str, str] = {
     **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _ROUNDING for n in (58, 59, 64, 88)},
     **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _PIVOT for n in (90, 91, 93)},
     **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "harmless: " + _NNLS_STOP
-       for n in (69, 70, 109, 132, 136, 139, 140, 141, 152, 153, 163)},
+       for n in (69, 70, 109, 132, 136, 139, 140, 141, 153, 163)},
     "stemsolver.pushout.dual.x_least_distance__mutmut_111": "harmless: " + _DEPENDENT,
     **{f"stemsolver.pushout.dual.x_least_distance__mutmut_{n}": "enter and leave are only compared with 0"
        for n in (75, 129)},
