@@ -8,7 +8,8 @@ P(t_k-) it starts from).  Each part is then called from Python on that state:
 
 - the push-out's kernels (:mod:`stemsolver.pushout.sqp`, :mod:`stemsolver.pushout.dual`) at the
   push-out's result omega_k: ``iterate`` (the rotation (pig) and the boxes, from the
-  turns of the same iterate), ``rows`` (the linearisation), ``constraints`` (the distances
+  turns of the same iterate), ``rows`` (the linearisation: in the plane views of the iterate's nodes and
+  middles, so its figure is the call from Python alone), ``constraints`` (the distances
   below the nodes' lower bounds, :func:`~stemsolver.pushout.sqp.next_constraints`), ``constraint sums`` (the
   QP's right side and the factors of the Gram matrix of all the candidates, one pass), the working set's
   ``gram block``,
