@@ -387,7 +387,7 @@ def rows(it, ell, omega):
     k = it.k
     (n, d), r = k.shape, omega.shape[1]
     if r == 1:
-        M = it.middles if len(it.middles) == n else segment_middles(k, ell)
+        M = segment_middles(k, ell) if len(it.middles) == 0 else it.middles
         return it.P.reshape((n + 1, 1, d)), M.reshape((n, 1, d))
     C, D = np.empty((n + 1, r, d)), np.empty((n, r, d))
     for e in range(r):
