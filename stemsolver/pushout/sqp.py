@@ -688,10 +688,8 @@ class PushOut:
         evaluations are counted apart, not in the run's counter."""
         if self._call is None:
             return None
-        args = list(self._call)
-        offsets, kinds, params, evaluations = args[6]
-        args[6] = offsets, kinds, params, np.zeros_like(evaluations)
-        return rounds(*args)
+        k0, k_ext0, ell, decay, age, weights, (offsets, kinds, params, evaluations), *rest = self._call
+        return rounds(k0, k_ext0, ell, decay, age, weights, (offsets, kinds, params, np.zeros_like(evaluations)), *rest)
 
     @property
     def program(self) -> Program | None:
