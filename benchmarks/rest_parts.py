@@ -8,12 +8,14 @@ Runs the run of ``python -m pipeline +experiment=two_obstacles solver.ds=DS solv
 pays the first calls a real run pays), with a clock around each part of what
 ``benchmarks/step_overhead.py`` calls the *rest*:
 
-- the record of a step (``Simulation._recorded``) and its compiled pass (``figures``);
+- a step's compiled call (``stemsolver.run.solver.step``: the operators, the record's figures and the
+  boxing of the step's arguments and results) and the Python of ``Simulation.step`` around it (the
+  grid of t_k, the arguments, the work's counters, the record);
 - the sinks (``Outputs.step``): the metrics row (``StepRecord.scalars``), the metrics table
   (``MetricsTable.on_step``) and its flushes (``GrowingTable.flush``: the first one of the process
   apart), the extremes and the progress bar; the close of the sinks (``Outputs.close``);
 - the simulation's own loop: the stream (``stream``) less the steps (``Simulation.step``) and the
-  sinks, and the steps less the two operators and the record.
+  sinks.
 
 Only the calls made while the run streams its steps are counted (not those of its setup, such as
 the step of a copy that :meth:`stemsolver.Simulation.prepare` makes to load the kernels).
@@ -38,7 +40,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parents[1]
 #: The parts timed on their own, in the table's order (the flushes and the loop follow).
-ORDER = ("record", "record: figures", "sinks", "sinks: metrics row", "sinks: metrics table", "sinks: extremes",
+ORDER = ("step: its compiled call", "sinks", "sinks: metrics row", "sinks: metrics table", "sinks: extremes",
          "sinks: progress bar", "close of the sinks")
 
 
@@ -74,8 +76,8 @@ def one_run(ds: float, T: float) -> dict:
 
     each, streaming = defaultdict(list), [False]
     for owner, name, label in [  # ORDER's parts, the steps, the flushes and the stream
-            (solver.Simulation, "step", "step"), (solver.Simulation, "_recorded", "record"),
-            (solver, "figures", "record: figures"), (experiment.Outputs, "step", "sinks"),
+            (solver.Simulation, "step", "step"), (solver, "step", "step: its compiled call"),
+            (experiment.Outputs, "step", "sinks"),
             (records.StepRecord, "scalars", "sinks: metrics row"),
             (sinks.MetricsTable, "on_step", "sinks: metrics table"), (io.GrowingTable, "flush", "flushes"),
             (sinks.Extremes, "on_step", "sinks: extremes"), (sinks.ProgressBar, "on_step", "sinks: progress bar"),
@@ -102,8 +104,10 @@ def parts(run: dict) -> dict[str, tuple[float, float]]:
     steps = len(each["step"])
     loop = total["stream"] - total["step"] - total["sinks"]
     out["loop: the stream less the steps and sinks"] = (loop, loop / steps)
-    inside = total["step"] - run["solve"] - (total["record"] - each["record"][0])
-    out["loop: the steps less the operators and records"] = (inside, inside / steps)
+    inside = total["step: its compiled call"] - run["solve"]
+    out["step: its compiled call less the two operators"] = (inside, inside / steps)
+    around = total["step"] - total["step: its compiled call"]
+    out["step: the Python around its call"] = (around, around / steps)
     return out
 
 

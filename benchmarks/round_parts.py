@@ -40,7 +40,7 @@ from stemsolver import Simulation, SolverOptions
 from stemsolver.problem import paper
 from stemsolver.pushout.dual import constraint_sums, gram_block, least_distance, metric_of, rotation
 from stemsolver.pushout.sqp import first_constraints, iterate, next_constraints, no_turns, proposal, rounds, rows
-from stemsolver.regular.schemes import NO_ROTATION, rotation_step
+from stemsolver.regular.schemes import rotation_step
 from stemsolver.run.solver import figures
 
 
@@ -126,7 +126,7 @@ def main() -> None:
         "rounds (whole push-out)": (rounds, call),
         "clinging query (middles), a run's": (clinging_query, ()),
         "clinging query (middles), a first": (sim.field.at_middles, (stem.k, stem.lengths, delta0)),
-        "regular step kernel": (rotation_step, (stem.k, stem.k_ext, float(sim.dt), NO_ROTATION[2], stem.k,
+        "regular step kernel": (rotation_step, (stem.k, stem.k_ext, float(sim.dt), stem.k,
                                                 stem.lengths, stem.decay(float(sim.model.beta)), kappa, phi_mid,
                                                 normal_mid, float(clinging.gamma), delta0)),
         "record (figures)": (figures, (stem.k, stem.lengths, omega, np.ones(n), np.zeros(n + 1), float(tol))),

@@ -4,8 +4,10 @@ Every hot loop of the solver is a numba kernel: nopython, cached on disk
 (``cache=True``, in ``__pycache__`` next to the module or under
 ``NUMBA_CACHE_DIR``), without the GIL so a recording thread can run beside the
 solve.  A kernel compiles on its first call with a new signature, so a scene
-compiles only the kernels it calls (a planar scene never compiles the 3D
-rotations).  A cache entry that is missing, stale, foreign, damaged or
+compiles only the kernels it calls (a scene without clinging no distance query
+at the segment middles, a run never the standalone operators; a simulation's
+step is one kernel for the plane and space, whose branches compile together).
+A cache entry that is missing, stale, foreign, damaged or
 unwritable costs a recompilation, never a failure: an entry is checked against
 the sources of the modules its kernel calls (:func:`called_sources`: its own
 module, the modules of the kernels it calls, transitively, and of the constants
@@ -24,8 +26,12 @@ machine code for the whole again, so a kernel's code is compiled once more at
 every level of kernels above it.  A thin step of a larger kernel (a wrapper of
 a few calls) is therefore ``kernel(inline=True)``: numba inlines its code where
 another kernel calls it, so it adds no level, and compiles it as a kernel of
-its own only when Python calls it.  A large kernel stays a kernel of its own
-(numba's type inference is slow on one very long function).  Kernels assign
+its own only when Python calls it.  So are the two operators a simulation's
+step (:func:`stemsolver.run.solver.step`) is made of, the push-out's rounds and
+the regular step: a run compiles them once, inside the step, and the standalone
+operators (``PushOut(stem)``, ``Scheme.advance``) compile apart when first called
+(their own entries in the cache).  The other large kernels stay kernels of their
+own (numba's type inference is slow on one very long function).  Kernels assign
 arrays element by element: numba's assignment of an array to a slice or an
 index array compiles a string formatter for its shape error.
 

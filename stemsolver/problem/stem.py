@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections import namedtuple
 
 import numpy as np
 
@@ -31,6 +32,23 @@ def births(h, ds):
 
 
 @kernel
+def ages(h, ds, t):
+    """t - sigma_i at each segment's middle cell (:func:`births`) at time t."""
+    age = np.empty(len(h))
+    for i in range(len(h)):
+        age[i] = t - (i * ds + h[i] / 2)
+    return age
+
+
+@kernel
+def grown_params(t, ds):
+    """The parameter lengths h of the stem grown to time t (:func:`~stemsolver.problem.initial.segment_params`)
+    and the ages of their middles at t (:func:`ages`)."""
+    h = segment_params(t, ds)
+    return h, ages(h, ds, t)
+
+
+@kernel
 def grown(k, k_ext, t, ds):
     """The tangents and parameter lengths at time t of a stem whose tip continues along k_ext
     (Pex): the segments of [0, t], the new ones along k_ext (k itself when there is none)."""
@@ -43,6 +61,30 @@ def grown(k, k_ext, t, ds):
         for q in range(d):
             out[i, q] = k[i, q] if i < n else k_ext[q]
     return out, h
+
+
+#: The grid of a state at time t: the parameter lengths h of its segments, the ages t - sigma of their
+#: middles (:func:`births`) and their physical lengths ell (PP).
+Grid = namedtuple("Grid", ("t", "h", "age", "lengths"))
+
+
+def grid_of(h: np.ndarray, ds: float, t: float, alpha: float) -> Grid:
+    """The :data:`Grid` at time t of the segments of parameter lengths h born from s_i = i ds."""
+    return Grid(t, h, ages(h, ds, t), cell_lengths(h, ds, t, alpha))
+
+
+def grid_at(t: float, ds: float, alpha: float) -> Grid:
+    """The :data:`Grid` of the stem grown to time t (segments ds, ..., ds, rest): the grid of the
+    states a step reaches, which depends on their time only."""
+    t = float(t)
+    h, age = grown_params(t, float(ds))
+    return Grid(t, h, age, cell_lengths(h, ds, t, alpha))
+
+
+def decay_of(age: np.ndarray, beta: float) -> np.ndarray:
+    """e^{-beta age}: numpy's exp over the whole array (a compiled loop would take the C library's exp
+    segment by segment, several times slower)."""
+    return np.exp(-beta * age)
 
 
 def polygon_tip(k: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -67,7 +109,7 @@ class Stem:
         self.alpha = alpha
         self.t = float(np.sum(h))
         self.h = np.array(h, dtype=float)
-        self._at = None, None, None, None
+        self._at: Grid | None = None
         self._decay = None, None, None  # (grid, beta, e^{-beta age}) of the last call of decay
         self.k_ext = polygon_tip(self.k, self.lengths) if k_ext is None else np.array(k_ext, dtype=float)
 
@@ -92,8 +134,8 @@ class Stem:
     def _grid(self) -> tuple:
         """(t, h, age, lengths), kept until t or h is reassigned."""
         at = self._at
-        if at[0] != self.t or at[1] is not self.h:
-            at = self._at = self.t, self.h, self.t - self.sigma, cell_lengths(self.h, self.ds, self.t, self.alpha)
+        if at is None or at.t != self.t or at.h is not self.h:
+            at = self._at = grid_of(self.h, self.ds, self.t, self.alpha)
         return at
 
     @property
@@ -107,12 +149,11 @@ class Stem:
         return self._grid()[3]
 
     def decay(self, beta: float) -> np.ndarray:
-        """e^{-beta (t - sigma)} at the segment midpoints: the weights of Psi (PSD) and, inverted, of the
-        energy (E3); numpy's exp over the whole array (a compiled loop would take the C library's exp
-        segment by segment, several times slower), kept with the grid for the last beta."""
-        grid = self._grid()
-        if self._decay[0] is not grid or self._decay[1] != beta:
-            self._decay = grid, beta, np.exp(-beta * grid[2])
+        """e^{-beta (t - sigma)} at the segment midpoints (:func:`decay_of`): the weights of Psi (PSD) and,
+        inverted, of the energy (E3), kept with the grid for the last beta."""
+        at = self._grid()
+        if self._decay[0] is not at or self._decay[1] != beta:
+            self._decay = at, beta, decay_of(at[2], beta)
         return self._decay[2]
 
     def nodes(self) -> np.ndarray:
@@ -128,6 +169,13 @@ class Stem:
         other = copy.copy(self)
         other.k = k
         return other
+
+    def step_to(self, k: np.ndarray, k_ext: np.ndarray, grid: Grid, decay: tuple | None = None) -> None:
+        """The state a compiled step reached: the tangents k and extension k_ext on ``grid`` (its time t and
+        parameter lengths h), with ``decay`` = (beta, e^{-beta age}) on it if it was made."""
+        self.k, self.k_ext, self.t, self.h, self._at = k, k_ext, grid.t, grid.h, grid
+        if decay is not None:
+            self._decay = (grid,) + tuple(decay)
 
     def grow(self, t: float) -> None:
         """Advance the tip to time t: new cells continue the tip direction (Pex)."""

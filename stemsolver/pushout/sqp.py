@@ -77,12 +77,12 @@ pair within the margin of P(t_k-) stays a candidate however far the iterate went
 The obstacles are
 packed into arrays (:class:`~stemsolver.shapes.ShapeArrays`: a shape code and a
 row of parameters per primitive, a union the list of its primitives), so every
-shape is evaluated inside the loop.  :class:`PushOut` calls ``rounds`` once per
-push-out, through :func:`outcome` (what a step keeps: a call from Python boxes every
-array it returns, and the last program and the diagnosis are made again when asked
-for, :meth:`PushOut.again`), and keeps the warm start of the working set, the active
-pairs (node, obstacle) of its last push-out, and that push-out's omega_k, the next
-first iterate.  The plane and space differ only in the shape of
+shape is evaluated inside the loop.  A simulation's step calls ``rounds`` inside its
+own compiled call (:func:`stemsolver.run.solver.step`), ``PushOut(stem)`` from Python;
+either hands the :data:`Outcome` to :meth:`PushOut.keep`, which keeps the warm start
+of the working set, the active pairs (node, obstacle) of that push-out, its omega_k,
+the next first iterate, and the arguments of its rounds, from which the last program
+and the diagnosis are made again when asked for (:meth:`PushOut.again`).  The plane and space differ only in the shape of
 the rotation ((n,) or (n, 3)), which picks the kernels when ``rounds`` is compiled.
 """
 from __future__ import annotations
@@ -142,7 +142,7 @@ Program = namedtuple("Program", ("k", "node", "normal", "b", "work", "mu"))
 Diagnosis = namedtuple("Diagnosis", ("turn", "row_norm", "node", "depth", "infeasibility", "complementarity",
                                      "step"))
 
-#: What :func:`outcome` returns, the push-out a simulation keeps every step: how the rounds ended
+#: The outcome of a push-out, what a simulation keeps of it every step: how the rounds ended
 #: (SOLVED, ROWS_VANISH, TOO_LARGE, NOT_REACHED), their number and whether they started warm, E (Ego)
 #: before and after, J(omega_k), omega_k (n, r), the turned tangents k and extension k_ext, Phi at the
 #: nodes 1..n and the masses of mu_k at the nodes 0..n, the keys of the pairs with mu_c > 0 (the next
@@ -547,7 +547,7 @@ def warm_start(start, ell, key, warm):
     return np.count_nonzero(members(warm, key)) == len(warm)
 
 
-@kernel
+@kernel(inline=True)
 def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, factor):
     """The SQP of the push-out from P(t_k-) (tangents k0, extension k_ext0): constraints, solve,
     limit, iterate, until the KKT conditions hold to tol.
@@ -621,17 +621,6 @@ def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, f
                   it.k, it.k_ext, nearest, mass, active_keys(s_node, s_obstacle, mu), program, diagnosis)
 
 
-@kernel
-def outcome(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, factor):
-    """:func:`rounds` without the last program and the diagnosis: the :data:`Outcome` a simulation
-    keeps every step.  A call from Python boxes every array it returns (about 0.2 us each); the
-    program's six and the two tuples are read only by a breakdown's message and by the tests, which
-    make the same rounds again (:meth:`PushOut.again`)."""
-    done = rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, factor)
-    return Outcome(done.status, done.rounds, done.warm, done.E_before, done.E_after, done.energy, done.omega,
-                   done.k, done.k_ext, done.phi, done.mass, done.active)
-
-
 class PushOut:
     """The push-out operator of a simulation: ``push_out(stem)`` rotates ``stem`` in place.
 
@@ -652,34 +641,47 @@ class PushOut:
         self.warm = np.zeros(0, dtype=np.int64)
         self.last: tuple[float, np.ndarray] | None = None  # (t, omega_k) of the last push-out that moved the stem
         self._call: tuple | None = None  # the arguments of the last push-out's rounds
-        s = field.shapes  # the arguments of rounds that stay the same all run
-        self._weights = float(model.beta), float(model.c1), float(model.c2)
-        self._shapes = s.offsets, s.kinds, s.params, field.evaluations
+        self._weights = float(model.beta), float(model.c1), float(model.c2)  # the arguments that stay all run
+        self._shapes = field.kernel_shapes
         self._controls = float(self.tol), float(self.margin), int(self.max_iter), float(self.breakdown_rate)
         self._none = {2: np.zeros((0, 1)), 3: np.zeros((0, 3))}  # no last omega_k, in the plane and in space
 
     def arguments(self, stem: Stem) -> tuple:
-        """The arguments of :func:`rounds` for a push-out of ``stem``: with the last omega_k and
-        e^{-beta dt} since it, of which the kernel makes the first iterate (none: empty, a cold start)."""
+        """The arguments of :func:`rounds` for a push-out of ``stem``: its tangents and extension, then
+        :meth:`given`'s at its time and grid."""
+        return (np.ascontiguousarray(stem.k, dtype=float), np.ascontiguousarray(stem.k_ext, dtype=float)) + \
+            self.given(stem.dim, stem.t, np.ascontiguousarray(stem.lengths, dtype=float),
+                       stem.decay(self._weights[0]), stem.age)
+
+    def given(self, dim: int, t: float, lengths: np.ndarray, decay: np.ndarray, age: np.ndarray) -> tuple:
+        """The arguments of :func:`rounds` after the tangents, for a push-out in dimension ``dim`` at time
+        t on the grid (ell, e^{-beta age}, age): with the last omega_k and e^{-beta dt} since it, of which
+        the kernel makes the first iterate (none: empty, a cold start)."""
         if self.last is None:
-            last, factor = self._none[stem.dim], 0.0
+            last, factor = self._none[dim], 0.0
         else:
-            t, last = self.last
-            factor = math.exp(-self._weights[0] * (stem.t - t))
-        return (np.ascontiguousarray(stem.k, dtype=float), np.ascontiguousarray(stem.k_ext, dtype=float),
-                np.ascontiguousarray(stem.lengths, dtype=float), stem.decay(self._weights[0]), stem.age,
-                self._weights, self._shapes, self._controls, self.warm, last, factor)
+            last_t, last = self.last
+            factor = math.exp(-self._weights[0] * (t - last_t))
+        return lengths, decay, age, self._weights, self._shapes, self._controls, self.warm, last, factor
 
     def __call__(self, stem: Stem) -> PushOutStep:
-        self._call = self.arguments(stem)
-        done = outcome(*self._call)
-        stem.k, stem.k_ext, self.warm = done.k, done.k_ext, done.active
-        self.last = (stem.t, done.omega) if done.status == SOLVED and done.rounds else None
+        call = self.arguments(stem)
+        done = rounds(*call)
+        stem.k, stem.k_ext = done.k, done.k_ext
         omega = done.omega.reshape(stem.n) if stem.dim == 2 else done.omega
         out = PushOutStep(omega, done.mass, done.phi, done.rounds, done.E_before, done.E_after, done.energy)
-        if done.status != SOLVED:
-            out.breakdown = self._breakdown(stem, self.again())
+        out.breakdown = self.keep(stem, call, done)
         return out
+
+    def keep(self, stem: Stem, call: tuple, done) -> Breakdown | None:
+        """Keep what the next push-out starts from after the push-out ``done`` (the fields of an
+        :data:`Outcome`) of the arguments ``call``, which left ``stem``: the active pairs, omega_k and
+        its time when it solved, and the arguments themselves (:meth:`again`).  Returns the breakdown
+        when the rounds did not solve, else None."""
+        self._call = call
+        self.warm = done.active
+        self.last = (stem.t, done.omega) if done.status == SOLVED and done.rounds else None
+        return None if done.status == SOLVED else self._breakdown(stem, done)
 
     def again(self) -> Rounds | None:
         """The last push-out's rounds made again from its arguments, with their last linearised program
@@ -697,7 +699,7 @@ class PushOut:
         done = self.again()
         return None if done is None else done.program
 
-    def _breakdown(self, stem: Stem, done: Rounds) -> Breakdown:
+    def _breakdown(self, stem: Stem, done) -> Breakdown:
         """The breakdown at the deepest constraint of the working set (or, when the KKT conditions
         were not reached, the deepest candidate), at the current iterate."""
         nodes, why = stem.nodes(), done.diagnosis

@@ -12,8 +12,10 @@ counts the points where grad psi was computed (``psi_evaluations``) and holds,
 in ``effect_seconds``, the wall time of clinging's distance queries
 (``clinging``) and of the compiled step that sums the bracket and applies it
 (``gravity`` when gravity is on, else ``clinging``): a scheme's step calls
-:func:`psi_weighted` inside its own kernel (``GrowthField.evaluate``), so Psi
-and the update it drives are one compiled call after the query.
+:func:`psi_weighted` inside its own kernel after the query, both timed there
+(:func:`stemsolver.regular.schemes.regular_advance`, whose arguments
+``GrowthField.forces`` gives and whose work ``GrowthField.count`` counts);
+``GrowthField.weighted`` evaluates Psi at a state from Python.
 """
 from __future__ import annotations
 
@@ -86,26 +88,40 @@ class GrowthField:
     def active(self) -> bool:
         return self.gravity or self.clinging is not None
 
+    @property
+    def beta(self) -> float:
+        return self._beta
+
+    def forces(self) -> tuple[float, float, float, bool, bool]:
+        """(kappa, gamma, delta0, clinging, active) of a compiled regular step: kappa 0 without gravity,
+        gamma and delta0 0 without clinging."""
+        gamma, delta0 = (self.clinging.gamma, self.clinging.delta0) if self.clinging is not None else (0.0, 0.0)
+        return self._kappa, float(gamma), float(delta0), self.clinging is not None, self.active
+
+    def count(self, evaluated: int, seconds_query: float, seconds_step: float) -> None:
+        """Count a compiled step's work: the points where grad psi was evaluated, the seconds of clinging's
+        distance queries (to ``clinging``) and of the step that sums the bracket and applies it (to
+        ``gravity`` when gravity is on, else ``clinging``)."""
+        self.work.psi_evaluations += evaluated
+        if self.clinging is not None:
+            self.work.effect_seconds["clinging"] += seconds_query
+        self.work.effect_seconds["gravity" if self.gravity else "clinging"] += seconds_step
+
     def evaluate(self, stem: Stem, step, *args) -> list:
         """``step(*args, *psi)``: a compiled step that evaluates Psi once, at the state ``stem``,
         with ``psi`` the arguments of :func:`psi_weighted` there (clinging's distance query at the
-        segment midpoints is made here).  Returns the outputs of ``step`` but its last, the number
-        of points where grad psi was evaluated, which goes to the work, as do the seconds of the
-        query and of the step."""
+        segment middles is made here).  Returns the outputs of ``step`` but its last, the number
+        of points where grad psi was evaluated, which goes to the work (:meth:`count`), as do the
+        seconds of the query and of the step."""
         phi, normal = self._none
-        gamma = delta0 = 0.0
-        clock = time.perf_counter()
-        if self.clinging is not None:
-            gamma, delta0 = self.clinging.gamma, self.clinging.delta0
+        kappa, gamma, delta0, clinging, _ = self.forces()
+        clock = queried = time.perf_counter()
+        if clinging:
             phi, normal = self.field.at_middles(stem.k, stem.lengths, delta0, self.middle_bounds)
-            if self.gravity:  # the query is clinging's; the step below computes both, counted as gravity
-                now = time.perf_counter()
-                self.work.effect_seconds["clinging"] += now - clock
-                clock = now
-        *out, evaluated = step(*args, stem.k, stem.lengths, stem.decay(self._beta), self._kappa, phi, normal,
-                               float(gamma), float(delta0))
-        self.work.psi_evaluations += evaluated
-        self.work.effect_seconds["gravity" if self.gravity else "clinging"] += time.perf_counter() - clock
+            if self.gravity:  # the query is clinging's, the step gravity's; without gravity both are clinging's
+                queried = time.perf_counter()
+        *out, evaluated = step(*args, stem.k, stem.lengths, stem.decay(self._beta), kappa, phi, normal, gamma, delta0)
+        self.count(evaluated, queried - clock, time.perf_counter() - queried)
         return out
 
     def weighted(self, stem: Stem) -> np.ndarray:

@@ -9,7 +9,11 @@ One step from t_{k-1} to t_k = t_{k-1} + dt:
 2. grows the tip to t_k, new cells continuing the tip direction (Pex);
 3. push-out operator (pig), (pig2): module :mod:`stemsolver.pushout.sqp`.
 
-``Simulation.step()`` makes one step and returns its
+``Simulation.step()`` makes one step, the three operators and the figures of its record, in
+one compiled call (:func:`step`: a call from Python unboxes each argument and boxes each result,
+so the operators composed in Python cost a few microseconds each at every step; the grid of t_k,
+which depends on the time only, and its weights e^{-beta age} by numpy's exp are made beforehand;
+the operator objects step one operator alone: ``scheme.advance``, ``push_out(stem)``), and returns its
 :class:`~stemsolver.run.records.StepRecord` (``Simulation.prepare()`` first loads the kernels the
 steps call, so that the phase clocks of the first step time the step and not the loading);
 ``Simulation.steps()`` loops over it and yields the records (step 0 is the initial stem), so a
@@ -24,6 +28,7 @@ from __future__ import annotations
 
 import copy
 import time
+from collections import namedtuple
 from dataclasses import dataclass
 from typing import Callable, Iterator
 
@@ -32,12 +37,14 @@ import numpy as np
 from ..shapes.field import DistanceField
 from ..errors import ConfigError
 from ..regular.forces import GrowthField
+from ..compiled.clock import KERNEL_CLOCK, monotonic
 from ..compiled.jit import kernel
 from ..problem.model import EFFECTS, Model, Scene, SolverOptions, active_effects
-from ..pushout.sqp import PushOut, PushOutStep
+from ..pushout import sqp
+from ..pushout.sqp import PushOut
 from .records import RunSummary, Status, StepRecord
-from ..regular.schemes import make_scheme
-from ..problem.stem import Stem
+from ..regular.schemes import make_scheme, regular_advance
+from ..problem.stem import Stem, decay_of, grid_at
 from ..work import Work
 
 
@@ -84,6 +91,46 @@ def figures(k, lengths, omega, phi, mass, tol):
     chi = np.flatnonzero(in_chi)
     mu = mass[chi] if len(mass) else np.zeros(len(chi))
     return P, chi, mu, np.sqrt(square), np.sqrt(most), mu.sum(), drift, length, finite
+
+
+#: What :func:`step` returns: the tangents k0 and extension k_ext0 of P(t_k-) (the stem after the regular
+#: step), clinging's query bounds, the points where grad psi was evaluated, the seconds of the clinging
+#: queries, of the Psi steps, of the regular step and of the push-out; the fields of the push-out's
+#: :data:`~stemsolver.pushout.sqp.Outcome` (its k and k_ext the state at t_k); the figures of the record.
+Stepped = namedtuple("Stepped", ("k0", "k_ext0", "query", "evaluated", "seconds_query", "seconds_psi",
+                                 "seconds_regular", "seconds_pushout") + sqp.Outcome._fields + ("diagnosis",) +
+                     ("P", "chi", "mu", "omega_L2", "omega_Linf", "mu_mass", "k_drift", "length", "finite"))
+
+
+@kernel
+def step(regular, push, contact, tol):
+    """A whole step in one compiled call: the regular step with growth (``regular_advance(*regular)``),
+    the push-out (:func:`~stemsolver.pushout.sqp.rounds` of k0, k_ext0 and ``push``) if ``contact``, and the figures of the record
+    (:func:`figures`, ``tol`` the push-out's), each part timed by the kernel's clock.  Without contact
+    omega_k is 0 and Phi and mu are empty, as for a record without a push-out.  Returns :data:`Stepped`."""
+    start = monotonic()
+    k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes = regular
+    k0, k_ext0, h, query, evaluated, seconds_query, seconds_psi = regular_advance(k, k_ext, h, t0, t, ds, kind, grids,
+                                                                                   psi, query, shapes)
+    advanced = monotonic()
+    n, r = len(k0), 1 if k0.shape[1] == 2 else 3
+    if contact:
+        ell, decay, age, weights, shapes, controls, warm, last, factor = push
+        done = sqp.rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, factor)
+        status, count, warmed, E_before, E_after, J = (done.status, done.rounds, done.warm, done.E_before,
+                                                       done.E_after, done.energy)
+        omega, k, k_ext, phi, mass, active = done.omega, done.k, done.k_ext, done.phi, done.mass, done.active
+        diagnosis = done.diagnosis
+    else:
+        status, count, warmed, E_before, E_after, J = sqp.SOLVED, 0, False, 0.0, 0.0, 0.0
+        omega, k, k_ext = np.zeros((n, r)), k0, k_ext0
+        phi, mass, active = np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int64)
+        diagnosis = sqp.Diagnosis(0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0)
+    pushed = monotonic()
+    P, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, finite = figures(k, push[0], omega, phi, mass, tol)
+    return Stepped(k0, k_ext0, query, evaluated, seconds_query, seconds_psi, advanced - start, pushed - advanced,
+                   status, count, warmed, E_before, E_after, J, omega, k, k_ext, phi, mass, active, diagnosis,
+                   P, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, finite)
 
 
 class Simulation:
@@ -136,61 +183,67 @@ class Simulation:
         """Load the compiled kernels this run's steps call (from the numba cache, or compile them) before
         the next step, so that its phase clocks (``seconds``, the work's ``seconds``) time the step alone:
         the first step of a process would otherwise count the loads, tens of milliseconds, more than
-        many a run's steps.  It makes one step of a copy of the simulation, whose arguments have the
-        types of the run's; the simulation itself, its state and its counters are left as they are."""
+        many a run's steps.  It makes the record and one step of a copy of the simulation, whose arguments
+        have the types of the run's; the simulation itself, its state and its counters are left as they are."""
         if self.ending is None and self.steps_made < self.n_steps:
-            copy.deepcopy(self).step()
+            trial = copy.deepcopy(self)
+            trial.record()
+            trial.step()
 
-    def record(self, out: PushOutStep | None = None, seconds: dict[str, float] | None = None) -> StepRecord:
-        """The record of the current state, after the push-out ``out`` (None: no push-out ran)."""
-        return self._recorded(out, seconds)[0]
-
-    def _recorded(self, out: PushOutStep | None, seconds: dict[str, float] | None) -> tuple[StepRecord, bool]:
-        """``record(out, seconds)`` and whether every tangent is finite (from the same pass)."""
+    def record(self) -> StepRecord:
+        """The record of the current state with no push-out (step 0, the initial stem): omega 0, Phi and
+        mu empty, through the step's own pass (:func:`figures`)."""
         stem = self.stem
-        if out is None:
-            omega, phi, mass = np.zeros(stem.n) if stem.dim == 2 else np.zeros((stem.n, 3)), np.zeros(0), np.zeros(0)
-            E_before = E_after = energy = 0.0
-            iterations = 0
-        else:
-            omega, phi, mass = out.omega, out.phi, out.mu
-            E_before, E_after, energy, iterations = out.E_before, out.E_after, out.energy, out.iterations
-        nodes, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, finite = figures(
-            stem.k, stem.lengths, omega.reshape(stem.n, -1), phi, mass, float(self.push_out.tol))
+        omega = np.zeros((stem.n, 1 if stem.dim == 2 else 3))
+        nodes, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, _ = figures(
+            stem.k, stem.lengths, omega, np.zeros(0), np.zeros(0), float(self.push_out.tol))
         return StepRecord(
-            step=self.steps_made, t=stem.t, P=nodes, chi=chi, mu=mu, omega=omega,
-            E_before=E_before, E_after=E_after, omega_L2=omega_L2, omega_Linf=omega_Linf, mu_mass=mu_mass,
-            energy=energy, pushout_iterations=iterations, k_drift=k_drift, length=length,
-            seconds=seconds or {}), finite
+            step=self.steps_made, t=stem.t, P=nodes, chi=chi, mu=mu, omega=omega.reshape(stem.n) if stem.dim == 2
+            else omega, E_before=0.0, E_after=0.0, omega_L2=omega_L2, omega_Linf=omega_Linf, mu_mass=mu_mass,
+            energy=0.0, pushout_iterations=0, k_drift=k_drift, length=length, seconds={})
 
     def step(self) -> StepRecord:
         """Step k from t_{k-1} to t_k: the scheme's regular step (41) with growth (Pex), then the
-        push-out (pig) if contact is an effect; returns the record of the state at t_k.
+        push-out (pig) if contact is an effect, in one compiled call (:func:`step`); returns the
+        record of the state at t_k.
 
         A step after which the run cannot go on sets ``ending``: a breakdown (B) of the push-out
         (its record is the state the push-out reached), or a non-finite tangent (``failed``).
         """
         self.steps_made += 1
         t_new = min(self.t0 + self.steps_made * self.dt, self.options.T)
+        stem, growth, push_out, beta = self.stem, self.growth, self.push_out, self.growth.beta
+        end = grid_at(t_new, stem.ds, stem.alpha)
+        decay = decay_of(end.age, beta)
+        given = push_out.given(stem.dim, t_new, end.lengths, decay, end.age)
+        contact = "contact" in self.effects
         clock = time.perf_counter()
-        self.scheme.advance(self.stem, self.growth, t_new)
-        seconds = {"regular": time.perf_counter() - clock}
-        out = None
-        if "contact" in self.effects:
-            clock = time.perf_counter()
-            out = self.push_out(self.stem)
-            seconds["pushout"] = time.perf_counter() - clock
-            self.work.qp_solves += out.iterations
+        done = step(self.scheme.arguments(stem, growth, t_new), given, contact, float(push_out.tol))
+        seconds = {"regular": done.seconds_regular}
+        if not KERNEL_CLOCK:  # no clock inside the kernels: the whole call is the step's regular phase
+            seconds["regular"] = time.perf_counter() - clock
+        stem.step_to(done.k, done.k_ext, end, (beta, decay))
+        growth.middle_bounds.middles, growth.middle_bounds.least = done.query
+        growth.count(done.evaluated, done.seconds_query, done.seconds_psi)
+        breakdown = None
+        if contact:
+            seconds["pushout"] = done.seconds_pushout
+            self.work.qp_solves += done.rounds
+            breakdown = push_out.keep(stem, (done.k0, done.k_ext0) + given, done)
         for phase, sec in seconds.items():
             self.work.seconds[phase] += sec
-        record, finite = self._recorded(out, seconds)
-        if not finite:
+        record = StepRecord(
+            step=self.steps_made, t=stem.t, P=done.P, chi=done.chi, mu=done.mu,
+            omega=done.omega.reshape(stem.n) if stem.dim == 2 else done.omega, E_before=done.E_before,
+            E_after=done.E_after, omega_L2=done.omega_L2, omega_Linf=done.omega_Linf, mu_mass=done.mu_mass,
+            energy=done.energy, pushout_iterations=done.rounds, k_drift=done.k_drift, length=done.length,
+            seconds=seconds)
+        if not done.finite:
             self.ending = Status.FAILED, f"non-finite tangent at t = {t_new:.6g}", None
-        elif out is not None and out.breakdown is not None:
-            b = out.breakdown
-            self.ending = Status.BREAKDOWN, f"t = {t_new:.6g}: {b.message}", {
-                "t": t_new, "s": b.s, "node": b.node, "point": b.point.tolist(), "row_norm": b.row_norm,
-                "depth": b.depth, "diagnostic": b.message}
+        elif breakdown is not None:
+            self.ending = Status.BREAKDOWN, f"t = {t_new:.6g}: {breakdown.message}", {
+                "t": t_new, "s": breakdown.s, "node": breakdown.node, "point": breakdown.point.tolist(),
+                "row_norm": breakdown.row_norm, "depth": breakdown.depth, "diagnostic": breakdown.message}
         return record
 
     def steps(self, until: Callable[[StepRecord], bool] | None = None) -> Iterator[StepRecord]:

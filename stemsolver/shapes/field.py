@@ -277,6 +277,9 @@ class DistanceField:
         self.obstacles = tuple(obstacles)
         self.shapes = ShapeArrays.of(self.obstacles)
         self.evaluations = np.zeros(len(self.obstacles), dtype=np.int64) if evaluations is None else evaluations
+        #: The obstacles as the kernels take them: (offsets, kinds, params) of the shapes and the counter of
+        #: distance evaluations per obstacle (written by the kernels).
+        self.kernel_shapes = self.shapes.offsets, self.shapes.kinds, self.shapes.params, self.evaluations
 
     def _args(self, x: np.ndarray, margin: float):
         s = self.shapes

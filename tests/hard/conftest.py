@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import copy
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -96,8 +97,9 @@ class DualSpy:
     Phi_j + A_j omega >= 0 with -b in place of Phi.
 
     This is the one place that knows how the push-out hands its program out
-    (``PushOut.program``, and the stem P(t_k-) the push-out starts from): adapt it here when
-    the push-out changes.
+    (``PushOut.keep``, which every push-out passes through with its arguments, the first two the
+    tangents of P(t_k-) the push-out starts from, and ``PushOut.program``): adapt it here when the
+    push-out changes.
     """
 
     def __init__(self, monkeypatch):
@@ -105,15 +107,17 @@ class DualSpy:
 
         self.residuals: list[float] = []
         self.infeasible = self.near_breakdown = self.certified = 0
-        operator = pushout.PushOut.__call__
+        keep = pushout.PushOut.keep
 
-        def checked(push_out, stem):
+        def checked(push_out, stem, call, done):
+            breakdown = keep(push_out, stem, call, done)
             start, self.rate = copy.copy(stem), push_out.breakdown_rate
-            out = operator(push_out, stem)
-            self.check(start, push_out.model, push_out.program, out)
-            return out
+            start.k, start.k_ext = call[0], call[1]  # P(t_k-), on the grid of t_k
+            self.check(start, push_out.model, push_out.program, SimpleNamespace(breakdown=breakdown,
+                                                                                E_before=done.E_before))
+            return breakdown
 
-        monkeypatch.setattr(pushout.PushOut, "__call__", checked)
+        monkeypatch.setattr(pushout.PushOut, "keep", checked)
 
     def check(self, start, model, program, out) -> None:
         if out.breakdown is not None:

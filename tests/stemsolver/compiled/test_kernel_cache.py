@@ -12,26 +12,32 @@ import sys
 import pytest
 
 PLANAR_DISCS = """
+import sys
 from stemsolver import SolverOptions, simulate
-from stemsolver.geometry import vectors as geometry
-from stemsolver.pushout import sqp as pushout
+from stemsolver.run import solver
 from stemsolver.problem.paper import simulation2
 run = simulate(*simulation2(7.0), SolverOptions(ds=0.05, T=2.5, scheme="rotation"))
 assert run.summary.status == "completed" and run.summary.counters["qp_solves"] > 0
-print("space", len(geometry.rotate_space.signatures))
-print("push-out", [signature[4].ndim for signature in pushout.outcome.signatures])
+print("planar steps", len(solver.step.signatures))
+if "space" in sys.argv:
+    run = simulate(*simulation2(7.0, dim=3), SolverOptions(ds=0.05, T=2.5, scheme="rotation"))
+    assert run.summary.status == "completed" and run.summary.counters["qp_solves"] > 0
+    print("and spatial steps", len(solver.step.signatures))
 """
 
 
-def run_planar(**env) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", PLANAR_DISCS], env={**os.environ, **env}, text=True,
+def run_planar(*args, **env) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", PLANAR_DISCS, *args], env={**os.environ, **env}, text=True,
                           capture_output=True, timeout=600)
 
 
-def test_a_planar_disc_scene_does_not_compile_the_spatial_kernels():
-    done = run_planar()
+def test_the_plane_and_space_share_one_compiled_step():
+    """A step's kernel takes the plane's and space's arguments with the same types (the rotation is picked
+    by the dimension of the tangents when it runs), so one compiled step serves both: a spatial run after
+    a planar one loads or compiles nothing more."""
+    done = run_planar("space")
     assert done.returncode == 0, done.stderr
-    assert "space 0" in done.stdout and "push-out [1]" in done.stdout, done.stdout
+    assert "planar steps 1" in done.stdout and "and spatial steps 1" in done.stdout, done.stdout
 
 
 @pytest.mark.slow
@@ -39,7 +45,7 @@ def test_an_empty_cache_compiles_once_and_says_so_once(tmp_path):
     done = run_planar(NUMBA_CACHE_DIR=str(tmp_path / "new"))
     assert done.returncode == 0, done.stderr
     assert done.stderr.count("compiling the numba kernels") == 1
-    assert "space 0" in done.stdout and "push-out [1]" in done.stdout, "compiled, the push-out is planar only"
+    assert "planar steps 1" in done.stdout, "compiled, one step"
     again = run_planar(NUMBA_CACHE_DIR=str(tmp_path / "new"))
     assert again.returncode == 0 and "compiling" not in again.stderr, again.stderr
 

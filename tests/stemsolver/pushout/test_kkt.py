@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import copy
+from types import SimpleNamespace
 import dataclasses
 
 import numpy as np
@@ -76,17 +77,20 @@ def test_kkt_of_the_nonlinear_problem_on_every_contact_step(name, ds, scheme):
 
 
 def captured(scene, model, options, t_min: float):
-    """P(t_k-) of the first push-out after t_min with a penetrating node, and the push-out's result."""
+    """P(t_k-) of the first push-out after t_min with a penetrating node, the stem after it, and the
+    push-out's result (omega_k, mu_k at the nodes, E before and after, J)."""
     sim = Simulation(scene, model, options)
     found = []
 
     class Spy(PushOut):
-        def __call__(self, stem):
-            before = copy.deepcopy(stem)
-            out = super().__call__(stem)
-            if not found and stem.t >= t_min and out.E_before > 0:
-                found.append((before, copy.deepcopy(stem), out))
-            return out
+        def keep(self, stem, call, done):
+            if not found and stem.t >= t_min and done.E_before > 0:
+                before = copy.deepcopy(stem)
+                before.k, before.k_ext = call[0], call[1]
+                found.append((before, copy.deepcopy(stem), SimpleNamespace(
+                    omega=done.omega[:, 0] if stem.dim == 2 else done.omega,
+                    mu=done.mass, E_before=done.E_before, E_after=done.E_after, energy=done.energy)))
+            return super().keep(stem, call, done)
 
     sim.push_out.__class__ = Spy
     for _ in sim.steps():

@@ -284,16 +284,15 @@ def test_a_wound_soft_vine_starts_every_push_out_from_the_last_one(monkeypatch):
     """Simulation 2 with a soft vine (beta 0.5, gamma 10) winds round the small disc; at ds 0.02 the last
     omega_k turns the stem there by more than TRUST_TURN.  Each such push-out starts from it, scaled, and
     meets the KKT conditions (a cold start from omega = 0 took 5.3 rounds there, the scaled start 3.8)."""
-    seen, outcome = [], sqp.outcome
+    seen, keep = [], sqp.PushOut.keep
 
-    def watched(*args):
-        done = outcome(*args)
-        ell, last, factor = args[2], args[9], args[10]
+    def watched(push_out, stem, call, done):
+        ell, last, factor = call[2], call[9], call[10]  # the arguments of the push-out's rounds
         if done.rounds and len(last):
             seen.append((largest_turn(first_iterate(last, factor, len(ell)), ell), done.warm, done.status))
-        return done
+        return keep(push_out, stem, call, done)
 
-    monkeypatch.setattr(sqp, "outcome", watched)
+    monkeypatch.setattr(sqp.PushOut, "keep", watched)
     scene, model = simulation2(10.0)
     run = simulate(scene, dataclasses.replace(model, beta=0.5), SolverOptions(ds=0.02, T=9.0, scheme="midpoint"))
     assert run.summary.status == "completed"

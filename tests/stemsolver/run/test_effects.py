@@ -31,14 +31,14 @@ def options(T: float = 2.0) -> SolverOptions:
 
 
 class Counted:
-    """A push-out operator that counts its calls (its other attributes are the operator's)."""
+    """A push-out operator that counts its push-outs, each kept once (its other attributes are the operator's)."""
 
     def __init__(self, push_out):
         self.push_out, self.calls = push_out, 0
 
-    def __call__(self, stem):
+    def keep(self, stem, call, done):
         self.calls += 1
-        return self.push_out(stem)
+        return self.push_out.keep(stem, call, done)
 
     def __getattr__(self, name):
         return getattr(self.push_out, name)
@@ -111,19 +111,22 @@ def test_a_far_obstacle_costs_no_distance_evaluations():
 
 
 def test_gravity_at_kappa_zero_is_skipped_and_equals_gravity_at_zero_strength(monkeypatch):
-    calls = []
-    evaluate = GrowthField.evaluate
+    calls = []  # the steps whose regular step was asked to evaluate Psi
+    forces = GrowthField.forces
 
-    def spy(self, stem, step, *args):
-        calls.append(stem.t)
-        return evaluate(self, stem, step, *args)
+    def spy(self):
+        kappa, gamma, delta0, clinging, active = forces(self)
+        if active:
+            calls.append((kappa, clinging))
+        return kappa, gamma, delta0, clinging, active
 
-    monkeypatch.setattr(GrowthField, "evaluate", spy)
+    monkeypatch.setattr(GrowthField, "forces", spy)
     weightless = Model(beta=0.5, kappa=0.0)
     skipped = simulate(Scene(TILTED), weightless, options())
     assert "gravity" not in skipped.summary.effects and not calls
     forced = run_forced(Scene(TILTED), weightless, ("gravity",))
     assert "gravity" in forced.summary.effects and len(calls) >= forced.summary.steps  # every step
+    assert set(calls) == {(0.0, False)}  # gravity at kappa = 0, no clinging
     np.testing.assert_array_equal(final_curve(forced), final_curve(skipped))
     np.testing.assert_allclose(final_curve(skipped)[-1], [np.sqrt(2.0), np.sqrt(2.0)], rtol=1e-12)
 

@@ -3,38 +3,43 @@ step (none at step 0), the phase clocks and the QP solves add up in the work, a 
 record, and a run ends with a breakdown's diagnosis or with a non-finite tangent's failure."""
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
 from stemsolver import Disc, Model, Scene, Simulation, SolverOptions, StraightStem, simulate
 from stemsolver.problem.paper import simulation2
-from stemsolver.run import solver
-
-from tests.stemsolver.ticking import Clock
+from stemsolver.geometry.vectors import node_sums
+from stemsolver.problem.stem import grid_at
+from stemsolver.work import PHASES
 
 
 class Watched:
-    """A simulation's push-out operator that keeps what each push-out gave and can change the stem after it."""
+    """A simulation's push-out operator that keeps each push-out made again from its arguments
+    (``PushOut.again``: the standalone rounds, apart from the step's compiled call) and can change the
+    stem after it."""
 
     def __init__(self, push_out, after=None):
         self.push_out, self.after, self.outs = push_out, after, []
 
-    def __call__(self, stem):
-        out = self.push_out(stem)
-        self.outs.append(out)
+    def keep(self, stem, call, done):
+        breakdown = self.push_out.keep(stem, call, done)
+        self.outs.append(self.push_out.again())
         if self.after is not None:
             self.after(stem, len(self.outs))
-        return out
+        return breakdown
 
-    def __getattr__(self, name):  # tol, program, ...: those of the operator
+    def __getattr__(self, name):  # tol, given, program, ...: those of the operator
         return getattr(self.push_out, name)
 
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_each_record_carries_the_push_out_of_its_step_and_the_work_counts_its_rounds(dim):
     """Step 0 has no push-out: no depth, no energy, no rounds and omega zero, of the shape of the plane's or
-    space's rotation; every later record has its step's E before and after, energy, rounds and omega_k; the
-    QP solves are the rounds summed; the last record's drift is that of the final tangents."""
+    space's rotation; every later record has its step's E before and after, energy, rounds and omega_k, those
+    of the same push-out made again by the standalone rounds from its arguments; the QP solves are the
+    rounds summed; the last record's drift is that of the final tangents."""
     scene, model = simulation2(7.0, dim=dim)
     sim = Simulation(scene, model, SolverOptions(ds=0.05, T=3.0, scheme="rotation"))
     sim.push_out = watched = Watched(sim.push_out)
@@ -46,21 +51,36 @@ def test_each_record_carries_the_push_out_of_its_step_and_the_work_counts_its_ro
     assert len(watched.outs) == len(records) - 1
     for record, out in zip(records[1:], watched.outs):
         assert (record.E_before, record.E_after, record.energy, record.pushout_iterations) == (
-            out.E_before, out.E_after, out.energy, out.iterations)
-        np.testing.assert_array_equal(record.omega, out.omega)
-    rounds = [out.iterations for out in watched.outs]
+            out.E_before, out.E_after, out.energy, out.rounds)
+        np.testing.assert_array_equal(record.omega, out.omega[:, 0] if dim == 2 else out.omega)
+        np.testing.assert_array_equal(record.P, node_sums(out.k, record_lengths(sim, record)))
+    rounds = [out.rounds for out in watched.outs]
     assert max(rounds) >= 2 and sim.work.qp_solves == sum(rounds)
     assert records[-1].k_drift == pytest.approx(np.abs(np.linalg.norm(sim.stem.k, axis=1) - 1).max(), abs=1e-16)
 
 
-def test_the_phase_clocks_of_each_step_are_its_records_and_add_up_in_the_work(monkeypatch):
-    """With a clock that ticks one second a reading, each step's record has one second of regular step and
-    one of push-out, and the work holds their sums."""
-    monkeypatch.setattr(solver, "time", Clock())
+def record_lengths(sim, record) -> np.ndarray:
+    """The physical segment lengths of the grid of the record's time."""
+    return grid_at(record.t, sim.stem.ds, sim.stem.alpha).lengths
+
+
+def test_the_phase_clocks_of_each_step_are_its_records_and_add_up_in_the_work():
+    """The compiled step times its regular step and its push-out with the clock of ``time.perf_counter``:
+    each record has both, positive, their sum within the wall time of its step, and the work holds their
+    sums over the steps."""
     sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0))
-    records = list(sim.steps())[1:]
-    assert records and all(record.seconds == {"regular": 1.0, "pushout": 1.0} for record in records)
-    assert sim.work.seconds == {"regular": float(len(records)), "pushout": float(len(records))}
+    sim.prepare()
+    walls, records = [], [sim.record()]
+    while sim.steps_made < sim.n_steps:
+        clock = time.perf_counter()
+        records.append(sim.step())
+        walls.append(time.perf_counter() - clock)
+    assert sim.ending is None and len(records) > 10
+    for record, wall in zip(records[1:], walls):
+        assert set(record.seconds) == {"regular", "pushout"}
+        assert 0 < record.seconds["regular"] and 0 < record.seconds["pushout"]
+        assert record.seconds["regular"] + record.seconds["pushout"] < wall
+    assert sim.work.seconds == {phase: sum(record.seconds[phase] for record in records[1:]) for phase in PHASES}
 
 
 def test_a_run_s_callback_sees_every_record_as_it_is_made_and_its_summary_is_the_work_s():
@@ -94,8 +114,8 @@ def test_a_breakdown_ends_the_run_with_its_diagnosis_on_the_last_record():
 
 
 def test_a_non_finite_tangent_fails_the_run_without_its_record():
-    """A tangent made NaN after the third push-out: the run ends ``failed`` at that step, saying when, and
-    yields the records before it only."""
+    """A tangent made NaN after the third push-out (the state of step 3): the next step ends the run
+    ``failed``, saying when, and the run yields the records before it only."""
     def poison(stem, made):
         if made == 3:
             stem.k = stem.k.copy()
@@ -104,6 +124,6 @@ def test_a_non_finite_tangent_fails_the_run_without_its_record():
     sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0))
     sim.push_out = Watched(sim.push_out, after=poison)
     records = list(sim.steps())
-    assert [record.step for record in records] == [0, 1, 2]
-    assert sim.summary.status == "failed" and sim.summary.steps == 3
+    assert [record.step for record in records] == [0, 1, 2, 3]
+    assert sim.summary.status == "failed" and sim.summary.steps == 4
     assert sim.summary.message == f"non-finite tangent at t = {sim.stem.t:.6g}"
