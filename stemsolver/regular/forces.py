@@ -83,6 +83,8 @@ class GrowthField:
         self._none = np.zeros(0), np.zeros((0, dim))
         self.middle_bounds = MiddleBounds(dim, len(field.obstacles))  # what clinging's last query left
         self._beta, self._kappa = float(model.beta), float(model.kappa if self.gravity else 0.0)
+        gamma, delta0 = (self.clinging.gamma, self.clinging.delta0) if self.clinging is not None else (0.0, 0.0)
+        self._forces = self._kappa, float(gamma), float(delta0), self.clinging is not None, self.active
 
     @property
     def active(self) -> bool:
@@ -95,8 +97,7 @@ class GrowthField:
     def forces(self) -> tuple[float, float, float, bool, bool]:
         """(kappa, gamma, delta0, clinging, active) of a compiled regular step: kappa 0 without gravity,
         gamma and delta0 0 without clinging."""
-        gamma, delta0 = (self.clinging.gamma, self.clinging.delta0) if self.clinging is not None else (0.0, 0.0)
-        return self._kappa, float(gamma), float(delta0), self.clinging is not None, self.active
+        return self._forces
 
     def count(self, evaluated: int, seconds_query: float, seconds_step: float) -> None:
         """Count a compiled step's work: the points where grad psi was evaluated, the seconds of clinging's

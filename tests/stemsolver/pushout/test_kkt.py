@@ -84,13 +84,15 @@ def captured(scene, model, options, t_min: float):
 
     class Spy(PushOut):
         def keep(self, stem, call, done):
+            breakdown = super().keep(stem, call, done)
             if not found and stem.t >= t_min and done.E_before > 0:
                 before = copy.deepcopy(stem)
                 before.k, before.k_ext = call[0], call[1]
+                full = self.again()  # the same rounds from the kept arguments, with the masses of mu_k
                 found.append((before, copy.deepcopy(stem), SimpleNamespace(
-                    omega=done.omega[:, 0] if stem.dim == 2 else done.omega,
-                    mu=done.mass, E_before=done.E_before, E_after=done.E_after, energy=done.energy)))
-            return super().keep(stem, call, done)
+                    omega=full.omega[:, 0] if stem.dim == 2 else full.omega, mu=full.mass, E_before=full.E_before,
+                    E_after=full.E_after, energy=full.energy)))
+            return breakdown
 
     sim.push_out.__class__ = Spy
     for _ in sim.steps():
