@@ -80,11 +80,11 @@ MODULES = {
                                "tests/stemsolver/run/test_section7.py"],
     "stemsolver/regular/schemes.py": ["tests/stemsolver/regular/test_scheme_quadrature.py", "tests/stemsolver/regular/test_scheme_order.py",
                               "tests/stemsolver/regular/test_free_growth.py", "tests/stemsolver/problem/test_stem_invariants.py",
-                              "tests/stemsolver/regular/test_regular_3d.py"],
+                              "tests/stemsolver/regular/test_regular_3d.py", "tests/stemsolver/regular/test_regular_advance.py"],
     "stemsolver/regular/forces.py": ["tests/stemsolver/regular/test_growth_field.py", "tests/stemsolver/regular/test_clinging_law.py",
                              "tests/stemsolver/regular/test_psi_effects.py",
                              "tests/stemsolver/run/test_effects.py", "tests/stemsolver/regular/test_free_growth.py",
-                             "tests/stemsolver/regular/test_regular_3d.py"],
+                             "tests/stemsolver/regular/test_regular_3d.py", "tests/stemsolver/regular/test_regular_advance.py"],
     "stemsolver/geometry/vectors.py": ["tests/stemsolver/geometry/test_geometry.py", "tests/stemsolver/regular/test_scheme_quadrature.py",
                                "tests/stemsolver/problem/test_stem.py"],
     **{f"stemsolver/shapes/{module}.py": ["tests/stemsolver/shapes/test_obstacle_validation.py",
@@ -238,13 +238,17 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.run.outcomes.x_pass_side__mutmut_44": "harmless: a crossing exactly at x = c_x, which the definition "
                                                   "(x < c_x left, x > c_x right) leaves open",
     "stemsolver.run.outcomes.x_pass_turn__mutmut_23": "a slice that ends past the last node ends at the last node",
+    # stemsolver/regular/schemes.py (the run of 2026-12-24, after the regular step became one kernel)
+    "stemsolver.regular.schemes.x_clinging_query__mutmut_28": ("without clinging Phi is empty, so no normal is read: "
+                                                               "a row of zeros is as good as none"),
+    "stemsolver.regular.schemes.x_euler_turn__mutmut_51": "only the first row of the tip's rotation vector is read",
+    **{f"stemsolver.regular.schemes.xǁForwardEulerǁapply__mutmut_{n}": _DTYPE for n in (6, 8)},
     # stemsolver/regular/forces.py
     **{f"stemsolver.regular.forces.x_psi_weighted__mutmut_{n}": _PLANE_COLUMNS for n in (4, 6)},
     **{f"stemsolver.regular.forces.x_psi_weighted__mutmut_{n}": "in the plane only b0 enters Psi: b1 and b2 are "
        "space's" for n in (21, 22)},
     "stemsolver.regular.forces.x_psi_weighted__mutmut_78": "k x e3 has no e3 component: out[i, 2] is 0 before += as before =",
     "stemsolver.regular.forces.xǁGrowthFieldǁ__init____mutmut_25": _NO_CLINGING,
-    "stemsolver.regular.forces.xǁGrowthFieldǁevaluate__mutmut_3": _NO_CLINGING,
     "stemsolver.regular.forces.xǁGrowthFieldǁ__init____mutmut_1": "GrowthField.model is read by no caller: beta, kappa and "
                                                           "the clinging law are taken from the model in __init__",
     # stemsolver/geometry/vectors.py

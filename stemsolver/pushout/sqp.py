@@ -82,8 +82,9 @@ own compiled call (:func:`stemsolver.run.solver.step`), ``PushOut(stem)`` from P
 either hands the :data:`Outcome` to :meth:`PushOut.keep`, which keeps the warm start
 of the working set, the active pairs (node, obstacle) of that push-out, its omega_k,
 the next first iterate, and the arguments of its rounds, from which the last program
-and the diagnosis are made again when asked for (:meth:`PushOut.again`).  The plane and space differ only in the shape of
-the rotation ((n,) or (n, 3)), which picks the kernels when ``rounds`` is compiled.
+and the diagnosis are made again when asked for (:meth:`PushOut.again`).  The plane
+and space differ only in the width of the rotation ((n, 1) or (n, 3)), which picks the
+branches when the rounds run: one compiled push-out serves both.
 """
 from __future__ import annotations
 

@@ -74,26 +74,39 @@ def rotation_step(k, k_ext, dt, k_psi, lengths, decay, kappa, phi, normal, gamma
 
 
 @kernel(inline=True)
-def psi_turn(k, k_ext, dt, k_psi, lengths, decay, psi, query, shapes):
-    """:func:`rotation_step` with Psi at the state (k_psi, lengths, decay), after clinging's distance
-    query at its segment middles (:func:`~stemsolver.shapes.field.middles_nearest`, from the bounds
-    ``query`` = (middles, least) of the last one) when ``psi`` = (kappa, gamma, delta0, clinging) asks
-    for it; ``shapes`` = (offsets, kinds, params, evaluations).  Returns k, k_ext, the query's new
-    bounds, the number of points where grad psi was evaluated, and the seconds of the query and of
-    the step (:func:`~stemsolver.compiled.clock.monotonic`)."""
-    kappa, gamma, delta0, clinging = psi
+def clinging_query(k, lengths, psi, query, shapes):
+    """Clinging's distance query at the segment middles of the state (k, lengths), when ``psi`` = (kappa,
+    gamma, delta0, clinging) asks for it (:func:`~stemsolver.shapes.field.middles_nearest`, from the bounds
+    ``query`` = (middles, least) the last one left; ``shapes`` = (offsets, kinds, params, evaluations)).
+    Returns Phi and n at the middles (empty without clinging: no normal is read then), the new bounds and
+    the clock's reading after it."""
     middles, least = query
     offsets, kinds, params, evaluations = shapes
-    start = monotonic()
-    if clinging:
-        phi, normal, middles, least = middles_nearest(k_psi, lengths, middles, least, delta0, offsets, kinds,
-                                                      params, evaluations)
+    if psi[3]:
+        phi, normal, middles, least = middles_nearest(k, lengths, middles, least, psi[2], offsets, kinds, params,
+                                                      evaluations)
     else:
         phi, normal = np.zeros(0), np.zeros((0, k.shape[1]))
-    queried = monotonic()
-    k, k_ext, evaluated = rotation_step(k, k_ext, dt, k_psi, lengths, decay, kappa, phi, normal, gamma,
-                                        delta0)
-    return k, k_ext, (middles, least), evaluated, queried - start, monotonic() - queried
+    return phi, normal, (middles, least), monotonic()
+
+
+@kernel(inline=True)
+def counted(counts, evaluated, start, queried):
+    """``counts`` = (points where grad psi was evaluated, seconds of the queries, seconds of the Psi steps)
+    with one more evaluation of Psi: its points, and the clock's readings at its start, after its query and
+    now (after its step)."""
+    return counts[0] + evaluated, counts[1] + (queried - start), counts[2] + (monotonic() - queried)
+
+
+@kernel(inline=True)
+def psi_turn(k, k_ext, dt, k_psi, lengths, decay, psi, query, shapes, counts):
+    """:func:`rotation_step` with Psi at the state (k_psi, lengths, decay), after clinging's query there
+    (:func:`clinging_query`); ``psi`` = (kappa, gamma, delta0, clinging).  Returns k, k_ext, the query's
+    new bounds and ``counts`` with this evaluation of Psi (:func:`counted`)."""
+    start = monotonic()
+    phi, normal, query, queried = clinging_query(k_psi, lengths, psi, query, shapes)
+    k, k_ext, evaluated = rotation_step(k, k_ext, dt, k_psi, lengths, decay, psi[0], phi, normal, psi[1], psi[2])
+    return k, k_ext, query, counted(counts, evaluated, start, queried)
 
 
 @kernel(inline=True)
@@ -134,21 +147,13 @@ def first_order(k, w):
 
 
 @kernel(inline=True)
-def euler_turn(k, k_ext, dt, h, t, ds, lengths, decay, psi, query, shapes):
+def euler_turn(k, k_ext, dt, h, t, ds, lengths, decay, psi, query, shapes, counts):
     """The forward Euler step of (2d)/(E2), k <- k + dt I x k and k_ext <- k_ext + dt I_tip x k_ext, I
     by :func:`trapezoid_sums` of Psi at the state (k, h at t), after clinging's query (:func:`psi_turn`'s
     arguments and returns)."""
-    kappa, gamma, delta0, clinging = psi
-    middles, least = query
-    offsets, kinds, params, evaluations = shapes
     start = monotonic()
-    if clinging:
-        phi, normal, middles, least = middles_nearest(k, lengths, middles, least, delta0, offsets, kinds, params,
-                                                      evaluations)
-    else:
-        phi, normal = np.zeros(0), np.zeros((0, k.shape[1]))
-    queried = monotonic()
-    weighted, evaluated = psi_weighted(k, lengths, decay, kappa, phi, normal, gamma, delta0)
+    phi, normal, query, queried = clinging_query(k, lengths, psi, query, shapes)
+    weighted, evaluated = psi_weighted(k, lengths, decay, psi[0], phi, normal, psi[1], psi[2])
     inner, total = trapezoid_sums(weighted, h, births(h, ds), t)
     n, d = k.shape
     w, tip = np.empty((n, inner.shape[1])), np.empty((1, inner.shape[1]))
@@ -157,7 +162,7 @@ def euler_turn(k, k_ext, dt, h, t, ds, lengths, decay, psi, query, shapes):
             w[l, q] = dt * inner[l, q]
         tip[0, q] = dt * total[q]
     out, out_ext = first_order(k, w), first_order(k_ext.reshape(1, d), tip)[0]
-    return out, out_ext, (middles, least), evaluated, queried - start, monotonic() - queried
+    return out, out_ext, query, counted(counts, evaluated, start, queried)
 
 
 @kernel(inline=True)
@@ -174,11 +179,11 @@ def regular_advance(k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes):
     frozen at, in the order the steps reach them (t0; t0 and t_h; t0, its half time, (t0 + t) / 2 and
     its half time), the unused slots any grid; ``psi`` = (kappa, gamma, delta0, clinging, active), no turn
     at all when not ``active`` (neither gravity nor clinging).  Returns k and k_ext at t, the parameter
-    lengths h at t, the clinging query's bounds, the number of points where grad psi was evaluated and
-    the seconds of the queries and of the steps."""
+    lengths h at t, the clinging query's bounds, and the counts of :func:`counted`: the number of points
+    where grad psi was evaluated and the seconds of the queries and of the Psi steps."""
     kappa, gamma, delta0, clinging, active = psi
     forces = (kappa, gamma, delta0, clinging)
-    evaluated, seconds_query, seconds_step = 0, 0.0, 0.0
+    counts = (0, 0.0, 0.0)
     ends = (t, t) if kind != STRANG else ((t0 + t) / 2, t)
     start = t0
     for part in range(1 if kind != STRANG else 2):
@@ -186,24 +191,22 @@ def regular_advance(k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes):
         if active:
             lengths, decay = grids[2 * part]
             if kind == EULER:
-                k, k_ext, query, e, q, p = euler_turn(k, k_ext, end - start, h, start, ds, lengths, decay, forces,
-                                                      query, shapes)
+                k, k_ext, query, counts = euler_turn(k, k_ext, end - start, h, start, ds, lengths, decay, forces,
+                                                     query, shapes, counts)
             elif kind == LIE:
-                k, k_ext, query, e, q, p = psi_turn(k, k_ext, end - start, k, lengths, decay, forces, query,
-                                                    shapes)
+                k, k_ext, query, counts = psi_turn(k, k_ext, end - start, k, lengths, decay, forces, query, shapes,
+                                                   counts)
             else:
                 half_time = (start + end) / 2
-                k_half, k_ext_half, query, e, q, p = psi_turn(k, k_ext, half_time - start, k, lengths, decay,
-                                                              forces, query, shapes)
+                k_half, k_ext_half, query, counts = psi_turn(k, k_ext, half_time - start, k, lengths, decay, forces,
+                                                             query, shapes, counts)
                 k_half, h_half = grown(k_half, k_ext_half, half_time, ds)
-                evaluated, seconds_query, seconds_step = evaluated + e, seconds_query + q, seconds_step + p
                 lengths, decay = grids[2 * part + 1]
-                k, k_ext, query, e, q, p = psi_turn(k, k_ext, end - start, k_half, lengths, decay, forces,
-                                                    query, shapes)
-            evaluated, seconds_query, seconds_step = evaluated + e, seconds_query + q, seconds_step + p
+                k, k_ext, query, counts = psi_turn(k, k_ext, end - start, k_half, lengths, decay, forces, query,
+                                                   shapes, counts)
         k, h = grown(k, k_ext, end, ds)
         start = end
-    return k, k_ext, h, query, evaluated, seconds_query, seconds_step
+    return k, k_ext, h, query, counts
 
 
 class Scheme:
@@ -244,10 +247,10 @@ class Scheme:
     def advance(self, stem, growth, t: float) -> None:
         """One regular step from stem.t to t with Psi frozen at stem.t (and, for the second-order
         schemes, at the states inside the step), then growth to t."""
-        k, k_ext, h, query, evaluated, seconds_query, seconds_step = regular_advance(*self.arguments(stem, growth, t))
+        k, k_ext, h, query, counts = regular_advance(*self.arguments(stem, growth, t))
         stem.step_to(k, k_ext, grid_at(t, stem.ds, stem.alpha))
         growth.middle_bounds.middles, growth.middle_bounds.least = query
-        growth.count(evaluated, seconds_query, seconds_step)
+        growth.count(*counts)
 
 
 class ForwardEuler(Scheme):

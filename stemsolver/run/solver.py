@@ -94,15 +94,16 @@ def figures(k, lengths, omega, phi, mass, tol):
 
 
 #: What :func:`step` returns: the tangents k0 and extension k_ext0 of P(t_k-) (the stem after the regular
-#: step), clinging's query bounds, the points where grad psi was evaluated, the seconds of the clinging
-#: queries, of the Psi steps, of the regular step and of the push-out; of the push-out's
+#: step), clinging's query bounds, the counts of the regular step (the points where grad psi was evaluated,
+#: the seconds of the clinging queries and of the Psi steps), the seconds of the regular step and of the
+#: push-out; of the push-out's
 #: :data:`~stemsolver.pushout.sqp.Outcome` what the simulation keeps (its k and k_ext the state at t_k) and
 #: its :data:`~stemsolver.pushout.sqp.Diagnosis`; the figures of the record.  (A call from Python boxes
 #: every array it returns, about 0.3 us each: Phi and the masses stay inside, read by the figures.)
-Stepped = namedtuple("Stepped", ("k0", "k_ext0", "query", "evaluated", "seconds_query", "seconds_psi",
-                                 "seconds_regular", "seconds_pushout", "status", "rounds", "warm", "E_before",
-                                 "E_after", "energy", "omega", "k", "k_ext", "active", "diagnosis",
-                                 "P", "chi", "mu", "omega_L2", "omega_Linf", "mu_mass", "k_drift", "length", "finite"))
+Stepped = namedtuple("Stepped", ("k0", "k_ext0", "query", "counts", "seconds_regular", "seconds_pushout", "status",
+                                 "rounds", "warm", "E_before", "E_after", "energy", "omega", "k", "k_ext", "active",
+                                 "diagnosis", "P", "chi", "mu", "omega_L2", "omega_Linf", "mu_mass", "k_drift",
+                                 "length", "finite"))
 
 
 @kernel
@@ -114,8 +115,7 @@ def step(regular, push, contact, tol):
     omega_k is 0 and Phi and mu are empty, as for a record without a push-out.  Returns :data:`Stepped`."""
     start = monotonic()
     k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes = regular
-    k0, k_ext0, h, query, evaluated, seconds_query, seconds_psi = regular_advance(k, k_ext, h, t0, t, ds, kind, grids,
-                                                                                   psi, query, shapes)
+    k0, k_ext0, h, query, counts = regular_advance(k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes)
     advanced = monotonic()
     n, r = len(k0), 1 if k0.shape[1] == 2 else 3
     if contact:
@@ -132,7 +132,7 @@ def step(regular, push, contact, tol):
         diagnosis = sqp.Diagnosis(0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0)
     pushed = monotonic()
     P, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, finite = figures(k, push[0], omega, phi, mass, tol)
-    return Stepped(k0, k_ext0, query, evaluated, seconds_query, seconds_psi, advanced - start, pushed - advanced,
+    return Stepped(k0, k_ext0, query, counts, advanced - start, pushed - advanced,
                    status, count, warmed, E_before, E_after, J, omega, k, k_ext, active, diagnosis, P, chi, mu,
                    omega_L2, omega_Linf, mu_mass, k_drift, length, finite)
 
@@ -228,7 +228,7 @@ class Simulation:
             seconds["regular"] = time.perf_counter() - clock
         stem.step_to(done.k, done.k_ext, end, (beta, decay))
         growth.middle_bounds.middles, growth.middle_bounds.least = done.query
-        growth.count(done.evaluated, done.seconds_query, done.seconds_psi)
+        growth.count(*done.counts)
         breakdown = None
         if contact:
             seconds["pushout"] = done.seconds_pushout

@@ -67,7 +67,8 @@ def record_lengths(sim, record) -> np.ndarray:
 def test_the_phase_clocks_of_each_step_are_its_records_and_add_up_in_the_work():
     """The compiled step times its regular step and its push-out with the clock of ``time.perf_counter``:
     each record has both, positive, their sum within the wall time of its step, and the work holds their
-    sums over the steps."""
+    sums over the steps; the effects' seconds (the clinging queries, the Psi steps) lie within the regular
+    phase's."""
     sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0))
     sim.prepare()
     walls, records = [], [sim.record()]
@@ -81,6 +82,9 @@ def test_the_phase_clocks_of_each_step_are_its_records_and_add_up_in_the_work():
         assert 0 < record.seconds["regular"] and 0 < record.seconds["pushout"]
         assert record.seconds["regular"] + record.seconds["pushout"] < wall
     assert sim.work.seconds == {phase: sum(record.seconds[phase] for record in records[1:]) for phase in PHASES}
+    effects = sim.work.effect_seconds  # gravity and clinging are parts of the regular phase, timed by the same clock
+    assert 0 < effects["clinging"] and 0 < effects["gravity"]
+    assert effects["clinging"] + effects["gravity"] < sim.work.seconds["regular"]
 
 
 def test_a_run_s_callback_sees_every_record_as_it_is_made_and_its_summary_is_the_work_s():
