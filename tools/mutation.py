@@ -100,7 +100,7 @@ MODULES = {
        for module in ("base", "kernels", "box", "capsule", "disc", "half_plane", "polygon", "union")},
     "stemsolver/shapes/field.py": ["tests/stemsolver/shapes/test_distances.py", "tests/stemsolver/regular/test_growth_field.py"],
     "stemsolver/run/solver.py": ["tests/stemsolver/run/test_record_figures.py", "tests/stemsolver/run/test_api.py",
-                                 "tests/stemsolver/run/test_simulation.py",
+                                 "tests/stemsolver/run/test_simulation.py", "tests/stemsolver/regular/test_scheme_order.py",
                                  "tests/stemsolver/run/test_prepare.py::test_prepare_leaves_the_run_as_it_was",
                                  "tests/stemsolver/run/test_prepare.py::test_prepare_steps_one_copy_and_none_after_the_last_step",
                                  "tests/stemsolver/run/test_effects.py", "tests/hard/test_bad_input.py",
@@ -297,10 +297,6 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.run.solver.x_figures__mutmut_28": ("the least |k|^2 starts at 1 or 2: it differs only when every "
                                                    "|k| > 1, where the largest deviates more"),
     "stemsolver.run.solver.x_figures__mutmut_151": "without masses there is no push-out, no Phi, and chi is empty",
-    "stemsolver.run.solver.xǁSimulationǁ_recorded__mutmut_14": "a zero mass at the root is no contact",
-    "stemsolver.run.solver.xǁSimulationǁ_recorded__mutmut_39": "numpy takes any negative size in reshape as the one it infers",
-    **{f"stemsolver.run.solver.xǁSimulationǁrecord__mutmut_{n}": ("record() is called for step 0 only, with no "
-       "push-out and no seconds: None is what it passes") for n in (1, 2)},
     # stemsolver/shapes/*.py (the runs of 2026-12-24; they were stemsolver/obstacles.py)
     "stemsolver.shapes.base.x_row__mutmut_1": "the radius [6] is read for discs and capsules only, which always give it",
     **{f"stemsolver.shapes.half_plane.x__unit__mutmut_{n}": "_unit gets one normal (a 1-D array): the norm over "

@@ -101,7 +101,7 @@ def figures(k, lengths, omega, phi, mass, tol):
 #: its :data:`~stemsolver.pushout.sqp.Diagnosis`; the figures of the record.  (A call from Python boxes
 #: every array it returns, about 0.3 us each: Phi and the masses stay inside, read by the figures.)
 Stepped = namedtuple("Stepped", ("k0", "k_ext0", "query", "counts", "seconds_regular", "seconds_pushout", "status",
-                                 "rounds", "warm", "E_before", "E_after", "energy", "omega", "k", "k_ext", "active",
+                                 "rounds", "E_before", "E_after", "energy", "omega", "k", "k_ext", "active",
                                  "diagnosis", "P", "chi", "mu", "omega_L2", "omega_Linf", "mu_mass", "k_drift",
                                  "length", "finite"))
 
@@ -121,19 +121,18 @@ def step(regular, push, contact, tol):
     if contact:
         ell, decay, age, weights, shapes, controls, warm, last, factor = push
         done = sqp.rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, factor)
-        status, count, warmed, E_before, E_after, J = (done.status, done.rounds, done.warm, done.E_before,
-                                                       done.E_after, done.energy)
+        status, count, E_before, E_after, J = done.status, done.rounds, done.E_before, done.E_after, done.energy
         omega, k, k_ext, phi, mass, active = done.omega, done.k, done.k_ext, done.phi, done.mass, done.active
         diagnosis = done.diagnosis
     else:
-        status, count, warmed, E_before, E_after, J = sqp.SOLVED, 0, False, 0.0, 0.0, 0.0
+        status, count, E_before, E_after, J = sqp.SOLVED, 0, 0.0, 0.0, 0.0
         omega, k, k_ext = np.zeros((n, r)), k0, k_ext0
         phi, mass, active = np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int64)
         diagnosis = sqp.Diagnosis(0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0)
     pushed = monotonic()
     P, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, finite = figures(k, push[0], omega, phi, mass, tol)
     return Stepped(k0, k_ext0, query, counts, advanced - start, pushed - advanced,
-                   status, count, warmed, E_before, E_after, J, omega, k, k_ext, active, diagnosis, P, chi, mu,
+                   status, count, E_before, E_after, J, omega, k, k_ext, active, diagnosis, P, chi, mu,
                    omega_L2, omega_Linf, mu_mass, k_drift, length, finite)
 
 

@@ -288,9 +288,10 @@ def test_a_wound_soft_vine_starts_every_push_out_from_the_last_one(monkeypatch):
 
     def watched(push_out, stem, call, done):
         ell, last, factor = call[2], call[9], call[10]  # the arguments of the push-out's rounds
-        if done.rounds and len(last):
-            seen.append((largest_turn(first_iterate(last, factor, len(ell)), ell), done.warm, done.status))
-        return keep(push_out, stem, call, done)
+        breakdown = keep(push_out, stem, call, done)
+        if done.rounds and len(last):  # whether it started warm: the same rounds made again from the arguments
+            seen.append((largest_turn(first_iterate(last, factor, len(ell)), ell), push_out.again().warm, done.status))
+        return breakdown
 
     monkeypatch.setattr(sqp.PushOut, "keep", watched)
     scene, model = simulation2(10.0)

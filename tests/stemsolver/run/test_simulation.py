@@ -12,6 +12,7 @@ from stemsolver import Disc, Model, Scene, Simulation, SolverOptions, StraightSt
 from stemsolver.problem.paper import simulation2
 from stemsolver.geometry.vectors import node_sums
 from stemsolver.problem.stem import grid_at
+from stemsolver.run import solver
 from stemsolver.work import PHASES
 
 
@@ -85,6 +86,39 @@ def test_the_phase_clocks_of_each_step_are_its_records_and_add_up_in_the_work():
     effects = sim.work.effect_seconds  # gravity and clinging are parts of the regular phase, timed by the same clock
     assert 0 < effects["clinging"] and 0 < effects["gravity"]
     assert effects["clinging"] + effects["gravity"] < sim.work.seconds["regular"]
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_without_contact_every_record_has_no_push_out(dim):
+    """A tree stem growing free (no obstacle, so contact is no effect): each step's record has no depth, no
+    energy, no rounds and omega zero of the plane's or space's shape, no contact set, and only the regular
+    phase's seconds; the nodes are those of the stem's tangents."""
+    up = (0.6, 0.8) if dim == 2 else (0.6, 0.0, 0.8)
+    sim = Simulation(Scene(StraightStem(0.2, up)), Model(beta=0.5, kappa=1.0), SolverOptions(ds=0.05, T=1.0))
+    records = list(sim.steps())
+    assert "contact" not in sim.effects and len(records) > 10
+    for record in records[1:]:
+        n = len(record.P) - 1
+        assert (record.E_before, record.E_after, record.energy, record.pushout_iterations) == (0.0, 0.0, 0.0, 0)
+        assert record.omega.shape == ((n,) if dim == 2 else (n, 3)) and not record.omega.any()
+        assert len(record.chi) == len(record.mu) == 0 and record.mu_mass == 0.0
+        assert set(record.seconds) == {"regular"}
+    np.testing.assert_array_equal(records[-1].P, sim.stem.nodes())
+    assert sim.work.qp_solves == 0
+
+
+def test_without_a_clock_in_the_kernels_the_whole_call_is_the_regular_phase(monkeypatch):
+    """Where the C library has no clock for the kernels, the regular phase of a step is the wall time of its
+    compiled call, which holds the push-out's as well."""
+    monkeypatch.setattr(solver, "KERNEL_CLOCK", False)
+    sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0))
+    sim.prepare()
+    while sim.steps_made < sim.n_steps:
+        clock = time.perf_counter()
+        record = sim.step()
+        wall = time.perf_counter() - clock
+        assert set(record.seconds) == {"regular", "pushout"}
+        assert record.seconds["pushout"] < record.seconds["regular"] < wall
 
 
 def test_a_run_s_callback_sees_every_record_as_it_is_made_and_its_summary_is_the_work_s():
