@@ -100,7 +100,7 @@ MODULES = {
        for module in ("base", "kernels", "box", "capsule", "disc", "half_plane", "polygon", "union")},
     "stemsolver/shapes/field.py": ["tests/stemsolver/shapes/test_distances.py", "tests/stemsolver/regular/test_growth_field.py"],
     "stemsolver/run/solver.py": ["tests/stemsolver/run/test_record_figures.py", "tests/stemsolver/run/test_api.py",
-                                 "tests/stemsolver/run/test_simulation.py", "tests/stemsolver/regular/test_scheme_order.py",
+                                 "tests/stemsolver/run/test_simulation.py",
                                  "tests/stemsolver/run/test_prepare.py::test_prepare_leaves_the_run_as_it_was",
                                  "tests/stemsolver/run/test_prepare.py::test_prepare_steps_one_copy_and_none_after_the_last_step",
                                  "tests/stemsolver/run/test_effects.py", "tests/hard/test_bad_input.py",

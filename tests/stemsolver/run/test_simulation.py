@@ -3,6 +3,7 @@ step (none at step 0), the phase clocks and the QP solves add up in the work, a 
 record, and a run ends with a breakdown's diagnosis or with a non-finite tangent's failure."""
 from __future__ import annotations
 
+import copy
 import time
 
 import numpy as np
@@ -86,6 +87,29 @@ def test_the_phase_clocks_of_each_step_are_its_records_and_add_up_in_the_work():
     effects = sim.work.effect_seconds  # gravity and clinging are parts of the regular phase, timed by the same clock
     assert 0 < effects["clinging"] and 0 < effects["gravity"]
     assert effects["clinging"] + effects["gravity"] < sim.work.seconds["regular"]
+
+
+@pytest.mark.parametrize("scheme", ["rotation", "midpoint", "strang", "euler"])
+def test_a_step_is_the_scheme_s_regular_step_then_the_push_out(scheme):
+    """The compiled step against its operators stepped one by one from Python: the scheme's regular step
+    (``scheme.advance``) and the push-out (``PushOut(stem)``), on copies of the simulation's parts; the same
+    tangents, omega_k and E at every step, to the last bit."""
+    sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0, scheme=scheme))
+    parts = copy.deepcopy(sim)  # its own stem, growth field, distance field and push-out
+    pushed = rounds = 0
+    while sim.steps_made < sim.n_steps:
+        record = sim.step()
+        t = min(parts.t0 + record.step * parts.dt, parts.options.T)
+        parts.scheme.advance(parts.stem, parts.growth, t)
+        out = parts.push_out(parts.stem)
+        np.testing.assert_array_equal(sim.stem.k, parts.stem.k)
+        np.testing.assert_array_equal(sim.stem.k_ext, parts.stem.k_ext)
+        np.testing.assert_array_equal(record.omega, out.omega)
+        assert (record.E_before, record.E_after, record.pushout_iterations) == (out.E_before, out.E_after,
+                                                                                out.iterations)
+        pushed, rounds = pushed + (out.E_before > 0), rounds + out.iterations
+    assert pushed > 5 and sim.work.qp_solves == rounds  # the simulation counts the QP solves of its push-outs
+    assert {**sim.work.counters(), "qp_solves": 0} == parts.work.counters()  # the same distances and psi
 
 
 @pytest.mark.parametrize("dim", [2, 3])
