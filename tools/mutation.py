@@ -297,6 +297,16 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.run.solver.x_figures__mutmut_28": ("the least |k|^2 starts at 1 or 2: it differs only when every "
                                                    "|k| > 1, where the largest deviates more"),
     "stemsolver.run.solver.x_figures__mutmut_151": "without masses there is no push-out, no Phi, and chi is empty",
+    # stemsolver/run/solver.py (the run of 2026-12-24, after a step became one compiled call)
+    **{f"stemsolver.run.solver.x_step__mutmut_{n}": ("without contact no push-out keeps the active pairs and none "
+       "breaks down: the active keys and the diagnosis of a step without contact are never read (an active array of "
+       "floats would not compile: numba unifies it with the push-out's integers)")
+       for n in (75, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86, 94, 95, 96, 97, 98, 99, 100)},
+    "stemsolver.run.solver.x_step__mutmut_73": "a zero mass at the root is no contact",
+    "stemsolver.run.solver.xǁSimulationǁrecord__mutmut_26": "a zero mass at the root is no contact",
+    "stemsolver.run.solver.xǁSimulationǁrecord__mutmut_16": ("the record of step 0 has no Phi, so the tolerance it is "
+                                                             "compared with is never read"),
+    "stemsolver.run.solver.xǁSimulationǁrecord__mutmut_59": "a record's seconds are an empty dict by default",
     # stemsolver/shapes/*.py (the runs of 2026-12-24; they were stemsolver/obstacles.py)
     "stemsolver.shapes.base.x_row__mutmut_1": "the radius [6] is read for discs and capsules only, which always give it",
     **{f"stemsolver.shapes.half_plane.x__unit__mutmut_{n}": "_unit gets one normal (a 1-D array): the norm over "

@@ -108,6 +108,8 @@ def test_a_step_is_the_scheme_s_regular_step_then_the_push_out(scheme):
         assert (record.E_before, record.E_after, record.pushout_iterations) == (out.E_before, out.E_after,
                                                                                 out.iterations)
         pushed, rounds = pushed + (out.E_before > 0), rounds + out.iterations
+        # the step's weights e^{-beta age} of t_k, made once before its call, are the stem's, not made again
+        assert sim.stem.decay(sim.model.beta) is sim.push_out._call[3]
     assert pushed > 5 and sim.work.qp_solves == rounds  # the simulation counts the QP solves of its push-outs
     assert {**sim.work.counters(), "qp_solves": 0} == parts.work.counters()  # the same distances and psi
 
