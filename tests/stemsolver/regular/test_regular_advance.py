@@ -86,11 +86,12 @@ def composed(name: str, stem: Stem, growth: GrowthField, t: float) -> None:
         stem.grow(t)
 
 
-@pytest.mark.parametrize("n", [40, 2])
+@pytest.mark.parametrize("n", [40, 2, 120])
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("name", ["rotation", "midpoint", "strang", "euler"])
 def test_the_compiled_regular_step_is_the_scheme_composed_from_its_parts(name, dim, n):
-    """Also for a stem of two segments, whose tip segment is shorter than its first."""
+    """Also for a stem of two segments, whose tip segment is shorter than its first, and for one of 120 whose
+    upper blocks of middles are beyond delta0 of the disc (the queries evaluate none of them)."""
     compiled, by_parts = bent_stem(dim, n), bent_stem(dim, n)
     fast, slow = field(dim, n), field(dim, n)
     t = compiled.t + DT
