@@ -96,10 +96,10 @@ def figures(k, lengths, omega, phi, mass, tol):
 #: What :func:`step` returns: the tangents k0 and extension k_ext0 of P(t_k-) (the stem after the regular
 #: step), clinging's query bounds, the counts of the regular step (the points where grad psi was evaluated,
 #: the seconds of the clinging queries and of the Psi steps), the seconds of the regular step and of the
-#: push-out; of the push-out's
-#: :data:`~stemsolver.pushout.sqp.Outcome` what the simulation keeps (its k and k_ext the state at t_k) and
-#: its :data:`~stemsolver.pushout.sqp.Diagnosis`; the figures of the record.  (A call from Python boxes
-#: every array it returns, about 0.3 us each: Phi and the masses stay inside, read by the figures.)
+#: push-out; the fields of the push-out's :data:`~stemsolver.pushout.sqp.Outcome` that the simulation keeps
+#: (its k and k_ext the state at t_k) and its :data:`~stemsolver.pushout.sqp.Diagnosis`; the figures of the
+#: record.  (A call from Python boxes every array it returns, about 0.3 us each: Phi and the masses stay
+#: inside, read by the figures.)
 Stepped = namedtuple("Stepped", ("k0", "k_ext0", "query", "counts", "seconds_regular", "seconds_pushout", "status",
                                  "rounds", "E_before", "E_after", "energy", "omega", "k", "k_ext", "active",
                                  "diagnosis", "P", "chi", "mu", "omega_L2", "omega_Linf", "mu_mass", "k_drift",
@@ -111,8 +111,8 @@ def step(regular, push, contact, tol):
     """A whole step in one compiled call: the regular step with growth (``regular_advance(*regular)``),
     the push-out (:func:`~stemsolver.pushout.sqp.rounds` of k0, k_ext0 and ``push``) if ``contact``, and
     the figures of the record (:func:`figures`, ``tol`` the push-out's), each part timed by the kernel's
-    clock.  Without contact
-    omega_k is 0 and Phi and mu are empty, as for a record without a push-out.  Returns :data:`Stepped`."""
+    clock.  Without contact omega_k is 0 and Phi and mu are empty, as for a record without a push-out.
+    Returns :data:`Stepped`."""
     start = monotonic()
     k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes = regular
     k0, k_ext0, h, query, counts = regular_advance(k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes)
