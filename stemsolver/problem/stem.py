@@ -34,9 +34,10 @@ def births(h, ds):
 @kernel
 def ages(h, ds, t):
     """t - sigma_i at each segment's middle cell (:func:`births`) at time t."""
+    sigma = births(h, ds)
     age = np.empty(len(h))
     for i in range(len(h)):
-        age[i] = t - (i * ds + h[i] / 2)
+        age[i] = t - sigma[i]
     return age
 
 

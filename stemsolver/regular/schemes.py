@@ -178,8 +178,8 @@ def regular_advance(k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes):
     ``h``: the parameter lengths at t0; ``grids``: the (lengths, e^{-beta age}) of the states Psi is
     frozen at, in the order the steps reach them (t0; t0 and t_h; t0, its half time, (t0 + t) / 2 and
     its half time), the unused slots any grid; ``psi`` = (kappa, gamma, delta0, clinging, active), no turn
-    at all when not ``active`` (neither gravity nor clinging).  Returns k and k_ext at t, the parameter
-    lengths h at t, the clinging query's bounds, and the counts of :func:`counted`: the number of points
+    at all when not ``active`` (neither gravity nor clinging).  Returns k and k_ext at t (on the grid
+    of t, :func:`~stemsolver.problem.stem.grid_at`), the clinging query's bounds, and the counts of :func:`counted`: the number of points
     where grad psi was evaluated and the seconds of the queries and of the Psi steps."""
     kappa, gamma, delta0, clinging, active = psi
     forces = (kappa, gamma, delta0, clinging)
@@ -206,7 +206,7 @@ def regular_advance(k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes):
                                                    shapes, counts)
         k, h = grown(k, k_ext, end, ds)
         start = end
-    return k, k_ext, h, query, counts
+    return k, k_ext, query, counts
 
 
 class Scheme:
@@ -247,7 +247,7 @@ class Scheme:
     def advance(self, stem, growth, t: float) -> None:
         """One regular step from stem.t to t with Psi frozen at stem.t (and, for the second-order
         schemes, at the states inside the step), then growth to t."""
-        k, k_ext, h, query, counts = regular_advance(*self.arguments(stem, growth, t))
+        k, k_ext, query, counts = regular_advance(*self.arguments(stem, growth, t))
         stem.step_to(k, k_ext, grid_at(t, stem.ds, stem.alpha))
         growth.middle_bounds.middles, growth.middle_bounds.least = query
         growth.count(*counts)

@@ -115,7 +115,7 @@ def step(regular, push, contact, tol):
     Returns :data:`Stepped`."""
     start = monotonic()
     k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes = regular
-    k0, k_ext0, h, query, counts = regular_advance(k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes)
+    k0, k_ext0, query, counts = regular_advance(k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes)
     advanced = monotonic()
     n, r = len(k0), 1 if k0.shape[1] == 2 else 3
     if contact:
