@@ -57,12 +57,12 @@ Compiled: the whole push-out is one kernel, :func:`rounds`, whose loop reads
 :func:`kkt`; the thin ones are inlined into it (:mod:`stemsolver.compiled.jit`).  One pass,
 :func:`proposal`, makes the round's whole step and the largest turns of the target
 and of the step, so ``limit`` runs only for a step beyond the trust region.  ``iterate``
-makes in one pass over the segments everything a round reads off the new iterate:
+makes in a few loops over the segments everything a round reads off the new iterate:
 the turned tangents, the nodes and the step of the round (the blocks' boxes of the
 broad phase only P(t_k-) and a trial of the trust region need); the cosine and
 sine of each angle come by angle addition from those of the last iterate, whose
-angles differ little (:func:`~stemsolver.geometry.vectors.cos_sin_near`), so the
-pass has no trigonometry; P(t_k-) itself, omega = 0, is :func:`at_rest`, without
+angles differ little (:func:`~stemsolver.geometry.vectors.near_turns`), so the
+pass has no trigonometry, and the loops that hold no running sum are vectorised; P(t_k-) itself, omega = 0, is :func:`at_rest`, without
 angles.  The rows of the linearisation (:func:`rows`) are made only at an
 iterate that is solved at, and only in space: in the plane they are the nodes and
 the middles the iterate's pass writes.  The distances: at P(t_k-) those of the blocks the
@@ -95,7 +95,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..compiled.jit import kernel
-from ..geometry.vectors import cos_sin_near, node_sums, rodrigues, segment_middles
+from ..geometry.vectors import near_turns, node_sums, rodrigues, segment_middles
 from ..shapes.field import DistanceField, block_bounds, bounded_pairs, pairs_below
 from ..problem.model import Model, SolverOptions
 from ..problem.stem import Stem
@@ -294,12 +294,12 @@ def at_rest(k0, k_ext0, ell):
 
 @kernel(inline=True)
 def iterate(k0, k_ext0, ell, omega, last, ref):
-    """The iterate P(omega) and everything a round reads off it, in one pass over the segments.
+    """The iterate P(omega) and everything a round reads off it, in a few loops over the segments.
 
     - (pig), (k+): the tangents k of P(t_k-) (k0) and the extension turned by the
       cumulative rotation Omega = int_0^s omega at the segment middles and at the tip,
       the cosine and sine of each angle (|Omega| in space) by angle addition from those of
-      the reference iterate ``ref`` (:func:`~stemsolver.geometry.vectors.cos_sin_near`; a round
+      the reference iterate ``ref`` (:func:`~stemsolver.geometry.vectors.near_turns`; a round
       changes every angle a little), so the pass needs no trigonometry;
     - the nodes P, and the largest |P - last| over all entries: the step of a round (the stop
       test, and the travel of the distances' bounds);
@@ -328,55 +328,67 @@ def iterate_arrays(n, d):
 
 @kernel
 def iterate_plane(k0, k_ext0, ell, omega, last, ref):
-    """:func:`iterate` in the plane, on running sums."""
+    """:func:`iterate` in the plane, in four loops over the segments: the angles Omega (a running sum),
+    their cosines and sines (:func:`~stemsolver.geometry.vectors.near_turns`, vectorised), the turned
+    tangents (element by element, vectorised), then the nodes, the middles and the step (running sums,
+    one running maximum per coordinate).  The loops that carry a sum hold only the sums."""
     n = len(k0)
     k, P, turns = iterate_arrays(n, 2)
     M = np.empty((n, 2))
-    step = max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1]))
-    total = x = y = 0.0
+    total = 0.0
     for l in range(n):
         turn = omega[l, 0] * ell[l]
         total += turn
-        angle = total - turn / 2
-        c, s = cos_sin_near(angle, ref[l, 0], ref[l, 1], ref[l, 2])
-        turns[l, 0], turns[l, 1], turns[l, 2] = angle, c, s
+        turns[l, 0] = total - turn / 2
+    turns[n, 0] = total
+    near_turns(turns, ref)
+    for l in range(n):
+        c, s = turns[l, 1], turns[l, 2]
         k[l, 0], k[l, 1] = c * k0[l, 0] - s * k0[l, 1], s * k0[l, 0] + c * k0[l, 1]
+    step_x, step_y = max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1])
+    x = y = 0.0
+    for l in range(n):
         u, v = ell[l] * k[l, 0], ell[l] * k[l, 1]
         M[l, 0], M[l, 1] = x + u / 2, y + v / 2
         x, y = x + u, y + v
         P[l + 1, 0], P[l + 1, 1] = x, y
-        step = max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1]))
-    c, s = cos_sin_near(total, ref[n, 0], ref[n, 1], ref[n, 2])
-    turns[n, 0], turns[n, 1], turns[n, 2] = total, c, s
+        step_x, step_y = max(step_x, abs(x - last[l + 1, 0])), max(step_y, abs(y - last[l + 1, 1]))
+    c, s = turns[n, 1], turns[n, 2]
     k_ext = np.empty(2)
     k_ext[0], k_ext[1] = c * k_ext0[0] - s * k_ext0[1], s * k_ext0[0] + c * k_ext0[1]
-    return Iterate(k, k_ext, P, step, turns, M)
+    return Iterate(k, k_ext, P, max(step_x, step_y), turns, M)
 
 
 @kernel
 def iterate_space(k0, k_ext0, ell, omega, last, ref):
-    """:func:`iterate` in space, on running sums; the angle of a segment is theta = |Omega_l|."""
+    """:func:`iterate` in space, in the loops of :func:`iterate_plane`; the angle of a segment is
+    theta = |Omega_l|, and the tangents are turned by Rodrigues' formula from Omega at the middles."""
     n = len(k0)
     k, P, turns = iterate_arrays(n, 3)
-    step = max(max(max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1])), abs(0.0 - last[0, 2]))
-    t0 = t1 = t2 = x = y = z = 0.0
+    middle = np.empty((n + 1, 3))  # Omega at the segment middles and at the tip
+    t0 = t1 = t2 = 0.0
     for l in range(n):
         u0, u1, u2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]
         t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
-        m0, m1, m2 = t0 - u0 / 2, t1 - u1 / 2, t2 - u2 / 2
-        theta = math.sqrt(m0 ** 2 + m1 ** 2 + m2 ** 2)
-        c, s = cos_sin_near(theta, ref[l, 0], ref[l, 1], ref[l, 2])  # for the rotation and its Jacobian
-        turns[l, 0], turns[l, 1], turns[l, 2] = theta, c, s
-        k[l, 0], k[l, 1], k[l, 2] = rodrigues(m0, m1, m2, theta, c, s, k0[l, 0], k0[l, 1], k0[l, 2])
+        middle[l, 0], middle[l, 1], middle[l, 2] = t0 - u0 / 2, t1 - u1 / 2, t2 - u2 / 2
+    middle[n, 0], middle[n, 1], middle[n, 2] = t0, t1, t2
+    for l in range(n + 1):
+        turns[l, 0] = math.sqrt(middle[l, 0] ** 2 + middle[l, 1] ** 2 + middle[l, 2] ** 2)
+    near_turns(turns, ref)  # for the rotation and its Jacobian
+    for l in range(n):
+        k[l, 0], k[l, 1], k[l, 2] = rodrigues(middle[l, 0], middle[l, 1], middle[l, 2], turns[l, 0], turns[l, 1],
+                                              turns[l, 2], k0[l, 0], k0[l, 1], k0[l, 2])
+    step_x, step_y, step_z = max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1]), abs(0.0 - last[0, 2])
+    x = y = z = 0.0
+    for l in range(n):
         x, y, z = x + ell[l] * k[l, 0], y + ell[l] * k[l, 1], z + ell[l] * k[l, 2]
         P[l + 1, 0], P[l + 1, 1], P[l + 1, 2] = x, y, z
-        step = max(max(max(step, abs(x - last[l + 1, 0])), abs(y - last[l + 1, 1])), abs(z - last[l + 1, 2]))
-    theta = math.sqrt(t0 ** 2 + t1 ** 2 + t2 ** 2)
-    c, s = cos_sin_near(theta, ref[n, 0], ref[n, 1], ref[n, 2])
-    turns[n, 0], turns[n, 1], turns[n, 2] = theta, c, s
+        step_x, step_y = max(step_x, abs(x - last[l + 1, 0])), max(step_y, abs(y - last[l + 1, 1]))
+        step_z = max(step_z, abs(z - last[l + 1, 2]))
     k_ext = np.empty(3)
-    k_ext[0], k_ext[1], k_ext[2] = rodrigues(t0, t1, t2, theta, c, s, k_ext0[0], k_ext0[1], k_ext0[2])
-    return Iterate(k, k_ext, P, step, turns, np.empty((0, 3)))
+    k_ext[0], k_ext[1], k_ext[2] = rodrigues(t0, t1, t2, turns[n, 0], turns[n, 1], turns[n, 2], k_ext0[0],
+                                             k_ext0[1], k_ext0[2])
+    return Iterate(k, k_ext, P, max(max(step_x, step_y), step_z), turns, np.empty((0, 3)))
 
 
 @kernel

@@ -12,7 +12,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from stemsolver.geometry.vectors import (MEDIUM_TURN, SHORT_TURN, SMALL_TURN, columns, cos_sin_near, cross,
-                                         midpoint_sums, node_sums, rotate, spin, turn, up)
+                                         midpoint_sums, near_turns, node_sums, rotate, spin, turn, up)
 
 RNG = np.random.default_rng(12)
 
@@ -153,6 +153,29 @@ def test_cosine_and_sine_by_angle_addition_are_the_library_s_to_rounding():
             c, s = cos_sin_near(ref + d, ref, c_ref, s_ref)
             assert abs(c - np.cos(ref + d)) <= 4.5e-16 and abs(s - np.sin(ref + d)) <= 4.5e-16
     assert cos_sin_near(0.0, 0.0, 1.0, 0.0) == (1.0, 0.0)
+
+
+def test_the_cosines_and_sines_of_a_whole_iterate_are_those_of_cos_sin_near_row_by_row():
+    """``near_turns``, the vectorised loop of an iterate with the library's cos and sin after it for the
+    angles that moved by SMALL_TURN or more, gives every row the numbers ``cos_sin_near`` gives it (the
+    same bits), on rows of each polynomial's range, at its ends, beyond SMALL_TURN and at the reference;
+    a reference that is the row itself keeps its cosine and sine."""
+    rng = np.random.default_rng(5)
+    ends = np.array([SHORT_TURN, MEDIUM_TURN, SMALL_TURN])
+    sizes = np.concatenate((10.0 ** rng.uniform(-9, np.log10(SMALL_TURN), 200), ends * (1 - 1e-16), ends,
+                            [0.0, 0.3, 2.0, 7.0]))
+    d = rng.permutation(sizes * rng.choice([-1.0, 1.0], len(sizes)))
+    angles = rng.uniform(-7.0, 7.0, len(d))
+    ref = np.column_stack((angles, np.cos(angles), np.sin(angles)))
+    turns = np.zeros((len(d), 3))
+    turns[:, 0] = angles + d
+    near_turns(turns, ref)
+    expected = np.array([cos_sin_near(a, *row) for a, row in zip(turns[:, 0], ref)])
+    np.testing.assert_array_equal(turns[:, 1:], expected)
+    np.testing.assert_array_equal(turns[:, 0], angles + d)
+    still = ref.copy()
+    near_turns(still, ref)
+    np.testing.assert_array_equal(still, ref)
 
 
 def test_each_taylor_polynomial_truncates_below_its_bound_up_to_the_end_of_its_range():
