@@ -50,54 +50,44 @@ SIN_RATIO = (1 / 6, 1 / 20, 1 / 42)
 SHORT_TURN, MEDIUM_TURN = 1e-4, 4e-3
 
 
-@kernel(inline=True)
-def taylor_cos_sin(d):
-    """cos d and sin d for a change |d| < SMALL_TURN of an angle: their Taylor polynomials of the least
-    degree whose truncation is below 1e-17 (to d^2 and d^3 below SHORT_TURN, to d^4 and d^5 below
-    MEDIUM_TURN, to d^8 and d^7 up to SMALL_TURN), in Horner form with the ratios of :data:`COS_RATIO` and
-    :data:`SIN_RATIO`.  The three degrees are made and one is picked, without a branch, so that a loop of
-    them is vectorised (:func:`near_turns`).  Scalars in and out, so the compiled callers inline it."""
-    size, d2 = abs(d), d * d
-    c2, s3 = 1.0 - d2 * COS_RATIO[0], d * (1.0 - d2 * SIN_RATIO[0])
-    c4 = 1.0 - d2 * COS_RATIO[0] * (1.0 - d2 * COS_RATIO[1])
-    s5 = d * (1.0 - d2 * SIN_RATIO[0] * (1.0 - d2 * SIN_RATIO[1]))
-    c8 = 1.0 - d2 * COS_RATIO[0] * (1.0 - d2 * COS_RATIO[1] * (1.0 - d2 * COS_RATIO[2] * (1.0 - d2 * COS_RATIO[3])))
-    s7 = d * (1.0 - d2 * SIN_RATIO[0] * (1.0 - d2 * SIN_RATIO[1] * (1.0 - d2 * SIN_RATIO[2])))
-    cd = c2 if size < SHORT_TURN else (c4 if size < MEDIUM_TURN else c8)
-    sd = s3 if size < SHORT_TURN else (s5 if size < MEDIUM_TURN else s7)
-    return cd, sd
-
-
 @kernel
 def cos_sin_near(angle, ref, ref_cos, ref_sin):
     """cos and sin of ``angle`` by angle addition from a reference angle whose cosine and sine are
-    known: with d = angle - ref, cos d and sin d by :func:`taylor_cos_sin` when |d| < SMALL_TURN, the
-    library's cos and sin of ``angle`` otherwise.  Scalars in and out, so the compiled callers inline it;
-    d = 0 gives the reference exactly."""
+    known: with d = angle - ref, cos d and sin d are their Taylor polynomials when |d| < SMALL_TURN,
+    of the least degree whose truncation is below 1e-17 (to d^2 and d^3 below SHORT_TURN, to d^4 and
+    d^5 below MEDIUM_TURN, to d^8 and d^7 up to SMALL_TURN), in Horner form with the ratios of
+    :data:`COS_RATIO` and :data:`SIN_RATIO`; the library's cos and sin of ``angle`` otherwise.  Scalars
+    in and out, so the compiled callers inline it; d = 0 gives the reference exactly."""
     d = angle - ref
-    if abs(d) >= SMALL_TURN:
+    size = abs(d)
+    if size >= SMALL_TURN:
         return math.cos(angle), math.sin(angle)
-    cd, sd = taylor_cos_sin(d)
+    d2 = d * d
+    if size < SHORT_TURN:
+        cd = 1.0 - d2 * COS_RATIO[0]
+        sd = d * (1.0 - d2 * SIN_RATIO[0])
+    elif size < MEDIUM_TURN:
+        cd = 1.0 - d2 * COS_RATIO[0] * (1.0 - d2 * COS_RATIO[1])
+        sd = d * (1.0 - d2 * SIN_RATIO[0] * (1.0 - d2 * SIN_RATIO[1]))
+    else:
+        cd = 1.0 - d2 * COS_RATIO[0] * (1.0 - d2 * COS_RATIO[1] * (1.0 - d2 * COS_RATIO[2] * (1.0 - d2 * COS_RATIO[3])))
+        sd = d * (1.0 - d2 * SIN_RATIO[0] * (1.0 - d2 * SIN_RATIO[1] * (1.0 - d2 * SIN_RATIO[2])))
     return ref_cos * cd - ref_sin * sd, ref_sin * cd + ref_cos * sd
 
 
-@kernel(inline=True)
+@kernel
 def near_turns(turns, ref):
-    """The cosine and sine of each angle turns[l, 0] into turns[l, 1] and turns[l, 2], from the reference
-    row ref[l] (its angle, cosine and sine) as :func:`cos_sin_near` makes them, the same numbers: first
-    every row by angle addition with :func:`taylor_cos_sin` (a loop without a call or a branch, which the
-    compiler vectorises), then the library's cos and sin for the rows whose angle moved by SMALL_TURN or
-    more (few: a round changes most angles by far less)."""
-    far = 0
+    """The cosine and sine of each angle turns[l, 0] into turns[l, 1] and turns[l, 2], by
+    :func:`cos_sin_near` from the reference row ref[l] (its angle, cosine and sine): a loop of its own,
+    which carries no sum (:func:`stemsolver.pushout.sqp.iterate_plane`)."""
     for l in range(len(turns)):
-        d = turns[l, 0] - ref[l, 0]
-        cd, sd = taylor_cos_sin(d)
-        far += abs(d) >= SMALL_TURN
-        turns[l, 1], turns[l, 2] = ref[l, 1] * cd - ref[l, 2] * sd, ref[l, 2] * cd + ref[l, 1] * sd
-    if far:
-        for l in range(len(turns)):
-            if abs(turns[l, 0] - ref[l, 0]) >= SMALL_TURN:
-                turns[l, 1], turns[l, 2] = math.cos(turns[l, 0]), math.sin(turns[l, 0])
+        turns[l, 1], turns[l, 2] = cos_sin_near(turns[l, 0], ref[l, 0], ref[l, 1], ref[l, 2])
+
+
+@kernel
+def plane_turned(c, s, v0, v1):
+    """The vector (v0, v1) turned by the angle of cosine c and sine s (scalars in and out)."""
+    return c * v0 - s * v1, s * v0 + c * v1
 
 
 @kernel
@@ -105,7 +95,7 @@ def turned_plane(w, v0, v1):
     """R[w] v in the plane for one vector (v0, v1) and the angle w (scalars in and out, so the
     compiled callers inline it), the cosine and sine by :func:`cos_sin_near` from the angle 0."""
     c, s = cos_sin_near(w, 0.0, 1.0, 0.0)
-    return c * v0 - s * v1, s * v0 + c * v1
+    return plane_turned(c, s, v0, v1)
 
 
 @kernel

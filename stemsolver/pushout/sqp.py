@@ -95,7 +95,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..compiled.jit import kernel
-from ..geometry.vectors import near_turns, node_sums, rodrigues, segment_middles
+from ..geometry.vectors import near_turns, node_sums, plane_turned, rodrigues, segment_middles
 from ..shapes.field import DistanceField, block_bounds, bounded_pairs, pairs_below
 from ..problem.model import Model, SolverOptions
 from ..problem.stem import Stem
@@ -343,8 +343,7 @@ def iterate_plane(k0, k_ext0, ell, omega, last, ref):
     turns[n, 0] = total
     near_turns(turns, ref)
     for l in range(n):
-        c, s = turns[l, 1], turns[l, 2]
-        k[l, 0], k[l, 1] = c * k0[l, 0] - s * k0[l, 1], s * k0[l, 0] + c * k0[l, 1]
+        k[l, 0], k[l, 1] = plane_turned(turns[l, 1], turns[l, 2], k0[l, 0], k0[l, 1])
     step_x, step_y = max(0.0, abs(0.0 - last[0, 0])), abs(0.0 - last[0, 1])
     x = y = 0.0
     for l in range(n):
@@ -353,9 +352,8 @@ def iterate_plane(k0, k_ext0, ell, omega, last, ref):
         x, y = x + u, y + v
         P[l + 1, 0], P[l + 1, 1] = x, y
         step_x, step_y = max(step_x, abs(x - last[l + 1, 0])), max(step_y, abs(y - last[l + 1, 1]))
-    c, s = turns[n, 1], turns[n, 2]
     k_ext = np.empty(2)
-    k_ext[0], k_ext[1] = c * k_ext0[0] - s * k_ext0[1], s * k_ext0[0] + c * k_ext0[1]
+    k_ext[0], k_ext[1] = plane_turned(turns[n, 1], turns[n, 2], k_ext0[0], k_ext0[1])
     return Iterate(k, k_ext, P, max(step_x, step_y), turns, M)
 
 

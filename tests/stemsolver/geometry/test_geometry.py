@@ -156,10 +156,10 @@ def test_cosine_and_sine_by_angle_addition_are_the_library_s_to_rounding():
 
 
 def test_the_cosines_and_sines_of_a_whole_iterate_are_those_of_cos_sin_near_row_by_row():
-    """``near_turns``, the vectorised loop of an iterate with the library's cos and sin after it for the
-    angles that moved by SMALL_TURN or more, gives every row the numbers ``cos_sin_near`` gives it (the
-    same bits), on rows of each polynomial's range, at its ends, beyond SMALL_TURN and at the reference;
-    a reference that is the row itself keeps its cosine and sine."""
+    """``near_turns``, the loop of an iterate's cosines and sines, gives every row the numbers
+    ``cos_sin_near`` gives it (the same bits), on rows of each polynomial's range, at its ends, beyond
+    SMALL_TURN and at the reference, and leaves the angles as they were; a reference that is the row
+    itself keeps its cosine and sine."""
     rng = np.random.default_rng(5)
     ends = np.array([SHORT_TURN, MEDIUM_TURN, SMALL_TURN])
     sizes = np.concatenate((10.0 ** rng.uniform(-9, np.log10(SMALL_TURN), 200), ends * (1 - 1e-16), ends,
