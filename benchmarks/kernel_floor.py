@@ -53,6 +53,7 @@ def kept_calls(sim: Simulation, every: int) -> tuple[dict[str, list], int]:
         for name, value in list(vars(module).items()):
             if isinstance(value, CPUDispatcher):
                 setattr(module, name, made.setdefault(id(value), wrapped(value)))
+    sim.steps_per_call = 1  # a compiled call a step, so that a step's calls are kept apart
     for record in sim.steps():
         step[0] = record.step + 1
     return dict(calls), -(-sim.steps_made // every)

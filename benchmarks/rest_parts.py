@@ -8,19 +8,20 @@ Runs the run of ``python -m pipeline +experiment=two_obstacles solver.ds=DS solv
 pays the first calls a real run pays), with a clock around each part of what
 ``benchmarks/step_overhead.py`` calls the *rest*:
 
-- a step's compiled call (``stemsolver.run.solver.step``: the operators, the record's figures and the
-  boxing of the step's arguments and results) and the Python of ``Simulation.step`` around it (the
-  grid of t_k, the arguments, the work's counters, the record);
+- a block of steps' compiled call (``stemsolver.run.solver.block``: the operators, the records' figures,
+  the boxing of its arguments and results) and the Python of ``Simulation.block`` around it (the
+  grids of the steps' times and their weights, the arguments, the work's counters, the records);
 - the sinks (``Outputs.step``): the metrics row (``StepRecord.scalars``), the metrics table
   (``MetricsTable.on_step``) and its flushes (``GrowingTable.flush``: the first one of the process
   apart), the extremes and the progress bar; the close of the sinks (``Outputs.close``);
-- the simulation's own loop: the stream (``stream``) less the steps (``Simulation.step``) and the
+- the simulation's own loop: the stream (``stream``) less the blocks (``Simulation.block``) and the
   sinks.
 
 Only the calls made while the run streams its steps are counted (not those of its setup, such as
-the step of a copy that :meth:`stemsolver.Simulation.prepare` makes to load the kernels).
+the block of a copy that :meth:`stemsolver.Simulation.prepare` makes to load the kernels).
 
-Prints the medians over the processes of each part's total and of its time a call, and the
+Prints the medians over the processes of each part's total and of its time a call (a step for the
+blocks' parts), and the
 summary's solve and rest (``seconds_total`` less the setup and the two operators).  A clock costs
 about 0.3 us a call, counted in the part it wraps (and in the parts that contain it).
 """
@@ -40,7 +41,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parents[1]
 #: The parts timed on their own, in the table's order (the flushes and the loop follow).
-ORDER = ("step: its compiled call", "sinks", "sinks: metrics row", "sinks: metrics table", "sinks: extremes",
+ORDER = ("block: its compiled call", "sinks", "sinks: metrics row", "sinks: metrics table", "sinks: extremes",
          "sinks: progress bar", "close of the sinks")
 
 
@@ -76,7 +77,7 @@ def one_run(ds: float, T: float) -> dict:
 
     each, streaming = defaultdict(list), [False]
     for owner, name, label in [  # ORDER's parts, the steps, the flushes and the stream
-            (solver.Simulation, "step", "step"), (solver, "step", "step: its compiled call"),
+            (solver.Simulation, "block", "block"), (solver, "block", "block: its compiled call"),
             (experiment.Outputs, "step", "sinks"),
             (records.StepRecord, "scalars", "sinks: metrics row"),
             (sinks.MetricsTable, "on_step", "sinks: metrics table"), (io.GrowingTable, "flush", "flushes"),
@@ -96,18 +97,19 @@ def parts(run: dict) -> dict[str, tuple[float, float]]:
     """{part: (total seconds, seconds a call)} of one run, with the loop's own time derived."""
     each, total = run["each"], {label: sum(calls) for label, calls in run["each"].items()}
     flushes = each.get("flushes", [])
-    out = {label: (total[label], total[label] / len(each[label])) for label in ORDER if label in each}
+    steps = run["steps"]
+    out = {label: (total[label], total[label] / (steps if label.startswith("block") else len(each[label])))
+           for label in ORDER if label in each}
     if flushes:
         out["flushes: the first"] = (flushes[0], flushes[0])
         if len(flushes) > 1:
             out["flushes: the others"] = (sum(flushes[1:]), float(np.median(flushes[1:])))
-    steps = len(each["step"])
-    loop = total["stream"] - total["step"] - total["sinks"]
-    out["loop: the stream less the steps and sinks"] = (loop, loop / steps)
-    inside = total["step: its compiled call"] - run["solve"]
-    out["step: its compiled call less the two operators"] = (inside, inside / steps)
-    around = total["step"] - total["step: its compiled call"]
-    out["step: the Python around its call"] = (around, around / steps)
+    loop = total["stream"] - total["block"] - total["sinks"]
+    out["loop: the stream less the blocks and sinks (a step)"] = (loop, loop / steps)
+    inside = total["block: its compiled call"] - run["solve"]
+    out["block: its compiled call less the two operators (a step)"] = (inside, inside / steps)
+    around = total["block"] - total["block: its compiled call"]
+    out["block: the Python around its call (a step)"] = (around, around / steps)
     return out
 
 

@@ -28,20 +28,28 @@ TIP_STEP = 1e-5  # du / (u1 - u0) of the tip tangent's difference: truncation ~ 
 
 
 @kernel
+def segment_count(length, ds):
+    """The number of segments covering [0, length]: ds, ..., ds, rest (at least one)."""
+    return max(int(np.ceil(length / ds - 1e-9)), 1)
+
+
+@kernel
 def segment_params(length, ds):
     """Parameter lengths of the segments covering [0, length]: ds, ..., ds, rest."""
-    n = max(int(np.ceil(length / ds - 1e-9)), 1)
+    n = segment_count(length, ds)
     h = np.full(n, ds)
     h[-1] = length - (n - 1) * ds
     return h
 
 
-def cell_lengths(h: np.ndarray, ds: float, t: float, alpha: float) -> np.ndarray:
+def cell_lengths(h: np.ndarray, ds: float, t, alpha: float, index: np.ndarray | None = None) -> np.ndarray:
     """Physical lengths (PP) at time t of segments of parameter lengths h born from s_i = i ds:
-    ell_i = int_{s_i}^{s_i + h_i} (1 - e^{-alpha (t - sigma)}) d sigma, = h_i when alpha = inf."""
+    ell_i = int_{s_i}^{s_i + h_i} (1 - e^{-alpha (t - sigma)}) d sigma, = h_i when alpha = inf.  ``t`` and
+    ``index`` (the i of each segment, by default 0, 1, ...) may also be arrays, a time and an i per
+    segment: the grids of several times concatenated, element by element the same numbers."""
     if math.isinf(alpha):
         return h
-    end_age = t - (np.arange(len(h)) * ds + h)
+    end_age = t - ((np.arange(len(h)) if index is None else index) * ds + h)
     return h - np.exp(-alpha * end_age) * -np.expm1(-alpha * h) / alpha
 
 

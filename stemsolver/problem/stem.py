@@ -18,7 +18,7 @@ from collections import namedtuple
 import numpy as np
 
 from ..geometry.vectors import node_sums, segment_middles
-from .initial import cell_lengths, segment_params
+from .initial import cell_lengths, segment_count, segment_params
 from ..compiled.jit import kernel
 
 
@@ -80,6 +80,30 @@ def grid_at(t: float, ds: float, alpha: float) -> Grid:
     t = float(t)
     h, age = grown_params(t, float(ds))
     return Grid(t, h, age, cell_lengths(h, ds, t, alpha))
+
+
+@kernel
+def grown_schedule(times, ds):
+    """The grids of the stem grown to each of ``times`` (:func:`grown_params`), concatenated: the parameter
+    lengths h, the ages of their middles, the i of each segment, and the offsets of each time's segments."""
+    offsets = np.zeros(len(times) + 1, dtype=np.int64)
+    for g in range(len(times)):
+        offsets[g + 1] = offsets[g] + segment_count(times[g], ds)
+    h, age, index = np.empty(offsets[-1]), np.empty(offsets[-1]), np.empty(offsets[-1], dtype=np.int64)
+    for g in range(len(times)):
+        h_g, age_g = grown_params(times[g], ds)
+        for i in range(len(h_g)):
+            h[offsets[g] + i], age[offsets[g] + i], index[offsets[g] + i] = h_g[i], age_g[i], i
+    return h, age, index, offsets
+
+
+def grids_at(times: np.ndarray, ds: float, alpha: float) -> tuple:
+    """The :data:`Grid` parts of the stem grown to each of ``times`` (:func:`grid_at`), concatenated: h,
+    ages and lengths ell (element by element the numbers of :func:`grid_at`), with the offsets of each
+    time's segments."""
+    h, age, index, offsets = grown_schedule(times, float(ds))
+    each = np.repeat(times, np.diff(offsets)) if not math.isinf(alpha) else 0.0
+    return h, age, cell_lengths(h, ds, each, alpha, index), offsets
 
 
 def decay_of(age: np.ndarray, beta: float) -> np.ndarray:

@@ -668,12 +668,28 @@ class PushOut:
         """The arguments of :func:`rounds` after the tangents, for a push-out in dimension ``dim`` at time
         t on the grid (ell, e^{-beta age}, age): with the last omega_k and e^{-beta dt} since it, of which
         the kernel makes the first iterate (none: empty, a cold start)."""
+        warm, last, last_t = self.start(dim)
+        factor = math.exp(-self._weights[0] * (t - last_t)) if len(last) else 0.0
+        return self.tail(lengths, decay, age, warm, last, factor)
+
+    def start(self, dim: int) -> tuple:
+        """What the next push-out starts from: the warm start (the keys of the pairs active at the last), the
+        last omega_k (empty, (0, r), for none) and its time."""
         if self.last is None:
-            last, factor = self._none[dim], 0.0
-        else:
-            last_t, last = self.last
-            factor = math.exp(-self._weights[0] * (t - last_t))
-        return lengths, decay, age, self._weights, self._shapes, self._controls, self.warm, last, factor
+            return self.warm, self._none[dim], 0.0
+        return self.warm, self.last[1], float(self.last[0])
+
+    def tail(self, lengths: np.ndarray, decay: np.ndarray, age: np.ndarray, warm: np.ndarray, last: np.ndarray,
+             factor: float) -> tuple:
+        """The arguments of :func:`rounds` after the tangents: the grid (ell, e^{-beta age}, age), the energy's
+        weights, the obstacles and the controls, the warm start, the last omega_k and e^{-beta dt} since it."""
+        return lengths, decay, age, self._weights, self._shapes, self._controls, warm, last, factor
+
+    @property
+    def constants(self) -> tuple:
+        """The arguments of :func:`rounds` that stay all run but the obstacles: the energy's weights (beta,
+        c1, c2) and the controls (tol, margin, max_iter, breakdown_rate)."""
+        return self._weights, self._controls
 
     def __call__(self, stem: Stem) -> PushOutStep:
         call = self.arguments(stem)

@@ -9,15 +9,19 @@ One step from t_{k-1} to t_k = t_{k-1} + dt:
 2. grows the tip to t_k, new cells continuing the tip direction (Pex);
 3. push-out operator (pig), (pig2): module :mod:`stemsolver.pushout.sqp`.
 
-``Simulation.step()`` makes one step, the three operators and the figures of its record, in
-one compiled call (:func:`step`: a call from Python unboxes each argument and boxes each result,
-so the operators composed in Python cost a few microseconds each at every step; the grid of t_k,
-which depends on the time only, and its weights e^{-beta age} by numpy's exp are made beforehand;
-the operator objects step one operator alone: ``scheme.advance``, ``push_out(stem)``), and returns its
+A step, the three operators and the figures of its record, is one compiled kernel (:func:`step`), and
+``Simulation.block(size)`` makes ``size`` steps in one compiled call (:func:`block`, a loop of
+:func:`step` carrying the state, the push-out's warm start and its last omega_k from each step to the
+next): a call from Python unboxes each argument and boxes each result, and the Python between calls,
+so operators composed in Python cost microseconds each at every step.  The grids of the steps' times,
+which depend on the time only, and their weights e^{-beta age} by numpy's exp are made beforehand for
+the whole block (``Simulation.schedule``); the operator objects step one operator alone
+(``scheme.advance``, ``push_out(stem)``).  ``Simulation.step()`` is a block of one step and returns its
 :class:`~stemsolver.run.records.StepRecord` (``Simulation.prepare()`` first loads the kernels the
 steps call, so that the phase clocks of the first step time the step and not the loading);
-``Simulation.steps()`` loops over it and yields the records (step 0 is the initial stem), so a
-caller can stream them;
+``Simulation.steps()`` makes blocks of ``steps_per_call`` steps (:data:`STEPS_PER_CALL`; one with a stop
+condition) and yields the records one by one (step 0 is the initial stem), so a caller can stream
+them; a block ends early at a step that ends the run.
 ``summary`` is set when the generator ends.  ``simulate`` runs to the end and
 returns a :class:`Run`: the metrics of every step (``Run.frame()``) and the
 records of every ``SolverOptions.keep_every``-th step (``Run.curves()``).  A stop
@@ -27,6 +31,7 @@ ends a run early with status ``stopped``.
 from __future__ import annotations
 
 import copy
+import math
 import time
 from collections import namedtuple
 from dataclasses import dataclass
@@ -44,7 +49,7 @@ from ..pushout import sqp
 from ..pushout.sqp import PushOut
 from .records import RunSummary, Status, StepRecord
 from ..regular.schemes import make_scheme, regular_advance
-from ..problem.stem import Stem, decay_of, grid_at
+from ..problem.stem import Grid, Stem, decay_of, grids_at
 from ..work import Work
 
 
@@ -98,12 +103,17 @@ def figures(k, lengths, omega, phi, mass, tol):
 #: the seconds of the clinging queries and of the Psi steps), the seconds of the regular step and of the
 #: push-out; the fields of the push-out's :data:`~stemsolver.pushout.sqp.Outcome` that the simulation keeps
 #: (its k and k_ext the state at t_k) and its :data:`~stemsolver.pushout.sqp.Diagnosis`; the figures of the
-#: record.  (A call from Python boxes every array it returns, about 0.3 us each: Phi and the masses stay
-#: inside, read by the figures.)
+#: record (Phi and the masses stay inside the step, read by the figures).
 Stepped = namedtuple("Stepped", ("k0", "k_ext0", "query", "counts", "seconds_regular", "seconds_pushout", "status",
                                  "rounds", "E_before", "E_after", "energy", "omega", "k", "k_ext", "active",
                                  "diagnosis", "P", "chi", "mu", "omega_L2", "omega_Linf", "mu_mass", "k_drift",
                                  "length", "finite"))
+
+
+#: The last push-out of a :meth:`Simulation.block`, what :meth:`~stemsolver.pushout.sqp.PushOut.keep` reads of
+#: it: how its rounds ended, their number, E before it, its omega_k (n, r), the keys of its active pairs and
+#: its diagnosis.
+Kept = namedtuple("Kept", ("status", "rounds", "E_before", "omega", "active", "diagnosis"))
 
 
 @kernel
@@ -134,6 +144,101 @@ def step(regular, push, contact, tol):
     return Stepped(k0, k_ext0, query, counts, advanced - start, pushed - advanced,
                    status, count, E_before, E_after, J, omega, k, k_ext, active, diagnosis, P, chi, mu,
                    omega_L2, omega_Linf, mu_mass, k_drift, length, finite)
+
+
+STEPS_PER_CALL = 32  # steps made by one compiled call in Simulation.steps(): a call from Python costs tens of microseconds
+
+#: The scalars of a step's record, in the columns of :data:`Block`'s ``scalars``.
+SCALARS = ("E_before", "E_after", "omega_L2", "omega_Linf", "mu_mass", "energy", "pushout_iterations", "k_drift",
+           "length", "seconds_regular", "seconds_pushout")
+
+#: What :func:`block` returns: the steps made; the state after the last (tangents k, extension k_ext, clinging's
+#: query bounds, the warm start of the next push-out and its last omega_k with its time, empty for none); the
+#: figures of each step's record (lists of P, chi, mu and omega_k (n, r), and :data:`SCALARS` a row a step);
+#: the work (the regular steps' counts summed, the push-out rounds summed); and the last step's push-out: the
+#: tangents k0 and extension k_ext0 it started from, the warm start, last omega_k and factor e^{-beta dt} it
+#: was given, its status, E before it and diagnosis, whether its tangents are finite.
+Block = namedtuple("Block", ("made", "k", "k_ext", "query", "warm", "last", "last_t", "P", "chi", "mu", "omega",
+                             "scalars", "counts", "rounds", "k0", "k_ext0", "warm_in", "last_in", "factor_in",
+                             "status", "E_before", "diagnosis", "finite"))
+
+
+@kernel
+def scheduled(schedule, g):
+    """Grid g of a block's ``schedule`` (:func:`block`): its parameter lengths h, ages, lengths ell and
+    weights e^{-beta age}, views of the schedule's arrays."""
+    h, age, lengths, decay, offsets = schedule[2:]
+    a, b = offsets[g], offsets[g + 1]
+    return h[a:b], age[a:b], lengths[a:b], decay[a:b]
+
+
+@kernel(inline=True)
+def frozen_grid(schedule, g, j, first):
+    """Slot j (from 1) of the grids of a step whose frozen grids start at g: (ell, e^{-beta age}) of frozen
+    grid j, ``first`` (the grid at the step's start) past the step's frozen grids (``schedule[1]`` of them)."""
+    if j > schedule[1]:
+        return first
+    return scheduled(schedule, g + j - 1)[2:]
+
+
+@kernel
+def block(start, schedule, fixed, contact, tol):
+    """Steps of a simulation in one compiled call, each a :func:`step`, from the state ``start`` = (k, k_ext,
+    h, t, ell, e^{-beta age}, clinging's query bounds, the warm start, the last omega_k and its time), through
+    the steps of ``schedule`` = (their times t_k, the number of frozen grids of a step, then the grids of every
+    step, its frozen ones and the grid of t_k, as concatenated parameter lengths h, ages, lengths ell and
+    weights e^{-beta age} (numpy's exp, made beforehand) with the offsets of each grid); ``fixed`` = (ds,
+    the scheme's kind, the forces psi, the obstacles, the energy's weights (beta, c1, c2), the push-out's
+    controls).  Each step's push-out starts from the warm start and e^{-beta dt} times omega_k of the step
+    before, as :meth:`~stemsolver.pushout.sqp.PushOut.given` and :meth:`~stemsolver.pushout.sqp.PushOut.keep`
+    make them between steps from Python.  Stops after the last step, or after the first step that does not
+    end solved (a breakdown) or whose tangents are not finite.  Returns :data:`Block`."""
+    k, k_ext, h, t, lengths, decay, query, warm, last, last_t = start
+    times, frozen = schedule[0], schedule[1]
+    ds, kind, psi, shapes, weights, controls = fixed
+    d, n_steps = k.shape[1], len(times)
+    P_out = [np.empty((0, d)) for _ in range(0)]
+    chi_out = [np.empty(0, dtype=np.int64) for _ in range(0)]
+    mu_out = [np.empty(0) for _ in range(0)]
+    omega_out = [np.empty((0, d)) for _ in range(0)]
+    scalars = np.zeros((n_steps, len(SCALARS)))
+    counts, rounds, made = (0, 0.0, 0.0), 0, 0
+    k0, k_ext0, warm_in, last_in, factor_in = k, k_ext, warm, last, 0.0
+    status, E_before, diagnosis, finite = sqp.SOLVED, 0.0, sqp.Diagnosis(0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0), True
+    nothing = np.zeros((0, last.shape[1]))
+    for i in range(n_steps):
+        g = i * (frozen + 1)
+        end_h, end_age, end_lengths, end_decay = scheduled(schedule, g + frozen)
+        first = (lengths, decay)
+        grids = (first, frozen_grid(schedule, g, 1, first), frozen_grid(schedule, g, 2, first),
+                 frozen_grid(schedule, g, 3, first))
+        factor = math.exp(-weights[0] * (times[i] - last_t)) if len(last) else 0.0
+        done = step((k, k_ext, h, t, times[i], ds, kind, grids, psi, query, shapes),
+                    (end_lengths, end_decay, end_age, weights, shapes, controls, warm, last, factor), contact, tol)
+        P_out.append(done.P)
+        chi_out.append(done.chi)
+        mu_out.append(done.mu)
+        omega_out.append(done.omega)
+        row = (done.E_before, done.E_after, done.omega_L2, done.omega_Linf, done.mu_mass, done.energy,
+               float(done.rounds), done.k_drift, done.length, done.seconds_regular, done.seconds_pushout)
+        for q in range(len(SCALARS)):
+            scalars[i, q] = row[q]
+        counts = (counts[0] + done.counts[0], counts[1] + done.counts[1], counts[2] + done.counts[2])
+        rounds += done.rounds
+        k0, k_ext0, warm_in, last_in, factor_in = done.k0, done.k_ext0, warm, last, factor
+        k, k_ext, h, t, lengths, decay, query = done.k, done.k_ext, end_h, times[i], end_lengths, end_decay, done.query
+        if contact:
+            warm = done.active
+            if done.status == sqp.SOLVED and done.rounds:
+                last, last_t = done.omega, times[i]
+            else:
+                last = nothing
+        status, E_before, diagnosis, finite = done.status, done.E_before, done.diagnosis, done.finite
+        made = i + 1
+        if not finite or status != sqp.SOLVED:
+            break
+    return Block(made, k, k_ext, query, warm, last, last_t, P_out, chi_out, mu_out, omega_out, scalars[:made], counts,
+                 rounds, k0, k_ext0, warm_in, last_in, factor_in, status, E_before, diagnosis, finite)
 
 
 class Simulation:
@@ -179,6 +284,7 @@ class Simulation:
         self.stem = start
         self.n_steps = int(np.ceil((options.T - self.t0) / self.dt - 1e-9))
         self.steps_made = 0  # k of the last state: step k reaches t_k
+        self.steps_per_call = STEPS_PER_CALL  # the steps of one compiled call in steps() (:meth:`block`)
         self.ending: tuple[Status, str, dict | None] | None = None  # set by the step that ends the run early
         self.summary: RunSummary | None = None
 
@@ -207,61 +313,110 @@ class Simulation:
 
     def step(self) -> StepRecord:
         """Step k from t_{k-1} to t_k: the scheme's regular step (41) with growth (Pex), then the
-        push-out (pig) if contact is an effect, in one compiled call (:func:`step`); returns the
-        record of the state at t_k.
+        push-out (pig) if contact is an effect, in one compiled call; returns the record of the state at
+        t_k (:meth:`block` of one step).
 
         A step after which the run cannot go on sets ``ending``: a breakdown (B) of the push-out
         (its record is the state the push-out reached), or a non-finite tangent (``failed``).
         """
-        self.steps_made += 1
-        t_new = min(self.t0 + self.steps_made * self.dt, self.options.T)
-        stem, growth, push_out, beta = self.stem, self.growth, self.push_out, self.growth.beta
-        end = grid_at(t_new, stem.ds, stem.alpha)
-        decay = decay_of(end.age, beta)
-        given = push_out.given(stem.dim, t_new, end.lengths, decay, end.age)
+        return self.block(1)[-1]
+
+    def block(self, size: int) -> list[StepRecord]:
+        """Up to ``size`` steps in one compiled call (:func:`block`, each step the compiled :func:`step`),
+        fewer when the run reaches T or a step sets ``ending`` (the last of the records returned); the
+        records of the steps made, in order.  The grids of the steps' times and their weights e^{-beta age}
+        (numpy's exp, over all of them at once) are made beforehand (:meth:`schedule`); the operators are
+        left as the steps one by one would leave them: the stem, clinging's query bounds, the work counted,
+        and the push-out's warm start, last omega_k and the arguments of the last push-out
+        (:meth:`~stemsolver.pushout.sqp.PushOut.keep`)."""
+        stem, growth, push_out = self.stem, self.growth, self.push_out
+        first = self.steps_made
+        count = min(size, self.n_steps - first)
+        times = [min(self.t0 + (first + i) * self.dt, self.options.T) for i in range(1, count + 1)]
+        schedule = self.schedule(times)
+        bounds = growth.middle_bounds
+        start = (stem.k, stem.k_ext, stem.h, float(stem.t), stem.lengths, stem.decay(growth.beta),
+                 (bounds.middles, bounds.least)) + push_out.start(stem.dim)
         contact = "contact" in self.effects
+        fixed = (float(stem.ds), self.scheme.kind, growth.forces(), growth.field.kernel_shapes) + push_out.constants
         clock = time.perf_counter()
-        done = step(self.scheme.arguments(stem, growth, t_new), given, contact, float(push_out.tol))
-        seconds = {"regular": done.seconds_regular}
-        if not KERNEL_CLOCK:  # no clock inside the kernels: the whole call is the step's regular phase
-            seconds["regular"] = time.perf_counter() - clock
-        stem.step_to(done.k, done.k_ext, end, (beta, decay))
-        growth.middle_bounds.middles, growth.middle_bounds.least = done.query
+        done = block(start, schedule, fixed, contact, float(push_out.tol))
+        elapsed = time.perf_counter() - clock
+        made = done.made
+        end, decay = self.grid_of_step(schedule, made)
+        stem.step_to(done.k, done.k_ext, end, (growth.beta, decay))
+        bounds.middles, bounds.least = done.query
         growth.count(*done.counts)
+        records = []
+        for i, row in enumerate(done.scalars.tolist()):
+            seconds = {"regular": row[9] if KERNEL_CLOCK else elapsed / made}  # no kernel clock: the whole call
+            if contact:
+                seconds["pushout"] = row[10]
+            for phase, sec in seconds.items():
+                self.work.seconds[phase] += sec
+            omega = done.omega[i]
+            records.append(StepRecord(
+                step=first + i + 1, t=times[i], P=done.P[i], chi=done.chi[i], mu=done.mu[i],
+                omega=omega.reshape(len(omega)) if stem.dim == 2 else omega, E_before=row[0], E_after=row[1],
+                omega_L2=row[2], omega_Linf=row[3], mu_mass=row[4], energy=row[5], pushout_iterations=int(row[6]),
+                k_drift=row[7], length=row[8], seconds=seconds))
+        self.steps_made = first + made
         breakdown = None
         if contact:
-            seconds["pushout"] = done.seconds_pushout
             self.work.qp_solves += done.rounds
-            breakdown = push_out.keep(stem, (done.k0, done.k_ext0) + given, done)
-        for phase, sec in seconds.items():
-            self.work.seconds[phase] += sec
-        record = StepRecord(
-            step=self.steps_made, t=stem.t, P=done.P, chi=done.chi, mu=done.mu,
-            omega=done.omega.reshape(stem.n) if stem.dim == 2 else done.omega, E_before=done.E_before,
-            E_after=done.E_after, omega_L2=done.omega_L2, omega_Linf=done.omega_Linf, mu_mass=done.mu_mass,
-            energy=done.energy, pushout_iterations=done.rounds, k_drift=done.k_drift, length=done.length,
-            seconds=seconds)
+            call = (done.k0, done.k_ext0) + push_out.tail(end.lengths, decay, end.age, done.warm_in, done.last_in,
+                                                          done.factor_in)
+            breakdown = push_out.keep(stem, call, Kept(done.status, int(done.scalars[-1, 6]), done.E_before,
+                                                       done.omega[-1], done.warm, done.diagnosis))
+        t_end = times[made - 1]
         if not done.finite:
-            self.ending = Status.FAILED, f"non-finite tangent at t = {t_new:.6g}", None
+            self.ending = Status.FAILED, f"non-finite tangent at t = {t_end:.6g}", None
         elif breakdown is not None:
-            self.ending = Status.BREAKDOWN, f"t = {t_new:.6g}: {breakdown.message}", {
-                "t": t_new, "s": breakdown.s, "node": breakdown.node, "point": breakdown.point.tolist(),
+            self.ending = Status.BREAKDOWN, f"t = {t_end:.6g}: {breakdown.message}", {
+                "t": t_end, "s": breakdown.s, "node": breakdown.node, "point": breakdown.point.tolist(),
                 "row_norm": breakdown.row_norm, "depth": breakdown.depth, "diagnostic": breakdown.message}
-        return record
+        return records
+
+    def schedule(self, times: list[float]) -> tuple:
+        """The schedule of steps to ``times`` (:func:`block`'s): the times, the number of frozen grids a step
+        has (the states inside it Psi is frozen at, :meth:`~stemsolver.regular.schemes.Scheme.frozen`,
+        none without gravity or clinging), and the grids of each step's frozen times and of its t_k in turn
+        (:func:`~stemsolver.problem.stem.grids_at`, their weights by one numpy exp)."""
+        stem, beta = self.stem, self.growth.beta
+        frozen = len(self.scheme.frozen(0.0, 1.0)) if self.growth.active else 0
+        moments, before = [], stem.t
+        for t in times:
+            moments.extend((self.scheme.frozen(before, t) if frozen else ()) + (t,))
+            before = t
+        h, age, lengths, offsets = grids_at(np.array(moments), stem.ds, stem.alpha)
+        decay = decay_of(age, beta)
+        return np.array(times, dtype=float), frozen, h, age, lengths, decay, offsets
+
+    def grid_of_step(self, schedule: tuple, made: int) -> tuple:
+        """The :data:`~stemsolver.problem.stem.Grid` of t_k of the ``made``-th step of ``schedule`` (views of
+        its arrays) and its weights e^{-beta age}."""
+        times, frozen, h, age, lengths, decay, offsets = schedule
+        g = made * (frozen + 1) - 1
+        part = slice(offsets[g], offsets[g + 1])
+        return Grid(float(times[made - 1]), h[part], age[part], lengths[part]), decay[part]
 
     def steps(self, until: Callable[[StepRecord], bool] | None = None) -> Iterator[StepRecord]:
         """Advance to T, yielding one record per step, step 0 (the initial stem) first, and the
-        record of a breakdown step (not that of a failed one); sets ``summary`` at the end.
+        record of a breakdown step (not that of a failed one); sets ``summary`` at the end.  The steps
+        are made ``steps_per_call`` at a time (:meth:`block`), one at a time with a stop condition.
 
         ``until``: a stop condition; the run ends with status ``stopped`` after the first record
         for which it is true, before the final time."""
         record = self.record()
         yield record
+        size = 1 if until is not None else self.steps_per_call
         while self.ending is None and self.steps_made < self.n_steps:
             if until is not None and until(record):
                 self.ending = Status.STOPPED, f"the stop condition held at t = {record.t:.6g}", None
                 break
-            record = self.step()
+            records = self.block(size)
+            yield from records[:-1]
+            record = records[-1]
             if self.ending is None or self.ending[0] is Status.BREAKDOWN:
                 yield record
         status, message, breakdown = self.ending or (Status.COMPLETED, "", None)

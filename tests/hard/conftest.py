@@ -97,13 +97,14 @@ class DualSpy:
     Phi_j + A_j omega >= 0 with -b in place of Phi.
 
     This is the one place that knows how the push-out hands its program out
-    (``PushOut.keep``, which every push-out passes through with its arguments, the first two the
-    tangents of P(t_k-) the push-out starts from, and ``PushOut.program``): adapt it here when the
-    push-out changes.
+    (``PushOut.keep``, which the last push-out of each compiled call of a simulation passes through with
+    its arguments, the first two the tangents of P(t_k-) the push-out starts from, and ``PushOut.program``;
+    with one step a call, every push-out): adapt it here when the push-out changes.
     """
 
     def __init__(self, monkeypatch):
         from stemsolver.pushout import sqp as pushout
+        from stemsolver.run import solver
 
         self.residuals: list[float] = []
         self.infeasible = self.near_breakdown = self.certified = 0
@@ -118,6 +119,7 @@ class DualSpy:
             return breakdown
 
         monkeypatch.setattr(pushout.PushOut, "keep", checked)
+        monkeypatch.setattr(solver, "STEPS_PER_CALL", 1)  # a compiled call a step: every push-out is kept
 
     def check(self, start, model, program, out) -> None:
         if out.breakdown is not None:

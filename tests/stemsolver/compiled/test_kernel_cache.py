@@ -18,11 +18,11 @@ from stemsolver.run import solver
 from stemsolver.problem.paper import simulation2
 run = simulate(*simulation2(7.0), SolverOptions(ds=0.05, T=2.5, scheme="rotation"))
 assert run.summary.status == "completed" and run.summary.counters["qp_solves"] > 0
-print("planar steps", len(solver.step.signatures))
+print("planar blocks", len(solver.block.signatures))
 if "space" in sys.argv:
     run = simulate(*simulation2(7.0, dim=3), SolverOptions(ds=0.05, T=2.5, scheme="rotation"))
     assert run.summary.status == "completed" and run.summary.counters["qp_solves"] > 0
-    print("and spatial steps", len(solver.step.signatures))
+    print("and spatial blocks", len(solver.block.signatures))
 """
 
 
@@ -32,12 +32,12 @@ def run_planar(*args, **env) -> subprocess.CompletedProcess:
 
 
 def test_the_plane_and_space_share_one_compiled_step():
-    """A step's kernel takes the plane's and space's arguments with the same types (the rotation is picked
-    by the dimension of the tangents when it runs), so one compiled step serves both: a spatial run after
-    a planar one loads or compiles nothing more."""
+    """The kernel of a block of steps takes the plane's and space's arguments with the same types (the
+    rotation is picked by the dimension of the tangents when it runs), so one compiled block serves both: a
+    spatial run after a planar one loads or compiles nothing more."""
     done = run_planar("space")
     assert done.returncode == 0, done.stderr
-    assert "planar steps 1" in done.stdout and "and spatial steps 1" in done.stdout, done.stdout
+    assert "planar blocks 1" in done.stdout and "and spatial blocks 1" in done.stdout, done.stdout
 
 
 @pytest.mark.slow
@@ -45,7 +45,7 @@ def test_an_empty_cache_compiles_once_and_says_so_once(tmp_path):
     done = run_planar(NUMBA_CACHE_DIR=str(tmp_path / "new"))
     assert done.returncode == 0, done.stderr
     assert done.stderr.count("compiling the numba kernels") == 1
-    assert "planar steps 1" in done.stdout, "compiled, one step"
+    assert "planar blocks 1" in done.stdout, "compiled, one block of steps"
     again = run_planar(NUMBA_CACHE_DIR=str(tmp_path / "new"))
     assert again.returncode == 0 and "compiling" not in again.stderr, again.stderr
 

@@ -95,6 +95,7 @@ def captured(scene, model, options, t_min: float):
             return breakdown
 
     sim.push_out.__class__ = Spy
+    sim.steps_per_call = 1  # a compiled call a step: every push-out is kept
     for _ in sim.steps():
         if found:
             break

@@ -42,6 +42,7 @@ from stemsolver.shapes.field import DistanceField
 from stemsolver.shapes.field import block_bounds, bounded_pairs
 from stemsolver.shapes import BLOCK
 from stemsolver.pushout import sqp
+from stemsolver.run import solver
 from stemsolver.pushout.sqp import (SOLVED, TRUST_TURN, PushOut, first_iterate, iterate, kkt, largest_turn, limit,
                                     no_turns, proposal, rows, warm_start, within_trust_region)
 from stemsolver.problem.paper import simulation2
@@ -294,6 +295,7 @@ def test_a_wound_soft_vine_starts_every_push_out_from_the_last_one(monkeypatch):
         return breakdown
 
     monkeypatch.setattr(sqp.PushOut, "keep", watched)
+    monkeypatch.setattr(solver, "STEPS_PER_CALL", 1)  # a compiled call a step: every push-out is kept
     scene, model = simulation2(10.0)
     run = simulate(scene, dataclasses.replace(model, beta=0.5), SolverOptions(ds=0.02, T=9.0, scheme="midpoint"))
     assert run.summary.status == "completed"
@@ -448,6 +450,7 @@ def test_a_push_out_made_again_is_the_same_push_out_and_counts_no_distance():
     kept, with their last program and diagnosis: the same omega_k, mu_k, Phi, E and J to the last bit at
     every contact step of Simulation 2, and the run's count of distance evaluations is left as it was."""
     sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.02, T=9.0, scheme="rotation"))
+    sim.steps_per_call = 1  # a compiled call a step: the push-out kept is each record's
     assert sim.push_out.again() is None and sim.push_out.program is None, "no push-out yet"
     contact_steps = 0
     for record in sim.steps():

@@ -50,7 +50,7 @@ def run_forced(scene: Scene, model: Model, force: tuple[str, ...], T: float = 2.
     so the broad phase rules none out, and a push-out that counts its calls (``run.push_outs``)."""
     opts = replace(options(T), contact_margin=300.0) if "contact" in force else options(T)
     sim = Simulation(scene, model, opts, effects=active_effects(scene, model) | set(force))
-    sim.push_out = Counted(sim.push_out)
+    sim.push_out, sim.steps_per_call = Counted(sim.push_out), 1  # a compiled call a step: every push-out kept
     run = sim.run()
     run.push_outs = sim.push_out.calls
     return run

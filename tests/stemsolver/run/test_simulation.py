@@ -4,6 +4,7 @@ record, and a run ends with a breakdown's diagnosis or with a non-finite tangent
 from __future__ import annotations
 
 import copy
+import dataclasses
 import time
 
 import numpy as np
@@ -45,6 +46,7 @@ def test_each_record_carries_the_push_out_of_its_step_and_the_work_counts_its_ro
     scene, model = simulation2(7.0, dim=dim)
     sim = Simulation(scene, model, SolverOptions(ds=0.05, T=3.0, scheme="rotation"))
     sim.push_out = watched = Watched(sim.push_out)
+    sim.steps_per_call = 1  # a compiled call a step: every push-out is kept
     records = list(sim.steps())
     first = records[0]
     n = len(first.P) - 1
@@ -112,6 +114,65 @@ def test_a_step_is_the_scheme_s_regular_step_then_the_push_out(scheme):
         assert sim.stem.decay(sim.model.beta) is sim.push_out._call[3]
     assert pushed > 5 and sim.work.qp_solves == rounds  # the simulation counts the QP solves of its push-outs
     assert {**sim.work.counters(), "qp_solves": 0} == parts.work.counters()  # the same distances and psi
+
+
+SCALARS = ("E_before", "E_after", "omega_L2", "omega_Linf", "mu_mass", "energy", "pushout_iterations", "k_drift",
+           "length")
+
+
+def runs_by_steps_per_call(scene, model, options) -> list:
+    """The same run made one step a compiled call, seven, and ``STEPS_PER_CALL`` (the default): (simulation,
+    records) of each."""
+    runs = []
+    for per_call in (1, 7, solver.STEPS_PER_CALL):
+        sim = Simulation(scene, model, options)
+        sim.steps_per_call = per_call
+        runs.append((sim, list(sim.steps())))
+    return runs
+
+
+@pytest.mark.parametrize("scheme, dim", [("rotation", 2), ("midpoint", 2), ("strang", 3)])
+def test_steps_made_many_to_a_call_are_the_steps_made_one_to_a_call(scheme, dim):
+    """``steps()`` makes its steps in compiled calls of ``steps_per_call`` (``Simulation.block``): every record,
+    the state the run ends in, the work it counted, clinging's query bounds and what the next push-out would
+    start from (the warm start, the last omega_k and its time, the last rounds made again from their
+    arguments) are those of one step a call, to the last bit, for a block that divides the steps or not."""
+    (one, first), *others = runs_by_steps_per_call(*simulation2(7.0, dim=dim),
+                                                   SolverOptions(ds=0.05, T=3.0, scheme=scheme))
+    assert one.summary.status == "completed" and one.work.qp_solves > 10
+    for sim, records in others:
+        assert [(r.step, r.t) for r in records] == [(r.step, r.t) for r in first]
+        for mine, theirs in zip(records, first):
+            for name in ("P", "chi", "mu", "omega"):
+                np.testing.assert_array_equal(getattr(mine, name), getattr(theirs, name))
+            assert [getattr(mine, name) for name in SCALARS] == [getattr(theirs, name) for name in SCALARS]
+            assert set(mine.seconds) == set(theirs.seconds)
+        for name in ("k", "k_ext", "h"):
+            np.testing.assert_array_equal(getattr(sim.stem, name), getattr(one.stem, name))
+        assert sim.stem.t == one.stem.t and sim.steps_made == one.steps_made
+        assert sim.work.counters() == one.work.counters()
+        np.testing.assert_array_equal(sim.growth.middle_bounds.middles, one.growth.middle_bounds.middles)
+        np.testing.assert_array_equal(sim.growth.middle_bounds.least, one.growth.middle_bounds.least)
+        np.testing.assert_array_equal(sim.push_out.warm, one.push_out.warm)
+        assert sim.push_out.last[0] == one.push_out.last[0]
+        np.testing.assert_array_equal(sim.push_out.last[1], one.push_out.last[1])
+        mine, theirs = sim.push_out.again(), one.push_out.again()
+        for name in ("omega", "k", "mass", "phi"):
+            np.testing.assert_array_equal(getattr(mine, name), getattr(theirs, name))
+        assert (mine.rounds, mine.warm, mine.E_before) == (theirs.rounds, theirs.warm, theirs.E_before)
+
+
+def test_a_breakdown_inside_a_call_ends_the_run_where_one_step_a_call_ends_it():
+    """A breakdown at a step inside a compiled call of many ends the call there: the same records, summary (its
+    clocks aside) and diagnosis as one step a call."""
+    scene = Scene(StraightStem(1.0, (0.0, 1.0)), obstacles=(Disc((0.0, 1.5), 0.4),))
+    (one, first), *others = runs_by_steps_per_call(scene, Model(), SolverOptions(ds=0.05, T=2.0))
+    assert one.summary.status == "breakdown" and 1 < one.steps_made < one.n_steps
+    assert one.steps_made % 7 and one.steps_made % solver.STEPS_PER_CALL  # inside a call of either
+    for sim, records in others:
+        assert dataclasses.replace(sim.summary, seconds=None) == dataclasses.replace(one.summary, seconds=None)
+        assert [r.step for r in records] == [r.step for r in first]
+        np.testing.assert_array_equal(records[-1].P, first[-1].P)
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -186,7 +247,7 @@ def test_a_non_finite_tangent_fails_the_run_without_its_record():
             stem.k[4, 1] = np.nan
 
     sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0))
-    sim.push_out = Watched(sim.push_out, after=poison)
+    sim.push_out, sim.steps_per_call = Watched(sim.push_out, after=poison), 1
     records = list(sim.steps())
     assert [record.step for record in records] == [0, 1, 2, 3]
     assert sim.summary.status == "failed" and sim.summary.steps == 4
