@@ -27,8 +27,9 @@ every level of kernels above it.  A thin step of a larger kernel (a wrapper of
 a few calls) is therefore ``kernel(inline=True)``: numba inlines its code where
 another kernel calls it, so it adds no level, and compiles it as a kernel of
 its own only when Python calls it.  So are the two operators a simulation's
-step (:func:`stemsolver.run.solver.step`) is made of, the push-out's rounds and
-the regular step: a run compiles them once, inside the step, and the standalone
+steps are made of, the push-out's rounds and the regular step, in the block of
+steps a run makes in one call (:func:`stemsolver.run.solver.block`, the one
+level above them): a run compiles them once, inside the block, and the standalone
 operators (``PushOut(stem)``, ``Scheme.advance``) compile apart when first called
 (their own entries in the cache).  The other large kernels stay kernels of their
 own (numba's type inference is slow on one very long function).  Kernels assign

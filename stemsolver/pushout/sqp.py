@@ -77,9 +77,11 @@ pair within the margin of P(t_k-) stays a candidate however far the iterate went
 The obstacles are
 packed into arrays (:class:`~stemsolver.shapes.ShapeArrays`: a shape code and a
 row of parameters per primitive, a union the list of its primitives), so every
-shape is evaluated inside the loop.  A simulation's step calls ``rounds`` inside its
-own compiled call (:func:`stemsolver.run.solver.step`), ``PushOut(stem)`` from Python;
-either hands the :data:`Outcome` to :meth:`PushOut.keep`, which keeps the warm start
+shape is evaluated inside the loop.  A simulation calls ``rounds`` inside its compiled
+call (:func:`stemsolver.run.solver.block`, a block of steps, which carries the warm start
+and the last omega_k from each push-out to the next and hands the last push-out's
+:data:`Outcome` fields to :meth:`PushOut.keep`), ``PushOut(stem)`` from Python, which hands
+its :data:`Outcome` to :meth:`PushOut.keep`: it keeps the warm start
 of the working set, the active pairs (node, obstacle) of that push-out, its omega_k,
 the next first iterate, and the arguments of its rounds, from which the last program
 and the diagnosis are made again when asked for (:meth:`PushOut.again`).  The plane

@@ -35,8 +35,8 @@ compiled pass, :func:`rotation_step` (Psi, the midpoint rule and the rotations) 
 :func:`~stemsolver.problem.stem.grown`.  The grids of the states Psi is frozen at
 (their lengths ell and weights e^{-beta age}) depend on their times only, so Python
 makes them beforehand with numpy's exp (``Scheme.grids``).  ``Scheme.advance`` is the
-step alone; a simulation calls the same kernel inside its own step
-(:func:`stemsolver.run.solver.step`).  The kernel times the queries and the Psi steps
+step alone; a simulation calls the same kernel inside its compiled block of steps
+(:func:`stemsolver.run.solver.block`).  The kernel times the queries and the Psi steps
 with the kernels' clock (:mod:`stemsolver.compiled.clock`), which the growth field
 counts (``GrowthField.count``).
 """

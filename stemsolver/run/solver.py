@@ -9,19 +9,18 @@ One step from t_{k-1} to t_k = t_{k-1} + dt:
 2. grows the tip to t_k, new cells continuing the tip direction (Pex);
 3. push-out operator (pig), (pig2): module :mod:`stemsolver.pushout.sqp`.
 
-A step, the three operators and the figures of its record, is one compiled kernel (:func:`step`), and
-``Simulation.block(size)`` makes ``size`` steps in one compiled call (:func:`block`, a loop of
-:func:`step` carrying the state, the push-out's warm start and its last omega_k from each step to the
-next): a call from Python unboxes each argument and boxes each result, and the Python between calls,
-so operators composed in Python cost microseconds each at every step.  The grids of the steps' times,
-which depend on the time only, and their weights e^{-beta age} by numpy's exp are made beforehand for
-the whole block (``Simulation.schedule``); the operator objects step one operator alone
-(``scheme.advance``, ``push_out(stem)``).  ``Simulation.step()`` is a block of one step and returns its
-:class:`~stemsolver.run.records.StepRecord` (``Simulation.prepare()`` first loads the kernels the
-steps call, so that the phase clocks of the first step time the step and not the loading);
-``Simulation.steps()`` makes blocks of ``steps_per_call`` steps (:data:`STEPS_PER_CALL`; one with a stop
-condition) and yields the records one by one (step 0 is the initial stem), so a caller can stream
-them; a block ends early at a step that ends the run.
+Steps are made in blocks, each one compiled call (:func:`block`: a loop of steps, each the three
+operators and the figures of its record, that carries the state, the push-out's warm start and its last
+omega_k from each step to the next; a call from Python unboxes each argument and boxes each result, and
+the Python between calls costs microseconds, so operators composed in Python cost that at every step).
+The grids of the steps' times, which depend on the time only, and their weights e^{-beta age} by numpy's
+exp are made beforehand for the whole block (``Simulation.schedule``); the operator objects step one
+operator alone (``scheme.advance``, ``push_out(stem)``).  ``Simulation.block(size)`` makes up to ``size``
+steps and returns their records (:class:`~stemsolver.run.records.StepRecord`); ``Simulation.step()`` is a block of
+one (``Simulation.prepare()`` first loads the kernels the steps call, so that the phase clocks of the
+first step time the step and not the loading); ``Simulation.steps()`` makes blocks of ``steps_per_call``
+steps (:data:`STEPS_PER_CALL`; one at a time with a stop condition) and yields the records one by one
+(step 0 is the initial stem), so a caller can stream them; a block ends early at a step that ends the run.
 ``summary`` is set when the generator ends.  ``simulate`` runs to the end and
 returns a :class:`Run`: the metrics of every step (``Run.frame()``) and the
 records of every ``SolverOptions.keep_every``-th step (``Run.curves()``).  A stop
@@ -98,52 +97,10 @@ def figures(k, lengths, omega, phi, mass, tol):
     return P, chi, mu, np.sqrt(square), np.sqrt(most), mu.sum(), drift, length, finite
 
 
-#: What :func:`step` returns: the tangents k0 and extension k_ext0 of P(t_k-) (the stem after the regular
-#: step), clinging's query bounds, the counts of the regular step (the points where grad psi was evaluated,
-#: the seconds of the clinging queries and of the Psi steps), the seconds of the regular step and of the
-#: push-out; the fields of the push-out's :data:`~stemsolver.pushout.sqp.Outcome` that the simulation keeps
-#: (its k and k_ext the state at t_k) and its :data:`~stemsolver.pushout.sqp.Diagnosis`; the figures of the
-#: record (Phi and the masses stay inside the step, read by the figures).
-Stepped = namedtuple("Stepped", ("k0", "k_ext0", "query", "counts", "seconds_regular", "seconds_pushout", "status",
-                                 "rounds", "E_before", "E_after", "energy", "omega", "k", "k_ext", "active",
-                                 "diagnosis", "P", "chi", "mu", "omega_L2", "omega_Linf", "mu_mass", "k_drift",
-                                 "length", "finite"))
-
-
 #: The last push-out of a :meth:`Simulation.block`, what :meth:`~stemsolver.pushout.sqp.PushOut.keep` reads of
 #: it: how its rounds ended, their number, E before it, its omega_k (n, r), the keys of its active pairs and
 #: its diagnosis.
 Kept = namedtuple("Kept", ("status", "rounds", "E_before", "omega", "active", "diagnosis"))
-
-
-@kernel
-def step(regular, push, contact, tol):
-    """A whole step in one compiled call: the regular step with growth (``regular_advance(*regular)``),
-    the push-out (:func:`~stemsolver.pushout.sqp.rounds` of k0, k_ext0 and ``push``) if ``contact``, and
-    the figures of the record (:func:`figures`, ``tol`` the push-out's), each part timed by the kernel's
-    clock.  Without contact omega_k is 0 and Phi and mu are empty, as for a record without a push-out.
-    Returns :data:`Stepped`."""
-    start = monotonic()
-    k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes = regular
-    k0, k_ext0, query, counts = regular_advance(k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes)
-    advanced = monotonic()
-    n, r = len(k0), 1 if k0.shape[1] == 2 else 3
-    if contact:
-        ell, decay, age, weights, shapes, controls, warm, last, factor = push
-        done = sqp.rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, factor)
-        status, count, E_before, E_after, J = done.status, done.rounds, done.E_before, done.E_after, done.energy
-        omega, k, k_ext, phi, mass, active = done.omega, done.k, done.k_ext, done.phi, done.mass, done.active
-        diagnosis = done.diagnosis
-    else:
-        status, count, E_before, E_after, J = sqp.SOLVED, 0, 0.0, 0.0, 0.0
-        omega, k, k_ext = np.zeros((n, r)), k0, k_ext0
-        phi, mass, active = np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int64)
-        diagnosis = sqp.Diagnosis(0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0)
-    pushed = monotonic()
-    P, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, finite = figures(k, push[0], omega, phi, mass, tol)
-    return Stepped(k0, k_ext0, query, counts, advanced - start, pushed - advanced,
-                   status, count, E_before, E_after, J, omega, k, k_ext, active, diagnosis, P, chi, mu,
-                   omega_L2, omega_Linf, mu_mass, k_drift, length, finite)
 
 
 STEPS_PER_CALL = 32  # steps made by one compiled call in Simulation.steps(): a call from Python costs tens of microseconds
@@ -183,57 +140,74 @@ def frozen_grid(schedule, g, j, first):
 
 @kernel
 def block(start, schedule, fixed, contact, tol):
-    """Steps of a simulation in one compiled call, each a :func:`step`, from the state ``start`` = (k, k_ext,
-    h, t, ell, e^{-beta age}, clinging's query bounds, the warm start, the last omega_k and its time), through
-    the steps of ``schedule`` = (their times t_k, the number of frozen grids of a step, then the grids of every
-    step, its frozen ones and the grid of t_k, as concatenated parameter lengths h, ages, lengths ell and
-    weights e^{-beta age} (numpy's exp, made beforehand) with the offsets of each grid); ``fixed`` = (ds,
-    the scheme's kind, the forces psi, the obstacles, the energy's weights (beta, c1, c2), the push-out's
-    controls).  Each step's push-out starts from the warm start and e^{-beta dt} times omega_k of the step
-    before, as :meth:`~stemsolver.pushout.sqp.PushOut.given` and :meth:`~stemsolver.pushout.sqp.PushOut.keep`
-    make them between steps from Python.  Stops after the last step, or after the first step that does not
-    end solved (a breakdown) or whose tangents are not finite.  Returns :data:`Block`."""
+    """Steps of a simulation in one compiled call, from the state ``start`` = (k, k_ext, h, t, ell,
+    e^{-beta age}, clinging's query bounds, the warm start, the last omega_k and its time), through the steps
+    of ``schedule`` = (their times t_k, the number of frozen grids of a step, then the grids of every step,
+    its frozen ones and the grid of t_k, as concatenated parameter lengths h, ages, lengths ell and weights
+    e^{-beta age} (numpy's exp, made beforehand) with the offsets of each grid); ``fixed`` = (ds, the scheme's
+    kind, the forces psi, the obstacles, the energy's weights (beta, c1, c2), the push-out's controls).
+
+    A step: the regular step with growth (:func:`~stemsolver.regular.schemes.regular_advance`), the push-out
+    (:func:`~stemsolver.pushout.sqp.rounds`) if ``contact``, and the figures of its record (:func:`figures`,
+    ``tol`` the push-out's), each part timed by the kernels' clock; without contact omega_k is 0 and Phi and
+    mu are empty, as for a record without a push-out.  Each push-out starts from the warm start and
+    e^{-beta dt} times omega_k of the step before, as :meth:`~stemsolver.pushout.sqp.PushOut.given` and
+    :meth:`~stemsolver.pushout.sqp.PushOut.keep` make them between push-outs from Python.  Stops after the
+    last step, or after the first step that does not end solved (a breakdown) or whose tangents are not
+    finite.  Returns :data:`Block`."""
     k, k_ext, h, t, lengths, decay, query, warm, last, last_t = start
     times, frozen = schedule[0], schedule[1]
     ds, kind, psi, shapes, weights, controls = fixed
-    d, n_steps = k.shape[1], len(times)
+    d, r, n_steps = k.shape[1], 1 if k.shape[1] == 2 else 3, len(times)
     P_out = [np.empty((0, d)) for _ in range(0)]
     chi_out = [np.empty(0, dtype=np.int64) for _ in range(0)]
     mu_out = [np.empty(0) for _ in range(0)]
-    omega_out = [np.empty((0, d)) for _ in range(0)]
+    omega_out = [np.empty((0, r)) for _ in range(0)]
     scalars = np.zeros((n_steps, len(SCALARS)))
     counts, rounds, made = (0, 0.0, 0.0), 0, 0
     k0, k_ext0, warm_in, last_in, factor_in = k, k_ext, warm, last, 0.0
     status, E_before, diagnosis, finite = sqp.SOLVED, 0.0, sqp.Diagnosis(0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0), True
-    nothing = np.zeros((0, last.shape[1]))
+    nothing = np.zeros((0, r))
     for i in range(n_steps):
+        start_clock = monotonic()
         g = i * (frozen + 1)
         end_h, end_age, end_lengths, end_decay = scheduled(schedule, g + frozen)
         first = (lengths, decay)
         grids = (first, frozen_grid(schedule, g, 1, first), frozen_grid(schedule, g, 2, first),
                  frozen_grid(schedule, g, 3, first))
+        k0, k_ext0, query, step_counts = regular_advance(k, k_ext, h, t, times[i], ds, kind, grids, psi, query,
+                                                         shapes)
+        advanced = monotonic()
         factor = math.exp(-weights[0] * (times[i] - last_t)) if len(last) else 0.0
-        done = step((k, k_ext, h, t, times[i], ds, kind, grids, psi, query, shapes),
-                    (end_lengths, end_decay, end_age, weights, shapes, controls, warm, last, factor), contact, tol)
-        P_out.append(done.P)
-        chi_out.append(done.chi)
-        mu_out.append(done.mu)
-        omega_out.append(done.omega)
-        row = (done.E_before, done.E_after, done.omega_L2, done.omega_Linf, done.mu_mass, done.energy,
-               float(done.rounds), done.k_drift, done.length, done.seconds_regular, done.seconds_pushout)
-        for q in range(len(SCALARS)):
-            scalars[i, q] = row[q]
-        counts = (counts[0] + done.counts[0], counts[1] + done.counts[1], counts[2] + done.counts[2])
-        rounds += done.rounds
-        k0, k_ext0, warm_in, last_in, factor_in = done.k0, done.k_ext0, warm, last, factor
-        k, k_ext, h, t, lengths, decay, query = done.k, done.k_ext, end_h, times[i], end_lengths, end_decay, done.query
+        warm_in, last_in, factor_in = warm, last, factor
         if contact:
-            warm = done.active
-            if done.status == sqp.SOLVED and done.rounds:
-                last, last_t = done.omega, times[i]
+            done = sqp.rounds(k0, k_ext0, end_lengths, end_decay, end_age, weights, shapes, controls, warm, last,
+                              factor)
+            status, count, E_before, E_after, J = done.status, done.rounds, done.E_before, done.E_after, done.energy
+            omega, k, k_ext, phi, mass = done.omega, done.k, done.k_ext, done.phi, done.mass
+            diagnosis, warm = done.diagnosis, done.active
+            if status == sqp.SOLVED and count:
+                last, last_t = omega, times[i]
             else:
                 last = nothing
-        status, E_before, diagnosis, finite = done.status, done.E_before, done.diagnosis, done.finite
+        else:
+            status, count, E_before, E_after, J = sqp.SOLVED, 0, 0.0, 0.0, 0.0
+            omega, k, k_ext = np.zeros((len(k0), r)), k0, k_ext0
+            phi, mass = np.zeros(0), np.zeros(0)
+        pushed = monotonic()
+        P, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, finite = figures(k, end_lengths, omega, phi,
+                                                                                     mass, tol)
+        P_out.append(P)
+        chi_out.append(chi)
+        mu_out.append(mu)
+        omega_out.append(omega)
+        row = (E_before, E_after, omega_L2, omega_Linf, mu_mass, J, float(count), k_drift, length,
+               advanced - start_clock, pushed - advanced)
+        for q in range(len(SCALARS)):
+            scalars[i, q] = row[q]
+        counts = (counts[0] + step_counts[0], counts[1] + step_counts[1], counts[2] + step_counts[2])
+        rounds += count
+        h, t, lengths, decay = end_h, times[i], end_lengths, end_decay
         made = i + 1
         if not finite or status != sqp.SOLVED:
             break
