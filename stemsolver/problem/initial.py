@@ -34,11 +34,18 @@ def segment_count(length, ds):
 
 
 @kernel
+def segment_param(i, n, length, ds):
+    """The parameter length of segment i of the n covering [0, length]: ds, or the rest for the last."""
+    return ds if i < n - 1 else length - (n - 1) * ds
+
+
+@kernel
 def segment_params(length, ds):
     """Parameter lengths of the segments covering [0, length]: ds, ..., ds, rest."""
     n = segment_count(length, ds)
-    h = np.full(n, ds)
-    h[-1] = length - (n - 1) * ds
+    h = np.empty(n)
+    for i in range(n):
+        h[i] = segment_param(i, n, length, ds)
     return h
 
 

@@ -18,26 +18,31 @@ from collections import namedtuple
 import numpy as np
 
 from ..geometry.vectors import node_sums, segment_middles
-from .initial import cell_lengths, segment_count, segment_params
+from .initial import cell_lengths, segment_count, segment_param, segment_params
 from ..compiled.jit import kernel
 
 
 @kernel
+def birth(i, h_i, ds):
+    """sigma_i = s_i + h_i / 2, s_i = i ds: the birth parameter of segment i's middle cell."""
+    return i * ds + h_i / 2
+
+
+@kernel
 def births(h, ds):
-    """sigma_i = s_i + h_i / 2, s_i = i ds: the birth parameter of each segment's middle cell."""
+    """sigma_i of each segment (:func:`birth`)."""
     sigma = np.empty(len(h))
     for i in range(len(h)):
-        sigma[i] = i * ds + h[i] / 2
+        sigma[i] = birth(i, h[i], ds)
     return sigma
 
 
 @kernel
 def ages(h, ds, t):
-    """t - sigma_i at each segment's middle cell (:func:`births`) at time t."""
-    sigma = births(h, ds)
+    """t - sigma_i at each segment's middle cell (:func:`birth`) at time t."""
     age = np.empty(len(h))
     for i in range(len(h)):
-        age[i] = t - sigma[i]
+        age[i] = t - birth(i, h[i], ds)
     return age
 
 
@@ -91,9 +96,10 @@ def grown_schedule(times, ds):
         offsets[g + 1] = offsets[g] + segment_count(times[g], ds)
     h, age, index = np.empty(offsets[-1]), np.empty(offsets[-1]), np.empty(offsets[-1], dtype=np.int64)
     for g in range(len(times)):
-        h_g, age_g = grown_params(times[g], ds)
-        for i in range(len(h_g)):
-            h[offsets[g] + i], age[offsets[g] + i], index[offsets[g] + i] = h_g[i], age_g[i], i
+        n = offsets[g + 1] - offsets[g]
+        for i in range(n):  # segment_params and ages of grown_params, segment by segment
+            h_i = segment_param(i, n, times[g], ds)
+            h[offsets[g] + i], age[offsets[g] + i], index[offsets[g] + i] = h_i, times[g] - birth(i, h_i, ds), i
     return h, age, index, offsets
 
 

@@ -103,7 +103,7 @@ def figures(k, lengths, omega, phi, mass, tol):
 Kept = namedtuple("Kept", ("status", "rounds", "E_before", "omega", "active", "diagnosis"))
 
 
-STEPS_PER_CALL = 32  # steps made by one compiled call in Simulation.steps(): a call from Python costs tens of microseconds
+STEPS_PER_CALL = 16  # steps a compiled call in steps(): 16 steps of grids stay in the cache
 
 #: The scalars of a step's record, in the columns of :data:`Block`'s ``scalars``.
 SCALARS = ("E_before", "E_after", "omega_L2", "omega_Linf", "mu_mass", "energy", "pushout_iterations", "k_drift",
@@ -321,19 +321,17 @@ class Simulation:
         stem.step_to(done.k, done.k_ext, end, (growth.beta, decay))
         bounds.middles, bounds.least = done.query
         growth.count(*done.counts)
-        records = []
+        records, plane, clocked = [], stem.dim == 2, self.work.seconds
         for i, row in enumerate(done.scalars.tolist()):
-            seconds = {"regular": row[9] if KERNEL_CLOCK else elapsed / made}  # no kernel clock: the whole call
+            regular = row[9] if KERNEL_CLOCK else elapsed / made  # no kernel clock: the whole call is regular
+            clocked["regular"] += regular
             if contact:
-                seconds["pushout"] = row[10]
-            for phase, sec in seconds.items():
-                self.work.seconds[phase] += sec
+                clocked["pushout"] += row[10]
             omega = done.omega[i]
-            records.append(StepRecord(
-                step=first + i + 1, t=times[i], P=done.P[i], chi=done.chi[i], mu=done.mu[i],
-                omega=omega.reshape(len(omega)) if stem.dim == 2 else omega, E_before=row[0], E_after=row[1],
-                omega_L2=row[2], omega_Linf=row[3], mu_mass=row[4], energy=row[5], pushout_iterations=int(row[6]),
-                k_drift=row[7], length=row[8], seconds=seconds))
+            records.append(StepRecord(first + i + 1, times[i], done.P[i], done.chi[i], done.mu[i],
+                                      omega[:, 0] if plane else omega, row[0], row[1], row[2], row[3], row[4], row[5],
+                                      int(row[6]), row[7], row[8],
+                                      {"regular": regular, "pushout": row[10]} if contact else {"regular": regular}))
         self.steps_made = first + made
         breakdown = None
         if contact:

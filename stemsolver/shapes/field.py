@@ -63,6 +63,18 @@ def nearest_kernel(x, margin, offsets, kinds, params, evaluations):
     return phi.reshape(m), normal.reshape(m, d)
 
 
+@kernel(inline=True)
+def block_move(x, last, first, end):
+    """The largest coordinate change |x_jq - last_jq| over the points first..end - 1, one running maximum a
+    coordinate (the maxima are exact, so the order of taking them does not matter)."""
+    move_x = move_y = move_z = 0.0
+    for j in range(first, end):
+        move_x, move_y = max(move_x, abs(x[j, 0] - last[j, 0])), max(move_y, abs(x[j, 1] - last[j, 1]))
+        if x.shape[1] == 3:
+            move_z = max(move_z, abs(x[j, 2] - last[j, 2]))
+    return max(max(move_x, move_y), move_z)
+
+
 @kernel
 def middles_nearest(k, ell, last, least, margin, offsets, kinds, params, evaluations):
     """``nearest_kernel`` at the segment middles M_l = P_l + ell_l k_l / 2 of the polygon with tangents k
@@ -83,10 +95,7 @@ def middles_nearest(k, ell, last, least, margin, offsets, kinds, params, evaluat
         kept = nb  # the last block too, short or not
     bound = np.empty((nb, n_obs))
     for b in range(kept):  # the bound of each kept block, less the most one of its middles moved
-        moved = 0.0
-        for j in range(b * BLOCK, min((b + 1) * BLOCK, m)):
-            for q in range(d):
-                moved = max(moved, abs(M[j, q] - last[j, q]))
+        moved = block_move(M, last, b * BLOCK, min((b + 1) * BLOCK, m))
         for o in range(n_obs):
             bound[b, o] = least[b, o] - root_d * moved
     lo, hi = block_bounds(M[kept * BLOCK:])
