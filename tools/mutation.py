@@ -297,12 +297,23 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.run.solver.x_figures__mutmut_28": ("the least |k|^2 starts at 1 or 2: it differs only when every "
                                                    "|k| > 1, where the largest deviates more"),
     "stemsolver.run.solver.x_figures__mutmut_151": "without masses there is no push-out, no Phi, and chi is empty",
-    # stemsolver/run/solver.py (the run of 2026-12-24, after a step became one compiled call)
-    **{f"stemsolver.run.solver.x_step__mutmut_{n}": ("without contact no push-out keeps the active pairs and none "
-       "breaks down: the active keys and the diagnosis of a step without contact are never read (an active array of "
-       "floats would not compile: numba unifies it with the push-out's integers)")
-       for n in (75, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86, 94, 95, 96, 97, 98, 99, 100)},
-    "stemsolver.run.solver.x_step__mutmut_73": "a zero mass at the root is no contact",
+    # stemsolver/run/solver.py (the sample of 2026-12-24, afternoon, after the steps became blocks of one call)
+    **{f"stemsolver.run.solver.x_block__mutmut_{n}": ("the element of a list comprehension over range(0) is never "
+       "made: it types the empty list only") for n in (25, 30, 35)},
+    "stemsolver.run.solver.x_block__mutmut_10": ("the width of the empty omega_k and of the plane's zero omega "
+                                                 "without contact: a record takes the plane's first column, an "
+                                                 "empty last omega_k is a cold start whatever its width"),
+    "stemsolver.run.solver.x_block__mutmut_45": "a block makes one step at least, which sets the count",
+    **{f"stemsolver.run.solver.x_block__mutmut_{n}": ("the diagnosis before the first step is read by no one: a "
+       "step with contact sets its own, and one without none is read (a None would not compile)")
+       for n in (50, 55, 65, 70)},
+    "stemsolver.run.solver.x_block__mutmut_110": ("the fourth grid slot is read by strang only, whose three frozen "
+                                                  "grids fill it (a None would not compile)"),
+    "stemsolver.run.solver.x_block__mutmut_155": ("the ages t - sigma are read by the energy only where e^{-beta "
+                                                  "age} underflows (None would not compile)"),
+    "stemsolver.run.solver.xǁSimulationǁblock__mutmut_158": ("the kept rounds' ages are read by the energy only where "
+                                                            "e^{-beta age} underflows"),
+    "stemsolver.run.solver.xǁSimulationǁschedule__mutmut_30": "the times are floats: numpy's default dtype for them",
     "stemsolver.run.solver.xǁSimulationǁrecord__mutmut_26": "a zero mass at the root is no contact",
     "stemsolver.run.solver.xǁSimulationǁrecord__mutmut_16": ("the record of step 0 has no Phi, so the tolerance it is "
                                                              "compared with is never read"),

@@ -110,12 +110,12 @@ SCALARS = ("E_before", "E_after", "omega_L2", "omega_Linf", "mu_mass", "energy",
            "length", "seconds_regular", "seconds_pushout")
 
 #: What :func:`block` returns: the steps made; the state after the last (tangents k, extension k_ext, clinging's
-#: query bounds, the warm start of the next push-out and its last omega_k with its time, empty for none); the
+#: query bounds, the warm start of the next push-out); the
 #: figures of each step's record (lists of P, chi, mu and omega_k (n, r), and :data:`SCALARS` a row a step);
 #: the work (the regular steps' counts summed, the push-out rounds summed); and the last step's push-out: the
 #: tangents k0 and extension k_ext0 it started from, the warm start, last omega_k and factor e^{-beta dt} it
 #: was given, its status, E before it and diagnosis, whether its tangents are finite.
-Block = namedtuple("Block", ("made", "k", "k_ext", "query", "warm", "last", "last_t", "P", "chi", "mu", "omega",
+Block = namedtuple("Block", ("made", "k", "k_ext", "query", "warm", "P", "chi", "mu", "omega",
                              "scalars", "counts", "rounds", "k0", "k_ext0", "warm_in", "last_in", "factor_in",
                              "status", "E_before", "diagnosis", "finite"))
 
@@ -211,7 +211,7 @@ def block(start, schedule, fixed, contact, tol):
         made = i + 1
         if not finite or status != sqp.SOLVED:
             break
-    return Block(made, k, k_ext, query, warm, last, last_t, P_out, chi_out, mu_out, omega_out, scalars[:made], counts,
+    return Block(made, k, k_ext, query, warm, P_out, chi_out, mu_out, omega_out, scalars[:made], counts,
                  rounds, k0, k_ext0, warm_in, last_in, factor_in, status, E_before, diagnosis, finite)
 
 
@@ -296,9 +296,9 @@ class Simulation:
         return self.block(1)[-1]
 
     def block(self, size: int) -> list[StepRecord]:
-        """Up to ``size`` steps in one compiled call (:func:`block`, each step the compiled :func:`step`),
-        fewer when the run reaches T or a step sets ``ending`` (the last of the records returned); the
-        records of the steps made, in order.  The grids of the steps' times and their weights e^{-beta age}
+        """Up to ``size`` steps in one compiled call (:func:`block`), fewer when the run reaches T or a step
+        sets ``ending`` (the last of the records returned); the records of the steps made, in order (none left
+        to T: a RuntimeError).  The grids of the steps' times and their weights e^{-beta age}
         (numpy's exp, over all of them at once) are made beforehand (:meth:`schedule`); the operators are
         left as the steps one by one would leave them: the stem, clinging's query bounds, the work counted,
         and the push-out's warm start, last omega_k and the arguments of the last push-out
@@ -306,6 +306,8 @@ class Simulation:
         stem, growth, push_out = self.stem, self.growth, self.push_out
         first = self.steps_made
         count = min(size, self.n_steps - first)
+        if count < 1:
+            raise RuntimeError(f"no step left: the run has made its {self.n_steps} steps to T = {self.options.T:g}")
         times = [min(self.t0 + (first + i) * self.dt, self.options.T) for i in range(1, count + 1)]
         schedule = self.schedule(times)
         bounds = growth.middle_bounds

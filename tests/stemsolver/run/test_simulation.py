@@ -131,15 +131,20 @@ def runs_by_steps_per_call(scene, model, options) -> list:
     return runs
 
 
-@pytest.mark.parametrize("scheme, dim", [("rotation", 2), ("midpoint", 2), ("strang", 3)])
-def test_steps_made_many_to_a_call_are_the_steps_made_one_to_a_call(scheme, dim):
+@pytest.mark.parametrize("scheme, dim, forces", [("rotation", 2, True), ("midpoint", 2, True), ("strang", 3, True),
+                                                 ("rotation", 2, False)])
+def test_steps_made_many_to_a_call_are_the_steps_made_one_to_a_call(scheme, dim, forces):
     """``steps()`` makes its steps in compiled calls of ``steps_per_call`` (``Simulation.block``): every record,
     the state the run ends in, the work it counted, clinging's query bounds and what the next push-out would
     start from (the warm start, the last omega_k and its time, the last rounds made again from their
-    arguments) are those of one step a call, to the last bit, for a block that divides the steps or not."""
-    (one, first), *others = runs_by_steps_per_call(*simulation2(7.0, dim=dim),
-                                                   SolverOptions(ds=0.05, T=3.0, scheme=scheme))
+    arguments) are those of one step a call, to the last bit, for a block that divides the steps or not; with
+    gravity and clinging, and without either (no state inside a step to freeze Psi at)."""
+    scene, model = simulation2(7.0, dim=dim)
+    if not forces:
+        model = dataclasses.replace(model, kappa=0.0, clinging=None)
+    (one, first), *others = runs_by_steps_per_call(scene, model, SolverOptions(ds=0.05, T=3.0, scheme=scheme))
     assert one.summary.status == "completed" and one.work.qp_solves > 10
+    assert one.growth.active == forces
     for sim, records in others:
         assert [(r.step, r.t) for r in records] == [(r.step, r.t) for r in first]
         for mine, theirs in zip(records, first):
@@ -154,8 +159,10 @@ def test_steps_made_many_to_a_call_are_the_steps_made_one_to_a_call(scheme, dim)
         np.testing.assert_array_equal(sim.growth.middle_bounds.middles, one.growth.middle_bounds.middles)
         np.testing.assert_array_equal(sim.growth.middle_bounds.least, one.growth.middle_bounds.least)
         np.testing.assert_array_equal(sim.push_out.warm, one.push_out.warm)
-        assert sim.push_out.last[0] == one.push_out.last[0]
-        np.testing.assert_array_equal(sim.push_out.last[1], one.push_out.last[1])
+        assert (sim.push_out.last is None) == (one.push_out.last is None)  # none after a push-out of no round
+        if one.push_out.last is not None:
+            assert sim.push_out.last[0] == one.push_out.last[0]
+            np.testing.assert_array_equal(sim.push_out.last[1], one.push_out.last[1])
         mine, theirs = sim.push_out.again(), one.push_out.again()
         for name in ("omega", "k", "mass", "phi"):
             np.testing.assert_array_equal(getattr(mine, name), getattr(theirs, name))
@@ -173,6 +180,40 @@ def test_a_breakdown_inside_a_call_ends_the_run_where_one_step_a_call_ends_it():
         assert dataclasses.replace(sim.summary, seconds=None) == dataclasses.replace(one.summary, seconds=None)
         assert [r.step for r in records] == [r.step for r in first]
         np.testing.assert_array_equal(records[-1].P, first[-1].P)
+        for name in ("k", "h", "lengths", "age"):  # the stem on the grid of the breakdown's step
+            np.testing.assert_array_equal(getattr(sim.stem, name), getattr(one.stem, name))
+
+
+@pytest.mark.parametrize("stop", [5, 6])
+def test_a_stop_condition_is_checked_after_every_step(stop):
+    """With a stop condition the steps are made one a call: the run stops after the first record it holds for,
+    at an odd step as at an even one."""
+    sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=3.0))
+    records = list(sim.steps(until=lambda record: record.step >= stop))
+    assert [record.step for record in records] == list(range(stop + 1))
+    assert sim.summary.status == "stopped" and sim.summary.steps == stop
+
+
+def test_no_step_is_left_after_the_last():
+    sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=1.5))
+    records = list(sim.steps())
+    assert sim.steps_made == sim.n_steps == len(records) - 1
+    with pytest.raises(RuntimeError, match=f"no step left: the run has made its {sim.n_steps} steps to T = 1.5"):
+        sim.step()
+
+
+def test_each_record_s_figures_are_those_of_its_arrays():
+    """The scalars of each record, made in the block with its arrays, are those of the arrays: ||omega||_L2
+    with the lengths ell of its time's grid, the largest |omega_l|, the mass of mu, the length of the polygon P."""
+    scene, model = simulation2(7.0)
+    records = list(Simulation(scene, model, SolverOptions(ds=0.05, T=3.0)).steps())
+    assert sum(record.mu_mass > 0 for record in records) > 10
+    for record in records:
+        ell = grid_at(record.t, 0.05, model.alpha).lengths
+        assert record.omega_L2 == pytest.approx(np.sqrt(np.sum(ell * record.omega ** 2)), rel=1e-13, abs=0)
+        assert record.omega_Linf == np.abs(record.omega).max()
+        assert record.mu_mass == pytest.approx(record.mu.sum(), rel=1e-15, abs=0)
+        assert record.length == pytest.approx(np.linalg.norm(np.diff(record.P, axis=0), axis=1).sum(), rel=1e-13)
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -196,7 +237,7 @@ def test_without_contact_every_record_has_no_push_out(dim):
 
 def test_without_a_clock_in_the_kernels_the_whole_call_is_the_regular_phase(monkeypatch):
     """Where the C library has no clock for the kernels, the regular phase of a step is the wall time of its
-    compiled call, which holds the push-out's as well."""
+    compiled call, which holds the push-out's as well; in a block of steps, each step's share of the call's."""
     monkeypatch.setattr(solver, "KERNEL_CLOCK", False)
     sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0))
     sim.prepare()
@@ -206,6 +247,14 @@ def test_without_a_clock_in_the_kernels_the_whole_call_is_the_regular_phase(monk
         wall = time.perf_counter() - clock
         assert set(record.seconds) == {"regular", "pushout"}
         assert record.seconds["pushout"] < record.seconds["regular"] < wall
+    sim = Simulation(*simulation2(7.0), SolverOptions(ds=0.05, T=2.0))  # in blocks: each step a share of its call
+    sim.prepare()
+    clock = time.perf_counter()
+    records = list(sim.steps())[1:]
+    wall = time.perf_counter() - clock
+    assert sim.n_steps > 2 * sim.steps_per_call
+    whole = sum(record.seconds["regular"] for record in records)  # the calls, which hold the push-outs
+    assert sum(record.seconds["pushout"] for record in records) < whole < wall
 
 
 def test_a_run_s_callback_sees_every_record_as_it_is_made_and_its_summary_is_the_work_s():
