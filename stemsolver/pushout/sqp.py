@@ -62,8 +62,8 @@ the turned tangents, the nodes and the step of the round (the blocks' boxes of t
 broad phase only P(t_k-) and a trial of the trust region need); the cosine and
 sine of each angle come by angle addition from those of the last iterate, whose
 angles differ little (:func:`~stemsolver.geometry.vectors.near_turns`), so the
-pass has no trigonometry, and the loops that hold no running sum are vectorised; P(t_k-) itself, omega = 0, is :func:`at_rest`, without
-angles.  The rows of the linearisation (:func:`rows`) are made only at an
+pass has no trigonometry, and only the loops that must carry a running sum carry one;
+P(t_k-) itself, omega = 0, is :func:`at_rest`, without angles.  The rows of the linearisation (:func:`rows`) are made only at an
 iterate that is solved at, and only in space: in the plane they are the nodes and
 the middles the iterate's pass writes.  The distances: at P(t_k-) those of the blocks the
 broad phase keeps, each with a lower bound of Phi per node and obstacle (Phi
@@ -331,9 +331,9 @@ def iterate_arrays(n, d):
 @kernel
 def iterate_plane(k0, k_ext0, ell, omega, last, ref):
     """:func:`iterate` in the plane, in four loops over the segments: the angles Omega (a running sum),
-    their cosines and sines (:func:`~stemsolver.geometry.vectors.near_turns`, vectorised), the turned
-    tangents (element by element, vectorised), then the nodes, the middles and the step (running sums,
-    one running maximum per coordinate).  The loops that carry a sum hold only the sums."""
+    their cosines and sines (:func:`~stemsolver.geometry.vectors.near_turns`), the turned tangents (element
+    by element), then the nodes, the middles and the step (running sums, one running maximum per
+    coordinate).  The loops that carry a sum hold only the sums."""
     n = len(k0)
     k, P, turns = iterate_arrays(n, 2)
     M = np.empty((n, 2))
@@ -534,6 +534,13 @@ def per_node(n, node, phi, solved, mu):
     return nearest, mass
 
 
+@kernel
+def factor_since(beta, t, last_t, last):
+    """e^{-beta (t - t')} of the last push-out's omega_k at t' (``last``), the factor of the next first
+    iterate (:func:`first_iterate`); 0 without one (``last`` empty)."""
+    return math.exp(-beta * (t - last_t)) if len(last) else 0.0
+
+
 @kernel(inline=True)
 def first_iterate(last, factor, n):
     """The first iterate of a push-out of n segments: the last push-out's omega_k (``last``) times
@@ -671,8 +678,7 @@ class PushOut:
         t on the grid (ell, e^{-beta age}, age): with the last omega_k and e^{-beta dt} since it, of which
         the kernel makes the first iterate (none: empty, a cold start)."""
         warm, last, last_t = self.start(dim)
-        factor = math.exp(-self._weights[0] * (t - last_t)) if len(last) else 0.0
-        return self.tail(lengths, decay, age, warm, last, factor)
+        return self.tail(lengths, decay, age, warm, last, factor_since(self._weights[0], float(t), last_t, last))
 
     def start(self, dim: int) -> tuple:
         """What the next push-out starts from: the warm start (the keys of the pairs active at the last), the

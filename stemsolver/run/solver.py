@@ -30,7 +30,6 @@ ends a run early with status ``stopped``.
 from __future__ import annotations
 
 import copy
-import math
 import time
 from collections import namedtuple
 from dataclasses import dataclass
@@ -178,7 +177,7 @@ def block(start, schedule, fixed, contact, tol):
         k0, k_ext0, query, step_counts = regular_advance(k, k_ext, h, t, times[i], ds, kind, grids, psi, query,
                                                          shapes)
         advanced = monotonic()
-        factor = math.exp(-weights[0] * (times[i] - last_t)) if len(last) else 0.0
+        factor = sqp.factor_since(weights[0], times[i], last_t, last)
         warm_in, last_in, factor_in = warm, last, factor
         if contact:
             done = sqp.rounds(k0, k_ext0, end_lengths, end_decay, end_age, weights, shapes, controls, warm, last,
