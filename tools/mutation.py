@@ -309,7 +309,7 @@ EQUIVALENT: dict[str, str] = {
        for n in (50, 55, 65, 70)},
     "stemsolver.run.solver.x_block__mutmut_110": ("the fourth grid slot is read by strang only, whose three frozen "
                                                   "grids fill it (a None would not compile)"),
-    "stemsolver.run.solver.x_block__mutmut_155": ("the ages t - sigma are read by the energy only where e^{-beta "
+    "stemsolver.run.solver.x_block__mutmut_156": ("the ages t - sigma are read by the energy only where e^{-beta "
                                                   "age} underflows (None would not compile)"),
     "stemsolver.run.solver.xǁSimulationǁblock__mutmut_158": ("the kept rounds' ages are read by the energy only where "
                                                             "e^{-beta age} underflows"),

@@ -184,6 +184,19 @@ def test_a_breakdown_inside_a_call_ends_the_run_where_one_step_a_call_ends_it():
             np.testing.assert_array_equal(getattr(sim.stem, name), getattr(one.stem, name))
 
 
+def test_a_rotation_out_of_proportion_ends_the_run_with_its_rate_against_its_step_s_depth():
+    """(B) by Lemma 3's ratio: with a breakdown rate far below the push-outs' (rad per unit depth), the first
+    push-out breaks down, inside a block of steps; the message gives its rotation per unit of the depth E of
+    its own record, beyond the rate."""
+    run = simulate(*simulation2(7.0), SolverOptions(ds=0.05, T=3.0, breakdown_rate=1e-3))
+    last, message = run.records[-1], run.summary.message
+    assert run.summary.status == "breakdown" and last.E_before > 0 and run.summary.steps > 1
+    assert f"to remove a depth E = {last.E_before:.3g}, " in message and "beyond breakdown_rate = 0.001" in message
+    turn = float(message.split("needs a rotation of ")[1].split(" rad")[0])
+    rate = float(message.split(", ")[1].split(" rad per unit depth")[0])
+    assert rate == pytest.approx(turn / last.E_before, rel=2e-3) and rate > 1e-3
+
+
 @pytest.mark.parametrize("stop", [5, 6])
 def test_a_stop_condition_is_checked_after_every_step(stop):
     """With a stop condition the steps are made one a call: the run stops after the first record it holds for,
