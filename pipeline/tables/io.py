@@ -7,10 +7,14 @@ complete.  The per-step table of a run grows as the run goes
 (:class:`GrowingTable`): its rows reach ``<name>.partial.csv`` every
 :data:`FLUSH_ROWS` rows, so a run killed outright (SIGKILL, out of memory)
 loses at most that many steps.  Its rows go from the buffer into one Arrow table
-a flush, written both as a Parquet row group and as CSV lines by pyarrow (pandas'
-CSV writer formats each float in Python and cost more than the solver's step).
-Arrow's CSV writes an integral float without its ".0", so a CSV table is read
-back with the declared type of each metric column (:func:`read_csv`).
+a flush, written as CSV lines by pyarrow (pandas' CSV writer formats each float in
+Python and cost more than the solver's step) and kept in memory for the Parquet
+file, written once when the table is finished (so no Parquet file is ever half
+written; it costs a run what a row group a flush did).  A kill can tear the flush being written (the
+kernel stops a large write between pages), so the partial CSV may end in a line
+cut short: :func:`read_csv` reads the whole lines only.  Arrow's CSV writes an
+integral float without its ".0", so a CSV table is read back with the declared
+type of each metric column (:func:`read_csv`).
 ``summary.json`` is strict JSON (:func:`strict`).
 
 A temporary file is named after its file and its process, ``.<name>.<pid>.tmp``.
@@ -24,6 +28,7 @@ import glob
 import json
 import math
 import os
+from io import BytesIO
 from pathlib import Path
 
 import pandas as pd
@@ -34,6 +39,7 @@ import pyarrow.parquet as pq
 from .metrics import FLOAT_COLUMNS
 
 FORMATS = (".parquet", ".csv")
+PARTIAL = ".partial.csv"  # the suffix of a growing table's CSV
 FLUSH_ROWS = 200  # rows held in memory before they are appended: the most a killed run can lose
 
 
@@ -87,8 +93,9 @@ class GrowingTable:
     """A table written while its rows arrive, finished as ``stem.parquet`` and ``stem.csv``.
 
     Rows are buffered and appended every ``flush_rows`` rows to ``stem.partial.csv``
-    (readable at any moment, the columns fixed by the first rows) and as a row
-    group to a temporary Parquet file; :meth:`finish` renames both into place.
+    (readable at any moment by :func:`read_csv`, the columns fixed by the first rows)
+    and kept as Arrow tables; :meth:`finish` writes them as ``stem.parquet`` and renames
+    the CSV into place.
     The partial file is created exclusively: two runs cannot grow the same table.
     A flush that fails (a full disk) cuts the partial CSV back to its last whole
     flush, so that it stays a table of the first :attr:`rows_kept` rows.
@@ -96,13 +103,12 @@ class GrowingTable:
 
     def __init__(self, stem: Path, flush_rows: int = FLUSH_ROWS):
         self.stem, self.flush_rows = Path(stem), flush_rows
-        self.partial = self.stem.with_name(f"{self.stem.name}.partial.csv")
-        sweep_stale(self.stem.with_suffix(".parquet"))
-        self._parquet_tmp = _temporary(self.stem.with_suffix(".parquet"))
+        self.partial = self.stem.with_name(self.stem.name + PARTIAL)
         self._rows: list[dict] = []
         self._columns: list[str] | None = None
         self._csv_fd: int | None = None
-        self._parquet = self._schema = None
+        self._schema = None
+        self._batches: list[pa.Table] = []  # the rows flushed, for the Parquet file
         self.finished = False
         self.rows_kept = 0  # rows in the partial CSV after its last whole flush
 
@@ -115,7 +121,7 @@ class GrowingTable:
         return len(self._rows) >= self.flush_rows
 
     def flush(self) -> None:
-        """Append the buffered rows to the partial CSV and the Parquet row groups."""
+        """Append the buffered rows to the partial CSV (and keep them for the Parquet file)."""
         if not self._rows:
             return
         if self._columns is None:  # the columns of the first rows, in the order they first appear
@@ -127,44 +133,38 @@ class GrowingTable:
                                       for f in batch.schema])
             batch = batch.cast(self._schema)
             self._csv_fd = os.open(self.partial, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-            self._parquet = pq.ParquetWriter(self._parquet_tmp, self._schema)
         lines = pa.BufferOutputStream()
         pacsv.write_csv(batch, lines, pacsv.WriteOptions(include_header=not self.rows_kept, quoting_header="none"))
         kept = os.lseek(self._csv_fd, 0, os.SEEK_CUR)
         try:
             write_all(self._csv_fd, lines.getvalue())
-            self._parquet.write_table(batch)
         except OSError:
             os.ftruncate(self._csv_fd, kept)  # this flush's rows, whole or in part, go: a shorter file fits
             os.lseek(self._csv_fd, kept, os.SEEK_SET)
             raise
+        self._batches.append(batch)
         self.rows_kept += len(self._rows)
         self._rows = []
 
     def finish(self) -> None:
-        """Write what is left and rename the table into place (nothing when it has no rows)."""
+        """Write what is left, the Parquet file, and rename the CSV into place (nothing when it has no rows)."""
         try:
             self.flush()
         finally:
             self._close()
         if self._columns is not None:
-            os.replace(self._parquet_tmp, self.stem.with_suffix(".parquet"))
+            _atomic(self.stem.with_suffix(".parquet"), lambda tmp: pq.write_table(pa.concat_tables(self._batches), tmp))
             os.replace(self.partial, self.stem.with_suffix(".csv"))
             self.finished = True
 
     def _close(self) -> None:
         if self._csv_fd is not None:
             os.close(self._csv_fd)
-        if self._parquet is not None:
-            self._parquet.close()
-        self._csv_fd = self._parquet = None
+        self._csv_fd = None
 
     def abandon(self) -> None:
-        """After a write error: close the files, keep the partial CSV, drop the temporary Parquet."""
-        try:
-            self._close()
-        finally:
-            self._parquet_tmp.unlink(missing_ok=True)
+        """After a write error: close the partial CSV and keep it (a Parquet file is only ever written whole)."""
+        self._close()
 
     def read(self, columns: list[str]) -> pd.DataFrame:
         """The given columns of every row written so far (empty when none was)."""
@@ -192,10 +192,18 @@ def read_table(path: Path) -> pd.DataFrame:
 
 
 def read_csv(path: Path) -> pd.DataFrame:
-    """A CSV table, its metric columns with their declared type: an integral float is written
-    without its ".0" (:class:`GrowingTable`), which alone would read as an integer column."""
-    header = pd.read_csv(path, nrows=0).columns
-    return pd.read_csv(path, dtype={column: float for column in header if column in FLOAT_COLUMNS})
+    """A CSV table, its metric columns with their declared type: an integral float is written without its
+    ".0" (:class:`GrowingTable`), which alone would read as an integer column.  Of a partial table
+    (``<name>.partial.csv``) the whole lines only: a kill may have torn its last flush, which then ends in a
+    line cut short."""
+    path = Path(path)
+    data = path.read_bytes()
+    if path.name.endswith(PARTIAL) and not data.endswith(b"\n"):
+        data = data[:data.rfind(b"\n") + 1]
+        if not data:  # torn in its header: no row, no column
+            return pd.DataFrame()
+    header = pd.read_csv(BytesIO(data), nrows=0).columns
+    return pd.read_csv(BytesIO(data), dtype={column: float for column in header if column in FLOAT_COLUMNS})
 
 
 def strict(value):

@@ -70,12 +70,12 @@ def test_a_killed_run_keeps_its_steps_up_to_the_last_flush(start_cli, tmp_path):
     run = tmp_path / "run"
     proc = start_cli("pipeline", *LONG, "recording=off", f"hydra.run.dir={run}", cwd=tmp_path)
     partial = run / "metrics.partial.csv"
-    poll(lambda: partial.exists() and len(partial.read_text().splitlines()) > 2 * FLUSH_ROWS)
+    poll(lambda: partial.exists() and partial.read_bytes().count(b"\n") > 2 * FLUSH_ROWS)  # two whole flushes
     proc.kill()
     wait(proc)
-    kept = pd.read_csv(partial)
-    assert len(kept) % FLUSH_ROWS == 0 and len(kept) >= 2 * FLUSH_ROWS  # whole flushes, nothing half-written
-    assert list(kept["step"]) == list(range(len(kept)))
+    kept = read_table(partial)  # the whole rows: the kill may have torn the flush it came in
+    assert len(kept) >= 2 * FLUSH_ROWS and list(kept["step"]) == list(range(len(kept)))
+    assert not kept.iloc[1:].isna().any().any()  # every field of every step after the first (no seconds)
     assert not (run / "summary.json").exists()
     assert aggregate(tmp_path)["status"].tolist() == ["missing"]
 
@@ -229,14 +229,18 @@ def test_a_parallel_sweep_stopped_keeps_each_running_job_interrupted_with_its_ou
 
 
 def test_a_table_written_again_takes_away_the_temporaries_of_a_killed_writer_not_of_a_live_one(tmp_path):
-    """A writer killed outright (SIGKILL) between two flushes leaves its ``.runs.parquet.<pid>.tmp``; the next
-    process that writes the same table removes it, and keeps the temporary of a writer still alive."""
+    """A writer killed outright (SIGKILL) while it writes a table leaves its ``.runs.parquet.<pid>.tmp``; the
+    next process that writes the same table removes it, and keeps the temporary of a writer still alive."""
     from pipeline.tables.io import write_table
 
     killed = subprocess.Popen([sys.executable, "-c", (
-        "import os, signal, sys; from pathlib import Path; from pipeline.tables.io import GrowingTable\n"
-        "table = GrowingTable(Path(sys.argv[1]) / 'runs', flush_rows=1); table.append({'run': 0}); table.flush()\n"
-        "os.kill(os.getpid(), signal.SIGKILL)"), str(tmp_path)], stderr=subprocess.PIPE, text=True)
+        "import os, signal, sys; from pathlib import Path; import pandas as pd\n"
+        "from pipeline.tables.io import write_table\n"
+        "def killed_midway(table, path, **options):\n"
+        "    Path(path).write_bytes(b'PAR1 half a table'); os.kill(os.getpid(), signal.SIGKILL)\n"
+        "pd.DataFrame.to_parquet = killed_midway\n"
+        "write_table(pd.DataFrame({'run': [0]}), Path(sys.argv[1]) / 'runs')"), str(tmp_path)],
+        stderr=subprocess.PIPE, text=True)
     assert wait(killed)[0] == -signal.SIGKILL
     stale = tmp_path / f".runs.parquet.{killed.pid}.tmp"
     assert stale.exists() and stale.stat().st_size > 0

@@ -82,9 +82,26 @@ def test_a_growing_table_is_readable_while_it_grows_and_finished_holds_every_row
     expected = pd.DataFrame(rows(0, 11))
     for suffix in FORMATS:
         pd.testing.assert_frame_equal(read_table(tmp_path / f"metrics{suffix}"), expected)
-    assert pq.ParquetFile(tmp_path / "metrics.parquet").num_row_groups == 4, "one row group a flush"
     pd.testing.assert_frame_equal(table.read(["E_after", "step"]), expected[["step", "E_after"]], check_like=True)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.csv", "metrics.parquet"]
+
+
+def test_a_partial_table_torn_by_a_kill_reads_as_its_whole_rows(tmp_path):
+    table = GrowingTable(tmp_path / "metrics", flush_rows=4)
+    grow(table, rows(0, 8))
+    partial = tmp_path / "metrics.partial.csv"
+    lines = partial.read_bytes().splitlines(keepends=True)
+    torn = b"".join(lines[:6]) + lines[6][:7]  # header, rows 0-4 and row 5 cut inside its t: "5,0.5"
+    partial.write_bytes(torn)
+    pd.testing.assert_frame_equal(read_table(partial), pd.DataFrame(rows(0, 5)))
+    pd.testing.assert_frame_equal(table.read(["step", "E_after"]), pd.DataFrame(rows(0, 5))[["step", "E_after"]])
+    partial.write_bytes(b"".join(lines[:6]))  # torn just after a line: all of it is whole
+    assert list(read_table(partial)["step"]) == list(range(5))
+    partial.write_bytes(lines[0][:3])  # torn in the header
+    assert read_table(partial).empty
+    whole = tmp_path / "table.csv"  # a finished table's last line counts without its newline
+    whole.write_bytes(torn)
+    assert list(read_table(whole)["step"]) == list(range(6))
 
 
 def test_a_growing_table_keeps_the_columns_and_types_of_its_first_rows(tmp_path):
