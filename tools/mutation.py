@@ -481,7 +481,6 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.pushout.dual.x_segment_rows_space__mutmut_9": ("harmless: the closed form of a and b from |Omega| = 1.1e-2 "
                                                        "on loses eps / |Omega|^2 < 2e-12 of them to the cancellation "
                                                        "in 1 - c, below what the tests resolve"),
-    "stemsolver.pushout.dual.x_constraint_sums__mutmut_524": "Q is symmetric: for f = e, acc[f, e] is acc[e, f]",
     "stemsolver.pushout.dual.x_gram_entry__mutmut_1": "two equal indices swapped are the same indices",
     **{f"stemsolver.pushout.dual.x_working_set__mutmut_{n}": _TRUTH for n in (3, 5)},
     **{f"stemsolver.pushout.dual.x_working_set__mutmut_{n}": "harmless: " + _SEED for n in (7, 8, 44, 47, 58, 59, 60)},

@@ -204,8 +204,7 @@ def constraint_sums(C, D, metric, ell, omega, node, normal):
             z[c, q] = lever[c, q]
         for e in range(dd):
             z[c, r + e] = normal[c, e]
-    y = np.zeros((m, p))
-    acc = np.zeros((p, p))  # Q at the current constraint's node, from the sums a_ef
+    y = np.empty((m, p))  # y_c = Q_{j_c} z_c, Q symmetric: the sums a_ef (e <= f) are its upper triangle
     o0 = o1 = o2 = e0 = e1 = e2 = 0.0  # the displacement's sums of ell omega (o) and of ell D^T omega (e)
     a00 = a01 = a02 = a03 = a04 = a05 = a11 = a12 = a13 = a14 = a15 = a22 = a23 = a24 = a25 = 0.0
     a33 = a34 = a35 = a44 = a45 = a55 = 0.0
@@ -228,7 +227,10 @@ def constraint_sums(C, D, metric, ell, omega, node, normal):
                 a22 += k2 * k2
                 l += 1
             moved[c] = o0 * lever[c, 0] - e0 * normal[c, 0] - e1 * normal[c, 1]
-            acc[0, 0], acc[0, 1], acc[0, 2], acc[1, 1], acc[1, 2], acc[2, 2] = a00, a01, a02, a11, a12, a22
+            z0, z1, z2 = z[c, 0], z[c, 1], z[c, 2]
+            y[c, 0] = a00 * z0 + a01 * z1 + a02 * z2
+            y[c, 1] = a01 * z0 + a11 * z1 + a12 * z2
+            y[c, 2] = a02 * z0 + a12 * z1 + a22 * z2
         if r == 3:  # in space
             while l < node[c]:
                 h0, h1, h2 = omega[l, 0] * ell[l], omega[l, 1] * ell[l], omega[l, 2] * ell[l]  # the turn ell omega
@@ -264,21 +266,13 @@ def constraint_sums(C, D, metric, ell, omega, node, normal):
             moved[c] = (0.0 + o0 * lever[c, 0] + o1 * lever[c, 1] + o2 * lever[c, 2]
                         - e0 * normal[c, 0] - e1 * normal[c, 1] - e2 * normal[c, 2])
             a00, a01, a02, a11, a12, a22 = S[l, 0], S[l, 1], S[l, 2], S[l, 3], S[l, 4], S[l, 5]
-            (acc[0, 0], acc[0, 1], acc[0, 2], acc[0, 3], acc[0, 4], acc[0, 5],
-             acc[1, 1], acc[1, 2], acc[1, 3], acc[1, 4], acc[1, 5],
-             acc[2, 2], acc[2, 3], acc[2, 4], acc[2, 5],
-             acc[3, 3], acc[3, 4], acc[3, 5],
-             acc[4, 4], acc[4, 5],
-             acc[5, 5]) = \
-                (a00, a01, a02, a03, a04, a05,
-                 a11, a12, a13, a14, a15,
-                 a22, a23, a24, a25,
-                 a33, a34, a35,
-                 a44, a45,
-                 a55)
-        for e in range(p):  # y_c = Q_{j_c} z_c, Q symmetric: its upper triangle is acc's
-            for f in range(p):
-                y[c, e] += (acc[e, f] if f >= e else acc[f, e]) * z[c, f]
+            z0, z1, z2, z3, z4, z5 = z[c, 0], z[c, 1], z[c, 2], z[c, 3], z[c, 4], z[c, 5]
+            y[c, 0] = a00 * z0 + a01 * z1 + a02 * z2 + a03 * z3 + a04 * z4 + a05 * z5
+            y[c, 1] = a01 * z0 + a11 * z1 + a12 * z2 + a13 * z3 + a14 * z4 + a15 * z5
+            y[c, 2] = a02 * z0 + a12 * z1 + a22 * z2 + a23 * z3 + a24 * z4 + a25 * z5
+            y[c, 3] = a03 * z0 + a13 * z1 + a23 * z2 + a33 * z3 + a34 * z4 + a35 * z5
+            y[c, 4] = a04 * z0 + a14 * z1 + a24 * z2 + a34 * z3 + a44 * z4 + a45 * z5
+            y[c, 5] = a05 * z0 + a15 * z1 + a25 * z2 + a35 * z3 + a45 * z4 + a55 * z5
     return moved, y, z
 
 
