@@ -57,7 +57,9 @@ def figures(k, lengths, omega, phi, mass, tol):
     and the masses of mu_k at the nodes 0..n (both empty when no push-out ran), in one pass:
     the nodes P, the contact set chi (the nodes with Phi <= tol or a mass) and mu on it,
     ||omega|| in L2 (with the lengths ell) and in Linf, sum mu, max | |k| - 1 |, the length
-    of the polygon P, and whether every entry of k is finite."""
+    of the polygon P, and whether every entry of k is finite: whether that length is (a NaN or an
+    infinite entry of k makes its node's step, and so the sum, NaN or infinite; finite unit tangents
+    on lengths of a grid give a finite sum)."""
     n, d = k.shape
     P = np.empty((n + 1, d))
     p0 = p1 = p2 = 0.0  # the running sums of the nodes in numbers (registers), not read back from P
@@ -67,17 +69,14 @@ def figures(k, lengths, omega, phi, mass, tol):
     in_chi = np.zeros(n + 1, dtype=np.bool_)
     square = most = length = 0.0
     least_norm, largest_norm = 1.0, 1.0  # the extremes of |k_l|^2: | |k| - 1 | is largest at one of them
-    finite = True
     for l in range(n):
         x0, x1 = p0 + lengths[l] * k[l, 0], p1 + lengths[l] * k[l, 1]
         norm, step = k[l, 0] ** 2 + k[l, 1] ** 2, (x0 - p0) ** 2 + (x1 - p1) ** 2
-        finite = finite and np.isfinite(k[l, 0]) and np.isfinite(k[l, 1])
         p0, p1 = x0, x1
         P[l + 1, 0], P[l + 1, 1] = p0, p1
         if d == 3:
             x2 = p2 + lengths[l] * k[l, 2]
             norm, step = norm + k[l, 2] ** 2, step + (x2 - p2) ** 2
-            finite = finite and np.isfinite(k[l, 2])
             p2 = x2
             P[l + 1, 2] = p2
         least_norm, largest_norm = min(least_norm, norm), max(largest_norm, norm)
@@ -93,7 +92,7 @@ def figures(k, lengths, omega, phi, mass, tol):
         in_chi[j] = in_chi[j] or mass[j] > 0
     chi = np.flatnonzero(in_chi)
     mu = mass[chi] if len(mass) else np.zeros(len(chi))
-    return P, chi, mu, np.sqrt(square), np.sqrt(most), mu.sum(), drift, length, finite
+    return P, chi, mu, np.sqrt(square), np.sqrt(most), mu.sum(), drift, length, np.isfinite(length)
 
 
 #: The last push-out of a :meth:`Simulation.block`, what :meth:`~stemsolver.pushout.sqp.PushOut.keep` reads of

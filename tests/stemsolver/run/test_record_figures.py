@@ -31,7 +31,8 @@ def test_the_record_s_pass_gives_numpy_s_figures_of_its_inputs(d):
     """``figures`` against numpy on inputs made up for it: the nodes P from P_0 = 0, the contact set chi (the
     nodes 1..n with Phi <= tol, one of them exactly at tol, and the nodes 0..n with a mass) and mu there,
     ||omega|| in L2 with the lengths and in Linf, the mass, max | |k| - 1 | over tangents of norms 0.9-1.1, the
-    polygon's length, and whether every entry of k is finite (a NaN in any coordinate makes it false); with
+    polygon's length, and whether every entry of k is finite (a NaN or an infinity in any coordinate of the first,
+    a middle or the last tangent makes it false); with
     no push-out (no Phi, no masses) chi is empty."""
     from stemsolver.run.solver import figures
 
@@ -58,9 +59,11 @@ def test_the_record_s_pass_gives_numpy_s_figures_of_its_inputs(d):
     assert length == pytest.approx(np.linalg.norm(np.diff(nodes, axis=0), axis=1).sum(), rel=1e-13)
     assert finite
     for q in range(d):
-        broken = k.copy()
-        broken[13, q] = np.nan
-        assert not figures(broken, lengths, omega, phi, mass, tol)[-1]
+        for value in (np.nan, np.inf, -np.inf):
+            for segment in (0, 13, n - 1):
+                broken = k.copy()
+                broken[segment, q] = value
+                assert not figures(broken, lengths, omega, phi, mass, tol)[-1]
     _, chi, mu, *_ = figures(k, lengths, omega, np.zeros(0), np.zeros(0), tol)
     assert chi.size == 0 and mu.size == 0
     _, chi, mu, *_ = figures(k[:1], lengths[:1], omega[:1], np.zeros(1), np.zeros(2), tol)  # one segment, touching
