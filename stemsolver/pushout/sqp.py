@@ -160,8 +160,9 @@ Rounds = namedtuple("Rounds", Outcome._fields + ("program", "diagnosis"))
 #: (largest |P - last| over the entries), ``turns``: the angles of the iterate with their cosines
 #: and sines, the reference of the next iterate and what :func:`rows` reads in space, and in the plane
 #: the segment middles M (n, 2), the plane's rows D (:mod:`stemsolver.pushout.dual`); empty, (0, d),
-#: where no pass made them (in space, and at P(t_k-)).
-Iterate = namedtuple("Iterate", ("k", "k_ext", "P", "step", "turns", "middles"))
+#: where no pass made them (in space, and at P(t_k-)); ``turn``: the largest of the angles, at the
+#: middles and the tip, :func:`largest_turn` of omega (the number itself: the same sums).
+Iterate = namedtuple("Iterate", ("k", "k_ext", "P", "step", "turns", "middles", "turn"))
 
 
 def penetration(phi: np.ndarray) -> float:
@@ -291,7 +292,7 @@ def at_rest(k0, k_ext0, ell):
     nodes, step 0 and the turns of :func:`no_turns` -- what :func:`iterate` gives for omega = 0,
     without its angles, and without the plane's middles (:func:`rows` makes them if a round solves at
     P(t_k-), a cold start)."""
-    return Iterate(k0, k_ext0, node_sums(k0, ell), 0.0, no_turns(len(k0)), np.empty((0, k0.shape[1])))
+    return Iterate(k0, k_ext0, node_sums(k0, ell), 0.0, no_turns(len(k0)), np.empty((0, k0.shape[1])), 0.0)
 
 
 @kernel(inline=True)
@@ -337,11 +338,13 @@ def iterate_plane(k0, k_ext0, ell, omega, last, ref):
     n = len(k0)
     k, P, turns = iterate_arrays(n, 2)
     M = np.empty((n, 2))
-    total = 0.0
+    total = most = 0.0
     for l in range(n):
         turn = omega[l, 0] * ell[l]
         total += turn
-        turns[l, 0] = total - turn / 2
+        middle = total - turn / 2
+        turns[l, 0] = middle
+        most = max(most, abs(middle))
     turns[n, 0] = total
     near_turns(turns, ref)
     for l in range(n):
@@ -356,7 +359,7 @@ def iterate_plane(k0, k_ext0, ell, omega, last, ref):
         step_x, step_y = max(step_x, abs(x - last[l + 1, 0])), max(step_y, abs(y - last[l + 1, 1]))
     k_ext = np.empty(2)
     k_ext[0], k_ext[1] = plane_turned(turns[n, 1], turns[n, 2], k_ext0[0], k_ext0[1])
-    return Iterate(k, k_ext, P, max(step_x, step_y), turns, M)
+    return Iterate(k, k_ext, P, max(step_x, step_y), turns, M, max(most, abs(total)))
 
 
 @kernel
@@ -372,8 +375,11 @@ def iterate_space(k0, k_ext0, ell, omega, last, ref):
         t0, t1, t2 = t0 + u0, t1 + u1, t2 + u2
         middle[l, 0], middle[l, 1], middle[l, 2] = t0 - u0 / 2, t1 - u1 / 2, t2 - u2 / 2
     middle[n, 0], middle[n, 1], middle[n, 2] = t0, t1, t2
+    most = 0.0
     for l in range(n + 1):
-        turns[l, 0] = math.sqrt(middle[l, 0] ** 2 + middle[l, 1] ** 2 + middle[l, 2] ** 2)
+        theta = math.sqrt(middle[l, 0] ** 2 + middle[l, 1] ** 2 + middle[l, 2] ** 2)
+        turns[l, 0] = theta
+        most = max(most, theta)
     near_turns(turns, ref)  # for the rotation and its Jacobian
     for l in range(n):
         k[l, 0], k[l, 1], k[l, 2] = rodrigues(middle[l, 0], middle[l, 1], middle[l, 2], turns[l, 0], turns[l, 1],
@@ -388,7 +394,7 @@ def iterate_space(k0, k_ext0, ell, omega, last, ref):
     k_ext = np.empty(3)
     k_ext[0], k_ext[1], k_ext[2] = rodrigues(t0, t1, t2, turns[n, 0], turns[n, 1], turns[n, 2], k_ext0[0],
                                              k_ext0[1], k_ext0[2])
-    return Iterate(k, k_ext, P, max(max(step_x, step_y), step_z), turns, np.empty((0, 3)))
+    return Iterate(k, k_ext, P, max(max(step_x, step_y), step_z), turns, np.empty((0, 3)), most)
 
 
 @kernel
@@ -579,7 +585,7 @@ def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, f
     last push-out's omega_k, (n', r) or empty, and ``factor`` = e^{-beta dt} since it: the first
     iterate is their product (:func:`first_iterate`), from which the rounds start when
     :func:`warm_start` allows (scaled into the trust region as a round's step from omega = 0 would be,
-    :func:`within_trust_region`), from omega = 0 otherwise (the same problem and the same stop, a
+    by the largest turn its iterate took), from omega = 0 otherwise (the same problem and the same stop, a
     better first iterate).
     Returns :data:`Rounds`; the breakdown test of each round is that of the QP's target, the
     total omega, whichever the first iterate.
@@ -602,8 +608,11 @@ def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, f
         status = NOT_REACHED
         start = first_iterate(last, factor, n)
         if warm_start(start, ell, pair_keys(node, obstacle), warm):
-            omega, warmed = within_trust_region(start, ell)[0], True  # a step from omega = 0, as a round's
-            it = iterate(k0, k_ext0, ell, omega, it.P, it.turns)
+            rest = it
+            omega, warmed, it = start, True, iterate(k0, k_ext0, ell, start, rest.P, rest.turns)
+            if it.turn > TRUST_TURN:  # scaled into the trust region, as a round's step from omega = 0 would be
+                omega = start * (TRUST_TURN / it.turn)
+                it = iterate(k0, k_ext0, ell, omega, rest.P, rest.turns)
             travel += root_d * it.step
             # every pair within the margin of P(t_k-) stays a candidate however far the iterate moved
             node, obstacle, phi, normal = next_constraints(it.P, travel, seen, least, margin + travel, shapes)

@@ -85,6 +85,10 @@ def test_the_largest_turn_is_the_largest_cumulative_rotation_along_the_stem(r):
     assert turns_of(steady, ell).argmax() == 40
     assert largest_turn(steady, ell) == pytest.approx(turns_of(steady, ell)[40], rel=1e-12)
     assert largest_turn(np.zeros((40, r)), ell) == 0.0
+    k0 = np.tile([0.0, 1.0] if r == 1 else [0.0, 0.0, 1.0], (40, 1))
+    for case in (omega, tip_only, steady, -steady, np.zeros((40, r))):  # the iterate's own: the same number
+        it = iterate(k0, k0[-1].copy(), ell, case, np.zeros((41, k0.shape[1])), no_turns(40))
+        assert it.turn == largest_turn(case, ell)
 
 
 @pytest.mark.parametrize("r", [1, 3], ids=["plane", "space"])
@@ -117,7 +121,8 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_and_step(dim, n):
     omega = rng.normal(0, 3.0, (n, r))
     last = rng.normal(0, 0.1, (n + 1, dim))
     it = iterate(k0, k0[-1].copy(), ell, omega, last, no_turns(n))
-    k, k_ext, P, step, _, _ = it
+    k, k_ext, P, step = it.k, it.k_ext, it.P, it.step
+    assert it.turn == largest_turn(omega, ell)  # turns of 3 rad a unit of length: the library's sines
     C, D = rows(it, ell, omega)
     expected = exact_nodes(k0, ell, omega[:, 0] if dim == 2 else omega)
     np.testing.assert_allclose(P, expected, rtol=0, atol=1e-14)
@@ -134,7 +139,7 @@ def test_the_iterate_is_the_stem_turned_by_pig_with_its_rows_and_step(dim, n):
     assert step == np.abs(P - last).max()
     near_last = P + rng.normal(0, 1e-3, P.shape)
     near_last[0] = 0.0  # P_0 = 0 in every iterate
-    *_, step, _, _ = iterate(k0, k0[-1].copy(), ell, omega, near_last, no_turns(n))
+    step = iterate(k0, k0[-1].copy(), ell, omega, near_last, no_turns(n)).step
     assert step == np.abs(P - near_last).max()  # a round's small step
     turn = omega * ell[:, None]
     Omega = np.cumsum(turn, axis=0) - turn / 2
