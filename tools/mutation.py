@@ -296,7 +296,7 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.run.solver.x_figures__mutmut_24": "the entry past the last node is never set: it stays False",
     "stemsolver.run.solver.x_figures__mutmut_28": ("the least |k|^2 starts at 1 or 2: it differs only when every "
                                                    "|k| > 1, where the largest deviates more"),
-    "stemsolver.run.solver.x_figures__mutmut_151": "without masses there is no push-out, no Phi, and chi is empty",
+    "stemsolver.run.solver.x_figures__mutmut_138": "without masses there is no push-out, no Phi, and chi is empty",
     # stemsolver/run/solver.py (the sample of 2026-12-24, afternoon, after the steps became blocks of one call)
     **{f"stemsolver.run.solver.x_block__mutmut_{n}": ("the element of a list comprehension over range(0) is never "
        "made: it types the empty list only") for n in (25, 30, 35)},
@@ -394,19 +394,21 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.shapes.field.xǁMiddleBoundsǁ__init____mutmut_5": ("a first query keeps no block's bound from one row "
                                                                   "of bounds without its middles: the broad phase's boxes"),
     # stemsolver/pushout/sqp.py (the full run with the inlined kernels mutated)
-    **{f"stemsolver.pushout.sqp.x_iterate_plane__mutmut_{n}": "P_0 = 0 in every iterate: the root's term of the step "
-       "and the reach is 0 whichever of its coordinates is read" for n in (22, 25, 27, 42, 45, 47)},
+    # iterate_plane, iterate_space, at_rest and rounds renumbered on the code of 2026-12-24, evening (c684e4d), by
+    # the mutation itself: their numbers had gone stale with the iterate's split loops and the warm start
+    "stemsolver.pushout.sqp.x_iterate_plane__mutmut_63": ("P_0 = 0 in every iterate: the root's term of the step is 0 "
+                                                      "whichever of its coordinates is read"),
     **{f"stemsolver.pushout.sqp.x_iterate_plane__mutmut_{n}": "the root's term of the step is |0 - P_0| = |0 + P_0|"
-       for n in (19, 24)},  # renumbered on the code of 2026-12-24 (this function partly run then)
+       for n in (60, 65)},
     **{f"stemsolver.pushout.sqp.x_iterate_space__mutmut_{n}": "P_0 = 0 in every iterate: the root's term of the step "
-       "is 0 whichever of its coordinates is read, with either sign"
-       for n in (23, 26, 28, 31, 33)},  # renumbered on the code of 2026-12-24, from here to _breakdown
+       "is 0 whichever of its coordinates is read, with either sign" for n in (112, 115, 117, 120, 122)},
     "stemsolver.pushout.sqp.x_trial_depth__mutmut_5": "the row past the last node of the zero arrays is never read",
     **{f"stemsolver.pushout.sqp.x_{name}__mutmut_{n}": "keys node * PAIRS + obstacle held as floats: integers below "
        "2^53, exact as floats and compared the same (with the JIT off; compiled, numba would have to unify them with "
        "the int64 keys)" for name, n in (("active_keys", 10), ("pair_keys", 5))},
     "stemsolver.pushout.sqp.x_members__mutmut_5": _TRUTH,
-    "stemsolver.pushout.sqp.x_at_rest__mutmut_15": "the step of P(t_k-) is never read: a round's step is that of an iterate",
+    **{f"stemsolver.pushout.sqp.x_at_rest__mutmut_{n}": "the step and the largest turn of P(t_k-) are never read: a "
+       "round's step and the warm start's trust region are an iterate's" for n in (19, 24)},
     "stemsolver.pushout.sqp.x_no_turns__mutmut_5": "an array with a column more than is written: the extra one is never read",
     "stemsolver.pushout.sqp.x_rounds__mutmut_55": ("the deepest node is read only where the rounds end badly, and set "
                                            "there (with the JIT off; compiled, numba would have to type None)"),
@@ -416,33 +418,20 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.pushout.sqp.xǁPushOutǁarguments__mutmut_20": "the segment lengths are an array of floats already",
     "stemsolver.pushout.sqp.x_within_trust_region__mutmut_6": ("harmless: a step that turns by exactly TRUST_TURN is "
                                                        "scaled by 1"),
-    "stemsolver.pushout.sqp.x_rounds__mutmut_115": "harmless: a turn of exactly breakdown_rate * E is a breakdown too",
+    "stemsolver.pushout.sqp.x_rounds__mutmut_176": "harmless: a turn of exactly breakdown_rate * E is a breakdown too",
     **{f"stemsolver.pushout.sqp.x_rounds__mutmut_{n}": "a breakdown has a non-empty working set (an infeasible LDP has "
        "rows; without any the target is 0, which turns by no more than breakdown_rate * E), so G is never empty "
-       "there" for n in (126, 133)},
-    "stemsolver.pushout.sqp.x_rounds__mutmut_141": ("a step that turns by exactly TRUST_TURN goes through limit, which "
+       "there" for n in (186, 193)},
+    "stemsolver.pushout.sqp.x_rounds__mutmut_96": "harmless: a first iterate that turns by exactly TRUST_TURN is scaled by 1",
+    "stemsolver.pushout.sqp.x_rounds__mutmut_199": ("a step that turns by exactly TRUST_TURN goes through limit, which "
                                                 "hands it back unchanged"),
-    "stemsolver.pushout.sqp.x_rounds__mutmut_198": "harmless: within a push-out only pairs with mu > 1 warm-start the next "
-                                               "round (which solves the same QP) and enter the complementarity residual; "
-                                               "a round that moves no node by more than tol leaves every pair with "
-                                               "mass on the boundary to O(tol^2), since the QP's own active rows do",
-    "stemsolver.pushout.sqp.x_rounds__mutmut_215": "harmless: KKT residuals of exactly tol do not stop the rounds",
-    "stemsolver.pushout.sqp.x_rounds__mutmut_223": ("a push-out that misses the KKT conditions has candidates: every "
+    "stemsolver.pushout.sqp.x_rounds__mutmut_283": "harmless: KKT residuals of exactly tol do not stop the rounds",
+    "stemsolver.pushout.sqp.x_rounds__mutmut_289": ("a push-out that misses the KKT conditions has candidates: every "
                                                 "pair within the margin of P(t_k-) stays one, and without any the "
                                                 "first round meets the conditions"),
-    **{f"stemsolver.pushout.sqp.x_rounds__mutmut_{n}": "harmless: wrong keys of the next push-out's warm start (none "
-       "match, or other pairs); its working set still solves the same QP on all constraints" for n in (248, 249)},
-    "stemsolver.pushout.sqp.x_rounds__mutmut_250": ("harmless: every candidate of the last program warm-starts the next "
-                                                "push-out: its working set starts larger and finds the same QP "
-                                                "solution (mu = 0 off it)"),
-    "stemsolver.pushout.sqp.x_rounds__mutmut_251": "harmless: only pairs with mu > 1 warm-start the next push-out, whose "
-                                               "working set solves the same QP",
-    "stemsolver.pushout.sqp.x_rounds__mutmut_26": "the row past the last node of the zero arrays is never read",
     **{f"stemsolver.pushout.sqp.x_rounds__mutmut_{n}": "the working set of a push-out with no round is empty: its "
        "dtype indexes nothing (with the JIT off; compiled, numba would have to unify it with the int64 sets of "
-       "the loop)" for n in (62, 64)},
-    "stemsolver.pushout.sqp.x_rounds__mutmut_68": "an eighth diagnosis slot is never read",
-    "stemsolver.pushout.sqp.x_rounds__mutmut_72": "harmless: a stem exactly tol deep is pushed out as well",
+       "the loop)" for n in (49, 51)},
     **{f"stemsolver.pushout.sqp.xǁPushOutǁarguments__mutmut_{n}": "stem.k, stem.k_ext and the lengths are arrays of "
        "floats already" for n in (11, 13, 15, 17, 19, 21)},
     "stemsolver.pushout.sqp.xǁPushOutǁarguments__mutmut_9": ("like of zeros with a fourth column: only its number of "
