@@ -309,6 +309,36 @@ def test_a_wound_soft_vine_starts_every_push_out_from_the_last_one(monkeypatch):
     assert all(warm and status == SOLVED for warm, status in beyond)
 
 
+def test_the_first_iterate_of_a_push_out_is_the_last_omega_scaled_into_the_trust_region(monkeypatch):
+    """The rounds' first iterate (their omega after no round, ``pushout_max_iter`` 0) is e^{-beta dt} times the last
+    omega_k where that turns no tangent by more than TRUST_TURN, and that scaled by TRUST_TURN / its largest turn
+    where it does, to the last bit (the wound soft vine of the test above has both)."""
+    calls, keep = [], sqp.PushOut.keep
+
+    def watched(push_out, stem, call, done):
+        calls.append(call)
+        return keep(push_out, stem, call, done)
+
+    monkeypatch.setattr(sqp.PushOut, "keep", watched)
+    monkeypatch.setattr(solver, "STEPS_PER_CALL", 1)
+    scene, model = simulation2(10.0)
+    simulate(scene, dataclasses.replace(model, beta=0.5), SolverOptions(ds=0.02, T=6.0, scheme="midpoint"))
+    seen = {False: 0, True: 0}
+    for call in calls:
+        ell, warm, last, factor = call[2], call[8], call[9], call[10]
+        start = first_iterate(last, factor, len(ell))
+        tol, margin, _, rate = call[7]
+        done = sqp.rounds(*call[:7], (tol, margin, 0, rate), *call[8:])
+        if not done.warm:
+            continue
+        turn = largest_turn(start, ell)
+        beyond = turn > TRUST_TURN
+        expected = start * (TRUST_TURN / turn) if beyond else start
+        np.testing.assert_array_equal(done.omega, expected)
+        seen[beyond] += 1
+    assert seen[False] > 10 and seen[True] > 10
+
+
 def test_a_push_out_stopped_before_the_kkt_conditions_is_a_breakdown_at_its_deepest_node():
     """pushout_max_iter = 1 on a disc entered by ds / 2 at the tip, on a short last segment: one round leaves
     O(E^2) (ol3), more than tol.  The push-out's Phi is inf at the nodes that are no candidates (farther than
