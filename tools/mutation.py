@@ -239,9 +239,9 @@ EQUIVALENT: dict[str, str] = {
                                                   "(x < c_x left, x > c_x right) leaves open",
     "stemsolver.run.outcomes.x_pass_turn__mutmut_23": "a slice that ends past the last node ends at the last node",
     # stemsolver/regular/schemes.py (the run of 2026-12-24, after the regular step became one kernel)
-    "stemsolver.regular.schemes.x_clinging_query__mutmut_28": ("without clinging Phi is empty, so no normal is read: "
+    "stemsolver.regular.schemes.x_clinging_query__mutmut_33": ("without clinging Phi is empty, so no normal is read: "
                                                                "a row of zeros is as good as none"),
-    "stemsolver.regular.schemes.x_euler_turn__mutmut_51": "only the first row of the tip's rotation vector is read",
+    "stemsolver.regular.schemes.x_euler_turn__mutmut_53": "only the first row of the tip's rotation vector is read",
     **{f"stemsolver.regular.schemes.xǁForwardEulerǁapply__mutmut_{n}": _DTYPE for n in (6, 8)},
     # stemsolver/regular/forces.py
     **{f"stemsolver.regular.forces.x_psi_weighted__mutmut_{n}": _PLANE_COLUMNS for n in (4, 6)},
@@ -307,9 +307,9 @@ EQUIVALENT: dict[str, str] = {
     **{f"stemsolver.run.solver.x_block__mutmut_{n}": ("the diagnosis before the first step is read by no one: a "
        "step with contact sets its own, and one without none is read (a None would not compile)")
        for n in (50, 55, 65, 70)},
-    "stemsolver.run.solver.x_block__mutmut_110": ("the fourth grid slot is read by strang only, whose three frozen "
+    "stemsolver.run.solver.x_block__mutmut_113": ("the fourth grid slot is read by strang only, whose three frozen "
                                                   "grids fill it (a None would not compile)"),
-    "stemsolver.run.solver.x_block__mutmut_156": ("the ages t - sigma are read by the energy only where e^{-beta "
+    "stemsolver.run.solver.x_block__mutmut_161": ("the ages t - sigma are read by the energy only where e^{-beta "
                                                   "age} underflows (None would not compile)"),
     "stemsolver.run.solver.xǁSimulationǁblock__mutmut_158": ("the kept rounds' ages are read by the energy only where "
                                                             "e^{-beta age} underflows"),
@@ -381,8 +381,8 @@ EQUIVALENT: dict[str, str] = {
        for name, n in (("near_bounds", 11), ("middles_nearest", 83), ("bounded_pairs", 20), ("block_near", 3),
                        ("pairs_below", 27), ("pairs_below", 67))},
     **{f"stemsolver.shapes.field.x_{name}__mutmut_{n}": "merged None is false, as False: the per-obstacle columns"
-       for name, n in (("middles_nearest", 92), ("near_pairs", 14), ("bounded_pairs", 29), ("pairs_below", 82))},
-    **{f"stemsolver.shapes.field.x_middles_nearest__mutmut_{n}": _LOOSER for n in (25, 26, 35)},
+       for name, n in (("middles_nearest", 87), ("near_pairs", 14), ("bounded_pairs", 29), ("pairs_below", 82))},
+    **{f"stemsolver.shapes.field.x_middles_nearest__mutmut_{n}": _LOOSER for n in (20, 21, 30)},
     "stemsolver.shapes.field.x_block_near__mutmut_5": ("every block's points are then looked at one by one, with "
                                                       "the same test per point: the same pairs evaluated"),
     **{f"stemsolver.shapes.field.x_pairs_below__mutmut_{n}": _TRUTH for n in (39, 41)},

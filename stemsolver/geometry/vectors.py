@@ -197,6 +197,12 @@ def node_sums(k, ell):
 
 
 @kernel
+def middle(p, ell, k):
+    """One coordinate of a segment's middle, p + ell k / 2 from its start p (scalars in and out)."""
+    return p + 0.5 * ell * k
+
+
+@kernel
 def segment_middles(k, ell):
     """P at the segment middles (n, d), P_l + ell_l k_l / 2, with the nodes P of ``node_sums``
     summed in the same pass (in registers: the third coordinate only in space)."""
@@ -204,12 +210,12 @@ def segment_middles(k, ell):
     M = np.empty((n, d))
     p0 = p1 = p2 = 0.0
     for i in range(n):
-        M[i, 0] = p0 + 0.5 * ell[i] * k[i, 0]
-        M[i, 1] = p1 + 0.5 * ell[i] * k[i, 1]
+        M[i, 0] = middle(p0, ell[i], k[i, 0])
+        M[i, 1] = middle(p1, ell[i], k[i, 1])
         p0 = p0 + ell[i] * k[i, 0]
         p1 = p1 + ell[i] * k[i, 1]
         if d == 3:
-            M[i, 2] = p2 + 0.5 * ell[i] * k[i, 2]
+            M[i, 2] = middle(p2, ell[i], k[i, 2])
             p2 = p2 + ell[i] * k[i, 2]
     return M
 

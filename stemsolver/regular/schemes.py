@@ -46,7 +46,7 @@ import numpy as np
 
 from .forces import psi_weighted
 from ..compiled.clock import monotonic
-from ..geometry.vectors import columns, midpoint_sums, turn
+from ..geometry.vectors import columns, midpoint_sums, segment_middles, turn
 from ..compiled.jit import kernel
 from ..problem.model import SCHEMES
 from ..problem.stem import births, decay_of, grid_at, grown
@@ -74,16 +74,18 @@ def rotation_step(k, k_ext, dt, k_psi, lengths, decay, kappa, phi, normal, gamma
 
 
 @kernel(inline=True)
-def clinging_query(k, lengths, psi, query, shapes):
+def clinging_query(k, lengths, at, psi, query, shapes):
     """Clinging's distance query at the segment middles of the state (k, lengths), when ``psi`` = (kappa,
     gamma, delta0, clinging) asks for it (:func:`~stemsolver.shapes.field.middles_nearest`, from the bounds
-    ``query`` = (middles, least) the last one left; ``shapes`` = (offsets, kinds, params, evaluations)).
-    Returns Phi and n at the middles (empty without clinging: no normal is read then), the new bounds and
-    the clock's reading after it."""
+    ``query`` = (middles, least) the last one left; ``shapes`` = (offsets, kinds, params, evaluations)):
+    at the middles ``at`` where the caller has them (the state's record made them), else at those made
+    here (``at`` empty).  Returns Phi and n at the middles (empty without clinging: no normal is read then),
+    the new bounds and the clock's reading after it."""
     middles, least = query
     offsets, kinds, params, evaluations = shapes
     if psi[3]:
-        phi, normal, middles, least = middles_nearest(k, lengths, middles, least, psi[2], offsets, kinds, params,
+        M = at if len(at) else segment_middles(k, lengths)
+        phi, normal, middles, least = middles_nearest(M, middles, least, psi[2], offsets, kinds, params,
                                                       evaluations)
     else:
         phi, normal = np.zeros(0), np.zeros((0, k.shape[1]))
@@ -99,12 +101,13 @@ def counted(counts, evaluated, start, queried):
 
 
 @kernel(inline=True)
-def psi_turn(k, k_ext, dt, k_psi, lengths, decay, psi, query, shapes, counts):
+def psi_turn(k, k_ext, dt, k_psi, lengths, decay, psi, query, shapes, counts, at):
     """:func:`rotation_step` with Psi at the state (k_psi, lengths, decay), after clinging's query there
-    (:func:`clinging_query`); ``psi`` = (kappa, gamma, delta0, clinging).  Returns k, k_ext, the query's
-    new bounds and ``counts`` with this evaluation of Psi (:func:`counted`)."""
+    (:func:`clinging_query`, at the state's middles ``at`` or, empty, at those it makes); ``psi`` = (kappa,
+    gamma, delta0, clinging).  Returns k, k_ext, the query's new bounds and ``counts`` with this evaluation
+    of Psi (:func:`counted`)."""
     start = monotonic()
-    phi, normal, query, queried = clinging_query(k_psi, lengths, psi, query, shapes)
+    phi, normal, query, queried = clinging_query(k_psi, lengths, at, psi, query, shapes)
     k, k_ext, evaluated = rotation_step(k, k_ext, dt, k_psi, lengths, decay, psi[0], phi, normal, psi[1], psi[2])
     return k, k_ext, query, counted(counts, evaluated, start, queried)
 
@@ -147,12 +150,12 @@ def first_order(k, w):
 
 
 @kernel(inline=True)
-def euler_turn(k, k_ext, dt, h, t, ds, lengths, decay, psi, query, shapes, counts):
+def euler_turn(k, k_ext, dt, h, t, ds, lengths, decay, psi, query, shapes, counts, at):
     """The forward Euler step of (2d)/(E2), k <- k + dt I x k and k_ext <- k_ext + dt I_tip x k_ext, I
     by :func:`trapezoid_sums` of Psi at the state (k, h at t), after clinging's query (:func:`psi_turn`'s
     arguments and returns)."""
     start = monotonic()
-    phi, normal, query, queried = clinging_query(k, lengths, psi, query, shapes)
+    phi, normal, query, queried = clinging_query(k, lengths, at, psi, query, shapes)
     weighted, evaluated = psi_weighted(k, lengths, decay, psi[0], phi, normal, psi[1], psi[2])
     inner, total = trapezoid_sums(weighted, h, births(h, ds), t)
     n, d = k.shape
@@ -166,7 +169,7 @@ def euler_turn(k, k_ext, dt, h, t, ds, lengths, decay, psi, query, shapes, count
 
 
 @kernel(inline=True)
-def regular_advance(k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes):
+def regular_advance(k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes, at):
     """The regular step (41) with growth (Pex) from t0 to t, of each scheme, in one compiled call:
     ``kind`` EULER, LIE (``rotation``), MIDPOINT or STRANG (two MIDPOINT steps, to (t0 + t) / 2 and to t).
 
@@ -178,32 +181,35 @@ def regular_advance(k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes):
     ``h``: the parameter lengths at t0; ``grids``: the (lengths, e^{-beta age}) of the states Psi is
     frozen at, in the order the steps reach them (t0; t0 and t_h; t0, its half time, (t0 + t) / 2 and
     its half time), the unused slots any grid; ``psi`` = (kappa, gamma, delta0, clinging, active), no turn
-    at all when not ``active`` (neither gravity nor clinging).  Returns k and k_ext at t (on the grid
+    at all when not ``active`` (neither gravity nor clinging); ``at``: the segment middles of the state of t0
+    where the caller has them (clinging's first query reads them), else empty (the query makes them).  Returns k and k_ext at t (on the grid
     of t, :func:`~stemsolver.problem.stem.grid_at`), the clinging query's bounds, and the counts of :func:`counted`: the number of points
     where grad psi was evaluated and the seconds of the queries and of the Psi steps."""
     kappa, gamma, delta0, clinging, active = psi
     forces = (kappa, gamma, delta0, clinging)
     counts = (0, 0.0, 0.0)
+    none = at[:0]  # no middles: a later state's query makes its own
     ends = (t, t) if kind != STRANG else ((t0 + t) / 2, t)
     start = t0
     for part in range(1 if kind != STRANG else 2):
         end = ends[part]
         if active:
             lengths, decay = grids[2 * part]
+            first = at if part == 0 else none  # the state of t0 is the first part's
             if kind == EULER:
                 k, k_ext, query, counts = euler_turn(k, k_ext, end - start, h, start, ds, lengths, decay, forces,
-                                                     query, shapes, counts)
+                                                     query, shapes, counts, first)
             elif kind == LIE:
                 k, k_ext, query, counts = psi_turn(k, k_ext, end - start, k, lengths, decay, forces, query, shapes,
-                                                   counts)
+                                                   counts, first)
             else:
                 half_time = (start + end) / 2
                 k_half, k_ext_half, query, counts = psi_turn(k, k_ext, half_time - start, k, lengths, decay, forces,
-                                                             query, shapes, counts)
+                                                             query, shapes, counts, first)
                 k_half, h_half = grown(k_half, k_ext_half, half_time, ds)
                 lengths, decay = grids[2 * part + 1]
                 k, k_ext, query, counts = psi_turn(k, k_ext, end - start, k_half, lengths, decay, forces, query,
-                                                   shapes, counts)
+                                                   shapes, counts, none)
         k, h = grown(k, k_ext, end, ds)
         start = end
     return k, k_ext, query, counts
@@ -242,7 +248,7 @@ class Scheme:
         bounds = growth.middle_bounds
         return (stem.k, stem.k_ext, stem.h, float(stem.t), float(t), float(stem.ds), self.kind,
                 self.grids(stem, growth, t), growth.forces(), (bounds.middles, bounds.least),
-                growth.field.kernel_shapes)
+                growth.field.kernel_shapes, np.empty((0, stem.dim)))
 
     def advance(self, stem, growth, t: float) -> None:
         """One regular step from stem.t to t with Psi frozen at stem.t (and, for the second-order

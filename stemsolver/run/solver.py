@@ -42,6 +42,7 @@ from ..errors import ConfigError
 from ..regular.forces import GrowthField
 from ..compiled.clock import KERNEL_CLOCK, monotonic
 from ..compiled.jit import kernel
+from ..geometry.vectors import middle
 from ..problem.model import EFFECTS, Model, Scene, SolverOptions, active_effects
 from ..pushout import sqp
 from ..pushout.sqp import PushOut
@@ -52,16 +53,19 @@ from ..work import Work
 
 
 @kernel
-def figures(k, lengths, omega, phi, mass, tol):
+def figures(k, lengths, omega, phi, mass, tol, middles):
     """The numbers of a step's record from the tangents k, omega_k (n, r), Phi at the nodes 1..n
     and the masses of mu_k at the nodes 0..n (both empty when no push-out ran), in one pass:
-    the nodes P, the contact set chi (the nodes with Phi <= tol or a mass) and mu on it,
+    the nodes P, with ``middles`` the segment middles M too (those of
+    :func:`~stemsolver.geometry.vectors.segment_middles`, where the next step's clinging query starts; else
+    empty), the contact set chi (the nodes with Phi <= tol or a mass) and mu on it,
     ||omega|| in L2 (with the lengths ell) and in Linf, sum mu, max | |k| - 1 |, the length
     of the polygon P, and whether every entry of k is finite: whether that length is (a NaN or an
     infinite entry of k makes its node's step, and so the sum, NaN or infinite; finite unit tangents
     on lengths of a grid give a finite sum)."""
     n, d = k.shape
     P = np.empty((n + 1, d))
+    M = np.empty((n if middles else 0, d))
     p0 = p1 = p2 = 0.0  # the running sums of the nodes in numbers (registers), not read back from P
     P[0, 0], P[0, 1] = p0, p1
     if d == 3:
@@ -70,6 +74,10 @@ def figures(k, lengths, omega, phi, mass, tol):
     square = most = length = 0.0
     least_norm, largest_norm = 1.0, 1.0  # the extremes of |k_l|^2: | |k| - 1 | is largest at one of them
     for l in range(n):
+        if middles:
+            M[l, 0], M[l, 1] = middle(p0, lengths[l], k[l, 0]), middle(p1, lengths[l], k[l, 1])
+            if d == 3:
+                M[l, 2] = middle(p2, lengths[l], k[l, 2])
         x0, x1 = p0 + lengths[l] * k[l, 0], p1 + lengths[l] * k[l, 1]
         norm, step = k[l, 0] ** 2 + k[l, 1] ** 2, (x0 - p0) ** 2 + (x1 - p1) ** 2
         p0, p1 = x0, x1
@@ -92,7 +100,7 @@ def figures(k, lengths, omega, phi, mass, tol):
         in_chi[j] = in_chi[j] or mass[j] > 0
     chi = np.flatnonzero(in_chi)
     mu = mass[chi] if len(mass) else np.zeros(len(chi))
-    return P, chi, mu, np.sqrt(square), np.sqrt(most), mu.sum(), drift, length, np.isfinite(length)
+    return P, chi, mu, np.sqrt(square), np.sqrt(most), mu.sum(), drift, length, np.isfinite(length), M
 
 
 #: The last push-out of a :meth:`Simulation.block`, what :meth:`~stemsolver.pushout.sqp.PushOut.keep` reads of
@@ -148,7 +156,9 @@ def block(start, schedule, fixed, contact, tol):
     A step: the regular step with growth (:func:`~stemsolver.regular.schemes.regular_advance`), the push-out
     (:func:`~stemsolver.pushout.sqp.rounds`) if ``contact``, and the figures of its record (:func:`figures`,
     ``tol`` the push-out's), each part timed by the kernels' clock; without contact omega_k is 0 and Phi and
-    mu are empty, as for a record without a push-out.  Each push-out starts from the warm start and
+    mu are empty, as for a record without a push-out.  With clinging, the figures' pass makes the segment
+    middles of the step's state, where clinging's first query of the next step is made.  Each push-out starts
+    from the warm start and
     e^{-beta dt} times omega_k of the step before, as :meth:`~stemsolver.pushout.sqp.PushOut.given` and
     :meth:`~stemsolver.pushout.sqp.PushOut.keep` make them between push-outs from Python.  Stops after the
     last step, or after the first step that does not end solved (a breakdown) or whose tangents are not
@@ -166,6 +176,7 @@ def block(start, schedule, fixed, contact, tol):
     k0, k_ext0, warm_in, last_in, factor_in = k, k_ext, warm, last, 0.0
     status, E_before, diagnosis, finite = sqp.SOLVED, 0.0, sqp.Diagnosis(0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0), True
     nothing = np.zeros((0, r))
+    at = np.empty((0, d))  # the middles of the state, which the step's record made (the first step's query makes its own)
     for i in range(n_steps):
         start_clock = monotonic()
         g = i * (frozen + 1)
@@ -174,7 +185,7 @@ def block(start, schedule, fixed, contact, tol):
         grids = (first, frozen_grid(schedule, g, 1, first), frozen_grid(schedule, g, 2, first),
                  frozen_grid(schedule, g, 3, first))
         k0, k_ext0, query, step_counts = regular_advance(k, k_ext, h, t, times[i], ds, kind, grids, psi, query,
-                                                         shapes)
+                                                         shapes, at)
         advanced = monotonic()
         factor = sqp.factor_since(weights[0], times[i], last_t, last)
         warm_in, last_in, factor_in = warm, last, factor
@@ -193,8 +204,8 @@ def block(start, schedule, fixed, contact, tol):
             omega, k, k_ext = np.zeros((len(k0), r)), k0, k_ext0
             phi, mass = np.zeros(0), np.zeros(0)
         pushed = monotonic()
-        P, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, finite = figures(k, end_lengths, omega, phi,
-                                                                                     mass, tol)
+        P, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, finite, at = figures(
+            k, end_lengths, omega, phi, mass, tol, psi[3])
         P_out.append(P)
         chi_out.append(chi)
         mu_out.append(mu)
@@ -276,8 +287,8 @@ class Simulation:
         mu empty, through the step's own pass (:func:`figures`)."""
         stem = self.stem
         omega = np.zeros((stem.n, 1 if stem.dim == 2 else 3))
-        nodes, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, _ = figures(
-            stem.k, stem.lengths, omega, np.zeros(0), np.zeros(0), float(self.push_out.tol))
+        nodes, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, _, _ = figures(
+            stem.k, stem.lengths, omega, np.zeros(0), np.zeros(0), float(self.push_out.tol), False)
         return StepRecord(
             step=self.steps_made, t=stem.t, P=nodes, chi=chi, mu=mu, omega=omega.reshape(stem.n) if stem.dim == 2
             else omega, E_before=0.0, E_after=0.0, omega_L2=omega_L2, omega_Linf=omega_Linf, mu_mass=mu_mass,

@@ -76,9 +76,9 @@ def block_move(x, last, first, end):
 
 
 @kernel
-def middles_nearest(k, ell, last, least, margin, offsets, kinds, params, evaluations):
-    """``nearest_kernel`` at the segment middles M_l = P_l + ell_l k_l / 2 of the polygon with tangents k
-    (n, d) and lengths ell (n,), P_0 = 0, evaluating only the blocks of BLOCK middles where an obstacle
+def middles_nearest(M, last, least, margin, offsets, kinds, params, evaluations):
+    """``nearest_kernel`` at the segment middles M (n, d), M_l = P_l + ell_l k_l / 2 of a polygon from P_0 = 0
+    (:func:`~stemsolver.geometry.vectors.segment_middles`), evaluating only the blocks of BLOCK middles where an obstacle
     can be below the margin, from the bounds the last query of the same stem left: its middles ``last``
     and ``least`` (nb, n_obs), a lower bound of Phi_o over each block.  Phi is 1-Lipschitz, so that
     bound less the most a middle of the block moved since (at most sqrt(d) times its largest coordinate
@@ -87,7 +87,6 @@ def middles_nearest(k, ell, last, least, margin, offsets, kinds, params, evaluat
     first query makes).  Returns Phi and n of the nearest obstacle among those evaluated at each middle
     (inf and 0 where none was), exact wherever some Phi_o is below the margin, the middles and the
     blocks' new bounds (for the next query)."""
-    M = segment_middles(k, ell)
     (m, d), n_obs = M.shape, len(offsets) - 1
     nb, root_d = -(-m // BLOCK), math.sqrt(d)
     kept = min(min(m, len(last)) // BLOCK, len(least))  # the blocks whose middles were all there (a prefix)
@@ -313,7 +312,8 @@ class DistanceField:
         the margin are the same."""
         s, bounds = self.shapes, MiddleBounds(k.shape[1], len(self.obstacles)) if bounds is None else bounds
         phi, normal, bounds.middles, bounds.least = middles_nearest(
-            k, ell, bounds.middles, bounds.least, float(margin), s.offsets, s.kinds, s.params, self.evaluations)
+            segment_middles(k, ell), bounds.middles, bounds.least, float(margin), s.offsets, s.kinds, s.params,
+            self.evaluations)
         return phi, normal
 
     def near(self, x: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

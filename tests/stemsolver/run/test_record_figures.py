@@ -31,9 +31,11 @@ def test_the_record_s_pass_gives_numpy_s_figures_of_its_inputs(d):
     """``figures`` against numpy on inputs made up for it: the nodes P from P_0 = 0, the contact set chi (the
     nodes 1..n with Phi <= tol, one of them exactly at tol, and the nodes 0..n with a mass) and mu there,
     ||omega|| in L2 with the lengths and in Linf, the mass, max | |k| - 1 | over tangents of norms 0.9-1.1, the
-    polygon's length, and whether every entry of k is finite (a NaN or an infinity in any coordinate of the first,
+    polygon's length, the segment middles when asked for (bitwise those of ``segment_middles``), and whether every
+    entry of k is finite (a NaN or an infinity in any coordinate of the first,
     a middle or the last tangent makes it false); with
     no push-out (no Phi, no masses) chi is empty."""
+    from stemsolver.geometry.vectors import segment_middles
     from stemsolver.run.solver import figures
 
     rng = np.random.default_rng(d)
@@ -45,9 +47,11 @@ def test_the_record_s_pass_gives_numpy_s_figures_of_its_inputs(d):
     phi[5] = tol
     mass = np.zeros(n + 1)
     mass[[0, 7, 12]] = [0.5, 0.2, 0.1]
-    P, chi, mu, omega_L2, omega_Linf, mu_mass, drift, length, finite = figures(k, lengths, omega, phi, mass, tol)
+    P, chi, mu, omega_L2, omega_Linf, mu_mass, drift, length, finite, M = figures(k, lengths, omega, phi, mass, tol,
+                                                                                  True)
     nodes = np.vstack((np.zeros(d), np.cumsum(lengths[:, None] * k, axis=0)))
     np.testing.assert_allclose(P, nodes, rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(M, segment_middles(k, lengths))  # the next clinging query's points, to the bit
     expected = np.flatnonzero(np.concatenate(([False], phi <= tol)) | (mass > 0))
     assert 5 + 1 in expected and 0 in expected
     np.testing.assert_array_equal(chi, expected)
@@ -63,8 +67,8 @@ def test_the_record_s_pass_gives_numpy_s_figures_of_its_inputs(d):
             for segment in (0, 13, n - 1):
                 broken = k.copy()
                 broken[segment, q] = value
-                assert not figures(broken, lengths, omega, phi, mass, tol)[-1]
-    _, chi, mu, *_ = figures(k, lengths, omega, np.zeros(0), np.zeros(0), tol)
-    assert chi.size == 0 and mu.size == 0
-    _, chi, mu, *_ = figures(k[:1], lengths[:1], omega[:1], np.zeros(1), np.zeros(2), tol)  # one segment, touching
+                assert not figures(broken, lengths, omega, phi, mass, tol, False)[-2]
+    _, chi, mu, *_, none = figures(k, lengths, omega, np.zeros(0), np.zeros(0), tol, False)
+    assert chi.size == 0 and mu.size == 0 and none.shape == (0, d)  # without clinging no middles
+    _, chi, mu, *_ = figures(k[:1], lengths[:1], omega[:1], np.zeros(1), np.zeros(2), tol, False)  # one segment, touching
     assert chi.tolist() == [1] and mu.tolist() == [0.0]
