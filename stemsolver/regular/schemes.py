@@ -182,9 +182,10 @@ def regular_advance(k, k_ext, h, t0, t, ds, kind, grids, psi, query, shapes, at)
     frozen at, in the order the steps reach them (t0; t0 and t_h; t0, its half time, (t0 + t) / 2 and
     its half time), the unused slots any grid; ``psi`` = (kappa, gamma, delta0, clinging, active), no turn
     at all when not ``active`` (neither gravity nor clinging); ``at``: the segment middles of the state of t0
-    where the caller has them (clinging's first query reads them), else empty (the query makes them).  Returns k and k_ext at t (on the grid
-    of t, :func:`~stemsolver.problem.stem.grid_at`), the clinging query's bounds, and the counts of :func:`counted`: the number of points
-    where grad psi was evaluated and the seconds of the queries and of the Psi steps."""
+    where the caller has them (clinging's first query reads them), else empty (the query makes them).
+    Returns k and k_ext at t (on the grid of t, :func:`~stemsolver.problem.stem.grid_at`), the clinging
+    query's bounds, and the counts of :func:`counted`: the number of points where grad psi was evaluated and
+    the seconds of the queries and of the Psi steps."""
     kappa, gamma, delta0, clinging, active = psi
     forces = (kappa, gamma, delta0, clinging)
     counts = (0, 0.0, 0.0)

@@ -158,9 +158,9 @@ def block(start, schedule, fixed, contact, tol):
     ``tol`` the push-out's), each part timed by the kernels' clock; without contact omega_k is 0 and Phi and
     mu are empty, as for a record without a push-out.  With clinging, the figures' pass makes the segment
     middles of the step's state, where clinging's first query of the next step is made.  Each push-out starts
-    from the warm start and
-    e^{-beta dt} times omega_k of the step before, as :meth:`~stemsolver.pushout.sqp.PushOut.given` and
-    :meth:`~stemsolver.pushout.sqp.PushOut.keep` make them between push-outs from Python.  Stops after the
+    from the warm start and e^{-beta dt} times omega_k of the step before, as
+    :meth:`~stemsolver.pushout.sqp.PushOut.given` and :meth:`~stemsolver.pushout.sqp.PushOut.keep` make them
+    between push-outs from Python.  Stops after the
     last step, or after the first step that does not end solved (a breakdown) or whose tangents are not
     finite.  Returns :data:`Block`."""
     k, k_ext, h, t, lengths, decay, query, warm, last, last_t = start
@@ -176,7 +176,7 @@ def block(start, schedule, fixed, contact, tol):
     k0, k_ext0, warm_in, last_in, factor_in = k, k_ext, warm, last, 0.0
     status, E_before, diagnosis, finite = sqp.SOLVED, 0.0, sqp.Diagnosis(0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0), True
     nothing = np.zeros((0, r))
-    at = np.empty((0, d))  # the middles of the state, which the step's record made (the first step's query makes its own)
+    at = np.empty((0, d))  # the state's middles, made by the last step's record (the first query makes its own)
     for i in range(n_steps):
         start_clock = monotonic()
         g = i * (frozen + 1)

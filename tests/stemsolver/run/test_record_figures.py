@@ -70,5 +70,5 @@ def test_the_record_s_pass_gives_numpy_s_figures_of_its_inputs(d):
                 assert not figures(broken, lengths, omega, phi, mass, tol, False)[-2]
     _, chi, mu, *_, none = figures(k, lengths, omega, np.zeros(0), np.zeros(0), tol, False)
     assert chi.size == 0 and mu.size == 0 and none.shape == (0, d)  # without clinging no middles
-    _, chi, mu, *_ = figures(k[:1], lengths[:1], omega[:1], np.zeros(1), np.zeros(2), tol, False)  # one segment, touching
+    _, chi, mu, *_ = figures(k[:1], lengths[:1], omega[:1], np.zeros(1), np.zeros(2), tol, False)  # one, touching
     assert chi.tolist() == [1] and mu.tolist() == [0.0]
