@@ -11,9 +11,10 @@ pays the first calls a real run pays), with a clock around each part of what
 - a block of steps' compiled call (``stemsolver.run.solver.block``: the operators, the records' figures,
   the boxing of its arguments and results) and the Python of ``Simulation.block`` around it (the
   grids of the steps' times and their weights, the arguments, the work's counters, the records);
-- the sinks (``Outputs.step``): the metrics row (``StepRecord.scalars``), the metrics table
-  (``MetricsTable.on_step``) and its flushes (``GrowingTable.flush``: the first one of the process
-  apart), the extremes and the progress bar; the close of the sinks (``Outputs.close``);
+- the sinks (``Outputs.block``, a block of steps at a time): the block's metrics columns
+  (``StepBlock.columns``), the metrics table (``MetricsTable.on_block``) and its flushes
+  (``GrowingTable.flush``: the first one of the process apart), the extremes and the progress bar; the
+  close of the sinks (``Outputs.close``);
 - the simulation's own loop: the stream (``stream``) less the blocks (``Simulation.block``) and the
   sinks.
 
@@ -21,7 +22,7 @@ Only the calls made while the run streams its steps are counted (not those of it
 the block of a copy that :meth:`stemsolver.Simulation.prepare` makes to load the kernels).
 
 Prints the medians over the processes of each part's total and of its time a call (a step for the
-blocks' parts), and the
+blocks' parts and the loop, a block of steps for the sinks), and the
 summary's solve and rest (``seconds_total`` less the setup and the two operators).  A clock costs
 about 0.3 us a call, counted in the part it wraps (and in the parts that contain it).
 """
@@ -41,7 +42,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parents[1]
 #: The parts timed on their own, in the table's order (the flushes and the loop follow).
-ORDER = ("block: its compiled call", "sinks", "sinks: metrics row", "sinks: metrics table", "sinks: extremes",
+ORDER = ("block: its compiled call", "sinks", "sinks: metrics columns", "sinks: metrics table", "sinks: extremes",
          "sinks: progress bar", "close of the sinks")
 
 
@@ -78,10 +79,10 @@ def one_run(ds: float, T: float) -> dict:
     each, streaming = defaultdict(list), [False]
     for owner, name, label in [  # ORDER's parts, the steps, the flushes and the stream
             (solver.Simulation, "block", "block"), (solver, "block", "block: its compiled call"),
-            (experiment.Outputs, "step", "sinks"),
-            (records.StepRecord, "scalars", "sinks: metrics row"),
-            (sinks.MetricsTable, "on_step", "sinks: metrics table"), (io.GrowingTable, "flush", "flushes"),
-            (sinks.Extremes, "on_step", "sinks: extremes"), (sinks.ProgressBar, "on_step", "sinks: progress bar"),
+            (experiment.Outputs, "block", "sinks"),
+            (records.StepBlock, "columns", "sinks: metrics columns"),
+            (sinks.MetricsTable, "on_block", "sinks: metrics table"), (io.GrowingTable, "flush", "flushes"),
+            (sinks.Extremes, "on_block", "sinks: extremes"), (sinks.ProgressBar, "on_block", "sinks: progress bar"),
             (experiment.Outputs, "close", "close of the sinks"), (experiment, "stream", "stream")]:
         clocked(owner, name, label, each, streaming)
     with tempfile.TemporaryDirectory() as out:

@@ -15,12 +15,12 @@ from .shapes.capsule import Capsule
 from .shapes.disc import Disc
 from .shapes.half_plane import HalfPlane
 from .shapes.union import Union
-from .run.records import RunSummary, Status, StepRecord
+from .run.records import RunSummary, Status, StepBlock, StepRecord
 from .run.solver import Run, Simulation, simulate
 from .run.ladder import Ladder, run_ladder
 
 __all__ = [
     "Box", "Capsule", "Clinging", "ConfigError", "CurveStem", "Disc", "HalfPlane", "Model", "Run",
-    "RunSummary", "Scene", "Simulation", "SolverOptions", "Status", "StepRecord", "StraightStem", "Union",
+    "RunSummary", "Scene", "Simulation", "SolverOptions", "Status", "StepBlock", "StepRecord", "StraightStem", "Union",
     "Ladder", "active_effects", "run_ladder", "simulate",
 ]

@@ -29,8 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from stemsolver import ConfigError, RunSummary, Scene, StepRecord
+from stemsolver import ConfigError, RunSummary, Scene, StepBlock, StepRecord
 from stemsolver.run.outcomes import outcome_measures
+from stemsolver.run.records import divided
 
 from ..run.summary import flatten
 
@@ -118,7 +119,8 @@ class RunRecording:
 
         self.path, self.level, self.every, self.viewer = Path(path), level, int(every), viewer
         self.scene = scene
-        self._rows: list[dict[str, float]] = []  # steps not sent yet
+        self._parts: list[dict[str, np.ndarray]] = []  # the metrics columns of the blocks not sent yet
+        self._buffered = 0                              # their steps
         self._shapes: list[tuple] = []           # (step, t, P, chi, mu) of their curves to draw
         self._first: StepRecord | None = None
         self._last: StepRecord | None = None
@@ -139,29 +141,37 @@ class RunRecording:
         except RuntimeError as error:  # Rerun could not create the file
             raise RecordingFailed(self.output, str(error)) from None
 
-    def _send_batch(self) -> None:
-        """Hand the buffered steps to the stream."""
-        if self._rows or self._shapes:
-            rows, shapes, self._rows, self._shapes = self._rows, self._shapes, [], []
-            self._stream.steps(rows, shapes)
+    def _send_batch(self, rest: bool = False) -> None:
+        """Hand the buffered steps to the stream: whole batches of :data:`BATCH` steps (their series and
+        curves; the others stay buffered), or all of them (``rest``)."""
+        rows = self._buffered if rest else self._buffered - self._buffered % BATCH
+        if rows or (rest and self._shapes):
+            parts, self._parts = divided(self._parts, rows)
+            last = parts[-1]["step"][-1] if parts else np.inf
+            shapes = [shape for shape in self._shapes if shape[0] <= last]
+            self._shapes, self._buffered = self._shapes[len(shapes):], self._buffered - rows
+            self._stream.steps(parts, shapes)
 
     def _draw(self, record: StepRecord) -> None:
         self._shapes.append((record.step, record.t, record.P, record.chi, record.mu))
         self._last_drawn = record.step
 
-    def on_step(self, record: StepRecord, row: dict[str, float] | None = None) -> None:
-        """Buffer one step: its series always, its curve when the level and ``every`` ask for it.
+    def on_block(self, steps: StepBlock, columns: dict[str, np.ndarray] | None = None) -> None:
+        """Buffer a block of steps: their series always, the curve of each step the level and ``every``
+        ask for; send the buffer once it holds :data:`BATCH` steps or more.
 
-        ``row`` is ``record.scalars()`` when the caller has it already (the run makes it once for all sinks).
+        ``columns`` is ``steps.columns()`` when the caller has it already (the run makes it once for all sinks).
         """
         if self._closed:
             raise RuntimeError(f"{self.path} is closed")
-        self._rows.append(record.scalars() if row is None else row)
-        if self.level == "full" and record.step % self.every == 0:
-            self._draw(record)
-        self._first = self._first or record
-        self._last = record
-        if len(self._rows) >= BATCH:
+        self._parts.append(steps.columns() if columns is None else columns)
+        self._buffered += len(steps)
+        if self.level == "full":
+            for i in np.flatnonzero(steps.step % self.every == 0):
+                self._draw(steps.record(i))
+        self._first = self._first or steps.record(0)
+        self._last = steps.record(-1)
+        if self._buffered >= BATCH:
             self._send_batch()
 
     def on_close(self, summary: RunSummary) -> None:
@@ -178,7 +188,7 @@ class RunRecording:
         self._closed = True
         if self._last is not None and self._last_drawn != self._last.step:
             self._draw(self._last)
-        self._send_batch()
+        self._send_batch(rest=True)
         measures = (outcome_measures(self._last.P, self.scene.obstacles, initial=self._first.P)
                     if self._last is not None else {})
         try:

@@ -66,6 +66,7 @@ import pyarrow as pa
 import rerun as rr
 
 from stemsolver.geometry.curves import arc_length
+from stemsolver.run.records import joined
 
 from ..tables.metrics import INDEX, METRICS, PLOTS
 from .blueprint import STEM_COLOR, blueprint, scale_length
@@ -280,33 +281,35 @@ class StreamWriter:
         self.stream.log("/world/scale", self._strips([bar], colors=SCALE_COLOR, radii=STEM_RADIUS / 2,
                                                      labels=[f"{length:g}"], show_labels=True), static=True)
 
-    def steps(self, rows: list[dict[str, float]], shapes: list[tuple]) -> None:
-        """Send a batch: the series of ``rows``, and the curves, contact sets and mu_k of ``shapes``; then the
-        digest of every row sent so far and a provisional summary (what a killed run leaves), and start
-        writing them to the file (a run killed outright keeps the batches written before its last)."""
+    def steps(self, parts: list[dict[str, np.ndarray]], shapes: list[tuple]) -> None:
+        """Send a batch: the series of ``parts`` (the metrics columns of consecutive blocks of steps,
+        :meth:`stemsolver.run.records.StepBlock.columns`), and the curves, contact sets and mu_k of
+        ``shapes``; then the digest of every row sent so far and a provisional summary (what a killed run
+        leaves), and start writing them to the file (a run killed outright keeps the batches written before
+        its last)."""
         if shapes:
             self._send_shapes(shapes)
-        if rows:
-            table = self._send_series(rows)
+        if parts:
+            table = self._send_series(parts)
             self.digest.update(table)
-            self._last = rows[-1]
+            self._last = {"step": table["step"][-1], "t": table["t"][-1]}
             self.stream.send_property("digest", rr.AnyValues(metrics_sha256=self.digest.hexdigest(),
                                                              rows=self.digest.rows))
             self.stream.send_property("summary", rr.AnyValues(**self.lost()))
             self.stream.flush(timeout_sec=0)  # started, not waited for: on disk by the next batch, if killed
 
-    def _send_series(self, rows: list[dict[str, float]]) -> dict[str, np.ndarray]:
-        """One ``send_columns`` per series for a batch of rows (a series absent from a row is skipped there);
-        returns the batch as columns (``step``, ``t``, the series present, NaN where a row lacks one)."""
-        table = {"step": np.array([row["step"] for row in rows], dtype=np.int64),
-                 "t": np.array([row["t"] for row in rows], dtype=float)}
+    def _send_series(self, parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+        """One ``send_columns`` per series for a batch of blocks' columns (a series absent from a block is
+        skipped there); returns the batch as columns (``step``, ``t``, the series present, NaN where a block
+        lacks one)."""
+        joint = joined(parts)
+        table = {"step": joint["step"].astype(np.int64), "t": joint["t"].astype(float)}
+        sizes = [len(part["step"]) for part in parts]
         for name in self._series_names():
-            present = [name in row for row in rows]
-            if not any(present):
+            if name not in joint:
                 continue
-            values = np.array([row.get(name, np.nan) for row in rows], dtype=float)
-            table[name] = values
-            at = np.flatnonzero(present)
+            values = table[name] = joint[name].astype(float)
+            at = np.flatnonzero(np.repeat([name in part for part in parts], sizes))
             self.stream.send_columns(series_path(name), indexes=time_columns(table["step"][at], nanoseconds(table["t"][at])),
                                      columns=rr.Scalars.columns(scalars=values[at]))
             finite = values[np.isfinite(values)]

@@ -3,7 +3,8 @@
 Everything goes into the run directory ``cfg.output_dir`` (under ``@hydra.main``
 it is Hydra's run directory; under the compose API the caller sets it), which
 the run claims first (:func:`pipeline.config.run_dir.claim`).  The steps of the
-simulation are streamed to the run's sinks (:mod:`pipeline.run.sinks`): the
+simulation are streamed to the run's sinks (:mod:`pipeline.run.sinks`), a block of steps (a compiled
+call's, :class:`stemsolver.StepBlock`) at a time: the
 metrics table ``metrics.parquet`` / ``metrics.csv``, the Rerun recording
 ``recording.rrd`` unless ``recording.level`` is ``off``, the progress bar, and
 the extremes the summary reports.  ``summary.json`` (:func:`pipeline.run.summary.summary_row`)
@@ -19,8 +20,8 @@ A sink that cannot write (a full disk) is given up and named in the summary's
 ``output_errors``; the others and the summary are still written.  A summary that
 cannot be written is named in the ``output_errors`` of the row returned (the exit
 code is then 1).  Stop signals
-are taken between steps (raised inside a compiled kernel one would be a
-SystemError) and held while the outputs are written (:mod:`pipeline.run.signals`).
+are taken between blocks of steps (raised inside a compiled kernel one would be a
+SystemError; a block takes milliseconds) and held while the outputs are written (:mod:`pipeline.run.signals`).
 The caller decides the exit code (:func:`pipeline.run.signals.exit_code`).
 """
 from __future__ import annotations
@@ -37,7 +38,7 @@ from omegaconf import DictConfig, OmegaConf
 
 import pandas as pd
 
-from stemsolver import ConfigError, RunSummary, Simulation, Status
+from stemsolver import ConfigError, RunSummary, Simulation, Status, StepBlock
 from stemsolver.run.ladder import Ladder, run_level
 
 from ..config.build import build
@@ -106,10 +107,11 @@ class Outputs:
             name = f"seconds_{sink.output.split('.')[0]}"
             self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - clock
 
-    def step(self, record) -> None:
-        row = record.scalars()
+    def block(self, steps: StepBlock) -> None:
+        """Hand a block of steps to every sink, with its metrics columns (made once for all)."""
+        columns = steps.columns()
         for sink in list(self.sinks):
-            self._deliver(sink, "on_step", record, row)
+            self._deliver(sink, "on_block", steps, columns)
 
     def close(self, summary: RunSummary) -> None:
         for sink in list(self.sinks):
@@ -117,11 +119,11 @@ class Outputs:
 
 
 def stream(sim: Simulation, outputs: Outputs, stop: Stop) -> RunSummary:
-    """Run ``sim`` to its final time, each step to every sink; a stop signal is raised between steps, by
-    ``stop`` (the run's :func:`stop_on_signals`, so that the copies of it that follow are dropped)."""
+    """Run ``sim`` to its final time, each block of steps to every sink; a stop signal is raised between
+    blocks, by ``stop`` (the run's :func:`stop_on_signals`, so that the copies of it that follow are dropped)."""
     with held_signals() as held:
-        for record in sim.steps():
-            outputs.step(record)
+        for steps in sim.blocks():
+            outputs.block(steps)
             if held:
                 stop.now(held[0])
     return sim.summary
@@ -190,7 +192,7 @@ def run_experiment(cfg: DictConfig, overrides: Sequence[str] = (), progress: boo
                 try:
                     while (level_options := ladder.next_options()) is not None:
                         if len(ladder.levels) < ladder.planned - 1:  # not the output: run without the sinks
-                            ladder.add(run_level(scene, model, level_options, bar.on_level_step))
+                            ladder.add(run_level(scene, model, level_options, bar.on_level_block))
                             continue
                         if len(ladder.levels) >= ladder.planned:  # refined past the plan: these outputs replace
                             outputs.close(summary)

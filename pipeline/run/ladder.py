@@ -14,7 +14,7 @@ from contextlib import ExitStack
 from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
-from stemsolver import RunSummary, StepRecord
+from stemsolver import RunSummary, StepBlock, StepRecord
 from stemsolver.run.ladder import Ladder, Level, outcome
 
 
@@ -40,15 +40,15 @@ class LadderBar:
                                  f"ds={options.ds:.3g} dt={options.step:.3g}")
         return self
 
-    def on_level_step(self, record: StepRecord) -> None:
-        """The step of a level run without the sinks."""
-        if record.step == 0:
+    def on_level_block(self, steps: StepBlock) -> None:
+        """A block of steps of a level run without the sinks."""
+        if steps.step[0] == 0:
             ladder = self.ladder
             self.start(ladder.next_options().size(ladder.scene.stem.birth_time(ladder.model.alpha))[0] + 1)
-        self.bar.update()
+        self.bar.update(len(steps))
 
-    def on_step(self, record: StepRecord, row: dict) -> None:
-        self.bar.update()
+    def on_block(self, steps: StepBlock, columns: dict) -> None:
+        self.bar.update(len(steps))
 
     def on_close(self, summary: RunSummary) -> None:
         pass

@@ -1,7 +1,8 @@
 """Where a run's records go: the sinks of :func:`pipeline.run.experiment.run_experiment`.
 
-A run streams each step's record to every sink, and closes them with the run's
-summary.  A sink is anything with the two methods of :class:`Sink`; the run
+A run streams its steps to every sink, a block of steps at a time
+(:class:`stemsolver.run.records.StepBlock`: its metrics as columns, its records made only for a sink that
+asks), and closes them with the run's summary.  A sink is anything with the two methods of :class:`Sink`; the run
 knows no sink by name.  The sinks of a run are the metrics table
 (:class:`MetricsTable`), the recording (:class:`pipeline.recording.recording.RunRecording`),
 the progress bar (:class:`ProgressBar`) and the summary's extremes over the
@@ -15,44 +16,46 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Callable, Protocol
 
+import numpy as np
 import pandas as pd
 from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
-from stemsolver import RunSummary, StepRecord
+from stemsolver import RunSummary, StepBlock, StepRecord
 
 from ..tables.io import GrowingTable
 from ..tables.metrics import EXTREMES
 
 
 class Sink(Protocol):
-    """A consumer of a run's records.
+    """A consumer of a run's steps.
 
     ``output``: the name of what it writes, as ``output_errors`` names it
     (``metrics``, ``recording.rrd``), or None for a sink that writes nothing.
-    ``on_step`` gets every step's record and its metrics row
-    (``record.scalars()``, made once per step for all sinks); ``on_close`` the
+    ``on_block`` gets every block of steps in turn and its metrics rows as columns
+    (``steps.columns()``, made once per block for all sinks); ``on_close`` the
     summary, once, also after a failure or a stop signal.
     """
 
     output: str | None
 
-    def on_step(self, record: StepRecord, row: dict) -> None: ...
+    def on_block(self, steps: StepBlock, columns: dict[str, np.ndarray]) -> None: ...
 
     def on_close(self, summary: RunSummary) -> None: ...
 
 
 class MetricsTable:
     """The per-step metrics table ``metrics.parquet`` / ``metrics.csv`` (:class:`pipeline.tables.io.GrowingTable`):
-    rows reach ``metrics.partial.csv`` every ``FLUSH_ROWS`` steps, and are renamed into place at the close."""
+    rows reach ``metrics.partial.csv`` after the block that makes ``FLUSH_ROWS`` steps or more buffered, and
+    are renamed into place at the close."""
 
     output = "metrics"
 
     def __init__(self, out: Path):
         self.table = GrowingTable(Path(out) / "metrics")
 
-    def on_step(self, record: StepRecord, row: dict) -> None:
-        self.table.append(row)
+    def on_block(self, steps: StepBlock, columns: dict[str, np.ndarray]) -> None:
+        self.table.extend(columns)
         if self.table.full:
             self._write(self.table.flush)
 
@@ -82,8 +85,8 @@ class ProgressBar:
         self.bar = self._stack.enter_context(
             tqdm(total=total, desc=label, unit="step", disable=None if progress is None else not progress))
 
-    def on_step(self, record: StepRecord, row: dict) -> None:
-        self.bar.update()
+    def on_block(self, steps: StepBlock, columns: dict[str, np.ndarray]) -> None:
+        self.bar.update(len(steps))
 
     def on_close(self, summary: RunSummary) -> None:
         self._stack.close()
@@ -98,18 +101,18 @@ class Extremes:
     def __init__(self):
         self.initial: StepRecord | None = None
         self.final: StepRecord | None = None
-        self._columns: dict[str, list] = {column: [] for column, _ in EXTREMES.values()}
+        self._columns: dict[str, list[np.ndarray]] = {column: [] for column, _ in EXTREMES.values()}
 
-    def on_step(self, record: StepRecord, row: dict) -> None:
-        self.initial = self.initial or record
-        self.final = record
+    def on_block(self, steps: StepBlock, columns: dict[str, np.ndarray]) -> None:
+        self.initial = self.initial or steps.record(0)
+        self.final = steps.record(-1)
         for column, values in self._columns.items():
-            values.append(row[column])
+            values.append(columns[column])
 
     def on_close(self, summary: RunSummary) -> None:
         pass
 
     def reductions(self) -> dict:
         """``{summary column: max or sum over the steps}``, NaN for a run without steps."""
-        return {name: getattr(pd.Series(self._columns[column]), how)() if self.final is not None else float("nan")
-                for name, (column, how) in EXTREMES.items()}
+        return {name: getattr(pd.Series(np.concatenate(self._columns[column])), how)() if self.final is not None
+                else float("nan") for name, (column, how) in EXTREMES.items()}

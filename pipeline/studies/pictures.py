@@ -205,8 +205,8 @@ def record(picture: Picture, path: Path) -> str:
     config["experiment"] = picture.name
     recording = RunRecording(path, scene=scene, effects=tuple(sorted(sim.effects)), config=config,
                              version=version("stemgrowth"), level=PICTURE_LEVEL, bare=True)
-    for step in sim.steps():
-        recording.on_step(step)
+    for steps in sim.blocks():
+        recording.on_block(steps)
     recording.on_close(sim.summary)
     return sim.summary.status
 

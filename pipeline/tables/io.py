@@ -4,9 +4,9 @@ A finished table is written to a temporary name in its own directory and moved
 into place with :func:`os.replace`, so a killed run leaves either the previous
 file or the complete new one, never a half-written table that reads as
 complete.  The per-step table of a run grows as the run goes
-(:class:`GrowingTable`): its rows reach ``<name>.partial.csv`` every
-:data:`FLUSH_ROWS` rows, so a run killed outright (SIGKILL, out of memory)
-loses at most that many steps.  Its rows go from the buffer into one Arrow table
+(:class:`GrowingTable`): its rows reach ``<name>.partial.csv`` :data:`FLUSH_ROWS`
+rows at a time, so a run killed outright (SIGKILL, out of memory) loses at most
+that many steps and those of the blocks of steps not yet flushed.  Its rows go from the buffer into one Arrow table
 a flush, written as CSV lines by pyarrow (pandas' CSV writer formats each float in
 Python and cost more than the solver's step) and kept in memory for the Parquet
 file, written once when the table is finished (so no Parquet file is ever half
@@ -31,10 +31,13 @@ import os
 from io import BytesIO
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
+
+from stemsolver.run.records import divided
 
 from .metrics import FLOAT_COLUMNS
 
@@ -92,10 +95,12 @@ def write_table(table: pd.DataFrame, stem: Path, formats: tuple[str, ...] = FORM
 class GrowingTable:
     """A table written while its rows arrive, finished as ``stem.parquet`` and ``stem.csv``.
 
-    Rows are buffered and appended every ``flush_rows`` rows to ``stem.partial.csv``
-    (readable at any moment by :func:`read_csv`, the columns fixed by the first rows)
-    and kept as Arrow tables; :meth:`finish` writes them as ``stem.parquet`` and renames
-    the CSV into place.
+    Rows arrive one by one (:meth:`append`) or as columns (:meth:`extend`: a block of steps) and are buffered;
+    the caller appends them to ``stem.partial.csv`` (:meth:`flush`, ``flush_rows`` rows at a time) whenever
+    :attr:`full` (``flush_rows`` rows or more), and :meth:`finish` appends the rest.  The partial CSV is readable at any moment by :func:`read_csv`, with the columns of the
+    first rows in the order they first appear (a column that starts later is left out; a row without a
+    value of a column holds a null there).  The rows flushed are kept as Arrow tables; :meth:`finish` writes
+    them as ``stem.parquet`` and renames the CSV into place.
     The partial file is created exclusively: two runs cannot grow the same table.
     A flush that fails (a full disk) cuts the partial CSV back to its last whole
     flush, so that it stays a table of the first :attr:`rows_kept` rows.
@@ -104,7 +109,8 @@ class GrowingTable:
     def __init__(self, stem: Path, flush_rows: int = FLUSH_ROWS):
         self.stem, self.flush_rows = Path(stem), flush_rows
         self.partial = self.stem.with_name(self.stem.name + PARTIAL)
-        self._rows: list[dict] = []
+        self._parts: list[dict] = []  # the buffered rows: columns of equal length a part
+        self._buffered = 0
         self._columns: list[str] | None = None
         self._csv_fd: int | None = None
         self._schema = None
@@ -113,21 +119,28 @@ class GrowingTable:
         self.rows_kept = 0  # rows in the partial CSV after its last whole flush
 
     def append(self, row: dict) -> None:
-        """Buffer one row; the caller calls :meth:`flush` when the buffer is :attr:`full`."""
-        self._rows.append(row)
+        """Buffer one row (column: value)."""
+        self.extend({column: [value] for column, value in row.items()})
+
+    def extend(self, columns: dict) -> None:
+        """Buffer the rows of ``columns`` (column: its values, arrays or lists of one length)."""
+        self._parts.append(columns)
+        self._buffered += len(next(iter(columns.values())))
 
     @property
     def full(self) -> bool:
-        return len(self._rows) >= self.flush_rows
+        return self._buffered >= self.flush_rows
 
-    def flush(self) -> None:
-        """Append the buffered rows to the partial CSV (and keep them for the Parquet file)."""
-        if not self._rows:
+    def flush(self, rest: bool = False) -> None:
+        """Append the buffered rows to the partial CSV in whole flushes of ``flush_rows`` rows, or all of them
+        (``rest``), and keep them for the Parquet file; the others stay buffered."""
+        rows = self._buffered if rest else self._buffered - self._buffered % self.flush_rows
+        if not rows:
             return
+        parts, left = divided(self._parts, rows)
         if self._columns is None:  # the columns of the first rows, in the order they first appear
-            self._columns = list(dict.fromkeys(column for row in self._rows for column in row))
-        batch = pa.table({column: [row.get(column) for row in self._rows] for column in self._columns},
-                         schema=self._schema)
+            self._columns = list(dict.fromkeys(column for part in self._parts for column in part))
+        batch = pa.table({column: self._column(parts, column) for column in self._columns}, schema=self._schema)
         if self._schema is None:  # a column without a value in the first rows holds numbers
             self._schema = pa.schema([pa.field(f.name, pa.float64()) if pa.types.is_null(f.type) else f
                                       for f in batch.schema])
@@ -143,13 +156,24 @@ class GrowingTable:
             os.lseek(self._csv_fd, kept, os.SEEK_SET)
             raise
         self._batches.append(batch)
-        self.rows_kept += len(self._rows)
-        self._rows = []
+        self.rows_kept += rows
+        self._parts, self._buffered = left, self._buffered - rows
+
+    @staticmethod
+    def _column(parts: list[dict], column: str) -> pa.Array:
+        """The values of ``column`` in ``parts``, part after part, null in the rows of a part without it."""
+        values = [np.asarray(part[column]) if column in part else None for part in parts]
+        if all(v is not None for v in values):
+            return pa.array(np.concatenate(values) if len(values) > 1 else values[0])
+        given = next((v for v in values if v is not None), np.empty(0, dtype=object))
+        sizes = [len(next(iter(part.values()))) for part in parts]
+        filled = np.concatenate([v if v is not None else np.zeros(n, dtype=given.dtype) for v, n in zip(values, sizes)])
+        return pa.array(filled, mask=np.repeat([v is None for v in values], sizes))
 
     def finish(self) -> None:
         """Write what is left, the Parquet file, and rename the CSV into place (nothing when it has no rows)."""
         try:
-            self.flush()
+            self.flush(rest=True)
         finally:
             self._close()
         if self._columns is not None:

@@ -65,7 +65,7 @@ from ..geometry.curves import curve_distance
 from ..problem.model import Model, Scene, SolverOptions, active_effects, check_resolution
 from ..regular.schemes import SCHEME_CLASSES
 from .outcomes import outcome_measures
-from .records import Status, StepRecord
+from .records import Status, StepBlock
 
 #: The costs the accuracy study measured: one row per study scene, variant and ds.
 COSTS_FILE = Path(__file__).with_name("costs.csv")
@@ -430,18 +430,18 @@ def choose(costs: Costs, study: str, scheme: str, tolerance: float, effects: fro
 
 
 def run_level(scene: Scene, model: Model, options: SolverOptions,
-              on_step: Callable[[StepRecord], None] | None = None) -> Level:
-    """Run one level to its final time (each record to ``on_step``) and return its result, with the CPU
-    seconds of its steps (its kernels loaded first: :meth:`~stemsolver.run.solver.Simulation.prepare`)."""
+              on_block: Callable[[StepBlock], None] | None = None) -> Level:
+    """Run one level to its final time (each block of steps to ``on_block``) and return its result, with the
+    CPU seconds of its steps (its kernels loaded first: :meth:`~stemsolver.run.solver.Simulation.prepare`)."""
     from .solver import Simulation
 
     sim = Simulation(scene, model, options)
     sim.prepare()
     clock = time.process_time()
-    records: Iterator[StepRecord] = sim.steps()
-    if on_step is not None:
-        records = (on_step(r) or r for r in records)
-    last = deque(records, maxlen=1)[0]
+    blocks: Iterator[StepBlock] = sim.blocks()
+    if on_block is not None:
+        blocks = (on_block(steps) or steps for steps in blocks)
+    last = deque(blocks, maxlen=1)[0].record(-1)
     done = sim.summary.status == Status.COMPLETED
     return Level(options.ds, options.step, str(sim.summary.status), sim.summary.steps, time.process_time() - clock,
                  last.P if done else None, outcome(last.P, scene.obstacles) if done else ())

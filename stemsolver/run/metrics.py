@@ -3,7 +3,8 @@
 Every column of :meth:`stemsolver.run.records.StepRecord.scalars` other than the
 timelines ``step`` and ``t`` is a :class:`Metric` of :data:`METRICS`, in the
 table's order, and its value is taken from the record by the declaration
-(:meth:`Metric.value`).  The pipeline derives the rest from this table
+(:meth:`Metric.value`), and its column of a block of steps by the same declaration
+(:meth:`stemsolver.run.records.StepBlock.columns`).  The pipeline derives the rest from this table
 (:mod:`pipeline.tables.metrics`): the recording's plots and their order, the
 summary's reductions over the steps, the comparison tolerances, the integer
 columns.  Adding a metric is one entry here.
@@ -56,9 +57,13 @@ class Metric:
     of
         The value of a record (None: the metric is absent from that record, as ``tip_z`` in the
         plane and ``seconds_pushout`` without contact); by default the record's attribute ``name``.
+        It reads only the attributes a :class:`~stemsolver.run.records.StepRecord` and a
+        :class:`~stemsolver.run.records.StepBlock` share, so that of a block it gives the column of the
+        block's steps: a number of a record is an array of a block (``tip``: (d,) and (steps, d), hence
+        ``tip[..., q]``; ``seconds``: a dict of numbers and of arrays).
     value
-        This metric of a record, the value of its column in ``record.scalars()``: ``of``, or the
-        attribute ``name`` (set from them).
+        This metric of a record, the value of its column in ``record.scalars()``, or of a block, its
+        column in ``block.columns()``: ``of``, or the attribute ``name`` (set from them).
     """
 
     name: str
@@ -82,8 +87,7 @@ class Metric:
 
 
 METRICS = (
-    Metric("nodes", "nodes of the grown part P(t, [0, t])", "1", "nodes", integer=True, diagnostic=True,
-           of=lambda r: len(r.P)),
+    Metric("nodes", "nodes of the grown part P(t, [0, t])", "1", "nodes", integer=True, diagnostic=True),
     Metric("E_before", "penetration depth E (Ego) before the push-out (pig)", "length", "penetration",
            ("max",), (1e-4, 1e-12), contact_only=True),
     Metric("E_after", "penetration depth E after the push-out, O(ds^2) (ol3)", "length", "penetration",
@@ -99,14 +103,14 @@ METRICS = (
     Metric("pushout_iterations", "linearise-solve-rotate rounds of the push-out", "1", "counts",
            ("max",), contact_only=True, integer=True, diagnostic=True),
     Metric("contacts", "nodes in the contact set chi(t) after the push-out", "1", "counts",
-           contact_only=True, integer=True, diagnostic=True, of=lambda r: len(r.chi)),
+           contact_only=True, integer=True, diagnostic=True),
     Metric("k_drift", "max | |k| - 1 | over the tangents: rounding only", "1", "k_drift",
            ("max",), (0.0, 1e-12), diagnostic=True),
     Metric("length", "arc length of the grown part (PP)", "length", "length", diagnostic=True),
-    Metric("tip_x", "tip P(t, t), x", "length", "tip", of=lambda r: float(r.P[-1, 0])),
-    Metric("tip_y", "tip P(t, t), y", "length", "tip", of=lambda r: float(r.P[-1, 1])),
+    Metric("tip_x", "tip P(t, t), x", "length", "tip", of=lambda r: r.tip[..., 0]),
+    Metric("tip_y", "tip P(t, t), y", "length", "tip", of=lambda r: r.tip[..., 1]),
     Metric("tip_z", "tip P(t, t), z (3D only)", "length", "tip",
-           of=lambda r: float(r.P[-1, 2]) if r.P.shape[1] == 3 else None),
+           of=lambda r: r.tip[..., 2] if r.tip.shape[-1] == 3 else None),
     Metric("seconds_regular", "wall time of the regular step (41) and growth (Pex)", "s", "seconds",
            diagnostic=True, of=lambda r: r.seconds.get("regular")),
     Metric("seconds_pushout", "wall time of the push-out (pig)", "s", "seconds", contact_only=True,

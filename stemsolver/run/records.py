@@ -1,11 +1,13 @@
-"""Plain-data records of a run: one per step, and a summary.
+"""Plain-data records of a run: one per step, the steps of a block as columns, and a summary.
 
 Nothing here knows about Hydra, Rerun or pandas; the pipeline turns these into
 recordings and tables.  ``StepRecord.scalars()`` is the row of the per-step
-metrics table.
+metrics table, ``StepBlock.columns()`` the same rows of a block of steps as
+columns (the numbers of its records' rows, with no record made).
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -71,15 +73,124 @@ class StepRecord:
     def tip(self) -> np.ndarray:
         return self.P[-1]
 
+    @property
+    def nodes(self) -> int:
+        """The nodes of the grown part."""
+        return len(self.P)
+
+    @property
+    def contacts(self) -> int:
+        """The nodes in the contact set chi(t)."""
+        return len(self.chi)
+
     def scalars(self) -> dict[str, float]:
         """The row of the per-step metrics table: the timelines, then every metric of
-        :data:`stemsolver.run.metrics.METRICS` that this record has."""
+        :data:`stemsolver.run.metrics.METRICS` that this record has (an int for a count, else a float)."""
         row = {"step": self.step, "t": self.t}
         for metric in METRICS:
             value = metric.value(self)
             if value is not None:
-                row[metric.name] = value
+                row[metric.name] = int(value) if metric.integer else float(value)
         return row
+
+
+@dataclass
+class StepBlock:
+    """Consecutive steps of a run as columns: for each step, the figures of its
+    :class:`StepRecord` (arrays, one entry a step; ``tip`` (count, d), ``seconds`` an array per phase timed,
+    none for the initial stem), and the arrays of its state (lists: P, chi, mu, omega).  Its records are made
+    only when asked for (:meth:`record`, :meth:`records`); its metrics rows are :meth:`columns`.
+    """
+
+    step: np.ndarray
+    t: np.ndarray
+    P: list[np.ndarray]
+    chi: list[np.ndarray]
+    mu: list[np.ndarray]
+    omega: list[np.ndarray]
+    E_before: np.ndarray
+    E_after: np.ndarray
+    omega_L2: np.ndarray
+    omega_Linf: np.ndarray
+    mu_mass: np.ndarray
+    energy: np.ndarray
+    pushout_iterations: np.ndarray
+    k_drift: np.ndarray
+    length: np.ndarray
+    nodes: np.ndarray
+    contacts: np.ndarray
+    tip: np.ndarray
+    seconds: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, records: list[StepRecord]) -> StepBlock:
+        """The block of the given records, in order (each with the same phases timed)."""
+        arrays = {name: np.array([getattr(record, name) for record in records])
+                  for name in ("step", "t", "E_before", "E_after", "omega_L2", "omega_Linf", "mu_mass", "energy",
+                               "pushout_iterations", "k_drift", "length", "nodes", "contacts", "tip")}
+        return cls(P=[r.P for r in records], chi=[r.chi for r in records], mu=[r.mu for r in records],
+                   omega=[r.omega for r in records],
+                   seconds={phase: np.array([r.seconds[phase] for r in records]) for phase in records[0].seconds},
+                   **arrays)
+
+    def __len__(self) -> int:
+        return len(self.step)
+
+    def record(self, i: int) -> StepRecord:
+        """The record of the block's step i (from 0; -1 the last)."""
+        return StepRecord(int(self.step[i]), float(self.t[i]), self.P[i], self.chi[i], self.mu[i], self.omega[i],
+                          float(self.E_before[i]), float(self.E_after[i]), float(self.omega_L2[i]),
+                          float(self.omega_Linf[i]), float(self.mu_mass[i]), float(self.energy[i]),
+                          int(self.pushout_iterations[i]), float(self.k_drift[i]), float(self.length[i]),
+                          {phase: float(values[i]) for phase, values in self.seconds.items()})
+
+    def records(self) -> list[StepRecord]:
+        """The records of the block's steps, in order."""
+        return [self.record(i) for i in range(len(self))]
+
+    def head(self, count: int) -> StepBlock:
+        """The block of the first ``count`` steps."""
+        return dataclasses.replace(self, **{f.name: getattr(self, f.name)[:count] for f in dataclasses.fields(self)
+                                            if f.name != "seconds"},
+                                   seconds={phase: values[:count] for phase, values in self.seconds.items()})
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The rows of the per-step metrics table of the block's steps, as columns: the timelines, then every
+        metric of :data:`stemsolver.run.metrics.METRICS` that the block's records have, each entry the number
+        of its record's :meth:`StepRecord.scalars` (int64 for a count, else float64)."""
+        columns = {"step": self.step, "t": self.t}
+        for metric in METRICS:
+            values = metric.value(self)
+            if values is not None:
+                columns[metric.name] = np.asarray(values, dtype=np.int64 if metric.integer else np.float64)
+        return columns
+
+
+def joined(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """The columns of consecutive blocks (:meth:`StepBlock.columns`), each joined block after block, in the
+    order the columns first appear: NaN in the rows of a block without the column (which makes a count
+    column float)."""
+    sizes = [len(next(iter(part.values()))) for part in parts]
+    names = dict.fromkeys(name for part in parts for name in part)
+    return {name: np.concatenate([part[name] if name in part else np.full(size, np.nan)
+                                  for part, size in zip(parts, sizes)]) for name in names}
+
+
+def divided(parts: list[dict], rows: int) -> tuple[list[dict], list[dict]]:
+    """Consecutive parts of a table (each a dict of columns of one length: arrays or lists) cut after their
+    first ``rows`` rows: the parts of those rows and the parts of the rest."""
+    head, tail, left = [], [], rows
+    for part in parts:
+        size = len(next(iter(part.values())))
+        if left >= size:
+            head.append(part)
+        elif left <= 0:
+            tail.append(part)
+        else:
+            head.append({column: values[:left] for column, values in part.items()})
+            tail.append({column: values[left:] for column, values in part.items()})
+        left -= size
+    return head, tail
 
 
 @dataclass

@@ -46,7 +46,7 @@ from ..geometry.vectors import middle
 from ..problem.model import EFFECTS, Model, Scene, SolverOptions, active_effects
 from ..pushout import sqp
 from ..pushout.sqp import PushOut
-from .records import RunSummary, Status, StepRecord
+from .records import RunSummary, Status, StepBlock, StepRecord, joined
 from ..regular.schemes import make_scheme, regular_advance
 from ..problem.stem import Grid, Stem, decay_of, grids_at
 from ..work import Work
@@ -111,13 +111,14 @@ Kept = namedtuple("Kept", ("status", "rounds", "E_before", "omega", "active", "d
 
 STEPS_PER_CALL = 16  # steps a compiled call in steps(): 16 steps of grids stay in the cache
 
-#: The scalars of a step's record, in the columns of :data:`Block`'s ``scalars``.
+#: The scalars of a step's record, in the columns of :data:`Block`'s ``scalars`` (then the d coordinates of its tip).
 SCALARS = ("E_before", "E_after", "omega_L2", "omega_Linf", "mu_mass", "energy", "pushout_iterations", "k_drift",
-           "length", "seconds_regular", "seconds_pushout")
+           "length", "seconds_regular", "seconds_pushout", "nodes", "contacts")
 
 #: What :func:`block` returns: the steps made; the state after the last (tangents k, extension k_ext, clinging's
 #: query bounds, the warm start of the next push-out); the
-#: figures of each step's record (lists of P, chi, mu and omega_k (n, r), and :data:`SCALARS` a row a step);
+#: figures of each step's record (lists of P, chi, mu and omega_k (n, r), and :data:`SCALARS` and the tip a row a
+#: step);
 #: the work (the regular steps' counts summed, the push-out rounds summed); and the last step's push-out: the
 #: tangents k0 and extension k_ext0 it started from, the warm start, last omega_k and factor e^{-beta dt} it
 #: was given, its status, E before it and diagnosis, whether its tangents are finite.
@@ -171,7 +172,7 @@ def block(start, schedule, fixed, contact, tol):
     chi_out = [np.empty(0, dtype=np.int64) for _ in range(0)]
     mu_out = [np.empty(0) for _ in range(0)]
     omega_out = [np.empty((0, r)) for _ in range(0)]
-    scalars = np.zeros((n_steps, len(SCALARS)))
+    scalars = np.zeros((n_steps, len(SCALARS) + d))
     counts, rounds, made = (0, 0.0, 0.0), 0, 0
     k0, k_ext0, warm_in, last_in, factor_in = k, k_ext, warm, last, 0.0
     status, E_before, diagnosis, finite = sqp.SOLVED, 0.0, sqp.Diagnosis(0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0), True
@@ -211,9 +212,11 @@ def block(start, schedule, fixed, contact, tol):
         mu_out.append(mu)
         omega_out.append(omega)
         row = (E_before, E_after, omega_L2, omega_Linf, mu_mass, J, float(count), k_drift, length,
-               advanced - start_clock, pushed - advanced)
+               advanced - start_clock, pushed - advanced, float(len(P)), float(len(chi)))
         for q in range(len(SCALARS)):
             scalars[i, q] = row[q]
+        for q in range(d):
+            scalars[i, len(SCALARS) + q] = P[-1, q]
         counts = (counts[0] + step_counts[0], counts[1] + step_counts[1], counts[2] + step_counts[2])
         rounds += count
         h, t, lengths, decay = end_h, times[i], end_lengths, end_decay
@@ -302,11 +305,11 @@ class Simulation:
         A step after which the run cannot go on sets ``ending``: a breakdown (B) of the push-out
         (its record is the state the push-out reached), or a non-finite tangent (``failed``).
         """
-        return self.block(1)[-1]
+        return self.block(1).record(-1)
 
-    def block(self, size: int) -> list[StepRecord]:
+    def block(self, size: int) -> StepBlock:
         """Up to ``size`` steps in one compiled call (:func:`block`), fewer when the run reaches T or a step
-        sets ``ending`` (the last of the records returned); the records of the steps made, in order (none left
+        sets ``ending`` (the last of the block); the steps made, in order, as a :class:`StepBlock` (none left
         to T: a RuntimeError).  The grids of the steps' times and their weights e^{-beta age}
         (numpy's exp, over all of them at once) are made beforehand (:meth:`schedule`); the operators are
         left as the steps one by one would leave them: the stem, clinging's query bounds, the work counted,
@@ -332,17 +335,17 @@ class Simulation:
         stem.step_to(done.k, done.k_ext, end, (growth.beta, decay))
         bounds.middles, bounds.least = done.query
         growth.count(*done.counts)
-        records, plane, clocked = [], stem.dim == 2, self.work.seconds
-        for i, row in enumerate(done.scalars.tolist()):
-            regular = row[9] if KERNEL_CLOCK else elapsed / made  # no kernel clock: the whole call is regular
-            clocked["regular"] += regular
-            if contact:
-                clocked["pushout"] += row[10]
-            omega = done.omega[i]
-            records.append(StepRecord(first + i + 1, times[i], done.P[i], done.chi[i], done.mu[i],
-                                      omega[:, 0] if plane else omega, row[0], row[1], row[2], row[3], row[4], row[5],
-                                      int(row[6]), row[7], row[8],
-                                      {"regular": regular, "pushout": row[10]} if contact else {"regular": regular}))
+        scalars = dict(zip(SCALARS, done.scalars.T))
+        regular, pushout = scalars.pop("seconds_regular"), scalars.pop("seconds_pushout")
+        if not KERNEL_CLOCK:  # the whole call is the regular phase
+            regular = np.full(made, elapsed / made)
+        seconds = {"regular": regular, "pushout": pushout} if contact else {"regular": regular}
+        for phase, values in seconds.items():
+            self.work.seconds[phase] += float(values.sum())
+        scalars.update({count: scalars[count].astype(np.int64) for count in ("pushout_iterations", "nodes", "contacts")})
+        steps = StepBlock(step=np.arange(first + 1, first + made + 1), t=schedule[0][:made], P=done.P, chi=done.chi,
+                          mu=done.mu, omega=[omega[:, 0] for omega in done.omega] if stem.dim == 2 else done.omega,
+                          tip=done.scalars[:, len(SCALARS):], seconds=seconds, **scalars)
         self.steps_made = first + made
         breakdown = None
         if contact:
@@ -358,7 +361,7 @@ class Simulation:
             self.ending = Status.BREAKDOWN, f"t = {t_end:.6g}: {breakdown.message}", {
                 "t": t_end, "s": breakdown.s, "node": breakdown.node, "point": breakdown.point.tolist(),
                 "row_norm": breakdown.row_norm, "depth": breakdown.depth, "diagnostic": breakdown.message}
-        return records
+        return steps
 
     def schedule(self, times: list[float]) -> tuple:
         """The schedule of steps to ``times`` (:func:`block`'s): the times, the number of frozen grids a step
@@ -383,60 +386,70 @@ class Simulation:
         part = slice(offsets[g], offsets[g + 1])
         return Grid(float(times[made - 1]), h[part], age[part], lengths[part]), decay[part]
 
-    def steps(self, until: Callable[[StepRecord], bool] | None = None) -> Iterator[StepRecord]:
-        """Advance to T, yielding one record per step, step 0 (the initial stem) first, and the
-        record of a breakdown step (not that of a failed one); sets ``summary`` at the end.  The steps
-        are made ``steps_per_call`` at a time (:meth:`block`), one at a time with a stop condition.
+    def blocks(self, until: Callable[[StepRecord], bool] | None = None) -> Iterator[StepBlock]:
+        """Advance to T, yielding the steps as blocks (:class:`StepBlock`): step 0 (the initial stem) alone
+        first, then ``steps_per_call`` steps a block (:meth:`block`; one a block with a stop condition), the
+        last one ending with a breakdown step (not with a failed one); sets ``summary`` at the end.
 
-        ``until``: a stop condition; the run ends with status ``stopped`` after the first record
-        for which it is true, before the final time."""
+        ``until``: a stop condition on a record; the run ends with status ``stopped`` after the first
+        record for which it is true, before the final time."""
         record = self.record()
-        yield record
+        yield StepBlock.of([record])
         size = 1 if until is not None else self.steps_per_call
         while self.ending is None and self.steps_made < self.n_steps:
             if until is not None and until(record):
                 self.ending = Status.STOPPED, f"the stop condition held at t = {record.t:.6g}", None
                 break
-            records = self.block(size)
-            yield from records[:-1]
-            record = records[-1]
-            if self.ending is None or self.ending[0] is Status.BREAKDOWN:
-                yield record
+            steps = self.block(size)
+            if self.ending is not None and self.ending[0] is not Status.BREAKDOWN:
+                steps = steps.head(len(steps) - 1)
+            if len(steps):
+                if until is not None:
+                    record = steps.record(-1)
+                yield steps
         status, message, breakdown = self.ending or (Status.COMPLETED, "", None)
         self.summary = RunSummary(status, message, self.steps_made, self.stem.t, tuple(sorted(self.effects)),
                                   self.work.phase_seconds(), self.work.counters(), breakdown)
 
+    def steps(self, until: Callable[[StepRecord], bool] | None = None) -> Iterator[StepRecord]:
+        """The records of :meth:`blocks`, one per step: step 0 (the initial stem) first, and the record of a
+        breakdown step (not that of a failed one); sets ``summary`` at the end."""
+        for steps in self.blocks(until):
+            yield from steps.records()
+
     def run(self, callback: Callable[[StepRecord], None] | None = None,
             until: Callable[[StepRecord], bool] | None = None) -> Run:
         """All the steps: the metrics of each, the record of every ``keep_every``-th and of the
-        last; ``callback`` sees each record as it is made, ``until`` is a stop condition (:meth:`steps`)."""
-        rows, records, every = [], [], self.options.keep_every
-        for record in self.steps(until):
-            rows.append(record.scalars())
-            if record.step % every == 0:
-                records.append(record)
-            if callback is not None:
+        last; ``callback`` sees each record as it is made, ``until`` is a stop condition (:meth:`blocks`)."""
+        columns, records, every = [], [], self.options.keep_every
+        for steps in self.blocks(until):
+            columns.append(steps.columns())
+            made = steps.records() if callback is not None else None  # else only the records kept are made
+            for record in made or ():
                 callback(record)
-        if record.step % every:
-            records.append(record)
-        return Run(self.summary, records, rows)
+            pick = steps.record if made is None else made.__getitem__
+            records.extend(pick(i) for i in np.flatnonzero(steps.step % every == 0))
+        if steps.step[-1] % every:
+            records.append(pick(-1))
+        return Run(self.summary, records, joined(columns))
 
 
 @dataclass
 class Run:
     """A finished run: its summary, the records kept (every ``keep_every``-th step and the last,
-    :class:`~stemsolver.run.records.StepRecord`) and the metrics row of every step."""
+    :class:`~stemsolver.run.records.StepRecord`) and the metrics of every step, as columns (those of
+    :meth:`~stemsolver.run.records.StepBlock.columns`, NaN in a step without the metric)."""
 
     summary: RunSummary
     records: list[StepRecord]
-    rows: list[dict[str, float]]
+    metrics: dict[str, np.ndarray]
 
     def frame(self):
         """The metrics of every step as a pandas DataFrame indexed by ``step`` (columns ``t`` and
         :data:`stemsolver.run.metrics.METRICS`); pandas is imported here only, for a notebook."""
         import pandas as pd
 
-        return pd.DataFrame(self.rows).set_index("step")
+        return pd.DataFrame(self.metrics).set_index("step")
 
     def curves(self) -> list[tuple[float, np.ndarray]]:
         """(t, P) of the records kept: the time and the nodes of the grown part, (n + 1, d)."""

@@ -11,7 +11,8 @@ import re
 import numpy as np
 import pytest
 
-from stemsolver import Run, Simulation, simulate
+from stemsolver import Run, Simulation, StepBlock, simulate
+from stemsolver.run.records import joined
 from stemsolver.shapes.field import DistanceField
 from stemsolver.run.outcomes import outcome_measures
 
@@ -164,7 +165,7 @@ def test_fine_grid_is_stable_and_costs_linearly_per_step():
     for record in sim.steps():
         records.append(record)
         evaluations.append(sim.work.counters()["distance_evaluations"])
-    run = Run(sim.summary, records, [record.scalars() for record in records])
+    run = Run(sim.summary, records, joined([StepBlock.of([record]).columns() for record in records]))
     check_run(run, scene, options)
     assert run.summary.status == "completed"
     recs = records[1:]

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from stemsolver import Scene, SolverOptions, StraightStem
+from stemsolver import Scene, SolverOptions, StepBlock, StepRecord, StraightStem
 from stemsolver.problem.paper import simulation2
 
 #: The paper's Simulation 2 (gamma = 7) at a coarse grid: about 60 steps, most of them in contact.
@@ -16,13 +16,18 @@ CONFIG = {"experiment": "two_obstacles", "model": {"beta": 2.0, "gamma": 7.0, "c
           "solver": {"ds": 0.05, "dt": None}}
 
 
+def blocks_of(records: list[StepRecord], size: int = 16) -> list[StepBlock]:
+    """Records in blocks as a run streams them: step 0 alone, then ``size`` steps a block."""
+    return [StepBlock.of(records[:1])] + [StepBlock.of(records[i:i + size]) for i in range(1, len(records), size)]
+
+
 def write_recording(path: Path, scene: Scene, run, *, config=None, **options) -> Path:
-    """Stream a finished run's records into a recording at ``path``, as the app does."""
+    """Stream a finished run's records into a recording at ``path``, in blocks as the app does."""
     from pipeline.recording.recording import RunRecording
 
     recording = RunRecording(path, scene=scene, effects=run.summary.effects, config=config or {},
                              version="0.1.0", **options)
-    for record in run.records:
-        recording.on_step(record)
+    for steps in blocks_of(run.records):
+        recording.on_block(steps)
     recording.on_close(run.summary)
     return path

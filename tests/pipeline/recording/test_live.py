@@ -18,7 +18,7 @@ from pipeline.studies.pictures import COLOR_TOLERANCE
 from pipeline.recording.blueprint import STEM_COLOR
 from pipeline.recording.replay import metrics_table
 from pipeline.tables.io import read_table
-from stemsolver import ConfigError
+from stemsolver import ConfigError, StepBlock
 
 from tests.pipeline.recording.browser import BrowserUnavailable, screenshot_when
 from tests.pipeline.recording.recording_runs import TWO_DISCS
@@ -156,10 +156,10 @@ def test_a_viewer_gone_mid_run_neither_holds_the_close_nor_spoils_the_file(tmp_p
                              viewer=viewer.LiveViewer("connect", viewer.grpc_url(port)))
     half = len(contact_run.records) // 2
     for record in contact_run.records[:half]:
-        recording.on_step(record)
+        recording.on_block(StepBlock.of([record]))
     viewer.stop(server)
     for record in contact_run.records[half:]:
-        recording.on_step(record)
+        recording.on_block(StepBlock.of([record]))
     clock = time.monotonic()
     with pytest.raises(RecordingFailed) as failed:
         recording.on_close(contact_run.summary)

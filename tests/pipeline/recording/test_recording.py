@@ -14,7 +14,7 @@ from pipeline.recording.recording import OBSTACLE_COLOR, RunRecording
 from pipeline.recording.replay import dataset, final_curve, metrics_table, properties
 from pipeline.recording.writer import contact_radii
 from stemsolver import (Box, Capsule, Clinging, ConfigError, Disc, HalfPlane, Model, Scene, SolverOptions,
-                        StraightStem, Union, simulate)
+                        StepBlock, StraightStem, Union, simulate)
 from stemsolver.shapes.capsule import outline, quaternion_from_z
 
 from tests.pipeline.recording.recording_runs import FREE, TWO_DISCS, write_recording
@@ -111,10 +111,10 @@ def test_runs_in_one_process_do_not_mix(tmp_path, contact_run, free_run):
                                version="0.1.0") for name, scene, run in
                   (("contact", TWO_DISCS, contact_run), ("free", FREE, free_run))]
     for a, b in zip(contact_run.records, free_run.records):  # interleaved, step by step
-        recordings[0].on_step(a)
-        recordings[1].on_step(b)
+        recordings[0].on_block(StepBlock.of([a]))
+        recordings[1].on_block(StepBlock.of([b]))
     for record in contact_run.records[len(free_run.records):]:
-        recordings[0].on_step(record)
+        recordings[0].on_block(StepBlock.of([record]))
     recordings[0].on_close(contact_run.summary)
     recordings[1].on_close(free_run.summary)
     assert_table_holds(metrics_table(tmp_path / "contact.rrd"), contact_run)
@@ -124,13 +124,13 @@ def test_runs_in_one_process_do_not_mix(tmp_path, contact_run, free_run):
 def test_close_is_idempotent_and_ends_logging(tmp_path, free_run):
     recording = RunRecording(tmp_path / "r.rrd", scene=FREE, effects=free_run.summary.effects, config={},
                              version="0.1.0")
-    recording.on_step(free_run.records[0])
+    recording.on_block(StepBlock.of(free_run.records[:1]))
     recording.on_close(free_run.summary)
     size = (tmp_path / "r.rrd").stat().st_size
     recording.on_close(free_run.summary)
     assert (tmp_path / "r.rrd").stat().st_size == size
     with pytest.raises(RuntimeError, match="closed"):
-        recording.on_step(free_run.records[1])
+        recording.on_block(StepBlock.of(free_run.records[1:2]))
     assert stem_steps(tmp_path / "r.rrd") == [0]
 
 

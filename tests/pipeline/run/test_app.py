@@ -12,6 +12,8 @@ from pipeline.tables.compare import ignored
 from pipeline.tables.io import read_json, read_table
 from stemsolver import Simulation
 
+from tests.pipeline.run.crashes import crashing_after
+
 COARSE = ["+experiment=two_obstacles", "solver.ds=0.02", "solver.T=3", "recording=off"]
 
 
@@ -50,7 +52,7 @@ def test_every_run_loads_its_kernels_before_its_first_step(compose_experiment, t
     """Each run, and each level of a ladder, calls ``Simulation.prepare`` before it steps, so that the first
     step's clocks (``seconds_regular``, ``seconds_pushout``, a level's CPU) do not count the kernels' loading."""
     calls = []
-    prepare, steps = Simulation.prepare, Simulation.steps
+    prepare, blocks = Simulation.prepare, Simulation.blocks
 
     def prepared(self):
         calls.append(("prepare", id(self), self.steps_made))
@@ -58,10 +60,10 @@ def test_every_run_loads_its_kernels_before_its_first_step(compose_experiment, t
 
     def stepped(self, *args):
         calls.append(("steps", id(self), self.steps_made))
-        yield from steps(self, *args)
+        yield from blocks(self, *args)
 
     monkeypatch.setattr(Simulation, "prepare", prepared)
-    monkeypatch.setattr(Simulation, "steps", stepped)
+    monkeypatch.setattr(Simulation, "blocks", stepped)
     overrides = COARSE + ([f"solver.tolerance={tolerance}", "solver.scheme=auto"] if tolerance else [])
     row = run_experiment(compose_experiment(overrides, tmp_path), overrides)
     assert row["status"] in ("completed", "unresolved")
@@ -72,17 +74,9 @@ def test_every_run_loads_its_kernels_before_its_first_step(compose_experiment, t
 
 @pytest.fixture
 def crash_after(monkeypatch):
-    """Make the solver raise after ``n`` steps."""
+    """Make the solver raise after ``n`` steps (0 to n - 1 streamed)."""
     def arm(n: int) -> None:
-        steps = Simulation.steps
-
-        def failing(self):
-            for record in steps(self):
-                if record.step == n:
-                    raise FloatingPointError("injected fault")
-                yield record
-
-        monkeypatch.setattr(pipeline.run.experiment.Simulation, "steps", failing)
+        monkeypatch.setattr(pipeline.run.experiment.Simulation, "blocks", crashing_after(n, FloatingPointError("injected fault")))
 
     return arm
 

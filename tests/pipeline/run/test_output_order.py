@@ -12,6 +12,8 @@ from pipeline.tables.compare import ignored
 from pipeline.tables.io import read_table
 from stemsolver import Simulation
 
+from tests.pipeline.run.crashes import crashing_after
+
 OVERRIDES = ["+experiment=free_stem", "solver.ds=0.05", "solver.T=1.5", "recording=off"]
 
 
@@ -33,15 +35,7 @@ def renames(monkeypatch):
 
 def crash_after(monkeypatch, steps: int) -> None:
     """Make every simulation raise after ``steps`` steps, as a bug mid-run would."""
-    original = Simulation.steps
-
-    def crashing(self):
-        for i, record in enumerate(original(self)):
-            if i == steps:
-                raise RuntimeError("planted crash")
-            yield record
-
-    monkeypatch.setattr(Simulation, "steps", crashing)
+    monkeypatch.setattr(Simulation, "blocks", crashing_after(steps, RuntimeError("planted crash")))
 
 
 @pytest.mark.parametrize("crash", [None, 4], ids=["completed", "crash-mid-run"])

@@ -18,7 +18,7 @@ import pytest
 from pipeline.tables.metrics import METRICS
 from pipeline.run.sinks import Extremes
 from pipeline.run.summary import final_state, flatten, summary_row
-from stemsolver import Disc, RunSummary, StepRecord
+from stemsolver import Disc, RunSummary, StepBlock, StepRecord
 from stemsolver.run.outcomes import outcome_measures
 
 OBSTACLES = (Disc((0.5, 1.0), 0.3), Disc((-1.0, 2.0), 0.5))
@@ -37,10 +37,14 @@ def metrics_table(rows: int, seed: int = 0) -> pd.DataFrame:
 
 
 def extremes(metrics: pd.DataFrame) -> dict:
-    """The summary's reductions of the rows of ``metrics``, streamed step by step into the run's sink."""
-    sink = Extremes()
-    for step, row in enumerate(metrics.to_dict("records")):
-        sink.on_step(record(step, [[0.0, 0.0], [0.0, 0.1]], 0.1 * step), row)
+    """The summary's reductions of the rows of ``metrics``, streamed into the run's sink in blocks of 1, 2, 3, ...
+    steps."""
+    sink, first = Extremes(), 0
+    while first < len(metrics):
+        last = min(len(metrics), 2 * first + 1)
+        steps = StepBlock.of([record(step, [[0.0, 0.0], [0.0, 0.1]], 0.1 * step) for step in range(first, last)])
+        sink.on_block(steps, {name: column.to_numpy() for name, column in metrics.iloc[first:last].items()})
+        first = last
     return sink.reductions()
 
 

@@ -15,6 +15,8 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pipeline.tables.io import FORMATS, GrowingTable, read_table, write_json, write_table
 
@@ -147,3 +149,46 @@ def test_after_a_write_error_abandon_keeps_the_partial_csv_and_drops_the_tempora
     assert list(read_table(tmp_path / "metrics.partial.csv")["step"]) == list(range(5))
     assert list(table.read(["step"])["step"]) == list(range(5))
     np.testing.assert_array_equal(pd.read_csv(tmp_path / "metrics.partial.csv").columns, list(rows(0, 1)[0]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(sizes=st.lists(st.integers(1, 9), min_size=1, max_size=12), flush_rows=st.integers(1, 7),
+       missing=st.sets(st.integers(0, 11)))
+def test_blocks_of_columns_make_the_table_their_rows_make_in_flushes_of_whole_flush_rows(sizes, flush_rows, missing):
+    """Rows given as blocks of columns (as a run's blocks of steps give them) make, in CSV and Parquet, the table
+    the same rows make one by one; a block without a column holds nulls there; each flush appends exactly
+    ``flush_rows`` rows, the close the rest."""
+    import tempfile
+    from pathlib import Path
+
+    total = sum(sizes)
+    every = [{"step": i, "t": 0.1 * i, "E_after": 1e-7 * i, "label": f"s{i}"} for i in range(total)]
+    blocks, first = [], 0
+    for b, size in enumerate(sizes):
+        block = {column: [row[column] for row in every[first:first + size]] for column in every[0]}
+        block["step"], block["t"] = np.array(block["step"]), np.array(block["t"])
+        if b in missing and b:  # the first block has every column: they are the table's
+            del block["E_after"]
+            for row in every[first:first + size]:
+                row["E_after"] = None
+        blocks.append(block)
+        first += size
+    with tempfile.TemporaryDirectory() as folder:
+        by_rows, by_blocks = GrowingTable(Path(folder) / "rows"), GrowingTable(Path(folder) / "blocks", flush_rows)
+        for row in every:
+            by_rows.append(row)
+        given_rows = 0
+        for block in blocks:
+            by_blocks.extend(block)
+            given_rows += len(block["step"])
+            if by_blocks.full:
+                by_blocks.flush()
+                assert by_blocks.rows_kept % flush_rows == 0 and 0 <= given_rows - by_blocks.rows_kept < flush_rows
+        by_rows.finish()
+        by_blocks.finish()
+        assert by_blocks.rows_kept == total
+        assert (Path(folder) / "blocks.csv").read_bytes() == (Path(folder) / "rows.csv").read_bytes()
+        for suffix in FORMATS:
+            pd.testing.assert_frame_equal(read_table(Path(folder) / f"blocks{suffix}"),
+                                          read_table(Path(folder) / f"rows{suffix}"))
+        assert pq.read_schema(Path(folder) / "blocks.parquet") == pq.read_schema(Path(folder) / "rows.parquet")
