@@ -90,32 +90,37 @@ def grid_at(t: float, ds: float, alpha: float) -> Grid:
 @kernel
 def grown_schedule(times, ds):
     """The grids of the stem grown to each of ``times`` (:func:`grown_params`), concatenated: the parameter
-    lengths h, the ages of their middles, the i of each segment, and the offsets of each time's segments."""
+    lengths h, the ages of their middles, and the offsets of each time's segments."""
     offsets = np.zeros(len(times) + 1, dtype=np.int64)
     for g in range(len(times)):
         offsets[g + 1] = offsets[g] + segment_count(times[g], ds)
-    h, age, index = np.empty(offsets[-1]), np.empty(offsets[-1]), np.empty(offsets[-1], dtype=np.int64)
-    for g in range(len(times)):
-        n = offsets[g + 1] - offsets[g]
-        for i in range(n):  # segment_params and ages of grown_params, segment by segment
-            h_i = segment_param(i, n, times[g], ds)
-            h[offsets[g] + i], age[offsets[g] + i], index[offsets[g] + i] = h_i, times[g] - birth(i, h_i, ds), i
-    return h, age, index, offsets
+    h, age = np.empty(offsets[-1]), np.empty(offsets[-1])
+    for g in range(len(times)):  # segment_params and ages of grown_params, segment by segment
+        a, n, t = offsets[g], offsets[g + 1] - offsets[g], times[g]
+        for i in range(n - 1):  # the segments before the last, of parameter length ds: a loop without a branch
+            h[a + i], age[a + i] = ds, t - birth(i, ds, ds)
+        rest = segment_param(n - 1, n, t, ds)
+        h[a + n - 1], age[a + n - 1] = rest, t - birth(n - 1, rest, ds)
+    return h, age, offsets
 
 
 def grids_at(times: np.ndarray, ds: float, alpha: float) -> tuple:
     """The :data:`Grid` parts of the stem grown to each of ``times`` (:func:`grid_at`), concatenated: h,
     ages and lengths ell (element by element the numbers of :func:`grid_at`), with the offsets of each
     time's segments."""
-    h, age, index, offsets = grown_schedule(times, float(ds))
-    each = np.repeat(times, np.diff(offsets)) if not math.isinf(alpha) else 0.0
-    return h, age, cell_lengths(h, ds, each, alpha, index), offsets
+    h, age, offsets = grown_schedule(times, float(ds))
+    if math.isinf(alpha):
+        return h, age, cell_lengths(h, ds, 0.0, alpha), offsets
+    sizes = np.diff(offsets)
+    index = np.arange(offsets[-1]) - np.repeat(offsets[:-1], sizes)  # the i of each segment in its grid
+    return h, age, cell_lengths(h, ds, np.repeat(times, sizes), alpha, index), offsets
 
 
 def decay_of(age: np.ndarray, beta: float) -> np.ndarray:
     """e^{-beta age}: numpy's exp over the whole array (a compiled loop would take the C library's exp
-    segment by segment, several times slower)."""
-    return np.exp(-beta * age)
+    segment by segment, several times slower), in the array of the product."""
+    decay = np.multiply(age, -beta)
+    return np.exp(decay, out=decay)
 
 
 def polygon_tip(k: np.ndarray, lengths: np.ndarray) -> np.ndarray:

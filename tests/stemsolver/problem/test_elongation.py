@@ -16,6 +16,7 @@ import pytest
 from stemsolver import CurveStem, SolverOptions, simulate
 
 from stemsolver.problem.paper import simulation1, simulation2
+from stemsolver.problem.stem import decay_of, grid_at, grids_at
 
 ALPHA = 2.0
 
@@ -78,3 +79,18 @@ def test_a_space_curve_keeps_its_shape_and_length():
     assert ell.sum() == pytest.approx(length, rel=1e-9)
     u = nodes[:, 2] / 0.6  # the helix parameter of each node's height
     np.testing.assert_allclose(nodes, helix(u), atol=ds ** 2)
+
+
+@pytest.mark.parametrize("alpha", [np.inf, 2.0])
+def test_a_block_s_grids_are_the_grids_of_its_times_to_the_last_bit(alpha):
+    """``grids_at`` makes the grids of a block of times at once (the schedule of ``Simulation.block``): each is
+    ``grid_at`` of its time, h, ages and lengths ell to the last bit, whether the tip segment is whole or short,
+    and ``decay_of`` is numpy's e^{-beta age} of them."""
+    ds = 0.01
+    times = np.array([0.3, 0.3 + ds / 3, 0.31, 0.5 - 1e-12, 0.5, 1.234567, 2.0])
+    h, age, lengths, offsets = grids_at(times, ds, alpha)
+    for g, t in enumerate(times):
+        grid, part = grid_at(t, ds, alpha), slice(offsets[g], offsets[g + 1])
+        for name, values in (("h", h), ("age", age), ("lengths", lengths)):
+            np.testing.assert_array_equal(values[part], getattr(grid, name), err_msg=f"{name} at t = {t}")
+    np.testing.assert_array_equal(decay_of(age, 3.0), np.exp(-3.0 * age))
