@@ -8,6 +8,7 @@ columns (the numbers of its records' rows, with no record made).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -94,6 +95,11 @@ class StepRecord:
         return row
 
 
+#: The fields of a :class:`StepRecord` but its ``seconds``, in order; those that are arrays of the step.
+RECORD_FIELDS = tuple(f.name for f in dataclasses.fields(StepRecord) if f.name != "seconds")
+ARRAY_FIELDS = ("P", "chi", "mu", "omega")
+
+
 @dataclass
 class StepBlock:
     """Consecutive steps of a run as columns: for each step, the figures of its
@@ -136,17 +142,23 @@ class StepBlock:
     def __len__(self) -> int:
         return len(self.step)
 
+    @functools.cached_property
+    def _fields(self) -> list[list]:
+        """The fields of the block's records (but ``seconds``), in :class:`StepRecord`'s order: a list each, of
+        Python numbers (``tolist``) or of the arrays of the steps."""
+        return [getattr(self, name) if name in ARRAY_FIELDS else getattr(self, name).tolist() for name in RECORD_FIELDS]
+
     def record(self, i: int) -> StepRecord:
         """The record of the block's step i (from 0; -1 the last)."""
-        return StepRecord(int(self.step[i]), float(self.t[i]), self.P[i], self.chi[i], self.mu[i], self.omega[i],
-                          float(self.E_before[i]), float(self.E_after[i]), float(self.omega_L2[i]),
-                          float(self.omega_Linf[i]), float(self.mu_mass[i]), float(self.energy[i]),
-                          int(self.pushout_iterations[i]), float(self.k_drift[i]), float(self.length[i]),
+        return StepRecord(*(values[i] for values in self._fields),
                           {phase: float(values[i]) for phase, values in self.seconds.items()})
 
     def records(self) -> list[StepRecord]:
         """The records of the block's steps, in order."""
-        return [self.record(i) for i in range(len(self))]
+        phases = tuple(self.seconds)
+        seconds = ([dict(zip(phases, times)) for times in zip(*(self.seconds[phase].tolist() for phase in phases))]
+                   if phases else [{} for _ in range(len(self))])
+        return [StepRecord(*fields) for fields in zip(*self._fields, seconds)]
 
     def head(self, count: int) -> StepBlock:
         """The block of the first ``count`` steps."""

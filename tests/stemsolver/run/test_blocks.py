@@ -44,6 +44,8 @@ def test_a_block_s_columns_are_its_records_rows_and_its_records_those_steps_give
                     assert same.scalars()[name] == value, name
             for field in ("P", "chi", "mu", "omega"):
                 np.testing.assert_array_equal(getattr(record, field), getattr(same, field))
+            assert record == block.record(i) and type(record.step) is type(record.pushout_iterations) is int
+            assert all(type(value) is float for value in (record.t, record.E_before, record.length, *record.seconds.values()))
 
 
 def test_the_run_s_frame_is_its_records_rows_and_a_block_of_records_gives_them_back():
