@@ -200,18 +200,11 @@ EQUIVALENT: dict[str, str] = {
     "pipeline.tables.compare.x_main__mutmut_39": "harmless: " + _HELP,
     # pipeline/tables/io.py
     "pipeline.tables.io.x_write_table__mutmut_14": _INDEX_NONE,
-    "pipeline.tables.io.xǁGrowingTableǁflush__mutmut_18": _INDEX_NONE,
     "pipeline.tables.io.x_write_json__mutmut_12": _NO_NAN_LEFT,
     "pipeline.tables.io.x_write_json__mutmut_16": _NO_NAN_LEFT,
     "pipeline.tables.io.x_write_json__mutmut_19": _NO_NAN_LEFT,
-    "pipeline.tables.io.xǁGrowingTableǁ__init____mutmut_9": "harmless: the temporary Parquet file is named .PARQUET until renamed",
     "pipeline.tables.io.xǁGrowingTableǁ__init____mutmut_13": "None is as false as False (finished is only tested for truth)",
-    "pipeline.tables.io.xǁGrowingTableǁflush__mutmut_28": "a chunk's index is a fresh RangeIndex, which preserve_index=None keeps "
-                                                       "only as metadata: the rows read back the same",
-    "pipeline.tables.io.xǁGrowingTableǁflush__mutmut_31": "a chunk's index is a fresh RangeIndex, which preserve_index=None keeps "
-                                                       "only as metadata: the rows read back the same",
-    "pipeline.tables.io.xǁGrowingTableǁread__mutmut_16": "harmless: the dtype of a table without rows; no value is ever read from it",
-    "pipeline.tables.io.xǁGrowingTableǁread__mutmut_18": "harmless: the dtype of a table without rows; no value is ever read from it",
+    "pipeline.tables.io.xǁGrowingTableǁread__mutmut_12": "harmless: the dtype of a table without rows; no value is ever read from it",
     # pipeline/run/summary.py
     "pipeline.run.summary.x_extremes__mutmut_9": _NAN,
     # stemsolver/problem/stem.py
@@ -303,15 +296,15 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.run.solver.x_block__mutmut_10": ("the width of the empty omega_k and of the plane's zero omega "
                                                  "without contact: a record takes the plane's first column, an "
                                                  "empty last omega_k is a cold start whatever its width"),
-    "stemsolver.run.solver.x_block__mutmut_45": "a block makes one step at least, which sets the count",
+    "stemsolver.run.solver.x_block__mutmut_46": "a block makes one step at least, which sets the count",
     **{f"stemsolver.run.solver.x_block__mutmut_{n}": ("the diagnosis before the first step is read by no one: a "
        "step with contact sets its own, and one without none is read (a None would not compile)")
-       for n in (50, 55, 65, 70)},
-    "stemsolver.run.solver.x_block__mutmut_113": ("the fourth grid slot is read by strang only, whose three frozen "
+       for n in (51, 56, 66, 71)},
+    "stemsolver.run.solver.x_block__mutmut_114": ("the fourth grid slot is read by strang only, whose three frozen "
                                                   "grids fill it (a None would not compile)"),
-    "stemsolver.run.solver.x_block__mutmut_161": ("the ages t - sigma are read by the energy only where e^{-beta "
+    "stemsolver.run.solver.x_block__mutmut_162": ("the ages t - sigma are read by the energy only where e^{-beta "
                                                   "age} underflows (None would not compile)"),
-    "stemsolver.run.solver.xǁSimulationǁblock__mutmut_158": ("the kept rounds' ages are read by the energy only where "
+    "stemsolver.run.solver.xǁSimulationǁblock__mutmut_154": ("the kept rounds' ages are read by the energy only where "
                                                             "e^{-beta age} underflows"),
     "stemsolver.run.solver.xǁSimulationǁschedule__mutmut_30": "the times are floats: numpy's default dtype for them",
     "stemsolver.run.solver.xǁSimulationǁrecord__mutmut_26": "a zero mass at the root is no contact",

@@ -76,7 +76,7 @@ def error_estimate(scene: Scene, model: Model, options: SolverOptions, P: np.nda
     try:
         check_resolution(scene, model, companion)
         sim = Simulation(scene, model, companion)
-        final = deque(sim.steps(), maxlen=1)[0]
+        final = deque(sim.blocks(), maxlen=1)[0].record(-1)
         row["error_companion"] = sim.summary.status
     except ConfigError as error:
         final, row["error_companion"] = None, f"failed: {error}"
