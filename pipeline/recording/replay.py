@@ -18,12 +18,18 @@ read up to the rows its last digest covers, and says so.  A file that is
 missing, empty, not an RRD at all, damaged (unreadable, or its numbers do not
 match the digest) or written by another program (no digest) stops with one
 line on stderr and exit status 2 (Rerun's own log lines on it are kept off
-stderr while the file is read).
+stderr while the file is read).  Rerun's Arrow reader trusts the offsets in a
+chunk, and a damaged one makes it panic, which ends the process that decodes
+it: so a recording is decoded first by ``rerun rrd verify``, in a process of
+its own (:func:`decodable`), and read here only if that process did not crash.
 """
 from __future__ import annotations
 
 import argparse
 import os
+import re
+import signal
+import subprocess
 import sys
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -36,6 +42,7 @@ import rerun as rr
 import rerun_bindings
 
 from ..tables.metrics import INTEGER_COLUMNS, METRICS
+from .viewer import rerun_binary
 from .writer import metrics_digest
 
 SCALARS = ":Scalars:scalars"
@@ -65,6 +72,20 @@ def check(path: Path) -> bool:
         raise RecordingError(f"{path}: damaged recording: {_one_line(error)}") from None
 
 
+def decodable(path: Path) -> None:
+    """Raise :class:`RecordingError` if Rerun's decoder crashes on the recording: ``rerun rrd verify`` decodes
+    every chunk of it in a process of its own (a damaged offset in a chunk makes Rerun's Arrow reader panic,
+    which in this process would abort it).  What the check finds otherwise (a missing footer, a file that is
+    not an RRD) is left to the reading, which names it."""
+    done = subprocess.run([rerun_binary(), "rrd", "verify", str(path)], capture_output=True, text=True)
+    if done.returncode in (0, 1):  # verified, or errors found and reported: no crash
+        return
+    panic = re.search(r"panicked at '([^']*)'", done.stderr) or re.search(r"panicked at [^\n]*:\n([^\n]+)", done.stderr)
+    why = (panic.group(1) if panic else f"killed by {signal.Signals(-done.returncode).name}" if done.returncode < 0
+           else f"exit status {done.returncode}")
+    raise RecordingError(f"{path}: damaged recording: Rerun's decoder crashes on it ({why[:160]})")
+
+
 def _one_line(error: Exception) -> str:
     """The first line of an error's message."""
     return next((line.strip() for line in str(error).splitlines() if line.strip()), type(error).__name__)
@@ -75,6 +96,7 @@ def dataset(path: Path) -> Iterator:
     """The recording as a one-segment catalog dataset, served on 127.0.0.1 while in use."""
     path = Path(path)
     complete = check(path)
+    decodable(path)
     try:
         server = rr.server.Server(host="127.0.0.1", datasets={"run": [str(path)]})
     except Exception as error:  # whatever Rerun raises on a file it cannot load

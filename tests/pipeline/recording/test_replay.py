@@ -118,6 +118,38 @@ def test_damaged_recording_is_read_back_identically_or_refused(contact_rrd, tmp_
         assert out == expected[1]
 
 
+PANIC = """
+thread 'rerun-rrd-in' panicked at 'the offset of the new Buffer cannot exceed the existing length: slice offset=1193'
+arrow-buffer-58.3.0/src/buffer/immutable.rs:299
+stack backtrace:
+   0: std::panicking::begin_panic
+"""
+
+
+@pytest.mark.parametrize("code", [101, 102, -6])
+def test_a_recording_whose_decoding_crashes_rerun_is_refused_before_this_process_decodes_it(
+        contact_rrd, tmp_path, monkeypatch, capfd, code):
+    """Rerun's Arrow reader panics on some damaged offsets, which would abort the process that decodes the file
+    (a damaged recording read in-process ended with SIGABRT, now and then, in the damaged-file test above): the
+    file is decoded first in a process of its own, ``rerun rrd verify``, and refused with one line when that
+    process crashes (a panic's exit status, or a signal), without this process decoding it."""
+    import pipeline.recording.replay as replay_module
+
+    verifier = tmp_path / "rerun"  # a panic's message and exit status, or an abort without a word
+    verifier.write_text(f"#!/bin/sh\nkill -{-code} $$\n" if code < 0 else f"#!/bin/sh\ncat >&2 <<'EOF'{PANIC}EOF\nexit {code}\n")
+    verifier.chmod(0o755)
+    monkeypatch.setattr(replay_module, "rerun_binary", lambda: str(verifier))
+
+    def no_server(*args, **kwargs):
+        raise AssertionError("the recording was decoded in this process")
+
+    monkeypatch.setattr(replay_module.rr.server, "Server", no_server)
+    assert main([str(contact_rrd)]) == 2
+    err = capfd.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"replay: {contact_rrd}: damaged recording: Rerun's decoder crashes")
+    assert ("(the offset of the new Buffer cannot exceed the existing length" if code > 0 else "(killed by SIGABRT)") in err
+
+
 def test_rerun_s_own_log_lines_stay_off_the_one_line(contact_rrd, monkeypatch, capfd):
     """Rerun's server logs an ERROR of several lines to file descriptor 2 on some damaged files."""
     import pipeline.recording.replay
