@@ -1,10 +1,11 @@
 """The speed targets of the compiled core, measured on this code and on a baseline checkout in one run.
 
-    python benchmarks/targets.py [--baseline DIR] [--repeats R] [--no-fine-baseline] [--pushout-tol TOL]
+    python benchmarks/targets.py [--baseline DIR] [--repeats R] [--rounds K] [--no-fine-baseline] [--pushout-tol TOL]
 
 Each code tree (this one, and DIR: a checkout of an earlier commit) is measured
-in its own process with the same interpreter, one after the other, pinned to
-one core with single-threaded BLAS, after a warm-up run that compiles (or loads)
+in its own process with the same interpreter, one after the other (``--rounds K``:
+K times in turn, A B A B ..., so that a drift of the machine's speed over the run
+reaches both trees alike), pinned to one core with single-threaded BLAS, after a warm-up run that compiles (or loads)
 every kernel the scene needs.  Only the public solver API is used, so both trees
 run this file: the scene is this tree's :mod:`stemsolver.problem.paper`, built from the
 solver under measurement, and a baseline without ``Simulation.step()`` makes its
@@ -29,8 +30,8 @@ one step from the parts every version has (the scheme and the push-out).
 
 Every timed row is measured twice, as wall time and as the CPU time of the
 process (``time.process_time``), which a loaded machine inflates much less.
-Prints one table, a wall and a CPU column per tree, and the ratio baseline /
-this code of the CPU times.
+Prints one table, a wall and a CPU column per tree (the median of its rounds), and
+the ratio baseline / this code of the CPU times (the median of the rounds' ratios).
 """
 from __future__ import annotations
 
@@ -164,6 +165,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline", type=Path, help="a checkout of the code to compare with")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--rounds", type=int, default=1, help="measure the trees in turn this many times")
     parser.add_argument("--no-fine", action="store_true", help="skip the ds = 0.001 run")
     parser.add_argument("--no-fine-baseline", action="store_true", help="skip the ds = 0.001 run of the baseline")
     parser.add_argument("--pushout-tol", type=float, help="pushout_tol of the rotation and midpoint rows")
@@ -174,11 +176,13 @@ def main() -> None:
         return
     load = os.getloadavg()[0]
     trees = {"this code": HERE} | ({"baseline": args.baseline.resolve()} if args.baseline else {})
-    results = {name: run_tree(tree, args.repeats, not args.no_fine and not (name == "baseline" and args.no_fine_baseline),
+    rounds = [{name: run_tree(tree, args.repeats, not args.no_fine and not (name == "baseline" and args.no_fine_baseline),
                               args.pushout_tol)
-               for name, tree in trees.items()}
-    print(f"one core, median of {args.repeats} (one-step rows: of 21); 1-min load average {load:.1f} before, "
-          f"{os.getloadavg()[0]:.1f} after\n")
+               for name, tree in trees.items()} for _ in range(args.rounds)]
+    results = {name: {row: np.median([done[name][row] for done in rounds], axis=0).tolist() for row in ROWS}
+               for name in trees}
+    print(f"one core, median of {args.repeats} (one-step rows: of 21) in each of {args.rounds} round(s) of the trees in "
+          f"turn; 1-min load average {load:.1f} before, {os.getloadavg()[0]:.1f} after\n")
     names = list(results)
     unit = {row: "" if "/" in row else " [s]" for row in ROWS}
     heads = [f"{name} {clock}" for name in names for clock in ("wall", "CPU")]
@@ -187,7 +191,8 @@ def main() -> None:
     print("|---" * (len(heads) + 1 + both) + "|")
     for row in ROWS:
         cells = [f"{value:.4g}" for name in names for value in results[name][row]]
-        ratio = [f"{results['baseline'][row][1] / results['this code'][row][1]:.3g}" if "/" not in row else ""] if both else []
+        ratio = [f"{np.median([done['baseline'][row][1] / done['this code'][row][1] for done in rounds]):.3g}"
+                  if "/" not in row else ""] if both else []
         print(f"| {row}{unit[row]} | " + " | ".join(cells + ratio) + " |")
 
 
