@@ -284,12 +284,13 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.shapes.polygon.x_edge__mutmut_50": ("harmless: x - a is orthogonal to a corner's pseudo-normal only on "
                                                     "the bounds of its cone, a set of measure 0"),
     "stemsolver.shapes.polygon.x_distance__mutmut_40": "harmless: " + _MEDIAL,
-    # stemsolver/run/solver.py (the run of 2026-12-24)
-    **{f"stemsolver.run.solver.x_figures__mutmut_{n}": _TRUTH for n in (20, 22)},
-    "stemsolver.run.solver.x_figures__mutmut_24": "the entry past the last node is never set: it stays False",
-    "stemsolver.run.solver.x_figures__mutmut_28": ("the least |k|^2 starts at 1 or 2: it differs only when every "
+    # stemsolver/run/solver.py (the run of 2026-12-24; figures matched again by the mutation itself after its pass
+    # was given the push-out's nodes, 2026-12-25)
+    **{f"stemsolver.run.solver.x_figures__mutmut_{n}": _TRUTH for n in (112, 114)},
+    "stemsolver.run.solver.x_figures__mutmut_116": "the entry past the last node is never set: it stays False",
+    "stemsolver.run.solver.x_figures__mutmut_20": ("the least |k|^2 starts at 1 or 2: it differs only when every "
                                                    "|k| > 1, where the largest deviates more"),
-    "stemsolver.run.solver.x_figures__mutmut_138": "without masses there is no push-out, no Phi, and chi is empty",
+    "stemsolver.run.solver.x_figures__mutmut_131": "without masses there is no push-out, no Phi, and chi is empty",
     # stemsolver/run/solver.py (the sample of 2026-12-24, afternoon, after the steps became blocks of one call)
     **{f"stemsolver.run.solver.x_block__mutmut_{n}": ("the element of a list comprehension over range(0) is never "
        "made: it types the empty list only") for n in (25, 30, 35)},
@@ -300,17 +301,19 @@ EQUIVALENT: dict[str, str] = {
     **{f"stemsolver.run.solver.x_block__mutmut_{n}": ("the diagnosis before the first step is read by no one: a "
        "step with contact sets its own, and one without none is read (a None would not compile)")
        for n in (51, 56, 66, 71)},
-    "stemsolver.run.solver.x_block__mutmut_114": ("the fourth grid slot is read by strang only, whose three frozen "
+    "stemsolver.run.solver.x_block__mutmut_116": ("the fourth grid slot is read by strang only, whose three frozen "
                                                   "grids fill it (a None would not compile)"),
-    "stemsolver.run.solver.x_block__mutmut_162": ("the ages t - sigma are read by the energy only where e^{-beta "
+    "stemsolver.run.solver.x_block__mutmut_164": ("the ages t - sigma are read by the energy only where e^{-beta "
                                                   "age} underflows (None would not compile)"),
     "stemsolver.run.solver.xǁSimulationǁblock__mutmut_154": ("the kept rounds' ages are read by the energy only where "
                                                             "e^{-beta age} underflows"),
     "stemsolver.run.solver.xǁSimulationǁschedule__mutmut_30": "the times are floats: numpy's default dtype for them",
-    "stemsolver.run.solver.xǁSimulationǁrecord__mutmut_26": "a zero mass at the root is no contact",
-    "stemsolver.run.solver.xǁSimulationǁrecord__mutmut_16": ("the record of step 0 has no Phi, so the tolerance it is "
+    "stemsolver.run.solver.xǁSimulationǁrecord__mutmut_34": "a zero mass at the root is no contact",
+    "stemsolver.run.solver.xǁSimulationǁrecord__mutmut_18": ("the record of step 0 has no Phi, so the tolerance it is "
                                                              "compared with is never read"),
-    "stemsolver.run.solver.xǁSimulationǁrecord__mutmut_59": "a record's seconds are an empty dict by default",
+    "stemsolver.run.solver.xǁSimulationǁrecord__mutmut_68": "a record's seconds are an empty dict by default",
+    "stemsolver.run.solver.xǁSimulationǁrecord__mutmut_21": ("the middles given are not read where the nodes are not: "
+                                                             "the pass makes both"),
     # stemsolver/shapes/*.py (the runs of 2026-12-24; they were stemsolver/obstacles.py)
     "stemsolver.shapes.base.x_row__mutmut_1": "the radius [6] is read for discs and capsules only, which always give it",
     **{f"stemsolver.shapes.half_plane.x__unit__mutmut_{n}": "_unit gets one normal (a 1-D array): the norm over "

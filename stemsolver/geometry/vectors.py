@@ -197,6 +197,30 @@ def node_sums(k, ell):
 
 
 @kernel
+def nodes_and_middles(k, ell, middles):
+    """The nodes P of :func:`node_sums` (n + 1, d) and, with ``middles``, the segment middles M of
+    :func:`segment_middles` (n, d; else (0, d)) in one pass, the same numbers of each."""
+    n, d = k.shape
+    P = np.empty((n + 1, d))
+    M = np.empty((n if middles else 0, d))
+    p0 = p1 = p2 = 0.0  # the running sums in numbers (registers), not read back from P
+    P[0, 0], P[0, 1] = p0, p1
+    if d == 3:
+        P[0, 2] = p2
+    for i in range(n):
+        if middles:
+            M[i, 0], M[i, 1] = middle(p0, ell[i], k[i, 0]), middle(p1, ell[i], k[i, 1])
+            if d == 3:
+                M[i, 2] = middle(p2, ell[i], k[i, 2])
+        p0, p1 = p0 + ell[i] * k[i, 0], p1 + ell[i] * k[i, 1]
+        P[i + 1, 0], P[i + 1, 1] = p0, p1
+        if d == 3:
+            p2 = p2 + ell[i] * k[i, 2]
+            P[i + 1, 2] = p2
+    return P, M
+
+
+@kernel
 def middle(p, ell, k):
     """One coordinate of a segment's middle, p + ell k / 2 from its start p (scalars in and out)."""
     return p + 0.5 * ell * k

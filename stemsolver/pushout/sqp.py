@@ -152,9 +152,10 @@ Diagnosis = namedtuple("Diagnosis", ("turn", "row_norm", "node", "depth", "infea
 #: warm start).
 Outcome = namedtuple("Outcome", ("status", "rounds", "warm", "E_before", "E_after", "energy", "omega", "k", "k_ext",
                                  "phi", "mass", "active"))
-#: What :func:`rounds` returns: the :data:`Outcome`'s fields, the last :data:`Program` and the
-#: :data:`Diagnosis`.
-Rounds = namedtuple("Rounds", Outcome._fields + ("program", "diagnosis"))
+#: What :func:`rounds` returns: the :data:`Outcome`'s fields, the nodes P of the turned tangents and in the
+#: plane their segment middles (those of the last :data:`Iterate`: empty, (0, d), where it made none), the
+#: last :data:`Program` and the :data:`Diagnosis`.
+Rounds = namedtuple("Rounds", Outcome._fields + ("P", "middles", "program", "diagnosis"))
 
 #: What :func:`iterate` returns: the turned tangents k and extension k_ext, the nodes P, the step
 #: (largest |P - last| over the entries), ``turns``: the angles of the iterate with their cosines
@@ -647,7 +648,8 @@ def rounds(k0, k_ext0, ell, decay, age, weights, shapes, controls, warm, last, f
     program = Program(lin_k, s_node, s_normal, b, work, mu)
     diagnosis = Diagnosis(turn_target, row_norm, bad_node, bad_depth, infeasibility, complementarity, moved)
     return Rounds(status, iterations, warmed, E_before, depth(phi), energy(omega, metric, ell, age, beta), omega,
-                  it.k, it.k_ext, nearest, mass, active_keys(s_node, s_obstacle, mu), program, diagnosis)
+                  it.k, it.k_ext, nearest, mass, active_keys(s_node, s_obstacle, mu), it.P, it.middles, program,
+                  diagnosis)
 
 
 class PushOut:

@@ -42,7 +42,7 @@ from ..errors import ConfigError
 from ..regular.forces import GrowthField
 from ..compiled.clock import KERNEL_CLOCK, monotonic
 from ..compiled.jit import kernel
-from ..geometry.vectors import middle
+from ..geometry.vectors import nodes_and_middles
 from ..problem.model import EFFECTS, Model, Scene, SolverOptions, active_effects
 from ..pushout import sqp
 from ..pushout.sqp import PushOut
@@ -53,54 +53,47 @@ from ..work import Work
 
 
 @kernel
-def figures(k, lengths, omega, phi, mass, tol, middles):
+def figures(k, lengths, omega, phi, mass, tol, middles, P, M):
     """The numbers of a step's record from the tangents k, omega_k (n, r), Phi at the nodes 1..n
-    and the masses of mu_k at the nodes 0..n (both empty when no push-out ran), in one pass:
-    the nodes P, with ``middles`` the segment middles M too (those of
-    :func:`~stemsolver.geometry.vectors.segment_middles`, where the next step's clinging query starts; else
-    empty), the contact set chi (the nodes with Phi <= tol or a mass) and mu on it,
-    ||omega|| in L2 (with the lengths ell) and in Linf, sum mu, max | |k| - 1 |, the length
-    of the polygon P, and whether every entry of k is finite: whether that length is (a NaN or an
-    infinite entry of k makes its node's step, and so the sum, NaN or infinite; finite unit tangents
-    on lengths of a grid give a finite sum)."""
+    and the masses of mu_k at the nodes 0..n (both empty when no push-out ran): the nodes P, with
+    ``middles`` the segment middles M too (where the next step's clinging query starts; else empty),
+    the contact set chi (the nodes with Phi <= tol or a mass) and mu on it, ||omega|| in L2 (with the
+    lengths ell) and in Linf, sum mu, max | |k| - 1 |, the length of the polygon P, and whether every
+    entry of k is finite: whether that length is (a NaN or an infinite entry of k makes its node's
+    step, and so the sum, NaN or infinite; finite unit tangents on lengths of a grid give a finite sum).
+
+    ``P`` and ``M``: the nodes and middles of k where the push-out's last iterate made them (the same
+    numbers as :func:`~stemsolver.geometry.vectors.nodes_and_middles`), else empty, (0, d): then they are
+    made here (M only when asked for).  One pass over the segments reads the nodes for the rest."""
     n, d = k.shape
-    P = np.empty((n + 1, d))
-    M = np.empty((n if middles else 0, d))
-    p0 = p1 = p2 = 0.0  # the running sums of the nodes in numbers (registers), not read back from P
-    P[0, 0], P[0, 1] = p0, p1
-    if d == 3:
-        P[0, 2] = p2
-    in_chi = np.zeros(n + 1, dtype=np.bool_)
+    if len(P) == 0 or (middles and len(M) == 0):
+        P, M = nodes_and_middles(k, lengths, middles)
+    r = omega.shape[1]
     square = most = length = 0.0
     least_norm, largest_norm = 1.0, 1.0  # the extremes of |k_l|^2: | |k| - 1 | is largest at one of them
     for l in range(n):
-        if middles:
-            M[l, 0], M[l, 1] = middle(p0, lengths[l], k[l, 0]), middle(p1, lengths[l], k[l, 1])
-            if d == 3:
-                M[l, 2] = middle(p2, lengths[l], k[l, 2])
-        x0, x1 = p0 + lengths[l] * k[l, 0], p1 + lengths[l] * k[l, 1]
-        norm, step = k[l, 0] ** 2 + k[l, 1] ** 2, (x0 - p0) ** 2 + (x1 - p1) ** 2
-        p0, p1 = x0, x1
-        P[l + 1, 0], P[l + 1, 1] = p0, p1
+        norm = k[l, 0] ** 2 + k[l, 1] ** 2
+        step = (P[l + 1, 0] - P[l, 0]) ** 2 + (P[l + 1, 1] - P[l, 1]) ** 2
         if d == 3:
-            x2 = p2 + lengths[l] * k[l, 2]
-            norm, step = norm + k[l, 2] ** 2, step + (x2 - p2) ** 2
-            p2 = x2
-            P[l + 1, 2] = p2
+            norm, step = norm + k[l, 2] ** 2, step + (P[l + 1, 2] - P[l, 2]) ** 2
         least_norm, largest_norm = min(least_norm, norm), max(largest_norm, norm)
         length += np.sqrt(step)
-        size = 0.0
-        for q in range(omega.shape[1]):
-            size += omega[l, q] ** 2
+        size = omega[l, 0] ** 2
+        if r == 3:
+            size = size + omega[l, 1] ** 2 + omega[l, 2] ** 2
         square += size * lengths[l]
         most = max(most, size)  # the largest |omega_l|^2: sqrt is monotone, so its root is the largest |omega_l|
-        in_chi[l + 1] = len(phi) > 0 and phi[l] <= tol
     drift = max(abs(np.sqrt(largest_norm) - 1), abs(np.sqrt(least_norm) - 1))
+    in_chi = np.zeros(n + 1, dtype=np.bool_)
+    if len(phi):
+        for l in range(n):
+            in_chi[l + 1] = phi[l] <= tol
     for j in range(len(mass)):
         in_chi[j] = in_chi[j] or mass[j] > 0
     chi = np.flatnonzero(in_chi)
     mu = mass[chi] if len(mass) else np.zeros(len(chi))
-    return P, chi, mu, np.sqrt(square), np.sqrt(most), mu.sum(), drift, length, np.isfinite(length), M
+    return P, chi, mu, np.sqrt(square), np.sqrt(most), mu.sum(), drift, length, np.isfinite(length), \
+        M if middles else np.empty((0, d))
 
 
 #: The last push-out of a :meth:`Simulation.block`, what :meth:`~stemsolver.pushout.sqp.PushOut.keep` reads of
@@ -176,7 +169,7 @@ def block(start, schedule, fixed, contact, tol):
     counts, rounds, made = (0, 0.0, 0.0), 0, 0
     k0, k_ext0, warm_in, last_in, factor_in = k, k_ext, warm, last, 0.0
     status, E_before, diagnosis, finite = sqp.SOLVED, 0.0, sqp.Diagnosis(0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0), True
-    nothing = np.zeros((0, r))
+    nothing, no_nodes = np.zeros((0, r)), np.empty((0, d))
     at = np.empty((0, d))  # the state's middles, made by the last step's record (the first query makes its own)
     for i in range(n_steps):
         start_clock = monotonic()
@@ -194,7 +187,8 @@ def block(start, schedule, fixed, contact, tol):
             done = sqp.rounds(k0, k_ext0, end_lengths, end_decay, end_age, weights, shapes, controls, warm, last,
                               factor)
             status, count, E_before, E_after, J = done.status, done.rounds, done.E_before, done.E_after, done.energy
-            omega, k, k_ext, phi, mass = done.omega, done.k, done.k_ext, done.phi, done.mass
+            omega, k, k_ext, phi, mass, nodes, middles = done.omega, done.k, done.k_ext, done.phi, done.mass, \
+                done.P, done.middles
             diagnosis, warm = done.diagnosis, done.active
             if status == sqp.SOLVED and count:
                 last, last_t = omega, times[i]
@@ -203,10 +197,10 @@ def block(start, schedule, fixed, contact, tol):
         else:
             status, count, E_before, E_after, J = sqp.SOLVED, 0, 0.0, 0.0, 0.0
             omega, k, k_ext = np.zeros((len(k0), r)), k0, k_ext0
-            phi, mass = np.zeros(0), np.zeros(0)
+            phi, mass, nodes, middles = np.zeros(0), np.zeros(0), no_nodes, no_nodes
         pushed = monotonic()
         P, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, finite, at = figures(
-            k, end_lengths, omega, phi, mass, tol, psi[3])
+            k, end_lengths, omega, phi, mass, tol, psi[3], nodes, middles)
         P_out.append(P)
         chi_out.append(chi)
         mu_out.append(mu)
@@ -289,9 +283,9 @@ class Simulation:
         """The record of the current state with no push-out (step 0, the initial stem): omega 0, Phi and
         mu empty, through the step's own pass (:func:`figures`)."""
         stem = self.stem
-        omega = np.zeros((stem.n, 1 if stem.dim == 2 else 3))
+        omega, none = np.zeros((stem.n, 1 if stem.dim == 2 else 3)), np.empty((0, stem.dim))
         nodes, chi, mu, omega_L2, omega_Linf, mu_mass, k_drift, length, _, _ = figures(
-            stem.k, stem.lengths, omega, np.zeros(0), np.zeros(0), float(self.push_out.tol), False)
+            stem.k, stem.lengths, omega, np.zeros(0), np.zeros(0), float(self.push_out.tol), False, none, none)
         return StepRecord(
             step=self.steps_made, t=stem.t, P=nodes, chi=chi, mu=mu, omega=omega.reshape(stem.n) if stem.dim == 2
             else omega, E_before=0.0, E_after=0.0, omega_L2=omega_L2, omega_Linf=omega_Linf, mu_mass=mu_mass,

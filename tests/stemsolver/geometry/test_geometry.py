@@ -12,7 +12,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from stemsolver.geometry.vectors import (MEDIUM_TURN, SHORT_TURN, SMALL_TURN, columns, cos_sin_near, cross,
-                                         midpoint_sums, near_turns, node_sums, rotate, spin, turn, up)
+                                         midpoint_sums, near_turns, node_sums, nodes_and_middles, rotate,
+                                         segment_middles, spin, turn, up)
 
 RNG = np.random.default_rng(12)
 
@@ -131,6 +132,17 @@ def test_node_sums_start_at_the_root_and_add_each_segment(d):
     P = node_sums(k, ell)
     assert P.shape == (7, d)
     np.testing.assert_allclose(P, np.vstack((np.zeros(d), np.cumsum(ell[:, None] * k, axis=0))), rtol=1e-13)
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_nodes_and_middles_in_one_pass_are_those_of_node_sums_and_segment_middles(d):
+    k, ell = RNG.normal(size=(9, d)), RNG.uniform(0.1, 1.0, size=9)
+    P, M = nodes_and_middles(k, ell, True)
+    np.testing.assert_array_equal(P, node_sums(k, ell))
+    np.testing.assert_array_equal(M, segment_middles(k, ell))
+    P, M = nodes_and_middles(k, ell, False)
+    np.testing.assert_array_equal(P, node_sums(k, ell))
+    assert M.shape == (0, d)
 
 
 def test_columns():
