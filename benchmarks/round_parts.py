@@ -3,8 +3,9 @@
     python benchmarks/round_parts.py [--step 1500] [--scheme rotation]
 
 Simulation 2 (gamma 7, T 12, ds 0.005) runs ``--step`` steps; the push-out of the
-last one is watched (a wrapper of the simulation's push-out operator keeps the stem
-P(t_k-) it starts from).  Each part is then called from Python on that state:
+last one is made again from the arguments its operator keeps (``PushOut.call``: the
+tangents of P(t_k-) it starts from, the grid, the warm start).  Each part is then called
+from Python on that state:
 
 - the push-out's kernels (:mod:`stemsolver.pushout.sqp`, :mod:`stemsolver.pushout.dual`) at the
   push-out's result omega_k: ``iterate`` (the rotation (pig) and the boxes, from the
@@ -19,7 +20,8 @@ P(t_k-) it starts from).  Each part is then called from Python on that state:
 - the regular step: clinging's distance query at the segment middles (a run's, from the bounds
   its last query left, as the next step makes it; and a first query, the broad phase alone) and
   the compiled step (:func:`~stemsolver.regular.schemes.rotation_step`: Psi and the rotation);
-- the record's pass (:func:`~stemsolver.run.solver.figures`).
+- the record's pass (:func:`~stemsolver.run.solver.figures`), making the nodes and middles and given
+  those of the push-out's last iterate.
 
 Each is the least over 15 interleaved batches of the median of 60 calls, on one
 core (the machine is shared).  A call from Python adds its dispatch, about a
@@ -42,20 +44,6 @@ from stemsolver.pushout.dual import constraint_sums, gram_block, least_distance,
 from stemsolver.pushout.sqp import first_constraints, iterate, next_constraints, no_turns, proposal, rounds, rows
 from stemsolver.regular.schemes import rotation_step
 from stemsolver.run.solver import figures
-
-
-class Watched:
-    """The simulation's push-out operator, keeping a copy of the stem of its last call."""
-
-    def __init__(self, push_out):
-        self.push_out, self.stem = push_out, None
-
-    def __call__(self, stem):
-        self.stem = copy.deepcopy(stem)
-        return self.push_out(stem)
-
-    def __getattr__(self, name):  # tol, program, ...: those of the operator
-        return getattr(self.push_out, name)
 
 
 def timed(parts: dict, outer: int = 15, inner: int = 60) -> dict[str, float]:
@@ -82,11 +70,9 @@ def main() -> None:
     args = parser.parse_args()
     pin_one_core()
     sim = Simulation(*paper.simulation2(7.0), SolverOptions(ds=0.005, T=12.0, scheme=args.scheme))
-    sim.push_out = watched = Watched(sim.push_out)
     for _ in range(args.step):
         record = sim.step()
-    push_out, program = watched.push_out, watched.push_out.program
-    call = push_out.arguments(watched.stem)
+    call, program = sim.push_out.call, sim.push_out.program
     k0, k_ext0, ell, decay, age, (beta, c1, c2), shapes, (tol, margin, *_), warm, _, _ = call
     n = len(ell)
     omega = record.omega.reshape(n, -1)
@@ -129,7 +115,10 @@ def main() -> None:
         "regular step kernel": (rotation_step, (stem.k, stem.k_ext, float(sim.dt), stem.k,
                                                 stem.lengths, stem.decay(float(sim.model.beta)), kappa, phi_mid,
                                                 normal_mid, float(clinging.gamma), delta0)),
-        "record (figures)": (figures, (stem.k, stem.lengths, omega, np.ones(n), np.zeros(n + 1), float(tol))),
+        "record (figures)": (figures, (stem.k, stem.lengths, omega, np.ones(n), np.zeros(n + 1), float(tol), True,
+                                       np.empty((0, 2)), np.empty((0, 2)))),
+        "record (figures), given the iterate's nodes and middles": (
+            figures, (stem.k, stem.lengths, omega, np.ones(n), np.zeros(n + 1), float(tol), True, it.P, it.middles)),
     }
     seconds = timed(round_parts | other_parts)
     count = rounds(*call).rounds

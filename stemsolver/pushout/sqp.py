@@ -729,6 +729,12 @@ class PushOut:
         self.last = (stem.t, done.omega) if done.status == SOLVED and done.rounds else None
         return None if done.status == SOLVED else self._breakdown(stem, done)
 
+    @property
+    def call(self) -> tuple | None:
+        """The arguments of the last push-out's rounds (None before the first): the tangents k0 and extension
+        k_ext0 of P(t_k-), then :meth:`tail`'s."""
+        return self._call
+
     def again(self) -> Rounds | None:
         """The last push-out's rounds made again from its arguments, with their last linearised program
         and diagnosis (None before the first push-out).  The rounds are deterministic and read their
