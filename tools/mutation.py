@@ -285,7 +285,7 @@ EQUIVALENT: dict[str, str] = {
                                                     "the bounds of its cone, a set of measure 0"),
     "stemsolver.shapes.polygon.x_distance__mutmut_40": "harmless: " + _MEDIAL,
     # stemsolver/run/solver.py (the run of 2026-12-24; figures matched again by the mutation itself after its pass
-    # was given the push-out's nodes, 2026-12-25)
+    # was given the push-out's nodes, 2026-12-24, late evening)
     **{f"stemsolver.run.solver.x_figures__mutmut_{n}": _TRUTH for n in (112, 114)},
     "stemsolver.run.solver.x_figures__mutmut_116": "the entry past the last node is never set: it stays False",
     "stemsolver.run.solver.x_figures__mutmut_20": ("the least |k|^2 starts at 1 or 2: it differs only when every "
