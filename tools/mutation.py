@@ -284,7 +284,7 @@ EQUIVALENT: dict[str, str] = {
     "stemsolver.shapes.polygon.x_edge__mutmut_50": ("harmless: x - a is orthogonal to a corner's pseudo-normal only on "
                                                     "the bounds of its cone, a set of measure 0"),
     "stemsolver.shapes.polygon.x_distance__mutmut_40": "harmless: " + _MEDIAL,
-    # stemsolver/run/solver.py (the run of 2026-12-24; figures matched again by the mutation itself after its pass
+    # stemsolver/run/solver.py (the run of 2026-12-24; figures matched again by mutmut's generator after its pass
     # was given the push-out's nodes, 2026-12-24, late evening)
     **{f"stemsolver.run.solver.x_figures__mutmut_{n}": _TRUTH for n in (112, 114)},
     "stemsolver.run.solver.x_figures__mutmut_116": "the entry past the last node is never set: it stays False",
