@@ -179,27 +179,16 @@ def midpoint_sums(x, ell):
 
 
 @kernel
-def node_sums(k, ell):
-    """P at the segment ends (n + 1, d): P_0 = 0, P_{i+1} = P_i + ell_i k_i."""
-    n, d = k.shape
-    P = np.empty((n + 1, d))
-    p0 = p1 = p2 = 0.0  # the running sums in numbers (registers), not read back from P
-    P[0, 0], P[0, 1] = p0, p1
-    if d == 3:
-        P[0, 2] = p2
-    for i in range(n):
-        p0, p1 = p0 + ell[i] * k[i, 0], p1 + ell[i] * k[i, 1]
-        P[i + 1, 0], P[i + 1, 1] = p0, p1
-        if d == 3:
-            p2 = p2 + ell[i] * k[i, 2]
-            P[i + 1, 2] = p2
-    return P
+def middle(p, ell, k):
+    """One coordinate of a segment's middle, p + ell k / 2 from its start p (scalars in and out)."""
+    return p + 0.5 * ell * k
 
 
 @kernel
 def nodes_and_middles(k, ell, middles):
-    """The nodes P of :func:`node_sums` (n + 1, d) and, with ``middles``, the segment middles M of
-    :func:`segment_middles` (n, d; else (0, d)) in one pass, the same numbers of each."""
+    """The nodes P at the segment ends (n + 1, d), P_0 = 0 and P_{i+1} = P_i + ell_i k_i, and with
+    ``middles`` the segment middles M (n, d; else (0, d)), M_i = P_i + ell_i k_i / 2 (:func:`middle`), in
+    one pass (the running sums in registers)."""
     n, d = k.shape
     P = np.empty((n + 1, d))
     M = np.empty((n if middles else 0, d))
@@ -220,28 +209,16 @@ def nodes_and_middles(k, ell, middles):
     return P, M
 
 
-@kernel
-def middle(p, ell, k):
-    """One coordinate of a segment's middle, p + ell k / 2 from its start p (scalars in and out)."""
-    return p + 0.5 * ell * k
+@kernel(inline=True)
+def node_sums(k, ell):
+    """P at the segment ends (n + 1, d): P_0 = 0, P_{i+1} = P_i + ell_i k_i (:func:`nodes_and_middles`)."""
+    return nodes_and_middles(k, ell, False)[0]
 
 
-@kernel
+@kernel(inline=True)
 def segment_middles(k, ell):
-    """P at the segment middles (n, d), P_l + ell_l k_l / 2, with the nodes P of ``node_sums``
-    summed in the same pass (in registers: the third coordinate only in space)."""
-    n, d = k.shape
-    M = np.empty((n, d))
-    p0 = p1 = p2 = 0.0
-    for i in range(n):
-        M[i, 0] = middle(p0, ell[i], k[i, 0])
-        M[i, 1] = middle(p1, ell[i], k[i, 1])
-        p0 = p0 + ell[i] * k[i, 0]
-        p1 = p1 + ell[i] * k[i, 1]
-        if d == 3:
-            M[i, 2] = middle(p2, ell[i], k[i, 2])
-            p2 = p2 + ell[i] * k[i, 2]
-    return M
+    """P at the segment middles (n, d), P_l + ell_l k_l / 2 (:func:`nodes_and_middles`)."""
+    return nodes_and_middles(k, ell, True)[1]
 
 
 def columns(w: np.ndarray) -> np.ndarray:

@@ -135,14 +135,19 @@ def test_node_sums_start_at_the_root_and_add_each_segment(d):
 
 
 @pytest.mark.parametrize("d", [2, 3])
-def test_nodes_and_middles_in_one_pass_are_those_of_node_sums_and_segment_middles(d):
+def test_nodes_and_middles_are_numpy_s_running_sums_to_the_bit(d):
+    """P_0 = 0, P_{i+1} = P_i + ell_i k_i summed in order (numpy's cumsum) and M_i = P_i + ell_i k_i / 2, to the
+    last bit, in one pass; no middles when not asked for; node_sums and segment_middles are its two parts."""
     k, ell = RNG.normal(size=(9, d)), RNG.uniform(0.1, 1.0, size=9)
     P, M = nodes_and_middles(k, ell, True)
-    np.testing.assert_array_equal(P, node_sums(k, ell))
-    np.testing.assert_array_equal(M, segment_middles(k, ell))
-    P, M = nodes_and_middles(k, ell, False)
-    np.testing.assert_array_equal(P, node_sums(k, ell))
-    assert M.shape == (0, d)
+    nodes = np.vstack((np.zeros(d), np.cumsum(ell[:, None] * k, axis=0)))
+    np.testing.assert_array_equal(P, nodes)
+    np.testing.assert_array_equal(M, nodes[:-1] + 0.5 * ell[:, None] * k)
+    P_only, none = nodes_and_middles(k, ell, False)
+    np.testing.assert_array_equal(P_only, P)
+    assert none.shape == (0, d)
+    np.testing.assert_array_equal(node_sums(k, ell), P)
+    np.testing.assert_array_equal(segment_middles(k, ell), M)
 
 
 def test_columns():
