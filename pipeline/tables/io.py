@@ -97,10 +97,11 @@ class GrowingTable:
 
     Rows arrive one by one (:meth:`append`) or as columns (:meth:`extend`: a block of steps) and are buffered;
     the caller appends them to ``stem.partial.csv`` (:meth:`flush`, ``flush_rows`` rows at a time) whenever
-    :attr:`full` (``flush_rows`` rows or more), and :meth:`finish` appends the rest.  The partial CSV is readable at any moment by :func:`read_csv`, with the columns of the
-    first rows in the order they first appear (a column that starts later is left out; a row without a
-    value of a column holds a null there).  The rows flushed are kept as Arrow tables; :meth:`finish` writes
-    them as ``stem.parquet`` and renames the CSV into place.
+    :attr:`full` (``flush_rows`` rows or more), and :meth:`finish` appends the rest.  The partial CSV is
+    readable at any moment by :func:`read_csv`, with the columns of the first rows in the order they first
+    appear (a column that starts later is left out; a row without a value of a column holds a null there).
+    The rows flushed are kept as Arrow tables; :meth:`finish` writes them as ``stem.parquet`` and renames the
+    CSV into place.
     The partial file is created exclusively: two runs cannot grow the same table.
     A flush that fails (a full disk) cuts the partial CSV back to its last whole
     flush, so that it stays a table of the first :attr:`rows_kept` rows.

@@ -131,13 +131,11 @@ class StepBlock:
     @classmethod
     def of(cls, records: list[StepRecord]) -> StepBlock:
         """The block of the given records, in order (each with the same phases timed)."""
-        arrays = {name: np.array([getattr(record, name) for record in records])
-                  for name in ("step", "t", "E_before", "E_after", "omega_L2", "omega_Linf", "mu_mass", "energy",
-                               "pushout_iterations", "k_drift", "length", "nodes", "contacts", "tip")}
-        return cls(P=[r.P for r in records], chi=[r.chi for r in records], mu=[r.mu for r in records],
-                   omega=[r.omega for r in records],
+        figures = {f.name: np.array([getattr(record, f.name) for record in records]) for f in dataclasses.fields(cls)
+                   if f.name not in ARRAY_FIELDS + ("seconds",)}
+        return cls(**{name: [getattr(record, name) for record in records] for name in ARRAY_FIELDS},
                    seconds={phase: np.array([r.seconds[phase] for r in records]) for phase in records[0].seconds},
-                   **arrays)
+                   **figures)
 
     def __len__(self) -> int:
         return len(self.step)
@@ -146,7 +144,8 @@ class StepBlock:
     def _fields(self) -> list[list]:
         """The fields of the block's records (but ``seconds``), in :class:`StepRecord`'s order: a list each, of
         Python numbers (``tolist``) or of the arrays of the steps."""
-        return [getattr(self, name) if name in ARRAY_FIELDS else getattr(self, name).tolist() for name in RECORD_FIELDS]
+        return [getattr(self, name) if name in ARRAY_FIELDS else getattr(self, name).tolist()
+                for name in RECORD_FIELDS]
 
     def record(self, i: int) -> StepRecord:
         """The record of the block's step i (from 0; -1 the last)."""

@@ -77,16 +77,15 @@ def block_move(x, last, first, end):
 
 @kernel
 def middles_nearest(M, last, least, margin, offsets, kinds, params, evaluations):
-    """``nearest_kernel`` at the segment middles M (n, d), M_l = P_l + ell_l k_l / 2 of a polygon from
-    P_0 = 0 (:func:`~stemsolver.geometry.vectors.segment_middles`), evaluating only the blocks of BLOCK
-    middles where an obstacle can be below the margin, from the bounds the last query of the same stem
-    left: its middles ``last`` and ``least`` (nb, n_obs), a lower bound of Phi_o over each block.  Phi is 1-Lipschitz, so that
-    bound less the most a middle of the block moved since (at most sqrt(d) times its largest coordinate
-    change) bounds it now; a block with a middle the last query did not have (every block, ``last``
-    empty) takes the bound over its box (the broad phase of ``nearest_kernel``, whose evaluations a
-    first query makes).  Returns Phi and n of the nearest obstacle among those evaluated at each middle
-    (inf and 0 where none was), exact wherever some Phi_o is below the margin, the middles and the
-    blocks' new bounds (for the next query)."""
+    """``nearest_kernel`` at the segment middles M (n, d), M_l = P_l + ell_l k_l / 2 of a polygon from P_0 = 0
+    (:func:`~stemsolver.geometry.vectors.segment_middles`), evaluating only the blocks of BLOCK middles where an
+    obstacle can be below the margin, from the bounds the last query of the same stem left: its middles ``last``
+    and ``least`` (nb, n_obs), a lower bound of Phi_o over each block. Phi is 1-Lipschitz, so that bound less
+    the most a middle of the block moved since (at most sqrt(d) times its largest coordinate change) bounds it
+    now; a block with a middle the last query did not have (every block, ``last`` empty) takes the bound over
+    its box (the broad phase of ``nearest_kernel``, whose evaluations a first query makes). Returns Phi and n of
+    the nearest obstacle among those evaluated at each middle (inf and 0 where none was), exact wherever some
+    Phi_o is below the margin, the middles and the blocks' new bounds (for the next query)."""
     (m, d), n_obs = M.shape, len(offsets) - 1
     nb, root_d = -(-m // BLOCK), math.sqrt(d)
     kept = min(min(m, len(last)) // BLOCK, len(least))  # the blocks whose middles were all there (a prefix)
