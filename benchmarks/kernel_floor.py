@@ -1,17 +1,20 @@
-"""What a step of the solve would cost with no Python between its kernels: each kernel timed from compiled code.
+"""What a step of the solve would cost with no Python between its compiled calls: each call timed from compiled code.
 
     python benchmarks/kernel_floor.py [--ds 0.005] [--T 12] [--scheme rotation] [--every 8]
 
 Simulation 2 (gamma 7) runs to T once, on one core, with every compiled kernel of
-:mod:`stemsolver` wrapped so that the arguments of each outermost kernel call of every
-``--every``-th step are kept (a kernel called by another is inside its caller's time).
-Each kept call is then timed again from compiled code (a numba loop around it: no
-boxing of its arguments and results, no Python between the calls, the caches warm
-from the repeats; least of 3 batches of 5 calls), and its time a step is the sum over
-the kept calls of that kernel divided by the steps sampled.  Their sum is a floor of
-the solve a step (``Simulation.steps()``, which ``benchmarks/targets.py`` times): what
-a step would cost if the whole step were one compiled call made of these kernels.
-Prints one row a kernel and the sum, with the solve a step measured in the same process.
+:mod:`stemsolver` wrapped so that the arguments of each outermost kernel call made for every
+``--every``-th block of steps are kept (the block itself, :func:`stemsolver.run.solver.block`,
+a compiled call of ``Simulation.steps_per_call`` steps, and the kernels Python calls to make
+its schedule; a kernel called by another is inside its caller's time).  Each kept call is then
+timed again from compiled code (a numba loop around it: no boxing of its arguments and results,
+no Python between the calls, the caches warm from the repeats; least of 3 batches of 5 calls),
+and its time a step is the sum over the kept calls of that kernel divided by the steps those
+blocks made.  Their sum is a floor of the solve a step (``Simulation.steps()``, which
+``benchmarks/targets.py`` times): what a step costs in compiled code alone, the rest of the solve
+being the Python between the calls (the numpy of the schedule, the records) and the boxing.
+Prints one row a kernel and the sum, with the solve a step measured in the same process
+(the least of 3 solves).
 """
 from __future__ import annotations
 
@@ -33,18 +36,25 @@ from stemsolver.problem import paper
 
 def kept_calls(sim: Simulation, every: int) -> tuple[dict[str, list], int]:
     """Run ``sim`` to its end with its kernels wrapped: {kernel name: [(kernel, arguments)]} of the outermost
-    calls of every ``every``-th step, and the number of steps sampled."""
-    calls, depth, step = defaultdict(list), [0], [0]
+    calls made for every ``every``-th block of steps (the block and the kernels called before it), and the
+    number of steps those blocks made."""
+    calls, depth, blocks, sampled = defaultdict(list), [0], [0], [0]
 
     def wrapped(kernel):
         def call(*args):
             depth[0] += 1
             try:
-                return kernel(*args)
+                result = kernel(*args)
             finally:
                 depth[0] -= 1
-                if depth[0] == 0 and step[0] % every == 0:
+            if depth[0] == 0:
+                kept = blocks[0] % every == 0
+                if kept:
                     calls[kernel.__name__].append((kernel, args))
+                if kernel.__name__ == "block":
+                    sampled[0] += result.made if kept else 0
+                    blocks[0] += 1
+            return result
         return call
 
     made = {}
@@ -53,10 +63,9 @@ def kept_calls(sim: Simulation, every: int) -> tuple[dict[str, list], int]:
         for name, value in list(vars(module).items()):
             if isinstance(value, CPUDispatcher):
                 setattr(module, name, made.setdefault(id(value), wrapped(value)))
-    sim.steps_per_call = 1  # a compiled call a step, so that a step's calls are kept apart
-    for record in sim.steps():
-        step[0] = record.step + 1
-    return dict(calls), -(-sim.steps_made // every)
+    for _ in sim.steps():
+        pass
+    return dict(calls), sampled[0]
 
 
 @functools.cache
@@ -81,6 +90,15 @@ def from_compiled(kernel, args) -> float:
     return best
 
 
+def solve_per_step(sim: Simulation) -> float:
+    """CPU seconds a step of the whole solve of ``sim`` (``Simulation.steps()``), its kernels loaded first."""
+    sim.prepare()
+    clock = time.process_time()
+    for _ in sim.steps():
+        pass
+    return (time.process_time() - clock) / sim.steps_made
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ds", type=float, default=0.005)
@@ -91,17 +109,12 @@ def main() -> None:
     pin_one_core()
     scene = paper.simulation2(7.0)
     options = SolverOptions(ds=args.ds, T=args.T, scheme=args.scheme)
-    solve = Simulation(*scene, options)
-    solve.prepare()
-    clock = time.process_time()
-    for _ in solve.steps():
-        pass
-    per_step = (time.process_time() - clock) / solve.steps_made
+    per_step = min(solve_per_step(Simulation(*scene, options)) for _ in range(3))
     sim = Simulation(*scene, options)
     sim.prepare()
     calls, sampled = kept_calls(sim, args.every)
-    print(f"Simulation 2, gamma 7, T {args.T:g}, ds {args.ds:g}, {args.scheme}: {sim.steps_made} steps, "
-          f"every {args.every}th kept ({sampled} steps)\n")
+    print(f"Simulation 2, gamma 7, T {args.T:g}, ds {args.ds:g}, {args.scheme}: {sim.steps_made} steps in blocks of "
+          f"{sim.steps_per_call}, every {args.every}th block kept ({sampled} steps)\n")
     print("| kernel | us a step from compiled code | calls a step |")
     print("|---|---|---|")
     total = 0.0
